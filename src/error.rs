@@ -1,0 +1,172 @@
+//! The crate's one error type.
+//!
+//! Every variant names what is wrong and where: the channel (track name), the
+//! key index and, for files, the position. Nothing in this crate panics on bad
+//! input; it returns one of these.
+
+use std::fmt;
+
+/// Where in a track a problem sits: the channel name and, when it is about one
+/// key, that key's index.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct At {
+    /// Channel (track) name; empty when the track has none.
+    pub channel: String,
+    /// Key index, when the problem is one key's.
+    pub key: Option<usize>,
+}
+
+impl At {
+    /// A place in channel `channel`, key `key`.
+    pub fn key(channel: &str, key: usize) -> Self {
+        Self {
+            channel: channel.to_owned(),
+            key: Some(key),
+        }
+    }
+    /// A place in channel `channel` as a whole.
+    pub fn channel(channel: &str) -> Self {
+        Self {
+            channel: channel.to_owned(),
+            key: None,
+        }
+    }
+}
+
+impl fmt::Display for At {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "channel '{}'", self.channel)?;
+        if let Some(k) = self.key {
+            write!(f, ", key {k}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Everything that can go wrong, from a key to a GPU.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Error {
+    /// A key time, value, tangent, handle or parameter is NaN or infinite.
+    #[error("{at}: {what} is not finite ({value})")]
+    NonFinite {
+        /// Where.
+        at: At,
+        /// Which quantity ("time", "value", "in tangent", ...).
+        what: &'static str,
+        /// The offending number.
+        value: f64,
+    },
+    /// Key times must increase strictly; this key's time is below its predecessor's.
+    #[error("{at}: time {t} comes before the previous key's time {prev}: key times must increase")]
+    UnsortedTimes {
+        /// Where (the later key).
+        at: At,
+        /// This key's time.
+        t: f64,
+        /// The previous key's time.
+        prev: f64,
+    },
+    /// Two consecutive keys share one time.
+    #[error("{at}: time {t} repeats the previous key's time: key times must increase strictly")]
+    RepeatedTime {
+        /// Where (the later key).
+        at: At,
+        /// The repeated time.
+        t: f64,
+    },
+    /// The interpolant needs more keys than the track has.
+    #[error("{at}: {interpolation} needs at least {needed} key(s), the track has {got}")]
+    TooFewKeys {
+        /// Where.
+        at: At,
+        /// The interpolant's name.
+        interpolation: &'static str,
+        /// Keys needed.
+        needed: usize,
+        /// Keys given.
+        got: usize,
+    },
+    /// A Hermite key lacks the tangent that one of its segments needs.
+    #[error("{at}: hermite interpolation needs the {which} tangent here")]
+    MissingTangent {
+        /// Where.
+        at: At,
+        /// "in" or "out".
+        which: &'static str,
+    },
+    /// A Bezier key lacks the handle that one of its segments needs.
+    #[error("{at}: bezier interpolation needs the {which} handle here")]
+    MissingHandle {
+        /// Where.
+        at: At,
+        /// "in" or "out".
+        which: &'static str,
+    },
+    /// A value, tangent or handle has a different number of components than the track.
+    #[error("{at}: {what} has {got} component(s), the track has {expected}")]
+    DimensionMismatch {
+        /// Where.
+        at: At,
+        /// Which quantity.
+        what: &'static str,
+        /// The track's component count (that of its first key's value).
+        expected: usize,
+        /// This one's.
+        got: usize,
+    },
+    /// Values have 1 to 4 components.
+    #[error("{at}: a value has {got} components; 1 to 4 are supported")]
+    BadDimension {
+        /// Where.
+        at: At,
+        /// Components given.
+        got: usize,
+    },
+    /// The Vandermonde system of a polynomial track is singular to working precision.
+    #[error(
+        "{at}: the Vandermonde system is singular to working precision (pivot {pivot:e} at column {column}); use barycentric interpolation or fewer keys"
+    )]
+    SingularSystem {
+        /// Where.
+        at: At,
+        /// Elimination column where it broke down.
+        column: usize,
+        /// The pivot found there.
+        pivot: f64,
+    },
+    /// Two channels of a clip share one name.
+    #[error("channel '{0}' appears twice in the clip")]
+    DuplicateChannel(String),
+    /// A Bezier curve needs at least one control point, all of one dimension.
+    #[error("curve '{name}': {why}")]
+    BadCurve {
+        /// Curve name.
+        name: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// No GPU adapter could be found.
+    #[error(
+        "no GPU adapter found ({0}). Any Vulkan, Metal or DX12 driver will do; on headless Linux `apt-get install mesa-vulkan-drivers` gives the lavapipe software rasterizer"
+    )]
+    NoAdapter(String),
+    /// The GPU device could not be created, was lost, or reported an error.
+    #[error("GPU: {0}")]
+    Gpu(String),
+    /// A GPU buffer could not be allocated.
+    #[error("GPU out of memory: {0}")]
+    OutOfMemory(String),
+    /// A query names a track or curve that the batch does not have.
+    #[error("query {query} names track {track}, the batch has {tracks}")]
+    BadQuery {
+        /// Query index.
+        query: usize,
+        /// Track index it names.
+        track: usize,
+        /// Tracks in the batch.
+        tracks: usize,
+    },
+}
+
+/// The crate's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
