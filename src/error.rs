@@ -156,6 +156,30 @@ pub enum Error {
     /// A GPU buffer could not be allocated.
     #[error("GPU out of memory: {0}")]
     OutOfMemory(String),
+    /// The track cannot run where it was sent (a global polynomial on the GPU, say).
+    #[error("{at}: {why}")]
+    Unsupported {
+        /// Where.
+        at: At,
+        /// Why not.
+        why: String,
+    },
+    /// A query time or curve parameter is NaN or infinite.
+    #[error("query {query}: time {value} is not finite")]
+    NonFiniteQuery {
+        /// Query index.
+        query: usize,
+        /// The value.
+        value: f64,
+    },
+    /// More grid samples per track than the f32 sample index resolves.
+    #[error("{samples} samples per track; at most {max} are supported")]
+    TooManySamples {
+        /// Asked for.
+        samples: usize,
+        /// The limit.
+        max: usize,
+    },
     /// A query names a track or curve that the batch does not have.
     #[error("query {query} names track {track}, the batch has {tracks}")]
     BadQuery {

@@ -6,6 +6,8 @@
 //! - [`keys`], [`track`], [`clip`]: keys, validated tracks, named channels.
 //! - [`interp`]: every interpolant of the keyframing lecture, one file each.
 //! - [`segment`]: the canonical cubic segment (Hermite ⇄ Bezier ⇄ power basis).
+//! - [`batch`]: packing many tracks and queries into the GPU layout.
+//! - [`gpu`]: the wgpu evaluator; [`cpu`]: its f32 mirror on the CPU.
 //!
 //! ```
 //! use inbetween::{Interpolation, Track};
@@ -22,14 +24,23 @@
 
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod clip;
+pub mod cpu;
 pub mod error;
+pub mod gpu;
 pub mod interp;
 pub mod keys;
 pub mod segment;
 pub mod track;
 pub mod value;
 
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
+
+pub use batch::{Batch, Query, Samples};
 pub use clip::Clip;
 pub use error::{At, Error, Result};
 pub use interp::Interpolation;

@@ -303,26 +303,11 @@ impl Track {
     }
 
     /// Maps a time outside the keyed range onto it for Cycle / PingPong:
-    /// returns the time to evaluate at and the sign of its derivative.
-    /// Inside the range (and for Clamp / Linear) `t` is returned unchanged.
+    /// returns the time to evaluate at and the sign of its derivative (see
+    /// [`wrap_time`]).
     pub fn wrap_time(&self, t: f64) -> (f64, f64) {
         let (t0, tn) = self.range();
-        let d = tn - t0;
-        if (t0..=tn).contains(&t) || d <= 0.0 {
-            return (t, 1.0);
-        }
-        match self.extrapolation {
-            Extrapolation::Clamp | Extrapolation::Linear => (t, 1.0),
-            Extrapolation::Cycle => (t0 + (t - t0).rem_euclid(d), 1.0),
-            Extrapolation::PingPong => {
-                let x = (t - t0).rem_euclid(2.0 * d);
-                if x <= d {
-                    (t0 + x, 1.0)
-                } else {
-                    (t0 + (2.0 * d - x), -1.0)
-                }
-            }
-        }
+        wrap_time(t, t0, tn, self.extrapolation)
     }
 
     /// Value, first and second derivative at any time `t`, following the
@@ -395,6 +380,29 @@ impl Track {
     /// p(t) as a typed value.
     pub fn sample<V: Value>(&self, t: f64) -> V {
         V::from_dvec4(self.eval(t))
+    }
+}
+
+/// Maps `t` onto `[t0, tn]` for Cycle / PingPong outside that range:
+/// returns the time to evaluate at and the sign of its derivative (-1 on a
+/// ping-pong backward leg). Inside the range, for Clamp / Linear, and for
+/// an empty range, `t` is returned unchanged with sign 1.
+pub fn wrap_time(t: f64, t0: f64, tn: f64, extrapolation: Extrapolation) -> (f64, f64) {
+    let d = tn - t0;
+    if (t0..=tn).contains(&t) || d <= 0.0 {
+        return (t, 1.0);
+    }
+    match extrapolation {
+        Extrapolation::Clamp | Extrapolation::Linear => (t, 1.0),
+        Extrapolation::Cycle => (t0 + (t - t0).rem_euclid(d), 1.0),
+        Extrapolation::PingPong => {
+            let x = (t - t0).rem_euclid(2.0 * d);
+            if x <= d {
+                (t0 + x, 1.0)
+            } else {
+                (t0 + (2.0 * d - x), -1.0)
+            }
+        }
     }
 }
 

@@ -88,3 +88,110 @@ pub fn rtrack(
 pub fn maxdiff(a: DVec4, b: DVec4) -> f64 {
     (a - b).abs().max_element()
 }
+
+/// The GPU, or `None` with a printed notice when there is none, unless
+/// `INBETWEEN_REQUIRE_GPU=1`, where its absence fails the test.
+pub fn gpu() -> Option<inbetween::gpu::Gpu> {
+    match inbetween::gpu::Gpu::new() {
+        Ok(g) => {
+            if let Some(i) = g.adapter_info() {
+                eprintln!("GPU tests on {} ({:?})", i.name, i.backend);
+            }
+            Some(g)
+        }
+        Err(e) => {
+            if std::env::var("INBETWEEN_REQUIRE_GPU").as_deref() == Ok("1") {
+                panic!("INBETWEEN_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+    }
+}
+
+/// GPU tolerance: a few f32 ulps of the track's extent.
+pub const GPU_TOL: f64 = 4e-6;
+
+/// Worst relative error of f32 results against the f64 reference:
+/// `(value error / max(extent, |ref|), derivative error / (that / shortest segment))`.
+/// `at[i]` is the (track, time) of result i.
+pub fn worst(samples: &inbetween::Samples, tracks: &[Track], at: &[(usize, f64)]) -> (f64, f64) {
+    let (mut wv, mut wd) = (0.0f64, 0.0f64);
+    for (i, &(j, t)) in at.iter().enumerate() {
+        let tr = &tracks[j];
+        let r = tr.eval_full(t);
+        let scale = tr
+            .extent()
+            .max(r.value.abs().max_element())
+            .max(f64::MIN_POSITIVE);
+        let v = glam::Vec4::from_array(samples.values[i]).as_dvec4();
+        wv = wv.max(maxdiff(v, r.value) / scale);
+        if !samples.derivs.is_empty() {
+            let min_dt = tr
+                .segments()
+                .iter()
+                .map(|s| s.dt)
+                .fold(f64::INFINITY, f64::min);
+            let dscale = if min_dt.is_finite() {
+                scale / min_dt
+            } else {
+                scale
+            };
+            let d = glam::Vec4::from_array(samples.derivs[i]).as_dvec4();
+            wd = wd.max(maxdiff(d, r.d1) / dscale);
+        }
+    }
+    (wv, wd)
+}
+
+/// Random piecewise tracks for GPU tests: key counts 1..=max_keys, dims
+/// 1..=4, extents 1e-3..1e4, start times in [-100, 100], random extrapolation.
+pub fn gpu_tracks(
+    r: &mut ChaCha8Rng,
+    interp: Interpolation,
+    count: usize,
+    max_keys: usize,
+) -> Vec<Track> {
+    use inbetween::Extrapolation::*;
+    (0..count)
+        .map(|_| {
+            let n = r.random_range(1..=max_keys);
+            let dim = r.random_range(1..=4);
+            let scale = 10f64.powf(r.random_range(-3.0..4.0));
+            let t0 = r.random_range(-100.0..100.0);
+            let mut keys = rkeys(r, n, dim, scale, t0);
+            if interp == Interpolation::Bezier {
+                bezierize(&mut keys);
+            }
+            let e = [Clamp, Linear, Cycle, PingPong][r.random_range(0..4)];
+            Track::new("random", keys, interp)
+                .unwrap()
+                .with_extrapolation(e)
+        })
+        .collect()
+}
+
+/// Every piecewise interpolant.
+pub fn piecewise() -> Vec<Interpolation> {
+    all_interpolations()
+        .into_iter()
+        .filter(|i| i.is_piecewise())
+        .collect()
+}
+
+/// A copy of `tracks` with key 0 of track 0 moved by 1e-3 of its extent
+/// (or 1e-3 when the extent is zero): the negative control.
+pub fn perturbed(tracks: &[Track]) -> Vec<Track> {
+    let mut out = tracks.to_vec();
+    let t = &tracks[0];
+    let mut keys = t.keys().to_vec();
+    let d = 1e-3 * t.extent().max(1.0e-3);
+    keys[0].v.x += d;
+    if let Some((h, _)) = keys[0].tout.as_mut() {
+        h.x += d; // a Bezier handle moves with its key
+    }
+    out[0] = Track::new(t.name(), keys, t.interpolation())
+        .unwrap()
+        .with_extrapolation(t.extrapolation());
+    out
+}

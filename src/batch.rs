@@ -1,0 +1,281 @@
+//! Host-side packing: many tracks become one array of track headers and one
+//! array of cubic segments (the layout of [`crate::gpu::layout`]), which the
+//! GPU and the CPU f32 path both evaluate.
+
+use crate::error::{At, Error, Result};
+use crate::gpu::layout::{
+    EXTRAP_CLAMP, EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, TRACK_STEP, split,
+    split_step,
+};
+use crate::interp::Interpolation;
+use crate::track::{Extrapolation, Track, wrap_time};
+use glam::DVec4;
+use std::ops::Range;
+
+/// Most grid samples per track: the sample index must be exact in f32 and
+/// leave bits for the spacing ([`split_step`]).
+pub const MAX_GRID_SAMPLES: usize = 1 << 20;
+
+/// One query of the list shape: track `track` at absolute time `t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Query {
+    /// Index of the track in the batch.
+    pub track: u32,
+    /// Time (any f64; outside the keys the track's extrapolation applies).
+    pub t: f64,
+}
+
+/// What the host keeps of each packed track, in f64.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackInfo {
+    /// First key time.
+    pub t0: f64,
+    /// Last key time.
+    pub tn: f64,
+    /// Extrapolation mode.
+    pub extrapolation: Extrapolation,
+    /// Components per value.
+    pub dim: usize,
+    /// [`Track::extent`].
+    pub extent: f64,
+}
+
+/// Many tracks packed for evaluation in f32 (GPU or CPU).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Batch {
+    /// One header per track; `first_segment` indexes [`Batch::segments`].
+    pub tracks: Vec<GpuTrack>,
+    /// Every track's segments, track after track.
+    pub segments: Vec<GpuSegment>,
+    /// The f64 facts of each track.
+    pub info: Vec<TrackInfo>,
+}
+
+fn f32x4(at: impl Fn() -> At, what: &'static str, v: DVec4) -> Result<[f32; 4]> {
+    let a = v.as_vec4().to_array();
+    match a.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(Error::NonFinite {
+            at: at(),
+            what,
+            value: v[i],
+        }),
+        None => Ok(a),
+    }
+}
+
+impl Batch {
+    /// An empty batch.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Packs every track in order. Errors: [`Error::Unsupported`] for the
+    /// global interpolants (polynomial, Lagrange, barycentric), which are
+    /// not cubic segments, and [`Error::NonFinite`] for a value that
+    /// overflows f32.
+    pub fn from_tracks<'a>(tracks: impl IntoIterator<Item = &'a Track>) -> Result<Self> {
+        let mut b = Self::new();
+        for t in tracks {
+            b.push(t)?;
+        }
+        Ok(b)
+    }
+
+    /// Appends one track; returns its index.
+    pub fn push(&mut self, track: &Track) -> Result<u32> {
+        let name = track.name();
+        if !track.interpolation().is_piecewise() {
+            return Err(Error::Unsupported {
+                at: At::channel(name),
+                why: format!(
+                    "{} interpolation is a global polynomial, not cubic segments; it runs on the CPU only",
+                    track.interpolation().name()
+                ),
+            });
+        }
+        let (t0, tn) = track.range();
+        let first = self.segments.len();
+        for (i, s) in track.segments().iter().enumerate() {
+            let at = || At::key(name, i);
+            let x = s.bezier();
+            let (t_hi, t_lo) = split(s.t0 - t0);
+            self.segments.push(GpuSegment {
+                x0: f32x4(at, "control point in f32", x[0])?,
+                x1: f32x4(at, "control point in f32", x[1])?,
+                x2: f32x4(at, "control point in f32", x[2])?,
+                x3: f32x4(at, "control point in f32", x[3])?,
+                t_hi,
+                t_lo,
+                inv_dt: (1.0 / s.dt) as f32,
+                dt: s.dt as f32,
+            });
+        }
+        let at = || At::channel(name);
+        let start = track.eval_full(t0);
+        let end = track.end_eval();
+        let (duration_hi, duration_lo) = split(tn - t0);
+        self.tracks.push(GpuTrack {
+            start_value: f32x4(at, "value in f32", start.value)?,
+            start_slope: f32x4(at, "slope in f32", start.d1)?,
+            end_value: f32x4(at, "value in f32", end.value)?,
+            end_slope: f32x4(at, "slope in f32", end.d1)?,
+            first_segment: first as u32,
+            segment_count: (self.segments.len() - first) as u32,
+            extrapolation: match track.extrapolation() {
+                Extrapolation::Linear => EXTRAP_LINEAR,
+                _ => EXTRAP_CLAMP,
+            },
+            flags: if track.interpolation() == Interpolation::Step {
+                TRACK_STEP
+            } else {
+                0
+            },
+            duration_hi,
+            duration_lo,
+            _pad0: 0.0,
+            _pad1: 0.0,
+        });
+        self.info.push(TrackInfo {
+            t0,
+            tn,
+            extrapolation: track.extrapolation(),
+            dim: track.dim(),
+            extent: track.extent(),
+        });
+        Ok((self.tracks.len() - 1) as u32)
+    }
+
+    /// Number of tracks.
+    pub fn len(&self) -> usize {
+        self.tracks.len()
+    }
+
+    /// Whether there are no tracks.
+    pub fn is_empty(&self) -> bool {
+        self.tracks.is_empty()
+    }
+
+    /// The time of grid sample `k` of `samples` on track `track`:
+    /// `t_0 + k (t_n − t_0)/(samples − 1)`, the last one exactly `t_n`, and
+    /// `t_0` when `samples` is 1.
+    pub fn grid_time(&self, track: usize, k: usize, samples: usize) -> f64 {
+        let i = &self.info[track];
+        if samples > 1 && k + 1 == samples {
+            i.tn
+        } else if samples > 1 {
+            i.t0 + k as f64 * ((i.tn - i.t0) / (samples - 1) as f64)
+        } else {
+            i.t0
+        }
+    }
+
+    /// Per-track grid spacing as split two-floats ([`split_step`]).
+    ///
+    /// Errors: [`Error::TooManySamples`] past [`MAX_GRID_SAMPLES`].
+    pub fn grid_steps(&self, samples: usize) -> Result<Vec<[f32; 2]>> {
+        if samples > MAX_GRID_SAMPLES {
+            return Err(Error::TooManySamples {
+                samples,
+                max: MAX_GRID_SAMPLES,
+            });
+        }
+        Ok(self
+            .info
+            .iter()
+            .map(|i| {
+                let step = if samples > 1 {
+                    (i.tn - i.t0) / (samples - 1) as f64
+                } else {
+                    0.0
+                };
+                let (hi, lo) = split_step(step, samples as u32);
+                [hi, lo]
+            })
+            .collect())
+    }
+
+    /// Packs queries: the time becomes relative to the track's first key,
+    /// wrapped for cycle / ping-pong in f64 exactly as [`Track::eval_full`]
+    /// wraps it, and split into a two-float.
+    ///
+    /// Errors: [`Error::BadQuery`] for a track index out of range,
+    /// [`Error::NonFiniteQuery`] for a NaN or infinite time.
+    pub fn pack_queries(&self, queries: &[Query]) -> Result<Vec<GpuQuery>> {
+        queries
+            .iter()
+            .enumerate()
+            .map(|(qi, q)| {
+                let info = self.info.get(q.track as usize).ok_or(Error::BadQuery {
+                    query: qi,
+                    track: q.track as usize,
+                    tracks: self.len(),
+                })?;
+                if !q.t.is_finite() {
+                    return Err(Error::NonFiniteQuery {
+                        query: qi,
+                        value: q.t,
+                    });
+                }
+                let (tw, sign) = wrap_time(q.t, info.t0, info.tn, info.extrapolation);
+                let (t_hi, t_lo) = split(tw - info.t0);
+                Ok(GpuQuery {
+                    track: q.track,
+                    flags: if sign < 0.0 { QUERY_REVERSED } else { 0 },
+                    t_hi,
+                    t_lo,
+                })
+            })
+            .collect()
+    }
+
+    /// Splits the tracks into consecutive ranges whose segments number at
+    /// most `max_segments` each (a track with more gets a range of its own).
+    pub fn segment_chunks(&self, max_segments: usize) -> Vec<Range<usize>> {
+        let mut out = vec![];
+        let mut start = 0;
+        let mut count = 0usize;
+        for (i, t) in self.tracks.iter().enumerate() {
+            let n = t.segment_count as usize;
+            if i > start && count + n > max_segments {
+                out.push(start..i);
+                start = i;
+                count = 0;
+            }
+            count += n;
+        }
+        if start < self.tracks.len() {
+            out.push(start..self.tracks.len());
+        }
+        out
+    }
+
+    /// The headers and segments of tracks `range`, with `first_segment`
+    /// rebased to the returned segment slice.
+    pub fn chunk(&self, range: Range<usize>) -> (Vec<GpuTrack>, &[GpuSegment]) {
+        let tracks = &self.tracks[range];
+        let Some(first) = tracks.first() else {
+            return (vec![], &[]);
+        };
+        let base = first.first_segment;
+        let last = tracks[tracks.len() - 1];
+        let end = (last.first_segment + last.segment_count) as usize;
+        let rebased = tracks
+            .iter()
+            .map(|t| GpuTrack {
+                first_segment: t.first_segment - base,
+                ..*t
+            })
+            .collect();
+        (rebased, &self.segments[base as usize..end])
+    }
+}
+
+/// Evaluation results in f32: one value per query, and one derivative per
+/// query when derivatives were asked for (else `derivs` is empty).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Samples {
+    /// Values (components past the track's dimension are zero).
+    pub values: Vec<[f32; 4]>,
+    /// d/dt, or empty.
+    pub derivs: Vec<[f32; 4]>,
+}

@@ -1,0 +1,183 @@
+//! Mirror of `shaders/eval.wgsl`: the same per-invocation functions in f32.
+
+use crate::batch::{Batch, Query, Samples};
+use crate::error::Result;
+use crate::gpu::layout::{
+    EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, TRACK_STEP,
+};
+use glam::Vec4;
+
+/// A value and its time derivative (WGSL `Sample`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Value.
+    pub value: Vec4,
+    /// d/dt (or d/du for curves).
+    pub deriv: Vec4,
+}
+
+/// WGSL `time_diff`: `(q_hi − r_hi) + (q_lo − r_lo)`.
+#[inline]
+pub fn time_diff(q_hi: f32, q_lo: f32, r_hi: f32, r_lo: f32) -> f32 {
+    (q_hi - r_hi) + (q_lo - r_lo)
+}
+
+/// WGSL `bezier_eval`: the segment at `u` in Bernstein form and d/du.
+#[inline]
+pub fn bezier_eval(s: &GpuSegment, u: f32) -> Sample {
+    let (x0, x1, x2, x3) = (
+        Vec4::from_array(s.x0),
+        Vec4::from_array(s.x1),
+        Vec4::from_array(s.x2),
+        Vec4::from_array(s.x3),
+    );
+    let v = 1.0 - u;
+    let b0 = v * v * v;
+    let b1 = 3.0 * v * v * u;
+    let b2 = 3.0 * v * u * u;
+    let b3 = u * u * u;
+    let value = x0 * b0 + x1 * b1 + x2 * b2 + x3 * b3;
+    let deriv = 3.0 * ((x1 - x0) * (v * v) + (x2 - x1) * (2.0 * v * u) + (x3 - x2) * (u * u));
+    Sample { value, deriv }
+}
+
+/// WGSL `eval_track`: track `ti` at time `q_hi + q_lo` after its first key.
+pub fn eval_track(
+    tracks: &[GpuTrack],
+    segments: &[GpuSegment],
+    ti: usize,
+    q_hi: f32,
+    q_lo: f32,
+) -> Sample {
+    let tr = &tracks[ti];
+    let zero = Vec4::ZERO;
+    let start = Vec4::from_array(tr.start_value);
+    if tr.segment_count == 0 {
+        return Sample {
+            value: start,
+            deriv: zero,
+        };
+    }
+    let rel = q_hi + q_lo;
+    if rel < 0.0 {
+        let slope = Vec4::from_array(tr.start_slope);
+        if tr.extrapolation == EXTRAP_LINEAR {
+            return Sample {
+                value: start + slope * rel,
+                deriv: slope,
+            };
+        }
+        return Sample {
+            value: start,
+            deriv: zero,
+        };
+    }
+    let end = Vec4::from_array(tr.end_value);
+    let past = time_diff(q_hi, q_lo, tr.duration_hi, tr.duration_lo);
+    if past > 0.0 {
+        let slope = Vec4::from_array(tr.end_slope);
+        if tr.extrapolation == EXTRAP_LINEAR {
+            return Sample {
+                value: end + slope * past,
+                deriv: slope,
+            };
+        }
+        return Sample {
+            value: end,
+            deriv: zero,
+        };
+    }
+    if tr.flags & TRACK_STEP != 0 && past >= 0.0 {
+        return Sample {
+            value: end,
+            deriv: zero,
+        };
+    }
+    let mut lo = tr.first_segment as usize;
+    let mut hi = lo + tr.segment_count as usize;
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if time_diff(q_hi, q_lo, segments[mid].t_hi, segments[mid].t_lo) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let s = &segments[lo];
+    let u = (time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
+    let r = bezier_eval(s, u);
+    Sample {
+        value: r.value,
+        deriv: r.deriv * s.inv_dt,
+    }
+}
+
+/// WGSL `grid` for one flat index: track `flat / samples`, sample `flat % samples`.
+pub fn grid_sample(
+    tracks: &[GpuTrack],
+    segments: &[GpuSegment],
+    steps: &[[f32; 2]],
+    samples: u32,
+    flat: u32,
+) -> Sample {
+    let ti = (flat / samples) as usize;
+    let k = flat % samples;
+    let (q_hi, q_lo) = if k + 1 == samples && k > 0 {
+        (tracks[ti].duration_hi, tracks[ti].duration_lo)
+    } else {
+        (k as f32 * steps[ti][0], k as f32 * steps[ti][1])
+    };
+    eval_track(tracks, segments, ti, q_hi, q_lo)
+}
+
+/// WGSL `query` for one packed query.
+pub fn query_sample(tracks: &[GpuTrack], segments: &[GpuSegment], q: &GpuQuery) -> Sample {
+    let mut r = eval_track(tracks, segments, q.track as usize, q.t_hi, q.t_lo);
+    if q.flags & QUERY_REVERSED != 0 {
+        r.deriv = -r.deriv;
+    }
+    r
+}
+
+fn collect(n: usize, derivative: bool, f: impl Fn(usize) -> Sample) -> Samples {
+    let mut out = Samples {
+        values: Vec::with_capacity(n),
+        derivs: Vec::with_capacity(if derivative { n } else { 0 }),
+    };
+    for i in 0..n {
+        let s = f(i);
+        out.values.push(s.value.to_array());
+        if derivative {
+            out.derivs.push(s.deriv.to_array());
+        }
+    }
+    out
+}
+
+/// Every track at `samples` evenly spaced times over its keys
+/// ([`Batch::grid_time`]), track-major: result `j * samples + k`.
+///
+/// Errors: [`crate::Error::TooManySamples`].
+pub fn grid(batch: &Batch, samples: usize, derivative: bool) -> Result<Samples> {
+    let steps = batch.grid_steps(samples)?;
+    let n = batch.len() * samples;
+    Ok(collect(n, derivative, |i| {
+        grid_sample(
+            &batch.tracks,
+            &batch.segments,
+            &steps,
+            samples as u32,
+            i as u32,
+        )
+    }))
+}
+
+/// Each query's track at its time, in query order.
+///
+/// Errors: those of [`Batch::pack_queries`].
+pub fn queries(batch: &Batch, queries: &[Query], derivative: bool) -> Result<Samples> {
+    let packed = batch.pack_queries(queries)?;
+    Ok(collect(packed.len(), derivative, |i| {
+        query_sample(&batch.tracks, &batch.segments, &packed[i])
+    }))
+}

@@ -1,0 +1,5 @@
+//! CPU evaluators in f32 that mirror the WGSL stages one to one (same
+//! per-invocation functions, same names), over the same packed layout.
+
+pub mod bezier;
+pub mod eval;

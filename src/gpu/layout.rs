@@ -1,0 +1,153 @@
+//! The structs that cross to the GPU, `#[repr(C)]` twins of the WGSL structs
+//! in `shaders/shared/types.wgsl` and `shaders/bezier.wgsl` (the test
+//! `tests/layout.rs` checks every size and offset against naga's layout).
+//!
+//! | struct | WGSL | size | align |
+//! |---|---|---|---|
+//! | [`GpuSegment`] | `Segment` | 80 | 16 |
+//! | [`GpuTrack`] | `Track` | 96 | 16 |
+//! | [`GpuQuery`] | `Query` | 16 | 4 |
+//! | [`GpuParams`] | `Params` | 16 | 4 |
+//! | [`GpuCurve`] | `Curve` | 16 | 4 |
+//! | [`GpuCurveQuery`] | `CurveQuery` | 8 | 4 |
+//!
+//! Values travel as `[f32; 4]` (WGSL `vec4<f32>`, 16-byte aligned); no
+//! `glam::Vec3` ever crosses (WGSL `vec3<f32>` is 16-byte aligned, glam's is not).
+
+use bytemuck::{Pod, Zeroable};
+
+/// WGSL `Track.extrapolation`: hold the end values.
+pub const EXTRAP_CLAMP: u32 = 0;
+/// WGSL `Track.extrapolation`: continue along the end slopes.
+pub const EXTRAP_LINEAR: u32 = 1;
+/// WGSL `Track.flags`: a step track (jumps to `end_value` at the last key).
+pub const TRACK_STEP: u32 = 1;
+/// WGSL `Query.flags`: a ping-pong backward leg (derivative negated).
+pub const QUERY_REVERSED: u32 = 1;
+/// WGSL `Params.flags`: write derivatives too.
+pub const PARAM_DERIVATIVE: u32 = 1;
+
+/// One cubic segment as Bezier control points; `t_hi + t_lo` is its start
+/// relative to the track's first key (a two-float).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuSegment {
+    /// Control point x0 (= the key value).
+    pub x0: [f32; 4],
+    /// Control point x1.
+    pub x1: [f32; 4],
+    /// Control point x2.
+    pub x2: [f32; 4],
+    /// Control point x3 (= the next key value).
+    pub x3: [f32; 4],
+    /// Start time after the first key, high part.
+    pub t_hi: f32,
+    /// Start time after the first key, low part.
+    pub t_lo: f32,
+    /// 1 / duration.
+    pub inv_dt: f32,
+    /// Duration.
+    pub dt: f32,
+}
+
+/// One track's header.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuTrack {
+    /// Value at the first key.
+    pub start_value: [f32; 4],
+    /// d/dt at the first key (linear extrapolation).
+    pub start_slope: [f32; 4],
+    /// Value at the last key.
+    pub end_value: [f32; 4],
+    /// d/dt at the last key from the left (linear extrapolation).
+    pub end_slope: [f32; 4],
+    /// Index of its first segment in the chunk's segment buffer.
+    pub first_segment: u32,
+    /// Number of segments (0 for a single key).
+    pub segment_count: u32,
+    /// [`EXTRAP_CLAMP`] or [`EXTRAP_LINEAR`] (cycle and ping-pong are wrapped on the host).
+    pub extrapolation: u32,
+    /// [`TRACK_STEP`] or 0.
+    pub flags: u32,
+    /// `t_n − t_0`, high part.
+    pub duration_hi: f32,
+    /// `t_n − t_0`, low part.
+    pub duration_lo: f32,
+    /// Padding.
+    pub _pad0: f32,
+    /// Padding.
+    pub _pad1: f32,
+}
+
+/// One (track, time) query.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuQuery {
+    /// Track index within the chunk.
+    pub track: u32,
+    /// [`QUERY_REVERSED`] or 0.
+    pub flags: u32,
+    /// Time after the track's first key (wrapped), high part.
+    pub t_hi: f32,
+    /// Low part.
+    pub t_lo: f32,
+}
+
+/// Per-dispatch parameters (a uniform).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuParams {
+    /// Invocations that do work.
+    pub count: u32,
+    /// First query of this dispatch within its chunk.
+    pub first: u32,
+    /// Grid samples per track.
+    pub samples: u32,
+    /// [`PARAM_DERIVATIVE`] or 0.
+    pub flags: u32,
+}
+
+/// One any-degree Bezier curve's place in the point buffer.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuCurve {
+    /// Index of its first control point.
+    pub first_point: u32,
+    /// Number of control points (degree + 1).
+    pub point_count: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+}
+
+/// One (curve, u) query.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuCurveQuery {
+    /// Curve index.
+    pub curve: u32,
+    /// Curve parameter.
+    pub u: f32,
+}
+
+/// `x` as a two-float `(hi, lo)` with `hi = f32(x)` and `lo = f32(x − hi)`:
+/// their sum carries about 48 bits.
+pub fn split(x: f64) -> (f32, f32) {
+    let hi = x as f32;
+    (hi, (x - hi as f64) as f32)
+}
+
+/// The grid spacing `step` as a two-float whose high part has at most
+/// `24 − ceil(log2(samples))` significant bits, so `k · hi` is exact in f32
+/// for every `k < samples` (no fused multiply-add needed on the device).
+/// With `b` the bit length of `samples − 1`, `hi + lo` is within
+/// `step · 2^-(47−b)` of `step`, so every sample time is within
+/// `duration · 2^-(47−b)` of exact: 7.5e-9 of the duration at a million
+/// samples, 7e-12 at a thousand (plain f32 times: 6e-8).
+pub fn split_step(step: f64, samples: u32) -> (f32, f32) {
+    let bits = 32 - samples.max(1).saturating_sub(1).leading_zeros();
+    let hi = f32::from_bits((step as f32).to_bits() & !((1u32 << bits.min(23)) - 1));
+    (hi, (step - hi as f64) as f32)
+}

@@ -1,0 +1,145 @@
+//! Every shader parses and validates with naga (no GPU needed), and every
+//! Rust struct that crosses to the GPU has the size and field offsets that
+//! naga computes for its WGSL twin.
+
+use inbetween::gpu::layout::*;
+use inbetween::gpu::shaders;
+use std::mem::{offset_of, size_of};
+
+fn module(src: &str, name: &str) -> naga::Module {
+    let m = naga::front::wgsl::parse_str(src)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::all(),
+    )
+    .validate(&m)
+    .unwrap_or_else(|e| panic!("{name} does not validate: {e:?}"));
+    m
+}
+
+/// (span, [(member name, offset)]) of WGSL struct `name`.
+fn wgsl_struct(m: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
+    for (_, ty) in m.types.iter() {
+        if ty.name.as_deref() == Some(name)
+            && let naga::TypeInner::Struct { members, span } = &ty.inner
+        {
+            return (
+                *span,
+                members
+                    .iter()
+                    .map(|mb| (mb.name.clone().unwrap_or_default(), mb.offset))
+                    .collect(),
+            );
+        }
+    }
+    panic!("no WGSL struct {name}");
+}
+
+macro_rules! same_layout {
+    ($m:expr, $wgsl:literal, $rust:ty, [$($field:ident),* $(,)?]) => {{
+        let (span, members) = wgsl_struct($m, $wgsl);
+        assert_eq!(span as usize, size_of::<$rust>(), "size of {}", $wgsl);
+        let rust: Vec<(String, u32)> = vec![$((stringify!($field).to_string(), offset_of!($rust, $field) as u32)),*];
+        assert_eq!(members, rust, "fields and offsets of {}", $wgsl);
+    }};
+}
+
+#[test]
+fn every_shader_validates() {
+    for (name, src) in shaders::all() {
+        module(&src, name);
+    }
+}
+
+#[test]
+fn rust_structs_match_their_wgsl_twins() {
+    let eval = module(&shaders::eval(), "eval.wgsl");
+    same_layout!(
+        &eval,
+        "Segment",
+        GpuSegment,
+        [x0, x1, x2, x3, t_hi, t_lo, inv_dt, dt]
+    );
+    same_layout!(
+        &eval,
+        "Track",
+        GpuTrack,
+        [
+            start_value,
+            start_slope,
+            end_value,
+            end_slope,
+            first_segment,
+            segment_count,
+            extrapolation,
+            flags,
+            duration_hi,
+            duration_lo,
+            _pad0,
+            _pad1
+        ]
+    );
+    same_layout!(&eval, "Query", GpuQuery, [track, flags, t_hi, t_lo]);
+    same_layout!(&eval, "Params", GpuParams, [count, first, samples, flags]);
+    let bez = module(&shaders::bezier(), "bezier.wgsl");
+    same_layout!(
+        &bez,
+        "Curve",
+        GpuCurve,
+        [first_point, point_count, _pad0, _pad1]
+    );
+    same_layout!(&bez, "CurveQuery", GpuCurveQuery, [curve, u]);
+}
+
+#[test]
+fn shader_constants_match_rust() {
+    let src = shaders::TYPES;
+    for (name, value) in [
+        ("EXTRAP_CLAMP", EXTRAP_CLAMP),
+        ("EXTRAP_LINEAR", EXTRAP_LINEAR),
+        ("TRACK_STEP", TRACK_STEP),
+        ("QUERY_REVERSED", QUERY_REVERSED),
+        ("PARAM_DERIVATIVE", PARAM_DERIVATIVE),
+    ] {
+        assert!(
+            src.contains(&format!("const {name}: u32 = {value}u;")),
+            "{name} = {value} in types.wgsl"
+        );
+    }
+    assert!(shaders::eval().contains(&format!(
+        "const WORKGROUP: u32 = {}u;",
+        inbetween::gpu::WORKGROUP
+    )));
+    assert!(shaders::bezier().contains(&format!(
+        "const MAX_POINTS: u32 = {}u;",
+        inbetween::cpu::bezier::MAX_POINTS
+    )));
+}
+
+#[test]
+fn split_step_makes_k_times_hi_exact() {
+    for samples in [2u32, 3, 100, 1000, 4097, 1 << 20] {
+        for step in [1.0 / 60.0, 0.1, 3.7, 1e-4, 12345.678] {
+            let (hi, lo) = split_step(step, samples);
+            // hi keeps 24 - b bits, so hi + lo carries about 48 - b bits
+            let b = 32 - (samples - 1).leading_zeros();
+            let tol = step * 2f64.powi(-(47 - b as i32));
+            assert!(
+                ((hi as f64 + lo as f64) - step).abs() <= tol,
+                "samples {samples}, step {step}"
+            );
+            for k in [1u32, 7, samples / 2, samples - 1]
+                .into_iter()
+                .filter(|&k| k < samples)
+            {
+                let exact = k as f64 * hi as f64;
+                assert_eq!(
+                    (k as f32 * hi) as f64,
+                    exact,
+                    "samples {samples}, step {step}, k {k}"
+                );
+            }
+        }
+    }
+}
