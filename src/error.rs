@@ -180,6 +180,9 @@ pub enum Error {
         /// The limit.
         max: usize,
     },
+    /// A velocity profile's parameters are invalid.
+    #[error("velocity profile: {0}")]
+    BadProfile(String),
     /// A query names a track or curve that the batch does not have.
     #[error("query {query} names track {track}, the batch has {tracks}")]
     BadQuery {

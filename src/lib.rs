@@ -24,6 +24,7 @@
 
 #![warn(missing_docs)]
 
+pub mod arclen;
 pub mod batch;
 pub mod clip;
 pub mod cpu;
@@ -34,12 +35,14 @@ pub mod keys;
 pub mod segment;
 pub mod track;
 pub mod value;
+pub mod velocity;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
 
+pub use arclen::{Adaptive, ArcTable, Path};
 pub use batch::{Batch, Query, Samples};
 pub use clip::Clip;
 pub use error::{At, Error, Result};
@@ -49,3 +52,4 @@ pub use keys::{Key, Tcb};
 pub use segment::{CubicSegment, Eval};
 pub use track::{Extrapolation, Track};
 pub use value::Value;
+pub use velocity::Profile;

@@ -1,0 +1,361 @@
+//! Arc length in f64: tables by uniform and adaptive finite differencing,
+//! a reference length by adaptive Gauss-Legendre quadrature, and the inverse
+//! `T(s)` by table lookup with optional Newton refinement on the true curve.
+//!
+//! `S(t)` is the length of the curve from its start, `L = S(t_end)`,
+//! `s = S/L` the normalised distance.
+
+use crate::interp::bezier_curve::BezierCurve;
+use crate::track::Track;
+use glam::DVec4;
+
+/// A curve with a parameter domain: a track (its time range, no
+/// extrapolation) or an any-degree Bezier curve (u in [0, 1]).
+pub trait Path {
+    /// `(start, end)` of the parameter.
+    fn domain(&self) -> (f64, f64);
+    /// The point at parameter `t`.
+    fn point(&self, t: f64) -> DVec4;
+    /// `dp/dt` at `t`.
+    fn velocity(&self, t: f64) -> DVec4;
+    /// Parameters where the curve may be less smooth (key times), the
+    /// domain's ends included, increasing.
+    fn breaks(&self) -> Vec<f64>;
+}
+
+impl Path for Track {
+    fn domain(&self) -> (f64, f64) {
+        self.range()
+    }
+    fn point(&self, t: f64) -> DVec4 {
+        self.eval(t)
+    }
+    fn velocity(&self, t: f64) -> DVec4 {
+        self.eval_full(t).d1
+    }
+    fn breaks(&self) -> Vec<f64> {
+        self.keys().iter().map(|k| k.t).collect()
+    }
+}
+
+impl Path for BezierCurve {
+    fn domain(&self) -> (f64, f64) {
+        (0.0, 1.0)
+    }
+    fn point(&self, t: f64) -> DVec4 {
+        self.eval_de_casteljau(t)
+    }
+    fn velocity(&self, t: f64) -> DVec4 {
+        self.eval(t)[1]
+    }
+    fn breaks(&self) -> Vec<f64> {
+        vec![0.0, 1.0]
+    }
+}
+
+/// Gauss-Legendre 5-point nodes on [-1, 1] and weights (exact for degree 9).
+fn gl5() -> ([f64; 5], [f64; 5]) {
+    let a = (5.0 - 2.0 * (10.0f64 / 7.0).sqrt()).sqrt() / 3.0;
+    let b = (5.0 + 2.0 * (10.0f64 / 7.0).sqrt()).sqrt() / 3.0;
+    let wa = (322.0 + 13.0 * 70f64.sqrt()) / 900.0;
+    let wb = (322.0 - 13.0 * 70f64.sqrt()) / 900.0;
+    ([-b, -a, 0.0, a, b], [wb, wa, 128.0 / 225.0, wa, wb])
+}
+
+/// `∫_a^b |p'(t)| dt` by one 5-point Gauss-Legendre panel.
+pub fn gauss_legendre(path: &impl Path, a: f64, b: f64) -> f64 {
+    let (x, w) = gl5();
+    let (h, m) = ((b - a) / 2.0, (a + b) / 2.0);
+    x.iter()
+        .zip(w)
+        .map(|(&xi, wi)| wi * path.velocity(m + h * xi).length())
+        .sum::<f64>()
+        * h
+}
+
+fn adaptive_gl(path: &impl Path, a: f64, b: f64, whole: f64, tol: f64, depth: u32) -> f64 {
+    let m = 0.5 * (a + b);
+    let (l, r) = (gauss_legendre(path, a, m), gauss_legendre(path, m, b));
+    if (l + r - whole).abs() <= tol || depth >= 48 || m <= a || m >= b {
+        return l + r;
+    }
+    adaptive_gl(path, a, m, l, tol / 2.0, depth + 1)
+        + adaptive_gl(path, m, b, r, tol / 2.0, depth + 1)
+}
+
+/// `S(b) − S(a)` by adaptive Gauss-Legendre quadrature of `|p'|`, split at
+/// the path's breaks. `accuracy` is an absolute bound on the error (in
+/// length units): each panel is halved until two levels agree to within its
+/// share of `accuracy`, and since the finer level is far more accurate than
+/// that difference for smooth pieces, the result is within `accuracy`
+/// (tested by sweeping it on closed-form lengths). Depth is capped at 48
+/// halvings per piece.
+pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
+    if b <= a {
+        return 0.0;
+    }
+    let mut knots: Vec<f64> = path
+        .breaks()
+        .into_iter()
+        .filter(|&t| t > a && t < b)
+        .collect();
+    knots.insert(0, a);
+    knots.push(b);
+    let span = b - a;
+    knots
+        .windows(2)
+        .map(|w| {
+            let tol = accuracy.max(0.0) * (w[1] - w[0]) / span;
+            adaptive_gl(path, w[0], w[1], gauss_legendre(path, w[0], w[1]), tol, 0)
+        })
+        .sum()
+}
+
+/// The whole path's length by [`length_between`].
+pub fn length(path: &impl Path, accuracy: f64) -> f64 {
+    let (a, b) = path.domain();
+    length_between(path, a, b, accuracy)
+}
+
+/// An arc-length table: increasing parameters `t` and the cumulative length
+/// `s_len` at each (starting at 0). Built by [`ArcTable::uniform`],
+/// [`ArcTable::adaptive`] or [`ArcTable::quadrature`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArcTable {
+    /// Parameters, increasing, from the domain's start to its end.
+    pub t: Vec<f64>,
+    /// `S(t_i)`, non-decreasing, `s_len[0] = 0`.
+    pub s_len: Vec<f64>,
+}
+
+/// Options for [`ArcTable::adaptive`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Adaptive {
+    /// Split a candidate `[a, b]` while
+    /// `|‖p(m)−p(a)‖ + ‖p(b)−p(m)‖ − ‖p(b)−p(a)‖| > epsilon`, m = (a+b)/2
+    /// (the curve point at the parameter midpoint: the slide's
+    /// `(p(a)+p(b))/2` would make the test identically zero).
+    pub epsilon: f64,
+    /// Halvings of every key segment made before any test (default 2: four
+    /// candidates per key segment), so one lucky midpoint cannot end it.
+    pub min_depth: u32,
+    /// Most halvings of a key segment (default 24).
+    pub max_depth: u32,
+    /// Accept a candidate only when both of its halves pass the test too
+    /// (default true): an S-bend whose midpoint lies on its chord passes a
+    /// single test but not the look-ahead.
+    pub look_ahead: bool,
+}
+
+impl Adaptive {
+    /// The defaults with this epsilon.
+    pub fn new(epsilon: f64) -> Self {
+        Self {
+            epsilon,
+            min_depth: 2,
+            max_depth: 24,
+            look_ahead: true,
+        }
+    }
+}
+
+fn chord_excess(path: &impl Path, a: f64, b: f64) -> f64 {
+    let (pa, pb, pm) = (path.point(a), path.point(b), path.point(0.5 * (a + b)));
+    ((pm - pa).length() + (pb - pm).length() - (pb - pa).length()).abs()
+}
+
+impl ArcTable {
+    /// Uniform finite differencing: `k + 1` equally spaced parameters
+    /// (k ≥ 1), cumulative chord lengths. The chords underestimate the
+    /// length by O(1/k²) for smooth curves.
+    pub fn uniform(path: &impl Path, k: usize) -> Self {
+        let k = k.max(1);
+        let (a, b) = path.domain();
+        let t: Vec<f64> = (0..=k)
+            .map(|i| {
+                if i == k {
+                    b
+                } else {
+                    a + (b - a) * i as f64 / k as f64
+                }
+            })
+            .collect();
+        Self::chords(path, t)
+    }
+
+    /// Cumulative chord lengths through the parameters `t`.
+    pub fn chords(path: &impl Path, t: Vec<f64>) -> Self {
+        let p: Vec<DVec4> = t.iter().map(|&x| path.point(x)).collect();
+        let mut s_len = Vec::with_capacity(t.len());
+        let mut acc = 0.0;
+        s_len.push(0.0);
+        for w in p.windows(2) {
+            acc += (w[1] - w[0]).length();
+            s_len.push(acc);
+        }
+        Self { t, s_len }
+    }
+
+    /// The lecture's adaptive finite differencing (see [`Adaptive`]),
+    /// starting from one candidate per key segment; the table's breakpoints
+    /// are the parameters it settled on.
+    pub fn adaptive(path: &impl Path, opts: Adaptive) -> Self {
+        let mut t = vec![];
+        let breaks = path.breaks();
+        let (a, b) = path.domain();
+        let starts: Vec<f64> = if breaks.len() >= 2 {
+            breaks
+        } else {
+            vec![a, b]
+        };
+        for w in starts.windows(2) {
+            t.push(w[0]);
+            let mut stack = vec![(w[0], w[1], 0u32)];
+            // depth-first, left half first, so breakpoints come out in order
+            while let Some((lo, hi, depth)) = stack.pop() {
+                let m = 0.5 * (lo + hi);
+                let split = depth < opts.max_depth
+                    && m > lo
+                    && m < hi
+                    && (depth < opts.min_depth
+                        || chord_excess(path, lo, hi) > opts.epsilon
+                        || (opts.look_ahead
+                            && (chord_excess(path, lo, m) > opts.epsilon
+                                || chord_excess(path, m, hi) > opts.epsilon)));
+                if split {
+                    stack.push((m, hi, depth + 1));
+                    stack.push((lo, m, depth + 1));
+                } else {
+                    t.push(hi);
+                }
+            }
+            t.pop();
+        }
+        t.push(starts[starts.len() - 1]);
+        Self::chords(path, t)
+    }
+
+    /// `k + 1` equally spaced parameters with `S(t_i)` by quadrature to
+    /// `accuracy` (absolute): the reference table.
+    pub fn quadrature(path: &impl Path, k: usize, accuracy: f64) -> Self {
+        let k = k.max(1);
+        let (a, b) = path.domain();
+        let t: Vec<f64> = (0..=k)
+            .map(|i| {
+                if i == k {
+                    b
+                } else {
+                    a + (b - a) * i as f64 / k as f64
+                }
+            })
+            .collect();
+        let mut s_len = vec![0.0];
+        let per = accuracy / k as f64;
+        for w in t.windows(2) {
+            let last = s_len[s_len.len() - 1];
+            s_len.push(last + length_between(path, w[0], w[1], per));
+        }
+        Self { t, s_len }
+    }
+
+    /// Total length `L` as the table sees it.
+    pub fn length(&self) -> f64 {
+        self.s_len.last().copied().unwrap_or(0.0)
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether the table is empty (never, for the constructors here).
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Normalised `s_i = S(t_i)/L` (all 0 for a zero-length curve).
+    pub fn s(&self, i: usize) -> f64 {
+        let l = self.length();
+        if l > 0.0 { self.s_len[i] / l } else { 0.0 }
+    }
+
+    /// `S(t)` by linear interpolation in the table (t clamped to it).
+    pub fn s_of_t(&self, t: f64) -> f64 {
+        let n = self.t.len();
+        if t <= self.t[0] {
+            return 0.0;
+        }
+        if t >= self.t[n - 1] {
+            return self.length();
+        }
+        let i = self.t.partition_point(|&x| x <= t) - 1;
+        let f = (t - self.t[i]) / (self.t[i + 1] - self.t[i]);
+        self.s_len[i] + f * (self.s_len[i + 1] - self.s_len[i])
+    }
+
+    /// The entry interval `i` holding normalised distance `s` (clamped to
+    /// [0, 1]) and the fraction within it.
+    fn locate(&self, s: f64) -> (usize, f64) {
+        let n = self.t.len();
+        let target = s.clamp(0.0, 1.0) * self.length();
+        if n < 2 {
+            return (0, 0.0);
+        }
+        let i = (self.s_len.partition_point(|&x| x <= target).max(1) - 1).min(n - 2);
+        let ds = self.s_len[i + 1] - self.s_len[i];
+        let f = if ds > 0.0 {
+            ((target - self.s_len[i]) / ds).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (i, f)
+    }
+
+    /// The inverse `T(s)`: binary search on the lengths, linear
+    /// interpolation between entries. `s` is clamped to [0, 1]. A
+    /// zero-length curve maps `s` linearly onto the parameter range (every
+    /// parameter gives the same point).
+    pub fn t_of_s(&self, s: f64) -> f64 {
+        let n = self.t.len();
+        if self.length() <= 0.0 {
+            return self.t[0] + s.clamp(0.0, 1.0) * (self.t[n - 1] - self.t[0]);
+        }
+        let (i, f) = self.locate(s);
+        if n < 2 {
+            return self.t[0];
+        }
+        self.t[i] + f * (self.t[i + 1] - self.t[i])
+    }
+
+    /// `T(s)` refined by up to `steps` Newton steps on the true curve,
+    /// `t ← t − (S(t) − sL)/|p'(t)|`, with `S(t) = S(t_i) + ∫_{t_i}^t |p'|`
+    /// (Gauss-Legendre to 1e-12 of L) and `t` kept inside the table interval
+    /// that holds `s`. With a [`ArcTable::quadrature`] table this converges
+    /// to the true inverse; with a chord table, to the inverse of the chord
+    /// lengths at the entries joined by the true curve in between. Stops
+    /// where `|p'|` vanishes (a cusp).
+    pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
+        let mut t = self.t_of_s(s);
+        let n = self.t.len();
+        let l = self.length();
+        if l <= 0.0 || n < 2 {
+            return t;
+        }
+        let (i, _) = self.locate(s);
+        let (lo, hi) = (self.t[i], self.t[i + 1]);
+        let target = s.clamp(0.0, 1.0) * l;
+        for _ in 0..steps {
+            let st = self.s_len[i] + length_between(path, lo, t, 1e-12 * l);
+            let speed = path.velocity(t).length();
+            if speed <= 0.0 || !speed.is_finite() {
+                break;
+            }
+            let next = (t - (st - target) / speed).clamp(lo, hi);
+            if next == t {
+                break;
+            }
+            t = next;
+        }
+        t
+    }
+}
