@@ -57,11 +57,8 @@ impl Profile {
                     return bad("a profile table must start at (0, 0) and end at (1, 1)".into());
                 }
                 for (i, w) in p.windows(2).enumerate() {
-                    if !(w[1].0 > w[0].0)
-                        || !(w[1].1 >= w[0].1)
-                        || !w[1].0.is_finite()
-                        || !w[1].1.is_finite()
-                    {
+                    let increasing = w[1].0 > w[0].0 && w[1].1 >= w[0].1;
+                    if !increasing || !w[1].0.is_finite() || !w[1].1.is_finite() {
                         return bad(format!(
                             "profile point {}: τ must increase and s must not decrease",
                             i + 1
