@@ -73,6 +73,28 @@ pub fn gauss_legendre(path: &impl Path, a: f64, b: f64) -> f64 {
         * h
 }
 
+/// `∫_a^b |p'|` by one 5-point Gauss-Legendre panel per piece between the
+/// path's breaks: the rule the sample stage uses for its Newton steps, so
+/// that the f64 reference and the f32 / GPU paths mean the same thing. Exact
+/// when `|p'|` is a polynomial of degree ≤ 9 on each piece; less accurate
+/// across a near-cusp (where `|p'|` dips to zero inside a piece).
+pub fn gauss_legendre_pieces(path: &impl Path, a: f64, b: f64) -> f64 {
+    if b <= a {
+        return 0.0;
+    }
+    let mut knots: Vec<f64> = path
+        .breaks()
+        .into_iter()
+        .filter(|&t| t > a && t < b)
+        .collect();
+    knots.insert(0, a);
+    knots.push(b);
+    knots
+        .windows(2)
+        .map(|w| gauss_legendre(path, w[0], w[1]))
+        .sum()
+}
+
 fn adaptive_gl(path: &impl Path, a: f64, b: f64, whole: f64, tol: f64, depth: u32) -> f64 {
     let m = 0.5 * (a + b);
     let (l, r) = (gauss_legendre(path, a, m), gauss_legendre(path, m, b));
@@ -329,11 +351,14 @@ impl ArcTable {
 
     /// `T(s)` refined by up to `steps` Newton steps on the true curve,
     /// `t ← t − (S(t) − sL)/|p'(t)|`, with `S(t) = S(t_i) + ∫_{t_i}^t |p'|`
-    /// (Gauss-Legendre to 1e-12 of L) and `t` kept inside the table interval
-    /// that holds `s`. With a [`ArcTable::quadrature`] table this converges
+    /// (one 5-point Gauss-Legendre panel per key piece,
+    /// [`gauss_legendre_pieces`], as on the GPU) and `t` kept inside the
+    /// table interval that holds `s`. With a [`ArcTable::quadrature`] table this converges
     /// to the true inverse; with a chord table, to the inverse of the chord
-    /// lengths at the entries joined by the true curve in between. Stops
-    /// where `|p'|` vanishes (a cusp).
+    /// lengths at the entries joined by the true curve in between. The
+    /// steps are safeguarded: the interval where `S(t) − sL` changes sign
+    /// shrinks with each, and a Newton step that would leave it (or a zero
+    /// speed, at a cusp) is replaced by bisection, so it always converges.
     pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
         let mut t = self.t_of_s(s);
         let n = self.t.len();
@@ -342,19 +367,30 @@ impl ArcTable {
             return t;
         }
         let (i, _) = self.locate(s);
-        let (lo, hi) = (self.t[i], self.t[i + 1]);
+        let start = self.t[i];
+        let (mut lo, mut hi) = (start, self.t[i + 1]);
         let target = s.clamp(0.0, 1.0) * l;
         for _ in 0..steps {
-            let st = self.s_len[i] + length_between(path, lo, t, 1e-12 * l);
+            // f(t) = S(t) − sL changes sign in [lo, hi]: S(lo) ≤ sL ≤ S(hi)
+            let f = self.s_len[i] + gauss_legendre_pieces(path, start, t) - target;
+            if f == 0.0 {
+                break;
+            }
+            if f < 0.0 {
+                lo = t;
+            } else {
+                hi = t;
+            }
             let speed = path.velocity(t).length();
-            if speed <= 0.0 || !speed.is_finite() {
-                break;
+            let newton = t - f / speed;
+            if newton == t {
+                break; // converged to the last bit
             }
-            let next = (t - (st - target) / speed).clamp(lo, hi);
-            if next == t {
-                break;
-            }
-            t = next;
+            t = if speed > 0.0 && newton >= lo && newton <= hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
         }
         t
     }

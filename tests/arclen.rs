@@ -346,7 +346,10 @@ fn profiles_are_monotone_with_continuous_velocity() {
     for b in [0.2, 0.7] {
         assert!((e.sigma_dot(b - 1e-9) - e.sigma_dot(b + 1e-9)).abs() < 1e-6);
     }
-    assert!(Profile::EaseInOutSine.sigma_dot(0.0).abs() < 1e-15, "eases in from rest");
+    assert!(
+        Profile::EaseInOutSine.sigma_dot(0.0).abs() < 1e-15,
+        "eases in from rest"
+    );
     for bad in [
         Profile::Ease {
             ease_in: 0.8,

@@ -53,3 +53,63 @@ fn f32_grid_and_queries_match_the_reference() {
         );
     }
 }
+
+#[test]
+fn f32_tables_and_samples_match_the_reference() {
+    use inbetween::arclen::ArcTable;
+    use inbetween::gpu::layout::GpuSampleQuery;
+    use inbetween::velocity::{Profile, motion};
+    let mut r = rng(42);
+    let mut tracks = vec![];
+    for interp in [
+        inbetween::Interpolation::CatmullRom,
+        inbetween::Interpolation::Bezier,
+    ] {
+        tracks.extend(gpu_tracks(&mut r, interp, 30, 10));
+    }
+    let batch = Batch::from_tracks(&tracks).unwrap();
+    let k = 128;
+    let tables = inbetween::cpu::arclen::tables(&batch, k).unwrap();
+    let profiles = [
+        Profile::Constant,
+        Profile::Ease {
+            ease_in: 0.3,
+            ease_out: 0.6,
+        },
+    ];
+    let queries: Vec<GpuSampleQuery> = (0..2000)
+        .map(|_| GpuSampleQuery {
+            track: r.random_range(0..tracks.len() as u32),
+            profile: r.random_range(0..2),
+            tau: r.random_range(0.0..=1.0f32),
+            _pad: 0,
+        })
+        .collect();
+    let out =
+        inbetween::cpu::sample::samples(&batch, &tables, k, &profiles, &queries, 2, true).unwrap();
+    let refs: Vec<ArcTable> = tracks.iter().map(|t| ArcTable::uniform(t, k)).collect();
+    let check = |tracks: &[inbetween::Track]| {
+        let mut w = 0.0f64;
+        for (i, q) in queries.iter().enumerate() {
+            let (t, tab) = (&tracks[q.track as usize], &refs[q.track as usize]);
+            let (p, _) = motion(t, tab, &profiles[q.profile as usize], q.tau as f64, 2);
+            let scale = tab.length().max(t.extent()).max(f64::MIN_POSITIVE);
+            w = w.max(maxdiff(glam::Vec4::from_array(out.values[i]).as_dvec4(), p) / scale);
+        }
+        w
+    };
+    let w = check(&tracks);
+    println!("cpu f32 samples: worst position error {w:.2e} of max(L, extent)");
+    assert!(w <= GPU_TOL, "{w:e}");
+    assert!(check(&perturbed(&tracks)) > GPU_TOL, "negative control");
+    let bad = [GpuSampleQuery {
+        track: 0,
+        profile: 5,
+        tau: 0.5,
+        _pad: 0,
+    }];
+    assert!(matches!(
+        inbetween::cpu::sample::samples(&batch, &tables, k, &profiles, &bad, 0, false),
+        Err(inbetween::Error::BadQuery { .. })
+    ));
+}

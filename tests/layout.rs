@@ -82,6 +82,28 @@ fn rust_structs_match_their_wgsl_twins() {
     );
     same_layout!(&eval, "Query", GpuQuery, [track, flags, t_hi, t_lo]);
     same_layout!(&eval, "Params", GpuParams, [count, first, samples, flags]);
+    let sample = module(&shaders::sample(), "sample.wgsl");
+    same_layout!(
+        &sample,
+        "Profile",
+        GpuProfile,
+        [
+            kind,
+            first_point,
+            point_count,
+            _pad0,
+            ease_in,
+            ease_out,
+            _pad1,
+            _pad2
+        ]
+    );
+    same_layout!(
+        &sample,
+        "SampleQuery",
+        GpuSampleQuery,
+        [track, profile, tau, _pad]
+    );
     let bez = module(&shaders::bezier(), "bezier.wgsl");
     same_layout!(
         &bez,
@@ -105,6 +127,18 @@ fn shader_constants_match_rust() {
         assert!(
             src.contains(&format!("const {name}: u32 = {value}u;")),
             "{name} = {value} in types.wgsl"
+        );
+    }
+    let src = shaders::sample();
+    for (name, value) in [
+        ("PROFILE_CONSTANT", PROFILE_CONSTANT),
+        ("PROFILE_SINE", PROFILE_SINE),
+        ("PROFILE_EASE", PROFILE_EASE),
+        ("PROFILE_TABLE", PROFILE_TABLE),
+    ] {
+        assert!(
+            src.contains(&format!("const {name}: u32 = {value}u;")),
+            "{name} = {value} in sample.wgsl"
         );
     }
     assert!(shaders::eval().contains(&format!(

@@ -41,6 +41,22 @@ pub fn bezier_eval(s: &GpuSegment, u: f32) -> Sample {
     Sample { value, deriv }
 }
 
+/// WGSL `find_segment`: the last segment of `tr` whose start is ≤ the time.
+#[inline]
+pub fn find_segment(tr: &GpuTrack, segments: &[GpuSegment], q_hi: f32, q_lo: f32) -> usize {
+    let mut lo = tr.first_segment as usize;
+    let mut hi = lo + tr.segment_count as usize;
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if time_diff(q_hi, q_lo, segments[mid].t_hi, segments[mid].t_lo) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
 /// WGSL `eval_track`: track `ti` at time `q_hi + q_lo` after its first key.
 pub fn eval_track(
     tracks: &[GpuTrack],
@@ -93,22 +109,30 @@ pub fn eval_track(
             deriv: zero,
         };
     }
-    let mut lo = tr.first_segment as usize;
-    let mut hi = lo + tr.segment_count as usize;
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if time_diff(q_hi, q_lo, segments[mid].t_hi, segments[mid].t_lo) >= 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
+    let lo = find_segment(tr, segments, q_hi, q_lo);
     let s = &segments[lo];
     let u = (time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
     let r = bezier_eval(s, u);
     Sample {
         value: r.value,
         deriv: r.deriv * s.inv_dt,
+    }
+}
+
+/// WGSL `grid_time`: grid sample `k` of `samples` on track `ti` as a
+/// two-float time after its first key (the last exactly on the last key).
+#[inline]
+pub fn grid_time(
+    tracks: &[GpuTrack],
+    steps: &[[f32; 2]],
+    samples: u32,
+    ti: usize,
+    k: u32,
+) -> (f32, f32) {
+    if k + 1 == samples && k > 0 {
+        (tracks[ti].duration_hi, tracks[ti].duration_lo)
+    } else {
+        (k as f32 * steps[ti][0], k as f32 * steps[ti][1])
     }
 }
 
@@ -121,12 +145,7 @@ pub fn grid_sample(
     flat: u32,
 ) -> Sample {
     let ti = (flat / samples) as usize;
-    let k = flat % samples;
-    let (q_hi, q_lo) = if k + 1 == samples && k > 0 {
-        (tracks[ti].duration_hi, tracks[ti].duration_lo)
-    } else {
-        (k as f32 * steps[ti][0], k as f32 * steps[ti][1])
-    };
+    let (q_hi, q_lo) = grid_time(tracks, steps, samples, ti, flat % samples);
     eval_track(tracks, segments, ti, q_hi, q_lo)
 }
 

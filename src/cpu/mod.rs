@@ -1,5 +1,7 @@
 //! CPU evaluators in f32 that mirror the WGSL stages one to one (same
 //! per-invocation functions, same names), over the same packed layout.
 
+pub mod arclen;
 pub mod bezier;
 pub mod eval;
+pub mod sample;

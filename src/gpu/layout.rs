@@ -10,6 +10,8 @@
 //! | [`GpuParams`] | `Params` | 16 | 4 |
 //! | [`GpuCurve`] | `Curve` | 16 | 4 |
 //! | [`GpuCurveQuery`] | `CurveQuery` | 8 | 4 |
+//! | [`GpuProfile`] | `Profile` | 32 | 4 |
+//! | [`GpuSampleQuery`] | `SampleQuery` | 16 | 4 |
 //!
 //! Values travel as `[f32; 4]` (WGSL `vec4<f32>`, 16-byte aligned); no
 //! `glam::Vec3` ever crosses (WGSL `vec3<f32>` is 16-byte aligned, glam's is not).
@@ -130,6 +132,51 @@ pub struct GpuCurveQuery {
     pub curve: u32,
     /// Curve parameter.
     pub u: f32,
+}
+
+/// WGSL `Profile.kind`: σ(τ) = τ.
+pub const PROFILE_CONSTANT: u32 = 0;
+/// WGSL `Profile.kind`: the lecture's ease-in/ease-out sine.
+pub const PROFILE_SINE: u32 = 1;
+/// WGSL `Profile.kind`: accelerate, cruise, decelerate.
+pub const PROFILE_EASE: u32 = 2;
+/// WGSL `Profile.kind`: a user table.
+pub const PROFILE_TABLE: u32 = 3;
+
+/// A velocity profile σ(τ) (WGSL `Profile`, in `shaders/sample.wgsl`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuProfile {
+    /// `PROFILE_*`.
+    pub kind: u32,
+    /// First point of a table profile.
+    pub first_point: u32,
+    /// Points of a table profile.
+    pub point_count: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// End of acceleration (ease).
+    pub ease_in: f32,
+    /// Start of deceleration (ease).
+    pub ease_out: f32,
+    /// Padding.
+    pub _pad1: f32,
+    /// Padding.
+    pub _pad2: f32,
+}
+
+/// One (track, profile, τ) query of the sample stage.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuSampleQuery {
+    /// Track index in the batch.
+    pub track: u32,
+    /// Profile index.
+    pub profile: u32,
+    /// Normalised time τ (clamped to [0, 1]).
+    pub tau: f32,
+    /// Padding.
+    pub _pad: u32,
 }
 
 /// `x` as a two-float `(hi, lo)` with `hi = f32(x)` and `lo = f32(x − hi)`:

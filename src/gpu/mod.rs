@@ -47,6 +47,9 @@ pub struct Gpu {
     grid: wgpu::ComputePipeline,
     query: wgpu::ComputePipeline,
     bezier: wgpu::ComputePipeline,
+    tables: wgpu::ComputePipeline,
+    sample: wgpu::ComputePipeline,
+    sample_layout: wgpu::BindGroupLayout,
     limits: ChunkLimits,
     errors: Arc<Mutex<Vec<String>>>,
 }
@@ -97,12 +100,57 @@ pub enum ChunkIndices {
 }
 
 impl ChunkIndices {
-    fn len(&self) -> usize {
+    fn slice(&self, r: std::ops::Range<usize>) -> ChunkIndices {
+        match self {
+            Self::Range(a) => Self::Range(a.start + r.start..a.start + r.end),
+            Self::List(l) => Self::List(l[r].to_vec()),
+        }
+    }
+
+    /// Whether the chunk holds no results.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Number of results in the chunk.
+    pub fn len(&self) -> usize {
         match self {
             Self::Range(r) => r.len(),
             Self::List(l) => l.len(),
         }
     }
+}
+
+/// Arc-length tables kept on the GPU ([`Gpu::build_tables`]).
+pub struct GpuTables {
+    chunks: Vec<TableChunk>,
+    entries: usize,
+    tracks: usize,
+}
+
+impl GpuTables {
+    /// Entries per track (K + 1).
+    pub fn entries(&self) -> usize {
+        self.entries
+    }
+}
+
+struct TableChunk {
+    /// Which segment chunk of the batch.
+    batch_chunk: usize,
+    /// First track, relative to that segment chunk.
+    local_first: usize,
+    /// Tracks, as batch indices.
+    tracks: std::ops::Range<usize>,
+    table: wgpu::Buffer,
+    steps: wgpu::Buffer,
+}
+
+/// Velocity profiles on the GPU ([`Gpu::upload_profiles`]).
+pub struct GpuProfiles {
+    profiles: wgpu::Buffer,
+    points: wgpu::Buffer,
+    count: usize,
 }
 
 /// Any-degree Bezier curves uploaded to the GPU.
@@ -200,31 +248,40 @@ impl Gpu {
             }
         });
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let uniform = wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        // eval, bezier, arclen: params, three inputs, two outputs
+        let mut entries = vec![uniform];
+        entries.extend(
+            [(1, true), (2, true), (3, true), (4, false), (5, false)]
+                .map(|(b, r)| storage_entry(b, r)),
+        );
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("inbetween stage"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::COMPUTE,
-                    ty: wgpu::BindingType::Buffer {
-                        ty: wgpu::BufferBindingType::Uniform,
-                        has_dynamic_offset: false,
-                        min_binding_size: None,
-                    },
-                    count: None,
-                },
-                storage_entry(1, true),
-                storage_entry(2, true),
-                storage_entry(3, true),
-                storage_entry(4, false),
-                storage_entry(5, false),
-            ],
+            entries: &entries,
         });
-        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("inbetween stage"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
+        // sample: the same, then table, queries, profiles, profile points
+        entries.extend((6..10).map(|b| storage_entry(b, true)));
+        let sample_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("inbetween sample stage"),
+            entries: &entries,
         });
+        let pipeline_layout = |l: &wgpu::BindGroupLayout| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("inbetween stage"),
+                bind_group_layouts: &[Some(l)],
+                immediate_size: 0,
+            })
+        };
+        let (pl, spl) = (pipeline_layout(&layout), pipeline_layout(&sample_layout));
         let module = |name: &str, src: String| {
             device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(name),
@@ -233,19 +290,23 @@ impl Gpu {
         };
         let eval = module("eval.wgsl", shaders::eval());
         let bez = module("bezier.wgsl", shaders::bezier());
-        let pipeline = |m: &wgpu::ShaderModule, entry: &str| {
+        let arclen = module("arclen.wgsl", shaders::arclen());
+        let samp = module("sample.wgsl", shaders::sample());
+        let pipeline = |pl: &wgpu::PipelineLayout, m: &wgpu::ShaderModule, entry: &str| {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some(entry),
-                layout: Some(&pl),
+                layout: Some(pl),
                 module: m,
                 entry_point: Some(entry),
                 compilation_options: Default::default(),
                 cache: None,
             })
         };
-        let grid = pipeline(&eval, "grid");
-        let query = pipeline(&eval, "query");
-        let bezier = pipeline(&bez, "curve_points");
+        let grid = pipeline(&pl, &eval, "grid");
+        let query = pipeline(&pl, &eval, "query");
+        let bezier = pipeline(&pl, &bez, "curve_points");
+        let tables = pipeline(&pl, &arclen, "build_tables");
+        let sample = pipeline(&spl, &samp, "sample");
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("pipeline creation failed: {e}")));
         }
@@ -263,6 +324,9 @@ impl Gpu {
             grid,
             query,
             bezier,
+            tables,
+            sample,
+            sample_layout,
             limits,
             errors,
         })
@@ -424,63 +488,48 @@ impl Gpu {
         Ok((values, derivs))
     }
 
-    /// Records one dispatch of `pipeline` over `count` invocations.
+    /// Records one dispatch of `pipeline`: binding 0 is `params`, bindings
+    /// 1.. are `buffers` in order; `None` binds a small placeholder (a
+    /// binding the entry point does not use, or derivatives not asked for).
+    /// `invocations` threads of [`WORKGROUP`], or with `per_workgroup`, that
+    /// many workgroups (one per item).
     #[allow(clippy::too_many_arguments)]
     fn dispatch(
         &self,
         enc: &mut wgpu::CommandEncoder,
         pipeline: &wgpu::ComputePipeline,
+        layout: &wgpu::BindGroupLayout,
         params: GpuParams,
-        b1: &wgpu::Buffer,
-        b2: &wgpu::Buffer,
-        b3: &wgpu::Buffer,
-        values: &wgpu::Buffer,
-        derivs: Option<&wgpu::Buffer>,
+        buffers: &[Option<&wgpu::Buffer>],
+        items: usize,
+        per_workgroup: bool,
     ) -> Result<()> {
         let pbuf = self.buffer_init(
             "params",
             bytemuck::bytes_of(&params),
             wgpu::BufferUsages::UNIFORM,
         )?;
-        let dummy;
-        let derivs = match derivs {
-            Some(d) => d,
-            None => {
-                dummy = self.buffer("no derivatives", 16, wgpu::BufferUsages::STORAGE)?;
-                &dummy
-            }
-        };
+        let placeholder = self.buffer("unused", 256, wgpu::BufferUsages::STORAGE)?;
+        let mut entries = vec![wgpu::BindGroupEntry {
+            binding: 0,
+            resource: pbuf.as_entire_binding(),
+        }];
+        for (k, b) in buffers.iter().enumerate() {
+            entries.push(wgpu::BindGroupEntry {
+                binding: k as u32 + 1,
+                resource: b.unwrap_or(&placeholder).as_entire_binding(),
+            });
+        }
         let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: pbuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: b1.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: b2.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: b3.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: values.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: derivs.as_entire_binding(),
-                },
-            ],
+            layout,
+            entries: &entries,
         });
-        let groups = (params.count as usize).div_ceil(WORKGROUP as usize).max(1);
+        let groups = if per_workgroup {
+            items.max(1)
+        } else {
+            items.div_ceil(WORKGROUP as usize).max(1)
+        };
         let x = groups.min(65535);
         let y = groups.div_ceil(x);
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
@@ -530,15 +579,21 @@ impl Gpu {
                     samples: samples as u32,
                     flags: if derivative { PARAM_DERIVATIVE } else { 0 },
                 };
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    Some(&step_buf),
+                    Some(&values),
+                    derivs.as_ref(),
+                ];
                 self.dispatch(
                     &mut enc,
                     &self.grid,
+                    &self.layout,
                     params,
-                    &chunk.track_buf,
-                    &chunk.segment_buf,
-                    &step_buf,
-                    &values,
-                    derivs.as_ref(),
+                    &bufs,
+                    count,
+                    false,
                 )?;
                 out.chunks.push(OutputChunk {
                     values,
@@ -569,25 +624,16 @@ impl Gpu {
             derivative,
         };
         let mut enc = self.device.create_command_encoder(&Default::default());
-        let single = batch.chunks.len() == 1;
-        for chunk in &batch.chunks {
-            // the queries whose tracks live in this chunk, re-indexed to it
-            let (local, order): (Vec<layout::GpuQuery>, Option<Vec<u32>>) = if single {
-                (packed.clone(), None)
-            } else {
-                let mut local = vec![];
-                let mut order = vec![];
-                for (i, q) in packed.iter().enumerate() {
-                    if chunk.tracks.contains(&(q.track as usize)) {
-                        local.push(layout::GpuQuery {
-                            track: q.track - chunk.tracks.start as u32,
-                            ..*q
-                        });
-                        order.push(i as u32);
-                    }
-                }
-                (local, Some(order))
-            };
+        let groups: Vec<std::ops::Range<usize>> =
+            batch.chunks.iter().map(|c| c.tracks.clone()).collect();
+        let parts = partition(
+            &groups,
+            packed,
+            |q: &mut layout::GpuQuery, base| q.track -= base as u32,
+            |q| q.track as usize,
+        );
+        for (g, local, order) in parts {
+            let chunk = &batch.chunks[g];
             let mut first = 0;
             while first < local.len() {
                 let count = (local.len() - first).min(self.limits.max_queries);
@@ -603,24 +649,26 @@ impl Gpu {
                     samples: 0,
                     flags: if derivative { PARAM_DERIVATIVE } else { 0 },
                 };
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    Some(&qbuf),
+                    Some(&values),
+                    derivs.as_ref(),
+                ];
                 self.dispatch(
                     &mut enc,
                     &self.query,
+                    &self.layout,
                     params,
-                    &chunk.track_buf,
-                    &chunk.segment_buf,
-                    &qbuf,
-                    &values,
-                    derivs.as_ref(),
+                    &bufs,
+                    count,
+                    false,
                 )?;
-                let indices = match &order {
-                    None => ChunkIndices::Range(first..first + count),
-                    Some(o) => ChunkIndices::List(o[first..first + count].to_vec()),
-                };
                 out.chunks.push(OutputChunk {
                     values,
                     derivs,
-                    indices,
+                    indices: order.slice(first..first + count),
                 });
                 first += count;
             }
@@ -661,15 +709,21 @@ impl Gpu {
                 samples: 0,
                 flags: if derivative { PARAM_DERIVATIVE } else { 0 },
             };
+            let bufs = [
+                Some(&curves.curves),
+                Some(&curves.points),
+                Some(&qbuf),
+                Some(&values),
+                derivs.as_ref(),
+            ];
             self.dispatch(
                 &mut enc,
                 &self.bezier,
+                &self.layout,
                 params,
-                &curves.curves,
-                &curves.points,
-                &qbuf,
-                &values,
-                derivs.as_ref(),
+                &bufs,
+                count,
+                false,
             )?;
             out.chunks.push(OutputChunk {
                 values,
@@ -682,40 +736,204 @@ impl Gpu {
         Ok(out)
     }
 
-    /// Reads every chunk of `out` back in one submission, in result order.
+    /// Arc-length tables of `k + 1` entries (k ≥ 1) for every track, by
+    /// uniform finite differencing at the grid times of `k + 1` samples, one
+    /// workgroup per track (`shaders/arclen.wgsl`). They stay on the GPU for
+    /// [`Gpu::sample`]; [`Gpu::read_tables`] reads them back.
     ///
-    /// Errors: [`Error::Gpu`] (device lost, mapping failed), [`Error::OutOfMemory`].
-    pub fn read(&self, out: &GpuOutput) -> Result<Samples> {
+    /// Errors: [`Error::TooManySamples`], [`Error::OutOfMemory`], [`Error::Gpu`].
+    pub fn build_tables(&self, batch: &GpuBatch, k: usize) -> Result<GpuTables> {
+        let entries = k.max(1) + 1;
+        let steps = batch.host.grid_steps(entries)?;
+        let per_chunk = (self.limits.max_queries / entries).max(1);
+        let mut tables = GpuTables {
+            chunks: vec![],
+            entries,
+            tracks: batch.host.len(),
+        };
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        for (ci, chunk) in batch.chunks.iter().enumerate() {
+            let step_buf = self.buffer_init(
+                "table steps",
+                bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
+                wgpu::BufferUsages::STORAGE,
+            )?;
+            let mut first = 0;
+            while first < chunk.tracks.len() {
+                let count = (chunk.tracks.len() - first).min(per_chunk);
+                let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
+                let table =
+                    self.buffer("arc-length tables", (count * entries * 4) as u64, usage)?;
+                let params = GpuParams {
+                    count: count as u32,
+                    first: first as u32,
+                    samples: entries as u32,
+                    flags: 0,
+                };
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    Some(&step_buf),
+                    Some(&table),
+                    None,
+                ];
+                self.dispatch(
+                    &mut enc,
+                    &self.tables,
+                    &self.layout,
+                    params,
+                    &bufs,
+                    count,
+                    true,
+                )?;
+                let start = chunk.tracks.start + first;
+                tables.chunks.push(TableChunk {
+                    batch_chunk: ci,
+                    local_first: first,
+                    tracks: start..start + count,
+                    table,
+                    steps: step_buf.clone(),
+                });
+                first += count;
+            }
+        }
+        self.submit(enc)?;
+        Ok(tables)
+    }
+
+    /// Reads tables back: `k + 1` cumulative lengths per track, track after track.
+    pub fn read_tables(&self, tables: &GpuTables) -> Result<Vec<f32>> {
+        let bufs: Vec<(&wgpu::Buffer, u64)> = tables
+            .chunks
+            .iter()
+            .map(|c| (&c.table, (c.tracks.len() * tables.entries * 4) as u64))
+            .collect();
+        let bytes = self.read_buffers(&bufs)?;
+        Ok(bytes
+            .iter()
+            .flat_map(|b| bytemuck::cast_slice::<u8, f32>(b).iter().copied())
+            .collect())
+    }
+
+    /// Uploads velocity profiles. Errors: [`Error::BadProfile`].
+    pub fn upload_profiles(&self, profiles: &[crate::velocity::Profile]) -> Result<GpuProfiles> {
+        let (p, pts) = crate::velocity::pack_profiles(profiles)?;
+        let storage = wgpu::BufferUsages::STORAGE;
+        Ok(GpuProfiles {
+            profiles: self.buffer_init("profiles", bytemuck::cast_slice(&p), storage)?,
+            points: self.buffer_init("profile points", bytemuck::cast_slice(&pts), storage)?,
+            count: p.len(),
+        })
+    }
+
+    /// Constant-speed or eased motion for `(track, profile, τ)` queries in
+    /// one dispatch per chunk (`shaders/sample.wgsl`): s = σ(τ), T(s) from
+    /// the track's table (binary search, linear interpolation, then `newton`
+    /// Newton steps on the true curve, at most 255), and the position; with
+    /// `velocity`, also the velocity per unit of τ (unit tangent × L σ'(τ)).
+    ///
+    /// Errors: [`Error::BadQuery`] (track or profile out of range),
+    /// [`Error::NonFiniteQuery`] (τ), [`Error::OutOfMemory`], [`Error::Gpu`].
+    pub fn sample(
+        &self,
+        batch: &GpuBatch,
+        tables: &GpuTables,
+        profiles: &GpuProfiles,
+        queries: &[layout::GpuSampleQuery],
+        newton: u32,
+        velocity: bool,
+    ) -> Result<GpuOutput> {
+        crate::cpu::sample::check_sample_queries(queries, tables.tracks, profiles.count)?;
+        let mut out = GpuOutput {
+            chunks: vec![],
+            len: queries.len(),
+            derivative: velocity,
+        };
+        let groups: Vec<std::ops::Range<usize>> =
+            tables.chunks.iter().map(|c| c.tracks.clone()).collect();
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        let parts = partition(&groups, queries.to_vec(), |_, _| {}, |q| q.track as usize);
+        for (g, mut local, order) in parts {
+            let tc = &tables.chunks[g];
+            let chunk = &batch.chunks[tc.batch_chunk];
+            // track indices relative to the segment chunk
+            for q in local.iter_mut() {
+                q.track -= chunk.tracks.start as u32;
+            }
+            let mut first = 0;
+            while first < local.len() {
+                let count = (local.len() - first).min(self.limits.max_queries);
+                let qbuf = self.buffer_init(
+                    "sample queries",
+                    bytemuck::cast_slice(&local[first..first + count]),
+                    wgpu::BufferUsages::STORAGE,
+                )?;
+                let (values, derivs) = self.out_buffers(count, velocity)?;
+                let params = GpuParams {
+                    count: count as u32,
+                    first: tc.local_first as u32,
+                    samples: tables.entries as u32,
+                    flags: (if velocity { PARAM_DERIVATIVE } else { 0 }) | (newton.min(255) << 8),
+                };
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    Some(&tc.steps),
+                    Some(&values),
+                    derivs.as_ref(),
+                    Some(&tc.table),
+                    Some(&qbuf),
+                    Some(&profiles.profiles),
+                    Some(&profiles.points),
+                ];
+                self.dispatch(
+                    &mut enc,
+                    &self.sample,
+                    &self.sample_layout,
+                    params,
+                    &bufs,
+                    count,
+                    false,
+                )?;
+                out.chunks.push(OutputChunk {
+                    values,
+                    derivs,
+                    indices: order.slice(first..first + count),
+                });
+                first += count;
+            }
+        }
+        self.submit(enc)?;
+        Ok(out)
+    }
+
+    /// Copies buffers to mappable ones in one submission, waits, and returns
+    /// their first `len` bytes each.
+    fn read_buffers(&self, bufs: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>> {
         let mut enc = self.device.create_command_encoder(&Default::default());
         let mut staging = vec![];
-        for c in &out.chunks {
-            let bytes = c.indices.len() as u64 * 16;
-            let read = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
-            let v = self.buffer("readback", bytes, read)?;
-            enc.copy_buffer_to_buffer(&c.values, 0, &v, 0, bytes);
-            let d = match &c.derivs {
-                Some(src) => {
-                    let d = self.buffer("readback", bytes, read)?;
-                    enc.copy_buffer_to_buffer(src, 0, &d, 0, bytes);
-                    Some(d)
-                }
-                None => None,
-            };
-            staging.push((v, d, bytes));
+        for &(src, len) in bufs {
+            let dst = self.buffer(
+                "readback",
+                len,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            )?;
+            if len > 0 {
+                enc.copy_buffer_to_buffer(src, 0, &dst, 0, len);
+            }
+            staging.push((dst, len));
         }
         self.queue.submit([enc.finish()]);
         let status: Arc<Mutex<Vec<String>>> = Arc::default();
-        for (v, d, _) in &staging {
-            for b in std::iter::once(v).chain(d.iter()) {
-                let s = status.clone();
-                b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-                    if let Err(e) = r
-                        && let Ok(mut s) = s.lock()
-                    {
-                        s.push(e.to_string());
-                    }
-                });
-            }
+        for (b, _) in &staging {
+            let s = status.clone();
+            b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                if let Err(e) = r
+                    && let Ok(mut s) = s.lock()
+                {
+                    s.push(e.to_string());
+                }
+            });
         }
         self.device
             .poll(wgpu::PollType::Wait {
@@ -727,6 +945,34 @@ impl Gpu {
         if let Some(e) = status.lock().ok().and_then(|s| s.first().cloned()) {
             return Err(Error::Gpu(format!("reading results back: {e}")));
         }
+        staging
+            .iter()
+            .map(|(b, len)| {
+                if *len == 0 {
+                    return Ok(vec![]);
+                }
+                let view = b
+                    .slice(..*len)
+                    .get_mapped_range()
+                    .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
+                Ok(view.to_vec())
+            })
+            .collect()
+    }
+
+    /// Reads every chunk of `out` back in one submission, in result order.
+    ///
+    /// Errors: [`Error::Gpu`] (device lost, mapping failed), [`Error::OutOfMemory`].
+    pub fn read(&self, out: &GpuOutput) -> Result<Samples> {
+        let mut bufs = vec![];
+        for c in &out.chunks {
+            let len = c.indices.len() as u64 * 16;
+            bufs.push((&c.values, len));
+            if let Some(d) = &c.derivs {
+                bufs.push((d, len));
+            }
+        }
+        let bytes = self.read_buffers(&bufs)?;
         let mut res = Samples {
             values: vec![[0.0; 4]; out.len],
             derivs: if out.derivative {
@@ -735,13 +981,10 @@ impl Gpu {
                 vec![]
             },
         };
-        for (c, (v, d, bytes)) in out.chunks.iter().zip(&staging) {
-            let take = |b: &wgpu::Buffer, dst: &mut Vec<[f32; 4]>| -> Result<()> {
-                let view = b
-                    .slice(..*bytes)
-                    .get_mapped_range()
-                    .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
-                let src: &[[f32; 4]] = bytemuck::cast_slice(&view);
+        let mut it = bytes.iter();
+        for c in &out.chunks {
+            let place = |dst: &mut Vec<[f32; 4]>, src: &[u8]| {
+                let src: &[[f32; 4]] = bytemuck::cast_slice(src);
                 match &c.indices {
                     ChunkIndices::Range(r) => dst[r.clone()].copy_from_slice(src),
                     ChunkIndices::List(l) => {
@@ -750,13 +993,45 @@ impl Gpu {
                         }
                     }
                 }
-                Ok(())
             };
-            take(v, &mut res.values)?;
-            if let Some(d) = d {
-                take(d, &mut res.derivs)?;
+            if let Some(v) = it.next() {
+                place(&mut res.values, v);
+            }
+            if c.derivs.is_some()
+                && let Some(d) = it.next()
+            {
+                place(&mut res.derivs, d);
             }
         }
         Ok(res)
     }
+}
+
+/// Splits queries by the track group (a range of track indices) that holds
+/// each one's track: for each group that has queries, its index, its queries
+/// (rebased by `rebase(query, group start)`) and where they go in the full list.
+fn partition<T>(
+    groups: &[std::ops::Range<usize>],
+    queries: Vec<T>,
+    rebase: impl Fn(&mut T, usize),
+    track: impl Fn(&T) -> usize,
+) -> Vec<(usize, Vec<T>, ChunkIndices)> {
+    if groups.len() == 1 {
+        let n = queries.len();
+        return vec![(0, queries, ChunkIndices::Range(0..n))];
+    }
+    let mut parts: Vec<(Vec<T>, Vec<u32>)> = groups.iter().map(|_| (vec![], vec![])).collect();
+    for (i, mut q) in queries.into_iter().enumerate() {
+        let t = track(&q);
+        let g = groups.partition_point(|r| r.end <= t).min(groups.len() - 1);
+        rebase(&mut q, groups[g].start);
+        parts[g].0.push(q);
+        parts[g].1.push(i as u32);
+    }
+    parts
+        .into_iter()
+        .enumerate()
+        .filter(|(_, (q, _))| !q.is_empty())
+        .map(|(g, (q, o))| (g, q, ChunkIndices::List(o)))
+        .collect()
 }

@@ -1,20 +1,42 @@
-//! WGSL sources, each stage with `shaders/shared/types.wgsl` prepended (WGSL
-//! has no includes).
+//! WGSL sources, each stage with its shared parts prepended (WGSL has no
+//! includes): `shaders/shared/types.wgsl` always, `shaders/shared/track.wgsl`
+//! for the stages that evaluate tracks.
 
 /// The shared structs and functions.
 pub const TYPES: &str = include_str!("../../shaders/shared/types.wgsl");
+/// Track bindings and `eval_track`.
+pub const TRACK: &str = include_str!("../../shaders/shared/track.wgsl");
 
-/// `shaders/eval.wgsl` with the shared part: entry points `grid` and `query`.
-pub fn eval() -> String {
-    format!("{TYPES}\n{}", include_str!("../../shaders/eval.wgsl"))
+fn with_track(stage: &str) -> String {
+    format!("{TYPES}\n{TRACK}\n{stage}")
 }
 
-/// `shaders/bezier.wgsl` with the shared part: entry point `curve_points`.
+/// `shaders/eval.wgsl`: entry points `grid` and `query`.
+pub fn eval() -> String {
+    with_track(include_str!("../../shaders/eval.wgsl"))
+}
+
+/// `shaders/arclen.wgsl`: entry point `build_tables`.
+pub fn arclen() -> String {
+    with_track(include_str!("../../shaders/arclen.wgsl"))
+}
+
+/// `shaders/sample.wgsl`: entry point `sample`.
+pub fn sample() -> String {
+    with_track(include_str!("../../shaders/sample.wgsl"))
+}
+
+/// `shaders/bezier.wgsl`: entry point `curve_points`.
 pub fn bezier() -> String {
     format!("{TYPES}\n{}", include_str!("../../shaders/bezier.wgsl"))
 }
 
 /// Every stage by name, for validation.
 pub fn all() -> Vec<(&'static str, String)> {
-    vec![("eval.wgsl", eval()), ("bezier.wgsl", bezier())]
+    vec![
+        ("eval.wgsl", eval()),
+        ("arclen.wgsl", arclen()),
+        ("sample.wgsl", sample()),
+        ("bezier.wgsl", bezier()),
+    ]
 }

@@ -1,0 +1,203 @@
+// Reparameterized sampling: for (track, profile, τ) queries, s = σ(τ), then
+// T(s) from the track's arc-length table (binary search, linear
+// interpolation, optional Newton steps on the true curve), then the
+// position and the velocity (unit tangent × L σ'(τ)), per unit of τ.
+// Newton uses S(t) = S(t_i) + ∫ |p'| from the table entry t_i.
+// Mirror: src/cpu/sample.rs. Prepended at load time: shared/types.wgsl,
+// shared/track.wgsl. params.first: the first track of the table chunk;
+// params.samples: table entries per track (K + 1); params.flags: bit 0
+// derivative, bits 8..15 Newton steps.
+
+const WORKGROUP: u32 = 64u;
+
+struct Profile {
+    // PROFILE_*
+    kind: u32,
+    first_point: u32,
+    point_count: u32,
+    _pad0: u32,
+    ease_in: f32,
+    ease_out: f32,
+    _pad1: f32,
+    _pad2: f32,
+}
+
+struct SampleQuery {
+    track: u32,
+    profile: u32,
+    tau: f32,
+    _pad: u32,
+}
+
+const PROFILE_CONSTANT: u32 = 0u;
+const PROFILE_SINE: u32 = 1u;
+const PROFILE_EASE: u32 = 2u;
+const PROFILE_TABLE: u32 = 3u;
+const PI: f32 = 3.14159265358979;
+
+@group(0) @binding(4) var<storage, read_write> out_value: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> out_deriv: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> tables: array<f32>;
+@group(0) @binding(7) var<storage, read> sample_queries: array<SampleQuery>;
+@group(0) @binding(8) var<storage, read> profiles: array<Profile>;
+@group(0) @binding(9) var<storage, read> profile_points: array<vec2<f32>>;
+
+// (σ(τ), σ'(τ)), τ clamped to [0, 1].
+fn sigma(p: Profile, tau: f32) -> vec2<f32> {
+    let x = clamp(tau, 0.0, 1.0);
+    switch p.kind {
+        case PROFILE_SINE: {
+            return vec2<f32>((sin(x * PI - PI / 2.0) + 1.0) / 2.0, PI / 2.0 * cos(x * PI - PI / 2.0));
+        }
+        case PROFILE_EASE: {
+            let a = p.ease_in;
+            let b = p.ease_out;
+            let v = 2.0 / (1.0 + b - a);
+            if x < a {
+                return vec2<f32>(v * x * x / (2.0 * a), v * x / a);
+            }
+            if x <= b {
+                return vec2<f32>(v * a / 2.0 + v * (x - a), v);
+            }
+            return vec2<f32>(1.0 - v * (1.0 - x) * (1.0 - x) / (2.0 * (1.0 - b)), v * (1.0 - x) / (1.0 - b));
+        }
+        case PROFILE_TABLE: {
+            // last point with τ <= x, among the first n - 1
+            var lo = p.first_point;
+            var hi = p.first_point + p.point_count - 1u;
+            while hi - lo > 1u {
+                let mid = (lo + hi) / 2u;
+                if profile_points[mid].x <= x {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let a = profile_points[lo];
+            let b = profile_points[lo + 1u];
+            let slope = (b.y - a.y) / (b.x - a.x);
+            return vec2<f32>(a.y + (x - a.x) * slope, slope);
+        }
+        default: {
+            return vec2<f32>(x, 1.0);
+        }
+    }
+}
+
+// One Gauss-Legendre node: weight × |p'| at t0 + a + (b - a)(1 + x)/2.
+fn gl_node(ti: u32, t0: vec2<f32>, a: f32, b: f32, x: f32, w: f32) -> f32 {
+    return w * length(eval_track(ti, t0.x, t0.y + a + (b - a) * (1.0 + x) * 0.5).deriv);
+}
+
+// ∫ |p'| over [t0 + a, t0 + b] by 5-point Gauss-Legendre (t0 a two-float).
+fn gl5(ti: u32, t0: vec2<f32>, a: f32, b: f32) -> f32 {
+    let x1 = 0.5384693101056831;
+    let x2 = 0.9061798459386640;
+    let w1 = 0.4786286704993665;
+    let w2 = 0.2369268850561891;
+    let sum = gl_node(ti, t0, a, b, -x2, w2) + gl_node(ti, t0, a, b, -x1, w1)
+        + gl_node(ti, t0, a, b, 0.0, 0.5688888888888889) + gl_node(ti, t0, a, b, x1, w1)
+        + gl_node(ti, t0, a, b, x2, w2);
+    return sum * (b - a) * 0.5;
+}
+
+// ∫ |p'| over [t0, t0 + d], one Gauss-Legendre panel per key segment it
+// crosses (|p'| may kink at keys).
+fn arc_length(ti: u32, t0: vec2<f32>, d: f32) -> f32 {
+    let tr = tracks[ti];
+    if tr.segment_count == 0u {
+        return 0.0;
+    }
+    let last = tr.first_segment + tr.segment_count - 1u;
+    var seg = find_segment(tr, t0.x, t0.y);
+    var a = 0.0;
+    var acc = 0.0;
+    loop {
+        let s = segments[seg];
+        let end = time_diff(s.t_hi, s.t_lo, t0.x, t0.y) + s.dt;
+        let b = min(end, d);
+        if b > a {
+            acc += gl5(ti, t0, a, b);
+        }
+        if end >= d || seg >= last {
+            break;
+        }
+        a = b;
+        seg += 1u;
+    }
+    return acc;
+}
+
+@compute @workgroup_size(64)
+fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = gid.x + gid.y * groups.x * WORKGROUP;
+    if i >= params.count {
+        return;
+    }
+    let q = sample_queries[i];
+    let ti = q.track;
+    let entries = params.samples;
+    let base = (ti - params.first) * entries;
+    let total = tables[base + entries - 1u];
+    let sd = sigma(profiles[q.profile], q.tau);
+    let goal = sd.x * total;
+    // the table interval holding the goal: last entry <= goal
+    var lo = 0u;
+    var hi = entries - 1u;
+    while hi - lo > 1u {
+        let mid = (lo + hi) / 2u;
+        if tables[base + mid] <= goal {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let s0 = tables[base + lo];
+    let s1 = tables[base + lo + 1u];
+    var frac = 0.0;
+    if s1 > s0 {
+        frac = clamp((goal - s0) / (s1 - s0), 0.0, 1.0);
+    }
+    let t0 = grid_time(ti, lo);
+    let t1 = grid_time(ti, lo + 1u);
+    let width = time_diff(t1.x, t1.y, t0.x, t0.y);
+    var d = frac * width;
+    let newton = (params.flags >> 8u) & 255u;
+    // safeguarded Newton: S(t) - goal changes sign in [lo_d, hi_d]
+    var lo_d = 0.0;
+    var hi_d = width;
+    for (var n = 0u; n < newton; n++) {
+        if !(total > 0.0) {
+            break;
+        }
+        let f = s0 + arc_length(ti, t0, d) - goal;
+        if f == 0.0 {
+            break;
+        }
+        if f < 0.0 {
+            lo_d = d;
+        } else {
+            hi_d = d;
+        }
+        let speed = length(eval_track(ti, t0.x, t0.y + d).deriv);
+        let next = d - f / speed;
+        if next == d {
+            break;
+        }
+        if speed > 0.0 && next >= lo_d && next <= hi_d {
+            d = next;
+        } else {
+            d = 0.5 * (lo_d + hi_d);
+        }
+    }
+    let r = eval_track(ti, t0.x, t0.y + d);
+    out_value[i] = r.value;
+    if (params.flags & PARAM_DERIVATIVE) != 0u {
+        let speed = length(r.deriv);
+        var dir = vec4<f32>(0.0);
+        if speed > 0.0 {
+            dir = r.deriv / speed;
+        }
+        out_deriv[i] = dir * (total * sd.y);
+    }
+}

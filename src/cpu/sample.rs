@@ -1,0 +1,273 @@
+//! Mirror of `shaders/sample.wgsl`: σ(τ), table inversion, optional Newton
+//! steps and the motion's position and velocity, in f32.
+
+use super::eval::{Sample, eval_track, find_segment, grid_time, time_diff};
+use crate::gpu::layout::{
+    GpuProfile, GpuSampleQuery, GpuSegment, GpuTrack, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE,
+};
+use glam::Vec4;
+use std::f32::consts::PI;
+
+/// WGSL `sigma`: (σ(τ), σ'(τ)).
+pub fn sigma(p: &GpuProfile, points: &[[f32; 2]], tau: f32) -> (f32, f32) {
+    let x = tau.clamp(0.0, 1.0);
+    match p.kind {
+        PROFILE_SINE => (
+            ((x * PI - PI / 2.0).sin() + 1.0) / 2.0,
+            PI / 2.0 * (x * PI - PI / 2.0).cos(),
+        ),
+        PROFILE_EASE => {
+            let (a, b) = (p.ease_in, p.ease_out);
+            let v = 2.0 / (1.0 + b - a);
+            if x < a {
+                (v * x * x / (2.0 * a), v * x / a)
+            } else if x <= b {
+                (v * a / 2.0 + v * (x - a), v)
+            } else {
+                (
+                    1.0 - v * (1.0 - x) * (1.0 - x) / (2.0 * (1.0 - b)),
+                    v * (1.0 - x) / (1.0 - b),
+                )
+            }
+        }
+        PROFILE_TABLE => {
+            let mut lo = p.first_point as usize;
+            let mut hi = lo + p.point_count as usize - 1;
+            while hi - lo > 1 {
+                let mid = (lo + hi) / 2;
+                if points[mid][0] <= x {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let (a, b) = (points[lo], points[lo + 1]);
+            let slope = (b[1] - a[1]) / (b[0] - a[0]);
+            (a[1] + (x - a[0]) * slope, slope)
+        }
+        _ => (x, 1.0),
+    }
+}
+
+const GL_X: [f32; 5] = [-0.906_179_85, -0.538_469_3, 0.0, 0.538_469_3, 0.906_179_85];
+const GL_W: [f32; 5] = [
+    0.236_926_88,
+    0.478_628_67,
+    0.568_888_9,
+    0.478_628_67,
+    0.236_926_88,
+];
+
+/// WGSL `gl5`: ∫|p'| over `[t0 + a, t0 + b]`.
+pub fn gl5(
+    tracks: &[GpuTrack],
+    segments: &[GpuSegment],
+    ti: usize,
+    t0: (f32, f32),
+    a: f32,
+    b: f32,
+) -> f32 {
+    let mut acc = 0.0;
+    for k in 0..5 {
+        let off = a + (b - a) * (1.0 + GL_X[k]) * 0.5;
+        acc += GL_W[k]
+            * eval_track(tracks, segments, ti, t0.0, t0.1 + off)
+                .deriv
+                .length();
+    }
+    acc * (b - a) * 0.5
+}
+
+/// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]`, a panel per key segment.
+pub fn arc_length(
+    tracks: &[GpuTrack],
+    segments: &[GpuSegment],
+    ti: usize,
+    t0: (f32, f32),
+    d: f32,
+) -> f32 {
+    let tr = &tracks[ti];
+    if tr.segment_count == 0 {
+        return 0.0;
+    }
+    let last = (tr.first_segment + tr.segment_count - 1) as usize;
+    let mut seg = find_segment(tr, segments, t0.0, t0.1);
+    let (mut a, mut acc) = (0.0f32, 0.0f32);
+    loop {
+        let s = &segments[seg];
+        let end = time_diff(s.t_hi, s.t_lo, t0.0, t0.1) + s.dt;
+        let b = end.min(d);
+        if b > a {
+            acc += gl5(tracks, segments, ti, t0, a, b);
+        }
+        if end >= d || seg >= last {
+            break;
+        }
+        a = b;
+        seg += 1;
+    }
+    acc
+}
+
+/// Everything the sample stage reads.
+pub struct SampleInputs<'a> {
+    /// Track headers (of the chunk).
+    pub tracks: &'a [GpuTrack],
+    /// Segments (of the chunk).
+    pub segments: &'a [GpuSegment],
+    /// Grid spacing for `entries` samples per track.
+    pub steps: &'a [[f32; 2]],
+    /// Tables, `entries` per track, from track `first` on.
+    pub tables: &'a [f32],
+    /// First track of `tables`.
+    pub first: u32,
+    /// Entries per table (K + 1).
+    pub entries: u32,
+    /// Profiles.
+    pub profiles: &'a [GpuProfile],
+    /// Profile table points.
+    pub points: &'a [[f32; 2]],
+    /// Newton steps.
+    pub newton: u32,
+}
+
+/// WGSL `sample` for one query: position, and velocity per unit of τ.
+pub fn sample(inp: &SampleInputs, q: &GpuSampleQuery) -> Sample {
+    let ti = q.track as usize;
+    let entries = inp.entries as usize;
+    let base = (ti - inp.first as usize) * entries;
+    let tab = &inp.tables[base..base + entries];
+    let total = tab[entries - 1];
+    let (s, s_dot) = sigma(&inp.profiles[q.profile as usize], inp.points, q.tau);
+    let goal = s * total;
+    let (mut lo, mut hi) = (0usize, entries - 1);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if tab[mid] <= goal {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let (s0, s1) = (tab[lo], tab[lo + 1]);
+    let frac = if s1 > s0 {
+        ((goal - s0) / (s1 - s0)).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let t0 = grid_time(inp.tracks, inp.steps, inp.entries, ti, lo as u32);
+    let t1 = grid_time(inp.tracks, inp.steps, inp.entries, ti, lo as u32 + 1);
+    let width = time_diff(t1.0, t1.1, t0.0, t0.1);
+    let mut d = frac * width;
+    let (mut lo_d, mut hi_d) = (0.0f32, width);
+    for _ in 0..inp.newton {
+        if total.is_nan() || total <= 0.0 {
+            break;
+        }
+        let f = s0 + arc_length(inp.tracks, inp.segments, ti, t0, d) - goal;
+        if f == 0.0 {
+            break;
+        }
+        if f < 0.0 {
+            lo_d = d;
+        } else {
+            hi_d = d;
+        }
+        let speed = eval_track(inp.tracks, inp.segments, ti, t0.0, t0.1 + d)
+            .deriv
+            .length();
+        let next = d - f / speed;
+        if next == d {
+            break;
+        }
+        d = if speed > 0.0 && next >= lo_d && next <= hi_d {
+            next
+        } else {
+            0.5 * (lo_d + hi_d)
+        };
+    }
+    let r = eval_track(inp.tracks, inp.segments, ti, t0.0, t0.1 + d);
+    let speed = r.deriv.length();
+    let dir = if speed > 0.0 {
+        r.deriv / speed
+    } else {
+        Vec4::ZERO
+    };
+    Sample {
+        value: r.value,
+        deriv: dir * (total * s_dot),
+    }
+}
+
+/// The sample stage on the CPU for a whole batch: `tables` as built by
+/// [`crate::cpu::arclen::tables`] with `k`, in query order (velocities in
+/// `derivs` when `velocity`).
+///
+/// Errors: [`crate::Error::BadQuery`], [`crate::Error::NonFiniteQuery`],
+/// [`crate::Error::BadProfile`], [`crate::Error::TooManySamples`].
+pub fn samples(
+    batch: &crate::Batch,
+    tables: &[f32],
+    k: usize,
+    profiles: &[crate::Profile],
+    queries: &[GpuSampleQuery],
+    newton: u32,
+    velocity: bool,
+) -> crate::Result<crate::Samples> {
+    let entries = k.max(1) + 1;
+    let steps = batch.grid_steps(entries)?;
+    let (p, points) = crate::velocity::pack_profiles(profiles)?;
+    check_sample_queries(queries, batch.len(), p.len())?;
+    let inp = SampleInputs {
+        tracks: &batch.tracks,
+        segments: &batch.segments,
+        steps: &steps,
+        tables,
+        first: 0,
+        entries: entries as u32,
+        profiles: &p,
+        points: &points,
+        newton: newton.min(255),
+    };
+    let mut out = crate::Samples::default();
+    for q in queries {
+        let s = sample(&inp, q);
+        out.values.push(s.value.to_array());
+        if velocity {
+            out.derivs.push(s.deriv.to_array());
+        }
+    }
+    Ok(out)
+}
+
+/// Checks sample queries: track and profile in range, finite τ.
+pub fn check_sample_queries(
+    queries: &[GpuSampleQuery],
+    tracks: usize,
+    profiles: usize,
+) -> crate::Result<()> {
+    use crate::Error;
+    for (i, q) in queries.iter().enumerate() {
+        if q.track as usize >= tracks {
+            return Err(Error::BadQuery {
+                query: i,
+                track: q.track as usize,
+                tracks,
+            });
+        }
+        if q.profile as usize >= profiles {
+            return Err(Error::BadQuery {
+                query: i,
+                track: q.profile as usize,
+                tracks: profiles,
+            });
+        }
+        if !q.tau.is_finite() {
+            return Err(Error::NonFiniteQuery {
+                query: i,
+                value: q.tau as f64,
+            });
+        }
+    }
+    Ok(())
+}
