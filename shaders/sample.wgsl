@@ -2,7 +2,8 @@
 // T(s) from the track's arc-length table (binary search, linear
 // interpolation, optional Newton steps on the true curve), then the
 // position and the velocity (unit tangent × L σ'(τ)), per unit of τ.
-// Newton uses S(t) = S(t_i) + ∫ |p'| from the table entry t_i.
+// Newton steps place the point the table's fraction of the way through
+// its interval along the true curve (∫ |p'| by Gauss-Legendre).
 // Mirror: src/cpu/sample.rs. Prepended at load time: shared/types.wgsl,
 // shared/track.wgsl. params.first: the first track of the table chunk;
 // params.samples: table entries per track (K + 1); params.flags: bit 0
@@ -29,6 +30,33 @@ struct SampleQuery {
     _pad: u32,
 }
 
+// One agent of a crowd: its path, profile, loop mode, start time (a
+// two-float), 1 / duration, and the duration as a two-float whose high
+// part has 8 significant bits (n * duration_hi is exact for n < 2^16).
+struct Agent {
+    track: u32,
+    profile: u32,
+    loop_mode: u32,
+    _pad0: u32,
+    start_hi: f32,
+    start_lo: f32,
+    inv_duration: f32,
+    duration_hi: f32,
+    duration_lo: f32,
+    _pad1: f32,
+}
+
+// The frame time of a crowd dispatch (a two-float).
+struct Frame {
+    time_hi: f32,
+    time_lo: f32,
+    _pad0: f32,
+    _pad1: f32,
+}
+
+const LOOP_ONCE: u32 = 0u;
+const LOOP_REPEAT: u32 = 1u;
+const LOOP_PING_PONG: u32 = 2u;
 const PROFILE_CONSTANT: u32 = 0u;
 const PROFILE_SINE: u32 = 1u;
 const PROFILE_EASE: u32 = 2u;
@@ -41,6 +69,9 @@ const PI: f32 = 3.14159265358979;
 @group(0) @binding(7) var<storage, read> sample_queries: array<SampleQuery>;
 @group(0) @binding(8) var<storage, read> profiles: array<Profile>;
 @group(0) @binding(9) var<storage, read> profile_points: array<vec2<f32>>;
+// the crowd entry's agents (in the slot of the sample queries) and frame
+@group(0) @binding(7) var<storage, read> agents: array<Agent>;
+@group(0) @binding(10) var<uniform> frame: Frame;
 
 // (σ(τ), σ'(τ)), τ clamped to [0, 1].
 fn sigma(p: Profile, tau: f32) -> vec2<f32> {
@@ -128,18 +159,19 @@ fn arc_length(ti: u32, t0: vec2<f32>, d: f32) -> f32 {
     return acc;
 }
 
-@compute @workgroup_size(64)
-fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = gid.x + gid.y * groups.x * WORKGROUP;
-    if i >= params.count {
-        return;
-    }
-    let q = sample_queries[i];
-    let ti = q.track;
+// The motion's point for track ti (of this chunk) at τ under profile p:
+// value, unit tangent, and L σ'(τ) (the speed along it per unit of τ).
+struct Motion {
+    value: vec4<f32>,
+    dir: vec4<f32>,
+    speed: f32,
+}
+
+fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
     let entries = params.samples;
     let base = (ti - params.first) * entries;
     let total = tables[base + entries - 1u];
-    let sd = sigma(profiles[q.profile], q.tau);
+    let sd = sigma(profiles[profile], tau);
     let goal = sd.x * total;
     // the table interval holding the goal: last entry <= goal
     var lo = 0u;
@@ -163,14 +195,19 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     let width = time_diff(t1.x, t1.y, t0.x, t0.y);
     var d = frac * width;
     let newton = (params.flags >> 8u) & 255u;
-    // safeguarded Newton: S(t) - goal changes sign in [lo_d, hi_d]
+    // Newton on the true curve: the fraction frac of the interval's arc
+    var goal_arc = 0.0;
+    if newton > 0u {
+        goal_arc = frac * arc_length(ti, t0, width);
+    }
+    // safeguarded: arc(d) - goal_arc changes sign in [lo_d, hi_d]
     var lo_d = 0.0;
     var hi_d = width;
     for (var n = 0u; n < newton; n++) {
         if !(total > 0.0) {
             break;
         }
-        let f = s0 + arc_length(ti, t0, d) - goal;
+        let f = arc_length(ti, t0, d) - goal_arc;
         if f == 0.0 {
             break;
         }
@@ -190,14 +227,73 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
             d = 0.5 * (lo_d + hi_d);
         }
     }
-    let r = eval_track(ti, t0.x, t0.y + d);
-    out_value[i] = r.value;
+    // at the interval's end, its exact time (t0 + width may round past it)
+    var r: Sample;
+    if d >= width {
+        r = eval_track(ti, t1.x, t1.y);
+    } else {
+        r = eval_track(ti, t0.x, t0.y + d);
+    }
+    let speed = length(r.deriv);
+    var dir = vec4<f32>(0.0);
+    if speed > 0.0 {
+        dir = r.deriv / speed;
+    }
+    return Motion(r.value, dir, total * sd.y);
+}
+
+@compute @workgroup_size(64)
+fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = gid.x + gid.y * groups.x * WORKGROUP;
+    if i >= params.count {
+        return;
+    }
+    let q = sample_queries[i];
+    let m = reparam(q.track, q.profile, q.tau);
+    out_value[i] = m.value;
     if (params.flags & PARAM_DERIVATIVE) != 0u {
-        let speed = length(r.deriv);
-        var dir = vec4<f32>(0.0);
-        if speed > 0.0 {
-            dir = r.deriv / speed;
-        }
-        out_deriv[i] = dir * (total * sd.y);
+        out_deriv[i] = m.dir * m.speed;
+    }
+}
+
+// τ of an agent at the frame time: (time - start) / duration, then its loop
+// mode; returns (τ, direction sign: -1 on a ping-pong backward leg).
+// time - start is formed exactly as a two-float (TwoSum on the high parts;
+// it needs IEEE addition, which WGSL keeps), and whole periods are taken
+// off in two-float before dividing, so an agent looping for hours keeps
+// its phase to about 1e-6 of a period.
+fn agent_tau(a: Agent) -> vec2<f32> {
+    let s = frame.time_hi - a.start_hi;
+    let bb = s - frame.time_hi;
+    let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
+    let lo = err + (frame.time_lo - a.start_lo);
+    if a.loop_mode == LOOP_ONCE {
+        return vec2<f32>(clamp((s + lo) * a.inv_duration, 0.0, 1.0), 1.0);
+    }
+    let n = floor((s + lo) * a.inv_duration);
+    let r = ((s - n * a.duration_hi) + lo) - n * a.duration_lo;
+    let v = r * a.inv_duration;
+    let m = n + floor(v);
+    let x = v - floor(v);
+    if a.loop_mode == LOOP_PING_PONG && m - 2.0 * floor(m * 0.5) != 0.0 {
+        return vec2<f32>(1.0 - x, -1.0);
+    }
+    return vec2<f32>(x, 1.0);
+}
+
+// Every agent of the crowd at the frame time: position, and heading (the
+// unit tangent in the direction of travel).
+@compute @workgroup_size(64)
+fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = gid.x + gid.y * groups.x * WORKGROUP;
+    if i >= params.count {
+        return;
+    }
+    let a = agents[i];
+    let tau = agent_tau(a);
+    let m = reparam(a.track, a.profile, tau.x);
+    out_value[i] = m.value;
+    if (params.flags & PARAM_DERIVATIVE) != 0u {
+        out_deriv[i] = m.dir * tau.y;
     }
 }

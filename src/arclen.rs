@@ -349,13 +349,15 @@ impl ArcTable {
         self.t[i] + f * (self.t[i + 1] - self.t[i])
     }
 
-    /// `T(s)` refined by up to `steps` Newton steps on the true curve,
-    /// `t ← t − (S(t) − sL)/|p'(t)|`, with `S(t) = S(t_i) + ∫_{t_i}^t |p'|`
-    /// (one 5-point Gauss-Legendre panel per key piece,
-    /// [`gauss_legendre_pieces`], as on the GPU) and `t` kept inside the
-    /// table interval that holds `s`. With a [`ArcTable::quadrature`] table this converges
-    /// to the true inverse; with a chord table, to the inverse of the chord
-    /// lengths at the entries joined by the true curve in between. The
+    /// `T(s)` refined by up to `steps` Newton steps on the true curve. With
+    /// `s` a fraction `f` of the way through table interval `[t_i, t_{i+1}]`
+    /// (by the table's lengths), the steps solve
+    /// `∫_{t_i}^t |p'| = f ∫_{t_i}^{t_{i+1}} |p'|`, the integrals by one
+    /// 5-point Gauss-Legendre panel per key piece
+    /// ([`gauss_legendre_pieces`], as on the GPU): inside the interval the
+    /// distance follows the true curve, and the table's entries stay fixed
+    /// (s = 1 is the last key exactly, whatever the chords' error). With a
+    /// [`ArcTable::quadrature`] table this is the true inverse. The
     /// steps are safeguarded: the interval where `S(t) − sL` changes sign
     /// shrinks with each, and a Newton step that would leave it (or a zero
     /// speed, at a cusp) is replaced by bisection, so it always converges.
@@ -366,13 +368,15 @@ impl ArcTable {
         if l <= 0.0 || n < 2 {
             return t;
         }
-        let (i, _) = self.locate(s);
-        let start = self.t[i];
-        let (mut lo, mut hi) = (start, self.t[i + 1]);
-        let target = s.clamp(0.0, 1.0) * l;
+        let (i, frac) = self.locate(s);
+        let (start, end) = (self.t[i], self.t[i + 1]);
+        // the fraction `frac` of the way through table interval i, measured
+        // along the true curve: the table's entries stay fixed points
+        let goal = frac * gauss_legendre_pieces(path, start, end);
+        let (mut lo, mut hi) = (start, end);
         for _ in 0..steps {
-            // f(t) = S(t) − sL changes sign in [lo, hi]: S(lo) ≤ sL ≤ S(hi)
-            let f = self.s_len[i] + gauss_legendre_pieces(path, start, t) - target;
+            // f changes sign in [lo, hi]: f(start) = -goal <= 0 <= f(end)
+            let f = gauss_legendre_pieces(path, start, t) - goal;
             if f == 0.0 {
                 break;
             }

@@ -180,6 +180,35 @@ pub enum Error {
         /// The limit.
         max: usize,
     },
+    /// A problem in a keyframe file, with its position. `inner` is the
+    /// validation error behind it, when there is one (naming channel and key).
+    #[error("{file}:{line}:{column}: {message}")]
+    File {
+        /// File name.
+        file: String,
+        /// Line, 1-based.
+        line: usize,
+        /// Column, 1-based.
+        column: usize,
+        /// What is wrong (with the channel and key index where known).
+        message: String,
+        /// The validation error, for callers that match on it.
+        inner: Option<Box<Error>>,
+    },
+    /// An input file could not be read.
+    #[error("{0}")]
+    Io(String),
+    /// An output could not be written.
+    #[error("cannot write {0}")]
+    Output(String),
+    /// A crowd agent is invalid.
+    #[error("agent {agent}: {why}")]
+    BadAgent {
+        /// Agent index.
+        agent: usize,
+        /// What is wrong.
+        why: String,
+    },
     /// A velocity profile's parameters are invalid.
     #[error("velocity profile: {0}")]
     BadProfile(String),
@@ -193,6 +222,35 @@ pub enum Error {
         /// Tracks in the batch.
         tracks: usize,
     },
+}
+
+impl Error {
+    /// Where in a track the error sits, for the variants that know.
+    pub fn at(&self) -> Option<&At> {
+        match self {
+            Self::NonFinite { at, .. }
+            | Self::UnsortedTimes { at, .. }
+            | Self::RepeatedTime { at, .. }
+            | Self::TooFewKeys { at, .. }
+            | Self::MissingTangent { at, .. }
+            | Self::MissingHandle { at, .. }
+            | Self::DimensionMismatch { at, .. }
+            | Self::BadDimension { at, .. }
+            | Self::SingularSystem { at, .. }
+            | Self::Unsupported { at, .. } => Some(at),
+            _ => None,
+        }
+    }
+
+    /// Whether the error is the input's fault (bad file, bad keys, bad
+    /// query) rather than the machine's (GPU, I/O): the command-line tool
+    /// exits 2 for these and 1 for the others.
+    pub fn is_input_error(&self) -> bool {
+        !matches!(
+            self,
+            Self::NoAdapter(_) | Self::Gpu(_) | Self::OutOfMemory(_) | Self::Output(_)
+        )
+    }
 }
 
 /// The crate's result type.

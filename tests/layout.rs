@@ -104,6 +104,24 @@ fn rust_structs_match_their_wgsl_twins() {
         GpuSampleQuery,
         [track, profile, tau, _pad]
     );
+    same_layout!(
+        &sample,
+        "Agent",
+        GpuAgent,
+        [
+            track,
+            profile,
+            loop_mode,
+            _pad0,
+            start_hi,
+            start_lo,
+            inv_duration,
+            duration_hi,
+            duration_lo,
+            _pad1
+        ]
+    );
+    same_layout!(&sample, "Frame", GpuFrame, [time_hi, time_lo, _pad0, _pad1]);
     let bez = module(&shaders::bezier(), "bezier.wgsl");
     same_layout!(
         &bez,
@@ -135,6 +153,9 @@ fn shader_constants_match_rust() {
         ("PROFILE_SINE", PROFILE_SINE),
         ("PROFILE_EASE", PROFILE_EASE),
         ("PROFILE_TABLE", PROFILE_TABLE),
+        ("LOOP_ONCE", LOOP_ONCE),
+        ("LOOP_REPEAT", LOOP_REPEAT),
+        ("LOOP_PING_PONG", LOOP_PING_PONG),
     ] {
         assert!(
             src.contains(&format!("const {name}: u32 = {value}u;")),

@@ -3,7 +3,8 @@
 
 use super::eval::{Sample, eval_track, find_segment, grid_time, time_diff};
 use crate::gpu::layout::{
-    GpuProfile, GpuSampleQuery, GpuSegment, GpuTrack, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE,
+    GpuAgent, GpuFrame, GpuProfile, GpuSampleQuery, GpuSegment, GpuTrack, LOOP_PING_PONG,
+    LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE,
 };
 use glam::Vec4;
 use std::f32::consts::PI;
@@ -131,14 +132,25 @@ pub struct SampleInputs<'a> {
     pub newton: u32,
 }
 
-/// WGSL `sample` for one query: position, and velocity per unit of τ.
-pub fn sample(inp: &SampleInputs, q: &GpuSampleQuery) -> Sample {
-    let ti = q.track as usize;
+/// WGSL `Motion`: a point of the motion, its unit tangent, and the speed
+/// along it per unit of τ (L σ'(τ)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// Position.
+    pub value: Vec4,
+    /// Unit tangent (zero where the curve has none).
+    pub dir: Vec4,
+    /// L σ'(τ).
+    pub speed: f32,
+}
+
+/// WGSL `reparam`: track `ti` at τ under profile `profile`.
+pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motion {
     let entries = inp.entries as usize;
     let base = (ti - inp.first as usize) * entries;
     let tab = &inp.tables[base..base + entries];
     let total = tab[entries - 1];
-    let (s, s_dot) = sigma(&inp.profiles[q.profile as usize], inp.points, q.tau);
+    let (s, s_dot) = sigma(&inp.profiles[profile], inp.points, tau);
     let goal = s * total;
     let (mut lo, mut hi) = (0usize, entries - 1);
     while hi - lo > 1 {
@@ -159,12 +171,14 @@ pub fn sample(inp: &SampleInputs, q: &GpuSampleQuery) -> Sample {
     let t1 = grid_time(inp.tracks, inp.steps, inp.entries, ti, lo as u32 + 1);
     let width = time_diff(t1.0, t1.1, t0.0, t0.1);
     let mut d = frac * width;
+    // Newton on the true curve: the fraction frac of the interval's arc
+    let goal = frac * arc_length(inp.tracks, inp.segments, ti, t0, width);
     let (mut lo_d, mut hi_d) = (0.0f32, width);
     for _ in 0..inp.newton {
         if total.is_nan() || total <= 0.0 {
             break;
         }
-        let f = s0 + arc_length(inp.tracks, inp.segments, ti, t0, d) - goal;
+        let f = arc_length(inp.tracks, inp.segments, ti, t0, d) - goal;
         if f == 0.0 {
             break;
         }
@@ -186,16 +200,61 @@ pub fn sample(inp: &SampleInputs, q: &GpuSampleQuery) -> Sample {
             0.5 * (lo_d + hi_d)
         };
     }
-    let r = eval_track(inp.tracks, inp.segments, ti, t0.0, t0.1 + d);
+    // at the interval's end, its exact time (t0 + width may round past it)
+    let r = if d >= width {
+        eval_track(inp.tracks, inp.segments, ti, t1.0, t1.1)
+    } else {
+        eval_track(inp.tracks, inp.segments, ti, t0.0, t0.1 + d)
+    };
     let speed = r.deriv.length();
     let dir = if speed > 0.0 {
         r.deriv / speed
     } else {
         Vec4::ZERO
     };
-    Sample {
+    Motion {
         value: r.value,
-        deriv: dir * (total * s_dot),
+        dir,
+        speed: total * s_dot,
+    }
+}
+
+/// WGSL `sample` for one query: position, and velocity per unit of τ.
+pub fn sample(inp: &SampleInputs, q: &GpuSampleQuery) -> Sample {
+    let m = reparam(inp, q.track as usize, q.profile as usize, q.tau);
+    Sample {
+        value: m.value,
+        deriv: m.dir * m.speed,
+    }
+}
+
+/// WGSL `agent_tau`: (τ, direction sign) of an agent at a frame time.
+pub fn agent_tau(a: &GpuAgent, frame: &GpuFrame) -> (f32, f32) {
+    let s = frame.time_hi - a.start_hi;
+    let bb = s - frame.time_hi;
+    let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
+    let lo = err + (frame.time_lo - a.start_lo);
+    if a.loop_mode != LOOP_REPEAT && a.loop_mode != LOOP_PING_PONG {
+        return (((s + lo) * a.inv_duration).clamp(0.0, 1.0), 1.0);
+    }
+    let n = ((s + lo) * a.inv_duration).floor();
+    let r = ((s - n * a.duration_hi) + lo) - n * a.duration_lo;
+    let v = r * a.inv_duration;
+    let m = n + v.floor();
+    let x = v - v.floor();
+    if a.loop_mode == LOOP_PING_PONG && m - 2.0 * (m * 0.5).floor() != 0.0 {
+        return (1.0 - x, -1.0);
+    }
+    (x, 1.0)
+}
+
+/// WGSL `crowd` for one agent: position and heading.
+pub fn crowd_agent(inp: &SampleInputs, a: &GpuAgent, frame: &GpuFrame) -> Sample {
+    let (tau, sign) = agent_tau(a, frame);
+    let m = reparam(inp, a.track as usize, a.profile as usize, tau);
+    Sample {
+        value: m.value,
+        deriv: m.dir * sign,
     }
 }
 

@@ -12,6 +12,8 @@
 //! | [`GpuCurveQuery`] | `CurveQuery` | 8 | 4 |
 //! | [`GpuProfile`] | `Profile` | 32 | 4 |
 //! | [`GpuSampleQuery`] | `SampleQuery` | 16 | 4 |
+//! | [`GpuAgent`] | `Agent` | 40 | 4 |
+//! | [`GpuFrame`] | `Frame` (uniform) | 16 | 4 |
 //!
 //! Values travel as `[f32; 4]` (WGSL `vec4<f32>`, 16-byte aligned); no
 //! `glam::Vec3` ever crosses (WGSL `vec3<f32>` is 16-byte aligned, glam's is not).
@@ -179,6 +181,53 @@ pub struct GpuSampleQuery {
     pub _pad: u32,
 }
 
+/// WGSL `Agent.loop_mode`: play once and hold the end.
+pub const LOOP_ONCE: u32 = 0;
+/// WGSL `Agent.loop_mode`: start over at the end.
+pub const LOOP_REPEAT: u32 = 1;
+/// WGSL `Agent.loop_mode`: forwards, then backwards.
+pub const LOOP_PING_PONG: u32 = 2;
+
+/// One crowd agent (WGSL `Agent`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuAgent {
+    /// Path (track) index within the chunk.
+    pub track: u32,
+    /// Profile index.
+    pub profile: u32,
+    /// `LOOP_*`.
+    pub loop_mode: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Start time, high part.
+    pub start_hi: f32,
+    /// Start time, low part.
+    pub start_lo: f32,
+    /// 1 / duration.
+    pub inv_duration: f32,
+    /// Duration, high part (8 significant bits, [`split_short`]).
+    pub duration_hi: f32,
+    /// Duration, low part.
+    pub duration_lo: f32,
+    /// Padding.
+    pub _pad1: f32,
+}
+
+/// A crowd dispatch's frame time (WGSL `Frame`, a uniform).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct GpuFrame {
+    /// Frame time, high part.
+    pub time_hi: f32,
+    /// Frame time, low part.
+    pub time_lo: f32,
+    /// Padding.
+    pub _pad0: f32,
+    /// Padding.
+    pub _pad1: f32,
+}
+
 /// `x` as a two-float `(hi, lo)` with `hi = f32(x)` and `lo = f32(x − hi)`:
 /// their sum carries about 48 bits.
 pub fn split(x: f64) -> (f32, f32) {
@@ -197,4 +246,12 @@ pub fn split_step(step: f64, samples: u32) -> (f32, f32) {
     let bits = 32 - samples.max(1).saturating_sub(1).leading_zeros();
     let hi = f32::from_bits((step as f32).to_bits() & !((1u32 << bits.min(23)) - 1));
     (hi, (step - hi as f64) as f32)
+}
+
+/// `x` as a two-float whose high part keeps only 8 significant bits, so
+/// that `n · hi` is exact in f32 for every integer `n < 2^16`; `hi + lo`
+/// carries about 32 bits.
+pub fn split_short(x: f64) -> (f32, f32) {
+    let hi = f32::from_bits((x as f32).to_bits() & !((1u32 << 16) - 1));
+    (hi, (x - hi as f64) as f32)
 }

@@ -12,8 +12,11 @@
 //! # Ok::<(), inbetween::Error>(())
 //! ```
 
+pub mod crowd;
 pub mod layout;
 pub mod shaders;
+
+pub use crowd::GpuCrowd;
 
 use crate::batch::{Batch, Query, Samples};
 use crate::cpu::bezier::CurveBatch;
@@ -49,6 +52,7 @@ pub struct Gpu {
     bezier: wgpu::ComputePipeline,
     tables: wgpu::ComputePipeline,
     sample: wgpu::ComputePipeline,
+    crowd: wgpu::ComputePipeline,
     sample_layout: wgpu::BindGroupLayout,
     limits: ChunkLimits,
     errors: Arc<Mutex<Vec<String>>>,
@@ -268,8 +272,13 @@ impl Gpu {
             label: Some("inbetween stage"),
             entries: &entries,
         });
-        // sample: the same, then table, queries, profiles, profile points
+        // sample and crowd: the same, then table, queries or agents,
+        // profiles, profile points, and the frame time
         entries.extend((6..10).map(|b| storage_entry(b, true)));
+        entries.push(wgpu::BindGroupLayoutEntry {
+            binding: 10,
+            ..uniform
+        });
         let sample_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("inbetween sample stage"),
             entries: &entries,
@@ -307,6 +316,7 @@ impl Gpu {
         let bezier = pipeline(&pl, &bez, "curve_points");
         let tables = pipeline(&pl, &arclen, "build_tables");
         let sample = pipeline(&spl, &samp, "sample");
+        let crowd = pipeline(&spl, &samp, "crowd");
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("pipeline creation failed: {e}")));
         }
@@ -326,6 +336,7 @@ impl Gpu {
             bezier,
             tables,
             sample,
+            crowd,
             sample_layout,
             limits,
             errors,
@@ -509,7 +520,11 @@ impl Gpu {
             bytemuck::bytes_of(&params),
             wgpu::BufferUsages::UNIFORM,
         )?;
-        let placeholder = self.buffer("unused", 256, wgpu::BufferUsages::STORAGE)?;
+        let placeholder = self.buffer(
+            "unused",
+            256,
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::UNIFORM,
+        )?;
         let mut entries = vec![wgpu::BindGroupEntry {
             binding: 0,
             resource: pbuf.as_entire_binding(),

@@ -1,0 +1,281 @@
+//! Crowds and particles: many agents, each moving along its own path with
+//! its own start, duration, velocity profile and loop mode, evaluated
+//! together at a frame time on the GPU or the CPU.
+
+use crate::arclen::{self, ArcTable, Path};
+use crate::batch::{Batch, Samples};
+use crate::cpu::sample::{SampleInputs, crowd_agent};
+use crate::error::{Error, Result};
+use crate::gpu::layout::{
+    GpuAgent, GpuFrame, GpuProfile, LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, split, split_short,
+};
+use crate::track::Track;
+use crate::velocity::{Profile, pack_profiles};
+use glam::DVec4;
+
+/// What an agent does after its duration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LoopMode {
+    /// Play once and stay at the end (before the start: stay at the start).
+    #[default]
+    Once,
+    /// Start over from the beginning.
+    Loop,
+    /// Walk back, then forth again.
+    PingPong,
+}
+
+impl LoopMode {
+    fn gpu(self) -> u32 {
+        match self {
+            Self::Once => LOOP_ONCE,
+            Self::Loop => LOOP_REPEAT,
+            Self::PingPong => LOOP_PING_PONG,
+        }
+    }
+}
+
+/// One agent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Agent {
+    /// Index of its path in the crowd's paths.
+    pub path: u32,
+    /// Index of its velocity profile.
+    pub profile: u32,
+    /// When it sets off.
+    pub start: f64,
+    /// How long one pass along the whole path takes (> 0).
+    pub duration: f64,
+    /// What it does after that.
+    pub loop_mode: LoopMode,
+}
+
+/// A crowd: paths (any piecewise track of 1 to 4 components), profiles and
+/// agents, with the packed form and the f32 arc-length tables built once.
+#[derive(Debug, Clone)]
+pub struct Crowd {
+    paths: Vec<Track>,
+    profiles: Vec<Profile>,
+    agents: Vec<Agent>,
+    table_size: usize,
+    newton: u32,
+    batch: Batch,
+    tables: Vec<f32>,
+    packed_profiles: (Vec<GpuProfile>, Vec<[f32; 2]>),
+}
+
+impl Crowd {
+    /// Arc-length table intervals per path by default.
+    pub const DEFAULT_TABLE: usize = 64;
+    /// Newton steps per sample by default.
+    pub const DEFAULT_NEWTON: u32 = 1;
+
+    /// Validates and packs. Errors: [`Error::BadAgent`] (path or profile
+    /// index out of range, non-finite start, duration not > 0),
+    /// [`Error::BadProfile`], and those of [`Batch::push`].
+    pub fn new(paths: Vec<Track>, profiles: Vec<Profile>, agents: Vec<Agent>) -> Result<Self> {
+        Self::with_options(
+            paths,
+            profiles,
+            agents,
+            Self::DEFAULT_TABLE,
+            Self::DEFAULT_NEWTON,
+        )
+    }
+
+    /// As [`Crowd::new`] with `table_size` intervals per arc-length table
+    /// (at least 1) and `newton` Newton steps per sample (at most 255).
+    pub fn with_options(
+        paths: Vec<Track>,
+        profiles: Vec<Profile>,
+        agents: Vec<Agent>,
+        table_size: usize,
+        newton: u32,
+    ) -> Result<Self> {
+        for (i, a) in agents.iter().enumerate() {
+            let bad = |why: String| Err(Error::BadAgent { agent: i, why });
+            if a.path as usize >= paths.len() {
+                return bad(format!("path {} of {}", a.path, paths.len()));
+            }
+            if a.profile as usize >= profiles.len() {
+                return bad(format!("profile {} of {}", a.profile, profiles.len()));
+            }
+            if !a.start.is_finite() {
+                return bad(format!("start {} is not finite", a.start));
+            }
+            if !(a.duration.is_finite() && a.duration > 0.0) {
+                return bad(format!("duration {} is not a positive number", a.duration));
+            }
+        }
+        let packed_profiles = pack_profiles(&profiles)?;
+        let batch = Batch::from_tracks(&paths)?;
+        let table_size = table_size.max(1);
+        let tables = crate::cpu::arclen::tables(&batch, table_size)?;
+        Ok(Self {
+            paths,
+            profiles,
+            agents,
+            table_size,
+            newton: newton.min(255),
+            batch,
+            tables,
+            packed_profiles,
+        })
+    }
+
+    /// The duration that makes an agent on `path` move at `speed` (length
+    /// units per unit time) under the constant profile: length / speed.
+    /// Errors: [`Error::BadAgent`] for a path out of range or a speed not > 0.
+    pub fn duration_for_speed(paths: &[Track], path: usize, speed: f64) -> Result<f64> {
+        let t = paths.get(path).ok_or_else(|| Error::BadAgent {
+            agent: 0,
+            why: format!("path {path} of {}", paths.len()),
+        })?;
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(Error::BadAgent {
+                agent: 0,
+                why: format!("speed {speed} is not a positive number"),
+            });
+        }
+        Ok((arclen::length(t, 1e-9) / speed).max(f64::MIN_POSITIVE))
+    }
+
+    /// The paths.
+    pub fn paths(&self) -> &[Track] {
+        &self.paths
+    }
+    /// The profiles.
+    pub fn profiles(&self) -> &[Profile] {
+        &self.profiles
+    }
+    /// The agents.
+    pub fn agents(&self) -> &[Agent] {
+        &self.agents
+    }
+    /// Table intervals per path.
+    pub fn table_size(&self) -> usize {
+        self.table_size
+    }
+    /// Newton steps per sample.
+    pub fn newton(&self) -> u32 {
+        self.newton
+    }
+    /// The packed paths.
+    pub fn batch(&self) -> &Batch {
+        &self.batch
+    }
+
+    /// The agents in GPU form (track indices as in the batch).
+    pub fn gpu_agents(&self) -> Vec<GpuAgent> {
+        self.agents
+            .iter()
+            .map(|a| {
+                let (start_hi, start_lo) = split(a.start);
+                let (duration_hi, duration_lo) = split_short(a.duration);
+                GpuAgent {
+                    track: a.path,
+                    profile: a.profile,
+                    loop_mode: a.loop_mode.gpu(),
+                    _pad0: 0,
+                    start_hi,
+                    start_lo,
+                    inv_duration: (1.0 / a.duration) as f32,
+                    duration_hi,
+                    duration_lo,
+                    _pad1: 0.0,
+                }
+            })
+            .collect()
+    }
+
+    /// Moves every looping agent's start by whole periods (an even number
+    /// for ping-pong) to just before `time`. Nothing an agent does changes,
+    /// but the f32 paths (GPU and CPU), which subtract the start from the
+    /// frame time in single precision, keep their full phase precision near
+    /// `time`: call it now and then in a long-running simulation (then
+    /// [`crate::gpu::Gpu::update_agents`]). Without it, at 10⁴ s the phase
+    /// error is about 1e-5 of a period where the device keeps IEEE addition
+    /// and up to 1e-3 where its compiler simplifies float expressions (Mesa).
+    pub fn rephase(&mut self, time: f64) {
+        for a in &mut self.agents {
+            let period = match a.loop_mode {
+                LoopMode::Once => continue,
+                LoopMode::Loop => a.duration,
+                LoopMode::PingPong => 2.0 * a.duration,
+            };
+            let k = ((time - a.start) / period).floor();
+            if k.is_finite() {
+                a.start += k * period;
+            }
+        }
+    }
+
+    /// τ and the direction sign of agent `a` at `time`, in f64.
+    pub fn tau(a: &Agent, time: f64) -> (f64, f64) {
+        let u = (time - a.start) / a.duration;
+        match a.loop_mode {
+            LoopMode::Once => (u.clamp(0.0, 1.0), 1.0),
+            LoopMode::Loop => (u - u.floor(), 1.0),
+            LoopMode::PingPong => {
+                let x = (u / 2.0 - (u / 2.0).floor()) * 2.0;
+                if x <= 1.0 { (x, 1.0) } else { (2.0 - x, -1.0) }
+            }
+        }
+    }
+
+    /// The f64 reference for agent `i` at `time`: position and heading (unit
+    /// tangent in the direction of travel), with a uniform f64 table of the
+    /// crowd's size and its Newton steps. `table` may pass the path's
+    /// [`ArcTable::uniform`] to save building it.
+    pub fn reference(&self, i: usize, time: f64, table: Option<&ArcTable>) -> (DVec4, DVec4) {
+        let a = &self.agents[i];
+        let path = &self.paths[a.path as usize];
+        let own;
+        let table = match table {
+            Some(t) => t,
+            None => {
+                own = ArcTable::uniform(path, self.table_size);
+                &own
+            }
+        };
+        let (tau, sign) = Self::tau(a, time);
+        let s = self.profiles[a.profile as usize].sigma(tau);
+        let t = table.t_of_s_newton(path, s, self.newton as usize);
+        let v = path.velocity(t);
+        let len = v.length();
+        let dir = if len > 0.0 { v / len } else { DVec4::ZERO };
+        (path.point(t), dir * sign)
+    }
+
+    /// Every agent at `time` on the CPU (f32, the mirror of the GPU's
+    /// `crowd` entry): positions in `values`, headings in `derivs`.
+    pub fn eval_cpu(&self, time: f64) -> Result<Samples> {
+        let entries = self.table_size + 1;
+        let steps = self.batch.grid_steps(entries)?;
+        let inp = SampleInputs {
+            tracks: &self.batch.tracks,
+            segments: &self.batch.segments,
+            steps: &steps,
+            tables: &self.tables,
+            first: 0,
+            entries: entries as u32,
+            profiles: &self.packed_profiles.0,
+            points: &self.packed_profiles.1,
+            newton: self.newton,
+        };
+        let (time_hi, time_lo) = split(time);
+        let frame = GpuFrame {
+            time_hi,
+            time_lo,
+            _pad0: 0.0,
+            _pad1: 0.0,
+        };
+        let mut out = Samples::default();
+        for a in self.gpu_agents() {
+            let s = crowd_agent(&inp, &a, &frame);
+            out.values.push(s.value.to_array());
+            out.derivs.push(s.deriv.to_array());
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,323 @@
+//! The JSON keyframe format.
+//!
+//! ```json
+//! {
+//!   "channels": {
+//!     "position":  { "interpolation": "catmull-rom", "extrapolation": "clamp",
+//!                    "keys": [ {"t": 0.0, "v": [0, 0, 0]}, {"t": 1.5, "v": [4, 2, 0]} ] },
+//!     "roughness": { "interpolation": "linear", "keys": [ {"t": 0.0, "v": 0.2}, {"t": 2.0, "v": 0.8} ] }
+//!   },
+//!   "curves": { "arc": { "bezier": [[0, 0], [1, 2], [3, 2], [4, 0]] } }
+//! }
+//! ```
+//!
+//! Every error, from malformed JSON to an unsorted key, is an
+//! [`Error::File`] with the file, line and column (of the offending key or
+//! channel for validation errors) and the channel and key index.
+
+use crate::clip::Clip;
+use crate::error::{Error, Result};
+use crate::interp::Interpolation;
+use crate::interp::bezier_curve::BezierCurve;
+use crate::keys::Key;
+use crate::track::{Extrapolation, Track};
+use crate::value::from_components;
+use serde::Deserialize;
+use serde::de::{MapAccess, Visitor};
+use serde_json::value::RawValue;
+use std::fmt;
+
+/// A loaded document: the channels as a clip, and the any-degree curves.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Document {
+    /// Every channel, validated and compiled.
+    pub clip: Clip,
+    /// Every curve, in file order.
+    pub curves: Vec<BezierCurve>,
+}
+
+/// A JSON object kept as (name, raw value) pairs in file order, so that
+/// duplicate names are caught and positions are known.
+struct Entries<'a>(Vec<(String, &'a RawValue)>);
+
+impl<'de: 'a, 'a> Deserialize<'de> for Entries<'a> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V<'a>(std::marker::PhantomData<&'a ()>);
+        impl<'de: 'a, 'a> Visitor<'de> for V<'a> {
+            type Value = Entries<'a>;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("an object")
+            }
+            fn visit_map<M: MapAccess<'de>>(
+                self,
+                mut m: M,
+            ) -> std::result::Result<Entries<'a>, M::Error> {
+                let mut v: Vec<(String, &'a RawValue)> = vec![];
+                while let Some((k, raw)) = m.next_entry::<String, &'a RawValue>()? {
+                    if v.iter().any(|(n, _)| *n == k) {
+                        return Err(serde::de::Error::custom(format!("duplicate name '{k}'")));
+                    }
+                    v.push((k, raw));
+                }
+                Ok(Entries(v))
+            }
+        }
+        d.deserialize_map(V(std::marker::PhantomData))
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DocDef<'a> {
+    #[serde(borrow, default)]
+    channels: Option<Entries<'a>>,
+    #[serde(borrow, default)]
+    curves: Option<Entries<'a>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ChannelDef<'a> {
+    interpolation: String,
+    #[serde(default)]
+    extrapolation: Option<String>,
+    #[serde(default)]
+    tension: Option<f64>,
+    #[serde(borrow)]
+    keys: Vec<&'a RawValue>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ValueDef {
+    Scalar(f64),
+    Vector(Vec<f64>),
+}
+
+impl ValueDef {
+    fn components(&self) -> &[f64] {
+        match self {
+            Self::Scalar(x) => std::slice::from_ref(x),
+            Self::Vector(v) => v,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KeyDef {
+    t: f64,
+    v: ValueDef,
+    #[serde(rename = "in", default)]
+    tin: Option<ValueDef>,
+    #[serde(default)]
+    out: Option<ValueDef>,
+    #[serde(default)]
+    tension: Option<f64>,
+    #[serde(default)]
+    continuity: Option<f64>,
+    #[serde(default)]
+    bias: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CurveDef {
+    bezier: Vec<ValueDef>,
+}
+
+/// Line and column (1-based) of byte `offset` in `src`.
+fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let before = &src[..offset.min(src.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |i| before.len() - i - 1)
+        + 1;
+    (line, col)
+}
+
+/// Byte offset of `raw` inside `src` (it borrows from it).
+fn offset_of(src: &str, raw: &RawValue) -> usize {
+    (raw.get().as_ptr() as usize).saturating_sub(src.as_ptr() as usize)
+}
+
+/// Parses the interpolation name; `tension` is the channel's (cardinal).
+pub fn interpolation_from_name(name: &str, tension: Option<f64>) -> Option<Interpolation> {
+    Some(match name {
+        "step" => Interpolation::Step,
+        "linear" => Interpolation::Linear,
+        "hermite" => Interpolation::Hermite,
+        "catmull-rom" => Interpolation::CatmullRom,
+        "cardinal" => Interpolation::Cardinal {
+            tension: tension.unwrap_or(0.0),
+        },
+        "kochanek-bartels" => Interpolation::KochanekBartels,
+        "bezier" => Interpolation::Bezier,
+        "polynomial" => Interpolation::Polynomial,
+        "lagrange" => Interpolation::Lagrange,
+        "barycentric" => Interpolation::Barycentric,
+        _ => return None,
+    })
+}
+
+/// Parses the extrapolation name.
+pub fn extrapolation_from_name(name: &str) -> Option<Extrapolation> {
+    Some(match name {
+        "clamp" => Extrapolation::Clamp,
+        "linear" => Extrapolation::Linear,
+        "cycle" => Extrapolation::Cycle,
+        "ping-pong" => Extrapolation::PingPong,
+        _ => return None,
+    })
+}
+
+struct Ctx<'s> {
+    file: &'s str,
+    src: &'s str,
+}
+
+impl Ctx<'_> {
+    fn at(&self, offset: usize, message: String, inner: Option<Error>) -> Error {
+        let (line, column) = line_col(self.src, offset);
+        Error::File {
+            file: self.file.to_owned(),
+            line,
+            column,
+            message,
+            inner: inner.map(Box::new),
+        }
+    }
+
+    /// A serde error inside the raw value starting at `base`.
+    fn serde(&self, base: usize, e: serde_json::Error, what: &str) -> Error {
+        let (l, c) = (e.line(), e.column());
+        let (bl, bc) = line_col(self.src, base);
+        let (line, column) = if l <= 1 {
+            (bl, bc + c.saturating_sub(1))
+        } else {
+            (bl + l - 1, c)
+        };
+        let msg = e.to_string();
+        let msg = msg.split(" at line ").next().unwrap_or(&msg).to_owned();
+        Error::File {
+            file: self.file.to_owned(),
+            line,
+            column,
+            message: format!("{what}: {msg}"),
+            inner: None,
+        }
+    }
+}
+
+/// Loads a document from JSON text; `file` names it in errors.
+///
+/// Errors: [`Error::File`] for everything: malformed JSON, unknown fields,
+/// wrong types, unknown interpolation or extrapolation names, values of 0
+/// or more than 4 components, and every validation error of
+/// [`Track::new`] (then `inner` holds it, naming the channel and key).
+pub fn parse(file: &str, src: &str) -> Result<Document> {
+    let cx = Ctx { file, src };
+    let doc: DocDef = serde_json::from_str(src).map_err(|e| cx.serde(0, e, "document"))?;
+    let mut out = Document::default();
+    for (name, raw) in doc.channels.map(|e| e.0).unwrap_or_default() {
+        let base = offset_of(src, raw);
+        let ch: ChannelDef = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("channel '{name}'")))?;
+        let interp = interpolation_from_name(&ch.interpolation, ch.tension).ok_or_else(|| {
+            cx.at(
+                base,
+                format!(
+                    "channel '{name}': unknown interpolation '{}' (step, linear, hermite, catmull-rom, cardinal, kochanek-bartels, bezier, polynomial, lagrange, barycentric)",
+                    ch.interpolation
+                ),
+                None,
+            )
+        })?;
+        let extrap = match &ch.extrapolation {
+            None => Extrapolation::Clamp,
+            Some(e) => extrapolation_from_name(e).ok_or_else(|| {
+                cx.at(base, format!("channel '{name}': unknown extrapolation '{e}' (clamp, linear, cycle, ping-pong)"), None)
+            })?,
+        };
+        let mut keys = Vec::with_capacity(ch.keys.len());
+        let mut key_pos = Vec::with_capacity(ch.keys.len());
+        for (i, kraw) in ch.keys.iter().enumerate() {
+            let kbase = offset_of(src, kraw);
+            key_pos.push(kbase);
+            let kd: KeyDef = serde_json::from_str(kraw.get())
+                .map_err(|e| cx.serde(kbase, e, &format!("channel '{name}', key {i}")))?;
+            let value = |v: &ValueDef, what: &str| {
+                from_components(v.components()).map(|x| (x, v.components().len())).ok_or_else(|| {
+                    cx.at(
+                        kbase,
+                        format!("channel '{name}', key {i}: {what} has {} components; 1 to 4 are supported", v.components().len()),
+                        None,
+                    )
+                })
+            };
+            let (v, dim) = value(&kd.v, "v")?;
+            let mut k = Key::from_dvec4(kd.t, v, dim);
+            if let Some(x) = &kd.tin {
+                k.tin = Some(value(x, "in")?);
+            }
+            if let Some(x) = &kd.out {
+                k.tout = Some(value(x, "out")?);
+            }
+            k.tcb.tension = kd.tension.unwrap_or(0.0);
+            k.tcb.continuity = kd.continuity.unwrap_or(0.0);
+            k.tcb.bias = kd.bias.unwrap_or(0.0);
+            keys.push(k);
+        }
+        let track = Track::new(&name, keys, interp).map_err(|e| {
+            let pos = e
+                .at()
+                .and_then(|a| a.key)
+                .and_then(|k| key_pos.get(k).copied())
+                .unwrap_or(base);
+            cx.at(pos, e.to_string(), Some(e))
+        })?;
+        out.clip
+            .insert(track.with_extrapolation(extrap))
+            .map_err(|e| cx.at(base, e.to_string(), Some(e)))?;
+    }
+    for (name, raw) in doc.curves.map(|e| e.0).unwrap_or_default() {
+        let base = offset_of(src, raw);
+        let cd: CurveDef = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("curve '{name}'")))?;
+        let dim = cd.bezier.first().map_or(0, |p| p.components().len());
+        let mut pts = vec![];
+        for (i, p) in cd.bezier.iter().enumerate() {
+            let c = p.components();
+            if c.len() != dim {
+                return Err(cx.at(
+                    base,
+                    format!(
+                        "curve '{name}': point {i} has {} components, point 0 has {dim}",
+                        c.len()
+                    ),
+                    None,
+                ));
+            }
+            pts.push(from_components(c).ok_or_else(|| {
+                cx.at(
+                    base,
+                    format!("curve '{name}': points have {dim} components; 1 to 4 are supported"),
+                    None,
+                )
+            })?);
+        }
+        let c = BezierCurve::from_dvec4(&name, pts, dim.max(1))
+            .map_err(|e| cx.at(base, e.to_string(), Some(e)))?;
+        out.curves.push(c);
+    }
+    Ok(out)
+}
+
+/// Reads and parses a file. Errors: [`Error::Io`] when it cannot be read,
+/// else those of [`parse`].
+pub fn load(path: &std::path::Path) -> Result<Document> {
+    let name = path.display().to_string();
+    let src = std::fs::read_to_string(path).map_err(|e| Error::Io(format!("{name}: {e}")))?;
+    parse(&name, &src)
+}

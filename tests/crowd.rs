@@ -1,0 +1,184 @@
+//! Crowds: every agent's position and heading at a frame time, GPU and CPU
+//! against the f64 reference, with a negative control.
+
+mod common;
+use common::*;
+use inbetween::arclen::ArcTable;
+use inbetween::crowd::{Agent, Crowd, LoopMode};
+use inbetween::gpu::ChunkLimits;
+use inbetween::{Error, Interpolation, Profile, Track};
+use rand::Rng;
+
+fn crowd(seed: u64, agents: usize, paths: usize) -> Crowd {
+    let mut r = rng(seed);
+    let mut tracks = vec![];
+    for interp in [
+        Interpolation::CatmullRom,
+        Interpolation::KochanekBartels,
+        Interpolation::Bezier,
+    ] {
+        tracks.extend(gpu_tracks(&mut r, interp, paths / 3, 8));
+    }
+    let profiles = vec![
+        Profile::Constant,
+        Profile::EaseInOutSine,
+        Profile::Ease {
+            ease_in: 0.25,
+            ease_out: 0.75,
+        },
+    ];
+    let agents = (0..agents)
+        .map(|_| Agent {
+            path: r.random_range(0..tracks.len() as u32),
+            profile: r.random_range(0..3),
+            start: r.random_range(-5.0..5.0),
+            duration: r.random_range(0.5..4.0),
+            loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][r.random_range(0..3)],
+        })
+        .collect();
+    Crowd::new(tracks, profiles, agents).unwrap()
+}
+
+/// Worst (position, heading) error: position relative to max(L, extent) of the path.
+fn errors(c: &Crowd, tracks: &[Track], out: &inbetween::Samples, time: f64) -> (f64, f64) {
+    let tables: Vec<ArcTable> = tracks
+        .iter()
+        .map(|t| ArcTable::uniform(t, c.table_size()))
+        .collect();
+    let (mut wp, mut wh) = (0.0f64, 0.0f64);
+    let probe = Crowd::with_options(
+        tracks.to_vec(),
+        c.profiles().to_vec(),
+        c.agents().to_vec(),
+        c.table_size(),
+        c.newton(),
+    )
+    .unwrap();
+    for i in 0..c.agents().len() {
+        let a = c.agents()[i];
+        let tab = &tables[a.path as usize];
+        let (p, h) = probe.reference(i, time, Some(tab));
+        let scale = tab
+            .length()
+            .max(tracks[a.path as usize].extent())
+            .max(f64::MIN_POSITIVE);
+        wp = wp.max(maxdiff(glam::Vec4::from_array(out.values[i]).as_dvec4(), p) / scale);
+        wh = wh.max(maxdiff(glam::Vec4::from_array(out.derivs[i]).as_dvec4(), h));
+    }
+    (wp, wh)
+}
+
+#[test]
+fn crowd_on_cpu_and_gpu_matches_the_reference() {
+    let c = crowd(60, 3000, 60);
+    let mut c = c;
+    for time in [-6.0, 0.0, 1.7, 9.3, 10_000.25] {
+        if time > 1000.0 {
+            c.rephase(time - 1.0);
+        }
+        let cpu = c.eval_cpu(time).unwrap();
+        let (wp, wh) = errors(&c, c.paths(), &cpu, time);
+        println!("crowd at t = {time}: cpu f32 position {wp:.2e}, heading {wh:.2e}");
+        assert!(wp <= GPU_TOL && wh <= 1e-3, "cpu: {wp:e} {wh:e}");
+    }
+    let Some(gpu) = gpu() else { return };
+    let c = crowd(60, 3000, 60);
+    let up = gpu.upload_crowd(&c).unwrap();
+    assert_eq!(up.len(), 3000);
+    let mut c = c;
+    for time in [-6.0, 0.0, 1.7, 9.3, 10_000.25] {
+        if time > 1000.0 {
+            // far out: rebase the loops' starts, a whole number of periods
+            let before = c.reference(5, time, None);
+            c.rephase(time - 1.0);
+            let after = c.reference(5, time, None);
+            assert!(
+                maxdiff(before.0, after.0) < 1e-9,
+                "rephasing changes nothing"
+            );
+            gpu.update_agents(&up, &c).unwrap();
+        }
+        let out = gpu.read(&gpu.crowd(&up, time, true).unwrap()).unwrap();
+        let (wp, wh) = errors(&c, c.paths(), &out, time);
+        println!("crowd at t = {time}: gpu position {wp:.2e}, heading {wh:.2e}");
+        assert!(wp <= GPU_TOL && wh <= 1e-3, "gpu: {wp:e} {wh:e}");
+        let (bad, _) = errors(&c, &perturbed(c.paths()), &out, time);
+        assert!(bad > GPU_TOL, "negative control {bad:e}");
+    }
+}
+
+#[test]
+fn crowd_chunks_give_the_same_frame() {
+    let Some(mut gpu) = gpu() else { return };
+    let c = crowd(61, 2000, 30);
+    let whole = gpu
+        .read(
+            &gpu.crowd(&gpu.upload_crowd(&c).unwrap(), 2.5, true)
+                .unwrap(),
+        )
+        .unwrap();
+    gpu.set_chunk_limits(ChunkLimits {
+        max_queries: 65 * 3,
+        max_segments: c.batch().segments.len() / 4,
+    });
+    let up = gpu.upload_crowd(&c).unwrap();
+    let out = gpu.crowd(&up, 2.5, true).unwrap();
+    assert!(out.chunks.len() >= 10, "{} chunks", out.chunks.len());
+    assert_eq!(gpu.read(&out).unwrap(), whole);
+}
+
+#[test]
+fn loop_modes_and_bad_agents() {
+    let a = |m| Agent {
+        path: 0,
+        profile: 0,
+        start: 1.0,
+        duration: 2.0,
+        loop_mode: m,
+    };
+    assert_eq!(Crowd::tau(&a(LoopMode::Once), 0.0), (0.0, 1.0));
+    assert_eq!(Crowd::tau(&a(LoopMode::Once), 2.0), (0.5, 1.0));
+    assert_eq!(Crowd::tau(&a(LoopMode::Once), 9.0), (1.0, 1.0));
+    assert_eq!(Crowd::tau(&a(LoopMode::Loop), 4.0), (0.5, 1.0));
+    assert_eq!(Crowd::tau(&a(LoopMode::PingPong), 4.0), (0.5, -1.0));
+    assert_eq!(Crowd::tau(&a(LoopMode::PingPong), 6.0), (0.5, 1.0));
+    let t = Track::from_pairs(
+        "p",
+        &[(0.0, glam::DVec2::ZERO), (1.0, glam::DVec2::ONE)],
+        Interpolation::Linear,
+    )
+    .unwrap();
+    let bad = |agent: Agent| {
+        Crowd::new(vec![t.clone()], vec![Profile::Constant], vec![agent]).unwrap_err()
+    };
+    assert!(matches!(
+        bad(Agent {
+            path: 3,
+            ..a(LoopMode::Once)
+        }),
+        Error::BadAgent { agent: 0, .. }
+    ));
+    assert!(matches!(
+        bad(Agent {
+            profile: 1,
+            ..a(LoopMode::Once)
+        }),
+        Error::BadAgent { .. }
+    ));
+    assert!(matches!(
+        bad(Agent {
+            duration: 0.0,
+            ..a(LoopMode::Once)
+        }),
+        Error::BadAgent { .. }
+    ));
+    assert!(matches!(
+        bad(Agent {
+            start: f64::NAN,
+            ..a(LoopMode::Once)
+        }),
+        Error::BadAgent { .. }
+    ));
+    let d = Crowd::duration_for_speed(&[t], 0, 2.0).unwrap();
+    assert!((d - 2f64.sqrt() / 2.0).abs() < 1e-9);
+}
