@@ -900,6 +900,7 @@ impl Gpu {
                     Some(&qbuf),
                     Some(&profiles.profiles),
                     Some(&profiles.points),
+                    None,
                 ];
                 self.dispatch(
                     &mut enc,
