@@ -1,0 +1,239 @@
+//! `inbetween crowd`: the crowd demo on built-in random paths.
+
+use super::{Device, pick_gpu};
+use glam::DVec3;
+use inbetween::arclen::ArcTable;
+use inbetween::crowd::{Agent, Crowd, LoopMode};
+use inbetween::{Interpolation, Key, Profile, Result, Samples, Track};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of the crowd demo.
+#[derive(clap::Args, Debug)]
+pub struct CrowdArgs {
+    /// Number of agents.
+    #[arg(long, default_value_t = 100_000)]
+    pub agents: usize,
+    /// Number of frames (at 60 fps).
+    #[arg(long, default_value_t = 60)]
+    pub frames: usize,
+    /// Distinct random paths the agents share (at most one per agent).
+    #[arg(long, default_value_t = 1000)]
+    pub paths: usize,
+    /// Where to evaluate: auto runs the GPU and the CPU side by side.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub device: Device,
+    /// Write the trails of the first 100 agents (over twice the frames) as an SVG picture.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+impl Default for CrowdArgs {
+    fn default() -> Self {
+        Self {
+            agents: 100_000,
+            frames: 60,
+            paths: 1000,
+            device: Device::Auto,
+            plot: None,
+        }
+    }
+}
+
+/// `count` random 2D/3D Catmull-Rom and Kochanek-Bartels paths (fixed seed).
+pub fn random_paths(count: usize, seed: u64) -> Vec<Track> {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
+        .map(|i| {
+            let n = r.random_range(4..10);
+            let mut p = DVec3::new(
+                r.random_range(-50.0..50.0),
+                r.random_range(-50.0..50.0),
+                0.0,
+            );
+            let flat = i % 2 == 0;
+            let mut t = 0.0;
+            let keys = (0..n)
+                .map(|_| {
+                    let k = Key::new(t, p).with_tcb(
+                        r.random_range(-0.3..0.5),
+                        r.random_range(-0.2..0.2),
+                        r.random_range(-0.4..0.4),
+                    );
+                    t += r.random_range(0.5..2.0);
+                    let z = if flat { 0.0 } else { r.random_range(-2.0..2.0) };
+                    p += DVec3::new(r.random_range(-12.0..12.0), r.random_range(-12.0..12.0), z);
+                    k
+                })
+                .collect();
+            let interp = if i % 3 == 0 {
+                Interpolation::CatmullRom
+            } else {
+                Interpolation::KochanekBartels
+            };
+            Track::new(&format!("path{i}"), keys, interp).expect("built-in paths are valid")
+        })
+        .collect()
+}
+
+/// The demo crowd: `agents` agents on `paths` paths (fixed seed).
+pub fn demo_crowd(agents: usize, paths: usize) -> Result<Crowd> {
+    let paths = random_paths(paths.clamp(1, agents.max(1)), 2026);
+    let mut r = ChaCha8Rng::seed_from_u64(7);
+    let profiles = vec![
+        Profile::Constant,
+        Profile::EaseInOutSine,
+        Profile::Ease {
+            ease_in: 0.2,
+            ease_out: 0.8,
+        },
+    ];
+    let agents = (0..agents)
+        .map(|_| Agent {
+            path: r.random_range(0..paths.len() as u32),
+            profile: r.random_range(0..3),
+            start: r.random_range(-2.0..1.0),
+            duration: r.random_range(2.0..8.0),
+            loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][r.random_range(0..3)],
+        })
+        .collect();
+    Crowd::new(paths, profiles, agents)
+}
+
+fn progress(label: &str, i: usize, n: usize) {
+    let err = std::io::stderr();
+    if err.is_terminal() {
+        let mut e = err.lock();
+        let _ = write!(e, "\r{label}: frame {}/{n}   ", i + 1);
+        if i + 1 == n {
+            let _ = writeln!(e);
+        }
+    }
+}
+
+/// Worst position error (relative to max(L, extent)) and heading error of
+/// `out` against the f64 reference, over `probe` agents spread evenly.
+fn worst(c: &Crowd, out: &Samples, time: f64, probe: usize) -> (f64, f64) {
+    let n = c.agents().len();
+    let step = (n / probe.max(1)).max(1);
+    let mut tables: Vec<Option<ArcTable>> = vec![None; c.paths().len()];
+    let (mut wp, mut wh) = (0.0f64, 0.0f64);
+    for i in (0..n).step_by(step) {
+        let path = c.agents()[i].path as usize;
+        let tab =
+            tables[path].get_or_insert_with(|| ArcTable::uniform(&c.paths()[path], c.table_size()));
+        let (p, h) = c.reference(i, time, Some(tab));
+        let scale = tab
+            .length()
+            .max(c.paths()[path].extent())
+            .max(f64::MIN_POSITIVE);
+        let gp = glam::Vec4::from_array(out.values[i]).as_dvec4();
+        let gh = glam::Vec4::from_array(out.derivs[i]).as_dvec4();
+        wp = wp.max((gp - p).abs().max_element() / scale);
+        wh = wh.max((gh - h).abs().max_element());
+    }
+    (wp, wh)
+}
+
+/// Runs the demo.
+pub fn run(a: &CrowdArgs) -> Result<()> {
+    let t = Instant::now();
+    let crowd = demo_crowd(a.agents, a.paths)?;
+    let frames = a.frames.max(1);
+    let times: Vec<f64> = (0..frames).map(|f| f as f64 / 60.0).collect();
+    println!(
+        "crowd: {} agents on {} paths, {} frames; tables of {} intervals, {} Newton step(s); set up in {:.2} s",
+        a.agents,
+        crowd.paths().len(),
+        frames,
+        crowd.table_size(),
+        crowd.newton(),
+        t.elapsed().as_secs_f64()
+    );
+    let evals = (a.agents * frames) as f64;
+    let mut last_gpu = None;
+    let mut gpu_rate = None;
+    if let Some(gpu) = pick_gpu(if a.device == Device::Cpu {
+        Device::Cpu
+    } else {
+        a.device
+    })? {
+        let name = gpu
+            .adapter_info()
+            .map(|i| format!("{} ({:?})", i.name, i.backend))
+            .unwrap_or_default();
+        let t = Instant::now();
+        let up = gpu.upload_crowd(&crowd)?;
+        println!(
+            "gpu: {name}; upload and tables {:.2} s",
+            t.elapsed().as_secs_f64()
+        );
+        let t = Instant::now();
+        for (i, &tm) in times.iter().enumerate() {
+            let out = gpu.read(&gpu.crowd(&up, tm, true)?)?;
+            progress("gpu", i, frames);
+            last_gpu = Some(out);
+        }
+        let s = t.elapsed().as_secs_f64();
+        gpu_rate = Some(evals / s);
+        println!(
+            "gpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s (end to end: dispatch and readback)",
+            evals / s
+        );
+    }
+    let mut cpu_rate = None;
+    let mut last_cpu = None;
+    if a.device != Device::Gpu {
+        let t = Instant::now();
+        for (i, &tm) in times.iter().enumerate() {
+            last_cpu = Some(crowd.eval_cpu(tm)?);
+            progress("cpu", i, frames);
+        }
+        let s = t.elapsed().as_secs_f64();
+        cpu_rate = Some(evals / s);
+        println!(
+            "cpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s (f32, one thread)",
+            evals / s
+        );
+    }
+    if let (Some(g), Some(c)) = (gpu_rate, cpu_rate) {
+        println!("gpu / cpu: {:.2}x", g / c);
+    }
+    let tm = *times.last().unwrap_or(&0.0);
+    for (label, out) in [("gpu", &last_gpu), ("cpu", &last_cpu)] {
+        if let Some(out) = out {
+            let (wp, wh) = worst(&crowd, out, tm, 1000);
+            println!(
+                "{label}: worst error against the f64 reference on 1000 agents: position {wp:.2e} of the path's size, heading {wh:.2e}"
+            );
+        }
+    }
+    if let Some(p) = &a.plot {
+        let show = a.agents.min(100);
+        let few = Crowd::new(
+            crowd.paths().to_vec(),
+            crowd.profiles().to_vec(),
+            crowd.agents()[..show].to_vec(),
+        )?;
+        let mut trails = vec![vec![]; show];
+        for f in 0..frames.max(2) * 2 {
+            let tm = f as f64 / 60.0;
+            let out = few.eval_cpu(tm)?;
+            for (i, tr) in trails.iter_mut().enumerate() {
+                tr.push((out.values[i][0] as f64, out.values[i][1] as f64));
+            }
+        }
+        super::emit(
+            Some(p),
+            &super::plot::trails(
+                &format!("{show} agents, {} frames", frames.max(2) * 2),
+                &trails,
+            ),
+        )?;
+        println!("plot: {}", p.display());
+    }
+    Ok(())
+}
