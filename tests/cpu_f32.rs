@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use inbetween::{Batch, Query};
+use inbetween::{Batch, Query, Samples};
 use rand::Rng;
 
 #[test]
@@ -112,4 +112,51 @@ fn f32_tables_and_samples_match_the_reference() {
         inbetween::cpu::sample::samples(&batch, &tables, k, &profiles, &bad, 0, false),
         Err(inbetween::Error::BadQuery { .. })
     ));
+}
+
+#[test]
+fn fast_path_matches_the_reference_on_one_and_all_threads() {
+    use inbetween::cpu::fast::{FastBatch, Threads};
+    let mut r = rng(43);
+    for interp in piecewise() {
+        let tracks = gpu_tracks(&mut r, interp, 120, 20);
+        let fast = FastBatch::from_tracks(&tracks).unwrap();
+        let samples = 37;
+        let one = fast.grid(samples, Threads::One).unwrap();
+        let all = fast.grid(samples, Threads::All).unwrap();
+        assert_eq!(one, all, "threads do not change results");
+        let at: Vec<(usize, f64)> = (0..tracks.len())
+            .flat_map(|j| (0..samples).map(move |k| (j, k)))
+            .map(|(j, k)| (j, fast.batch.grid_time(j, k, samples)))
+            .collect();
+        let as_samples = |v: &[glam::Vec4]| Samples {
+            values: v.iter().map(|x| x.to_array()).collect(),
+            derivs: vec![],
+        };
+        let (wv, _) = worst(&as_samples(&one), &tracks, &at);
+        println!(
+            "cpu-fast {:>16}: grid within {wv:.2e} of the extent",
+            interp.name()
+        );
+        assert!(wv <= GPU_TOL, "{}: {wv:e}", interp.name());
+        assert!(
+            worst(&as_samples(&one), &perturbed(&tracks), &at).0 > GPU_TOL,
+            "negative control"
+        );
+        let queries: Vec<Query> = (0..4000)
+            .map(|_| {
+                let j = r.random_range(0..tracks.len());
+                let (t0, tn) = tracks[j].range();
+                let d = (tn - t0).max(1.0);
+                Query {
+                    track: j as u32,
+                    t: r.random_range(t0 - d..tn + 2.0 * d),
+                }
+            })
+            .collect();
+        let q = fast.queries(&queries, Threads::All).unwrap();
+        let at: Vec<(usize, f64)> = queries.iter().map(|q| (q.track as usize, q.t)).collect();
+        let (wq, _) = worst(&as_samples(&q), &tracks, &at);
+        assert!(wq <= GPU_TOL, "{} queries: {wq:e}", interp.name());
+    }
 }

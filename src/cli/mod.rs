@@ -1,5 +1,6 @@
 //! Command-line parsing and the subcommands.
 
+mod bench;
 mod crowd;
 mod plot;
 
@@ -36,6 +37,8 @@ enum Command {
     Crowd(crowd::CrowdArgs),
     /// The GPU adapter, backend and limits wgpu reports, or why there is none.
     Info,
+    /// Measure this machine's write bandwidth, then every variant side by side.
+    Bench(bench::BenchArgs),
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -154,6 +157,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Plot(a)) => plot::run(&a.file, &a.output, a.channel.as_deref()),
         Some(Command::Crowd(a)) => crowd::run(&a),
         Some(Command::Info) => info(),
+        Some(Command::Bench(a)) => bench::run(&a),
     }
 }
 

@@ -1,7 +1,9 @@
 //! CPU evaluators in f32 that mirror the WGSL stages one to one (same
-//! per-invocation functions, same names), over the same packed layout.
+//! per-invocation functions, same names), over the same packed layout, and
+//! the fast path ([`fast`]) for throughput.
 
 pub mod arclen;
 pub mod bezier;
 pub mod eval;
+pub mod fast;
 pub mod sample;

@@ -182,6 +182,7 @@ impl Gpu {
                     &bufs,
                     n,
                     false,
+                    None,
                 )?;
                 out.chunks.push(OutputChunk {
                     values,

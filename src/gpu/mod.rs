@@ -125,6 +125,16 @@ impl ChunkIndices {
     }
 }
 
+/// A GPU timing ([`Gpu::time_grid`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpuTiming {
+    /// GPU time between the first dispatch's start and the last one's end,
+    /// from timestamp queries; `None` where the adapter has no timestamps.
+    pub kernel_s: Option<f64>,
+    /// Wall time around submit and wait.
+    pub wall_s: f64,
+}
+
 /// Arc-length tables kept on the GPU ([`Gpu::build_tables`]).
 pub struct GpuTables {
     chunks: Vec<TableChunk>,
@@ -219,7 +229,8 @@ impl Gpu {
         let info = adapter.get_info();
         let desc = wgpu::DeviceDescriptor {
             label: Some("inbetween"),
-            required_features: wgpu::Features::empty(),
+            // timestamps where the adapter has them (kernel-only timings)
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
             required_limits: adapter.limits(),
             ..Default::default()
         };
@@ -514,6 +525,7 @@ impl Gpu {
         buffers: &[Option<&wgpu::Buffer>],
         items: usize,
         per_workgroup: bool,
+        timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
     ) -> Result<()> {
         let pbuf = self.buffer_init(
             "params",
@@ -547,7 +559,10 @@ impl Gpu {
         };
         let x = groups.min(65535);
         let y = groups.div_ceil(x);
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: None,
+            timestamp_writes: timestamps,
+        });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &bind, &[]);
         pass.dispatch_workgroups(x as u32, y as u32, 1);
@@ -609,6 +624,7 @@ impl Gpu {
                     &bufs,
                     count,
                     false,
+                    None,
                 )?;
                 out.chunks.push(OutputChunk {
                     values,
@@ -679,6 +695,7 @@ impl Gpu {
                     &bufs,
                     count,
                     false,
+                    None,
                 )?;
                 out.chunks.push(OutputChunk {
                     values,
@@ -739,6 +756,7 @@ impl Gpu {
                 &bufs,
                 count,
                 false,
+                None,
             )?;
             out.chunks.push(OutputChunk {
                 values,
@@ -800,6 +818,7 @@ impl Gpu {
                     &bufs,
                     count,
                     true,
+                    None,
                 )?;
                 let start = chunk.tracks.start + first;
                 tables.chunks.push(TableChunk {
@@ -910,6 +929,7 @@ impl Gpu {
                     &bufs,
                     count,
                     false,
+                    None,
                 )?;
                 out.chunks.push(OutputChunk {
                     values,
@@ -921,6 +941,104 @@ impl Gpu {
         }
         self.submit(enc)?;
         Ok(out)
+    }
+
+    /// Times the grid stage: `repeats` runs of every dispatch of
+    /// [`Gpu::grid`] into buffers allocated once. `kernel_s` is the GPU time
+    /// of the best run from timestamp queries (None where the adapter has
+    /// none); `wall_s` the best wall time around submit and wait.
+    pub fn time_grid(&self, batch: &GpuBatch, samples: usize, repeats: usize) -> Result<GpuTiming> {
+        let steps = batch.host.grid_steps(samples)?;
+        let mut jobs = vec![];
+        for chunk in &batch.chunks {
+            let step_buf = self.buffer_init(
+                "grid steps",
+                bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
+                wgpu::BufferUsages::STORAGE,
+            )?;
+            let total = chunk.tracks.len() * samples;
+            let mut first = 0;
+            while first < total {
+                let count = (total - first).min(self.limits.max_queries);
+                let (values, _) = self.out_buffers(count, false)?;
+                jobs.push((chunk, step_buf.clone(), values, first, count));
+                first += count;
+            }
+        }
+        let stamps = self
+            .device
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY);
+        let qs = stamps.then(|| {
+            self.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("grid timing"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 2,
+            })
+        });
+        let resolve = self.buffer(
+            "timestamps",
+            16,
+            wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+        )?;
+        let (mut best_kernel, mut best_wall) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..repeats.max(1) {
+            let mut enc = self.device.create_command_encoder(&Default::default());
+            for (i, (chunk, step_buf, values, first, count)) in jobs.iter().enumerate() {
+                let params = GpuParams {
+                    count: *count as u32,
+                    first: *first as u32,
+                    samples: samples as u32,
+                    flags: 0,
+                };
+                let ts = qs.as_ref().map(|q| wgpu::ComputePassTimestampWrites {
+                    query_set: q,
+                    beginning_of_pass_write_index: (i == 0).then_some(0),
+                    end_of_pass_write_index: (i + 1 == jobs.len()).then_some(1),
+                });
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    Some(step_buf),
+                    Some(values),
+                    None,
+                ];
+                self.dispatch(
+                    &mut enc,
+                    &self.grid,
+                    &self.layout,
+                    params,
+                    &bufs,
+                    *count,
+                    false,
+                    ts,
+                )?;
+            }
+            if let Some(q) = &qs {
+                enc.resolve_query_set(q, 0..2, &resolve, 0);
+            }
+            let t = std::time::Instant::now();
+            self.queue.submit([enc.finish()]);
+            self.device
+                .poll(wgpu::PollType::Wait {
+                    submission_index: None,
+                    timeout: None,
+                })
+                .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+            best_wall = best_wall.min(t.elapsed().as_secs_f64());
+            self.take_error()?;
+            if qs.is_some() {
+                let bytes = self.read_buffers(&[(&resolve, 16)])?;
+                let ticks: &[u64] = bytemuck::cast_slice(&bytes[0]);
+                let ns = ticks[1].saturating_sub(ticks[0]) as f64
+                    * self.queue.get_timestamp_period() as f64;
+                best_kernel = best_kernel.min(ns * 1e-9);
+            }
+        }
+        Ok(GpuTiming {
+            kernel_s: qs.is_some().then_some(best_kernel),
+            wall_s: best_wall,
+        })
     }
 
     /// Copies buffers to mappable ones in one submission, waits, and returns

@@ -1,0 +1,587 @@
+//! `inbetween bench`: this machine's write bandwidth, then every variant
+//! side by side in one run, with the peers on the same inputs.
+
+use glam::{DVec2, DVec3, Vec4};
+use inbetween::arclen;
+use inbetween::cpu::fast::{FastBatch, Threads};
+use inbetween::gpu::Gpu;
+use inbetween::{Batch, Interpolation, Key, Query, Result, Track};
+use kurbo::{ParamCurve, ParamCurveArclen};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::time::Instant;
+
+/// Arguments of the benchmark.
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// A smaller run that finishes in well under 30 seconds.
+    #[arg(long)]
+    pub quick: bool,
+    /// Print the results as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One measured line.
+struct Row {
+    group: &'static str,
+    variant: String,
+    evals: f64,
+    secs: f64,
+    bytes: f64,
+    note: String,
+}
+
+impl Row {
+    fn rate(&self) -> f64 {
+        self.evals / self.secs
+    }
+}
+
+/// Best of `n` runs of `f`, in seconds.
+fn best(n: usize, mut f: impl FnMut()) -> f64 {
+    (0..n.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Write bandwidth with all threads: a large fill, best of 3 (bytes/s).
+fn bandwidth(bytes: usize) -> f64 {
+    let mut buf = vec![1u8; bytes];
+    let per = bytes.div_ceil(rayon::current_num_threads().max(1));
+    let s = best(3, || {
+        buf.par_chunks_mut(per).for_each(|c| c.fill(0));
+        black_box(&buf);
+    });
+    bytes as f64 / s
+}
+
+fn tracks(n: usize, keys: usize, interp: Interpolation, seed: u64) -> Vec<Track> {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let mut t = 0.0;
+            let k = (0..keys)
+                .map(|_| {
+                    let v = DVec3::new(
+                        r.random_range(-10.0..10.0),
+                        r.random_range(-10.0..10.0),
+                        r.random_range(-1.0..1.0),
+                    );
+                    let key =
+                        Key::new(t, v).with_in_out(v + DVec3::splat(0.3), v - DVec3::splat(0.3));
+                    t += r.random_range(0.3..1.2);
+                    key
+                })
+                .collect();
+            Track::new(&format!("t{i}"), k, interp).expect("valid")
+        })
+        .collect()
+}
+
+/// Runs the benchmark and prints the table (or JSON).
+pub fn run(a: &BenchArgs) -> Result<()> {
+    let started = Instant::now();
+    let (n_tracks, samples, fill) = if a.quick {
+        (2_000, 500, 256 << 20)
+    } else {
+        (10_000, 1_000, 1 << 30)
+    };
+    let bw = bandwidth(fill);
+    let threads = rayon::current_num_threads();
+    let mut rows: Vec<Row> = vec![];
+    let evals = (n_tracks * samples) as f64;
+
+    // grid evaluation of Catmull-Rom tracks, 3D, 16 keys
+    let cr = tracks(n_tracks, 16, Interpolation::CatmullRom, 1);
+    let fast = FastBatch::from_tracks(&cr)?;
+    let mut out = vec![Vec4::ZERO; n_tracks * samples];
+    let sub = (n_tracks / 50).max(1);
+    let s = best(2, || {
+        let mut acc = 0.0;
+        for t in &cr[..sub] {
+            let (t0, tn) = t.range();
+            for k in 0..samples {
+                acc += t.eval(t0 + (tn - t0) * k as f64 / (samples - 1) as f64).x;
+            }
+        }
+        black_box(acc);
+    });
+    rows.push(Row {
+        group: "grid",
+        variant: "cpu-reference (f64, 1 thread)".into(),
+        evals: (sub * samples) as f64,
+        secs: s,
+        bytes: 32.0,
+        note: format!("{sub} tracks"),
+    });
+    let s = best(3, || {
+        fast.grid_into(samples, &mut out, Threads::One)
+            .expect("grid")
+    });
+    rows.push(Row {
+        group: "grid",
+        variant: "cpu-fast (1 thread)".into(),
+        evals,
+        secs: s,
+        bytes: 16.0,
+        note: String::new(),
+    });
+    let s = best(5, || {
+        fast.grid_into(samples, &mut out, Threads::All)
+            .expect("grid")
+    });
+    rows.push(Row {
+        group: "grid",
+        variant: format!("cpu-fast ({threads} threads)"),
+        evals,
+        secs: s,
+        bytes: 16.0,
+        note: String::new(),
+    });
+    let gpu = Gpu::new();
+    let gpu_name = match &gpu {
+        Ok(g) => g
+            .adapter_info()
+            .map(|i| format!("{} ({:?})", i.name, i.backend))
+            .unwrap_or_default(),
+        Err(e) => format!("none ({e})"),
+    };
+    if let Ok(g) = &gpu {
+        let batch = Batch::from_tracks(&cr)?;
+        let up = g.upload(&batch)?;
+        let timing = g.time_grid(&up, samples, 3)?;
+        if let Some(k) = timing.kernel_s {
+            rows.push(Row {
+                group: "grid",
+                variant: "gpu kernel (timestamps)".into(),
+                evals,
+                secs: k,
+                bytes: 16.0,
+                note: String::new(),
+            });
+        }
+        rows.push(Row {
+            group: "grid",
+            variant: "gpu dispatch (wall, submit to done)".into(),
+            evals,
+            secs: timing.wall_s,
+            bytes: 16.0,
+            note: String::new(),
+        });
+        let s = best(2, || {
+            let up = g.upload(&batch).expect("upload");
+            let o = g.grid(&up, samples, false).expect("grid");
+            black_box(g.read(&o).expect("read"));
+        });
+        rows.push(Row {
+            group: "grid",
+            variant: "gpu end to end (upload, dispatch, readback)".into(),
+            evals,
+            secs: s,
+            bytes: 16.0,
+            note: String::new(),
+        });
+    }
+
+    // peers, one thread, on the same inputs
+    let peer_tracks = n_tracks / 4;
+    let one_d: Vec<Track> = cr[..peer_tracks]
+        .iter()
+        .map(|t| {
+            Track::new(
+                t.name(),
+                t.keys().iter().map(|k| Key::new(k.t, k.v.x)).collect(),
+                Interpolation::CatmullRom,
+            )
+            .expect("valid")
+        })
+        .collect();
+    let fast1 = FastBatch::from_tracks(&one_d)?;
+    let mut out1 = vec![Vec4::ZERO; peer_tracks * samples];
+    let pe = (peer_tracks * samples) as f64;
+    let s = best(3, || {
+        fast1
+            .grid_into(samples, &mut out1, Threads::One)
+            .expect("grid")
+    });
+    rows.push(Row {
+        group: "catmull-rom 1D",
+        variant: "cpu-fast (1 thread)".into(),
+        evals: pe,
+        secs: s,
+        bytes: 16.0,
+        note: String::new(),
+    });
+    let splines: Vec<splines::Spline<f32, f32>> = one_d
+        .iter()
+        .map(|t| {
+            splines::Spline::from_vec(
+                t.keys()
+                    .iter()
+                    .map(|k| {
+                        splines::Key::new(
+                            k.t as f32,
+                            k.v.x as f32,
+                            splines::Interpolation::CatmullRom,
+                        )
+                    })
+                    .collect(),
+            )
+        })
+        .collect();
+    let s = best(3, || {
+        let mut acc = 0.0f32;
+        for (sp, t) in splines.iter().zip(&one_d) {
+            let (t0, tn) = t.range();
+            for k in 0..samples {
+                acc += sp
+                    .clamped_sample((t0 + (tn - t0) * k as f64 / (samples - 1) as f64) as f32)
+                    .unwrap_or(0.0);
+            }
+        }
+        black_box(acc);
+    });
+    rows.push(Row {
+        group: "catmull-rom 1D",
+        variant: "splines 5 (clamped_sample)".into(),
+        evals: pe,
+        secs: s,
+        bytes: 4.0,
+        note: String::new(),
+    });
+    // Bezier keys, 1D
+    let bz: Vec<Track> = one_d
+        .iter()
+        .map(|t| {
+            let k = t
+                .keys()
+                .iter()
+                .map(|k| Key::new(k.t, k.v.x).with_in_out(k.v.x - 0.5, k.v.x + 0.5))
+                .collect();
+            Track::new(t.name(), k, Interpolation::Bezier).expect("valid")
+        })
+        .collect();
+    let fastb = FastBatch::from_tracks(&bz)?;
+    let s = best(3, || {
+        fastb
+            .grid_into(samples, &mut out1, Threads::One)
+            .expect("grid")
+    });
+    rows.push(Row {
+        group: "bezier 1D",
+        variant: "cpu-fast (1 thread)".into(),
+        evals: pe,
+        secs: s,
+        bytes: 16.0,
+        note: String::new(),
+    });
+    let sb: Vec<splines::Spline<f32, f32>> = bz
+        .iter()
+        .map(|t| {
+            splines::Spline::from_vec(
+                t.keys()
+                    .iter()
+                    .map(|k| {
+                        splines::Key::new(
+                            k.t as f32,
+                            k.v.x as f32,
+                            splines::Interpolation::Bezier(k.v.x as f32 + 0.5),
+                        )
+                    })
+                    .collect(),
+            )
+        })
+        .collect();
+    let s = best(3, || {
+        let mut acc = 0.0f32;
+        for (sp, t) in sb.iter().zip(&bz) {
+            let (t0, tn) = t.range();
+            for k in 0..samples {
+                acc += sp
+                    .clamped_sample((t0 + (tn - t0) * k as f64 / (samples - 1) as f64) as f32)
+                    .unwrap_or(0.0);
+            }
+        }
+        black_box(acc);
+    });
+    rows.push(Row {
+        group: "bezier 1D",
+        variant: "splines 5 (clamped_sample)".into(),
+        evals: pe,
+        secs: s,
+        bytes: 4.0,
+        note: String::new(),
+    });
+
+    // one cubic Bezier per track, 2D: kurbo's CubicBez::eval
+    let mut r = ChaCha8Rng::seed_from_u64(3);
+    let cubics: Vec<[DVec2; 4]> = (0..peer_tracks)
+        .map(|_| {
+            [(); 4].map(|_| DVec2::new(r.random_range(-10.0..10.0), r.random_range(-10.0..10.0)))
+        })
+        .collect();
+    let cubic_tracks: Vec<Track> = cubics
+        .iter()
+        .map(|x| {
+            Track::new(
+                "c",
+                vec![
+                    Key::new(0.0, x[0]).with_out(x[1]),
+                    Key::new(1.0, x[3]).with_in(x[2]),
+                ],
+                Interpolation::Bezier,
+            )
+            .expect("valid")
+        })
+        .collect();
+    let fastc = FastBatch::from_tracks(&cubic_tracks)?;
+    let s = best(3, || {
+        fastc
+            .grid_into(samples, &mut out1, Threads::One)
+            .expect("grid")
+    });
+    rows.push(Row {
+        group: "cubic bezier 2D",
+        variant: "cpu-fast (1 thread)".into(),
+        evals: pe,
+        secs: s,
+        bytes: 16.0,
+        note: String::new(),
+    });
+    let kb: Vec<kurbo::CubicBez> = cubics
+        .iter()
+        .map(|x| {
+            kurbo::CubicBez::new(
+                (x[0].x, x[0].y),
+                (x[1].x, x[1].y),
+                (x[2].x, x[2].y),
+                (x[3].x, x[3].y),
+            )
+        })
+        .collect();
+    let s = best(3, || {
+        let mut acc = 0.0;
+        for c in &kb {
+            for k in 0..samples {
+                acc += c.eval(k as f64 / (samples - 1) as f64).x;
+            }
+        }
+        black_box(acc);
+    });
+    rows.push(Row {
+        group: "cubic bezier 2D",
+        variant: "kurbo 0.13 CubicBez::eval (f64)".into(),
+        evals: pe,
+        secs: s,
+        bytes: 16.0,
+        note: String::new(),
+    });
+
+    // arc length at equal accuracy
+    let acc = 1e-6;
+    let curves = &cubic_tracks[..(peer_tracks / 4).max(1)];
+    let ncurves = curves.len() as f64;
+    let s = best(3, || {
+        black_box(curves.iter().map(|c| arclen::length(c, acc)).sum::<f64>());
+    });
+    rows.push(Row {
+        group: "arc length 1e-6",
+        variant: "inbetween arclen::length (1 thread)".into(),
+        evals: ncurves,
+        secs: s,
+        bytes: 8.0,
+        note: "curves/s".into(),
+    });
+    let s = best(3, || {
+        black_box(
+            kb[..curves.len()]
+                .iter()
+                .map(|c| c.arclen(acc))
+                .sum::<f64>(),
+        );
+    });
+    rows.push(Row {
+        group: "arc length 1e-6",
+        variant: "kurbo 0.13 arclen".into(),
+        evals: ncurves,
+        secs: s,
+        bytes: 8.0,
+        note: "curves/s".into(),
+    });
+
+    // crowd queries: each (track, time) its own
+    let nq = n_tracks * samples / 10;
+    let mut r = ChaCha8Rng::seed_from_u64(4);
+    let queries: Vec<Query> = (0..nq)
+        .map(|_| {
+            let j = r.random_range(0..n_tracks);
+            let (t0, tn) = cr[j].range();
+            Query {
+                track: j as u32,
+                t: r.random_range(t0..tn),
+            }
+        })
+        .collect();
+    let packed = fast.batch.pack_queries(&queries)?;
+    let mut qout = vec![Vec4::ZERO; nq];
+    let s = best(3, || fast.queries_into(&packed, &mut qout, Threads::One));
+    rows.push(Row {
+        group: "queries",
+        variant: "cpu-fast (1 thread)".into(),
+        evals: nq as f64,
+        secs: s,
+        bytes: 32.0,
+        note: String::new(),
+    });
+    let s = best(3, || fast.queries_into(&packed, &mut qout, Threads::All));
+    rows.push(Row {
+        group: "queries",
+        variant: format!("cpu-fast ({threads} threads)"),
+        evals: nq as f64,
+        secs: s,
+        bytes: 32.0,
+        note: String::new(),
+    });
+    if let Ok(g) = &gpu {
+        let up = g.upload(&Batch::from_tracks(&cr)?)?;
+        let s = best(2, || {
+            black_box(
+                g.read(&g.queries(&up, &queries, false).expect("queries"))
+                    .expect("read"),
+            );
+        });
+        rows.push(Row {
+            group: "queries",
+            variant: "gpu (pack, upload, dispatch, readback)".into(),
+            evals: nq as f64,
+            secs: s,
+            bytes: 32.0,
+            note: String::new(),
+        });
+    }
+
+    // arc-length tables and constant-speed sampling
+    let k = 256;
+    let tab_tracks = &cr[..(n_tracks / 4).max(1)];
+    let tb = Batch::from_tracks(tab_tracks)?;
+    let te = (tab_tracks.len() * (k + 1)) as f64;
+    let s = best(2, || {
+        black_box(inbetween::cpu::arclen::tables(&tb, k).expect("tables"));
+    });
+    rows.push(Row {
+        group: "arc-length tables",
+        variant: "cpu mirror (1 thread)".into(),
+        evals: te,
+        secs: s,
+        bytes: 4.0,
+        note: format!("K = {k}, entries/s"),
+    });
+    if let Ok(g) = &gpu {
+        let up = g.upload(&tb)?;
+        let s = best(2, || {
+            let t = g.build_tables(&up, k).expect("tables");
+            black_box(g.read_tables(&t).expect("read"));
+        });
+        rows.push(Row {
+            group: "arc-length tables",
+            variant: "gpu (build and read back)".into(),
+            evals: te,
+            secs: s,
+            bytes: 4.0,
+            note: format!("K = {k}, entries/s"),
+        });
+    }
+    let crowd = super::crowd::demo_crowd(nq / 4, 1000)?;
+    let s = best(2, || {
+        black_box(crowd.eval_cpu(1.0).expect("crowd"));
+    });
+    let ne = crowd.agents().len() as f64;
+    rows.push(Row {
+        group: "constant-speed crowd",
+        variant: "cpu mirror (1 thread)".into(),
+        evals: ne,
+        secs: s,
+        bytes: 32.0,
+        note: "agents/s".into(),
+    });
+    if let Ok(g) = &gpu {
+        let up = g.upload_crowd(&crowd)?;
+        let s = best(2, || {
+            black_box(
+                g.read(&g.crowd(&up, 1.0, true).expect("crowd"))
+                    .expect("read"),
+            );
+        });
+        rows.push(Row {
+            group: "constant-speed crowd",
+            variant: "gpu (dispatch, readback)".into(),
+            evals: ne,
+            secs: s,
+            bytes: 32.0,
+            note: "agents/s".into(),
+        });
+    }
+
+    let total = started.elapsed().as_secs_f64();
+    if a.json {
+        let v: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| serde_json::json!({"group": r.group, "variant": r.variant, "evaluations": r.evals, "seconds": r.secs, "per_second": r.rate(), "bytes_per_evaluation": r.bytes, "fraction_of_floor": r.rate() * r.bytes / bw, "note": r.note}))
+            .collect();
+        let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "threads": threads, "gpu": gpu_name, "seconds": total, "rows": v});
+        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
+        return Ok(());
+    }
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "machine: {threads} threads; write bandwidth {:.1} GB/s (fill of {} MiB); gpu: {gpu_name}",
+        bw / 1e9,
+        fill >> 20
+    );
+    let _ = writeln!(
+        s,
+        "grid: {n_tracks} Catmull-Rom tracks (3D, 16 keys) x {samples} samples = {evals:.0} evaluations\n"
+    );
+    let _ = writeln!(
+        s,
+        "{:<22} {:<46} {:>12} {:>6} {:>8} {:>10}  note",
+        "workload", "variant", "per second", "B/ev", "floor", "vs first"
+    );
+    let mut first_of_group: Option<(&str, f64)> = None;
+    for r in &rows {
+        let base = match first_of_group {
+            Some((g, b)) if g == r.group => b,
+            _ => {
+                first_of_group = Some((r.group, r.rate()));
+                r.rate()
+            }
+        };
+        let floor = r.rate() * r.bytes / bw;
+        let _ = writeln!(
+            s,
+            "{:<22} {:<46} {:>12.3e} {:>6.0} {:>7.1}% {:>9.2}x  {}",
+            r.group,
+            r.variant,
+            r.rate(),
+            r.bytes,
+            floor * 100.0,
+            r.rate() / base,
+            r.note
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n'floor': evaluations/s x bytes written per evaluation / measured write bandwidth. 'vs first': against the first line of the workload. Total {total:.1} s."
+    );
+    print!("{s}");
+    Ok(())
+}

@@ -1,0 +1,216 @@
+//! The CPU fast path: f32, glam's SIMD `Vec4` (one value per register),
+//! power-basis segments walked in time order for grids, and all cores
+//! through rayon. Results agree with the GPU path within its tolerance
+//! (tested): the power-basis coefficients are rounded once from the f64
+//! segments, and Horner's rule in f32 stays within about 2e-6 of the
+//! track's extent.
+
+use super::eval::time_diff;
+use crate::batch::{Batch, Query};
+use crate::error::Result;
+use crate::gpu::layout::{EXTRAP_LINEAR, GpuQuery, QUERY_REVERSED, TRACK_STEP};
+use crate::track::Track;
+use glam::Vec4;
+use rayon::prelude::*;
+
+/// One segment's power-basis coefficients `a u³ + b u² + c u + d` (f32).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Power {
+    /// u³.
+    pub a: Vec4,
+    /// u².
+    pub b: Vec4,
+    /// u.
+    pub c: Vec4,
+    /// 1.
+    pub d: Vec4,
+}
+
+/// Tracks packed for the fast path: the GPU layout (headers, segment
+/// times, packing of queries) plus f32 power-basis coefficients.
+#[derive(Debug, Clone, Default)]
+pub struct FastBatch {
+    /// The packed tracks.
+    pub batch: Batch,
+    /// Per segment of `batch`, its power basis.
+    pub power: Vec<Power>,
+}
+
+/// How many threads to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Threads {
+    /// The calling thread only.
+    One,
+    /// rayon's pool (all cores by default).
+    All,
+}
+
+impl FastBatch {
+    /// Packs tracks (the errors of [`Batch::push`]).
+    pub fn from_tracks<'a>(tracks: impl IntoIterator<Item = &'a Track>) -> Result<Self> {
+        let mut out = Self::default();
+        for t in tracks {
+            out.batch.push(t)?;
+            for s in t.segments() {
+                let [a, b, c, d] = s.power();
+                out.power.push(Power {
+                    a: a.as_vec4(),
+                    b: b.as_vec4(),
+                    c: c.as_vec4(),
+                    d: d.as_vec4(),
+                });
+            }
+        }
+        Ok(out)
+    }
+
+    /// Number of tracks.
+    pub fn len(&self) -> usize {
+        self.batch.len()
+    }
+
+    /// Whether there are no tracks.
+    pub fn is_empty(&self) -> bool {
+        self.batch.is_empty()
+    }
+
+    /// Values of every track at `samples` grid times ([`Batch::grid_time`]),
+    /// track-major, written into `out` (`len() * samples` entries).
+    ///
+    /// Errors: [`crate::Error::TooManySamples`]. Panics never: a short `out`
+    /// only gets the tracks that fit.
+    pub fn grid_into(&self, samples: usize, out: &mut [Vec4], threads: Threads) -> Result<()> {
+        let steps = self.batch.grid_steps(samples)?;
+        if samples == 0 {
+            return Ok(());
+        }
+        let work = |(j, row): (usize, &mut [Vec4])| self.grid_track(j, &steps[j], row);
+        // several tracks per task so that small tracks do not drown in overhead
+        let per_task = (16384 / samples).max(1) * samples;
+        let used = (self.len() * samples).min(out.len());
+        match threads {
+            Threads::One => out
+                .chunks_mut(samples)
+                .take(self.len())
+                .enumerate()
+                .for_each(work),
+            Threads::All => {
+                out[..used]
+                    .par_chunks_mut(per_task)
+                    .enumerate()
+                    .for_each(|(c, block)| {
+                        let first = c * (per_task / samples);
+                        block
+                            .chunks_mut(samples)
+                            .enumerate()
+                            .for_each(|(i, row)| work((first + i, row)));
+                    })
+            }
+        }
+        Ok(())
+    }
+
+    /// [`FastBatch::grid_into`] into a new vector.
+    pub fn grid(&self, samples: usize, threads: Threads) -> Result<Vec<Vec4>> {
+        let mut out = vec![Vec4::ZERO; self.len() * samples];
+        self.grid_into(samples, &mut out, threads)?;
+        Ok(out)
+    }
+
+    fn grid_track(&self, j: usize, step: &[f32; 2], row: &mut [Vec4]) {
+        let tr = &self.batch.tracks[j];
+        let n = row.len();
+        if tr.segment_count == 0 {
+            row.fill(Vec4::from_array(tr.start_value));
+            return;
+        }
+        let first = tr.first_segment as usize;
+        let end = first + tr.segment_count as usize;
+        let segs = &self.batch.segments[..end];
+        let mut seg = first;
+        let (s_hi, s_lo) = (step[0], step[1]);
+        for (k, slot) in row.iter_mut().enumerate() {
+            let (q_hi, q_lo) = if k + 1 == n && k > 0 {
+                (tr.duration_hi, tr.duration_lo)
+            } else {
+                (k as f32 * s_hi, k as f32 * s_lo)
+            };
+            while seg + 1 < end
+                && time_diff(q_hi, q_lo, segs[seg + 1].t_hi, segs[seg + 1].t_lo) >= 0.0
+            {
+                seg += 1;
+            }
+            let s = &segs[seg];
+            let u = (time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
+            let p = &self.power[seg];
+            *slot = ((p.a * u + p.b) * u + p.c) * u + p.d;
+        }
+        if tr.flags & TRACK_STEP != 0 && n > 1 {
+            row[n - 1] = Vec4::from_array(tr.end_value);
+        }
+    }
+
+    /// One packed query's value (the mirror's `eval_track` with the power basis).
+    #[inline]
+    pub fn query_value(&self, q: &GpuQuery) -> (Vec4, Vec4) {
+        let b = &self.batch;
+        let tr = &b.tracks[q.track as usize];
+        let start = Vec4::from_array(tr.start_value);
+        if tr.segment_count == 0 {
+            return (start, Vec4::ZERO);
+        }
+        let rel = q.t_hi + q.t_lo;
+        if rel < 0.0 {
+            let slope = Vec4::from_array(tr.start_slope);
+            return if tr.extrapolation == EXTRAP_LINEAR {
+                (start + slope * rel, slope)
+            } else {
+                (start, Vec4::ZERO)
+            };
+        }
+        let past = time_diff(q.t_hi, q.t_lo, tr.duration_hi, tr.duration_lo);
+        let end = Vec4::from_array(tr.end_value);
+        if past > 0.0 {
+            let slope = Vec4::from_array(tr.end_slope);
+            return if tr.extrapolation == EXTRAP_LINEAR {
+                (end + slope * past, slope)
+            } else {
+                (end, Vec4::ZERO)
+            };
+        }
+        if tr.flags & TRACK_STEP != 0 && past >= 0.0 {
+            return (end, Vec4::ZERO);
+        }
+        let seg = super::eval::find_segment(tr, &b.segments, q.t_hi, q.t_lo);
+        let s = &b.segments[seg];
+        let u = (time_diff(q.t_hi, q.t_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
+        let p = &self.power[seg];
+        let value = ((p.a * u + p.b) * u + p.c) * u + p.d;
+        let mut deriv = ((p.a * (3.0 * u) + p.b * 2.0) * u + p.c) * s.inv_dt;
+        if q.flags & QUERY_REVERSED != 0 {
+            deriv = -deriv;
+        }
+        (value, deriv)
+    }
+
+    /// Values of packed queries ([`Batch::pack_queries`]) into `out`.
+    pub fn queries_into(&self, packed: &[GpuQuery], out: &mut [Vec4], threads: Threads) {
+        let f = |(q, o): (&GpuQuery, &mut Vec4)| *o = self.query_value(q).0;
+        match threads {
+            Threads::One => packed.iter().zip(out.iter_mut()).for_each(f),
+            Threads::All => packed
+                .par_iter()
+                .zip(out.par_iter_mut())
+                .with_min_len(4096)
+                .for_each(f),
+        }
+    }
+
+    /// Each query's value, in query order (errors of [`Batch::pack_queries`]).
+    pub fn queries(&self, queries: &[Query], threads: Threads) -> Result<Vec<Vec4>> {
+        let packed = self.batch.pack_queries(queries)?;
+        let mut out = vec![Vec4::ZERO; packed.len()];
+        self.queries_into(&packed, &mut out, threads);
+        Ok(out)
+    }
+}
