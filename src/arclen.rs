@@ -31,6 +31,16 @@ impl Path for Track {
         self.eval(t)
     }
     fn velocity(&self, t: f64) -> DVec4 {
+        let (t0, tn) = self.range();
+        let segs = self.segments();
+        // inside the keys, a cubic segment's derivative alone; else the full rule
+        if !segs.is_empty()
+            && t >= t0
+            && t <= tn
+            && self.interpolation() != crate::Interpolation::Step
+        {
+            return segs[crate::track::segment_index(segs, t)].velocity(t);
+        }
         self.eval_full(t).d1
     }
     fn breaks(&self) -> Vec<f64> {

@@ -4,6 +4,7 @@
 
 use crate::arclen::{self, ArcTable, Path};
 use crate::batch::{Batch, Samples};
+use crate::cpu::fast::Threads;
 use crate::cpu::sample::{SampleInputs, crowd_agent};
 use crate::error::{Error, Result};
 use crate::gpu::layout::{
@@ -12,6 +13,7 @@ use crate::gpu::layout::{
 use crate::track::Track;
 use crate::velocity::{Profile, pack_profiles};
 use glam::DVec4;
+use rayon::prelude::*;
 
 /// What an agent does after its duration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -248,8 +250,14 @@ impl Crowd {
     }
 
     /// Every agent at `time` on the CPU (f32, the mirror of the GPU's
-    /// `crowd` entry): positions in `values`, headings in `derivs`.
+    /// `crowd` entry), on the calling thread: positions in `values`,
+    /// headings in `derivs`.
     pub fn eval_cpu(&self, time: f64) -> Result<Samples> {
+        self.eval_cpu_threads(time, Threads::One)
+    }
+
+    /// [`Crowd::eval_cpu`] on one thread or all of rayon's (same results).
+    pub fn eval_cpu_threads(&self, time: f64, threads: Threads) -> Result<Samples> {
         let entries = self.table_size + 1;
         let steps = self.batch.grid_steps(entries)?;
         let inp = SampleInputs {
@@ -270,12 +278,16 @@ impl Crowd {
             _pad0: 0.0,
             _pad1: 0.0,
         };
-        let mut out = Samples::default();
-        for a in self.gpu_agents() {
-            let s = crowd_agent(&inp, &a, &frame);
-            out.values.push(s.value.to_array());
-            out.derivs.push(s.deriv.to_array());
-        }
-        Ok(out)
+        let agents = self.gpu_agents();
+        let one = |a: &GpuAgent| {
+            let s = crowd_agent(&inp, a, &frame);
+            (s.value.to_array(), s.deriv.to_array())
+        };
+        let pairs: Vec<([f32; 4], [f32; 4])> = match threads {
+            Threads::One => agents.iter().map(one).collect(),
+            Threads::All => agents.par_iter().with_min_len(1024).map(one).collect(),
+        };
+        let (values, derivs) = pairs.into_iter().unzip();
+        Ok(Samples { values, derivs })
     }
 }

@@ -150,6 +150,16 @@ impl CubicSegment {
         }
     }
 
+    /// dp/dt at time `t` alone (cheaper than [`Self::eval`]).
+    #[inline]
+    pub fn velocity(&self, t: f64) -> DVec4 {
+        let u = (t - self.t0) / self.dt;
+        let dh00 = 6.0 * u * u - 6.0 * u;
+        let dh10 = (3.0 * u - 4.0) * u + 1.0;
+        let dh11 = (3.0 * u - 2.0) * u;
+        ((self.p0 - self.p1) * dh00 + self.d0 * dh10 + self.d1 * dh11) / self.dt
+    }
+
     /// Value at `u` through the power basis (Horner); equal to [`Self::eval_u`]
     /// up to rounding.
     pub fn eval_power(&self, u: f64) -> DVec4 {

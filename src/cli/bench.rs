@@ -367,14 +367,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             )
         })
         .collect();
+    let mut points = vec![kurbo::Point::ZERO; peer_tracks * samples];
     let s = best(3, || {
-        let mut acc = 0.0;
-        for c in &kb {
-            for k in 0..samples {
-                acc += c.eval(k as f64 / (samples - 1) as f64).x;
+        for (c, row) in kb.iter().zip(points.chunks_mut(samples)) {
+            for (k, o) in row.iter_mut().enumerate() {
+                *o = c.eval(k as f64 / (samples - 1) as f64);
             }
         }
-        black_box(acc);
+        black_box(&points);
     });
     rows.push(Row {
         group: "cubic bezier 2D",

@@ -126,27 +126,62 @@ impl FastBatch {
         }
         let first = tr.first_segment as usize;
         let end = first + tr.segment_count as usize;
-        let segs = &self.batch.segments[..end];
-        let mut seg = first;
+        let segs = &self.batch.segments;
         let (s_hi, s_lo) = (step[0], step[1]);
-        for (k, slot) in row.iter_mut().enumerate() {
-            let (q_hi, q_lo) = if k + 1 == n && k > 0 {
-                (tr.duration_hi, tr.duration_lo)
-            } else {
-                (k as f32 * s_hi, k as f32 * s_lo)
-            };
-            while seg + 1 < end
-                && time_diff(q_hi, q_lo, segs[seg + 1].t_hi, segs[seg + 1].t_lo) >= 0.0
-            {
-                seg += 1;
+        let time = |k: usize| (k as f32 * s_hi, k as f32 * s_lo);
+        // every sample but the last (which sits exactly on the last key)
+        let inner = if n > 1 { n - 1 } else { n };
+        let total = s_hi as f64 + s_lo as f64;
+        let mut k = 0;
+        for seg in first..end {
+            if k >= inner {
+                break;
             }
+            // the samples before the next segment's start: estimated, then
+            // settled with the same comparison the mirror makes
+            let k1 = if seg + 1 < end && total > 0.0 {
+                let nx = &segs[seg + 1];
+                let est = ((nx.t_hi as f64 + nx.t_lo as f64) / total)
+                    .ceil()
+                    .clamp(k as f64, inner as f64) as usize;
+                let before = |k: usize| {
+                    let (h, l) = time(k);
+                    time_diff(h, l, nx.t_hi, nx.t_lo) < 0.0
+                };
+                let mut e = est;
+                while e > k && !before(e - 1) {
+                    e -= 1;
+                }
+                while e < inner && before(e) {
+                    e += 1;
+                }
+                e
+            } else {
+                inner
+            };
             let s = &segs[seg];
-            let u = (time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
             let p = &self.power[seg];
-            *slot = ((p.a * u + p.b) * u + p.c) * u + p.d;
+            let (t_hi, t_lo, inv) = (s.t_hi, s.t_lo, s.inv_dt);
+            for (i, slot) in row[k..k1].iter_mut().enumerate() {
+                let kf = (k + i) as f32;
+                let u = (((kf * s_hi - t_hi) + (kf * s_lo - t_lo)) * inv).clamp(0.0, 1.0);
+                *slot = ((p.a * u + p.b) * u + p.c) * u + p.d;
+            }
+            k = k1;
         }
-        if tr.flags & TRACK_STEP != 0 && n > 1 {
-            row[n - 1] = Vec4::from_array(tr.end_value);
+        if n > 1 {
+            row[n - 1] = if tr.flags & TRACK_STEP != 0 {
+                Vec4::from_array(tr.end_value)
+            } else {
+                let p = &self.power[end - 1];
+                let s = &segs[end - 1];
+                let u = (time_diff(tr.duration_hi, tr.duration_lo, s.t_hi, s.t_lo) * s.inv_dt)
+                    .clamp(0.0, 1.0);
+                ((p.a * u + p.b) * u + p.c) * u + p.d
+            };
+        } else if n == 1 {
+            let p = &self.power[first];
+            row[0] = p.d;
         }
     }
 

@@ -27,6 +27,8 @@ use wgpu::util::DeviceExt;
 
 /// Threads per workgroup in every stage (WGSL `WORKGROUP`).
 pub const WORKGROUP: u32 = 64;
+/// Grid samples per invocation (WGSL `GRID_RUN`).
+pub const GRID_RUN: usize = 8;
 
 /// How big one dispatch and one storage binding may get. Defaults come from
 /// the device's limits; smaller values force more chunks (the results are
@@ -622,7 +624,7 @@ impl Gpu {
                     &self.layout,
                     params,
                     &bufs,
-                    count,
+                    grid_threads(count),
                     false,
                     None,
                 )?;
@@ -1009,7 +1011,7 @@ impl Gpu {
                     &self.layout,
                     params,
                     &bufs,
-                    *count,
+                    grid_threads(*count),
                     false,
                     ts,
                 )?;
@@ -1139,6 +1141,12 @@ impl Gpu {
         }
         Ok(res)
     }
+}
+
+/// Invocations for `count` grid samples: whole workgroups of
+/// [`WORKGROUP`] threads, each thread taking [`GRID_RUN`] samples.
+fn grid_threads(count: usize) -> usize {
+    count.div_ceil(WORKGROUP as usize * GRID_RUN) * WORKGROUP as usize
 }
 
 /// Splits queries by the track group (a range of track indices) that holds
