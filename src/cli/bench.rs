@@ -154,7 +154,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .unwrap_or_default(),
         Err(e) => format!("none ({e})"),
     };
+    let mut gpu_copy = None;
     if let Ok(g) = &gpu {
+        gpu_copy = Some(g.copy_bandwidth(if a.quick { 128 << 20 } else { 1 << 30 }, 3)?);
         let batch = Batch::from_tracks(&cr)?;
         let up = g.upload(&batch)?;
         let timing = g.time_grid(&up, samples, 3)?;
@@ -512,6 +514,17 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         bytes: 32.0,
         note: "agents/s".into(),
     });
+    let s = best(2, || {
+        black_box(crowd.eval_cpu_threads(1.0, Threads::All).expect("crowd"));
+    });
+    rows.push(Row {
+        group: "constant-speed crowd",
+        variant: format!("cpu mirror ({threads} threads)"),
+        evals: ne,
+        secs: s,
+        bytes: 32.0,
+        note: "agents/s".into(),
+    });
     if let Ok(g) = &gpu {
         let up = g.upload_crowd(&crowd)?;
         let s = best(2, || {
@@ -536,7 +549,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .iter()
             .map(|r| serde_json::json!({"group": r.group, "variant": r.variant, "evaluations": r.evals, "seconds": r.secs, "per_second": r.rate(), "bytes_per_evaluation": r.bytes, "fraction_of_floor": r.rate() * r.bytes / bw, "note": r.note}))
             .collect();
-        let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "threads": threads, "gpu": gpu_name, "seconds": total, "rows": v});
+        let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "gpu_copy_bytes_per_second": gpu_copy, "threads": threads, "gpu": gpu_name, "seconds": total, "rows": v});
         println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
         return Ok(());
     }
@@ -547,6 +560,14 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         bw / 1e9,
         fill >> 20
     );
+    if let Some(c) = gpu_copy {
+        let kernel = rows.iter().find(|r| r.variant.starts_with("gpu kernel")).map(|r| r.rate() * r.bytes);
+        let _ = write!(s, "gpu copy bandwidth {:.1} GB/s (buffer to buffer, wall)", c / 1e9);
+        if let Some(k) = kernel {
+            let _ = write!(s, "; grid kernel writes {:.1} GB/s = {:.1}% of it", k / 1e9, 100.0 * k / c);
+        }
+        s.push('\n');
+    }
     let _ = writeln!(
         s,
         "grid: {n_tracks} Catmull-Rom tracks (3D, 16 keys) x {samples} samples = {evals:.0} evaluations\n"

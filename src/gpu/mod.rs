@@ -1043,6 +1043,28 @@ impl Gpu {
         })
     }
 
+    /// The device's copy bandwidth: a buffer-to-buffer copy of `bytes`
+    /// (read and written once each), best wall time around submit and wait
+    /// of `repeats`; returns bytes copied per second.
+    pub fn copy_bandwidth(&self, bytes: u64, repeats: usize) -> Result<f64> {
+        let bytes = bytes.min(self.device.limits().max_buffer_size) & !255;
+        let src = self.buffer("copy source", bytes, wgpu::BufferUsages::COPY_SRC)?;
+        let dst = self.buffer("copy target", bytes, wgpu::BufferUsages::COPY_DST)?;
+        let mut best = f64::INFINITY;
+        for _ in 0..repeats.max(1) {
+            let mut enc = self.device.create_command_encoder(&Default::default());
+            enc.copy_buffer_to_buffer(&src, 0, &dst, 0, bytes);
+            let t = std::time::Instant::now();
+            self.queue.submit([enc.finish()]);
+            self.device
+                .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+                .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        self.take_error()?;
+        Ok(bytes as f64 / best)
+    }
+
     /// Copies buffers to mappable ones in one submission, waits, and returns
     /// their first `len` bytes each.
     fn read_buffers(&self, bufs: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>> {
