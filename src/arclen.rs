@@ -105,14 +105,29 @@ pub fn gauss_legendre_pieces(path: &impl Path, a: f64, b: f64) -> f64 {
         .sum()
 }
 
-fn adaptive_gl(path: &impl Path, a: f64, b: f64, whole: f64, tol: f64, depth: u32) -> f64 {
+/// Most Gauss-Legendre panel pairs one [`length_between`] call evaluates.
+pub const MAX_PANELS: usize = 1 << 18;
+
+#[allow(clippy::too_many_arguments)]
+fn adaptive_gl(
+    path: &impl Path,
+    a: f64,
+    b: f64,
+    whole: f64,
+    tol: f64,
+    depth: u32,
+    budget: &mut usize,
+) -> f64 {
     let m = 0.5 * (a + b);
     let (l, r) = (gauss_legendre(path, a, m), gauss_legendre(path, m, b));
-    if (l + r - whole).abs() <= tol || depth >= 48 || m <= a || m >= b {
+    *budget = budget.saturating_sub(1);
+    // below f64's own rounding of the sum no halving helps
+    let tol = tol.max(1e-15 * (l + r).abs());
+    if (l + r - whole).abs() <= tol || depth >= 48 || m <= a || m >= b || *budget == 0 {
         return l + r;
     }
-    adaptive_gl(path, a, m, l, tol / 2.0, depth + 1)
-        + adaptive_gl(path, m, b, r, tol / 2.0, depth + 1)
+    adaptive_gl(path, a, m, l, tol / 2.0, depth + 1, budget)
+        + adaptive_gl(path, m, b, r, tol / 2.0, depth + 1, budget)
 }
 
 /// `S(b) − S(a)` by adaptive Gauss-Legendre quadrature of `|p'|`, split at
@@ -121,7 +136,10 @@ fn adaptive_gl(path: &impl Path, a: f64, b: f64, whole: f64, tol: f64, depth: u3
 /// share of `accuracy`, and since the finer level is far more accurate than
 /// that difference for smooth pieces, the result is within `accuracy`
 /// (tested by sweeping it on closed-form lengths). Depth is capped at 48
-/// halvings per piece.
+/// halvings per piece, the work at [`MAX_PANELS`] panel pairs per call, and
+/// no accuracy finer than f64's rounding of the length (1e-15 of it) is
+/// sought: a curve that needs more (only ones with non-finite or extreme
+/// values) gets the best estimate within that work, never a hang.
 pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
     if b <= a {
         return 0.0;
@@ -134,11 +152,20 @@ pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
     knots.insert(0, a);
     knots.push(b);
     let span = b - a;
+    let mut budget = MAX_PANELS;
     knots
         .windows(2)
         .map(|w| {
             let tol = accuracy.max(0.0) * (w[1] - w[0]) / span;
-            adaptive_gl(path, w[0], w[1], gauss_legendre(path, w[0], w[1]), tol, 0)
+            adaptive_gl(
+                path,
+                w[0],
+                w[1],
+                gauss_legendre(path, w[0], w[1]),
+                tol,
+                0,
+                &mut budget,
+            )
         })
         .sum()
 }
@@ -159,6 +186,10 @@ pub struct ArcTable {
     /// `S(t_i)`, non-decreasing, `s_len[0] = 0`.
     pub s_len: Vec<f64>,
 }
+
+/// Most entries of an adaptive table: past it no candidate is split
+/// (a guard against an epsilon far below what the curve's size allows).
+pub const MAX_TABLE: usize = 1 << 20;
 
 /// Options for [`ArcTable::adaptive`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -247,6 +278,7 @@ impl ArcTable {
             while let Some((lo, hi, depth)) = stack.pop() {
                 let m = 0.5 * (lo + hi);
                 let split = depth < opts.max_depth
+                    && t.len() + stack.len() < MAX_TABLE
                     && m > lo
                     && m < hi
                     && (depth < opts.min_depth

@@ -561,10 +561,22 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         fill >> 20
     );
     if let Some(c) = gpu_copy {
-        let kernel = rows.iter().find(|r| r.variant.starts_with("gpu kernel")).map(|r| r.rate() * r.bytes);
-        let _ = write!(s, "gpu copy bandwidth {:.1} GB/s (buffer to buffer, wall)", c / 1e9);
+        let kernel = rows
+            .iter()
+            .find(|r| r.variant.starts_with("gpu kernel"))
+            .map(|r| r.rate() * r.bytes);
+        let _ = write!(
+            s,
+            "gpu copy bandwidth {:.1} GB/s (buffer to buffer, wall)",
+            c / 1e9
+        );
         if let Some(k) = kernel {
-            let _ = write!(s, "; grid kernel writes {:.1} GB/s = {:.1}% of it", k / 1e9, 100.0 * k / c);
+            let _ = write!(
+                s,
+                "; grid kernel writes {:.1} GB/s = {:.1}% of it",
+                k / 1e9,
+                100.0 * k / c
+            );
         }
         s.push('\n');
     }

@@ -1057,7 +1057,10 @@ impl Gpu {
             let t = std::time::Instant::now();
             self.queue.submit([enc.finish()]);
             self.device
-                .poll(wgpu::PollType::Wait { submission_index: None, timeout: None })
+                .poll(wgpu::PollType::Wait {
+                    submission_index: None,
+                    timeout: None,
+                })
                 .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
             best = best.min(t.elapsed().as_secs_f64());
         }
