@@ -18,9 +18,15 @@ pub trait Path {
     fn point(&self, t: f64) -> DVec4;
     /// `dp/dt` at `t`.
     fn velocity(&self, t: f64) -> DVec4;
-    /// Parameters where the curve may be less smooth (key times), the
-    /// domain's ends included, increasing.
+    /// Parameters where `|p'|` may be less smooth (key times and the like),
+    /// the domain's ends included, increasing: quadrature splits there.
     fn breaks(&self) -> Vec<f64>;
+    /// The key parameters, the domain's ends included, increasing: adaptive
+    /// tables start with one candidate per piece between them. Defaults to
+    /// [`Path::breaks`].
+    fn knots(&self) -> Vec<f64> {
+        self.breaks()
+    }
 }
 
 impl Path for Track {
@@ -43,9 +49,53 @@ impl Path for Track {
         }
         self.eval_full(t).d1
     }
-    fn breaks(&self) -> Vec<f64> {
+    /// The key times, and inside each cubic segment the times where a
+    /// component's derivative vanishes (a 1-D track turning back, or a
+    /// cusp), where `|p'|` has a kink that one quadrature panel would miss.
+    fn knots(&self) -> Vec<f64> {
         self.keys().iter().map(|k| k.t).collect()
     }
+    fn breaks(&self) -> Vec<f64> {
+        let mut b: Vec<f64> = self.keys().iter().map(|k| k.t).collect();
+        for s in self.segments() {
+            let [pa, pb, pc, _] = s.power();
+            for c in 0..self.dim() {
+                // d/du: 3a u² + 2b u + c
+                for u in quadratic_roots(3.0 * pa[c], 2.0 * pb[c], pc[c]) {
+                    if u > 0.0 && u < 1.0 {
+                        b.push(s.t0 + u * s.dt);
+                    }
+                }
+            }
+        }
+        b.sort_by(f64::total_cmp);
+        b.dedup();
+        b
+    }
+}
+
+/// Real roots of `a x² + b x + c` (none when the polynomial vanishes or is
+/// a non-zero constant).
+fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
+    let scale = a.abs().max(b.abs()).max(c.abs());
+    if !(scale > 0.0) || !scale.is_finite() {
+        return vec![];
+    }
+    let (a, b, c) = (a / scale, b / scale, c / scale);
+    if a.abs() < 1e-12 {
+        return if b != 0.0 { vec![-c / b] } else { vec![] };
+    }
+    let d = b * b - 4.0 * a * c;
+    if d < 0.0 {
+        return vec![];
+    }
+    // the stable form: no cancellation in either root
+    let q = -0.5 * (b + b.signum() * d.sqrt());
+    let mut r = vec![q / a];
+    if q != 0.0 {
+        r.push(c / q);
+    }
+    r
 }
 
 impl Path for BezierCurve {
@@ -84,7 +134,7 @@ pub fn gauss_legendre(path: &impl Path, a: f64, b: f64) -> f64 {
 }
 
 /// `∫_a^b |p'|` by one 5-point Gauss-Legendre panel per piece between the
-/// path's breaks: the rule the sample stage uses for its Newton steps, so
+/// path's knots (key times): the rule the sample stage uses for its Newton steps, so
 /// that the f64 reference and the f32 / GPU paths mean the same thing. Exact
 /// when `|p'|` is a polynomial of degree ≤ 9 on each piece; less accurate
 /// across a near-cusp (where `|p'|` dips to zero inside a piece).
@@ -93,7 +143,7 @@ pub fn gauss_legendre_pieces(path: &impl Path, a: f64, b: f64) -> f64 {
         return 0.0;
     }
     let mut knots: Vec<f64> = path
-        .breaks()
+        .knots()
         .into_iter()
         .filter(|&t| t > a && t < b)
         .collect();
@@ -105,8 +155,9 @@ pub fn gauss_legendre_pieces(path: &impl Path, a: f64, b: f64) -> f64 {
         .sum()
 }
 
-/// Most Gauss-Legendre panel pairs one [`length_between`] call evaluates.
-pub const MAX_PANELS: usize = 1 << 18;
+/// Most Gauss-Legendre panel pairs one [`length_between`] call evaluates,
+/// beyond eight per piece between breaks.
+pub const MAX_PANELS: usize = 1 << 14;
 
 #[allow(clippy::too_many_arguments)]
 fn adaptive_gl(
@@ -136,7 +187,8 @@ fn adaptive_gl(
 /// share of `accuracy`, and since the finer level is far more accurate than
 /// that difference for smooth pieces, the result is within `accuracy`
 /// (tested by sweeping it on closed-form lengths). Depth is capped at 48
-/// halvings per piece, the work at [`MAX_PANELS`] panel pairs per call, and
+/// halvings per piece, the work at [`MAX_PANELS`] panel pairs per call
+/// (or eight per piece, if more), and
 /// no accuracy finer than f64's rounding of the length (1e-15 of it) is
 /// sought: a curve that needs more (only ones with non-finite or extreme
 /// values) gets the best estimate within that work, never a hang.
@@ -152,7 +204,7 @@ pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
     knots.insert(0, a);
     knots.push(b);
     let span = b - a;
-    let mut budget = MAX_PANELS;
+    let mut budget = MAX_PANELS.max(8 * knots.len());
     knots
         .windows(2)
         .map(|w| {
@@ -187,9 +239,10 @@ pub struct ArcTable {
     pub s_len: Vec<f64>,
 }
 
-/// Most entries of an adaptive table: past it no candidate is split
-/// (a guard against an epsilon far below what the curve's size allows).
-pub const MAX_TABLE: usize = 1 << 20;
+/// Most entries of an adaptive table beyond 64 per key piece: past it no
+/// candidate is split (a guard against an epsilon far below what the
+/// curve's size allows).
+pub const MAX_TABLE: usize = 1 << 16;
 
 /// Options for [`ArcTable::adaptive`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -264,13 +317,14 @@ impl ArcTable {
     /// are the parameters it settled on.
     pub fn adaptive(path: &impl Path, opts: Adaptive) -> Self {
         let mut t = vec![];
-        let breaks = path.breaks();
+        let breaks = path.knots();
         let (a, b) = path.domain();
         let starts: Vec<f64> = if breaks.len() >= 2 {
             breaks
         } else {
             vec![a, b]
         };
+        let cap = MAX_TABLE.max(64 * starts.len());
         for w in starts.windows(2) {
             t.push(w[0]);
             let mut stack = vec![(w[0], w[1], 0u32)];
@@ -278,7 +332,7 @@ impl ArcTable {
             while let Some((lo, hi, depth)) = stack.pop() {
                 let m = 0.5 * (lo + hi);
                 let split = depth < opts.max_depth
-                    && t.len() + stack.len() < MAX_TABLE
+                    && t.len() + stack.len() < cap
                     && m > lo
                     && m < hi
                     && (depth < opts.min_depth
@@ -389,6 +443,43 @@ impl ArcTable {
             return self.t[0];
         }
         self.t[i] + f * (self.t[i + 1] - self.t[i])
+    }
+
+    /// `T(s)` on the true curve to `accuracy` (in length units): as
+    /// [`ArcTable::t_of_s_newton`], but each `∫|p'|` by adaptive quadrature
+    /// ([`length_between`]) and as many safeguarded steps as it takes (at
+    /// most 64) for `|∫_{t_i}^t |p'| − f ∫_{t_i}^{t_{i+1}} |p'|| ≤ accuracy`.
+    /// Slower; exact also where `|p'|` kinks or vanishes inside an interval.
+    pub fn t_of_s_exact(&self, path: &impl Path, s: f64, accuracy: f64) -> f64 {
+        let mut t = self.t_of_s(s);
+        let n = self.t.len();
+        if self.length() <= 0.0 || n < 2 {
+            return t;
+        }
+        let (i, frac) = self.locate(s);
+        let (start, end) = (self.t[i], self.t[i + 1]);
+        let acc = accuracy.max(0.0) / 4.0;
+        let goal = frac * length_between(path, start, end, acc);
+        let (mut lo, mut hi) = (start, end);
+        for _ in 0..64 {
+            let f = length_between(path, start, t, acc) - goal;
+            if f.abs() <= accuracy.max(0.0) / 2.0 {
+                break;
+            }
+            if f < 0.0 {
+                lo = t;
+            } else {
+                hi = t;
+            }
+            let speed = path.velocity(t).length();
+            let newton = t - f / speed;
+            t = if speed > 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+        }
+        t
     }
 
     /// `T(s)` refined by up to `steps` Newton steps on the true curve. With

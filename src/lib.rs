@@ -30,6 +30,7 @@ pub mod clip;
 pub mod cpu;
 pub mod crowd;
 pub mod error;
+pub mod fuzzing;
 pub mod gpu;
 pub mod interp;
 pub mod json;

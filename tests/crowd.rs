@@ -120,6 +120,7 @@ fn crowd_chunks_give_the_same_frame() {
     gpu.set_chunk_limits(ChunkLimits {
         max_queries: 65 * 3,
         max_segments: c.batch().segments.len() / 4,
+        ..gpu.chunk_limits()
     });
     let up = gpu.upload_crowd(&c).unwrap();
     let out = gpu.crowd(&up, 2.5, true).unwrap();

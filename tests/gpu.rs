@@ -165,6 +165,7 @@ fn chunked_equals_unchunked_bit_for_bit() {
     gpu.set_chunk_limits(ChunkLimits {
         max_queries: 409,
         max_segments: segs / 11,
+        ..gpu.chunk_limits()
     });
     let up = gpu.upload(&batch).unwrap();
     let g = gpu.grid(&up, samples, true).unwrap();

@@ -165,6 +165,7 @@ fn tables_and_samples_chunk_bit_for_bit() {
     gpu.set_chunk_limits(ChunkLimits {
         max_queries: 4 * (K + 1),
         max_segments: batch.segments.len() / 5,
+        ..gpu.chunk_limits()
     });
     let (t2, s2, chunks) = run(&gpu);
     assert!(chunks >= 10, "{chunks} chunks");

@@ -111,6 +111,7 @@ impl Gpu {
     ///
     /// Errors: [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64, heading: bool) -> Result<GpuOutput> {
+        self.check_output(crowd.agents, heading)?;
         let (time_hi, time_lo) = split(time);
         let frame = GpuFrame {
             time_hi,

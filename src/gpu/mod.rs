@@ -39,7 +39,14 @@ pub struct ChunkLimits {
     pub max_queries: usize,
     /// Most segments per bound segment buffer.
     pub max_segments: usize,
+    /// Most bytes of results one call may produce (values and derivatives
+    /// together); a larger request is an [`Error::OutOfMemory`] before
+    /// anything is allocated. Default 8 GiB.
+    pub max_output_bytes: u64,
 }
+
+/// The default [`ChunkLimits::max_output_bytes`].
+pub const DEFAULT_MAX_OUTPUT: u64 = 8 << 30;
 
 /// A wgpu device and queue with this crate's pipelines built on it.
 ///
@@ -338,6 +345,7 @@ impl Gpu {
         let limits = ChunkLimits {
             max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
             max_segments: (binding / std::mem::size_of::<layout::GpuSegment>()).max(1),
+            max_output_bytes: DEFAULT_MAX_OUTPUT,
         };
         Ok(Self {
             device,
@@ -379,6 +387,7 @@ impl Gpu {
         self.limits = ChunkLimits {
             max_queries: limits.max_queries.clamp(1, l.max_queries),
             max_segments: limits.max_segments.clamp(1, l.max_segments),
+            max_output_bytes: limits.max_output_bytes,
         };
     }
 
@@ -388,6 +397,7 @@ impl Gpu {
         ChunkLimits {
             max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
             max_segments: (binding / std::mem::size_of::<layout::GpuSegment>()).max(1),
+            max_output_bytes: DEFAULT_MAX_OUTPUT,
         }
     }
 
@@ -512,6 +522,18 @@ impl Gpu {
         Ok((values, derivs))
     }
 
+    /// Refuses a call whose results would exceed `max_output_bytes`.
+    fn check_output(&self, results: usize, derivative: bool) -> Result<()> {
+        let bytes = results as u64 * 16 * if derivative { 2 } else { 1 };
+        if bytes > self.limits.max_output_bytes {
+            return Err(Error::OutOfMemory(format!(
+                "{results} results need {bytes} bytes, over the limit of {} (ChunkLimits::max_output_bytes)",
+                self.limits.max_output_bytes
+            )));
+        }
+        Ok(())
+    }
+
     /// Records one dispatch of `pipeline`: binding 0 is `params`, bindings
     /// 1.. are `buffers` in order; `None` binds a small placeholder (a
     /// binding the entry point does not use, or derivatives not asked for).
@@ -584,6 +606,7 @@ impl Gpu {
     /// Errors: [`Error::TooManySamples`], [`Error::OutOfMemory`], [`Error::Gpu`].
     pub fn grid(&self, batch: &GpuBatch, samples: usize, derivative: bool) -> Result<GpuOutput> {
         let steps = batch.host.grid_steps(samples)?;
+        self.check_output(batch.host.len() * samples, derivative)?;
         let mut out = GpuOutput {
             chunks: vec![],
             len: batch.host.len() * samples,
@@ -651,6 +674,7 @@ impl Gpu {
         derivative: bool,
     ) -> Result<GpuOutput> {
         let packed = batch.host.pack_queries(queries)?;
+        self.check_output(packed.len(), derivative)?;
         let mut out = GpuOutput {
             chunks: vec![],
             len: packed.len(),
@@ -722,6 +746,7 @@ impl Gpu {
         derivative: bool,
     ) -> Result<GpuOutput> {
         curves.host.check(queries)?;
+        self.check_output(queries.len(), derivative)?;
         let mut out = GpuOutput {
             chunks: vec![],
             len: queries.len(),
@@ -880,6 +905,7 @@ impl Gpu {
         velocity: bool,
     ) -> Result<GpuOutput> {
         crate::cpu::sample::check_sample_queries(queries, tables.tracks, profiles.count)?;
+        self.check_output(queries.len(), velocity)?;
         let mut out = GpuOutput {
             chunks: vec![],
             len: queries.len(),

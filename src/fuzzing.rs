@@ -1,0 +1,169 @@
+//! Whole-pipeline exercises for the fuzz targets under `fuzz/` and their
+//! regression tests: load or build whatever the input describes, then
+//! evaluate, measure and sample it every way the crate offers (CPU paths).
+//! Anything may be rejected with an `Error`; nothing may panic or hang.
+
+use crate::arclen::{self, Adaptive, ArcTable};
+use crate::batch::{Batch, Query};
+use crate::cpu::fast::{FastBatch, Threads};
+use crate::interp::Interpolation;
+use crate::keys::Key;
+use crate::track::{Extrapolation, Track};
+use crate::velocity::{Profile, motion};
+use glam::DVec4;
+
+/// Times worth probing on a track: ends, inside, outside, and odd values.
+fn probe_times(t: &Track) -> Vec<f64> {
+    let (a, b) = t.range();
+    let d = b - a;
+    vec![
+        a,
+        b,
+        a + 0.37 * d,
+        a - 1.0,
+        b + 1.0,
+        a - 3.5 * d,
+        b + 7.25 * d,
+        f64::NAN,
+        f64::INFINITY,
+        -0.0,
+    ]
+}
+
+/// Evaluates, packs, measures and samples one validated track.
+pub fn exercise_track(t: &Track) {
+    for tm in probe_times(t) {
+        let e = t.eval_full(tm);
+        std::hint::black_box(e);
+    }
+    if t.interpolation().is_piecewise()
+        && let Ok(b) = Batch::from_tracks([t])
+    {
+        let _ = crate::cpu::eval::grid(&b, 7, true);
+        let qs: Vec<Query> = probe_times(t)
+            .into_iter()
+            .map(|t| Query { track: 0, t })
+            .collect();
+        let _ = crate::cpu::eval::queries(&b, &qs, true);
+        let _ = crate::cpu::eval::queries(&b, &qs[..7], true);
+        if let Ok(f) = FastBatch::from_tracks([t]) {
+            let _ = f.grid(5, Threads::One);
+            let _ = f.queries(&qs[..7], Threads::One);
+        }
+        let _ = crate::cpu::arclen::tables(&b, 16);
+    }
+    let extent = t.extent();
+    let len = arclen::length(t, 1e-6 * extent.max(1e-300));
+    std::hint::black_box(len);
+    let tab = ArcTable::adaptive(t, Adaptive::new(1e-3 * extent.max(1e-300)));
+    let uni = ArcTable::uniform(t, 32);
+    for tau in [0.0, 0.3, 1.0] {
+        for p in [
+            Profile::Constant,
+            Profile::EaseInOutSine,
+            Profile::Ease {
+                ease_in: 0.2,
+                ease_out: 0.9,
+            },
+        ] {
+            std::hint::black_box(motion(t, &tab, &p, tau, 1));
+            std::hint::black_box(motion(t, &uni, &p, tau, 2));
+        }
+    }
+}
+
+/// Parses JSON bytes (lossily as UTF-8) and exercises every channel and curve.
+pub fn exercise_json(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    let Ok(doc) = crate::json::parse("fuzz", &text) else {
+        return;
+    };
+    for t in doc.clip.channels() {
+        exercise_track(t);
+    }
+    for c in &doc.curves {
+        for u in [0.0, 0.5, 1.0, -1.0, 2.0] {
+            std::hint::black_box(c.eval(u));
+        }
+        let ext = c
+            .points
+            .iter()
+            .map(|p| p.abs().max_element())
+            .fold(0.0, f64::max);
+        std::hint::black_box(arclen::length(c, 1e-6 * ext.max(1e-300)));
+    }
+}
+
+/// Builds a track from raw numbers (any f64 bit patterns: NaN, infinities,
+/// subnormals, huge and tiny magnitudes) and exercises it when it validates.
+/// `shape` picks the interpolant, the extrapolation and the dimension.
+pub fn exercise_raw(shape: u32, numbers: &[f64]) {
+    let interps = [
+        Interpolation::Step,
+        Interpolation::Linear,
+        Interpolation::Hermite,
+        Interpolation::CatmullRom,
+        Interpolation::Cardinal { tension: 0.25 },
+        Interpolation::KochanekBartels,
+        Interpolation::Bezier,
+        Interpolation::Polynomial,
+        Interpolation::Lagrange,
+        Interpolation::Barycentric,
+    ];
+    let interp = interps[(shape % interps.len() as u32) as usize];
+    let extrap = [
+        Extrapolation::Clamp,
+        Extrapolation::Linear,
+        Extrapolation::Cycle,
+        Extrapolation::PingPong,
+    ][((shape >> 4) % 4) as usize];
+    let dim = 1 + ((shape >> 6) % 4) as usize;
+    // per key: t, v (dim), in (dim), out (dim), T, C, B
+    let per = 1 + 3 * dim + 3;
+    // times: the first number, then increments by the magnitudes of the rest
+    let mut time = 0.0f64;
+    let keys: Vec<Key> = numbers
+        .chunks_exact(per)
+        .take(if interp.is_piecewise() { 256 } else { 24 })
+        .enumerate()
+        .map(|(i, c)| {
+            time = if i == 0 { c[0] } else { time + c[0].abs() };
+            let v = |o: usize| {
+                let mut a = [0.0; 4];
+                a[..dim].copy_from_slice(&c[o..o + dim]);
+                DVec4::from_array(a)
+            };
+            let mut k = Key::from_dvec4(time, v(1), dim);
+            k.tin = Some((v(1 + dim), dim));
+            k.tout = Some((v(1 + 2 * dim), dim));
+            k.tcb = crate::keys::Tcb::new(c[per - 3], c[per - 2], c[per - 1]);
+            k
+        })
+        .collect();
+    if let Ok(t) = Track::new("fuzz", keys, interp) {
+        exercise_track(&t.with_extrapolation(extrap));
+    }
+}
+
+/// The `tracks` fuzz target's input: 4 bytes of shape, then 8-byte numbers
+/// (even bit patterns become tame numbers in [-10, 10], odd ones any f64).
+pub fn exercise_track_bytes(data: &[u8]) {
+    if data.len() < 4 {
+        return;
+    }
+    let shape = u32::from_le_bytes([data[0], data[1], data[2], data[3]]);
+    let numbers: Vec<f64> = data[4..]
+        .chunks_exact(8)
+        .map(|c| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(c);
+            let bits = u64::from_le_bytes(b);
+            if bits & 1 == 0 {
+                ((bits >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 20.0
+            } else {
+                f64::from_bits(bits)
+            }
+        })
+        .collect();
+    exercise_raw(shape, &numbers);
+}
