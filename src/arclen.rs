@@ -78,7 +78,7 @@ impl Path for Track {
 /// a non-zero constant).
 fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
     let scale = a.abs().max(b.abs()).max(c.abs());
-    if !(scale > 0.0) || !scale.is_finite() {
+    if scale.is_nan() || scale <= 0.0 || !scale.is_finite() {
         return vec![];
     }
     let (a, b, c) = (a / scale, b / scale, c / scale);
