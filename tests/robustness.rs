@@ -33,7 +33,7 @@ fn keys_a_nanosecond_apart() {
         .collect();
     let out = inbetween::cpu::eval::queries(&b, &qs, false).unwrap();
     let at: Vec<(usize, f64)> = qs.iter().map(|q| (0, q.t)).collect();
-    let (w, _) = worst(&out, &[t.clone()], &at);
+    let (w, _) = worst(&out, std::slice::from_ref(&t), &at);
     assert!(w <= GPU_TOL, "{w:e}");
     if let Some(gpu) = gpu() {
         let up = gpu.upload(&b).unwrap();
