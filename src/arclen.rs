@@ -451,35 +451,10 @@ impl ArcTable {
     /// most 64) for `|∫_{t_i}^t |p'| − f ∫_{t_i}^{t_{i+1}} |p'|| ≤ accuracy`.
     /// Slower; exact also where `|p'|` kinks or vanishes inside an interval.
     pub fn t_of_s_exact(&self, path: &impl Path, s: f64, accuracy: f64) -> f64 {
-        let mut t = self.t_of_s(s);
-        let n = self.t.len();
-        if self.length() <= 0.0 || n < 2 {
-            return t;
-        }
-        let (i, frac) = self.locate(s);
-        let (start, end) = (self.t[i], self.t[i + 1]);
-        let acc = accuracy.max(0.0) / 4.0;
-        let goal = frac * length_between(path, start, end, acc);
-        let (mut lo, mut hi) = (start, end);
-        for _ in 0..64 {
-            let f = length_between(path, start, t, acc) - goal;
-            if f.abs() <= accuracy.max(0.0) / 2.0 {
-                break;
-            }
-            if f < 0.0 {
-                lo = t;
-            } else {
-                hi = t;
-            }
-            let speed = path.velocity(t).length();
-            let newton = t - f / speed;
-            t = if speed > 0.0 && newton > lo && newton < hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
-        }
-        t
+        let acc = accuracy.max(0.0);
+        self.refine(path, s, 64, acc / 2.0, |a, b| {
+            length_between(path, a, b, acc / 4.0)
+        })
     }
 
     /// `T(s)` refined by up to `steps` Newton steps on the true curve. With
@@ -495,22 +470,38 @@ impl ArcTable {
     /// shrinks with each, and a Newton step that would leave it (or a zero
     /// speed, at a cusp) is replaced by bisection, so it always converges.
     pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
+        self.refine(path, s, steps, 0.0, |a, b| {
+            gauss_legendre_pieces(path, a, b)
+        })
+    }
+
+    /// Safeguarded Newton inside the table interval holding `s`: solves
+    /// `arc(t_i, t) = f · arc(t_i, t_{i+1})` with `arc` the given integral of
+    /// `|p'|`, keeping a bracket where the residual changes sign and
+    /// bisecting where a Newton step would leave it; stops after `steps`,
+    /// when the residual is within `tol`, or when a step no longer moves `t`.
+    fn refine(
+        &self,
+        path: &impl Path,
+        s: f64,
+        steps: usize,
+        tol: f64,
+        arc: impl Fn(f64, f64) -> f64,
+    ) -> f64 {
         let mut t = self.t_of_s(s);
-        let n = self.t.len();
-        let l = self.length();
-        if l <= 0.0 || n < 2 {
+        if self.length() <= 0.0 || self.t.len() < 2 {
             return t;
         }
         let (i, frac) = self.locate(s);
         let (start, end) = (self.t[i], self.t[i + 1]);
         // the fraction `frac` of the way through table interval i, measured
         // along the true curve: the table's entries stay fixed points
-        let goal = frac * gauss_legendre_pieces(path, start, end);
+        let goal = frac * arc(start, end);
         let (mut lo, mut hi) = (start, end);
         for _ in 0..steps {
             // f changes sign in [lo, hi]: f(start) = -goal <= 0 <= f(end)
-            let f = gauss_legendre_pieces(path, start, t) - goal;
-            if f == 0.0 {
+            let f = arc(start, t) - goal;
+            if f == 0.0 || f.abs() <= tol {
                 break;
             }
             if f < 0.0 {

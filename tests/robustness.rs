@@ -123,9 +123,10 @@ fn zero_length_segments_and_curves() {
 
 #[test]
 fn cusps_in_inverse_arc_length() {
-    // x1 = x2 on opposite sides makes the speed vanish inside the segment
+    // p'(1/2) is 3/4 (x3 + x2 - x1 - x0): zero for x2 - x1 = x0 - x3, a
+    // cusp where the curve turns back on itself
     let k0 = Key::new(0.0, DVec2::new(0.0, 0.0)).with_out(DVec2::new(3.0, 1.0));
-    let k1 = Key::new(1.0, DVec2::new(0.0, 1.0)).with_in(DVec2::new(-3.0, 1.0));
+    let k1 = Key::new(1.0, DVec2::new(0.0, 1.0)).with_in(DVec2::new(3.0, 0.0));
     let t = Track::new("cusp", vec![k0, k1], Interpolation::Bezier).unwrap();
     let v = inbetween::arclen::Path::velocity(&t, 0.5);
     assert!(v.length() < 1e-12, "a cusp at u = 0.5: {v:?}");

@@ -23,7 +23,6 @@ use crate::cpu::bezier::CurveBatch;
 use crate::error::{Error, Result};
 use layout::{GpuCurveQuery, GpuParams, PARAM_DERIVATIVE};
 use std::sync::{Arc, Mutex};
-use wgpu::util::DeviceExt;
 
 /// Threads per workgroup in every stage (WGSL `WORKGROUP`).
 pub const WORKGROUP: u32 = 64;
@@ -428,24 +427,31 @@ impl Gpu {
         };
         self.check_size(label, size)?;
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
-        let buf = if contents.is_empty() {
-            self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage,
-                mapped_at_creation: false,
-            })
-        } else {
-            self.device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents,
-                    usage,
-                })
-        };
+        // not create_buffer_init: mapping at creation panics inside wgpu
+        // when the device is lost; a queued write reports through the
+        // error sink instead
+        let buf = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: size.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT),
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::OutOfMemory(format!("{label} ({size} bytes): {e}")));
         }
+        if !contents.is_empty() {
+            let aligned = contents
+                .len()
+                .next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT as usize);
+            if aligned == contents.len() {
+                self.queue.write_buffer(&buf, 0, contents);
+            } else {
+                let mut padded = contents.to_vec();
+                padded.resize(aligned, 0);
+                self.queue.write_buffer(&buf, 0, &padded);
+            }
+        }
+        self.take_error()?;
         Ok(buf)
     }
 

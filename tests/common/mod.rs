@@ -117,21 +117,27 @@ pub const GPU_TOL: f64 = 4e-6;
 /// `at[i]` is the (track, time) of result i.
 pub fn worst(samples: &inbetween::Samples, tracks: &[Track], at: &[(usize, f64)]) -> (f64, f64) {
     let (mut wv, mut wd) = (0.0f64, 0.0f64);
+    // per track, once: both walk every key
+    let extents: Vec<f64> = tracks.iter().map(Track::extent).collect();
+    let min_dts: Vec<f64> = tracks
+        .iter()
+        .map(|tr| {
+            tr.segments()
+                .iter()
+                .map(|s| s.dt)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
     for (i, &(j, t)) in at.iter().enumerate() {
         let tr = &tracks[j];
         let r = tr.eval_full(t);
-        let scale = tr
-            .extent()
+        let scale = extents[j]
             .max(r.value.abs().max_element())
             .max(f64::MIN_POSITIVE);
         let v = glam::Vec4::from_array(samples.values[i]).as_dvec4();
         wv = wv.max(maxdiff(v, r.value) / scale);
         if !samples.derivs.is_empty() {
-            let min_dt = tr
-                .segments()
-                .iter()
-                .map(|s| s.dt)
-                .fold(f64::INFINITY, f64::min);
+            let min_dt = min_dts[j];
             let dscale = if min_dt.is_finite() {
                 scale / min_dt
             } else {
