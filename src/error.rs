@@ -134,6 +134,17 @@ pub enum Error {
         /// The pivot found there.
         pivot: f64,
     },
+    /// A rotation key is not a unit quaternion (to within
+    /// [`crate::rotation::UNIT_TOLERANCE`]), or is zero.
+    #[error(
+        "{at}: the quaternion has length {norm}, not 1; normalise it or load with normalisation on"
+    )]
+    NotUnit {
+        /// Where.
+        at: At,
+        /// Its length.
+        norm: f64,
+    },
     /// Two channels of a clip share one name.
     #[error("channel '{0}' appears twice in the clip")]
     DuplicateChannel(String),
@@ -237,6 +248,7 @@ impl Error {
             | Self::DimensionMismatch { at, .. }
             | Self::BadDimension { at, .. }
             | Self::SingularSystem { at, .. }
+            | Self::NotUnit { at, .. }
             | Self::Unsupported { at, .. } => Some(at),
             _ => None,
         }

@@ -7,6 +7,8 @@
 //! - [`interp`]: every interpolant of the keyframing lecture, one file each.
 //! - [`segment`]: the canonical cubic segment (Hermite ⇄ Bezier ⇄ power basis).
 //! - [`batch`]: packing many tracks and queries into the GPU layout.
+//! - [`rotation`]: quaternion tracks (slerp, nlerp, squad, Kochanek-Bartels,
+//!   glTF cubic spline) and transforms; [`gltf`]: glTF 2.0 animation import.
 //! - [`gpu`]: the wgpu evaluator; [`cpu`]: its f32 mirror on the CPU.
 //!
 //! ```
@@ -35,6 +37,7 @@ pub mod gpu;
 pub mod interp;
 pub mod json;
 pub mod keys;
+pub mod rotation;
 pub mod segment;
 pub mod track;
 pub mod value;
@@ -52,6 +55,7 @@ pub use error::{At, Error, Result};
 pub use interp::Interpolation;
 pub use interp::bezier_curve::BezierCurve;
 pub use keys::{Key, Tcb};
+pub use rotation::{RotationInterpolation, RotationKey, RotationTrack, Transform};
 pub use segment::{CubicSegment, Eval};
 pub use track::{Extrapolation, Track};
 pub use value::Value;
