@@ -4,10 +4,11 @@
 
 use crate::error::{At, Error, Result};
 use crate::gpu::layout::{
-    EXTRAP_CLAMP, EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, TRACK_STEP, split,
-    split_step,
+    EXTRAP_CLAMP, EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, ROT_CUBIC,
+    ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP, split, split_step,
 };
 use crate::interp::Interpolation;
+use crate::rotation::{RotationInterpolation, RotationTrack};
 use crate::track::{Extrapolation, Track, wrap_time};
 use glam::DVec4;
 use std::ops::Range;
@@ -36,8 +37,11 @@ pub struct TrackInfo {
     pub extrapolation: Extrapolation,
     /// Components per value.
     pub dim: usize,
-    /// [`Track::extent`].
+    /// [`Track::extent`] (1 for rotations).
     pub extent: f64,
+    /// For a rotation track, its interpolation; its values are unit
+    /// quaternions and its derivatives world-frame angular velocities.
+    pub rotation: Option<RotationInterpolation>,
 }
 
 /// Many tracks packed for evaluation in f32 (GPU or CPU).
@@ -141,6 +145,65 @@ impl Batch {
             extrapolation: track.extrapolation(),
             dim: track.dim(),
             extent: track.extent(),
+            rotation: None,
+        });
+        Ok((self.tracks.len() - 1) as u32)
+    }
+
+    /// Appends one rotation track; returns its index. Its values are unit
+    /// quaternions `[x, y, z, w]`; its derivative is the world-frame
+    /// angular velocity `[ωx, ωy, ωz, 0]` in radians per unit time. Cycle
+    /// and ping-pong wrap as for other tracks; clamp holds the end keys.
+    pub fn push_rotation(&mut self, track: &RotationTrack) -> Result<u32> {
+        let name = track.name();
+        let (t0, tn) = track.range();
+        let first = self.segments.len();
+        for (i, s) in track.segments().iter().enumerate() {
+            let at = || At::key(name, i);
+            let (t_hi, t_lo) = split(s.t0 - t0);
+            let x = s.x;
+            self.segments.push(GpuSegment {
+                x0: f32x4(at, "control in f32", x[0])?,
+                x1: f32x4(at, "control in f32", x[1])?,
+                x2: f32x4(at, "control in f32", x[2])?,
+                x3: f32x4(at, "control in f32", x[3])?,
+                t_hi,
+                t_lo,
+                inv_dt: (1.0 / s.dt) as f32,
+                dt: s.dt as f32,
+            });
+        }
+        let keys = track.keys();
+        let q = |k: usize| DVec4::from(keys[k].q).as_vec4().to_array();
+        let kind = match track.interpolation() {
+            RotationInterpolation::Slerp => ROT_SLERP,
+            RotationInterpolation::Squad | RotationInterpolation::KochanekBartels => ROT_SQUAD,
+            RotationInterpolation::CubicSpline => ROT_CUBIC,
+            RotationInterpolation::Nlerp | RotationInterpolation::Step => ROT_NLERP,
+        };
+        let step = track.interpolation() == RotationInterpolation::Step;
+        let (duration_hi, duration_lo) = split(tn - t0);
+        self.tracks.push(GpuTrack {
+            start_value: q(0),
+            start_slope: [0.0; 4],
+            end_value: q(keys.len() - 1),
+            end_slope: [0.0; 4],
+            first_segment: first as u32,
+            segment_count: (self.segments.len() - first) as u32,
+            extrapolation: EXTRAP_CLAMP,
+            flags: (kind << ROT_SHIFT) | if step { TRACK_STEP } else { 0 },
+            duration_hi,
+            duration_lo,
+            _pad0: 0.0,
+            _pad1: 0.0,
+        });
+        self.info.push(TrackInfo {
+            t0,
+            tn,
+            extrapolation: track.extrapolation(),
+            dim: 4,
+            extent: 1.0,
+            rotation: Some(track.interpolation()),
         });
         Ok((self.tracks.len() - 1) as u32)
     }

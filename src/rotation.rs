@@ -385,6 +385,7 @@ pub fn eval_segment(
     h: f64,
 ) -> (DVec4, DVec4) {
     let x: [[Dual; 4]; 4] = s.x.map(|v| v.to_array().map(Dual::constant));
+
     let q = eval_generic(interpolation, &x, Dual::var(h));
     (
         DVec4::from_array(q.map(|d| d.v)),
@@ -605,27 +606,28 @@ impl Real for f32 {
     }
 }
 
-/// A first-order dual number `v + d ε` (ε² = 0): forward-mode derivatives.
+/// A first-order dual number `v + d ε` (ε² = 0) over f64 or f32:
+/// forward-mode derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Dual {
+pub struct Dual<T = f64> {
     /// Value.
-    pub v: f64,
+    pub v: T,
     /// Derivative.
-    pub d: f64,
+    pub d: T,
 }
 
-impl Dual {
+impl<T: Real> Dual<T> {
     /// A constant.
-    pub const fn constant(v: f64) -> Self {
-        Self { v, d: 0.0 }
+    pub fn constant(v: T) -> Self {
+        Self { v, d: T::c(0.0) }
     }
     /// The variable at `x`.
-    pub const fn var(x: f64) -> Self {
-        Self { v: x, d: 1.0 }
+    pub fn var(x: T) -> Self {
+        Self { v: x, d: T::c(1.0) }
     }
 }
 
-impl Add for Dual {
+impl<T: Real> Add for Dual<T> {
     type Output = Self;
     fn add(self, o: Self) -> Self {
         Self {
@@ -634,7 +636,7 @@ impl Add for Dual {
         }
     }
 }
-impl Sub for Dual {
+impl<T: Real> Sub for Dual<T> {
     type Output = Self;
     fn sub(self, o: Self) -> Self {
         Self {
@@ -643,7 +645,7 @@ impl Sub for Dual {
         }
     }
 }
-impl Mul for Dual {
+impl<T: Real> Mul for Dual<T> {
     type Output = Self;
     fn mul(self, o: Self) -> Self {
         Self {
@@ -652,7 +654,7 @@ impl Mul for Dual {
         }
     }
 }
-impl Div for Dual {
+impl<T: Real> Div for Dual<T> {
     type Output = Self;
     fn div(self, o: Self) -> Self {
         let v = self.v / o.v;
@@ -662,7 +664,7 @@ impl Div for Dual {
         }
     }
 }
-impl Neg for Dual {
+impl<T: Real> Neg for Dual<T> {
     type Output = Self;
     fn neg(self) -> Self {
         Self {
@@ -671,19 +673,21 @@ impl Neg for Dual {
         }
     }
 }
-impl Real for Dual {
+impl<T: Real> Real for Dual<T> {
     fn c(x: f64) -> Self {
-        Self::constant(x)
+        Self::constant(T::c(x))
     }
     fn val(self) -> f64 {
-        self.v
+        self.v.val()
     }
     fn sqrt(self) -> Self {
         let v = self.v.sqrt();
-        Self {
-            v,
-            d: if v > 0.0 { self.d / (2.0 * v) } else { 0.0 },
-        }
+        let d = if v.val() > 0.0 {
+            self.d / (T::c(2.0) * v)
+        } else {
+            T::c(0.0)
+        };
+        Self { v, d }
     }
     fn sin(self) -> Self {
         Self {
@@ -694,18 +698,19 @@ impl Real for Dual {
     fn cos(self) -> Self {
         Self {
             v: self.v.cos(),
-            d: -self.d * self.v.sin(),
+            d: -(self.d * self.v.sin()),
         }
     }
     fn atan2(self, x: Self) -> Self {
         let r2 = self.v * self.v + x.v * x.v;
+        let d = if r2.val() > 0.0 {
+            (x.v * self.d - self.v * x.d) / r2
+        } else {
+            T::c(0.0)
+        };
         Self {
             v: self.v.atan2(x.v),
-            d: if r2 > 0.0 {
-                (x.v * self.d - self.v * x.d) / r2
-            } else {
-                0.0
-            },
+            d,
         }
     }
 }

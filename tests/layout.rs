@@ -147,6 +147,20 @@ fn shader_constants_match_rust() {
             "{name} = {value} in types.wgsl"
         );
     }
+    use inbetween::gpu::layout::{ROT_CUBIC, ROT_MASK, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD};
+    for (name, value) in [
+        ("ROT_SHIFT", ROT_SHIFT),
+        ("ROT_MASK", ROT_MASK),
+        ("ROT_SLERP", ROT_SLERP),
+        ("ROT_NLERP", ROT_NLERP),
+        ("ROT_SQUAD", ROT_SQUAD),
+        ("ROT_CUBIC", ROT_CUBIC),
+    ] {
+        assert!(
+            shaders::ROTATION.contains(&format!("const {name}: u32 = {value}u;")),
+            "{name} = {value} in rotation.wgsl"
+        );
+    }
     let src = shaders::sample();
     for (name, value) in [
         ("PROFILE_CONSTANT", PROFILE_CONSTANT),

@@ -1,7 +1,7 @@
 // Track evaluation shared by the eval, arclen and sample stages: the
 // tracks, their segments, and the per-track grid spacing; eval_track is the
 // per-invocation function. Mirror: src/cpu/eval.rs.
-// Prepended at load time: shared/types.wgsl.
+// Prepended at load time: shared/types.wgsl, shared/rotation.wgsl.
 
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> tracks: array<Track>;
@@ -51,7 +51,14 @@ fn eval_track(ti: u32, q_hi: f32, q_lo: f32) -> Sample {
     let lo = find_segment(tr, q_hi, q_lo);
     let s = segments[lo];
     let u = clamp(time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
-    let r = bezier_eval(s, u);
+    let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
+    var r: Sample;
+    if kind != 0u {
+        // the quaternion, and the angular velocity in place of d/du
+        r = rotation_eval(s, u, kind);
+    } else {
+        r = bezier_eval(s, u);
+    }
     return Sample(r.value, r.deriv * s.inv_dt);
 }
 

@@ -3,7 +3,8 @@
 use crate::batch::{Batch, Query, Samples};
 use crate::error::Result;
 use crate::gpu::layout::{
-    EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, TRACK_STEP,
+    EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, ROT_MASK, ROT_NLERP, ROT_SHIFT,
+    ROT_SLERP, ROT_SQUAD, TRACK_STEP,
 };
 use glam::Vec4;
 
@@ -39,6 +40,27 @@ pub fn bezier_eval(s: &GpuSegment, u: f32) -> Sample {
     let value = x0 * b0 + x1 * b1 + x2 * b2 + x3 * b3;
     let deriv = 3.0 * ((x1 - x0) * (v * v) + (x2 - x1) * (2.0 * v * u) + (x3 - x2) * (u * u));
     Sample { value, deriv }
+}
+
+/// WGSL `rotation_eval`: the rotation segment at `u` (the same formulas,
+/// [`crate::rotation::eval_generic`], over f32 dual numbers): the unit
+/// quaternion and the world-frame angular velocity per unit of `u`.
+pub fn rotation_eval(s: &GpuSegment, u: f32, kind: u32) -> Sample {
+    use crate::rotation::{Dual, RotationInterpolation as R, conj, eval_generic, qmul};
+    let interpolation = match kind {
+        ROT_SLERP => R::Slerp,
+        ROT_NLERP => R::Nlerp,
+        ROT_SQUAD => R::Squad,
+        _ => R::CubicSpline,
+    };
+    let x = [s.x0, s.x1, s.x2, s.x3].map(|v| v.map(Dual::constant));
+    let q = eval_generic(interpolation, &x, Dual::var(u));
+    let (v, d) = (q.map(|c| c.v), q.map(|c| c.d));
+    let w = qmul(d, conj(v));
+    Sample {
+        value: Vec4::from_array(v),
+        deriv: Vec4::new(2.0 * w[0], 2.0 * w[1], 2.0 * w[2], 0.0),
+    }
 }
 
 /// WGSL `find_segment`: the last segment of `tr` whose start is ≤ the time.
@@ -112,7 +134,12 @@ pub fn eval_track(
     let lo = find_segment(tr, segments, q_hi, q_lo);
     let s = &segments[lo];
     let u = (time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
-    let r = bezier_eval(s, u);
+    let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
+    let r = if kind != 0 {
+        rotation_eval(s, u, kind)
+    } else {
+        bezier_eval(s, u)
+    };
     Sample {
         value: r.value,
         deriv: r.deriv * s.inv_dt,

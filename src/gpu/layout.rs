@@ -26,6 +26,21 @@ pub const EXTRAP_CLAMP: u32 = 0;
 pub const EXTRAP_LINEAR: u32 = 1;
 /// WGSL `Track.flags`: a step track (jumps to `end_value` at the last key).
 pub const TRACK_STEP: u32 = 1;
+/// WGSL `Track.flags`: the rotation kind sits in bits `ROT_SHIFT..ROT_SHIFT+3`
+/// (0: not a rotation track).
+pub const ROT_SHIFT: u32 = 1;
+/// Mask of the rotation kind after shifting.
+pub const ROT_MASK: u32 = 7;
+/// Rotation kind: slerp from `x0` to `x3`.
+pub const ROT_SLERP: u32 = 1;
+/// Rotation kind: normalised lerp from `x0` to `x3` (also step rotations,
+/// whose four controls are equal).
+pub const ROT_NLERP: u32 = 2;
+/// Rotation kind: squad of `x0`, `x3` with intermediates `x1`, `x2`.
+pub const ROT_SQUAD: u32 = 3;
+/// Rotation kind: the Bezier cubic of the components, normalised (glTF
+/// CUBICSPLINE).
+pub const ROT_CUBIC: u32 = 4;
 /// WGSL `Query.flags`: a ping-pong backward leg (derivative negated).
 pub const QUERY_REVERSED: u32 = 1;
 /// WGSL `Params.flags`: write derivatives too.

@@ -1,14 +1,16 @@
 //! WGSL sources, each stage with its shared parts prepended (WGSL has no
-//! includes): `shaders/shared/types.wgsl` always, `shaders/shared/track.wgsl`
-//! for the stages that evaluate tracks.
+//! includes): `shaders/shared/types.wgsl` always, `shaders/shared/rotation.wgsl`
+//! and `shaders/shared/track.wgsl` for the stages that evaluate tracks.
 
 /// The shared structs and functions.
 pub const TYPES: &str = include_str!("../../shaders/shared/types.wgsl");
 /// Track bindings and `eval_track`.
 pub const TRACK: &str = include_str!("../../shaders/shared/track.wgsl");
+/// Rotation segments (`rotation_eval`), used by `eval_track`.
+pub const ROTATION: &str = include_str!("../../shaders/shared/rotation.wgsl");
 
 fn with_track(stage: &str) -> String {
-    format!("{TYPES}\n{TRACK}\n{stage}")
+    format!("{TYPES}\n{ROTATION}\n{TRACK}\n{stage}")
 }
 
 /// `shaders/eval.wgsl`: entry points `grid` and `query`.
