@@ -120,7 +120,10 @@ fn worst(s: &Samples, tracks: &[RotationTrack], at: &[(usize, f64)]) -> (f64, f6
     (wa, ww)
 }
 
-fn setup(seed: u64, n: usize) -> (Vec<RotationTrack>, Batch, Vec<Query>, Vec<(usize, f64)>) {
+/// Tracks, their batch, queries, and each query's (track, time).
+type Setup = (Vec<RotationTrack>, Batch, Vec<Query>, Vec<(usize, f64)>);
+
+fn setup(seed: u64, n: usize) -> Setup {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     let tracks: Vec<RotationTrack> = (0..n).map(|i| rand_track(&mut r, i)).collect();
     let mut b = Batch::new();
