@@ -2,6 +2,7 @@
 //! for a subset of parameters").
 
 use crate::error::{Error, Result};
+use crate::rotation::{RotationTrack, Transform};
 use crate::track::Track;
 use glam::DVec4;
 use std::collections::BTreeMap;
@@ -69,6 +70,57 @@ impl Clip {
         self.channels
             .values()
             .map(|c| (c.name(), c.eval(t)))
+            .collect()
+    }
+}
+
+/// Per node: translation, rotation and scale tracks, each with its own keys.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeTracks {
+    /// Node index.
+    pub node: usize,
+    /// Node name.
+    pub name: String,
+    /// The pose used for the paths without a track.
+    pub rest: Transform,
+    /// Translation track (3 components).
+    pub translation: Option<Track>,
+    /// Rotation track.
+    pub rotation: Option<RotationTrack>,
+    /// Scale track (3 components).
+    pub scale: Option<Track>,
+}
+
+/// Transform channels per node, evaluated together to a transform and a
+/// matrix (`T · R · S`) per node.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TransformClip {
+    /// The nodes, in the order their first channel appears.
+    pub nodes: Vec<NodeTracks>,
+}
+
+impl TransformClip {
+    /// Every node's transform at `t` (each track clamps outside its keys).
+    pub fn eval(&self, t: f64) -> Vec<(&str, Transform)> {
+        self.nodes
+            .iter()
+            .map(|n| {
+                let v3 = |tr: &Track| tr.eval(t).truncate();
+                let tf = Transform {
+                    translation: n.translation.as_ref().map_or(n.rest.translation, v3),
+                    rotation: n.rotation.as_ref().map_or(n.rest.rotation, |r| r.eval(t)),
+                    scale: n.scale.as_ref().map_or(n.rest.scale, v3),
+                };
+                (n.name.as_str(), tf)
+            })
+            .collect()
+    }
+
+    /// Every node's matrix at `t`.
+    pub fn matrices(&self, t: f64) -> Vec<(&str, glam::DMat4)> {
+        self.eval(t)
+            .into_iter()
+            .map(|(n, tf)| (n, tf.matrix()))
             .collect()
     }
 }

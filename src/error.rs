@@ -206,6 +206,17 @@ pub enum Error {
         /// The validation error, for callers that match on it.
         inner: Option<Box<Error>>,
     },
+    /// A glTF file that cannot be imported: what and where (animation,
+    /// channel, and the key through `inner` when a track rejected it).
+    #[error("{file}: {message}")]
+    Gltf {
+        /// File name.
+        file: String,
+        /// What is wrong, naming the animation and channel.
+        message: String,
+        /// The track validation error behind it, when there is one.
+        inner: Option<Box<Error>>,
+    },
     /// An input file could not be read.
     #[error("{0}")]
     Io(String),

@@ -33,6 +33,7 @@ pub mod cpu;
 pub mod crowd;
 pub mod error;
 pub mod fuzzing;
+pub mod gltf;
 pub mod gpu;
 pub mod interp;
 pub mod json;
@@ -50,7 +51,7 @@ pub struct ReadmeDoctests;
 
 pub use arclen::{Adaptive, ArcTable, Path};
 pub use batch::{Batch, Query, Samples};
-pub use clip::Clip;
+pub use clip::{Clip, NodeTracks, TransformClip};
 pub use error::{At, Error, Result};
 pub use interp::Interpolation;
 pub use interp::bezier_curve::BezierCurve;

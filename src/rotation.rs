@@ -232,10 +232,14 @@ impl RotationTrack {
             {
                 return Err(Error::NotUnit { at: at(), norm });
             }
-            k.q = DQuat::from_vec4(DVec4::from(k.q) / norm);
-            if let Some((a, b)) = &mut k.tangents {
-                *a /= norm;
-                *b /= norm;
+            // CUBICSPLINE interpolates the components as written (the
+            // result is normalised); the other kinds start from unit keys
+            if normalize || interpolation != RotationInterpolation::CubicSpline {
+                k.q = DQuat::from_vec4(DVec4::from(k.q) / norm);
+                if let Some((a, b)) = &mut k.tangents {
+                    *a /= norm;
+                    *b /= norm;
+                }
             }
             if i > 0 {
                 let prev = keys[i - 1].t;
@@ -282,8 +286,9 @@ impl RotationTrack {
     pub fn name(&self) -> &str {
         &self.name
     }
-    /// The keys, normalised and (except for CUBICSPLINE) aligned to the
-    /// shorter arc.
+    /// The keys: normalised and aligned to the shorter arc, except for
+    /// CUBICSPLINE, whose keys stay as given (unless built with
+    /// [`RotationTrack::normalized`]).
     pub fn keys(&self) -> &[RotationKey] {
         &self.keys
     }

@@ -2,6 +2,7 @@
 
 mod bench;
 mod crowd;
+mod gltf;
 mod plot;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -35,8 +36,9 @@ enum Command {
     Plot(PlotArgs),
     /// The crowd demo: many agents on random paths, GPU and CPU side by side.
     Crowd(crowd::CrowdArgs),
-    /// The GPU adapter, backend and limits wgpu reports, or why there is none.
-    Info,
+    /// The GPU adapter, backend and limits wgpu reports (or why there is
+    /// none); with a glTF file, its animations and channels.
+    Info(InfoArgs),
     /// Measure this machine's write bandwidth, then every variant side by side.
     Bench(bench::BenchArgs),
 }
@@ -61,8 +63,15 @@ pub enum Device {
 #[derive(clap::Args, Debug)]
 #[command(group(clap::ArgGroup::new("when").required(true).args(["samples", "times", "at"])))]
 struct EvalArgs {
-    /// JSON keyframe file.
+    /// JSON keyframe file, or a glTF 2.0 file (.gltf, .glb).
     file: PathBuf,
+    /// glTF: the animation to evaluate, by name or index (needed when the
+    /// file has several).
+    #[arg(long)]
+    animation: Option<String>,
+    /// glTF: normalise rotation keys that are not unit length instead of failing.
+    #[arg(long)]
+    normalize: bool,
     /// N evenly spaced times over the file's key range (the last on the last key).
     #[arg(long)]
     samples: Option<usize>,
@@ -84,6 +93,15 @@ struct EvalArgs {
     /// Write to this file instead of standard output (nothing is written on error).
     #[arg(short, long)]
     output: Option<PathBuf>,
+}
+
+#[derive(clap::Args, Debug)]
+struct InfoArgs {
+    /// A .gltf or .glb file to list (without one: the GPU).
+    file: Option<PathBuf>,
+    /// Normalise rotation keys that are not unit length instead of failing.
+    #[arg(long)]
+    normalize: bool,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -156,7 +174,14 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Sample(a)) => sample(&a),
         Some(Command::Plot(a)) => plot::run(&a.file, &a.output, a.channel.as_deref()),
         Some(Command::Crowd(a)) => crowd::run(&a),
-        Some(Command::Info) => info(),
+        Some(Command::Info(a)) => match &a.file {
+            Some(f) if gltf::is_gltf(f) => gltf::info(f, a.normalize),
+            Some(f) => Err(Error::Io(format!(
+                "{}: info reads .gltf and .glb files",
+                f.display()
+            ))),
+            None => info(),
+        },
         Some(Command::Bench(a)) => bench::run(&a),
     }
 }
@@ -258,7 +283,46 @@ fn columns(tracks: &[&Track], derivative: bool) -> Vec<String> {
     cols
 }
 
+/// `n` evenly spaced times over `[t0, tn]`, the last exactly `tn`.
+pub fn grid_times(t0: f64, tn: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            if n > 1 && i + 1 == n {
+                tn
+            } else if n > 1 {
+                t0 + (tn - t0) * i as f64 / (n - 1) as f64
+            } else {
+                t0
+            }
+        })
+        .collect()
+}
+
 fn eval(a: &EvalArgs) -> Result<()> {
+    if gltf::is_gltf(&a.file) {
+        let times = match (&a.times, &a.at) {
+            (Some(spec), _) => Some(parse_times(spec)?),
+            (None, Some(at)) => Some(at.clone()),
+            _ => None,
+        };
+        return gltf::eval(
+            &a.file,
+            a.animation.as_deref(),
+            a.normalize,
+            times,
+            a.samples,
+            a.derivative,
+            a.format,
+            a.device,
+            a.output.as_deref(),
+        );
+    }
+    if a.animation.is_some() {
+        return Err(Error::Io(format!(
+            "{}: --animation is for glTF files (.gltf, .glb)",
+            a.file.display()
+        )));
+    }
     let doc = json::load(&a.file)?;
     let tracks: Vec<&Track> = doc.clip.channels().collect();
     if tracks.is_empty() {
@@ -269,17 +333,7 @@ fn eval(a: &EvalArgs) -> Result<()> {
     }
     let times = if let Some(n) = a.samples {
         let (t0, tn) = doc.clip.range().unwrap_or((0.0, 0.0));
-        (0..n)
-            .map(|i| {
-                if n > 1 && i + 1 == n {
-                    tn
-                } else if n > 1 {
-                    t0 + (tn - t0) * i as f64 / (n - 1) as f64
-                } else {
-                    t0
-                }
-            })
-            .collect()
+        grid_times(t0, tn, n)
     } else if let Some(spec) = &a.times {
         parse_times(spec)?
     } else {

@@ -1,0 +1,732 @@
+//! glTF 2.0 import: files written here (embedded, external and GLB), each
+//! interpolation mode and path, CUBICSPLINE checked against the
+//! specification's formula computed here in f64.
+
+mod common;
+
+use assert_cmd::Command;
+use glam::{DQuat, DVec3, DVec4, Vec4};
+use inbetween::Error;
+use inbetween::gltf::{self, ChannelTracks, GltfFile, GltfOptions, TargetPath};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde_json::{Value, json};
+use std::path::Path;
+
+/// Writes glTF: accessors over one binary buffer.
+#[derive(Default)]
+struct Builder {
+    bin: Vec<u8>,
+    views: Vec<Value>,
+    accessors: Vec<Value>,
+}
+
+impl Builder {
+    fn floats(&mut self, data: &[f32], ty: &str) -> usize {
+        let comps = match ty {
+            "SCALAR" => 1,
+            "VEC3" => 3,
+            "VEC4" => 4,
+            _ => unreachable!(),
+        };
+        let offset = self.bin.len();
+        for x in data {
+            self.bin.extend_from_slice(&x.to_le_bytes());
+        }
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4}));
+        let mut acc = json!({
+            "bufferView": self.views.len() - 1,
+            "componentType": 5126,
+            "count": data.len() / comps,
+            "type": ty,
+        });
+        if ty != "VEC4" {
+            let comp = |c: usize| data.iter().skip(c).step_by(comps).cloned();
+            let min: Vec<f32> = (0..comps)
+                .map(|c| comp(c).fold(f32::INFINITY, f32::min))
+                .collect();
+            let max: Vec<f32> = (0..comps)
+                .map(|c| comp(c).fold(f32::NEG_INFINITY, f32::max))
+                .collect();
+            acc["min"] = json!(min);
+            acc["max"] = json!(max);
+        }
+        self.accessors.push(acc);
+        self.accessors.len() - 1
+    }
+
+    fn doc(&self, animations: Value, uri: Option<String>) -> Value {
+        let mut buffer = json!({"byteLength": self.bin.len()});
+        if let Some(u) = uri {
+            buffer["uri"] = json!(u);
+        }
+        json!({
+            "asset": {"version": "2.0"},
+            "nodes": [
+                {"name": "hip", "translation": [0.0, 1.0, 0.0]},
+                {"name": "arm", "scale": [2.0, 2.0, 2.0]},
+                {"name": "face", "mesh": 0}
+            ],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}], "weights": [0,0,0,0,0,0]}],
+            "scenes": [{"nodes": [0, 1, 2]}],
+            "buffers": [buffer],
+            "bufferViews": self.views,
+            "accessors": self.accessors,
+            "animations": animations,
+        })
+    }
+
+    fn embedded(&self, animations: Value) -> Vec<u8> {
+        use base64::Engine;
+        let uri = format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&self.bin)
+        );
+        serde_json::to_vec(&self.doc(animations, Some(uri))).unwrap()
+    }
+
+    fn glb(&self, animations: Value) -> Vec<u8> {
+        let mut j = serde_json::to_vec(&self.doc(animations, None)).unwrap();
+        while !j.len().is_multiple_of(4) {
+            j.push(b' ');
+        }
+        let mut b = self.bin.clone();
+        while !b.len().is_multiple_of(4) {
+            b.push(0);
+        }
+        let total = 12 + 8 + j.len() + 8 + b.len();
+        let mut out = vec![];
+        out.extend_from_slice(b"glTF");
+        out.extend_from_slice(&2u32.to_le_bytes());
+        out.extend_from_slice(&(total as u32).to_le_bytes());
+        out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"JSON");
+        out.extend_from_slice(&j);
+        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&b);
+        out
+    }
+}
+
+fn channel(sampler: usize, node: usize, path: &str) -> Value {
+    json!({"sampler": sampler, "target": {"node": node, "path": path}})
+}
+
+fn sampler(input: usize, output: usize, interp: &str) -> Value {
+    json!({"input": input, "output": output, "interpolation": interp})
+}
+
+/// Key times with unequal intervals (t_d = 0.5, 1.5, 0.25): a t_d mistake shows.
+const TIMES: [f32; 4] = [0.25, 0.75, 2.25, 2.5];
+const WEIGHTS: usize = 6;
+
+/// The test scene's data, f32 as stored.
+struct Data {
+    times: Vec<f32>,
+    /// CUBICSPLINE translation: per key (a, v, b)
+    trans: Vec<[[f32; 3]; 3]>,
+    /// CUBICSPLINE rotation: per key (a, v, b)
+    rot: Vec<[[f32; 4]; 3]>,
+    /// LINEAR rotation keys
+    lin_rot: Vec<[f32; 4]>,
+    /// STEP scale keys
+    scale: Vec<[f32; 3]>,
+    /// CUBICSPLINE weights: per key (a, v, b) × WEIGHTS
+    weights: Vec<[[f32; WEIGHTS]; 3]>,
+}
+
+fn unit(r: &mut ChaCha8Rng) -> [f32; 4] {
+    let q = DQuat::from_scaled_axis(DVec3::new(
+        r.random_range(-1.5..1.5),
+        r.random_range(-1.5..1.5),
+        r.random_range(-1.5..1.5),
+    ))
+    .as_quat()
+    .normalize();
+    q.to_array()
+}
+
+fn data(seed: u64) -> Data {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    let mut v3 = |s: f32| -> [f32; 3] { std::array::from_fn(|_| r.random_range(-s..s)) };
+    let trans = (0..4).map(|_| [v3(3.0), v3(5.0), v3(3.0)]).collect();
+    let scale = (0..4).map(|_| v3(2.0)).collect();
+    let mut r = ChaCha8Rng::seed_from_u64(seed + 1);
+    let rot = (0..4)
+        .map(|_| {
+            let q = unit(&mut r);
+            let t = |r: &mut ChaCha8Rng| std::array::from_fn(|_| r.random_range(-0.4f32..0.4));
+            [t(&mut r), q, t(&mut r)]
+        })
+        .collect();
+    let lin_rot = (0..4).map(|_| unit(&mut r)).collect();
+    let weights = (0..4)
+        .map(|_| {
+            let w = |r: &mut ChaCha8Rng| std::array::from_fn(|_| r.random_range(-1.0f32..1.0));
+            [w(&mut r), w(&mut r), w(&mut r)]
+        })
+        .collect();
+    Data {
+        times: TIMES.to_vec(),
+        trans,
+        rot,
+        lin_rot,
+        scale,
+        weights,
+    }
+}
+
+/// The test scene: animation "walk" with every path and mode.
+fn scene(d: &Data) -> (Builder, Value) {
+    let mut b = Builder::default();
+    // accessor 0: the morph mesh's positions
+    b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let input = b.floats(&d.times, "SCALAR");
+    let trans: Vec<f32> = d.trans.iter().flat_map(|k| k.concat()).collect();
+    let t = b.floats(&trans, "VEC3");
+    let rot: Vec<f32> = d.rot.iter().flat_map(|k| k.concat()).collect();
+    let r = b.floats(&rot, "VEC4");
+    let lin: Vec<f32> = d.lin_rot.concat();
+    let lr = b.floats(&lin, "VEC4");
+    let sc: Vec<f32> = d.scale.concat();
+    let s = b.floats(&sc, "VEC3");
+    let w: Vec<f32> = d.weights.iter().flat_map(|k| k.concat()).collect();
+    let wa = b.floats(&w, "SCALAR");
+    let anims = json!([
+        {
+            "name": "walk",
+            "samplers": [
+                sampler(input, t, "CUBICSPLINE"),
+                sampler(input, r, "CUBICSPLINE"),
+                sampler(input, s, "STEP"),
+                sampler(input, wa, "CUBICSPLINE"),
+                sampler(input, lr, "LINEAR"),
+            ],
+            "channels": [
+                channel(0, 0, "translation"),
+                channel(1, 0, "rotation"),
+                channel(2, 1, "scale"),
+                channel(3, 2, "weights"),
+                channel(4, 1, "rotation"),
+            ]
+        },
+        {
+            "name": "wave",
+            "samplers": [sampler(input, lr, "LINEAR")],
+            "channels": [channel(0, 1, "rotation")]
+        }
+    ]);
+    (b, anims)
+}
+
+fn import(bytes: &[u8]) -> GltfFile {
+    gltf::from_slice(bytes, None, "test.gltf", GltfOptions::default()).unwrap()
+}
+
+/// The specification's CUBICSPLINE formula, in f64, per component.
+fn spec_cubic(times: &[f32], k: usize, h: f64, v0: f64, b0: f64, v1: f64, a1: f64) -> f64 {
+    let td = times[k + 1] as f64 - times[k] as f64;
+    let (h2, h3) = (h * h, h * h * h);
+    (2.0 * h3 - 3.0 * h2 + 1.0) * v0
+        + td * (h3 - 2.0 * h2 + h) * b0
+        + (-2.0 * h3 + 3.0 * h2) * v1
+        + td * (h3 - h2) * a1
+}
+
+/// Spec sample points: every key, and h = 0.3, 0.5, 0.8 in every interval.
+fn points(times: &[f32]) -> Vec<(usize, f64)> {
+    let mut p = vec![];
+    for k in 0..times.len() - 1 {
+        for h in [0.0, 0.3, 0.5, 0.8] {
+            p.push((k, h));
+        }
+    }
+    p.push((times.len() - 2, 1.0));
+    p
+}
+
+fn time_of(times: &[f32], k: usize, h: f64) -> f64 {
+    let (a, b) = (times[k] as f64, times[k + 1] as f64);
+    if h == 1.0 { b } else { a + h * (b - a) }
+}
+
+fn angle(a: DQuat, b: DQuat) -> f64 {
+    let d = a.conjugate() * b;
+    2.0 * d.xyz().length().atan2(d.w.abs())
+}
+
+#[test]
+fn cubicspline_follows_the_specification_with_key_interval_scaling() {
+    let d = data(1);
+    let (b, anims) = scene(&d);
+    let f = import(&b.embedded(anims));
+    let walk = f.animation("walk").unwrap();
+    let tr = &walk.channels[0];
+    assert_eq!(
+        (tr.name().as_str(), tr.sampler, tr.keys),
+        ("hip/translation", "CUBICSPLINE", 4)
+    );
+    let mut worst_without_td = 0.0f64;
+    for (k, h) in points(&d.times) {
+        let t = time_of(&d.times, k, h);
+        let (v, _) = tr.eval(t);
+        for (c, &vc) in v.iter().enumerate() {
+            let (a1, v0, b0, v1) = (
+                d.trans[k + 1][0][c] as f64,
+                d.trans[k][1][c] as f64,
+                d.trans[k][2][c] as f64,
+                d.trans[k + 1][1][c] as f64,
+            );
+            let want = spec_cubic(&d.times, k, h, v0, b0, v1, a1);
+            assert!(
+                (vc - want).abs() < 1e-12,
+                "key {k} h {h} comp {c}: {} vs {want}",
+                vc
+            );
+            // the classic mistake: tangents used without t_d
+            let no_td = (2.0 * h.powi(3) - 3.0 * h * h + 1.0) * v0
+                + (h.powi(3) - 2.0 * h * h + h) * b0
+                + (-2.0 * h.powi(3) + 3.0 * h * h) * v1
+                + (h.powi(3) - h * h) * a1;
+            worst_without_td = worst_without_td.max((no_td - want).abs());
+        }
+    }
+    assert!(
+        worst_without_td > 0.05,
+        "the data must tell t_d from no t_d: {worst_without_td}"
+    );
+
+    // rotation: the component cubic, then normalised
+    let rot = &walk.channels[1];
+    assert!(matches!(rot.tracks, ChannelTracks::Rotation(_)));
+    for (k, h) in points(&d.times) {
+        let t = time_of(&d.times, k, h);
+        let p = DVec4::from_array(std::array::from_fn(|c| {
+            spec_cubic(
+                &d.times,
+                k,
+                h,
+                d.rot[k][1][c] as f64,
+                d.rot[k][2][c] as f64,
+                d.rot[k + 1][1][c] as f64,
+                d.rot[k + 1][0][c] as f64,
+            )
+        }));
+        let want = DQuat::from_vec4(p.normalize());
+        let (v, w) = rot.eval(t);
+        let got = DQuat::from_slice(&v);
+        assert!(angle(got, want) < 1e-12, "rotation key {k} h {h}");
+        assert!((got.length() - 1.0).abs() < 1e-14);
+        assert_eq!(w.len(), 3, "angular velocity");
+    }
+
+    // morph weights: six of them, CUBICSPLINE
+    let wc = &walk.channels[3];
+    assert_eq!((wc.path, wc.components()), (TargetPath::Weights, WEIGHTS));
+    for (k, h) in points(&d.times) {
+        let t = time_of(&d.times, k, h);
+        let (v, _) = wc.eval(t);
+        assert_eq!(v.len(), WEIGHTS);
+        for (c, vc) in v.iter().enumerate() {
+            let want = spec_cubic(
+                &d.times,
+                k,
+                h,
+                d.weights[k][1][c] as f64,
+                d.weights[k][2][c] as f64,
+                d.weights[k + 1][1][c] as f64,
+                d.weights[k + 1][0][c] as f64,
+            );
+            assert!((vc - want).abs() < 1e-12, "weight {c} key {k} h {h}");
+        }
+    }
+}
+
+#[test]
+fn linear_rotation_is_slerp_and_step_holds() {
+    let d = data(2);
+    let (b, anims) = scene(&d);
+    let f = import(&b.embedded(anims));
+    let walk = f.animation("walk").unwrap();
+    let lin = &walk.channels[4];
+    assert_eq!(
+        (lin.name().as_str(), lin.sampler),
+        ("arm/rotation", "LINEAR")
+    );
+    for (k, h) in points(&d.times) {
+        let t = time_of(&d.times, k, h);
+        let a = DQuat::from_array(d.lin_rot[k].map(f64::from)).normalize();
+        let b = DQuat::from_array(d.lin_rot[k + 1].map(f64::from)).normalize();
+        // glam's slerp takes the shorter arc too
+        let want = a.slerp(b, h);
+        let got = DQuat::from_slice(&lin.eval(t).0);
+        assert!(
+            angle(got, want) < 1e-9,
+            "slerp at key {k} h {h}: {}",
+            angle(got, want)
+        );
+    }
+    let sc = &walk.channels[2];
+    assert_eq!(sc.sampler, "STEP");
+    for k in 0..3 {
+        let mid = 0.5 * (d.times[k] as f64 + d.times[k + 1] as f64);
+        let want = d.scale[k].map(f64::from);
+        assert_eq!(sc.eval(mid).0, want.to_vec());
+    }
+    // before the first key and after the last: clamped
+    assert_eq!(sc.eval(-1.0).0, d.scale[0].map(f64::from).to_vec());
+    assert_eq!(sc.eval(10.0).0, d.scale[3].map(f64::from).to_vec());
+    // by index as well as by name
+    assert_eq!(f.animation("1").unwrap().name, "wave");
+}
+
+#[test]
+fn embedded_external_and_glb_load_alike() {
+    let d = data(3);
+    let (b, anims) = scene(&d);
+    let embedded = import(&b.embedded(anims.clone()));
+    let glb =
+        gltf::from_slice(&b.glb(anims.clone()), None, "t.glb", GltfOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.bin"), &b.bin).unwrap();
+    let doc = b.doc(anims, Some("scene.bin".into()));
+    let path = dir.path().join("scene.gltf");
+    std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let external = gltf::load(&path, GltfOptions::default()).unwrap();
+    assert_eq!(embedded, glb);
+    assert_eq!(embedded, external);
+    assert_eq!(embedded.animations.len(), 2);
+    assert!(
+        embedded.unsupported.is_empty(),
+        "{:?}",
+        embedded.unsupported
+    );
+}
+
+#[test]
+fn transform_clip_gives_trs_matrices() {
+    let d = data(4);
+    let (b, anims) = scene(&d);
+    let f = import(&b.embedded(anims));
+    let clip = f.animation("walk").unwrap().transform_clip(&f);
+    let t = 1.1;
+    let m = clip.matrices(t);
+    let names: Vec<&str> = m.iter().map(|x| x.0).collect();
+    assert_eq!(names, ["hip", "arm"], "nodes with transform channels");
+    let walk = f.animation("walk").unwrap();
+    let tr = DVec3::from_slice(&walk.channels[0].eval(t).0);
+    let rot = DQuat::from_slice(&walk.channels[1].eval(t).0);
+    let want = glam::DMat4::from_translation(tr) * glam::DMat4::from_quat(rot);
+    assert!(
+        m[0].1.abs_diff_eq(want, 1e-12),
+        "hip: T·R with rest scale 1"
+    );
+    // arm: rest translation 0, animated rotation and scale
+    let sc = DVec3::from_slice(&walk.channels[2].eval(t).0);
+    let ar = DQuat::from_slice(&walk.channels[4].eval(t).0);
+    let want = glam::DMat4::from_quat(ar) * glam::DMat4::from_scale(sc);
+    assert!(m[1].1.abs_diff_eq(want, 1e-12));
+}
+
+#[test]
+fn bad_files_are_errors_that_name_the_place() {
+    let d = data(5);
+    let (mut b, anims) = scene(&d);
+    // a rotation key that is not unit length: key 2 of the LINEAR rotation
+    let mut bad = d.lin_rot.clone();
+    bad[2] = bad[2].map(|x| x * 1.1);
+    let acc = b.floats(&bad.concat(), "VEC4");
+    let mut a = anims.clone();
+    a[0]["samplers"][4]["output"] = json!(acc);
+    match gltf::from_slice(
+        &b.embedded(a.clone()),
+        None,
+        "bad.gltf",
+        GltfOptions::default(),
+    ) {
+        Err(Error::Gltf {
+            file,
+            message,
+            inner,
+        }) => {
+            assert_eq!(file, "bad.gltf");
+            assert!(
+                message.contains("animation 'walk' channel 4 (arm/rotation)"),
+                "{message}"
+            );
+            match inner.as_deref() {
+                Some(Error::NotUnit { at, .. }) => assert_eq!(at.key, Some(2)),
+                other => panic!("{other:?}"),
+            }
+        }
+        other => panic!("{other:?}"),
+    }
+    // normalising on request
+    let ok = gltf::from_slice(
+        &b.embedded(a),
+        None,
+        "bad.gltf",
+        GltfOptions {
+            normalize_rotations: true,
+        },
+    )
+    .unwrap();
+    let q = DQuat::from_slice(&ok.animations[0].channels[4].eval(d.times[2] as f64).0);
+    assert!((q.length() - 1.0).abs() < 1e-14);
+
+    // output count that does not match the inputs
+    let mut a = anims.clone();
+    a[0]["samplers"][2]["output"] = a[0]["samplers"][0]["output"].clone();
+    let e = gltf::from_slice(&b.embedded(a), None, "n.gltf", GltfOptions::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("12 output elements for 4 keys; STEP needs 4"),
+        "{e}"
+    );
+
+    // malformed JSON: line and column
+    let e =
+        gltf::from_slice(b"{\n  \"asset\": [", None, "j.gltf", GltfOptions::default()).unwrap_err();
+    assert!(
+        matches!(e, Error::Gltf { .. }) && e.to_string().contains("j.gltf: 2:"),
+        "{e}"
+    );
+
+    // an accessor past its buffer: an error, not a panic
+    let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
+    doc["accessors"][1]["count"] = json!(1000);
+    let e = gltf::from_slice(
+        &serde_json::to_vec(&doc).unwrap(),
+        None,
+        "o.gltf",
+        GltfOptions::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("reads"), "{e}");
+
+    // a required extension is reported, not ignored in silence
+    let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
+    doc["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+    doc["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
+    let e = gltf::from_slice(
+        &serde_json::to_vec(&doc).unwrap(),
+        None,
+        "x.gltf",
+        GltfOptions::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("KHR_mesh_quantization"), "{e}");
+
+    // a node with a matrix that an animation moves
+    let mut doc: Value = serde_json::from_slice(&b.embedded(anims)).unwrap();
+    doc["nodes"][1] = json!({"name": "arm", "matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 5,0,0,1]});
+    let f = gltf::from_slice(
+        &serde_json::to_vec(&doc).unwrap(),
+        None,
+        "m.gltf",
+        GltfOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        f.unsupported.iter().any(|u| u.contains("matrix")),
+        "{:?}",
+        f.unsupported
+    );
+    assert_eq!(f.nodes[1].rest.translation, DVec3::new(5.0, 0.0, 0.0));
+}
+
+#[test]
+fn an_animation_bakes_on_the_gpu_as_on_the_cpu() {
+    let Some(gpu) = common::gpu() else { return };
+    let d = data(6);
+    let (b, anims) = scene(&d);
+    let f = import(&b.glb(anims));
+    let walk = f.animation("walk").unwrap();
+    let (batch, ranges) = walk.batch().unwrap();
+    assert_eq!(
+        batch.len(),
+        1 + 1 + 1 + 2 + 1,
+        "six weights take two tracks"
+    );
+    let (t0, tn) = walk.range();
+    let times: Vec<f64> = (0..=200)
+        .map(|i| t0 - 0.2 + (tn - t0 + 0.4) * i as f64 / 200.0)
+        .collect();
+    let queries: Vec<inbetween::Query> = (0..batch.len())
+        .flat_map(|j| {
+            times
+                .iter()
+                .map(move |&t| inbetween::Query { track: j as u32, t })
+        })
+        .collect();
+    let up = gpu.upload(&batch).unwrap();
+    let out = gpu
+        .read(&gpu.queries(&up, &queries, false).unwrap())
+        .unwrap();
+    let nt = times.len();
+    let mut worst = [0.0f64; 2];
+    for (ci, c) in walk.channels.iter().enumerate() {
+        for (k, &t) in times.iter().enumerate() {
+            let mut got = vec![];
+            for j in ranges[ci].clone() {
+                got.extend(
+                    out.values[j * nt + k][..batch.info[j].dim]
+                        .iter()
+                        .map(|&x| x as f64),
+                );
+            }
+            let (want, _) = c.eval(t);
+            if let ChannelTracks::Rotation(_) = c.tracks {
+                let g = DQuat::from_vec4(
+                    Vec4::from_slice(&got.iter().map(|&x| x as f32).collect::<Vec<_>>()).as_dvec4(),
+                );
+                worst[1] = worst[1].max(angle(g, DQuat::from_slice(&want)));
+            } else {
+                let scale = want.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+                for (g, w) in got.iter().zip(&want) {
+                    worst[0] = worst[0].max((g - w).abs() / scale);
+                }
+            }
+        }
+    }
+    println!(
+        "glTF bake on the GPU: values within {:.1e} relative, rotations within {:.1e} rad",
+        worst[0], worst[1]
+    );
+    assert!(worst[0] < 4e-6 && worst[1] < 4e-6, "{worst:?}");
+}
+
+fn bin() -> Command {
+    Command::cargo_bin("inbetween").unwrap()
+}
+
+fn write_glb(dir: &Path) -> std::path::PathBuf {
+    let d = data(7);
+    let (b, anims) = scene(&d);
+    let p = dir.join("model.glb");
+    std::fs::write(&p, b.glb(anims)).unwrap();
+    p
+}
+
+#[test]
+fn cli_eval_and_info_on_a_glb() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_glb(dir.path());
+    let out = bin()
+        .args([
+            "eval",
+            p.to_str().unwrap(),
+            "--animation",
+            "walk",
+            "--samples",
+            "5",
+            "--device",
+            "cpu",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[..5],
+        [
+            "t",
+            "hip/translation.x",
+            "hip/translation.y",
+            "hip/translation.z",
+            "hip/rotation.x"
+        ]
+    );
+    assert!(header.contains(&"face/weights.5") && header.contains(&"arm/rotation.w"));
+    assert_eq!(header.len(), 1 + 3 + 4 + 3 + 6 + 4);
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 5);
+    assert_eq!(rows[0][0], TIMES[0] as f64);
+    assert_eq!(rows[4][0], TIMES[3] as f64);
+    // the values are the library's, to f32 round-trip digits
+    let f = gltf::load(&p, GltfOptions::default()).unwrap();
+    let walk = f.animation("walk").unwrap();
+    let (v, _) = walk.channels[0].eval(rows[2][0]);
+    for c in 0..3 {
+        assert_eq!(rows[2][1 + c] as f32, v[c] as f32);
+    }
+    // several animations and no --animation: a usage error naming them
+    let out = bin()
+        .args(["eval", p.to_str().unwrap(), "--samples", "3"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("'walk', 'wave'"));
+
+    let out = bin().args(["info", p.to_str().unwrap()]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("animation 0 'walk': 5 channel(s), t 0.25 .. 2.5"),
+        "{text}"
+    );
+    assert!(
+        text.contains("hip/rotation: 4 component(s), 4 key(s), CUBICSPLINE, t 0.25 .. 2.5"),
+        "{text}"
+    );
+    assert!(
+        text.contains("face/weights: 6 component(s), 4 key(s), CUBICSPLINE"),
+        "{text}"
+    );
+    assert!(
+        text.contains("arm/scale: 3 component(s), 4 key(s), STEP"),
+        "{text}"
+    );
+}
+
+#[test]
+fn cli_gpu_and_cpu_agree_on_a_glb() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = write_glb(dir.path());
+    let run = |device: &str| -> Vec<Vec<f64>> {
+        let out = bin()
+            .args([
+                "eval",
+                p.to_str().unwrap(),
+                "--animation",
+                "walk",
+                "--samples",
+                "17",
+                "--derivative",
+                "--device",
+                device,
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect()
+    };
+    let (g, c) = (run("gpu"), run("cpu"));
+    for (rg, rc) in g.iter().zip(&c) {
+        for (a, b) in rg.iter().zip(rc) {
+            assert!((a - b).abs() <= 1e-4 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+    }
+}
