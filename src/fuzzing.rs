@@ -8,9 +8,10 @@ use crate::batch::{Batch, Query};
 use crate::cpu::fast::{FastBatch, Threads};
 use crate::interp::Interpolation;
 use crate::keys::Key;
+use crate::rotation::{RotationInterpolation, RotationKey, RotationTrack};
 use crate::track::{Extrapolation, Track};
 use crate::velocity::{Profile, motion};
-use glam::DVec4;
+use glam::{DQuat, DVec4};
 
 /// Times worth probing on a track: ends, inside, outside, and odd values.
 fn probe_times(t: &Track) -> Vec<f64> {
@@ -140,8 +141,70 @@ pub fn exercise_raw(shape: u32, numbers: &[f64]) {
             k
         })
         .collect();
+    // the same keys as a rotation track: value components as a
+    // quaternion (padded with w = 1), out tangents as cubic-spline tangents
+    let rot_interps = [
+        RotationInterpolation::Step,
+        RotationInterpolation::Slerp,
+        RotationInterpolation::Nlerp,
+        RotationInterpolation::Squad,
+        RotationInterpolation::KochanekBartels,
+        RotationInterpolation::CubicSpline,
+    ];
+    let ri = rot_interps[((shape >> 8) % rot_interps.len() as u32) as usize];
+    let rkeys: Vec<RotationKey> = keys
+        .iter()
+        .map(|k| {
+            let mut q = k.v;
+            if dim < 4 {
+                q.w = 1.0;
+            }
+            RotationKey {
+                t: k.t,
+                q: DQuat::from_vec4(q),
+                tcb: k.tcb,
+                tangents: k.tin.zip(k.tout).map(|(a, b)| (a.0, b.0)),
+            }
+        })
+        .collect();
+    let rextrap = if extrap == Extrapolation::Linear {
+        Extrapolation::Clamp
+    } else {
+        extrap
+    };
+    if let Ok(r) = RotationTrack::normalized("fuzz-rotation", rkeys, ri)
+        .and_then(|r| r.with_extrapolation(rextrap))
+    {
+        exercise_rotation(&r);
+    }
     if let Ok(t) = Track::new("fuzz", keys, interp) {
         exercise_track(&t.with_extrapolation(extrap));
+    }
+}
+
+/// Evaluates a rotation track at its probe times, in f64 and packed for
+/// the f32 CPU mirror (with angular velocity).
+pub fn exercise_rotation(r: &RotationTrack) {
+    let (a, b) = r.range();
+    let d = b - a;
+    let times = [
+        a,
+        b,
+        a + 0.37 * d,
+        a - 1.0,
+        b + 1.0,
+        b + 7.25 * d,
+        f64::NAN,
+        -0.0,
+    ];
+    for &t in &times {
+        std::hint::black_box(r.eval_full(t));
+    }
+    let mut batch = Batch::new();
+    if batch.push_rotation(r).is_ok() {
+        let qs: Vec<Query> = times.iter().map(|&t| Query { track: 0, t }).collect();
+        let _ = std::hint::black_box(crate::cpu::eval::queries(&batch, &qs, true));
+        let _ = std::hint::black_box(crate::cpu::eval::grid(&batch, 17, true));
     }
 }
 
@@ -166,4 +229,38 @@ pub fn exercise_track_bytes(data: &[u8]) {
         })
         .collect();
     exercise_raw(shape, &numbers);
+}
+
+/// Imports arbitrary bytes as glTF (strict and normalising); whatever loads
+/// has every channel evaluated at its ends, inside, outside and at NaN,
+/// its tracks packed (positions, rotations and weights) and evaluated on
+/// the CPU mirror with derivatives, and its transform clip posed.
+pub fn exercise_gltf(data: &[u8]) {
+    for normalize_rotations in [false, true] {
+        let opts = crate::gltf::GltfOptions {
+            normalize_rotations,
+        };
+        let Ok(file) = crate::gltf::from_slice(data, None, "fuzz", opts) else {
+            continue;
+        };
+        for a in &file.animations {
+            let (t0, tn) = a.range();
+            let times = [t0, tn, 0.5 * (t0 + tn), t0 - 1.0, tn + 1.0, f64::NAN];
+            for c in &a.channels {
+                for &t in &times {
+                    std::hint::black_box(c.eval(t));
+                }
+            }
+            let clip = a.transform_clip(&file);
+            for &t in &times {
+                std::hint::black_box(clip.matrices(t));
+            }
+            if let Ok((batch, _)) = a.batch() {
+                let qs: Vec<Query> = (0..batch.len() as u32)
+                    .flat_map(|track| times[..5].iter().map(move |&t| Query { track, t }))
+                    .collect();
+                let _ = std::hint::black_box(crate::cpu::eval::queries(&batch, &qs, true));
+            }
+        }
+    }
 }

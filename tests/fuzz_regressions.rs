@@ -30,3 +30,9 @@ fn tracks_corpus_replays_without_panics() {
     );
     assert!(n >= 10, "the corpus is there: {n} inputs");
 }
+
+#[test]
+fn gltf_corpus_replays_without_panics() {
+    let n = replay("tests/data/fuzz/gltf", inbetween::fuzzing::exercise_gltf);
+    assert!(n >= 2, "the corpus is there: {n} inputs");
+}
