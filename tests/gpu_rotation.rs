@@ -13,14 +13,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Stated GPU tolerance for orientations: the angle between the GPU's and
-/// the f64 reference's quaternion, in radians. Measured worst on lavapipe:
-/// 3.0e-6 (slerp, squad: its f32 sin/cos/atan2 are less exact than the
-/// CPU's, whose f32 mirror stays within 3.3e-7 there), 1.1e-6 for cubic
-/// splines, 1.8e-7 nlerp, 1.5e-7 step.
-const ANGLE_TOL: f64 = 4e-6;
+/// the f64 reference's quaternion, in radians (about 8 f32 ulps; measured
+/// worst on lavapipe 4.9e-7, slerp on the grid).
+const ANGLE_TOL: f64 = 1e-6;
 /// Stated GPU tolerance for angular velocity: relative to the track's
-/// largest key-to-key rate (measured worst 1.2e-5, squad on lavapipe).
-const OMEGA_TOL: f64 = 4e-5;
+/// largest key-to-key rate (measured worst 1.4e-6, Kochanek-Bartels).
+const OMEGA_TOL: f64 = 5e-6;
 
 const KINDS: [R; 6] = [
     R::Step,
@@ -45,7 +43,7 @@ fn rand_track(r: &mut ChaCha8Rng, i: usize) -> RotationTrack {
         r.random_range(-2.0..2.0),
         r.random_range(-2.0..2.0),
     ));
-    let keys = (0..n)
+    let keys: Vec<RotationKey> = (0..n)
         .map(|_| {
             let dt: f64 = r.random_range(0.02..1.5);
             let mut k = RotationKey::new(t, q).with_tcb(
@@ -76,6 +74,28 @@ fn rand_track(r: &mut ChaCha8Rng, i: usize) -> RotationTrack {
             k
         })
         .collect();
+    let mut keys: Vec<RotationKey> = keys;
+    if kind == R::CubicSpline {
+        // as exporters write them: keys in one hemisphere, tangents near
+        // the components' central differences (with 20% noise)
+        for k in 1..keys.len() {
+            if keys[k - 1].q.dot(keys[k].q) < 0.0 {
+                keys[k].q = -keys[k].q;
+            }
+        }
+        let q: Vec<(f64, DVec4)> = keys.iter().map(|k| (k.t, DVec4::from(k.q))).collect();
+        for (k, key) in keys.iter_mut().enumerate() {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(q.len() - 1));
+            let m = if a == b {
+                DVec4::ZERO
+            } else {
+                (q[b].1 - q[a].1) / (q[b].0 - q[a].0)
+            };
+            let mut noise = || m * (1.0 + r.random_range(-0.2..0.2));
+            let (tin, tout) = (noise(), noise());
+            *key = key.with_tangents(tin, tout);
+        }
+    }
     let e = [
         Extrapolation::Clamp,
         Extrapolation::Cycle,

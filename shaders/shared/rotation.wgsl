@@ -15,6 +15,54 @@ const ROT_CUBIC: u32 = 4u;
 // Below this squared half-angle, series forms (truncation < 1e-18).
 const ROT_SMALL: f32 = 1e-6;
 
+// sin, cos and atan2 to about an ulp: WGSL's built-ins may be far less
+// exact (the Vulkan spec allows 2^-11 absolute for sin and cos, and
+// lavapipe's cost slerp ten times the error of the CPU's f32 library).
+// Cody-Waite reduction by pi/2 in three parts, then Cephes' single-
+// precision minimax polynomials on [-pi/4, pi/4].
+fn rot_sin_cos(x: f32) -> vec2<f32> {
+    let j = round(x * 0.63661977236758134);
+    let r = ((x - j * 1.5703125) - j * 4.837512969970703125e-4) - j * 7.54978995489188216e-8;
+    let z = r * r;
+    let sn = r + r * z * (-1.6666654611e-1 + z * (8.3321608736e-3 + z * -1.9515295891e-4));
+    let cs = 1.0 - 0.5 * z + z * z * (4.166664568298827e-2 + z * (-1.388731625493765e-3 + z * 2.443315711809948e-5));
+    let q = i32(j) & 3;
+    if q == 0 {
+        return vec2<f32>(sn, cs);
+    } else if q == 1 {
+        return vec2<f32>(cs, -sn);
+    } else if q == 2 {
+        return vec2<f32>(-sn, -cs);
+    }
+    return vec2<f32>(-cs, sn);
+}
+
+fn rot_atan2(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    let ay = abs(y);
+    let mx = max(ax, ay);
+    if mx == 0.0 {
+        return 0.0;
+    }
+    let a = min(ax, ay) / mx;
+    // atan on [0, 1]: about pi/4 for a > tan(pi/8)
+    var base = 0.0;
+    var t = a;
+    if a > 0.41421356237309503 {
+        base = 0.78539816339744831;
+        t = (a - 1.0) / (a + 1.0);
+    }
+    let z = t * t;
+    var r = base + ((((8.05374449538e-2 * z - 1.38776856032e-1) * z + 1.99777106478e-1) * z - 3.33329491539e-1) * z * t + t);
+    if ay > ax {
+        r = 1.5707963267948966 - r;
+    }
+    if x < 0.0 {
+        r = 3.1415926535897932 - r;
+    }
+    return select(r, -r, y < 0.0);
+}
+
 // A quaternion and its derivative.
 struct DQ {
     v: vec4<f32>,
@@ -63,7 +111,7 @@ fn dq_log(q: DQ) -> DQ {
     } else if n2 > 0.0 {
         let n = sqrt(n2);
         let dn = dn2 / (2.0 * n);
-        let th = atan2(n, w);
+        let th = rot_atan2(n, w);
         let dth = (w * dn - n * dw) / (n2 + w * w);
         g = th / n;
         dg = (dth - g * dn) / n;
@@ -87,10 +135,11 @@ fn dq_exp(u: DQ) -> DQ {
     } else {
         let n = sqrt(n2);
         let dn = dn2 / (2.0 * n);
-        c = cos(n);
-        dc = -sin(n) * dn;
-        s = sin(n) / n;
-        ds = (cos(n) * dn - s * dn) / n;
+        let sc = rot_sin_cos(n);
+        c = sc.y;
+        dc = -sc.x * dn;
+        s = sc.x / n;
+        ds = (sc.y * dn - s * dn) / n;
     }
     return DQ(vec4<f32>(u.v.xyz * s, c), vec4<f32>(u.d.xyz * s + u.v.xyz * ds, dc));
 }
