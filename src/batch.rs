@@ -67,6 +67,23 @@ fn f32x4(at: impl Fn() -> At, what: &'static str, v: DVec4) -> Result<[f32; 4]> 
     }
 }
 
+/// One segment starting `start` after its track's first key, lasting `dt`,
+/// with four controls (Bezier control points, or a rotation segment's).
+fn pack_segment(at: impl Fn() -> At, start: f64, dt: f64, x: [DVec4; 4]) -> Result<GpuSegment> {
+    let (t_hi, t_lo) = split(start);
+    let what = "control point in f32";
+    Ok(GpuSegment {
+        x0: f32x4(&at, what, x[0])?,
+        x1: f32x4(&at, what, x[1])?,
+        x2: f32x4(&at, what, x[2])?,
+        x3: f32x4(&at, what, x[3])?,
+        t_hi,
+        t_lo,
+        inv_dt: (1.0 / dt) as f32,
+        dt: dt as f32,
+    })
+}
+
 impl Batch {
     /// An empty batch.
     pub fn new() -> Self {
@@ -100,19 +117,12 @@ impl Batch {
         let (t0, tn) = track.range();
         let first = self.segments.len();
         for (i, s) in track.segments().iter().enumerate() {
-            let at = || At::key(name, i);
-            let x = s.bezier();
-            let (t_hi, t_lo) = split(s.t0 - t0);
-            self.segments.push(GpuSegment {
-                x0: f32x4(at, "control point in f32", x[0])?,
-                x1: f32x4(at, "control point in f32", x[1])?,
-                x2: f32x4(at, "control point in f32", x[2])?,
-                x3: f32x4(at, "control point in f32", x[3])?,
-                t_hi,
-                t_lo,
-                inv_dt: (1.0 / s.dt) as f32,
-                dt: s.dt as f32,
-            });
+            self.segments.push(pack_segment(
+                || At::key(name, i),
+                s.t0 - t0,
+                s.dt,
+                s.bezier(),
+            )?);
         }
         let at = || At::channel(name);
         let start = track.eval_full(t0);
@@ -159,19 +169,8 @@ impl Batch {
         let (t0, tn) = track.range();
         let first = self.segments.len();
         for (i, s) in track.segments().iter().enumerate() {
-            let at = || At::key(name, i);
-            let (t_hi, t_lo) = split(s.t0 - t0);
-            let x = s.x;
-            self.segments.push(GpuSegment {
-                x0: f32x4(at, "control in f32", x[0])?,
-                x1: f32x4(at, "control in f32", x[1])?,
-                x2: f32x4(at, "control in f32", x[2])?,
-                x3: f32x4(at, "control in f32", x[3])?,
-                t_hi,
-                t_lo,
-                inv_dt: (1.0 / s.dt) as f32,
-                dt: s.dt as f32,
-            });
+            self.segments
+                .push(pack_segment(|| At::key(name, i), s.t0 - t0, s.dt, s.x)?);
         }
         let keys = track.keys();
         let q = |k: usize| DVec4::from(keys[k].q).as_vec4().to_array();

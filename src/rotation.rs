@@ -468,14 +468,13 @@ fn compile(keys: &mut [RotationKey], interpolation: RotationInterpolation) -> Ve
                 } else {
                     Tcb::default()
                 };
-                let (t, c, bi) = (tcb.tension, tcb.continuity, tcb.bias);
-                let (a, b) = (DVec3::from_array(a), DVec3::from_array(b));
-                let td = a * ((1.0 - t) * (1.0 - c) * (1.0 + bi) / 2.0)
-                    + b * ((1.0 - t) * (1.0 + c) * (1.0 - bi) / 2.0);
-                let ts = a * ((1.0 - t) * (1.0 + c) * (1.0 + bi) / 2.0)
-                    + b * ((1.0 - t) * (1.0 - c) * (1.0 - bi) / 2.0);
-                let s = 2.0 / (da + db);
-                (td * s, ts * s)
+                crate::interp::kochanek_bartels::key_tangents(
+                    DVec3::from_array(a),
+                    DVec3::from_array(b),
+                    da,
+                    db,
+                    tcb,
+                )
             })
             .collect::<Vec<_>>()
     });

@@ -16,9 +16,10 @@
 //! `2·TD/(Δ_{i−1}+Δ_i)` in value per unit time. End keys reflect the missing
 //! neighbour: `v_{−1} = 2v_0 − v_1`, `Δ_{−1} = Δ_0`, likewise at the end.
 
-use crate::keys::Key;
+use crate::keys::{Key, Tcb};
 use crate::segment::CubicSegment;
 use glam::DVec4;
+use std::ops::{Add, Mul};
 
 /// `(incoming, outgoing)` tangents of every key, in value per unit time.
 /// A single key gets zero tangents.
@@ -39,16 +40,26 @@ pub fn tangents(keys: &[Key]) -> Vec<(DVec4, DVec4)> {
             } else {
                 (keys[i + 1].v - keys[i].v, keys[i + 1].t - keys[i].t)
             };
-            let tcb = keys[i].tcb;
-            let (t, c, bi) = (tcb.tension, tcb.continuity, tcb.bias);
-            let td = a * ((1.0 - t) * (1.0 - c) * (1.0 + bi) / 2.0)
-                + b * ((1.0 - t) * (1.0 + c) * (1.0 - bi) / 2.0);
-            let ts = a * ((1.0 - t) * (1.0 + c) * (1.0 + bi) / 2.0)
-                + b * ((1.0 - t) * (1.0 - c) * (1.0 - bi) / 2.0);
-            let s = 2.0 / (da + db);
-            (td * s, ts * s)
+            key_tangents(a, b, da, db, keys[i].tcb)
         })
         .collect()
+}
+
+/// The `(incoming, outgoing)` tangents, in value per unit time, of a key
+/// with incoming chord `a` over `da` and outgoing chord `b` over `db`
+/// (the formulas above, with the non-uniform scaling). Generic so that
+/// rotation tracks apply the same rule to their logarithmic chords.
+pub fn key_tangents<V>(a: V, b: V, da: f64, db: f64, tcb: Tcb) -> (V, V)
+where
+    V: Copy + Add<Output = V> + Mul<f64, Output = V>,
+{
+    let (t, c, bi) = (tcb.tension, tcb.continuity, tcb.bias);
+    let td = a * ((1.0 - t) * (1.0 - c) * (1.0 + bi) / 2.0)
+        + b * ((1.0 - t) * (1.0 + c) * (1.0 - bi) / 2.0);
+    let ts = a * ((1.0 - t) * (1.0 + c) * (1.0 + bi) / 2.0)
+        + b * ((1.0 - t) * (1.0 - c) * (1.0 - bi) / 2.0);
+    let s = 2.0 / (da + db);
+    (td * s, ts * s)
 }
 
 /// Kochanek-Bartels segments: C1 at keys with continuity 0, a corner otherwise.
