@@ -4,6 +4,8 @@ every sampler mode and target path: the glTF fuzzer's seeds, kept as its
 regression inputs under tests/data/fuzz/gltf/.
 
     python3 scripts/gltf-seeds.py tests/data/fuzz/gltf
+
+examples/rig.glb is the seed.glb it writes.
 """
 import base64, json, math, struct, sys
 from pathlib import Path

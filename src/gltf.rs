@@ -323,7 +323,16 @@ pub fn from_slice(
     label: &str,
     options: GltfOptions,
 ) -> Result<GltfFile> {
-    let g = ::gltf::Gltf::from_slice(bytes).map_err(|e| match &e {
+    precheck(bytes, label)?;
+    // the safety net for a panic inside the gltf crate's validation
+    let parsed = std::panic::catch_unwind(|| ::gltf::Gltf::from_slice(bytes)).map_err(|_| {
+        gltf_error(
+            label,
+            "the gltf crate failed on this file without an error message".into(),
+            None,
+        )
+    })?;
+    let g = parsed.map_err(|e| match &e {
         ::gltf::Error::Deserialize(j) => {
             gltf_error(label, format!("{}:{}: {j}", j.line(), j.column()), None)
         }
@@ -412,6 +421,29 @@ pub fn from_slice(
             .map_or_else(|| format!("animation{}", a.index()), str::to_owned);
         let mut channels: Vec<GltfChannel> = vec![];
         for (ci, c) in a.channels().enumerate() {
+            // the gltf crate's validation leaves channel targets unchecked,
+            // and its accessors unwrap them: check the raw JSON first
+            let raw = &doc.as_json().animations[a.index()].channels[ci].target;
+            if raw.node.value() >= nodes.len() {
+                return Err(gltf_error(
+                    label,
+                    format!(
+                        "animation '{aname}' channel {ci}: node {} does not exist ({} nodes)",
+                        raw.node.value(),
+                        nodes.len()
+                    ),
+                    None,
+                ));
+            }
+            if !matches!(raw.path, ::gltf::json::validation::Checked::Valid(_)) {
+                return Err(gltf_error(
+                    label,
+                    format!(
+                        "animation '{aname}' channel {ci}: the target path is not translation, rotation, scale or weights"
+                    ),
+                    None,
+                ));
+            }
             let node = c.target().node();
             let node_name = nodes[node.index()].name.clone();
             let path = match c.target().property() {
@@ -442,6 +474,8 @@ pub fn from_slice(
                 ));
             }
             let sampler = c.sampler();
+            check_types(&sampler.input(), &sampler.output(), path)
+                .map_err(|m| gltf_error(label, format!("{here}: {m}"), None))?;
             for acc in [sampler.input(), sampler.output()] {
                 check_accessor(&acc, &buffers)
                     .map_err(|m| gltf_error(label, format!("{here}: {m}"), None))?;
@@ -612,6 +646,96 @@ pub fn from_slice(
     })
 }
 
+/// What the `gltf` crate's validation indexes without checking (1.4.1:
+/// a mesh primitive's POSITION accessor), checked first so that it is an
+/// error, not a panic.
+fn precheck(bytes: &[u8], label: &str) -> Result<()> {
+    let json: std::borrow::Cow<[u8]> = if bytes.starts_with(b"glTF") {
+        match ::gltf::binary::Glb::from_slice(bytes) {
+            Ok(glb) => glb.json,
+            Err(_) => return Ok(()), // the parser reports it
+        }
+    } else {
+        bytes.into()
+    };
+    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&json) else {
+        return Ok(()); // the parser reports it, with its position
+    };
+    let accessors = v["accessors"].as_array().map_or(0, Vec::len);
+    for (i, m) in v["meshes"].as_array().into_iter().flatten().enumerate() {
+        for (j, p) in m["primitives"].as_array().into_iter().flatten().enumerate() {
+            if let Some(pos) = p["attributes"]["POSITION"].as_u64()
+                && pos as usize >= accessors
+            {
+                return Err(gltf_error(
+                    label,
+                    format!(
+                        "meshes[{i}].primitives[{j}].attributes.POSITION: accessor {pos} does not exist ({accessors} accessors)"
+                    ),
+                    None,
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The accessor types the specification allows for a sampler (the `gltf`
+/// reader assumes them and panics on others): float scalar times; float
+/// vec3 translation and scale; float or normalised-integer vec4 rotations
+/// and scalar weights. Sparse accessors are not read.
+fn check_types(
+    input: &::gltf::Accessor,
+    output: &::gltf::Accessor,
+    path: TargetPath,
+) -> std::result::Result<(), String> {
+    use ::gltf::accessor::{DataType as T, Dimensions as D};
+    if input.data_type() != T::F32 || input.dimensions() != D::Scalar {
+        return Err(format!(
+            "input accessor {} is {:?} {:?}; key times are float scalars",
+            input.index(),
+            input.data_type(),
+            input.dimensions()
+        ));
+    }
+    let normalized_ok =
+        matches!(output.data_type(), T::I8 | T::U8 | T::I16 | T::U16) && output.normalized();
+    let ok = match path {
+        TargetPath::Translation | TargetPath::Scale => {
+            output.data_type() == T::F32 && output.dimensions() == D::Vec3
+        }
+        TargetPath::Rotation => {
+            (output.data_type() == T::F32 || normalized_ok) && output.dimensions() == D::Vec4
+        }
+        TargetPath::Weights => {
+            (output.data_type() == T::F32 || normalized_ok) && output.dimensions() == D::Scalar
+        }
+    };
+    if !ok {
+        return Err(format!(
+            "output accessor {} is {:?} {:?}{}, not what glTF allows for {}",
+            output.index(),
+            output.data_type(),
+            output.dimensions(),
+            if output.normalized() {
+                " normalized"
+            } else {
+                ""
+            },
+            path.name()
+        ));
+    }
+    for a in [input, output] {
+        if a.sparse().is_some() {
+            return Err(format!(
+                "accessor {} is sparse; sparse animation data is not read",
+                a.index()
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The accessor's bytes lie inside its buffer view, and the view inside
 /// its buffer (the `gltf` reader slices without checking).
 fn check_accessor(acc: &::gltf::Accessor, buffers: &[Vec<u8>]) -> std::result::Result<(), String> {
@@ -650,18 +774,6 @@ fn check_accessor(acc: &::gltf::Accessor, buffers: &[Vec<u8>]) -> std::result::R
     };
     if let Some(view) = acc.view() {
         check_view(&view, acc.offset(), acc.count(), elem)?;
-    }
-    if let Some(sp) = acc.sparse() {
-        let n = sp.count();
-        let idx = sp.indices();
-        let isize = match idx.index_type() {
-            ::gltf::accessor::sparse::IndexType::U8 => 1,
-            ::gltf::accessor::sparse::IndexType::U16 => 2,
-            ::gltf::accessor::sparse::IndexType::U32 => 4,
-        };
-        check_view(&idx.view(), idx.offset(), n, isize)?;
-        let vals = sp.values();
-        check_view(&vals.view(), vals.offset(), n, elem)?;
     }
     Ok(())
 }

@@ -519,6 +519,53 @@ fn bad_files_are_errors_that_name_the_place() {
     .unwrap_err();
     assert!(e.to_string().contains("KHR_mesh_quantization"), "{e}");
 
+    // a mesh whose POSITION accessor does not exist (the gltf crate's
+    // validation would index past its accessors)
+    let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
+    doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
+    let e = gltf::from_slice(
+        &serde_json::to_vec(&doc).unwrap(),
+        None,
+        "p.gltf",
+        GltfOptions::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("accessor 99 does not exist"), "{e}");
+
+    // what the gltf crate leaves unchecked and then unwraps: errors here
+    let broken = |f: &dyn Fn(&mut Value)| {
+        let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
+        f(&mut doc);
+        gltf::from_slice(
+            &serde_json::to_vec(&doc).unwrap(),
+            None,
+            "b.gltf",
+            GltfOptions::default(),
+        )
+        .unwrap_err()
+        .to_string()
+    };
+    let e = broken(&|d| d["animations"][0]["channels"][1]["target"]["path"] = json!("pointer"));
+    assert!(e.contains("channel 1: the target path is not"), "{e}");
+    let e = broken(&|d| d["animations"][0]["channels"][0]["target"]["node"] = json!(7));
+    assert!(e.contains("channel 0: node 7 does not exist"), "{e}");
+    // a rotation output read as vec3, an unsigned int rotation, sparse times
+    let e = broken(&|d| d["animations"][0]["samplers"][4]["output"] = json!(2));
+    assert!(e.contains("not what glTF allows for rotation"), "{e}");
+    let e = broken(&|d| {
+        let r = d["animations"][0]["samplers"][4]["output"]
+            .as_u64()
+            .unwrap() as usize;
+        d["accessors"][r]["componentType"] = json!(5125);
+    });
+    assert!(e.contains("not what glTF allows for rotation"), "{e}");
+    let e = broken(&|d| {
+        d["accessors"][1]["sparse"] = json!({"count": 1,
+            "indices": {"bufferView": 0, "componentType": 5121},
+            "values": {"bufferView": 0}});
+    });
+    assert!(e.contains("sparse"), "{e}");
+
     // a node with a matrix that an animation moves
     let mut doc: Value = serde_json::from_slice(&b.embedded(anims)).unwrap();
     doc["nodes"][1] = json!({"name": "arm", "matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 5,0,0,1]});

@@ -1,11 +1,14 @@
 //! `inbetween bench`: this machine's write bandwidth, then every variant
 //! side by side in one run, with the peers on the same inputs.
 
-use glam::{DVec2, DVec3, Vec4};
+use glam::{DQuat, DVec2, DVec3, Vec4};
 use inbetween::arclen;
 use inbetween::cpu::fast::{FastBatch, Threads};
 use inbetween::gpu::Gpu;
-use inbetween::{Batch, Interpolation, Key, Query, Result, Track};
+use inbetween::{
+    Batch, Interpolation, Key, Query, Result, RotationInterpolation, RotationKey, RotationTrack,
+    Track,
+};
 use kurbo::{ParamCurve, ParamCurveArclen};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -540,6 +543,84 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             secs: s,
             bytes: 32.0,
             note: "agents/s".into(),
+        });
+    }
+
+    // rotations: squad tracks (16 keys), orientation and angular velocity
+    let rot_tracks: Vec<RotationTrack> = {
+        let mut r = ChaCha8Rng::seed_from_u64(7);
+        (0..n_tracks / 4)
+            .map(|i| {
+                let mut t = 0.0;
+                let keys = (0..16)
+                    .map(|_| {
+                        let q = DQuat::from_scaled_axis(DVec3::new(
+                            r.random_range(-2.0..2.0),
+                            r.random_range(-2.0..2.0),
+                            r.random_range(-2.0..2.0),
+                        ));
+                        t += r.random_range(0.3..1.2);
+                        RotationKey::new(t, q)
+                    })
+                    .collect();
+                RotationTrack::new(&format!("r{i}"), keys, RotationInterpolation::Squad)
+                    .expect("valid")
+            })
+            .collect()
+    };
+    let mut rot_batch = Batch::new();
+    for t in &rot_tracks {
+        rot_batch.push_rotation(t)?;
+    }
+    let rot_evals = (rot_tracks.len() * samples) as f64;
+    let sub_r = (rot_tracks.len() / 50).max(1);
+    let s = best(2, || {
+        let mut acc = 0.0;
+        for t in &rot_tracks[..sub_r] {
+            let (t0, tn) = t.range();
+            for k in 0..samples {
+                acc += t
+                    .eval_full(t0 + (tn - t0) * k as f64 / (samples - 1) as f64)
+                    .omega
+                    .x;
+            }
+        }
+        black_box(acc);
+    });
+    rows.push(Row {
+        group: "rotation grid (squad)",
+        variant: "cpu-reference (f64 duals, 1 thread)".into(),
+        evals: (sub_r * samples) as f64,
+        secs: s,
+        bytes: 32.0,
+        note: format!("{sub_r} tracks, with angular velocity"),
+    });
+    let s = best(2, || {
+        black_box(inbetween::cpu::eval::grid(&rot_batch, samples, true).expect("grid"));
+    });
+    rows.push(Row {
+        group: "rotation grid (squad)",
+        variant: "cpu mirror (f32 duals, 1 thread)".into(),
+        evals: rot_evals,
+        secs: s,
+        bytes: 32.0,
+        note: format!("{} tracks", rot_tracks.len()),
+    });
+    if let Ok(g) = &gpu {
+        let up = g.upload(&rot_batch)?;
+        let s = best(3, || {
+            black_box(
+                g.read(&g.grid(&up, samples, true).expect("grid"))
+                    .expect("read"),
+            );
+        });
+        rows.push(Row {
+            group: "rotation grid (squad)",
+            variant: "gpu (dispatch, readback)".into(),
+            evals: rot_evals,
+            secs: s,
+            bytes: 32.0,
+            note: String::new(),
         });
     }
 

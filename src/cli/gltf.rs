@@ -90,7 +90,8 @@ pub fn eval(
     // per channel, per time: value and derivative components
     let mut vals: Vec<Vec<Vec<f64>>> = vec![vec![]; a.channels.len()];
     let mut ders: Vec<Vec<Vec<f64>>> = vec![vec![]; a.channels.len()];
-    if let Some(g) = pick_gpu(device)? {
+    let gpu = pick_gpu(device)?.filter(|_| !a.channels.is_empty());
+    if let Some(g) = gpu {
         let (batch, ranges) = a.batch()?;
         let up = g.upload(&batch)?;
         let queries: Vec<Query> = (0..batch.len())
