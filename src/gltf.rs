@@ -658,7 +658,10 @@ fn precheck(bytes: &[u8], label: &str) -> Result<()> {
     } else {
         bytes.into()
     };
-    let Ok(v) = serde_json::from_slice::<serde_json::Value>(&json) else {
+    // lossy: the gltf parser skips unknown fields without checking their
+    // UTF-8, so a stray byte there must not hide the rest from this check
+    let text = String::from_utf8_lossy(&json);
+    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
         return Ok(()); // the parser reports it, with its position
     };
     let accessors = v["accessors"].as_array().map_or(0, Vec::len);

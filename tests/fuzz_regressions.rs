@@ -33,6 +33,17 @@ fn tracks_corpus_replays_without_panics() {
 
 #[test]
 fn gltf_corpus_replays_without_panics() {
+    // the importer guards the gltf crate's parser with catch_unwind; a
+    // panic caught there must still fail this test (the fuzzer aborts on
+    // it), so count them
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static PANICS: AtomicUsize = AtomicUsize::new(0);
+    let previous = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        PANICS.fetch_add(1, Ordering::SeqCst);
+        previous(info);
+    }));
     let n = replay("tests/data/fuzz/gltf", inbetween::fuzzing::exercise_gltf);
-    assert!(n >= 2, "the corpus is there: {n} inputs");
+    assert!(n >= 5, "the corpus is there: {n} inputs");
+    assert_eq!(PANICS.load(Ordering::SeqCst), 0, "a panic, caught or not");
 }
