@@ -777,3 +777,121 @@ fn cli_gpu_and_cpu_agree_on_a_glb() {
         }
     }
 }
+
+/// Every sampler mode on every target path, one animation per mode, each
+/// value checked against the specification's definition written out here:
+/// STEP holds key k; LINEAR is the componentwise lerp (slerp for
+/// rotations, via glam); CUBICSPLINE is the Hermite with t_d (normalised for
+/// rotations).
+#[test]
+fn every_mode_and_path_matches_the_specification() {
+    let mut r = ChaCha8Rng::seed_from_u64(8);
+    let times = TIMES.to_vec();
+    let n = times.len();
+    let mut b = Builder::default();
+    b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let input = b.floats(&times, "SCALAR");
+    // per path: components, accessor type, node
+    let paths = [
+        ("translation", 3, "VEC3", 0),
+        ("rotation", 4, "VEC4", 0),
+        ("scale", 3, "VEC3", 1),
+        ("weights", WEIGHTS, "SCALAR", 2),
+    ];
+    // elements[mode][path] = flat f32 output
+    let mut data: Vec<Vec<Vec<f32>>> = vec![];
+    let mut anims = vec![];
+    for mode in ["STEP", "LINEAR", "CUBICSPLINE"] {
+        let per = if mode == "CUBICSPLINE" { 3 } else { 1 };
+        let mut samplers = vec![];
+        let mut channels = vec![];
+        let mut per_path = vec![];
+        for (pi, &(path, comps, ty, node)) in paths.iter().enumerate() {
+            let mut flat = vec![];
+            for _ in 0..n {
+                for part in 0..per {
+                    let value = per == 1 || part == 1;
+                    if path == "rotation" && value {
+                        flat.extend_from_slice(&unit(&mut r));
+                    } else {
+                        flat.extend((0..comps).map(|_| r.random_range(-2.0f32..2.0)));
+                    }
+                }
+            }
+            let acc = b.floats(&flat, ty);
+            samplers.push(sampler(input, acc, mode));
+            channels.push(channel(pi, node, path));
+            per_path.push(flat);
+        }
+        data.push(per_path);
+        anims
+            .push(json!({"name": mode.to_lowercase(), "samplers": samplers, "channels": channels}));
+    }
+    let f = import(&b.glb(json!(anims)));
+    assert_eq!(f.animations.len(), 3);
+    for (mi, mode) in ["STEP", "LINEAR", "CUBICSPLINE"].into_iter().enumerate() {
+        let a = &f.animations[mi];
+        let per = if mode == "CUBICSPLINE" { 3 } else { 1 };
+        for (pi, &(path, comps, _, _)) in paths.iter().enumerate() {
+            let c = &a.channels[pi];
+            assert_eq!(
+                (c.sampler, c.path.name(), c.components()),
+                (mode, path, comps)
+            );
+            let flat = &data[mi][pi];
+            // element `part` of key k, component j
+            let e = |k: usize, part: usize, j: usize| flat[(k * per + part) * comps + j] as f64;
+            let val = |k: usize, j: usize| e(k, if per == 3 { 1 } else { 0 }, j);
+            for (k, h) in points(&times) {
+                let t = time_of(&times, k, h);
+                let want: Vec<f64> = match mode {
+                    "STEP" => {
+                        let kk = if h == 1.0 { k + 1 } else { k };
+                        (0..comps).map(|j| val(kk, j)).collect()
+                    }
+                    "LINEAR" if path == "rotation" => {
+                        let q = |k: usize| {
+                            DQuat::from_xyzw(val(k, 0), val(k, 1), val(k, 2), val(k, 3)).normalize()
+                        };
+                        q(k).slerp(q(k + 1), h).to_array().to_vec()
+                    }
+                    "LINEAR" => (0..comps)
+                        .map(|j| val(k, j) + h * (val(k + 1, j) - val(k, j)))
+                        .collect(),
+                    _ => (0..comps)
+                        .map(|j| {
+                            spec_cubic(
+                                &times,
+                                k,
+                                h,
+                                e(k, 1, j),
+                                e(k, 2, j),
+                                e(k + 1, 1, j),
+                                e(k + 1, 0, j),
+                            )
+                        })
+                        .collect(),
+                };
+                let (got, _) = c.eval(t);
+                if path == "rotation" {
+                    let w = DQuat::from_slice(&want).normalize();
+                    let g = DQuat::from_slice(&got);
+                    assert!(
+                        angle(g, w) < 1e-9,
+                        "{mode} rotation key {k} h {h}: {}",
+                        angle(g, w)
+                    );
+                } else {
+                    for j in 0..comps {
+                        assert!(
+                            (got[j] - want[j]).abs() < 1e-12,
+                            "{mode} {path}[{j}] key {k} h {h}: {} vs {}",
+                            got[j],
+                            want[j]
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
