@@ -591,7 +591,7 @@ fn an_animation_bakes_on_the_gpu_as_on_the_cpu() {
     let (b, anims) = scene(&d);
     let f = import(&b.glb(anims));
     let walk = f.animation("walk").unwrap();
-    let (batch, ranges) = walk.batch().unwrap();
+    let (batch, _) = walk.batch().unwrap();
     assert_eq!(
         batch.len(),
         1 + 1 + 1 + 2 + 1,
@@ -601,48 +601,59 @@ fn an_animation_bakes_on_the_gpu_as_on_the_cpu() {
     let times: Vec<f64> = (0..=200)
         .map(|i| t0 - 0.2 + (tn - t0 + 0.4) * i as f64 / 200.0)
         .collect();
-    let queries: Vec<inbetween::Query> = (0..batch.len())
-        .flat_map(|j| {
-            times
-                .iter()
-                .map(move |&t| inbetween::Query { track: j as u32, t })
-        })
-        .collect();
-    let up = gpu.upload(&batch).unwrap();
-    let out = gpu
-        .read(&gpu.queries(&up, &queries, false).unwrap())
-        .unwrap();
-    let nt = times.len();
-    let mut worst = [0.0f64; 2];
-    for (ci, c) in walk.channels.iter().enumerate() {
+    let baked = walk.bake(Some(&gpu), &times, true).unwrap();
+    let cpu = walk.bake(None, &times, true).unwrap();
+    assert_eq!(baked.len(), walk.channels.len());
+    let (mut wv, mut wa, mut wd) = (0.0f64, 0.0f64, 0.0f64);
+    for ((c, g), h) in walk.channels.iter().zip(&baked).zip(&cpu) {
+        let (n, nd) = (c.components(), c.deriv_components());
+        assert_eq!(
+            (g.values.len(), g.derivs.len()),
+            (n * times.len(), nd * times.len())
+        );
+        assert_eq!(
+            (h.values.len(), h.derivs.len()),
+            (n * times.len(), nd * times.len())
+        );
         for (k, &t) in times.iter().enumerate() {
-            let mut got = vec![];
-            for j in ranges[ci].clone() {
-                got.extend(
-                    out.values[j * nt + k][..batch.info[j].dim]
-                        .iter()
-                        .map(|&x| x as f64),
-                );
+            let (want, dwant) = c.eval(t);
+            let got: Vec<f64> = g.values[k * n..(k + 1) * n]
+                .iter()
+                .map(|&x| x as f64)
+                .collect();
+            let dgot: Vec<f64> = g.derivs[k * nd..(k + 1) * nd]
+                .iter()
+                .map(|&x| x as f64)
+                .collect();
+            // the CPU bake is the f64 reference rounded to f32
+            for (x, w) in h.values[k * n..(k + 1) * n].iter().zip(&want) {
+                assert_eq!(*x, *w as f32);
             }
-            let (want, _) = c.eval(t);
             if let ChannelTracks::Rotation(_) = c.tracks {
-                let g = DQuat::from_vec4(
-                    Vec4::from_slice(&got.iter().map(|&x| x as f32).collect::<Vec<_>>()).as_dvec4(),
-                );
-                worst[1] = worst[1].max(angle(g, DQuat::from_slice(&want)));
+                wa = wa.max(angle(DQuat::from_slice(&got), DQuat::from_slice(&want)));
             } else {
                 let scale = want.iter().fold(1.0f64, |m, x| m.max(x.abs()));
                 for (g, w) in got.iter().zip(&want) {
-                    worst[0] = worst[0].max((g - w).abs() / scale);
+                    wv = wv.max((g - w).abs() / scale);
                 }
+            }
+            let dscale = dwant.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            for (g, w) in dgot.iter().zip(&dwant) {
+                wd = wd.max((g - w).abs() / dscale);
             }
         }
     }
     println!(
-        "glTF bake on the GPU: values within {:.1e} relative, rotations within {:.1e} rad",
-        worst[0], worst[1]
+        "glTF bake on the GPU: values {wv:.1e} relative, rotations {wa:.1e} rad, derivatives {wd:.1e}"
     );
-    assert!(worst[0] < 4e-6 && worst[1] < 4e-6, "{worst:?}");
+    assert!(wv < 4e-6 && wa < 1e-6 && wd < 1e-5, "{wv:e} {wa:e} {wd:e}");
+    // a non-finite time is an error on both paths
+    for g in [Some(&gpu), None] {
+        assert!(matches!(
+            walk.bake(g, &[0.0, f64::NAN], false),
+            Err(Error::NonFiniteQuery { query: 1, .. })
+        ));
+    }
 }
 
 fn bin() -> Command {

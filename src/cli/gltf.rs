@@ -2,7 +2,7 @@
 
 use super::{Device, Format, emit, pick_gpu, render};
 use inbetween::gltf::{self, ChannelTracks, GltfAnimation, GltfFile, GltfOptions};
-use inbetween::{Error, Query, Result};
+use inbetween::{Error, Result};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -81,52 +81,8 @@ pub fn eval(
         }
         (None, None) => vec![],
     };
-    if let Some((i, t)) = times.iter().enumerate().find(|(_, t)| !t.is_finite()) {
-        return Err(Error::NonFiniteQuery {
-            query: i,
-            value: *t,
-        });
-    }
-    // per channel, per time: value and derivative components
-    let mut vals: Vec<Vec<Vec<f64>>> = vec![vec![]; a.channels.len()];
-    let mut ders: Vec<Vec<Vec<f64>>> = vec![vec![]; a.channels.len()];
-    let gpu = pick_gpu(device)?.filter(|_| !a.channels.is_empty());
-    if let Some(g) = gpu {
-        let (batch, ranges) = a.batch()?;
-        let up = g.upload(&batch)?;
-        let queries: Vec<Query> = (0..batch.len())
-            .flat_map(|j| times.iter().map(move |&t| Query { track: j as u32, t }))
-            .collect();
-        let out = g.read(&g.queries(&up, &queries, derivative)?)?;
-        let nt = times.len();
-        for (ci, c) in a.channels.iter().enumerate() {
-            for k in 0..nt {
-                let (mut v, mut d) = (vec![], vec![]);
-                for j in ranges[ci].clone() {
-                    let dim = batch.info[j].dim;
-                    v.extend(out.values[j * nt + k][..dim].iter().map(|&x| f64::from(x)));
-                    if derivative {
-                        let dd = if matches!(c.tracks, ChannelTracks::Rotation(_)) {
-                            3
-                        } else {
-                            dim
-                        };
-                        d.extend(out.derivs[j * nt + k][..dd].iter().map(|&x| f64::from(x)));
-                    }
-                }
-                vals[ci].push(v);
-                ders[ci].push(d);
-            }
-        }
-    } else {
-        for (ci, c) in a.channels.iter().enumerate() {
-            for &t in &times {
-                let (v, d) = c.eval(t);
-                vals[ci].push(v);
-                ders[ci].push(d);
-            }
-        }
-    }
+    let gpu = pick_gpu(device)?;
+    let baked = a.bake(gpu.as_ref(), &times, derivative)?;
     let mut cols = vec!["t".to_owned()];
     for c in &a.channels {
         let n = c.name();
@@ -144,16 +100,16 @@ pub fn eval(
         }
     }
     // f32 round-trip digits, as for keyframe files
-    let num = |x: f64| format!("{}", x as f32);
     let rows: Vec<Vec<String>> = times
         .iter()
         .enumerate()
         .map(|(k, t)| {
             let mut row = vec![format!("{t}")];
-            for ci in 0..a.channels.len() {
-                row.extend(vals[ci][k].iter().map(|&x| num(x)));
+            for b in &baked {
+                let (n, d) = (b.components, b.deriv_components);
+                row.extend(b.values[k * n..(k + 1) * n].iter().map(|x| format!("{x}")));
                 if derivative {
-                    row.extend(ders[ci][k].iter().map(|&x| num(x)));
+                    row.extend(b.derivs[k * d..(k + 1) * d].iter().map(|x| format!("{x}")));
                 }
             }
             row
