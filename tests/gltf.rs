@@ -5,7 +5,7 @@
 mod common;
 
 use assert_cmd::Command;
-use glam::{DQuat, DVec3, DVec4, Vec4};
+use glam::{DQuat, DVec3, DVec4};
 use inbetween::Error;
 use inbetween::gltf::{self, ChannelTracks, GltfFile, GltfOptions, TargetPath};
 use rand::{Rng, SeedableRng};
