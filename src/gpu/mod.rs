@@ -528,6 +528,51 @@ impl Gpu {
         Ok((values, derivs))
     }
 
+    /// One dispatch that writes `count` results: its output buffers, its
+    /// parameters, the three input buffers bound before the outputs, and
+    /// the record of where its results go.
+    #[allow(clippy::too_many_arguments)]
+    fn dispatch_results(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        pipeline: &wgpu::ComputePipeline,
+        inputs: [&wgpu::Buffer; 3],
+        (count, first, samples): (usize, usize, usize),
+        derivative: bool,
+        threads: usize,
+        indices: ChunkIndices,
+    ) -> Result<OutputChunk> {
+        let (values, derivs) = self.out_buffers(count, derivative)?;
+        let params = GpuParams {
+            count: count as u32,
+            first: first as u32,
+            samples: samples as u32,
+            flags: if derivative { PARAM_DERIVATIVE } else { 0 },
+        };
+        let bufs = [
+            Some(inputs[0]),
+            Some(inputs[1]),
+            Some(inputs[2]),
+            Some(&values),
+            derivs.as_ref(),
+        ];
+        self.dispatch(
+            enc,
+            pipeline,
+            &self.layout,
+            params,
+            &bufs,
+            threads,
+            false,
+            None,
+        )?;
+        Ok(OutputChunk {
+            values,
+            derivs,
+            indices,
+        })
+    }
+
     /// Refuses a call whose results would exceed `max_output_bytes`.
     fn check_output(&self, results: usize, derivative: bool) -> Result<()> {
         let bytes = results as u64 * 16 * if derivative { 2 } else { 1 };
@@ -633,35 +678,15 @@ impl Gpu {
             let mut first = 0;
             while first < total {
                 let count = (total - first).min(self.limits.max_queries);
-                let (values, derivs) = self.out_buffers(count, derivative)?;
-                let params = GpuParams {
-                    count: count as u32,
-                    first: first as u32,
-                    samples: samples as u32,
-                    flags: if derivative { PARAM_DERIVATIVE } else { 0 },
-                };
-                let bufs = [
-                    Some(&chunk.track_buf),
-                    Some(&chunk.segment_buf),
-                    Some(&step_buf),
-                    Some(&values),
-                    derivs.as_ref(),
-                ];
-                self.dispatch(
+                out.chunks.push(self.dispatch_results(
                     &mut enc,
                     &self.grid,
-                    &self.layout,
-                    params,
-                    &bufs,
+                    [&chunk.track_buf, &chunk.segment_buf, &step_buf],
+                    (count, first, samples),
+                    derivative,
                     grid_threads(count),
-                    false,
-                    None,
-                )?;
-                out.chunks.push(OutputChunk {
-                    values,
-                    derivs,
-                    indices: ChunkIndices::Range(base + first..base + first + count),
-                });
+                    ChunkIndices::Range(base + first..base + first + count),
+                )?);
                 first += count;
             }
         }
@@ -705,35 +730,15 @@ impl Gpu {
                     bytemuck::cast_slice(&local[first..first + count]),
                     wgpu::BufferUsages::STORAGE,
                 )?;
-                let (values, derivs) = self.out_buffers(count, derivative)?;
-                let params = GpuParams {
-                    count: count as u32,
-                    first: 0,
-                    samples: 0,
-                    flags: if derivative { PARAM_DERIVATIVE } else { 0 },
-                };
-                let bufs = [
-                    Some(&chunk.track_buf),
-                    Some(&chunk.segment_buf),
-                    Some(&qbuf),
-                    Some(&values),
-                    derivs.as_ref(),
-                ];
-                self.dispatch(
+                out.chunks.push(self.dispatch_results(
                     &mut enc,
                     &self.query,
-                    &self.layout,
-                    params,
-                    &bufs,
+                    [&chunk.track_buf, &chunk.segment_buf, &qbuf],
+                    (count, 0, 0),
+                    derivative,
                     count,
-                    false,
-                    None,
-                )?;
-                out.chunks.push(OutputChunk {
-                    values,
-                    derivs,
-                    indices: order.slice(first..first + count),
-                });
+                    order.slice(first..first + count),
+                )?);
                 first += count;
             }
         }
@@ -767,35 +772,15 @@ impl Gpu {
                 bytemuck::cast_slice(&queries[first..first + count]),
                 wgpu::BufferUsages::STORAGE,
             )?;
-            let (values, derivs) = self.out_buffers(count, derivative)?;
-            let params = GpuParams {
-                count: count as u32,
-                first: 0,
-                samples: 0,
-                flags: if derivative { PARAM_DERIVATIVE } else { 0 },
-            };
-            let bufs = [
-                Some(&curves.curves),
-                Some(&curves.points),
-                Some(&qbuf),
-                Some(&values),
-                derivs.as_ref(),
-            ];
-            self.dispatch(
+            out.chunks.push(self.dispatch_results(
                 &mut enc,
                 &self.bezier,
-                &self.layout,
-                params,
-                &bufs,
+                [&curves.curves, &curves.points, &qbuf],
+                (count, 0, 0),
+                derivative,
                 count,
-                false,
-                None,
-            )?;
-            out.chunks.push(OutputChunk {
-                values,
-                derivs,
-                indices: ChunkIndices::Range(first..first + count),
-            });
+                ChunkIndices::Range(first..first + count),
+            )?);
             first += count;
         }
         self.submit(enc)?;
