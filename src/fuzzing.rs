@@ -82,6 +82,9 @@ pub fn exercise_json(data: &[u8]) {
     for t in doc.clip.channels() {
         exercise_track(t);
     }
+    for r in &doc.rotations {
+        exercise_rotation(r);
+    }
     for c in &doc.curves {
         for u in [0.0, 0.5, 1.0, -1.0, 2.0] {
             std::hint::black_box(c.eval(u));

@@ -7,6 +7,8 @@
 //!                    "keys": [ {"t": 0.0, "v": [0, 0, 0]}, {"t": 1.5, "v": [4, 2, 0]} ] },
 //!     "roughness": { "interpolation": "linear", "keys": [ {"t": 0.0, "v": 0.2}, {"t": 2.0, "v": 0.8} ] }
 //!   },
+//!   "rotations": { "head": { "interpolation": "squad",
+//!                  "keys": [ {"t": 0.0, "q": [0, 0, 0, 1]}, {"t": 1.0, "q": [0, 0.7071068, 0, 0.7071068]} ] } },
 //!   "curves": { "arc": { "bezier": [[0, 0], [1, 2], [3, 2], [4, 0]] } }
 //! }
 //! ```
@@ -20,6 +22,7 @@ use crate::error::{Error, Result};
 use crate::interp::Interpolation;
 use crate::interp::bezier_curve::BezierCurve;
 use crate::keys::Key;
+use crate::rotation::{RotationInterpolation, RotationKey, RotationTrack};
 use crate::track::{Extrapolation, Track};
 use crate::value::from_components;
 use serde::Deserialize;
@@ -27,11 +30,15 @@ use serde::de::{MapAccess, Visitor};
 use serde_json::value::RawValue;
 use std::fmt;
 
-/// A loaded document: the channels as a clip, and the any-degree curves.
+/// A loaded document: the channels as a clip, the rotation channels, and
+/// the any-degree curves.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Document {
     /// Every channel, validated and compiled.
     pub clip: Clip,
+    /// Every rotation channel, in file order (names distinct from the
+    /// channels').
+    pub rotations: Vec<RotationTrack>,
     /// Every curve, in file order.
     pub curves: Vec<BezierCurve>,
 }
@@ -71,6 +78,8 @@ impl<'de: 'a, 'a> Deserialize<'de> for Entries<'a> {
 struct DocDef<'a> {
     #[serde(borrow, default)]
     channels: Option<Entries<'a>>,
+    #[serde(borrow, default)]
+    rotations: Option<Entries<'a>>,
     #[serde(borrow, default)]
     curves: Option<Entries<'a>>,
 }
@@ -118,6 +127,49 @@ struct KeyDef {
     continuity: Option<f64>,
     #[serde(default)]
     bias: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotationDef<'a> {
+    interpolation: String,
+    #[serde(default)]
+    extrapolation: Option<String>,
+    #[serde(default)]
+    normalize: bool,
+    #[serde(borrow)]
+    keys: Vec<&'a RawValue>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotationKeyDef {
+    t: f64,
+    q: [f64; 4],
+    #[serde(rename = "in", default)]
+    tin: Option<[f64; 4]>,
+    #[serde(default)]
+    out: Option<[f64; 4]>,
+    #[serde(default)]
+    tension: Option<f64>,
+    #[serde(default)]
+    continuity: Option<f64>,
+    #[serde(default)]
+    bias: Option<f64>,
+}
+
+/// Parses a rotation interpolation name.
+pub fn rotation_from_name(name: &str) -> Option<RotationInterpolation> {
+    use RotationInterpolation as R;
+    Some(match name {
+        "step" => R::Step,
+        "slerp" => R::Slerp,
+        "nlerp" => R::Nlerp,
+        "squad" => R::Squad,
+        "kochanek-bartels" => R::KochanekBartels,
+        "cubic-spline" => R::CubicSpline,
+        _ => return None,
+    })
 }
 
 #[derive(Deserialize)]
@@ -280,6 +332,77 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
         out.clip
             .insert(track.with_extrapolation(extrap))
             .map_err(|e| cx.at(base, e.to_string(), Some(e)))?;
+    }
+    for (name, raw) in doc.rotations.map(|e| e.0).unwrap_or_default() {
+        let base = offset_of(src, raw);
+        let rd: RotationDef = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("rotation '{name}'")))?;
+        if out.clip.channel(&name).is_some() {
+            return Err(cx.at(
+                base,
+                format!("rotation '{name}': a channel has that name"),
+                None,
+            ));
+        }
+        let interp = rotation_from_name(&rd.interpolation).ok_or_else(|| {
+            cx.at(
+                base,
+                format!(
+                    "rotation '{name}': unknown interpolation '{}' (step, slerp, nlerp, squad, kochanek-bartels, cubic-spline)",
+                    rd.interpolation
+                ),
+                None,
+            )
+        })?;
+        let extrap = match &rd.extrapolation {
+            None => Extrapolation::Clamp,
+            Some(e) => extrapolation_from_name(e).ok_or_else(|| {
+                cx.at(
+                    base,
+                    format!(
+                        "rotation '{name}': unknown extrapolation '{e}' (clamp, cycle, ping-pong)"
+                    ),
+                    None,
+                )
+            })?,
+        };
+        let mut keys = Vec::with_capacity(rd.keys.len());
+        let mut key_pos = Vec::with_capacity(rd.keys.len());
+        for (i, kraw) in rd.keys.iter().enumerate() {
+            let kbase = offset_of(src, kraw);
+            key_pos.push(kbase);
+            let kd: RotationKeyDef = serde_json::from_str(kraw.get())
+                .map_err(|e| cx.serde(kbase, e, &format!("rotation '{name}', key {i}")))?;
+            let mut k = RotationKey::new(kd.t, glam::DQuat::from_array(kd.q)).with_tcb(
+                kd.tension.unwrap_or(0.0),
+                kd.continuity.unwrap_or(0.0),
+                kd.bias.unwrap_or(0.0),
+            );
+            if kd.tin.is_some() || kd.out.is_some() {
+                let z = [0.0; 4];
+                k = k.with_tangents(
+                    glam::DVec4::from_array(kd.tin.unwrap_or(z)),
+                    glam::DVec4::from_array(kd.out.unwrap_or(z)),
+                );
+            }
+            keys.push(k);
+        }
+        let built = if rd.normalize {
+            RotationTrack::normalized(&name, keys, interp)
+        } else {
+            RotationTrack::new(&name, keys, interp)
+        };
+        let track = built
+            .and_then(|t| t.with_extrapolation(extrap))
+            .map_err(|e| {
+                let pos = e
+                    .at()
+                    .and_then(|a| a.key)
+                    .and_then(|k| key_pos.get(k).copied())
+                    .unwrap_or(base);
+                cx.at(pos, e.to_string(), Some(e))
+            })?;
+        out.rotations.push(track);
     }
     for (name, raw) in doc.curves.map(|e| e.0).unwrap_or_default() {
         let base = offset_of(src, raw);

@@ -83,6 +83,33 @@ fn every_example_evaluates_to_the_library_reference() {
             }
             col += 2 * t.dim();
         }
+        for r in &doc.rotations {
+            for row in &rows {
+                let e = r.eval_full(row[0]);
+                let q = glam::DVec4::from(e.q);
+                for c in 0..4 {
+                    assert_eq!(
+                        row[col + c] as f32,
+                        q[c] as f32,
+                        "{}: {}",
+                        f.display(),
+                        head[col + c]
+                    );
+                }
+                for c in 0..3 {
+                    assert_eq!(
+                        row[col + 4 + c] as f32,
+                        e.omega[c] as f32,
+                        "{}: {}",
+                        f.display(),
+                        head[col + 4 + c]
+                    );
+                }
+            }
+            assert_eq!(head[col], format!("{}.x", r.name()));
+            assert_eq!(head[col + 4], format!("{}.wx", r.name()));
+            col += 7;
+        }
         assert_eq!(col, head.len());
     }
 }
@@ -114,8 +141,32 @@ fn cpu_and_gpu_agree_within_the_gpu_tolerance() {
             "gpu",
         ]));
         let extent = doc.clip.channels().map(|t| t.extent()).fold(0.0, f64::max);
+        let rotation = |h: &str| {
+            doc.rotations
+                .iter()
+                .any(|r| h.starts_with(&format!("{}.", r.name())))
+        };
         for (a, b) in cpu.iter().zip(&gpu) {
             for (k, (x, y)) in a.iter().zip(b).enumerate() {
+                if rotation(&head[k]) {
+                    // quaternion components within the rotation tolerance
+                    // (1e-6 rad), angular velocity within 1e-5 relative
+                    let tol = if head[k].ends_with(".wx")
+                        || head[k].ends_with(".wy")
+                        || head[k].ends_with(".wz")
+                    {
+                        1e-5 * (1.0 + x.abs())
+                    } else {
+                        1e-6
+                    };
+                    assert!(
+                        (x - y).abs() <= tol,
+                        "{}: {} {x} vs {y}",
+                        f.display(),
+                        head[k]
+                    );
+                    continue;
+                }
                 let scale = if head[k].contains(".d") {
                     100.0 * extent
                 } else {

@@ -341,3 +341,66 @@ fn step_holds_each_key() {
     }
     assert!(angle(tr.eval(keys[3].t), keys[3].q) < 1e-15);
 }
+
+#[test]
+fn json_rotation_channels_and_their_errors() {
+    use inbetween::json;
+    let src = r#"{
+  "channels": { "p": { "interpolation": "linear", "keys": [ {"t": 0, "v": 1}, {"t": 1, "v": 2} ] } },
+  "rotations": {
+    "head": { "interpolation": "squad", "extrapolation": "ping-pong",
+              "keys": [ {"t": 0, "q": [0, 0, 0, 1]}, {"t": 1, "q": [0, 0.6, 0, 0.8]}, {"t": 2, "q": [0.6, 0, 0, 0.8], "tension": 0.2} ] },
+    "tail": { "interpolation": "cubic-spline",
+              "keys": [ {"t": 0, "q": [0, 0, 0, 1], "in": [0, 0, 0, 0], "out": [0, 0.5, 0, 0]}, {"t": 1, "q": [0, 0.6, 0, 0.8], "in": [0, 0.4, 0, -0.3], "out": [0, 0, 0, 0]} ] }
+  }
+}"#;
+    let doc = json::parse("r.json", src).unwrap();
+    assert_eq!(doc.rotations.len(), 2);
+    let head = &doc.rotations[0];
+    assert_eq!(
+        (head.name(), head.interpolation(), head.extrapolation()),
+        ("head", R::Squad, Extrapolation::PingPong)
+    );
+    assert!(angle(head.eval(1.0), DQuat::from_xyzw(0.0, 0.6, 0.0, 0.8)) < 1e-12);
+    assert!(angle(head.eval(3.0), head.eval(1.0)) < 1e-12, "ping-pong");
+    assert_eq!(doc.rotations[1].interpolation(), R::CubicSpline);
+
+    let err = |s: &str| json::parse("bad.json", s).unwrap_err().to_string();
+    let e = err(r#"{"rotations": {"r": {"interpolation": "slerp", "keys": [
+{"t": 0, "q": [0, 0, 0, 1]},
+{"t": 1, "q": [0, 0, 0, 2]}]}}}"#);
+    assert!(
+        e.starts_with("bad.json:3:1: channel 'r', key 1: the quaternion has length 2"),
+        "{e}"
+    );
+    let ok = json::parse(
+        "n.json",
+        r#"{"rotations": {"r": {"interpolation": "slerp", "normalize": true, "keys": [{"t": 0, "q": [0, 0, 0, 2]}]}}}"#,
+    )
+    .unwrap();
+    assert!((ok.rotations[0].eval(0.0).length() - 1.0).abs() < 1e-15);
+    let e = err(r#"{"rotations": {"r": {"interpolation": "lerp", "keys": []}}}"#);
+    assert!(
+        e.contains("unknown interpolation 'lerp' (step, slerp"),
+        "{e}"
+    );
+    let e = err(
+        r#"{"rotations": {"r": {"interpolation": "slerp", "extrapolation": "linear", "keys": [{"t": 0, "q": [0, 0, 0, 1]}]}}}"#,
+    );
+    assert!(
+        e.contains("linear extrapolation is not defined for rotations"),
+        "{e}"
+    );
+    let e = err(
+        r#"{"rotations": {"r": {"interpolation": "slerp", "keys": [{"t": 0, "q": [0, 0, 1]}]}}}"#,
+    );
+    assert!(e.contains("key 0") && e.contains("bad.json:1:"), "{e}");
+    let e = err(
+        r#"{"channels": {"r": {"interpolation": "step", "keys": [{"t": 0, "v": 1}]}}, "rotations": {"r": {"interpolation": "slerp", "keys": [{"t": 0, "q": [0, 0, 0, 1]}]}}}"#,
+    );
+    assert!(e.contains("rotation 'r': a channel has that name"), "{e}");
+    let e = err(
+        r#"{"rotations": {"r": {"interpolation": "cubic-spline", "keys": [{"t": 0, "q": [0, 0, 0, 1]}]}}}"#,
+    );
+    assert!(e.contains("tangent"), "{e}");
+}

@@ -325,14 +325,21 @@ fn eval(a: &EvalArgs) -> Result<()> {
     }
     let doc = json::load(&a.file)?;
     let tracks: Vec<&Track> = doc.clip.channels().collect();
-    if tracks.is_empty() {
+    let rots = &doc.rotations;
+    if tracks.is_empty() && rots.is_empty() {
         return Err(Error::Io(format!(
             "{}: the file has no channels",
             a.file.display()
         )));
     }
     let times = if let Some(n) = a.samples {
-        let (t0, tn) = doc.clip.range().unwrap_or((0.0, 0.0));
+        let (t0, tn) = doc
+            .clip
+            .range()
+            .into_iter()
+            .chain(rots.iter().map(|r| r.range()))
+            .reduce(|x, y| (x.0.min(y.0), x.1.max(y.1)))
+            .unwrap_or((0.0, 0.0));
         grid_times(t0, tn, n)
     } else if let Some(spec) = &a.times {
         parse_times(spec)?
@@ -348,6 +355,9 @@ fn eval(a: &EvalArgs) -> Result<()> {
     // values[channel][time] and derivatives, as f32
     let mut values: Vec<Vec<[f32; 4]>> = vec![vec![]; tracks.len()];
     let mut derivs: Vec<Vec<[f32; 4]>> = vec![vec![]; tracks.len()];
+    // the same for rotations: quaternions, angular velocities
+    let mut rvalues: Vec<Vec<[f32; 4]>> = vec![vec![]; rots.len()];
+    let mut rderivs: Vec<Vec<[f32; 4]>> = vec![vec![]; rots.len()];
     let gpu = pick_gpu(a.device)?;
     let on_gpu: Vec<usize> = match &gpu {
         Some(_) => (0..tracks.len())
@@ -363,17 +373,35 @@ fn eval(a: &EvalArgs) -> Result<()> {
                 t.interpolation().name()
             );
         }
-        let batch = Batch::from_tracks(on_gpu.iter().map(|&i| tracks[i]))?;
+        let mut batch = Batch::from_tracks(on_gpu.iter().map(|&i| tracks[i]))?;
+        for r in rots {
+            batch.push_rotation(r)?;
+        }
         let up = g.upload(&batch)?;
-        let queries: Vec<Query> = (0..on_gpu.len())
+        let queries: Vec<Query> = (0..batch.len())
             .flat_map(|j| times.iter().map(move |&t| Query { track: j as u32, t }))
             .collect();
         let out = g.read(&g.queries(&up, &queries, a.derivative)?)?;
+        let range = |j: usize| j * times.len()..(j + 1) * times.len();
         for (j, &ci) in on_gpu.iter().enumerate() {
-            let r = j * times.len()..(j + 1) * times.len();
-            values[ci] = out.values[r.clone()].to_vec();
+            values[ci] = out.values[range(j)].to_vec();
             if a.derivative {
-                derivs[ci] = out.derivs[r].to_vec();
+                derivs[ci] = out.derivs[range(j)].to_vec();
+            }
+        }
+        for ri in 0..rots.len() {
+            let j = on_gpu.len() + ri;
+            rvalues[ri] = out.values[range(j)].to_vec();
+            if a.derivative {
+                rderivs[ri] = out.derivs[range(j)].to_vec();
+            }
+        }
+    } else {
+        for (ri, r) in rots.iter().enumerate() {
+            for &tm in &times {
+                let e = r.eval_full(tm);
+                rvalues[ri].push(glam::DVec4::from(e.q).as_vec4().to_array());
+                rderivs[ri].push(e.omega.extend(0.0).as_vec4().to_array());
             }
         }
     }
@@ -387,7 +415,14 @@ fn eval(a: &EvalArgs) -> Result<()> {
             derivs[ci].push(e.d1.as_vec4().to_array());
         }
     }
-    let cols = columns(&tracks, a.derivative);
+    let mut cols = columns(&tracks, a.derivative);
+    for r in rots {
+        let n = r.name();
+        cols.extend(["x", "y", "z", "w"].map(|c| format!("{n}.{c}")));
+        if a.derivative {
+            cols.extend(["wx", "wy", "wz"].map(|c| format!("{n}.{c}")));
+        }
+    }
     let mut rows: Vec<Vec<String>> = Vec::with_capacity(times.len());
     for (k, &tm) in times.iter().enumerate() {
         let mut row = vec![format!("{tm}")];
@@ -395,6 +430,12 @@ fn eval(a: &EvalArgs) -> Result<()> {
             row.extend(values[ci][k][..t.dim()].iter().map(|x| format!("{x}")));
             if a.derivative {
                 row.extend(derivs[ci][k][..t.dim()].iter().map(|x| format!("{x}")));
+            }
+        }
+        for ri in 0..rots.len() {
+            row.extend(rvalues[ri][k].iter().map(|x| format!("{x}")));
+            if a.derivative {
+                row.extend(rderivs[ri][k][..3].iter().map(|x| format!("{x}")));
             }
         }
         rows.push(row);
