@@ -467,8 +467,11 @@ impl ArcTable {
     /// (s = 1 is the last key exactly, whatever the chords' error). With a
     /// [`ArcTable::quadrature`] table this is the true inverse. The
     /// steps are safeguarded: the interval where `S(t) − sL` changes sign
-    /// shrinks with each, and a Newton step that would leave it (or a zero
-    /// speed, at a cusp) is replaced by bisection, so it always converges.
+    /// shrinks with each, and a Newton step that would leave it, that meets
+    /// a zero speed (a cusp) or, from the fourth step on, that follows a
+    /// step which did not halve the residual (Newton can jump between two
+    /// points across a corner in `|p'|`) is replaced by bisection, so it
+    /// always converges.
     pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
         self.refine(path, s, steps, 0.0, |a, b| {
             gauss_legendre_pieces(path, a, b)
@@ -498,7 +501,8 @@ impl ArcTable {
         // along the true curve: the table's entries stay fixed points
         let goal = frac * arc(start, end);
         let (mut lo, mut hi) = (start, end);
-        for _ in 0..steps {
+        let mut last = f64::INFINITY;
+        for step in 0..steps {
             // f changes sign in [lo, hi]: f(start) = -goal <= 0 <= f(end)
             let f = arc(start, t) - goal;
             if f == 0.0 || f.abs() <= tol {
@@ -514,11 +518,15 @@ impl ArcTable {
             if newton == t {
                 break; // converged to the last bit
             }
-            t = if speed > 0.0 && newton >= lo && newton <= hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
+            // Newton while it stays inside the bracket; from the fourth
+            // step on also only while it halves the residual, since across
+            // a corner in |p'| plain Newton can jump between two points for
+            // ever. (The first three steps are those of the GPU's sampler,
+            // which the f64 reference must match step for step.)
+            let newton_ok =
+                speed > 0.0 && newton >= lo && newton <= hi && (step < 3 || f.abs() <= 0.5 * last);
+            last = f.abs();
+            t = if newton_ok { newton } else { 0.5 * (lo + hi) };
         }
         t
     }

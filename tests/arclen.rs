@@ -369,3 +369,62 @@ fn profiles_are_monotone_with_continuous_velocity() {
         );
     }
 }
+
+/// A 1-D Bezier track that turns back at a key (|p'| has a corner there):
+/// plain safeguarded Newton jumped between the two sides of the key for
+/// ever and stopped 5% of a spacing off; the exact inverse must land.
+#[test]
+fn exact_inverse_across_a_turn_at_a_key() {
+    use glam::DVec4;
+    let k = |t: f64, v: f64, a: f64, b: f64| {
+        let mut k = inbetween::Key::from_dvec4(t, DVec4::new(v, 0.0, 0.0, 0.0), 1);
+        k.tin = Some((DVec4::new(a, 0.0, 0.0, 0.0), 1));
+        k.tout = Some((DVec4::new(b, 0.0, 0.0, 0.0), 1));
+        k
+    };
+    let keys = vec![
+        k(
+            -0.95,
+            -0.9176319915911917,
+            -0.9176319915911917,
+            -0.7210773289463762,
+        ),
+        k(
+            0.712301325807073,
+            -0.848889867862235,
+            -0.672599248523239,
+            -0.925888000538526,
+        ),
+        k(
+            0.762301325807073,
+            -0.8238899069619203,
+            -0.8238899069619203,
+            -0.8382013000971035,
+        ),
+        k(
+            0.9353759456500957,
+            -0.8757676057834965,
+            -1.0917079117752517,
+            -0.9978388335838201,
+        ),
+        k(
+            2.797559741056115,
+            -0.44759208914839815,
+            -0.6933558461027174,
+            -0.44759208914839815,
+        ),
+    ];
+    let t = inbetween::Track::new("turn", keys, inbetween::Interpolation::Bezier).unwrap();
+    let exact = inbetween::arclen::length(&t, 1e-10 * (1.0 + t.extent()));
+    let tab = inbetween::ArcTable::quadrature(&t, 64, 1e-10 * exact);
+    for i in 0..=40 {
+        let s = i as f64 / 40.0;
+        let x = tab.t_of_s_exact(&t, s, 1e-9 * exact);
+        let got = inbetween::arclen::length_between(&t, -0.95, x, 1e-12);
+        assert!(
+            (got - s * exact).abs() <= 2e-9 * exact,
+            "s = {s}: S(T(s)) = {got}, want {}",
+            s * exact
+        );
+    }
+}

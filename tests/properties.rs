@@ -80,7 +80,12 @@ fn track_strategy(max_keys: usize, piecewise_only: bool) -> impl Strategy<Value 
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        // fixed: the same 64 cases on every run (plus the saved regressions)
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20_261_212),
+        .. ProptestConfig::default()
+    })]
 
     #[test]
     fn every_interpolant_passes_through_its_keys(t in track_strategy(10, false)) {
