@@ -487,3 +487,33 @@ fn small_crowd_demo_runs() {
         "{text}"
     );
 }
+
+#[test]
+fn rotation_channels_are_named_where_they_do_not_apply() {
+    let out = bin()
+        .args([
+            "sample",
+            "examples/turn.json",
+            "--channel",
+            "head",
+            "--frames",
+            "3",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("'head' is a rotation"));
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("t.svg");
+    let out = bin()
+        .args(["plot", "examples/turn.json", "-o", svg.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("rotation channels [\"head\", \"hand\"] are not drawn"),
+        "{err}"
+    );
+    assert!(svg.exists());
+}

@@ -473,6 +473,12 @@ fn render(format: Format, cols: &[String], rows: &[Vec<String>]) -> String {
 fn channel<'d>(doc: &'d Document, file: &Path, name: &str) -> Result<&'d Track> {
     doc.clip.channel(name).ok_or_else(|| {
         let names: Vec<&str> = doc.clip.channels().map(|t| t.name()).collect();
+        if doc.rotations.iter().any(|r| r.name() == name) {
+            return Error::Io(format!(
+                "{}: '{name}' is a rotation; arc length and sampling work on value channels ({names:?})",
+                file.display()
+            ));
+        }
         Error::Io(format!(
             "{}: no channel '{name}' (the file has {names:?})",
             file.display()

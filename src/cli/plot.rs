@@ -255,13 +255,27 @@ pub fn svg(tracks: &[&Track]) -> String {
 /// `inbetween plot`.
 pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
     let doc = json::load(file)?;
+    let rotations: Vec<&str> = doc.rotations.iter().map(|r| r.name()).collect();
     let tracks: Vec<&Track> = match channel {
+        Some(c) if rotations.contains(&c) => {
+            return Err(Error::Io(format!(
+                "{}: '{c}' is a rotation; plot draws value channels",
+                file.display()
+            )));
+        }
         Some(c) => vec![
             doc.clip
                 .channel(c)
                 .ok_or_else(|| Error::Io(format!("{}: no channel '{c}'", file.display())))?,
         ],
-        None => doc.clip.channels().collect(),
+        None => {
+            if !rotations.is_empty() {
+                eprintln!(
+                    "inbetween: rotation channels {rotations:?} are not drawn (plot draws value channels)"
+                );
+            }
+            doc.clip.channels().collect()
+        }
     };
     if tracks.is_empty() {
         return Err(Error::Io(format!(
