@@ -1,6 +1,6 @@
 //! criterion benchmarks, parameterised over the query count (10^3 .. 10^7):
-//! grid evaluation, crowd queries, arc-length tables and constant-speed
-//! sampling, for the f64 reference, the CPU fast path (1 thread and all),
+//! grid evaluation, crowd queries, arc-length tables, constant-speed
+//! sampling and rotation grids, for the f64 reference, the CPU fast path (1 thread and all),
 //! the GPU, and the peers (`splines`, `kurbo`) on the same inputs.
 //!
 //! `cargo bench --bench eval` (all), `cargo bench --bench eval -- grid` (one group).
@@ -330,5 +330,69 @@ fn constant_speed(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, grid, queries, arclength, constant_speed);
+/// Squad rotation tracks (16 keys), grid of orientations with angular
+/// velocity: the f64 reference (duals), the f32 mirror, and the GPU.
+fn rotations(c: &mut Criterion) {
+    use inbetween::{RotationInterpolation, RotationKey, RotationTrack};
+    let gpu = gpu();
+    let mut g = c.benchmark_group("rotations");
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(2))
+        .warm_up_time(Duration::from_millis(500));
+    let mut r = ChaCha8Rng::seed_from_u64(9);
+    let all: Vec<RotationTrack> = (0..1000)
+        .map(|i| {
+            let mut t = 0.0;
+            let keys = (0..16)
+                .map(|_| {
+                    let q = glam::DQuat::from_scaled_axis(DVec3::new(
+                        r.random_range(-2.0..2.0),
+                        r.random_range(-2.0..2.0),
+                        r.random_range(-2.0..2.0),
+                    ));
+                    t += r.random_range(0.3..1.2);
+                    RotationKey::new(t, q)
+                })
+                .collect();
+            RotationTrack::new(&format!("r{i}"), keys, RotationInterpolation::Squad).unwrap()
+        })
+        .collect();
+    for n in [1_000usize, 10_000, 100_000, 1_000_000] {
+        let count = (n / SAMPLES).max(1);
+        let samples = n / count;
+        let tr = &all[..count];
+        let mut batch = Batch::new();
+        for t in tr {
+            batch.push_rotation(t).unwrap();
+        }
+        g.throughput(Throughput::Elements((count * samples) as u64));
+        if n <= 100_000 {
+            g.bench_function(BenchmarkId::new("cpu-reference", n), |b| {
+                b.iter(|| {
+                    let mut acc = 0.0;
+                    for t in tr {
+                        let (t0, tn) = t.range();
+                        for k in 0..samples {
+                            let x = t0 + (tn - t0) * k as f64 / (samples - 1) as f64;
+                            acc += t.eval_full(x).omega.x;
+                        }
+                    }
+                    black_box(acc)
+                })
+            });
+        }
+        g.bench_function(BenchmarkId::new("cpu-mirror-1", n), |b| {
+            b.iter(|| black_box(inbetween::cpu::eval::grid(&batch, samples, true).unwrap()))
+        });
+        if let Some(gpu) = &gpu {
+            let up = gpu.upload(&batch).unwrap();
+            g.bench_function(BenchmarkId::new("gpu-dispatch-readback", n), |b| {
+                b.iter(|| black_box(gpu.read(&gpu.grid(&up, samples, true).unwrap()).unwrap()))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, grid, queries, arclength, constant_speed, rotations);
 criterion_main!(benches);
