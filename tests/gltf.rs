@@ -906,3 +906,44 @@ fn every_mode_and_path_matches_the_specification() {
         }
     }
 }
+
+#[test]
+fn transform_clip_matrices_bake_on_the_gpu() {
+    let Some(gpu) = common::gpu() else { return };
+    let d = data(9);
+    let (b, anims) = scene(&d);
+    let f = import(&b.glb(anims));
+    let clip = f.animation("walk").unwrap().transform_clip(&f);
+    let times: Vec<f64> = (0..=120).map(|i| -0.1 + 2.7 * i as f64 / 120.0).collect();
+    let g = clip.bake_matrices(Some(&gpu), &times).unwrap();
+    let c = clip.bake_matrices(None, &times).unwrap();
+    assert_eq!((g.len(), g[0].len()), (times.len(), clip.nodes.len()));
+    // against the f64 matrices, relative to each matrix's largest entry
+    let worst = |m: &[Vec<glam::Mat4>], dt: f64| {
+        let mut w = 0.0f64;
+        for (k, &t) in times.iter().enumerate() {
+            for (i, (_, want)) in clip.matrices(t + dt).iter().enumerate() {
+                let got = m[k][i].as_dmat4();
+                let scale = want
+                    .to_cols_array()
+                    .iter()
+                    .fold(1.0f64, |a, x| a.max(x.abs()));
+                let e = (got - *want)
+                    .to_cols_array()
+                    .iter()
+                    .fold(0.0f64, |a, x| a.max(x.abs()));
+                w = w.max(e / scale);
+            }
+        }
+        w
+    };
+    let (wg, wc) = (worst(&g, 0.0), worst(&c, 0.0));
+    println!("transform clip matrices: gpu {wg:.1e}, cpu {wc:.1e} of the largest entry");
+    assert!(wg <= 2e-6 && wc <= 2e-7, "{wg:e} {wc:e}");
+    // negative control: the same comparison a hundredth of a second off
+    assert!(worst(&g, 0.01) > 1e-4);
+    assert!(matches!(
+        clip.bake_matrices(Some(&gpu), &[f64::INFINITY]),
+        Err(Error::NonFiniteQuery { .. })
+    ));
+}
