@@ -241,6 +241,17 @@ impl Ctx<'_> {
         }
     }
 
+    /// A track's validation error, placed at the key it names (the byte
+    /// offsets of the keys are `key_pos`), else at the channel (`base`).
+    fn track(&self, e: Error, key_pos: &[usize], base: usize) -> Error {
+        let pos = e
+            .at()
+            .and_then(|a| a.key)
+            .and_then(|k| key_pos.get(k).copied())
+            .unwrap_or(base);
+        self.at(pos, e.to_string(), Some(e))
+    }
+
     /// A serde error inside the raw value starting at `base`.
     fn serde(&self, base: usize, e: serde_json::Error, what: &str) -> Error {
         let (l, c) = (e.line(), e.column());
@@ -321,14 +332,7 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
             k.tcb.bias = kd.bias.unwrap_or(0.0);
             keys.push(k);
         }
-        let track = Track::new(&name, keys, interp).map_err(|e| {
-            let pos = e
-                .at()
-                .and_then(|a| a.key)
-                .and_then(|k| key_pos.get(k).copied())
-                .unwrap_or(base);
-            cx.at(pos, e.to_string(), Some(e))
-        })?;
+        let track = Track::new(&name, keys, interp).map_err(|e| cx.track(e, &key_pos, base))?;
         out.clip
             .insert(track.with_extrapolation(extrap))
             .map_err(|e| cx.at(base, e.to_string(), Some(e)))?;
@@ -394,14 +398,7 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
         };
         let track = built
             .and_then(|t| t.with_extrapolation(extrap))
-            .map_err(|e| {
-                let pos = e
-                    .at()
-                    .and_then(|a| a.key)
-                    .and_then(|k| key_pos.get(k).copied())
-                    .unwrap_or(base);
-                cx.at(pos, e.to_string(), Some(e))
-            })?;
+            .map_err(|e| cx.track(e, &key_pos, base))?;
         out.rotations.push(track);
     }
     for (name, raw) in doc.curves.map(|e| e.0).unwrap_or_default() {

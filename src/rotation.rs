@@ -446,11 +446,19 @@ fn compile(keys: &mut [RotationKey], interpolation: RotationInterpolation) -> Ve
     }
     let q: Vec<[f64; 4]> = keys.iter().map(|k| arr(DVec4::from(k.q))).collect();
     let v4 = DVec4::from_array;
-    // the chord out of key i, log(q_i⁻¹ q_{i+1}), and the KB tangents
-    let chords: Vec<[f64; 3]> = (0..n - 1)
-        .map(|i| log_unit(qmul(conj(q[i]), q[i + 1])))
-        .collect();
-    let tangents = matches!(interpolation, R::Squad | R::KochanekBartels).then(|| {
+    // squad only: the chord out of key i, log(q_i⁻¹ q_{i+1}), and the
+    // KB tangents of every key (empty for the other kinds)
+    let squad = matches!(interpolation, R::Squad | R::KochanekBartels);
+    let chords: Vec<[f64; 3]> = if squad {
+        (0..n - 1)
+            .map(|i| log_unit(qmul(conj(q[i]), q[i + 1])))
+            .collect()
+    } else {
+        vec![]
+    };
+    let tangents: Vec<(DVec3, DVec3)> = if !squad {
+        vec![]
+    } else {
         (0..n)
             .map(|i| {
                 let (a, da) = if i == 0 {
@@ -476,8 +484,8 @@ fn compile(keys: &mut [RotationKey], interpolation: RotationInterpolation) -> Ve
                     tcb,
                 )
             })
-            .collect::<Vec<_>>()
-    });
+            .collect()
+    };
     (0..n - 1)
         .map(|i| {
             let dt = keys[i + 1].t - keys[i].t;
@@ -485,10 +493,9 @@ fn compile(keys: &mut [RotationKey], interpolation: RotationInterpolation) -> Ve
                 R::Step => [v4(q[i]); 4],
                 R::Slerp | R::Nlerp => [v4(q[i]), v4(q[i]), v4(q[i + 1]), v4(q[i + 1])],
                 R::Squad | R::KochanekBartels => {
-                    let tg = tangents.as_ref().map_or(&[][..], |t| &t[..]);
                     let c = DVec3::from_array(chords[i]);
-                    let out = tg[i].1 * dt;
-                    let inc = tg[i + 1].0 * dt;
+                    let out = tangents[i].1 * dt;
+                    let inc = tangents[i + 1].0 * dt;
                     let a = qmul(q[i], exp_pure(((out - c) * 0.5).to_array()));
                     let b = qmul(q[i + 1], exp_pure(((c - inc) * 0.5).to_array()));
                     [v4(q[i]), v4(a), v4(b), v4(q[i + 1])]
