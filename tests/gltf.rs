@@ -494,45 +494,7 @@ fn bad_files_are_errors_that_name_the_place() {
         "{e}"
     );
 
-    // an accessor past its buffer: an error, not a panic
-    let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
-    doc["accessors"][1]["count"] = json!(1000);
-    let e = gltf::from_slice(
-        &serde_json::to_vec(&doc).unwrap(),
-        None,
-        "o.gltf",
-        GltfOptions::default(),
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("reads"), "{e}");
-
-    // a required extension is reported, not ignored in silence
-    let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
-    doc["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
-    doc["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
-    let e = gltf::from_slice(
-        &serde_json::to_vec(&doc).unwrap(),
-        None,
-        "x.gltf",
-        GltfOptions::default(),
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("KHR_mesh_quantization"), "{e}");
-
-    // a mesh whose POSITION accessor does not exist (the gltf crate's
-    // validation would index past its accessors)
-    let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
-    doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
-    let e = gltf::from_slice(
-        &serde_json::to_vec(&doc).unwrap(),
-        None,
-        "p.gltf",
-        GltfOptions::default(),
-    )
-    .unwrap_err();
-    assert!(e.to_string().contains("accessor 99 does not exist"), "{e}");
-
-    // what the gltf crate leaves unchecked and then unwraps: errors here
+    // a file edited into a bad one: the error's text
     let broken = |f: &dyn Fn(&mut Value)| {
         let mut doc: Value = serde_json::from_slice(&b.embedded(anims.clone())).unwrap();
         f(&mut doc);
@@ -545,6 +507,24 @@ fn bad_files_are_errors_that_name_the_place() {
         .unwrap_err()
         .to_string()
     };
+
+    // an accessor past its buffer: an error, not a panic
+    let e = broken(&|d| d["accessors"][1]["count"] = json!(1000));
+    assert!(e.contains("reads"), "{e}");
+
+    // a required extension is reported, not ignored in silence
+    let e = broken(&|d| {
+        d["extensionsRequired"] = json!(["KHR_mesh_quantization"]);
+        d["extensionsUsed"] = json!(["KHR_mesh_quantization"]);
+    });
+    assert!(e.contains("KHR_mesh_quantization"), "{e}");
+
+    // a mesh whose POSITION accessor does not exist (the gltf crate's
+    // validation would index past its accessors)
+    let e = broken(&|d| d["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99));
+    assert!(e.contains("accessor 99 does not exist"), "{e}");
+
+    // what the gltf crate leaves unchecked and then unwraps: errors here
     let e = broken(&|d| d["animations"][0]["channels"][1]["target"]["path"] = json!("pointer"));
     assert!(e.contains("channel 1: the target path is not"), "{e}");
     let e = broken(&|d| d["animations"][0]["channels"][0]["target"]["node"] = json!(7));
