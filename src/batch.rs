@@ -207,6 +207,15 @@ impl Batch {
         Ok((self.tracks.len() - 1) as u32)
     }
 
+    /// Every track at every one of `times`, track-major: query
+    /// `j * times.len() + k` is track `j` at `times[k]` (what a bake of
+    /// channels with different key ranges at common frame times needs).
+    pub fn every_track_at(&self, times: &[f64]) -> Vec<Query> {
+        (0..self.len() as u32)
+            .flat_map(|track| times.iter().map(move |&t| Query { track, t }))
+            .collect()
+    }
+
     /// Number of tracks.
     pub fn len(&self) -> usize {
         self.tracks.len()

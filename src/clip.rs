@@ -170,9 +170,7 @@ impl TransformClip {
         let mut values = vec![];
         if !batch.is_empty() {
             let up = g.upload(&batch)?;
-            let queries: Vec<crate::batch::Query> = (0..batch.len() as u32)
-                .flat_map(|track| times.iter().map(move |&t| crate::batch::Query { track, t }))
-                .collect();
+            let queries = batch.every_track_at(times);
             values = g.read(&g.queries(&up, &queries, false)?)?.values;
         }
         let nt = times.len();

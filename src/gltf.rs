@@ -255,9 +255,7 @@ impl GltfAnimation {
             Some(g) if !self.channels.is_empty() => {
                 let (batch, ranges) = self.batch()?;
                 let up = g.upload(&batch)?;
-                let queries: Vec<crate::batch::Query> = (0..batch.len() as u32)
-                    .flat_map(|track| times.iter().map(move |&t| crate::batch::Query { track, t }))
-                    .collect();
+                let queries = batch.every_track_at(times);
                 let s = g.read(&g.queries(&up, &queries, derivative)?)?;
                 let nt = times.len();
                 for (ci, b) in out.iter_mut().enumerate() {

@@ -10,7 +10,7 @@ use inbetween::arclen::{self, Adaptive, ArcTable};
 use inbetween::gpu::Gpu;
 use inbetween::json::{self, Document};
 use inbetween::velocity::{Profile, motion};
-use inbetween::{Batch, Error, Query, Result, Track};
+use inbetween::{Batch, Error, Result, Track};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -378,9 +378,7 @@ fn eval(a: &EvalArgs) -> Result<()> {
             batch.push_rotation(r)?;
         }
         let up = g.upload(&batch)?;
-        let queries: Vec<Query> = (0..batch.len())
-            .flat_map(|j| times.iter().map(move |&t| Query { track: j as u32, t }))
-            .collect();
+        let queries = batch.every_track_at(&times);
         let out = g.read(&g.queries(&up, &queries, a.derivative)?)?;
         let range = |j: usize| j * times.len()..(j + 1) * times.len();
         for (j, &ci) in on_gpu.iter().enumerate() {
