@@ -244,6 +244,47 @@ pub struct ArcTable {
 /// curve's size allows).
 pub const MAX_TABLE: usize = 1 << 16;
 
+/// What [`ArcTable::adaptive_report`] found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveReport {
+    /// The entry cap was reached before every candidate passed the test.
+    pub capped: bool,
+    /// The largest chord excess among the candidates left unsplit by the
+    /// cap (0 when not capped): the table meets this in place of epsilon.
+    pub worst_excess: f64,
+    /// The cap that applied.
+    pub cap: usize,
+}
+
+/// A candidate interval of the adaptive table, ordered by its score.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    score: f64,
+    lo: f64,
+    hi: f64,
+    depth: u32,
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Candidate {}
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Candidate {
+    // worst first; ties by earlier start, so the order is deterministic
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.score
+            .total_cmp(&o.score)
+            .then_with(|| o.lo.total_cmp(&self.lo))
+    }
+}
+
 /// Options for [`ArcTable::adaptive`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Adaptive {
@@ -314,9 +355,23 @@ impl ArcTable {
 
     /// The lecture's adaptive finite differencing (see [`Adaptive`]),
     /// starting from one candidate per key segment; the table's breakpoints
-    /// are the parameters it settled on.
+    /// are the parameters it settled on. See [`ArcTable::adaptive_report`]
+    /// for what happens when the entry cap is reached.
     pub fn adaptive(path: &impl Path, opts: Adaptive) -> Self {
-        let mut t = vec![];
+        Self::adaptive_report(path, opts).0
+    }
+
+    /// [`ArcTable::adaptive`], and whether the test was met everywhere.
+    ///
+    /// Candidates are split worst first (largest chord excess, counting the
+    /// look-ahead halves), so the table is the same as a depth-first split
+    /// whenever every candidate passes, and when the cap of
+    /// `max(MAX_TABLE, 64 per key segment)` entries is reached first (an
+    /// epsilon far below what the curve's size allows, or 0) the entries
+    /// are spent where the chords are worst over the whole track instead of
+    /// on its first segment. The report says so and gives the worst chord
+    /// excess left, so a caller can warn or refuse.
+    pub fn adaptive_report(path: &impl Path, opts: Adaptive) -> (Self, AdaptiveReport) {
         let breaks = path.knots();
         let (a, b) = path.domain();
         let starts: Vec<f64> = if breaks.len() >= 2 {
@@ -325,32 +380,88 @@ impl ArcTable {
             vec![a, b]
         };
         let cap = MAX_TABLE.max(64 * starts.len());
-        for w in starts.windows(2) {
-            t.push(w[0]);
-            let mut stack = vec![(w[0], w[1], 0u32)];
-            // depth-first, left half first, so breakpoints come out in order
-            while let Some((lo, hi, depth)) = stack.pop() {
-                let m = 0.5 * (lo + hi);
-                let split = depth < opts.max_depth
-                    && t.len() + stack.len() < cap
-                    && m > lo
-                    && m < hi
-                    && (depth < opts.min_depth
-                        || chord_excess(path, lo, hi) > opts.epsilon
-                        || (opts.look_ahead
-                            && (chord_excess(path, lo, m) > opts.epsilon
-                                || chord_excess(path, m, hi) > opts.epsilon)));
-                if split {
-                    stack.push((m, hi, depth + 1));
-                    stack.push((lo, m, depth + 1));
+        // score of a candidate: the largest of its test quantities
+        let score = |lo: f64, hi: f64| {
+            let m = 0.5 * (lo + hi);
+            let mut x = chord_excess(path, lo, hi);
+            if opts.look_ahead {
+                x = x
+                    .max(chord_excess(path, lo, m))
+                    .max(chord_excess(path, m, hi));
+            }
+            x
+        };
+        let splittable = |lo: f64, hi: f64, depth: u32| {
+            let m = 0.5 * (lo + hi);
+            depth < opts.max_depth && m > lo && m < hi
+        };
+        let mut done: Vec<(f64, f64)> = vec![];
+        let mut heap = std::collections::BinaryHeap::new();
+        let mut capped = false;
+        let mut worst_left = 0.0f64;
+        // the unconditional halvings first, breadth-first, within the cap
+        let mut level: Vec<(f64, f64)> = starts.windows(2).map(|w| (w[0], w[1])).collect();
+        let mut depth = 0;
+        while depth < opts.min_depth && level.len() * 2 < cap {
+            let mut next = Vec::with_capacity(level.len() * 2);
+            for &(lo, hi) in &level {
+                if splittable(lo, hi, depth) {
+                    let m = 0.5 * (lo + hi);
+                    next.push((lo, m));
+                    next.push((m, hi));
                 } else {
-                    t.push(hi);
+                    done.push((lo, hi));
                 }
             }
-            t.pop();
+            level = next;
+            depth += 1;
         }
+        for (lo, hi) in level {
+            let x = score(lo, hi);
+            if x > opts.epsilon && splittable(lo, hi, depth) {
+                heap.push(Candidate {
+                    score: x,
+                    lo,
+                    hi,
+                    depth,
+                });
+            } else {
+                done.push((lo, hi));
+            }
+        }
+        let mut count = done.len() + heap.len();
+        while let Some(c) = heap.pop() {
+            if count + 1 >= cap {
+                capped = true;
+                worst_left = worst_left.max(c.score);
+                done.push((c.lo, c.hi));
+                continue;
+            }
+            let m = 0.5 * (c.lo + c.hi);
+            count += 1;
+            for (lo, hi) in [(c.lo, m), (m, c.hi)] {
+                let x = score(lo, hi);
+                if x > opts.epsilon && splittable(lo, hi, c.depth + 1) {
+                    heap.push(Candidate {
+                        score: x,
+                        lo,
+                        hi,
+                        depth: c.depth + 1,
+                    });
+                } else {
+                    done.push((lo, hi));
+                }
+            }
+        }
+        done.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut t: Vec<f64> = done.iter().map(|p| p.0).collect();
         t.push(starts[starts.len() - 1]);
-        Self::chords(path, t)
+        let report = AdaptiveReport {
+            capped,
+            worst_excess: worst_left,
+            cap,
+        };
+        (Self::chords(path, t), report)
     }
 
     /// `k + 1` equally spaced parameters with `S(t_i)` by quadrature to

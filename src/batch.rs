@@ -4,8 +4,8 @@
 
 use crate::error::{At, Error, Result};
 use crate::gpu::layout::{
-    EXTRAP_CLAMP, EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, ROT_CUBIC,
-    ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP, split, split_step,
+    EXTRAP_CLAMP, EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, MAX_TIME, QUERY_REVERSED,
+    ROT_CUBIC, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP, split, split_step,
 };
 use crate::interp::Interpolation;
 use crate::rotation::{RotationInterpolation, RotationTrack};
@@ -69,14 +69,22 @@ fn f32x4(at: impl Fn() -> At, what: &'static str, v: DVec4) -> Result<[f32; 4]> 
 
 /// One segment starting `start` after its track's first key, lasting `dt`,
 /// with four controls (Bezier control points, or a rotation segment's).
-fn pack_segment(at: impl Fn() -> At, start: f64, dt: f64, x: [DVec4; 4]) -> Result<GpuSegment> {
+/// `at(k)` names key `k` of the track: the first two controls belong to
+/// the key the segment leaves (`k = 0`), the last two to the key it
+/// reaches (`k = 1`).
+fn pack_segment(
+    at: impl Fn(usize) -> At,
+    start: f64,
+    dt: f64,
+    x: [DVec4; 4],
+) -> Result<GpuSegment> {
     let (t_hi, t_lo) = split(start);
     let what = "control point in f32";
     Ok(GpuSegment {
-        x0: f32x4(&at, what, x[0])?,
-        x1: f32x4(&at, what, x[1])?,
-        x2: f32x4(&at, what, x[2])?,
-        x3: f32x4(&at, what, x[3])?,
+        x0: f32x4(|| at(0), what, x[0])?,
+        x1: f32x4(|| at(0), what, x[1])?,
+        x2: f32x4(|| at(1), what, x[2])?,
+        x3: f32x4(|| at(1), what, x[3])?,
         t_hi,
         t_lo,
         inv_dt: (1.0 / dt) as f32,
@@ -115,10 +123,15 @@ impl Batch {
             });
         }
         let (t0, tn) = track.range();
+        // the keys' own values first, so the error names the key whose
+        // value is too large rather than a handle computed from it
+        for (i, k) in track.keys().iter().enumerate() {
+            f32x4(|| At::key(name, i), "value in f32", k.v)?;
+        }
         let first = self.segments.len();
         for (i, s) in track.segments().iter().enumerate() {
             self.segments.push(pack_segment(
-                || At::key(name, i),
+                |k| At::key(name, i + k),
                 s.t0 - t0,
                 s.dt,
                 s.bezier(),
@@ -169,8 +182,12 @@ impl Batch {
         let (t0, tn) = track.range();
         let first = self.segments.len();
         for (i, s) in track.segments().iter().enumerate() {
-            self.segments
-                .push(pack_segment(|| At::key(name, i), s.t0 - t0, s.dt, s.x)?);
+            self.segments.push(pack_segment(
+                |k| At::key(name, i + k),
+                s.t0 - t0,
+                s.dt,
+                s.x,
+            )?);
         }
         let keys = track.keys();
         let q = |k: usize| DVec4::from(keys[k].q).as_vec4().to_array();
@@ -269,8 +286,15 @@ impl Batch {
     /// wrapped for cycle / ping-pong in f64 exactly as [`Track::eval_full`]
     /// wraps it, and split into a two-float.
     ///
+    /// Outside the keys a clamped track's time is clamped to one unit past
+    /// its ends (the values held there are the same), so any finite time
+    /// works; a linearly extrapolated track needs `|t − t_0| ≤`
+    /// [`MAX_TIME`].
+    ///
     /// Errors: [`Error::BadQuery`] for a track index out of range,
-    /// [`Error::NonFiniteQuery`] for a NaN or infinite time.
+    /// [`Error::NonFiniteQuery`] for a NaN or infinite time,
+    /// [`Error::OutOfRange`] for a linear-extrapolation time past
+    /// [`MAX_TIME`].
     pub fn pack_queries(&self, queries: &[Query]) -> Result<Vec<GpuQuery>> {
         queries
             .iter()
@@ -288,7 +312,21 @@ impl Batch {
                     });
                 }
                 let (tw, sign) = wrap_time(q.t, info.t0, info.tn, info.extrapolation);
-                let (t_hi, t_lo) = split(tw - info.t0);
+                let mut rel = tw - info.t0;
+                let d = info.tn - info.t0;
+                if info.extrapolation != Extrapolation::Linear || info.rotation.is_some() {
+                    // outside the keys a clamped track holds its end values
+                    // whatever the distance: keep the time where f32 holds it
+                    rel = rel.clamp(-1.0, d + 1.0);
+                }
+                if rel.abs() > MAX_TIME {
+                    return Err(Error::OutOfRange {
+                        what: format!("query {qi}: time (from its track's first key)"),
+                        value: q.t,
+                        limit: MAX_TIME,
+                    });
+                }
+                let (t_hi, t_lo) = split(rel);
                 Ok(GpuQuery {
                     track: q.track,
                     flags: if sign < 0.0 { QUERY_REVERSED } else { 0 },

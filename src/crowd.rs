@@ -6,9 +6,10 @@ use crate::arclen::{self, ArcTable, Path};
 use crate::batch::{Batch, Samples};
 use crate::cpu::fast::Threads;
 use crate::cpu::sample::{SampleInputs, crowd_agent};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, try_vec};
 use crate::gpu::layout::{
-    GpuAgent, GpuFrame, GpuProfile, LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, split, split_short,
+    GpuAgent, GpuFrame, GpuProfile, LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, split,
+    split_short,
 };
 use crate::track::Track;
 use crate::velocity::{Profile, pack_profiles};
@@ -72,8 +73,15 @@ impl Crowd {
     /// Newton steps per sample by default.
     pub const DEFAULT_NEWTON: u32 = 1;
 
+    /// The shortest duration an agent may have: below it the f32 phase
+    /// `(time − start) / duration` of the GPU and the mirror loses every
+    /// digit (and at 1e-39 its reciprocal is infinite).
+    pub const MIN_DURATION: f64 = 1e-6;
+
     /// Validates and packs. Errors: [`Error::BadAgent`] (path or profile
-    /// index out of range, non-finite start, duration not > 0),
+    /// index out of range, a start that is not finite or past
+    /// [`MAX_TIME`], a duration outside [`Crowd::MIN_DURATION`] ..=
+    /// [`MAX_TIME`]),
     /// [`Error::BadProfile`], and those of [`Batch::push`].
     pub fn new(paths: Vec<Track>, profiles: Vec<Profile>, agents: Vec<Agent>) -> Result<Self> {
         Self::with_options(
@@ -102,11 +110,18 @@ impl Crowd {
             if a.profile as usize >= profiles.len() {
                 return bad(format!("profile {} of {}", a.profile, profiles.len()));
             }
-            if !a.start.is_finite() {
-                return bad(format!("start {} is not finite", a.start));
+            if !(a.start.is_finite() && a.start.abs() <= MAX_TIME) {
+                return bad(format!(
+                    "start {} is not a number of magnitude at most {MAX_TIME:e}",
+                    a.start
+                ));
             }
-            if !(a.duration.is_finite() && a.duration > 0.0) {
-                return bad(format!("duration {} is not a positive number", a.duration));
+            if !(a.duration.is_finite() && (Self::MIN_DURATION..=MAX_TIME).contains(&a.duration)) {
+                return bad(format!(
+                    "duration {} is not a number from {:e} to {MAX_TIME:e}",
+                    a.duration,
+                    Self::MIN_DURATION
+                ));
             }
         }
         let packed_profiles = pack_profiles(&profiles)?;
@@ -127,6 +142,7 @@ impl Crowd {
 
     /// The duration that makes an agent on `path` move at `speed` (length
     /// units per unit time) under the constant profile: length / speed.
+    /// A zero-length path gets [`Crowd::MIN_DURATION`].
     /// Errors: [`Error::BadAgent`] for a path out of range or a speed not > 0.
     pub fn duration_for_speed(paths: &[Track], path: usize, speed: f64) -> Result<f64> {
         let t = paths.get(path).ok_or_else(|| Error::BadAgent {
@@ -139,7 +155,7 @@ impl Crowd {
                 why: format!("speed {speed} is not a positive number"),
             });
         }
-        Ok((arclen::length(t, 1e-9) / speed).max(f64::MIN_POSITIVE))
+        Ok((arclen::length(t, 1e-9) / speed).max(Self::MIN_DURATION))
     }
 
     /// The paths.
@@ -257,7 +273,12 @@ impl Crowd {
     }
 
     /// [`Crowd::eval_cpu`] on one thread or all of rayon's (same results).
+    ///
+    /// Errors: [`Error::NonFiniteQuery`] for a NaN or infinite `time`,
+    /// [`Error::OutOfRange`] past [`MAX_TIME`] (the GPU's
+    /// [`crate::gpu::Gpu::crowd`] answers the same), [`Error::HostMemory`].
     pub fn eval_cpu_threads(&self, time: f64, threads: Threads) -> Result<Samples> {
+        check_frame_time(time)?;
         let entries = self.table_size + 1;
         let steps = self.batch.grid_steps(entries)?;
         let inp = SampleInputs {
@@ -283,11 +304,36 @@ impl Crowd {
             let s = crowd_agent(&inp, a, &frame);
             (s.value.to_array(), s.deriv.to_array())
         };
-        let pairs: Vec<([f32; 4], [f32; 4])> = match threads {
-            Threads::One => agents.iter().map(one).collect(),
-            Threads::All => agents.par_iter().with_min_len(1024).map(one).collect(),
-        };
-        let (values, derivs) = pairs.into_iter().unzip();
+        let mut pairs: Vec<([f32; 4], [f32; 4])> = try_vec(agents.len(), "crowd samples")?;
+        match threads {
+            Threads::One => pairs.extend(agents.iter().map(one)),
+            Threads::All => pairs.par_extend(agents.par_iter().with_min_len(1024).map(one)),
+        }
+        let mut values = try_vec(pairs.len(), "crowd positions")?;
+        let mut derivs = try_vec(pairs.len(), "crowd headings")?;
+        for (v, d) in pairs {
+            values.push(v);
+            derivs.push(d);
+        }
         Ok(Samples { values, derivs })
     }
+}
+
+/// A crowd frame time must be finite and at most [`MAX_TIME`] in
+/// magnitude; the CPU and the GPU check it alike.
+pub fn check_frame_time(time: f64) -> Result<()> {
+    if !time.is_finite() {
+        return Err(Error::NonFiniteQuery {
+            query: 0,
+            value: time,
+        });
+    }
+    if time.abs() > MAX_TIME {
+        return Err(Error::OutOfRange {
+            what: "crowd frame time".into(),
+            value: time,
+            limit: MAX_TIME,
+        });
+    }
+    Ok(())
 }

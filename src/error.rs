@@ -47,7 +47,7 @@ impl fmt::Display for At {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
     /// A key time, value, tangent, handle or parameter is NaN or infinite.
-    #[error("{at}: {what} is not finite ({value})")]
+    #[error("{at}: {what} is not finite ({})", Num(*.value))]
     NonFinite {
         /// Where.
         at: At,
@@ -57,7 +57,7 @@ pub enum Error {
         value: f64,
     },
     /// Key times must increase strictly; this key's time is below its predecessor's.
-    #[error("{at}: time {t} comes before the previous key's time {prev}: key times must increase")]
+    #[error("{at}: time {} comes before the previous key's time {}: key times must increase", Num(*.t), Num(*.prev))]
     UnsortedTimes {
         /// Where (the later key).
         at: At,
@@ -234,6 +234,49 @@ pub enum Error {
     /// A velocity profile's parameters are invalid.
     #[error("velocity profile: {0}")]
     BadProfile(String),
+    /// A count (from a flag or a file) that sizes an allocation is past the
+    /// stated limit.
+    #[error("{what}: {} is more than the limit of {limit}{}", Num(*.count), memory_note(*.bytes))]
+    TooLarge {
+        /// What is counted, naming the flag or field (`--samples`, say).
+        what: String,
+        /// The count asked for (f64: it may be past any integer type).
+        count: f64,
+        /// The limit.
+        limit: u64,
+        /// The memory it would take, in bytes, when that is what limits it.
+        bytes: Option<f64>,
+    },
+    /// The host could not allocate a buffer (a `try_reserve` failed).
+    #[error("out of memory: {what} needs {bytes} bytes")]
+    HostMemory {
+        /// What the buffer is for.
+        what: String,
+        /// Its size.
+        bytes: u128,
+    },
+    /// A time (or other number) that the f32 encoding cannot hold: past
+    /// [`crate::gpu::layout::MAX_TIME`] from its track's start, say.
+    #[error("{what} {value} is outside what f32 arithmetic holds (|x| <= {limit:e})")]
+    OutOfRange {
+        /// What it is, with its index ("query 3: time", "agent 7: start").
+        what: String,
+        /// The value.
+        value: f64,
+        /// The largest magnitude accepted.
+        limit: f64,
+    },
+    /// A result that does not fit in f32 (a value or slope past 3.4e38), at
+    /// this channel and time.
+    #[error("{at}: at time {time} the {what} overflows f32")]
+    Overflow {
+        /// The channel.
+        at: At,
+        /// The time.
+        time: f64,
+        /// "value" or "derivative".
+        what: &'static str,
+    },
     /// A query names a track or curve that the batch does not have.
     #[error("query {query} names track {track}, the batch has {tracks}")]
     BadQuery {
@@ -260,6 +303,7 @@ impl Error {
             | Self::BadDimension { at, .. }
             | Self::SingularSystem { at, .. }
             | Self::NotUnit { at, .. }
+            | Self::Overflow { at, .. }
             | Self::Unsupported { at, .. } => Some(at),
             _ => None,
         }
@@ -271,9 +315,51 @@ impl Error {
     pub fn is_input_error(&self) -> bool {
         !matches!(
             self,
-            Self::NoAdapter(_) | Self::Gpu(_) | Self::OutOfMemory(_) | Self::Output(_)
+            Self::NoAdapter(_)
+                | Self::Gpu(_)
+                | Self::OutOfMemory(_)
+                | Self::Output(_)
+                | Self::HostMemory { .. }
         )
     }
+}
+
+/// A number as people read it: plain, or in e-notation when very large or
+/// small (1e300 rather than 301 digits).
+struct Num(f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if a.is_finite() && a != 0.0 && !(1e-6..1e16).contains(&a) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
+}
+
+fn memory_note(bytes: Option<f64>) -> String {
+    match bytes {
+        Some(b) => format!(" (it would take {:.1} GB of memory)", b / 1e9),
+        None => String::new(),
+    }
+}
+
+/// Reserves room for `n` more items in `v`, or [`Error::HostMemory`]
+/// naming `what` (never an abort).
+pub fn try_reserve<T>(v: &mut Vec<T>, n: usize, what: &str) -> Result<()> {
+    v.try_reserve_exact(n).map_err(|_| Error::HostMemory {
+        what: what.to_owned(),
+        bytes: n as u128 * std::mem::size_of::<T>() as u128,
+    })
+}
+
+/// An empty vector with room for `n` items, or [`Error::HostMemory`].
+pub fn try_vec<T>(n: usize, what: &str) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    try_reserve(&mut v, n, what)?;
+    Ok(v)
 }
 
 /// The crate's result type.

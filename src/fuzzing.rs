@@ -242,6 +242,7 @@ pub fn exercise_gltf(data: &[u8]) {
     for normalize_rotations in [false, true] {
         let opts = crate::gltf::GltfOptions {
             normalize_rotations,
+            ..Default::default()
         };
         let Ok(file) = crate::gltf::from_slice(data, None, "fuzz", opts) else {
             continue;

@@ -52,6 +52,11 @@ pub struct GltfOptions {
     /// Normalise rotation keys of any non-zero length instead of rejecting
     /// the ones further than [`crate::rotation::UNIT_TOLERANCE`] from 1.
     pub normalize_rotations: bool,
+    /// Read external buffer files wherever their URI points (absolute
+    /// paths, `..` out of the model's folder, symlinks leading out), for
+    /// files you trust. Off by default: a buffer URI must then name a
+    /// regular file inside the folder of the model.
+    pub allow_outside_folder: bool,
 }
 
 /// What a channel animates.
@@ -406,8 +411,67 @@ fn gltf_error(file: &str, message: String, inner: Option<Error>) -> Error {
     }
 }
 
+/// Reads the external buffer `uri` (percent-encoded, relative to `dir`):
+/// at most `length` bytes of a regular file. Unless `anywhere`, the file
+/// must lie inside `dir` after every symlink and `..` is resolved, and
+/// absolute paths and URIs with a scheme (`file:`, `http:`) are refused.
+fn read_external(
+    dir: &Path,
+    uri: &str,
+    length: usize,
+    anywhere: bool,
+) -> std::result::Result<Vec<u8>, String> {
+    use std::io::Read;
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let decoded = percent_encoding::percent_decode_str(uri)
+        .decode_utf8()
+        .map_err(|_| format!("URI '{uri}' does not decode to UTF-8"))?;
+    let rel = Path::new(decoded.as_ref());
+    let scheme = decoded
+        .split_once(':')
+        .is_some_and(|(s, _)| !s.is_empty() && !s.contains(['/', '\\']));
+    if !anywhere && (scheme || rel.has_root() || decoded.starts_with(['/', '\\'])) {
+        return Err(format!(
+            "URI '{uri}' is not a path relative to the model's folder (absolute paths and schemes are refused)"
+        ));
+    }
+    let joined = dir.join(rel);
+    let real = joined
+        .canonicalize()
+        .map_err(|e| format!("'{}': {e}", joined.display()))?;
+    if !anywhere {
+        let root = dir
+            .canonicalize()
+            .map_err(|e| format!("the model's folder '{}': {e}", dir.display()))?;
+        if !real.starts_with(&root) {
+            return Err(format!(
+                "URI '{uri}' leads out of the model's folder (to '{}'); only files inside it are read",
+                real.display()
+            ));
+        }
+    }
+    let meta = std::fs::metadata(&real).map_err(|e| format!("'{}': {e}", real.display()))?;
+    if !meta.is_file() {
+        return Err(format!(
+            "'{}' is not a regular file; buffers are read from regular files only",
+            real.display()
+        ));
+    }
+    let f = std::fs::File::open(&real).map_err(|e| format!("'{}': {e}", real.display()))?;
+    let mut data = vec![];
+    f.take(length as u64)
+        .read_to_end(&mut data)
+        .map_err(|e| format!("'{}': {e}", real.display()))?;
+    Ok(data)
+}
+
 /// Loads a `.gltf` or `.glb` file; external buffers are read relative to
-/// its folder. Errors: [`Error::Io`] when a file cannot be read,
+/// its folder (see [`GltfOptions::allow_outside_folder`]: by default only
+/// regular files inside that folder, at most `byteLength` bytes each). Errors: [`Error::Io`] when a file cannot be read,
 /// [`Error::Gltf`] for everything the file gets wrong (with the JSON line
 /// and column where the parser gives them).
 pub fn load(path: &Path, options: GltfOptions) -> Result<GltfFile> {
@@ -480,8 +544,9 @@ pub fn from_slice(
                             None,
                         ));
                     };
-                    let p = dir.join(uri);
-                    std::fs::read(&p).map_err(|e| Error::Io(format!("{}: {e}", p.display())))?
+                    read_external(dir, uri, b.length(), options.allow_outside_folder).map_err(
+                        |m| gltf_error(label, format!("buffer {}: {m}", b.index()), None),
+                    )?
                 }
             }
         };
@@ -860,6 +925,13 @@ fn check_accessor(acc: &::gltf::Accessor, buffers: &[Vec<u8>]) -> std::result::R
             ));
         }
         let stride = view.stride().unwrap_or(elem);
+        if stride < elem {
+            return Err(format!(
+                "buffer view {} has byteStride {stride}, less than accessor {}'s element of {elem} bytes",
+                view.index(),
+                acc.index()
+            ));
+        }
         if count > 0 {
             let last = stride
                 .checked_mul(count - 1)

@@ -41,6 +41,69 @@ pub struct Document {
     pub rotations: Vec<RotationTrack>,
     /// Every curve, in file order.
     pub curves: Vec<BezierCurve>,
+    /// Where each channel and rotation channel and its keys sit in the
+    /// file, for [`Document::locate`].
+    places: Places,
+}
+
+/// Line and column (1-based) of a channel, and of each of its keys.
+type Place = ((usize, usize), Vec<(usize, usize)>);
+
+/// The file name, and per channel name the byte-offset line and column of
+/// the channel and of each of its keys.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct Places {
+    file: String,
+    channels: std::collections::HashMap<String, Place>,
+}
+
+impl Document {
+    /// `e` placed in the file: an error that names a channel (and key) of
+    /// this document becomes an [`Error::File`] at that key's (or the
+    /// channel's) line and column, with `e` as its `inner`; other errors
+    /// come back unchanged.
+    pub fn locate(&self, e: Error) -> Error {
+        let Some(at) = e.at() else { return e };
+        let Some((base, keys)) = self.places.channels.get(&at.channel) else {
+            return e;
+        };
+        let (line, column) = at.key.and_then(|k| keys.get(k).copied()).unwrap_or(*base);
+        Error::File {
+            file: self.places.file.clone(),
+            line,
+            column,
+            message: e.to_string(),
+            inner: Some(Box::new(e)),
+        }
+    }
+
+    /// Checks that every channel and rotation holds in f32, as the GPU and
+    /// the f32 paths carry it: the keys, tangents and Bezier handles of the
+    /// piecewise channels (what [`crate::Batch::push`] packs), the key
+    /// values of the global ones. Errors: [`Error::File`] at the key whose
+    /// number overflows f32 (|x| > 3.4e38), naming channel and key.
+    pub fn check_f32(&self) -> Result<()> {
+        let mut b = crate::Batch::new();
+        for t in self.clip.channels() {
+            if t.interpolation().is_piecewise() {
+                b.push(t).map_err(|e| self.locate(e))?;
+            } else {
+                for (i, k) in t.keys().iter().enumerate() {
+                    if !k.v.as_vec4().is_finite() {
+                        return Err(self.locate(Error::NonFinite {
+                            at: crate::error::At::key(t.name(), i),
+                            what: "value in f32",
+                            value: k.v.abs().max_element(),
+                        }));
+                    }
+                }
+            }
+        }
+        for r in &self.rotations {
+            b.push_rotation(r).map_err(|e| self.locate(e))?;
+        }
+        Ok(())
+    }
 }
 
 /// A JSON object kept as (name, raw value) pairs in file order, so that
@@ -60,8 +123,9 @@ impl<'de: 'a, 'a> Deserialize<'de> for Entries<'a> {
                 mut m: M,
             ) -> std::result::Result<Entries<'a>, M::Error> {
                 let mut v: Vec<(String, &'a RawValue)> = vec![];
+                let mut seen = std::collections::HashSet::new();
                 while let Some((k, raw)) = m.next_entry::<String, &'a RawValue>()? {
-                    if v.iter().any(|(n, _)| *n == k) {
+                    if !seen.insert(k.clone()) {
                         return Err(serde::de::Error::custom(format!("duplicate name '{k}'")));
                     }
                     v.push((k, raw));
@@ -96,11 +160,46 @@ struct ChannelDef<'a> {
     keys: Vec<&'a RawValue>,
 }
 
-#[derive(Deserialize)]
-#[serde(untagged)]
 enum ValueDef {
     Scalar(f64),
     Vector(Vec<f64>),
+}
+
+impl<'de> Deserialize<'de> for ValueDef {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = ValueDef;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number or an array of 1 to 4 numbers")
+            }
+            fn visit_f64<E: serde::de::Error>(self, x: f64) -> std::result::Result<ValueDef, E> {
+                Ok(ValueDef::Scalar(x))
+            }
+            fn visit_i64<E: serde::de::Error>(self, x: i64) -> std::result::Result<ValueDef, E> {
+                Ok(ValueDef::Scalar(x as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, x: u64) -> std::result::Result<ValueDef, E> {
+                Ok(ValueDef::Scalar(x as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> std::result::Result<ValueDef, A::Error> {
+                let mut v = vec![];
+                while let Some(x) = a.next_element::<f64>()? {
+                    if v.len() == 4 {
+                        return Err(serde::de::Error::custom(
+                            "more than 4 components; 1 to 4 are supported",
+                        ));
+                    }
+                    v.push(x);
+                }
+                Ok(ValueDef::Vector(v))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 impl ValueDef {
@@ -227,6 +326,9 @@ pub fn extrapolation_from_name(name: &str) -> Option<Extrapolation> {
 struct Ctx<'s> {
     file: &'s str,
     src: &'s str,
+    /// (line, byte offset of that line's start, byte offset) of the last
+    /// position looked up by [`Ctx::places`].
+    cursor: std::cell::Cell<(usize, usize, usize)>,
 }
 
 impl Ctx<'_> {
@@ -250,6 +352,30 @@ impl Ctx<'_> {
             .and_then(|k| key_pos.get(k).copied())
             .unwrap_or(base);
         self.at(pos, e.to_string(), Some(e))
+    }
+
+    /// Line and column of the channel at `base` and of its keys. Channels
+    /// and keys come in file order, so one cursor walks the text once for
+    /// the whole file (it restarts only if asked for an earlier offset).
+    fn places(&self, base: usize, key_pos: &[usize]) -> Place {
+        let bytes = self.src.as_bytes();
+        let seek = |to: usize| {
+            let to = to.min(bytes.len());
+            let (mut line, mut col_start, mut at) = self.cursor.get();
+            if to < at {
+                (line, col_start, at) = (1, 0, 0);
+            }
+            for (i, &c) in bytes[at..to].iter().enumerate() {
+                if c == b'\n' {
+                    line += 1;
+                    col_start = at + i + 1;
+                }
+            }
+            self.cursor.set((line, col_start, to));
+            (line, to - col_start + 1)
+        };
+        let b = seek(base);
+        (b, key_pos.iter().map(|&k| seek(k)).collect())
     }
 
     /// A serde error inside the raw value starting at `base`.
@@ -280,9 +406,24 @@ impl Ctx<'_> {
 /// or more than 4 components, and every validation error of
 /// [`Track::new`] (then `inner` holds it, naming the channel and key).
 pub fn parse(file: &str, src: &str) -> Result<Document> {
-    let cx = Ctx { file, src };
+    // a UTF-8 byte-order mark is accepted (JSON parsers may ignore it);
+    // three spaces in its place keep every byte offset
+    let unbom;
+    let src = match src.strip_prefix('\u{feff}') {
+        Some(rest) => {
+            unbom = format!("   {rest}");
+            unbom.as_str()
+        }
+        None => src,
+    };
+    let cx = Ctx {
+        file,
+        src,
+        cursor: std::cell::Cell::new((1, 0, 0)),
+    };
     let doc: DocDef = serde_json::from_str(src).map_err(|e| cx.serde(0, e, "document"))?;
     let mut out = Document::default();
+    out.places.file = file.to_owned();
     for (name, raw) in doc.channels.map(|e| e.0).unwrap_or_default() {
         let base = offset_of(src, raw);
         let ch: ChannelDef = serde_json::from_str(raw.get())
@@ -333,6 +474,9 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
             keys.push(k);
         }
         let track = Track::new(&name, keys, interp).map_err(|e| cx.track(e, &key_pos, base))?;
+        out.places
+            .channels
+            .insert(name.clone(), cx.places(base, &key_pos));
         out.clip
             .insert(track.with_extrapolation(extrap))
             .map_err(|e| cx.at(base, e.to_string(), Some(e)))?;
@@ -399,6 +543,9 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
         let track = built
             .and_then(|t| t.with_extrapolation(extrap))
             .map_err(|e| cx.track(e, &key_pos, base))?;
+        out.places
+            .channels
+            .insert(name.clone(), cx.places(base, &key_pos));
         out.rotations.push(track);
     }
     for (name, raw) in doc.curves.map(|e| e.0).unwrap_or_default() {
@@ -438,6 +585,30 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
 /// else those of [`parse`].
 pub fn load(path: &std::path::Path) -> Result<Document> {
     let name = path.display().to_string();
-    let src = std::fs::read_to_string(path).map_err(|e| Error::Io(format!("{name}: {e}")))?;
-    parse(&name, &src)
+    let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{name}: {e}")))?;
+    parse_bytes(&name, &bytes)
+}
+
+/// [`parse`] for bytes: text that is not UTF-8 is an [`Error::File`] at the
+/// line and column of the first bad byte.
+pub fn parse_bytes(file: &str, bytes: &[u8]) -> Result<Document> {
+    match std::str::from_utf8(bytes) {
+        Ok(src) => parse(file, src),
+        Err(e) => {
+            let good = e.valid_up_to();
+            // the prefix is valid UTF-8 by construction
+            let src = std::str::from_utf8(&bytes[..good]).unwrap_or_default();
+            let (line, column) = line_col(src, good);
+            Err(Error::File {
+                file: file.to_owned(),
+                line,
+                column,
+                message: format!(
+                    "byte 0x{:02x} is not UTF-8 (the file must be UTF-8 text)",
+                    bytes[good]
+                ),
+                inner: None,
+            })
+        }
+    }
 }

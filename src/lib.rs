@@ -49,7 +49,7 @@ pub mod velocity;
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
 
-pub use arclen::{Adaptive, ArcTable, Path};
+pub use arclen::{Adaptive, AdaptiveReport, ArcTable, Path};
 pub use batch::{Batch, Query, Samples};
 pub use clip::{Clip, NodeTracks, TransformClip};
 pub use error::{At, Error, Result};

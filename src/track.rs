@@ -223,10 +223,11 @@ impl Track {
 
     fn check_overflow(&self) -> Result<()> {
         if let Curve::Segments(segs) = &self.curve {
+            // segment i leaves key i (d0, its out tangent) and arrives at
+            // key i + 1 (d1, that key's in tangent)
             for (i, s) in segs.iter().enumerate() {
-                for (what, v) in [("tangent", s.d0), ("tangent", s.d1)] {
-                    check_finite(|| At::key(&self.name, i), what, v)?;
-                }
+                check_finite(|| At::key(&self.name, i), "out tangent", s.d0)?;
+                check_finite(|| At::key(&self.name, i + 1), "in tangent", s.d1)?;
             }
         }
         Ok(())

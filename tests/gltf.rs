@@ -470,6 +470,7 @@ fn bad_files_are_errors_that_name_the_place() {
         "bad.gltf",
         GltfOptions {
             normalize_rotations: true,
+            ..Default::default()
         },
     )
     .unwrap();
@@ -926,4 +927,138 @@ fn transform_clip_matrices_bake_on_the_gpu() {
         clip.bake_matrices(Some(&gpu), &[f64::INFINITY]),
         Err(Error::NonFiniteQuery { .. })
     ));
+}
+
+/// The scene with its buffer as the external file `uri`, written into
+/// `dir` as `name`.
+fn external(dir: &Path, name: &str, uri: &str) -> std::path::PathBuf {
+    let d = data(21);
+    let (b, anims) = scene(&d);
+    let path = dir.join(name);
+    std::fs::write(
+        &path,
+        serde_json::to_vec(&b.doc(anims, Some(uri.into()))).unwrap(),
+    )
+    .unwrap();
+    path
+}
+
+fn buffer_refused(path: &Path, options: GltfOptions, needle: &str) {
+    match gltf::load(path, options) {
+        Err(e @ Error::Gltf { .. }) => {
+            let m = e.to_string();
+            assert!(m.contains("buffer 0") && m.contains(needle), "{m}");
+        }
+        other => panic!("{}: {other:?}", path.display()),
+    }
+}
+
+#[test]
+fn buffer_uris_stay_inside_the_models_folder() {
+    let root = tempfile::tempdir().unwrap();
+    let model = root.path().join("model");
+    let outside = root.path().join("secret");
+    std::fs::create_dir_all(&model).unwrap();
+    std::fs::create_dir_all(&outside).unwrap();
+    let d = data(21);
+    let (b, _) = scene(&d);
+    // the real buffer, beside the model under a name that needs encoding,
+    // and a copy outside the folder
+    std::fs::write(model.join("my buffer.bin"), &b.bin).unwrap();
+    std::fs::write(outside.join("scene.bin"), &b.bin).unwrap();
+    let ok = external(&model, "ok.gltf", "my%20buffer.bin");
+    let good = gltf::load(&ok, GltfOptions::default()).unwrap();
+    assert_eq!(good.animations.len(), 2);
+    let strict = GltfOptions::default();
+    buffer_refused(
+        &external(&model, "up.gltf", "../secret/scene.bin"),
+        strict,
+        "leads out of the model's folder",
+    );
+    buffer_refused(
+        &external(&model, "enc.gltf", "..%2Fsecret%2Fscene.bin"),
+        strict,
+        "leads out of the model's folder",
+    );
+    let abs = outside.join("scene.bin");
+    let abs_model = external(&model, "abs.gltf", abs.to_str().unwrap());
+    buffer_refused(&abs_model, strict, "absolute paths and schemes are refused");
+    buffer_refused(
+        &external(&model, "file.gltf", &format!("file://{}", abs.display())),
+        strict,
+        "absolute paths and schemes are refused",
+    );
+    buffer_refused(
+        &external(&model, "zero.gltf", "/dev/zero"),
+        strict,
+        "absolute paths",
+    );
+    // a symlink inside the folder that leads out of it
+    std::os::unix::fs::symlink(&abs, model.join("link.bin")).unwrap();
+    buffer_refused(
+        &external(&model, "link.gltf", "link.bin"),
+        strict,
+        "leads out of the model's folder",
+    );
+    // only regular files: a folder inside is refused too
+    std::fs::create_dir_all(model.join("dir.bin")).unwrap();
+    buffer_refused(
+        &external(&model, "dir.gltf", "dir.bin"),
+        strict,
+        "not a regular file",
+    );
+    // the opt-in for trusted files reads the absolute path, and gives the
+    // same animation as the file inside the folder (negative control: the
+    // refusals above were about the place, not the file)
+    let trusted = GltfOptions {
+        allow_outside_folder: true,
+        ..Default::default()
+    };
+    assert_eq!(gltf::load(&abs_model, trusted).unwrap(), good);
+    // even trusted, a device is not a buffer
+    buffer_refused(
+        &external(&model, "zero.gltf", "/dev/zero"),
+        trusted,
+        "not a regular file",
+    );
+    // at the command line: exit 2 and nothing of the file's bytes
+    let out = bin()
+        .args([
+            "eval",
+            model.join("up.gltf").to_str().unwrap(),
+            "--animation",
+            "walk",
+            "--samples",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn a_byte_stride_shorter_than_the_element_is_an_error() {
+    let d = data(22);
+    let (b, anims) = scene(&d);
+    let mut doc = b.doc(anims, None);
+    // accessor 2 is the VEC3 translation output (12-byte elements)
+    let view = doc["accessors"][2]["bufferView"].as_u64().unwrap() as usize;
+    doc["bufferViews"][view]["byteStride"] = json!(4);
+    use base64::Engine;
+    doc["buffers"][0]["uri"] = json!(format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&b.bin)
+    ));
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    match gltf::from_slice(&bytes, None, "stride.gltf", GltfOptions::default()) {
+        Err(e @ Error::Gltf { .. }) => {
+            assert!(e.to_string().contains("byteStride 4"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+    // negative control: the stride of the element itself loads
+    doc["bufferViews"][view]["byteStride"] = json!(12);
+    let bytes = serde_json::to_vec(&doc).unwrap();
+    assert!(gltf::from_slice(&bytes, None, "stride.gltf", GltfOptions::default()).is_ok());
 }

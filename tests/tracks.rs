@@ -128,9 +128,10 @@ fn every_validation_error_names_channel_and_key() {
     assert!(matches!(
         err(k, Linear),
         Error::NonFinite {
-            what: "tangent",
+            what: "out tangent",
+            at,
             ..
-        }
+        } if at.key == Some(0)
     ));
 
     // keys far from the origin make the Vandermonde system singular to

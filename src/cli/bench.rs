@@ -631,8 +631,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .map(|r| serde_json::json!({"group": r.group, "variant": r.variant, "evaluations": r.evals, "seconds": r.secs, "per_second": r.rate(), "bytes_per_evaluation": r.bytes, "fraction_of_floor": r.rate() * r.bytes / bw, "note": r.note}))
             .collect();
         let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "gpu_copy_bytes_per_second": gpu_copy, "threads": threads, "gpu": gpu_name, "seconds": total, "rows": v});
-        println!("{}", serde_json::to_string_pretty(&doc).unwrap_or_default());
-        return Ok(());
+        let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
+        return super::emit(None, &format!("{text}\n"));
     }
     let mut s = String::new();
     let _ = writeln!(
@@ -696,6 +696,5 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         s,
         "\n'floor': evaluations/s x bytes written per evaluation / measured write bandwidth. 'vs first': against the first line of the workload. Total {total:.1} s."
     );
-    print!("{s}");
-    Ok(())
+    super::emit(None, &s)
 }

@@ -1,10 +1,10 @@
 //! `inbetween crowd`: the crowd demo on built-in random paths.
 
-use super::{Device, pick_gpu};
+use super::{Device, outln, pick_gpu};
 use glam::DVec3;
 use inbetween::arclen::ArcTable;
 use inbetween::crowd::{Agent, Crowd, LoopMode};
-use inbetween::{Interpolation, Key, Profile, Result, Samples, Track};
+use inbetween::{Error, Interpolation, Key, Profile, Result, Samples, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::io::{IsTerminal, Write};
@@ -138,13 +138,47 @@ fn worst(c: &Crowd, out: &Samples, time: f64, probe: usize) -> (f64, f64) {
     (wp, wh)
 }
 
+/// The most agents of the demo: about 500 bytes each on the GPU and CPU
+/// side by side (agents, outputs, readback, the adapter's copies; 480 MB
+/// peak measured at a million on lavapipe), so 10 million take about 5 GB.
+pub const MAX_AGENTS: usize = 10_000_000;
+/// The most frames of the demo (a frame is evaluated and dropped, so this
+/// bounds time, not memory: 1,000,000 frames are 4.6 hours at 60 fps).
+pub const MAX_FRAMES: usize = 1_000_000;
+/// The most points of a trail in the `--plot` picture.
+const MAX_TRAIL: usize = 4096;
+
 /// Runs the demo.
 pub fn run(a: &CrowdArgs) -> Result<()> {
+    if a.agents > MAX_AGENTS {
+        return Err(Error::TooLarge {
+            what: "--agents".into(),
+            count: a.agents as f64,
+            limit: MAX_AGENTS as u64,
+            bytes: Some(a.agents as f64 * 500.0),
+        });
+    }
+    if a.frames > MAX_FRAMES {
+        return Err(Error::TooLarge {
+            what: "--frames".into(),
+            count: a.frames as f64,
+            limit: MAX_FRAMES as u64,
+            bytes: None,
+        });
+    }
+    if a.paths > MAX_AGENTS {
+        return Err(Error::TooLarge {
+            what: "--paths".into(),
+            count: a.paths as f64,
+            limit: MAX_AGENTS as u64,
+            bytes: None,
+        });
+    }
     let t = Instant::now();
     let crowd = demo_crowd(a.agents, a.paths)?;
     let frames = a.frames.max(1);
-    let times: Vec<f64> = (0..frames).map(|f| f as f64 / 60.0).collect();
-    println!(
+    let times = (0..frames).map(|f| f as f64 / 60.0);
+    outln!(
         "crowd: {} agents on {} paths, {} frames; tables of {} intervals, {} Newton step(s); set up in {:.2} s",
         a.agents,
         crowd.paths().len(),
@@ -167,19 +201,19 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             .unwrap_or_default();
         let t = Instant::now();
         let up = gpu.upload_crowd(&crowd)?;
-        println!(
+        outln!(
             "gpu: {name}; upload and tables {:.2} s",
             t.elapsed().as_secs_f64()
         );
         let t = Instant::now();
-        for (i, &tm) in times.iter().enumerate() {
+        for (i, tm) in times.clone().enumerate() {
             let out = gpu.read(&gpu.crowd(&up, tm, true)?)?;
             progress("gpu", i, frames);
             last_gpu = Some(out);
         }
         let s = t.elapsed().as_secs_f64();
         gpu_rate = Some(evals / s);
-        println!(
+        outln!(
             "gpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s (end to end: dispatch and readback)",
             evals / s
         );
@@ -188,25 +222,25 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let mut last_cpu = None;
     if a.device != Device::Gpu {
         let t = Instant::now();
-        for (i, &tm) in times.iter().enumerate() {
+        for (i, tm) in times.clone().enumerate() {
             last_cpu = Some(crowd.eval_cpu(tm)?);
             progress("cpu", i, frames);
         }
         let s = t.elapsed().as_secs_f64();
         cpu_rate = Some(evals / s);
-        println!(
+        outln!(
             "cpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s (f32, one thread)",
             evals / s
         );
     }
     if let (Some(g), Some(c)) = (gpu_rate, cpu_rate) {
-        println!("gpu / cpu: {:.2}x", g / c);
+        outln!("gpu / cpu: {:.2}x", g / c);
     }
-    let tm = *times.last().unwrap_or(&0.0);
+    let tm = (frames - 1) as f64 / 60.0;
     for (label, out) in [("gpu", &last_gpu), ("cpu", &last_cpu)] {
         if let Some(out) = out {
             let (wp, wh) = worst(&crowd, out, tm, 1000);
-            println!(
+            outln!(
                 "{label}: worst error against the f64 reference on 1000 agents: position {wp:.2e} of the path's size, heading {wh:.2e}"
             );
         }
@@ -219,7 +253,9 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             crowd.agents()[..show].to_vec(),
         )?;
         let mut trails = vec![vec![]; show];
-        for f in 0..frames.max(2) * 2 {
+        let span = frames.max(2) * 2;
+        let every = span.div_ceil(MAX_TRAIL);
+        for f in (0..span).step_by(every) {
             let tm = f as f64 / 60.0;
             let out = few.eval_cpu(tm)?;
             for (i, tr) in trails.iter_mut().enumerate() {
@@ -233,7 +269,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
                 &trails,
             ),
         )?;
-        println!("plot: {}", p.display());
+        outln!("plot: {}", p.display());
     }
     Ok(())
 }

@@ -1,6 +1,8 @@
 //! `eval` and `info` on glTF files.
 
-use super::{Device, Format, emit, pick_gpu, render};
+use super::output::Output;
+use super::table::{self, Table, Times};
+use super::{emit, pick_gpu};
 use inbetween::gltf::{self, ChannelTracks, GltfAnimation, GltfFile, GltfOptions};
 use inbetween::{Error, Result};
 use std::fmt::Write as _;
@@ -13,11 +15,12 @@ pub fn is_gltf(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
 }
 
-fn load(path: &Path, normalize: bool) -> Result<GltfFile> {
+fn load(path: &Path, normalize: bool, allow_outside_folder: bool) -> Result<GltfFile> {
     let f = gltf::load(
         path,
         GltfOptions {
             normalize_rotations: normalize,
+            allow_outside_folder,
         },
     )?;
     for u in &f.unsupported {
@@ -56,35 +59,19 @@ fn pick<'f>(f: &'f GltfFile, path: &Path, name: Option<&str>) -> Result<&'f Gltf
     }
 }
 
-/// Every channel of one animation at `times`: columns `node/path.x ...`
-/// (weights `node/weights.0 ...`), derivatives `.dx ...` (angular velocity
-/// `.wx .wy .wz` for rotations).
-#[allow(clippy::too_many_arguments)]
-pub fn eval(
-    path: &Path,
-    animation: Option<&str>,
-    normalize: bool,
-    times: Option<Vec<f64>>,
-    samples: Option<usize>,
-    derivative: bool,
-    format: Format,
-    device: Device,
-    output: Option<&Path>,
-) -> Result<()> {
-    let f = load(path, normalize)?;
-    let a = pick(&f, path, animation)?;
-    let times = match (times, samples) {
-        (Some(t), _) => t,
-        (None, Some(n)) => {
-            let (t0, tn) = a.range();
-            super::grid_times(t0, tn, n)
-        }
-        (None, None) => vec![],
-    };
-    let gpu = pick_gpu(device)?;
-    let baked = a.bake(gpu.as_ref(), &times, derivative)?;
+/// Every channel of one animation at the times of `a`: columns
+/// `node/path.x ...` (weights `node/weights.0 ...`), derivatives `.dx ...`
+/// (angular velocity `.wx .wy .wz` for rotations), streamed chunk by chunk.
+pub fn eval(a: &super::EvalArgs) -> Result<()> {
+    let f = load(&a.file, a.normalize, a.allow_outside_folder)?;
+    let anim = pick(&f, &a.file, a.animation.as_deref())?;
+    let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
+        anim.range()
+    })?;
+    let gpu = pick_gpu(a.device)?;
+    let derivative = a.derivative;
     let mut cols = vec!["t".to_owned()];
-    for c in &a.channels {
+    for c in &anim.channels {
         let n = c.name();
         cols.extend(c.component_names().iter().map(|s| format!("{n}.{s}")));
         if derivative {
@@ -99,28 +86,29 @@ pub fn eval(
             cols.extend(d.iter().map(|s| format!("{n}.{s}")));
         }
     }
-    // f32 round-trip digits, as for keyframe files
-    let rows: Vec<Vec<String>> = times
-        .iter()
-        .enumerate()
-        .map(|(k, t)| {
-            let mut row = vec![format!("{t}")];
+    let mut table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
+    let width: usize = anim.channels.iter().map(|c| c.components()).sum();
+    for range in times.chunks(table::CHUNK_EVALUATIONS / width.max(1)) {
+        let ts = times.chunk(range);
+        let baked = anim.bake(gpu.as_ref(), &ts, derivative)?;
+        for (k, &t) in ts.iter().enumerate() {
+            table.row(t);
             for b in &baked {
                 let (n, d) = (b.components, b.deriv_components);
-                row.extend(b.values[k * n..(k + 1) * n].iter().map(|x| format!("{x}")));
+                table.cells(&b.name, "value", &b.values[k * n..(k + 1) * n])?;
                 if derivative {
-                    row.extend(b.derivs[k * d..(k + 1) * d].iter().map(|x| format!("{x}")));
+                    table.cells(&b.name, "derivative", &b.derivs[k * d..(k + 1) * d])?;
                 }
             }
-            row
-        })
-        .collect();
-    emit(output, &render(format, &cols, &rows))
+            table.end_row()?;
+        }
+    }
+    table.finish()
 }
 
 /// Lists animations, channels, key counts, interpolation and time ranges.
-pub fn info(path: &Path, normalize: bool) -> Result<()> {
-    let f = load(path, normalize)?;
+pub fn info(path: &Path, normalize: bool, allow_outside_folder: bool) -> Result<()> {
+    let f = load(path, normalize, allow_outside_folder)?;
     let mut s = String::new();
     let _ = writeln!(
         s,

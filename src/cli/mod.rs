@@ -3,7 +3,22 @@
 mod bench;
 mod crowd;
 mod gltf;
+mod output;
 mod plot;
+mod table;
+
+use output::Output;
+pub use output::stdout_closed;
+use table::{Table, Times};
+
+/// Prints a line to standard output (`?` on the way: a closed standard
+/// output ends the command quietly).
+macro_rules! outln {
+    ($($t:tt)*) => {
+        $crate::cli::output::say(format_args!($($t)*))?
+    };
+}
+pub(crate) use outln;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use inbetween::arclen::{self, Adaptive, ArcTable};
@@ -72,11 +87,15 @@ struct EvalArgs {
     /// glTF: normalise rotation keys that are not unit length instead of failing.
     #[arg(long)]
     normalize: bool,
+    /// glTF: read buffer files wherever their URIs point (only for files you
+    /// trust; by default only regular files inside the model's folder).
+    #[arg(long)]
+    allow_outside_folder: bool,
     /// N evenly spaced times over the file's key range (the last on the last key).
     #[arg(long)]
     samples: Option<usize>,
-    /// Times A, A+STEP, ... up to B, written A:B:STEP.
-    #[arg(long)]
+    /// Times A, A+STEP, ... up to B, written A:B:STEP (A and B may be negative).
+    #[arg(long, allow_hyphen_values = true)]
     times: Option<String>,
     /// Explicit times, comma separated.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
@@ -102,6 +121,9 @@ struct InfoArgs {
     /// Normalise rotation keys that are not unit length instead of failing.
     #[arg(long)]
     normalize: bool,
+    /// Read buffer files wherever their URIs point (trusted files only).
+    #[arg(long)]
+    allow_outside_folder: bool,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -175,7 +197,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Plot(a)) => plot::run(&a.file, &a.output, a.channel.as_deref()),
         Some(Command::Crowd(a)) => crowd::run(&a),
         Some(Command::Info(a)) => match &a.file {
-            Some(f) if gltf::is_gltf(f) => gltf::info(f, a.normalize),
+            Some(f) if gltf::is_gltf(f) => gltf::info(f, a.normalize, a.allow_outside_folder),
             Some(f) => Err(Error::Io(format!(
                 "{}: info reads .gltf and .glb files",
                 f.display()
@@ -186,31 +208,15 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Writes `text` to `path` (via a temporary file renamed into place, so a
-/// failure leaves nothing behind), or to standard output.
+/// Writes `text` to `path` (see [`Output`]: nothing is left behind on
+/// error), or to standard output.
 pub fn emit(path: Option<&Path>, text: &str) -> Result<()> {
-    emit_bytes(path, text.as_bytes())
+    output::emit_bytes(path, text.as_bytes())
 }
 
 /// [`emit`] for bytes.
 pub fn emit_bytes(path: Option<&Path>, bytes: &[u8]) -> Result<()> {
-    match path {
-        None => {
-            use std::io::Write;
-            let mut out = std::io::stdout().lock();
-            out.write_all(bytes)
-                .map_err(|e| Error::Output(format!("standard output: {e}")))
-        }
-        Some(p) => {
-            let tmp = p.with_extension("inbetween-partial");
-            std::fs::write(&tmp, bytes)
-                .map_err(|e| Error::Output(format!("{}: {e}", p.display())))?;
-            std::fs::rename(&tmp, p).map_err(|e| {
-                let _ = std::fs::remove_file(&tmp);
-                Error::Output(format!("{}: {e}", p.display()))
-            })
-        }
-    }
+    output::emit_bytes(path, bytes)
 }
 
 /// The GPU for `device`: `None` for the CPU; with `auto` and no adapter, a
@@ -227,32 +233,6 @@ pub fn pick_gpu(device: Device) -> Result<Option<Gpu>> {
             }
         },
     }
-}
-
-fn parse_times(spec: &str) -> Result<Vec<f64>> {
-    let bad = || {
-        Error::Io(format!(
-            "--times {spec}: expected A:B:STEP with finite A <= B and STEP > 0"
-        ))
-    };
-    let p: Vec<f64> = spec
-        .split(':')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| bad())?;
-    let [a, b, step] = p[..] else {
-        return Err(bad());
-    };
-    if !(a.is_finite() && b.is_finite() && step.is_finite() && step > 0.0 && a <= b) {
-        return Err(bad());
-    }
-    let n = ((b - a) / step + 1e-9).floor() as usize + 1;
-    if n > 10_000_000 {
-        return Err(Error::Io(format!(
-            "--times {spec}: {n} times is more than 10,000,000"
-        )));
-    }
-    Ok((0..n).map(|i| a + i as f64 * step).collect())
 }
 
 fn columns(tracks: &[&Track], derivative: bool) -> Vec<String> {
@@ -283,39 +263,9 @@ fn columns(tracks: &[&Track], derivative: bool) -> Vec<String> {
     cols
 }
 
-/// `n` evenly spaced times over `[t0, tn]`, the last exactly `tn`.
-pub fn grid_times(t0: f64, tn: f64, n: usize) -> Vec<f64> {
-    (0..n)
-        .map(|i| {
-            if n > 1 && i + 1 == n {
-                tn
-            } else if n > 1 {
-                t0 + (tn - t0) * i as f64 / (n - 1) as f64
-            } else {
-                t0
-            }
-        })
-        .collect()
-}
-
 fn eval(a: &EvalArgs) -> Result<()> {
     if gltf::is_gltf(&a.file) {
-        let times = match (&a.times, &a.at) {
-            (Some(spec), _) => Some(parse_times(spec)?),
-            (None, Some(at)) => Some(at.clone()),
-            _ => None,
-        };
-        return gltf::eval(
-            &a.file,
-            a.animation.as_deref(),
-            a.normalize,
-            times,
-            a.samples,
-            a.derivative,
-            a.format,
-            a.device,
-            a.output.as_deref(),
-        );
+        return gltf::eval(a);
     }
     if a.animation.is_some() {
         return Err(Error::Io(format!(
@@ -324,6 +274,7 @@ fn eval(a: &EvalArgs) -> Result<()> {
         )));
     }
     let doc = json::load(&a.file)?;
+    doc.check_f32()?;
     let tracks: Vec<&Track> = doc.clip.channels().collect();
     let rots = &doc.rotations;
     if tracks.is_empty() && rots.is_empty() {
@@ -332,86 +283,38 @@ fn eval(a: &EvalArgs) -> Result<()> {
             a.file.display()
         )));
     }
-    let times = if let Some(n) = a.samples {
-        let (t0, tn) = doc
-            .clip
+    let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
+        doc.clip
             .range()
             .into_iter()
             .chain(rots.iter().map(|r| r.range()))
             .reduce(|x, y| (x.0.min(y.0), x.1.max(y.1)))
-            .unwrap_or((0.0, 0.0));
-        grid_times(t0, tn, n)
-    } else if let Some(spec) = &a.times {
-        parse_times(spec)?
-    } else {
-        a.at.clone().unwrap_or_default()
-    };
-    if let Some((i, t)) = times.iter().enumerate().find(|(_, t)| !t.is_finite()) {
-        return Err(Error::NonFiniteQuery {
-            query: i,
-            value: *t,
-        });
-    }
-    // values[channel][time] and derivatives, as f32
-    let mut values: Vec<Vec<[f32; 4]>> = vec![vec![]; tracks.len()];
-    let mut derivs: Vec<Vec<[f32; 4]>> = vec![vec![]; tracks.len()];
-    // the same for rotations: quaternions, angular velocities
-    let mut rvalues: Vec<Vec<[f32; 4]>> = vec![vec![]; rots.len()];
-    let mut rderivs: Vec<Vec<[f32; 4]>> = vec![vec![]; rots.len()];
+            .unwrap_or((0.0, 0.0))
+    })?;
     let gpu = pick_gpu(a.device)?;
-    let on_gpu: Vec<usize> = match &gpu {
-        Some(_) => (0..tracks.len())
-            .filter(|&i| tracks[i].interpolation().is_piecewise())
-            .collect(),
-        None => vec![],
-    };
+    // which batch track (on the GPU) each channel is, if any; rotations
+    // follow the channels in the batch
+    let mut slot: Vec<Option<usize>> = vec![None; tracks.len()];
+    let mut on_gpu = None;
     if let Some(g) = &gpu {
-        for t in tracks.iter().filter(|t| !t.interpolation().is_piecewise()) {
-            eprintln!(
-                "inbetween: channel '{}' ({}) is a global polynomial; evaluated on the CPU",
-                t.name(),
-                t.interpolation().name()
-            );
+        let mut batch = Batch::new();
+        for (ci, t) in tracks.iter().enumerate() {
+            if t.interpolation().is_piecewise() {
+                slot[ci] = Some(batch.push(t).map_err(|e| doc.locate(e))? as usize);
+            } else {
+                eprintln!(
+                    "inbetween: channel '{}' ({}) is a global polynomial; evaluated on the CPU",
+                    t.name(),
+                    t.interpolation().name()
+                );
+            }
         }
-        let mut batch = Batch::from_tracks(on_gpu.iter().map(|&i| tracks[i]))?;
+        let first_rotation = batch.len();
         for r in rots {
-            batch.push_rotation(r)?;
+            batch.push_rotation(r).map_err(|e| doc.locate(e))?;
         }
         let up = g.upload(&batch)?;
-        let queries = batch.every_track_at(&times);
-        let out = g.read(&g.queries(&up, &queries, a.derivative)?)?;
-        let range = |j: usize| j * times.len()..(j + 1) * times.len();
-        for (j, &ci) in on_gpu.iter().enumerate() {
-            values[ci] = out.values[range(j)].to_vec();
-            if a.derivative {
-                derivs[ci] = out.derivs[range(j)].to_vec();
-            }
-        }
-        for ri in 0..rots.len() {
-            let j = on_gpu.len() + ri;
-            rvalues[ri] = out.values[range(j)].to_vec();
-            if a.derivative {
-                rderivs[ri] = out.derivs[range(j)].to_vec();
-            }
-        }
-    } else {
-        for (ri, r) in rots.iter().enumerate() {
-            for &tm in &times {
-                let e = r.eval_full(tm);
-                rvalues[ri].push(glam::DVec4::from(e.q).as_vec4().to_array());
-                rderivs[ri].push(e.omega.extend(0.0).as_vec4().to_array());
-            }
-        }
-    }
-    for (ci, t) in tracks.iter().enumerate() {
-        if on_gpu.contains(&ci) {
-            continue;
-        }
-        for &tm in &times {
-            let e = t.eval_full(tm);
-            values[ci].push(e.value.as_vec4().to_array());
-            derivs[ci].push(e.d1.as_vec4().to_array());
-        }
+        on_gpu = Some((g, batch, up, first_rotation));
     }
     let mut cols = columns(&tracks, a.derivative);
     for r in rots {
@@ -421,51 +324,63 @@ fn eval(a: &EvalArgs) -> Result<()> {
             cols.extend(["wx", "wy", "wz"].map(|c| format!("{n}.{c}")));
         }
     }
-    let mut rows: Vec<Vec<String>> = Vec::with_capacity(times.len());
-    for (k, &tm) in times.iter().enumerate() {
-        let mut row = vec![format!("{tm}")];
-        for (ci, t) in tracks.iter().enumerate() {
-            row.extend(values[ci][k][..t.dim()].iter().map(|x| format!("{x}")));
-            if a.derivative {
-                row.extend(derivs[ci][k][..t.dim()].iter().map(|x| format!("{x}")));
+    let mut table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
+    let per = table::CHUNK_EVALUATIONS / (tracks.len() + rots.len()).max(1);
+    for range in times.chunks(per) {
+        let ts = times.chunk(range);
+        let nt = ts.len();
+        let out = match &on_gpu {
+            Some((g, batch, up, _)) => {
+                let queries = batch.every_track_at(&ts);
+                Some(g.read(&g.queries(up, &queries, a.derivative)?)?)
             }
-        }
-        for ri in 0..rots.len() {
-            row.extend(rvalues[ri][k].iter().map(|x| format!("{x}")));
-            if a.derivative {
-                row.extend(rderivs[ri][k][..3].iter().map(|x| format!("{x}")));
+            None => None,
+        };
+        for (k, &tm) in ts.iter().enumerate() {
+            table.row(tm);
+            for (ci, t) in tracks.iter().enumerate() {
+                let dim = t.dim();
+                let (v, d) = match (&out, slot[ci]) {
+                    (Some(o), Some(j)) => (
+                        o.values[j * nt + k],
+                        o.derivs.get(j * nt + k).copied().unwrap_or_default(),
+                    ),
+                    _ => {
+                        let e = t.eval_full(tm);
+                        (e.value.as_vec4().to_array(), e.d1.as_vec4().to_array())
+                    }
+                };
+                table.cells(t.name(), "value", &v[..dim])?;
+                if a.derivative {
+                    table.cells(t.name(), "derivative", &d[..dim])?;
+                }
             }
+            for (ri, r) in rots.iter().enumerate() {
+                let (q, w) = match (&out, &on_gpu) {
+                    (Some(o), Some((_, _, _, first))) => {
+                        let j = first + ri;
+                        (
+                            o.values[j * nt + k],
+                            o.derivs.get(j * nt + k).copied().unwrap_or_default(),
+                        )
+                    }
+                    _ => {
+                        let e = r.eval_full(tm);
+                        (
+                            glam::DVec4::from(e.q).as_vec4().to_array(),
+                            e.omega.extend(0.0).as_vec4().to_array(),
+                        )
+                    }
+                };
+                table.cells(r.name(), "value", &q)?;
+                if a.derivative {
+                    table.cells(r.name(), "derivative", &w[..3])?;
+                }
+            }
+            table.end_row()?;
         }
-        rows.push(row);
     }
-    emit(a.output.as_deref(), &render(a.format, &cols, &rows))
-}
-
-fn render(format: Format, cols: &[String], rows: &[Vec<String>]) -> String {
-    let mut s = String::new();
-    match format {
-        Format::Csv => {
-            s.push_str(&cols.join(","));
-            s.push('\n');
-            for r in rows {
-                s.push_str(&r.join(","));
-                s.push('\n');
-            }
-        }
-        Format::Json => {
-            let quoted: Vec<String> = cols
-                .iter()
-                .map(|c| serde_json::to_string(c).unwrap_or_default())
-                .collect();
-            let _ = write!(s, "{{\"columns\": [{}],\n \"rows\": [", quoted.join(", "));
-            for (i, r) in rows.iter().enumerate() {
-                let sep = if i == 0 { "\n  " } else { ",\n  " };
-                let _ = write!(s, "{sep}[{}]", r.join(", "));
-            }
-            s.push_str("\n]}\n");
-        }
-    }
-    s
+    table.finish()
 }
 
 fn channel<'d>(doc: &'d Document, file: &Path, name: &str) -> Result<&'d Track> {
@@ -484,27 +399,72 @@ fn channel<'d>(doc: &'d Document, file: &Path, name: &str) -> Result<&'d Track> 
     })
 }
 
+/// The most intervals of an arc-length table from the command line (uniform
+/// and quadrature tables: 48 bytes an entry while it is built).
+pub const MAX_TABLE_INTERVALS: usize = 10_000_000;
+
+/// A positive, finite number for `flag`.
+fn positive(flag: &str, x: f64) -> Result<f64> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(Error::Io(format!(
+            "{flag} {x}: expected a finite number > 0"
+        )))
+    }
+}
+
 fn arclength(a: &ArclengthArgs) -> Result<()> {
+    let accuracy = positive("--accuracy", a.accuracy)?;
+    if a.method != Method::Adaptive && !(1..=MAX_TABLE_INTERVALS).contains(&a.samples) {
+        if a.samples == 0 {
+            return Err(Error::Io(
+                "--samples 0: a table needs at least 1 interval".into(),
+            ));
+        }
+        return Err(Error::TooLarge {
+            what: "--samples (table intervals)".into(),
+            count: a.samples as f64,
+            limit: MAX_TABLE_INTERVALS as u64,
+            bytes: Some(a.samples as f64 * 48.0),
+        });
+    }
     let doc = json::load(&a.file)?;
     let t = channel(&doc, &a.file, &a.channel)?;
     let table = match a.method {
         Method::Uniform => ArcTable::uniform(t, a.samples),
-        Method::Adaptive => ArcTable::adaptive(t, Adaptive::new(a.epsilon)),
-        Method::Quadrature => ArcTable::quadrature(t, a.samples, a.accuracy),
+        Method::Adaptive => {
+            let eps = positive("--epsilon", a.epsilon)?;
+            let (table, report) = ArcTable::adaptive_report(t, Adaptive::new(eps));
+            if report.capped {
+                eprintln!(
+                    "inbetween: --epsilon {eps:e} was not reached within the table's cap of {} entries; the entries went where the chords were worst, and the worst chord excess left is {:e}",
+                    report.cap, report.worst_excess
+                );
+            }
+            table
+        }
+        Method::Quadrature => ArcTable::quadrature(t, a.samples, accuracy),
     };
+    let mut out = Output::open(a.output.as_deref())?;
     let mut s = String::new();
     let _ = writeln!(s, "# length {}", table.length());
     let _ = writeln!(
         s,
         "# reference length {} (quadrature, accuracy {})",
-        arclen::length(t, a.accuracy),
-        a.accuracy
+        arclen::length(t, accuracy),
+        accuracy
     );
     s.push_str("t,s,S\n");
     for i in 0..table.len() {
         let _ = writeln!(s, "{},{},{}", table.t[i], table.s(i), table.s_len[i]);
+        if s.len() >= 1 << 20 {
+            out.write(s.as_bytes())?;
+            s.clear();
+        }
     }
-    emit(a.output.as_deref(), &s)
+    out.write(s.as_bytes())?;
+    out.commit()
 }
 
 /// Parses `constant`, `ease-sine` or `ease:A,B`.
@@ -535,56 +495,61 @@ pub fn parse_profile(spec: &str) -> Result<Profile> {
 }
 
 fn sample(a: &SampleArgs) -> Result<()> {
+    let frames = table::check_rows("--frames", a.frames as f64)?;
     let doc = json::load(&a.file)?;
+    doc.check_f32()?;
     let t = channel(&doc, &a.file, &a.channel)?;
     let profile = parse_profile(&a.profile)?;
-    let table = ArcTable::uniform(t, 1024);
-    let mut s = String::new();
+    let arc = ArcTable::uniform(t, 1024);
     let comps = ["x", "y", "z", "w"];
-    let _ = writeln!(s, "frame,tau,{}", comps[..t.dim()].join(","));
-    for f in 0..a.frames {
-        let tau = if a.frames > 1 {
-            f as f64 / (a.frames - 1) as f64
+    let mut cols = vec!["frame".to_owned(), "tau".to_owned()];
+    cols.extend(comps[..t.dim()].iter().map(|c| c.to_string()));
+    let mut out = Table::begin(Output::open(a.output.as_deref())?, Format::Csv, &cols)?;
+    for f in 0..frames {
+        let tau = if frames > 1 {
+            f as f64 / (frames - 1) as f64
         } else {
             0.0
         };
-        let (p, _) = motion(t, &table, &profile, tau, 1);
-        let v = p.as_vec4().to_array();
-        let vals: Vec<String> = v[..t.dim()].iter().map(|x| format!("{x}")).collect();
-        let _ = writeln!(s, "{f},{tau},{}", vals.join(","));
+        let (p, _) = motion(t, &arc, &profile, tau, 1);
+        out.row(f as f64);
+        out.number(tau);
+        out.cells(t.name(), "value", &p.as_vec4().to_array()[..t.dim()])?;
+        out.end_row()?;
     }
-    emit(a.output.as_deref(), &s)
+    out.finish()
 }
 
 fn info() -> Result<()> {
     let g = Gpu::new()?;
     let d = g.device();
     if let Some(i) = g.adapter_info() {
-        println!("adapter: {} ({:?}, {:?})", i.name, i.device_type, i.backend);
-        println!("driver: {} {}", i.driver, i.driver_info);
+        outln!("adapter: {} ({:?}, {:?})", i.name, i.device_type, i.backend);
+        outln!("driver: {} {}", i.driver, i.driver_info);
     }
     let l = d.limits();
-    println!(
+    outln!(
         "max_storage_buffer_binding_size: {}",
         l.max_storage_buffer_binding_size
     );
-    println!("max_buffer_size: {}", l.max_buffer_size);
-    println!(
+    outln!("max_buffer_size: {}", l.max_buffer_size);
+    outln!(
         "max_compute_workgroups_per_dimension: {}",
         l.max_compute_workgroups_per_dimension
     );
-    println!(
+    outln!(
         "max_compute_invocations_per_workgroup: {}",
         l.max_compute_invocations_per_workgroup
     );
-    println!(
+    outln!(
         "timestamp queries: {}",
         d.features().contains(wgpu::Features::TIMESTAMP_QUERY)
     );
     let c = g.chunk_limits();
-    println!(
+    outln!(
         "chunks: at most {} queries per dispatch, {} segments per binding",
-        c.max_queries, c.max_segments
+        c.max_queries,
+        c.max_segments
     );
     Ok(())
 }

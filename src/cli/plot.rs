@@ -252,6 +252,11 @@ pub fn svg(tracks: &[&Track]) -> String {
     document(tracks.len(), &body)
 }
 
+/// The most channels one picture draws (each is a panel of its own).
+pub const MAX_CHANNELS: usize = 64;
+/// The most pixels of a PNG (400 MB of pixmap).
+pub const MAX_PIXELS: u64 = 100_000_000;
+
 /// `inbetween plot`.
 pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
     let doc = json::load(file)?;
@@ -282,6 +287,17 @@ pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
             "{}: the file has no channels",
             file.display()
         )));
+    }
+    if tracks.len() > MAX_CHANNELS {
+        return Err(Error::TooLarge {
+            what: format!(
+                "{}: channels to plot (choose one with --channel)",
+                file.display()
+            ),
+            count: tracks.len() as f64,
+            limit: MAX_CHANNELS as u64,
+            bytes: None,
+        });
     }
     let picture = svg(&tracks);
     if out
@@ -317,6 +333,15 @@ pub fn png(svg: &str) -> Result<Vec<u8>> {
     let tree = resvg::usvg::Tree::from_str(svg, &opt)
         .map_err(|e| Error::Output(format!("rendering the picture: {e}")))?;
     let size = tree.size().to_int_size();
+    let pixels = size.width() as u64 * size.height() as u64;
+    if pixels > MAX_PIXELS {
+        return Err(Error::TooLarge {
+            what: format!("PNG of {} x {} pixels", size.width(), size.height()),
+            count: pixels as f64,
+            limit: MAX_PIXELS,
+            bytes: Some(pixels as f64 * 4.0),
+        });
+    }
     let mut pixmap = resvg::tiny_skia::Pixmap::new(size.width(), size.height())
         .ok_or_else(|| Error::Output("rendering the picture: empty size".into()))?;
     resvg::render(

@@ -109,8 +109,11 @@ impl Gpu {
     /// (unit tangents in the direction of travel). Results stay on the GPU.
     /// Agent counts beyond one dispatch are split across several.
     ///
-    /// Errors: [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
+    /// Errors: a time that is not finite or past
+    /// [`crate::gpu::layout::MAX_TIME`] (as [`Crowd::eval_cpu`] answers),
+    /// [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64, heading: bool) -> Result<GpuOutput> {
+        crate::crowd::check_frame_time(time)?;
         self.check_output(crowd.agents, heading)?;
         let (time_hi, time_lo) = split(time);
         let frame = GpuFrame {

@@ -243,6 +243,11 @@ pub struct GpuFrame {
     pub _pad1: f32,
 }
 
+/// The largest time magnitude the f32 paths accept: a query's time from its
+/// track's first key (after clamping and wrapping), a crowd's frame time and
+/// an agent's start. Past it `f32` sums of two such times could overflow.
+pub const MAX_TIME: f64 = 1e30;
+
 /// `x` as a two-float `(hi, lo)` with `hi = f32(x)` and `lo = f32(x − hi)`:
 /// their sum carries about 48 bits.
 pub fn split(x: f64) -> (f32, f32) {

@@ -1,0 +1,651 @@
+//! Hostile and careless input: sizes that cannot be honoured, numbers that
+//! cannot be represented, outputs that must not be lost or misplaced.
+//! Every case is refused with a typed error (exit 2 at the command line,
+//! naming the flag, key or position), streamed, or written where it
+//! belongs; nothing aborts or panics.
+
+mod common;
+use assert_cmd::Command;
+use inbetween::arclen::{self, Adaptive, ArcTable};
+use inbetween::crowd::{Agent, Crowd, LoopMode};
+use inbetween::{Batch, Error, Extrapolation, Interpolation, Key, Profile, Query, Track, json};
+use std::path::Path;
+
+fn bin() -> Command {
+    Command::cargo_bin("inbetween").unwrap()
+}
+
+/// Runs the command; returns (exit code, stdout, stderr).
+fn run(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = bin().args(args).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Exit 2, every needle in stderr, no panic, nothing on stdout.
+fn refused(args: &[&str], needles: &[&str]) {
+    let (code, out, err) = run(args);
+    assert_eq!(code, Some(2), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: stderr lacks '{n}': {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.is_empty(), "{args:?}: stdout on error: {out}");
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_owned()
+}
+
+const WALK: &str = "examples/walk.json";
+
+#[test]
+fn counts_past_their_limits_are_refused_with_flag_and_limit() {
+    refused(
+        &["eval", WALK, "--samples", "10000000000"],
+        &["--samples", "limit of 1000000000"],
+    );
+    // the count of A:B:STEP overflows every integer type
+    refused(
+        &["eval", WALK, "--times", "0:1e12:1e-9"],
+        &["--times", "1e21", "limit"],
+    );
+    refused(
+        &[
+            "sample",
+            WALK,
+            "--channel",
+            "position",
+            "--frames",
+            "10000000000",
+        ],
+        &["--frames", "limit"],
+    );
+    refused(
+        &[
+            "arclength",
+            WALK,
+            "--channel",
+            "position",
+            "--method",
+            "uniform",
+            "--samples",
+            "1000000000",
+        ],
+        &["--samples", "limit of 10000000", "GB of memory"],
+    );
+    refused(
+        &["crowd", "--agents", "1000000000"],
+        &["--agents", "limit", "GB of memory"],
+    );
+    refused(
+        &["crowd", "--agents", "18446744073709551615"],
+        &["--agents", "limit"],
+    );
+    refused(
+        &["crowd", "--agents", "10", "--frames", "1000000000"],
+        &["--frames", "limit"],
+    );
+    // 200 channels would be a picture of 200 panels
+    let dir = tempfile::tempdir().unwrap();
+    let chans: Vec<String> = (0..200)
+        .map(|i| {
+            format!(r#""c{i}": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 0}}, {{"t": 1, "v": {i}}}]}}"#)
+        })
+        .collect();
+    let many = write(
+        dir.path(),
+        "many.json",
+        &format!(r#"{{"channels": {{{}}}}}"#, chans.join(",")),
+    );
+    let png = dir.path().join("p.png");
+    refused(
+        &["plot", &many, "-o", png.to_str().unwrap()],
+        &["channels to plot", "--channel", "limit of 64"],
+    );
+    assert!(!png.exists());
+}
+
+#[test]
+fn host_allocations_fail_as_errors() {
+    let e = inbetween::error::try_vec::<[f32; 4]>(usize::MAX / 4, "test").unwrap_err();
+    assert!(matches!(e, Error::HostMemory { .. }), "{e:?}");
+    assert!(!e.is_input_error());
+}
+
+#[test]
+fn long_bakes_stream_in_chunks_and_match_the_reference() {
+    // four channels: 131,072 rows per chunk, so 300,001 rows are three
+    // chunks; every row is checked against the f64 reference in f32
+    let dir = tempfile::tempdir().unwrap();
+    let f = write(
+        dir.path(),
+        "four.json",
+        r#"{"channels": {
+          "a": {"interpolation": "catmull-rom", "keys": [{"t": 0, "v": [0,0,0]}, {"t": 1, "v": [1,2,3]}, {"t": 2, "v": [3,1,0]}]},
+          "b": {"interpolation": "linear", "keys": [{"t": 0, "v": 0}, {"t": 2, "v": 1}]},
+          "c": {"interpolation": "hermite", "keys": [{"t": 0, "v": 1, "out": 2}, {"t": 2, "v": 0, "in": -1}]},
+          "d": {"interpolation": "kochanek-bartels", "keys": [{"t": 0, "v": [0,0]}, {"t": 1, "v": [1,1]}, {"t": 2, "v": [0,2]}]}}}"#,
+    );
+    let out = dir.path().join("bake.csv");
+    let n = 300_001;
+    let (code, _, err) = run(&[
+        "eval",
+        &f,
+        "--samples",
+        &n.to_string(),
+        "--device",
+        "cpu",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let doc = json::load(Path::new(&f)).unwrap();
+    let tracks: Vec<&Track> = doc.clip.channels().collect();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut rows = 0;
+    for (k, line) in text.lines().skip(1).enumerate() {
+        let cells: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let t = if k + 1 == n {
+            2.0
+        } else {
+            2.0 * k as f64 / (n - 1) as f64
+        };
+        assert_eq!(cells[0], t, "row {k}");
+        let mut c = 1;
+        for tr in &tracks {
+            let v = tr.eval_full(t).value.as_vec4();
+            for i in 0..tr.dim() {
+                assert_eq!(cells[c] as f32, v[i], "row {k}, {}", tr.name());
+                c += 1;
+            }
+        }
+        rows += 1;
+    }
+    assert_eq!(rows, n);
+}
+
+#[test]
+fn arc_length_options_are_validated_and_the_cap_is_spread() {
+    for eps in ["0", "-1", "NaN", "inf", "1e-400"] {
+        refused(
+            &[
+                "arclength",
+                WALK,
+                "--channel",
+                "position",
+                &format!("--epsilon={eps}"),
+            ],
+            &["--epsilon", "finite number > 0"],
+        );
+    }
+    refused(
+        &["arclength", WALK, "--channel", "position", "--accuracy=0"],
+        &["--accuracy"],
+    );
+    refused(
+        &[
+            "arclength",
+            WALK,
+            "--channel",
+            "position",
+            "--method",
+            "uniform",
+            "--samples",
+            "0",
+        ],
+        &["--samples 0"],
+    );
+    // an epsilon no table can meet: the cap is spent over the whole track,
+    // so the length is still far better than the default epsilon's, and
+    // the report says the test was not met
+    let doc = json::load(Path::new(WALK)).unwrap();
+    let t = doc.clip.channel("position").unwrap();
+    let exact = arclen::length(t, 1e-12);
+    let (tab, report) = ArcTable::adaptive_report(t, Adaptive::new(1e-300));
+    assert!(report.capped);
+    assert!(report.worst_excess > 0.0);
+    assert!(tab.len() <= report.cap + 1);
+    assert!(
+        (tab.length() - exact).abs() < 1e-8 * exact,
+        "{} vs {exact}",
+        tab.length()
+    );
+    let (tab, report) = ArcTable::adaptive_report(t, Adaptive::new(1e-6));
+    assert!(!report.capped);
+    assert!((tab.length() - exact).abs() < 1e-5 * exact);
+    // the warning at the command line
+    let (code, _, err) = run(&[
+        "arclength",
+        WALK,
+        "--channel",
+        "position",
+        "--epsilon=1e-300",
+    ]);
+    assert_eq!(code, Some(0));
+    assert!(err.contains("was not reached"), "{err}");
+}
+
+fn far_track(extrapolation: Extrapolation) -> Track {
+    Track::from_pairs(
+        "far",
+        &[(0.0, 1.0), (1.0, 3.0), (2.0, 2.0)],
+        Interpolation::CatmullRom,
+    )
+    .unwrap()
+    .with_extrapolation(extrapolation)
+}
+
+#[test]
+fn times_far_outside_the_keys_clamp_exactly_or_are_refused() {
+    let clamp = far_track(Extrapolation::Clamp);
+    let lin = far_track(Extrapolation::Linear);
+    let b = Batch::from_tracks([&clamp, &lin]).unwrap();
+    // a clamped track holds its ends at any finite time
+    for t in [1e39, -1e39, 1e300, f64::MAX] {
+        let q = b.pack_queries(&[Query { track: 0, t }]).unwrap();
+        assert!(q[0].t_hi.is_finite() && q[0].t_lo.is_finite(), "{t}");
+        let s = inbetween::cpu::eval::queries(&b, &[Query { track: 0, t }], false).unwrap();
+        let want = clamp.eval_full(t).value.as_vec4().to_array();
+        assert_eq!(s.values[0], want, "{t}");
+    }
+    // a linear extrapolation that f32 cannot follow is refused
+    let e = b.pack_queries(&[Query { track: 1, t: 1e39 }]).unwrap_err();
+    assert!(matches!(e, Error::OutOfRange { .. }), "{e:?}");
+    // on the GPU, the same answers as the CPU
+    if let Some(g) = common::gpu() {
+        let up = g.upload(&b).unwrap();
+        let qs = [Query { track: 0, t: 1e39 }, Query { track: 0, t: -1e39 }];
+        let s = g.read(&g.queries(&up, &qs, false).unwrap()).unwrap();
+        assert_eq!(s.values[0][0], 2.0);
+        assert_eq!(s.values[1][0], 1.0);
+        // negative control: the packed times were not silently infinite
+        assert!(
+            b.pack_queries(&qs)
+                .unwrap()
+                .iter()
+                .all(|q| q.t_hi.abs() < 4.0)
+        );
+        assert!(
+            g.queries(&up, &[Query { track: 1, t: 1e39 }], false)
+                .is_err()
+        );
+    }
+    // the command: last key on the CPU and the GPU alike
+    for device in ["cpu", "gpu"] {
+        let (code, out, err) = run(&["eval", WALK, "--at", "1e39", "--device", device]);
+        if code != Some(0) && device == "gpu" && err.contains("no GPU") {
+            continue;
+        }
+        assert_eq!(code, Some(0), "{err}");
+        let row: Vec<&str> = out.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(&row[1..], ["5", "-2", "1", "0.8"], "{device}");
+    }
+}
+
+#[test]
+fn values_past_f32_are_errors_at_the_key_on_both_paths() {
+    let dir = tempfile::tempdir().unwrap();
+    let lin = write(
+        dir.path(),
+        "lin.json",
+        "{\"channels\": {\"a\": {\"interpolation\": \"linear\",\n \"keys\": [{\"t\": 0, \"v\": 0},\n {\"t\": 1, \"v\": 1e300}]}}}",
+    );
+    let kb = write(
+        dir.path(),
+        "kb.json",
+        "{\"channels\": {\"b\": {\"interpolation\": \"kochanek-bartels\", \"keys\": [\n{\"t\": 0, \"v\": 0},\n{\"t\": 1, \"v\": 1},\n{\"t\": 2, \"v\": 3, \"bias\": 1e300},\n{\"t\": 3, \"v\": 0}]}}}",
+    );
+    for device in ["cpu", "gpu", "auto"] {
+        for format in ["csv", "json"] {
+            refused(
+                &[
+                    "eval",
+                    &lin,
+                    "--samples",
+                    "3",
+                    "--device",
+                    device,
+                    "--format",
+                    format,
+                ],
+                &["lin.json:3:2", "channel 'a', key 1", "1e300"],
+            );
+            refused(
+                &[
+                    "eval",
+                    &kb,
+                    "--samples",
+                    "3",
+                    "--device",
+                    device,
+                    "--format",
+                    format,
+                ],
+                &["kb.json:4:1", "channel 'b', key 2"],
+            );
+        }
+    }
+    // a value that overflows between the keys (linear extrapolation far
+    // out) is an error naming the channel and time, never `inf` in JSON
+    let ext = write(
+        dir.path(),
+        "ext.json",
+        r#"{"channels": {"e": {"interpolation": "linear", "extrapolation": "linear",
+            "keys": [{"t": 0, "v": 0}, {"t": 1, "v": 1e30}]}}}"#,
+    );
+    refused(
+        &[
+            "eval", &ext, "--at", "1e20", "--device", "cpu", "--format", "json",
+        ],
+        &["channel 'e'", "overflows f32"],
+    );
+    // negative control: the same file at a time that fits is valid JSON
+    let (code, out, _) = run(&[
+        "eval", &ext, "--at", "2", "--device", "cpu", "--format", "json",
+    ]);
+    assert_eq!(code, Some(0));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["rows"][0][1].as_f64().unwrap() as f32, 2e30f32);
+}
+
+#[test]
+fn overflowing_tangents_name_the_key_whose_parameters_overflow() {
+    // key 2's bias makes both of its tangents overflow f64; its incoming
+    // tangent (the end of segment 1) is the first met
+    let keys: Vec<Key> = [0.0, 1e300, 3.0, -1e300, 0.5]
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let k = Key::new(i as f64, v);
+            if i == 2 {
+                k.with_tcb(0.0, 0.0, 1e300)
+            } else {
+                k
+            }
+        })
+        .collect();
+    let e = Track::new("kb", keys, Interpolation::KochanekBartels).unwrap_err();
+    match &e {
+        Error::NonFinite { at, .. } => assert_eq!(at.key, Some(2), "{e}"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn json_numbers_are_read_exactly() {
+    let mut r = common::rng(99);
+    use rand::Rng;
+    let mut t = 0.0f64;
+    let mut keys = vec![];
+    let mut times = vec![];
+    for i in 0..2000 {
+        t += r.random_range(1e-3..10.0) * 10f64.powi(r.random_range(0..12));
+        times.push(t);
+        keys.push(format!(r#"{{"t": {t}, "v": {i}}}"#));
+    }
+    let src = format!(
+        r#"{{"channels": {{"s": {{"interpolation": "step", "keys": [{}]}}}}}}"#,
+        keys.join(",")
+    );
+    let doc = json::parse("keys.json", &src).unwrap();
+    let s = doc.clip.channel("s").unwrap();
+    for (i, (k, &t)) in s.keys().iter().zip(&times).enumerate() {
+        assert_eq!(k.t.to_bits(), t.to_bits(), "key {i}");
+        // a step key queried at its own time gives that key
+        assert_eq!(s.eval_full(t).value.x, i as f64, "key {i}");
+    }
+    let doc = json::parse(
+        "k.json",
+        r#"{"channels": {"s": {"interpolation": "step", "keys": [{"t": 0, "v": 0}, {"t": 1000000000000000.25, "v": 1}]}}}"#,
+    )
+    .unwrap();
+    assert_eq!(doc.clip.channel("s").unwrap().keys()[1].t, 1e15 + 0.25);
+}
+
+fn crowd_with(agent: Agent) -> inbetween::Result<Crowd> {
+    let path = Track::from_pairs(
+        "p",
+        &[(0.0, glam::DVec2::ZERO), (1.0, glam::DVec2::new(3.0, 4.0))],
+        Interpolation::Linear,
+    )
+    .unwrap();
+    Crowd::new(vec![path], vec![Profile::Constant], vec![agent])
+}
+
+#[test]
+fn crowds_refuse_what_f32_cannot_follow_on_both_paths() {
+    let ok = Agent {
+        path: 0,
+        profile: 0,
+        start: 0.0,
+        duration: 2.0,
+        loop_mode: LoopMode::Loop,
+    };
+    for bad in [
+        Agent {
+            duration: 1e-300,
+            ..ok
+        },
+        Agent {
+            duration: 1e40,
+            ..ok
+        },
+        Agent { start: 1e39, ..ok },
+    ] {
+        let e = crowd_with(bad).unwrap_err();
+        assert!(matches!(e, Error::BadAgent { agent: 0, .. }), "{e:?}");
+    }
+    let c = crowd_with(ok).unwrap();
+    for t in [f64::NAN, f64::INFINITY, 1e39] {
+        assert!(c.eval_cpu(t).is_err(), "{t}");
+    }
+    // negative control: a frame time that fits evaluates
+    let s = c.eval_cpu(0.5).unwrap();
+    assert!((s.values[0][0] - 0.75).abs() < 1e-6);
+    if let Some(g) = common::gpu() {
+        let up = g.upload_crowd(&c).unwrap();
+        for t in [f64::NAN, 1e39] {
+            assert!(g.crowd(&up, t, false).is_err(), "{t}");
+        }
+        let s = g.read(&g.crowd(&up, 0.5, false).unwrap()).unwrap();
+        assert!((s.values[0][0] - 0.75).abs() < 1e-6);
+    }
+    assert!(Crowd::duration_for_speed(c.paths(), 0, 1e300).unwrap() >= Crowd::MIN_DURATION);
+}
+
+#[test]
+fn output_files_follow_links_and_leave_nothing_on_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // a symlink: the file it points to is replaced, the link stays a link
+    let real = d.join("real.csv");
+    std::fs::write(&real, "old").unwrap();
+    let link = d.join("link.csv");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let (code, _, err) = run(&[
+        "eval",
+        WALK,
+        "--samples",
+        "3",
+        "--device",
+        "cpu",
+        "-o",
+        link.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&real)
+            .unwrap()
+            .starts_with("t,position.x")
+    );
+    // a FIFO is written in place, not replaced
+    let fifo = d.join("fifo");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: a valid NUL-terminated path
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
+    };
+    let (code, _, err) = run(&[
+        "eval",
+        WALK,
+        "--samples",
+        "3",
+        "--device",
+        "cpu",
+        "-o",
+        fifo.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(reader.join().unwrap().starts_with("t,position.x"));
+    use std::os::unix::fs::FileTypeExt;
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+    // a write that fails (a 4 kB file size limit) removes the temporary
+    // and leaves the old file as it was
+    let out = d.join("big.csv");
+    std::fs::write(&out, "old").unwrap();
+    let mut cmd = std::process::Command::new(assert_cmd::cargo::cargo_bin("inbetween"));
+    cmd.args(["eval", WALK, "--samples", "100000", "--device", "cpu", "-o"])
+        .arg(&out);
+    use std::os::unix::process::CommandExt;
+    // SAFETY: setrlimit is async-signal-safe
+    unsafe {
+        cmd.pre_exec(|| {
+            let lim = libc::rlimit {
+                rlim_cur: 4096,
+                rlim_max: 4096,
+            };
+            libc::setrlimit(libc::RLIMIT_FSIZE, &lim);
+            Ok(())
+        });
+    }
+    let o = cmd.output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot write"));
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "old");
+    let left: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|n| n.contains("partial"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+    // a place no temporary file can be made says so
+    #[cfg(target_os = "linux")]
+    refused_io(&["eval", WALK, "--samples", "2", "-o", "/proc/version"]);
+}
+
+#[cfg(target_os = "linux")]
+fn refused_io(args: &[&str]) {
+    let (code, _, err) = run(args);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("temporary file"), "{err}");
+}
+
+#[test]
+fn a_closed_standard_output_is_a_quiet_exit() {
+    for args in [
+        &[
+            "crowd", "--agents", "50", "--frames", "2", "--device", "cpu",
+        ][..],
+        &["info", "examples/rig.glb"],
+        &["eval", WALK, "--samples", "1000", "--device", "cpu"],
+        &["sample", WALK, "--channel", "position", "--frames", "1000"],
+        &["arclength", WALK, "--channel", "position"],
+    ] {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = std::process::Command::new(assert_cmd::cargo::cargo_bin("inbetween"))
+            .args(args)
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn a_hundred_thousand_channels_parse_in_linear_time() {
+    // a complexity guard, not a speed claim: the quadratic duplicate-name
+    // scan took 47 s here, the linear one 0.3 s
+    let chans: Vec<String> = (0..100_000)
+        .map(|i| {
+            format!(r#""c{i}": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 0}}, {{"t": 1, "v": {i}}}]}}"#)
+        })
+        .collect();
+    let src = format!(r#"{{"channels": {{{}}}}}"#, chans.join(",\n"));
+    let t = std::time::Instant::now();
+    let doc = json::parse("many.json", &src).unwrap();
+    assert_eq!(doc.clip.channels().count(), 100_000);
+    assert!(t.elapsed().as_secs_f64() < 10.0, "{:?}", t.elapsed());
+    // and a duplicate is still caught, at its place
+    let dup = format!(
+        r#"{{"channels": {{{},{}}}}}"#,
+        chans[..50].join(","),
+        chans[7]
+    );
+    let e = json::parse("dup.json", &dup).unwrap_err();
+    assert!(e.to_string().contains("duplicate name 'c7'"), "{e}");
+}
+
+#[test]
+fn messages_name_the_problem() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = d.join("utf.json");
+    std::fs::write(
+        &p,
+        b"{\"channels\": {\n  \"b\xff\": {\"interpolation\": \"linear\", \"keys\": []}}}",
+    )
+    .unwrap();
+    refused(
+        &["eval", p.to_str().unwrap(), "--at", "0"],
+        &["utf.json:2:5", "0xff", "UTF-8"],
+    );
+    // a byte-order mark is accepted
+    let body = r#"{"channels": {"b": {"interpolation": "linear", "keys": [{"t": 0, "v": 0}, {"t": 1, "v": 1}]}}}"#;
+    let bom = write(d, "bom.json", &format!("\u{feff}{body}"));
+    let (code, out, err) = run(&["eval", &bom, "--at", "0.5", "--device", "cpu"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out, "t,b\n0.5,0.5\n");
+    let null = write(
+        d,
+        "null.json",
+        r#"{"channels": {"b": {"interpolation": "linear", "keys": [{"t": 0, "v": null}, {"t": 1, "v": 1}]}}}"#,
+    );
+    let (_, _, err) = run(&["eval", &null, "--at", "0"]);
+    assert!(
+        err.contains("expected a number or an array of 1 to 4 numbers"),
+        "{err}"
+    );
+    assert!(!err.contains("untagged"), "{err}");
+    // negative times in --times
+    let (code, out, err) = run(&["eval", WALK, "--times", "-5:-1:1", "--device", "cpu"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out.lines().count(), 6);
+    assert!(out.lines().nth(1).unwrap().starts_with("-5,"));
+}
