@@ -256,13 +256,17 @@ pub struct AdaptiveReport {
     pub cap: usize,
 }
 
-/// A candidate interval of the adaptive table, ordered by its score.
+/// A candidate interval of the adaptive table, ordered by its score
+/// (the unconditional halvings of `min_depth` first).
 #[derive(Debug, Clone, Copy)]
 struct Candidate {
+    forced: bool,
     score: f64,
     lo: f64,
     hi: f64,
     depth: u32,
+    /// Curve points at 0, ¼, ½, ¾ and 1 of `[lo, hi]`.
+    p: [DVec4; 5],
 }
 
 impl PartialEq for Candidate {
@@ -279,8 +283,9 @@ impl PartialOrd for Candidate {
 impl Ord for Candidate {
     // worst first; ties by earlier start, so the order is deterministic
     fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        self.score
-            .total_cmp(&o.score)
+        self.forced
+            .cmp(&o.forced)
+            .then_with(|| self.score.total_cmp(&o.score))
             .then_with(|| o.lo.total_cmp(&self.lo))
     }
 }
@@ -314,11 +319,6 @@ impl Adaptive {
             look_ahead: true,
         }
     }
-}
-
-fn chord_excess(path: &impl Path, a: f64, b: f64) -> f64 {
-    let (pa, pb, pm) = (path.point(a), path.point(b), path.point(0.5 * (a + b)));
-    ((pm - pa).length() + (pb - pm).length() - (pb - pa).length()).abs()
 }
 
 impl ArcTable {
@@ -380,88 +380,85 @@ impl ArcTable {
             vec![a, b]
         };
         let cap = MAX_TABLE.max(64 * starts.len());
-        // score of a candidate: the largest of its test quantities
-        let score = |lo: f64, hi: f64| {
+        // a candidate carries its curve points at 0, ¼, ½, ¾ and 1 of its
+        // span, so the test and the look-ahead cost two new points per
+        // candidate, and its halves inherit three of them
+        let make = |lo: f64, hi: f64, depth: u32, p_lo: DVec4, p_m: DVec4, p_hi: DVec4| {
             let m = 0.5 * (lo + hi);
-            let mut x = chord_excess(path, lo, hi);
+            let (q1, q3) = (0.5 * (lo + m), 0.5 * (m + hi));
+            let p = [p_lo, path.point(q1), p_m, path.point(q3), p_hi];
+            let excess = |a: DVec4, m: DVec4, b: DVec4| {
+                ((m - a).length() + (b - m).length() - (b - a).length()).abs()
+            };
+            let mut score = excess(p[0], p[2], p[4]);
             if opts.look_ahead {
-                x = x
-                    .max(chord_excess(path, lo, m))
-                    .max(chord_excess(path, m, hi));
+                score = score
+                    .max(excess(p[0], p[1], p[2]))
+                    .max(excess(p[2], p[3], p[4]));
             }
-            x
+            Candidate {
+                forced: depth < opts.min_depth,
+                score,
+                lo,
+                hi,
+                depth,
+                p,
+            }
         };
-        let splittable = |lo: f64, hi: f64, depth: u32| {
-            let m = 0.5 * (lo + hi);
-            depth < opts.max_depth && m > lo && m < hi
+        let splits = |c: &Candidate| {
+            let m = 0.5 * (c.lo + c.hi);
+            c.depth < opts.max_depth && m > c.lo && m < c.hi && (c.forced || c.score > opts.epsilon)
         };
-        let mut done: Vec<(f64, f64)> = vec![];
+        let mut done: Vec<f64> = vec![];
         let mut heap = std::collections::BinaryHeap::new();
-        let mut capped = false;
-        let mut worst_left = 0.0f64;
-        // the unconditional halvings first, breadth-first, within the cap
-        let mut level: Vec<(f64, f64)> = starts.windows(2).map(|w| (w[0], w[1])).collect();
-        let mut depth = 0;
-        while depth < opts.min_depth && level.len() * 2 < cap {
-            let mut next = Vec::with_capacity(level.len() * 2);
-            for &(lo, hi) in &level {
-                if splittable(lo, hi, depth) {
-                    let m = 0.5 * (lo + hi);
-                    next.push((lo, m));
-                    next.push((m, hi));
-                } else {
-                    done.push((lo, hi));
-                }
-            }
-            level = next;
-            depth += 1;
-        }
-        for (lo, hi) in level {
-            let x = score(lo, hi);
-            if x > opts.epsilon && splittable(lo, hi, depth) {
-                heap.push(Candidate {
-                    score: x,
-                    lo,
-                    hi,
-                    depth,
-                });
+        for w in starts.windows(2) {
+            let (lo, hi) = (w[0], w[1]);
+            let c = make(
+                lo,
+                hi,
+                0,
+                path.point(lo),
+                path.point(0.5 * (lo + hi)),
+                path.point(hi),
+            );
+            if splits(&c) {
+                heap.push(c);
             } else {
-                done.push((lo, hi));
+                done.push(lo);
             }
         }
+        let (mut capped, mut worst_excess) = (false, 0.0f64);
+        // every piece is one table interval: the table has count + 1 entries
         let mut count = done.len() + heap.len();
         while let Some(c) = heap.pop() {
             if count + 1 >= cap {
                 capped = true;
-                worst_left = worst_left.max(c.score);
-                done.push((c.lo, c.hi));
+                worst_excess = worst_excess.max(c.score);
+                done.push(c.lo);
                 continue;
             }
-            let m = 0.5 * (c.lo + c.hi);
             count += 1;
-            for (lo, hi) in [(c.lo, m), (m, c.hi)] {
-                let x = score(lo, hi);
-                if x > opts.epsilon && splittable(lo, hi, c.depth + 1) {
-                    heap.push(Candidate {
-                        score: x,
-                        lo,
-                        hi,
-                        depth: c.depth + 1,
-                    });
+            let m = 0.5 * (c.lo + c.hi);
+            let halves = [
+                make(c.lo, m, c.depth + 1, c.p[0], c.p[1], c.p[2]),
+                make(m, c.hi, c.depth + 1, c.p[2], c.p[3], c.p[4]),
+            ];
+            for h in halves {
+                if splits(&h) {
+                    heap.push(h);
                 } else {
-                    done.push((lo, hi));
+                    done.push(h.lo);
                 }
             }
         }
-        done.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let mut t: Vec<f64> = done.iter().map(|p| p.0).collect();
-        t.push(starts[starts.len() - 1]);
+        done.sort_by(f64::total_cmp);
+        done.push(starts[starts.len() - 1]);
         let report = AdaptiveReport {
             capped,
-            worst_excess: worst_left,
+            worst_excess,
             cap,
         };
-        (Self::chords(path, t), report)
+        (Self::chords(path, done), report)
     }
 
     /// `k + 1` equally spaced parameters with `S(t_i)` by quadrature to
