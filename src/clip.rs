@@ -155,7 +155,7 @@ impl TransformClip {
                 .collect());
         };
         // per node: the batch index of each track, if it has one
-        let mut batch = crate::batch::Batch::new();
+        let mut batch = crate::packed::batch::Batch::new();
         let mut index = vec![];
         for n in &self.nodes {
             let t = n.translation.as_ref().map(|t| batch.push(t)).transpose()?;

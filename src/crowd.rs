@@ -3,16 +3,17 @@
 //! together at a frame time on the GPU or the CPU.
 
 use crate::arclen::{self, ArcTable, Path};
-use crate::batch::{Batch, Samples};
 use crate::cpu::fast::Threads;
 use crate::cpu::sample::{SampleInputs, crowd_agent};
 use crate::error::{Error, Result, try_vec};
-use crate::gpu::layout::{
-    GpuAgent, GpuFrame, GpuProfile, LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, split,
-    split_short,
+use crate::packed::batch::{Batch, Samples};
+use crate::packed::layout::{
+    LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, PackedAgent, PackedFrame, PackedProfile,
+    split, split_short,
 };
+use crate::packed::pack_profiles;
 use crate::track::Track;
-use crate::velocity::{Profile, pack_profiles};
+use crate::velocity::Profile;
 use glam::DVec4;
 use rayon::prelude::*;
 
@@ -64,7 +65,7 @@ pub struct Crowd {
     newton: u32,
     batch: Batch,
     tables: Vec<f32>,
-    packed_profiles: (Vec<GpuProfile>, Vec<[f32; 2]>),
+    packed_profiles: (Vec<PackedProfile>, Vec<[f32; 2]>),
 }
 
 impl Crowd {
@@ -184,13 +185,13 @@ impl Crowd {
     }
 
     /// The agents in GPU form (track indices as in the batch).
-    pub fn gpu_agents(&self) -> Vec<GpuAgent> {
+    pub fn gpu_agents(&self) -> Vec<PackedAgent> {
         self.agents
             .iter()
             .map(|a| {
                 let (start_hi, start_lo) = split(a.start);
                 let (duration_hi, duration_lo) = split_short(a.duration);
-                GpuAgent {
+                PackedAgent {
                     track: a.path,
                     profile: a.profile,
                     loop_mode: a.loop_mode.gpu(),
@@ -293,14 +294,14 @@ impl Crowd {
             newton: self.newton,
         };
         let (time_hi, time_lo) = split(time);
-        let frame = GpuFrame {
+        let frame = PackedFrame {
             time_hi,
             time_lo,
             _pad0: 0.0,
             _pad1: 0.0,
         };
         let agents = self.gpu_agents();
-        let one = |a: &GpuAgent| {
+        let one = |a: &PackedAgent| {
             let s = crowd_agent(&inp, a, &frame);
             (s.value.to_array(), s.deriv.to_array())
         };

@@ -204,6 +204,7 @@ pub enum Error {
         /// What is wrong (with the channel and key index where known).
         message: String,
         /// The validation error, for callers that match on it.
+        #[source]
         inner: Option<Box<Error>>,
     },
     /// A glTF file that cannot be imported: what and where (animation,
@@ -215,11 +216,16 @@ pub enum Error {
         /// What is wrong, naming the animation and channel.
         message: String,
         /// The track validation error behind it, when there is one.
+        #[source]
         inner: Option<Box<Error>>,
     },
     /// An input file could not be read.
     #[error("{0}")]
     Io(String),
+    /// A command-line mistake: a flag's value out of its range, a channel
+    /// or animation that the file does not have, a flag that does not apply.
+    #[error("{0}")]
+    Usage(String),
     /// An output could not be written.
     #[error("cannot write {0}")]
     Output(String),
@@ -256,7 +262,7 @@ pub enum Error {
         bytes: u128,
     },
     /// A time (or other number) that the f32 encoding cannot hold: past
-    /// [`crate::gpu::layout::MAX_TIME`] from its track's start, say.
+    /// [`crate::packed::layout::MAX_TIME`] from its track's start, say.
     #[error("{what} {value} is outside what f32 arithmetic holds (|x| <= {limit:e})")]
     OutOfRange {
         /// What it is, with its index ("query 3: time", "agent 7: start").

@@ -4,10 +4,10 @@
 //! Anything may be rejected with an `Error`; nothing may panic or hang.
 
 use crate::arclen::{self, Adaptive, ArcTable};
-use crate::batch::{Batch, Query};
 use crate::cpu::fast::{FastBatch, Threads};
 use crate::interp::Interpolation;
 use crate::keys::Key;
+use crate::packed::batch::{Batch, Query};
 use crate::rotation::{RotationInterpolation, RotationKey, RotationTrack};
 use crate::track::{Extrapolation, Track};
 use crate::velocity::{Profile, motion};

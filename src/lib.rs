@@ -27,7 +27,6 @@
 #![warn(missing_docs)]
 
 pub mod arclen;
-pub mod batch;
 pub mod clip;
 pub mod cpu;
 pub mod crowd;
@@ -38,6 +37,7 @@ pub mod gpu;
 pub mod interp;
 pub mod json;
 pub mod keys;
+pub mod packed;
 pub mod rotation;
 pub mod segment;
 pub mod track;
@@ -50,12 +50,12 @@ pub mod velocity;
 pub struct ReadmeDoctests;
 
 pub use arclen::{Adaptive, AdaptiveReport, ArcTable, Path};
-pub use batch::{Batch, Query, Samples};
 pub use clip::{Clip, NodeTracks, TransformClip};
 pub use error::{At, Error, Result};
 pub use interp::Interpolation;
 pub use interp::bezier_curve::BezierCurve;
 pub use keys::{Key, Tcb};
+pub use packed::{Batch, Query, Samples};
 pub use rotation::{RotationInterpolation, RotationKey, RotationTrack, Transform};
 pub use segment::{CubicSegment, Eval};
 pub use track::{Extrapolation, Track};

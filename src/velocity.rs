@@ -2,7 +2,6 @@
 
 use crate::arclen::{ArcTable, Path};
 use crate::error::{Error, Result};
-use crate::gpu::layout::{GpuProfile, PROFILE_CONSTANT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE};
 use glam::DVec4;
 use std::f64::consts::PI;
 
@@ -149,43 +148,4 @@ pub fn motion(
         path.point(t),
         dir * (table.length() * profile.sigma_dot(tau)),
     )
-}
-
-/// Packs profiles for the GPU: one [`GpuProfile`] each, table points after
-/// one another. Errors: [`Error::BadProfile`] (naming the profile index).
-pub fn pack_profiles(profiles: &[Profile]) -> Result<(Vec<GpuProfile>, Vec<[f32; 2]>)> {
-    let mut out = Vec::with_capacity(profiles.len());
-    let mut points = vec![];
-    for (i, p) in profiles.iter().enumerate() {
-        p.validate().map_err(|e| match e {
-            Error::BadProfile(why) => Error::BadProfile(format!("profile {i}: {why}")),
-            other => other,
-        })?;
-        let mut g = GpuProfile {
-            kind: PROFILE_CONSTANT,
-            first_point: points.len() as u32,
-            point_count: 0,
-            _pad0: 0,
-            ease_in: 0.0,
-            ease_out: 0.0,
-            _pad1: 0.0,
-            _pad2: 0.0,
-        };
-        match p {
-            Profile::Constant => {}
-            Profile::EaseInOutSine => g.kind = PROFILE_SINE,
-            &Profile::Ease { ease_in, ease_out } => {
-                g.kind = PROFILE_EASE;
-                g.ease_in = ease_in as f32;
-                g.ease_out = ease_out as f32;
-            }
-            Profile::Table(t) => {
-                g.kind = PROFILE_TABLE;
-                g.point_count = t.len() as u32;
-                points.extend(t.iter().map(|&(a, b)| [a as f32, b as f32]));
-            }
-        }
-        out.push(g);
-    }
-    Ok((out, points))
 }

@@ -57,7 +57,7 @@ fn f32_grid_and_queries_match_the_reference() {
 #[test]
 fn f32_tables_and_samples_match_the_reference() {
     use inbetween::arclen::ArcTable;
-    use inbetween::gpu::layout::GpuSampleQuery;
+    use inbetween::packed::layout::PackedSampleQuery;
     use inbetween::velocity::{Profile, motion};
     let mut r = rng(42);
     let mut tracks = vec![];
@@ -77,8 +77,8 @@ fn f32_tables_and_samples_match_the_reference() {
             ease_out: 0.6,
         },
     ];
-    let queries: Vec<GpuSampleQuery> = (0..2000)
-        .map(|_| GpuSampleQuery {
+    let queries: Vec<PackedSampleQuery> = (0..2000)
+        .map(|_| PackedSampleQuery {
             track: r.random_range(0..tracks.len() as u32),
             profile: r.random_range(0..2),
             tau: r.random_range(0.0..=1.0f32),
@@ -102,7 +102,7 @@ fn f32_tables_and_samples_match_the_reference() {
     println!("cpu f32 samples: worst position error {w:.2e} of max(L, extent)");
     assert!(w <= GPU_TOL, "{w:e}");
     assert!(check(&perturbed(&tracks)) > GPU_TOL, "negative control");
-    let bad = [GpuSampleQuery {
+    let bad = [PackedSampleQuery {
         track: 0,
         profile: 5,
         tau: 0.5,

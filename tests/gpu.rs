@@ -6,9 +6,9 @@
 mod common;
 use common::*;
 use glam::DVec4;
-use inbetween::cpu::bezier::CurveBatch;
 use inbetween::gpu::ChunkLimits;
-use inbetween::gpu::layout::GpuCurveQuery;
+use inbetween::packed::CurveBatch;
+use inbetween::packed::layout::PackedCurveQuery;
 use inbetween::{Batch, BezierCurve, Error, Interpolation, Key, Query, Track};
 use rand::Rng;
 
@@ -279,8 +279,8 @@ fn any_degree_bezier_curves_on_the_gpu() {
         .collect();
     let packed = CurveBatch::new(&curves).unwrap();
     let up = gpu.upload_curves(&packed).unwrap();
-    let queries: Vec<GpuCurveQuery> = (0..4000)
-        .map(|i| GpuCurveQuery {
+    let queries: Vec<PackedCurveQuery> = (0..4000)
+        .map(|i| PackedCurveQuery {
             curve: (i % curves.len()) as u32,
             u: r.random_range(0.0..=1.0f32),
         })
@@ -322,7 +322,7 @@ fn any_degree_bezier_curves_on_the_gpu() {
         CurveBatch::new([&too_big]),
         Err(Error::BadCurve { .. })
     ));
-    let bad_q = [GpuCurveQuery { curve: 999, u: 0.5 }];
+    let bad_q = [PackedCurveQuery { curve: 999, u: 0.5 }];
     assert!(matches!(
         gpu.curve_points(&up, &bad_q, false),
         Err(Error::BadQuery { .. })

@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use inbetween::arclen::ArcTable;
 use inbetween::gpu::ChunkLimits;
-use inbetween::gpu::layout::GpuSampleQuery;
+use inbetween::packed::layout::PackedSampleQuery;
 use inbetween::velocity::{Profile, motion};
 use inbetween::{Batch, Interpolation, Track};
 use rand::Rng;
@@ -82,8 +82,8 @@ fn gpu_samples_match_the_reference() {
         Profile::Table(vec![(0.0, 0.0), (0.25, 0.1), (0.5, 0.5), (1.0, 1.0)]),
     ];
     let gp = gpu.upload_profiles(&profiles).unwrap();
-    let queries: Vec<GpuSampleQuery> = (0..8000)
-        .map(|_| GpuSampleQuery {
+    let queries: Vec<PackedSampleQuery> = (0..8000)
+        .map(|_| PackedSampleQuery {
             track: r.random_range(0..tracks.len() as u32),
             profile: r.random_range(0..profiles.len() as u32),
             tau: r.random_range(0.0..=1.0f32),
@@ -141,8 +141,8 @@ fn tables_and_samples_chunk_bit_for_bit() {
     let tracks = smooth_tracks(&mut r, 12);
     let batch = Batch::from_tracks(&tracks).unwrap();
     let profiles = [Profile::EaseInOutSine];
-    let queries: Vec<GpuSampleQuery> = (0..3000)
-        .map(|_| GpuSampleQuery {
+    let queries: Vec<PackedSampleQuery> = (0..3000)
+        .map(|_| PackedSampleQuery {
             track: r.random_range(0..tracks.len() as u32),
             profile: 0,
             tau: r.random_range(0.0..=1.0f32),

@@ -2,8 +2,8 @@
 //! Rust struct that crosses to the GPU has the size and field offsets that
 //! naga computes for its WGSL twin.
 
-use inbetween::gpu::layout::*;
 use inbetween::gpu::shaders;
+use inbetween::packed::layout::*;
 use std::mem::{offset_of, size_of};
 
 fn module(src: &str, name: &str) -> naga::Module {
@@ -58,13 +58,13 @@ fn rust_structs_match_their_wgsl_twins() {
     same_layout!(
         &eval,
         "Segment",
-        GpuSegment,
+        PackedSegment,
         [x0, x1, x2, x3, t_hi, t_lo, inv_dt, dt]
     );
     same_layout!(
         &eval,
         "Track",
-        GpuTrack,
+        PackedTrack,
         [
             start_value,
             start_slope,
@@ -80,13 +80,18 @@ fn rust_structs_match_their_wgsl_twins() {
             _pad1
         ]
     );
-    same_layout!(&eval, "Query", GpuQuery, [track, flags, t_hi, t_lo]);
-    same_layout!(&eval, "Params", GpuParams, [count, first, samples, flags]);
+    same_layout!(&eval, "Query", PackedQuery, [track, flags, t_hi, t_lo]);
+    same_layout!(
+        &eval,
+        "Params",
+        PackedParams,
+        [count, first, samples, flags]
+    );
     let sample = module(&shaders::sample(), "sample.wgsl");
     same_layout!(
         &sample,
         "Profile",
-        GpuProfile,
+        PackedProfile,
         [
             kind,
             first_point,
@@ -101,13 +106,13 @@ fn rust_structs_match_their_wgsl_twins() {
     same_layout!(
         &sample,
         "SampleQuery",
-        GpuSampleQuery,
+        PackedSampleQuery,
         [track, profile, tau, _pad]
     );
     same_layout!(
         &sample,
         "Agent",
-        GpuAgent,
+        PackedAgent,
         [
             track,
             profile,
@@ -121,15 +126,20 @@ fn rust_structs_match_their_wgsl_twins() {
             _pad1
         ]
     );
-    same_layout!(&sample, "Frame", GpuFrame, [time_hi, time_lo, _pad0, _pad1]);
+    same_layout!(
+        &sample,
+        "Frame",
+        PackedFrame,
+        [time_hi, time_lo, _pad0, _pad1]
+    );
     let bez = module(&shaders::bezier(), "bezier.wgsl");
     same_layout!(
         &bez,
         "Curve",
-        GpuCurve,
+        PackedCurve,
         [first_point, point_count, _pad0, _pad1]
     );
-    same_layout!(&bez, "CurveQuery", GpuCurveQuery, [curve, u]);
+    same_layout!(&bez, "CurveQuery", PackedCurveQuery, [curve, u]);
 }
 
 #[test]
@@ -147,7 +157,9 @@ fn shader_constants_match_rust() {
             "{name} = {value} in types.wgsl"
         );
     }
-    use inbetween::gpu::layout::{ROT_CUBIC, ROT_MASK, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD};
+    use inbetween::packed::layout::{
+        ROT_CUBIC, ROT_MASK, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD,
+    };
     for (name, value) in [
         ("ROT_SHIFT", ROT_SHIFT),
         ("ROT_MASK", ROT_MASK),
@@ -182,7 +194,7 @@ fn shader_constants_match_rust() {
     )));
     assert!(shaders::bezier().contains(&format!(
         "const MAX_POINTS: u32 = {}u;",
-        inbetween::cpu::bezier::MAX_POINTS
+        inbetween::packed::MAX_POINTS
     )));
 }
 

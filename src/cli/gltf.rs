@@ -39,18 +39,18 @@ fn pick<'f>(f: &'f GltfFile, path: &Path, name: Option<&str>) -> Result<&'f Gltf
     };
     match name {
         Some(n) => f.animation(n).ok_or_else(|| {
-            Error::Io(format!(
+            Error::Usage(format!(
                 "{}: no animation '{n}'; it has {}",
                 path.display(),
                 names()
             ))
         }),
         None if f.animations.len() == 1 => Ok(&f.animations[0]),
-        None if f.animations.is_empty() => Err(Error::Io(format!(
+        None if f.animations.is_empty() => Err(Error::Usage(format!(
             "{}: the file has no animations",
             path.display()
         ))),
-        None => Err(Error::Io(format!(
+        None => Err(Error::Usage(format!(
             "{}: {} animations ({}); choose one with --animation",
             path.display(),
             f.animations.len(),

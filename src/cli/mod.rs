@@ -198,7 +198,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Crowd(a)) => crowd::run(&a),
         Some(Command::Info(a)) => match &a.file {
             Some(f) if gltf::is_gltf(f) => gltf::info(f, a.normalize, a.allow_outside_folder),
-            Some(f) => Err(Error::Io(format!(
+            Some(f) => Err(Error::Usage(format!(
                 "{}: info reads .gltf and .glb files",
                 f.display()
             ))),
@@ -268,7 +268,7 @@ fn eval(a: &EvalArgs) -> Result<()> {
         return gltf::eval(a);
     }
     if a.animation.is_some() {
-        return Err(Error::Io(format!(
+        return Err(Error::Usage(format!(
             "{}: --animation is for glTF files (.gltf, .glb)",
             a.file.display()
         )));
@@ -278,7 +278,7 @@ fn eval(a: &EvalArgs) -> Result<()> {
     let tracks: Vec<&Track> = doc.clip.channels().collect();
     let rots = &doc.rotations;
     if tracks.is_empty() && rots.is_empty() {
-        return Err(Error::Io(format!(
+        return Err(Error::Usage(format!(
             "{}: the file has no channels",
             a.file.display()
         )));
@@ -387,12 +387,12 @@ fn channel<'d>(doc: &'d Document, file: &Path, name: &str) -> Result<&'d Track> 
     doc.clip.channel(name).ok_or_else(|| {
         let names: Vec<&str> = doc.clip.channels().map(|t| t.name()).collect();
         if doc.rotations.iter().any(|r| r.name() == name) {
-            return Error::Io(format!(
+            return Error::Usage(format!(
                 "{}: '{name}' is a rotation; arc length and sampling work on value channels ({names:?})",
                 file.display()
             ));
         }
-        Error::Io(format!(
+        Error::Usage(format!(
             "{}: no channel '{name}' (the file has {names:?})",
             file.display()
         ))
@@ -408,7 +408,7 @@ fn positive(flag: &str, x: f64) -> Result<f64> {
     if x.is_finite() && x > 0.0 {
         Ok(x)
     } else {
-        Err(Error::Io(format!(
+        Err(Error::Usage(format!(
             "{flag} {x}: expected a finite number > 0"
         )))
     }
@@ -418,7 +418,7 @@ fn arclength(a: &ArclengthArgs) -> Result<()> {
     let accuracy = positive("--accuracy", a.accuracy)?;
     if a.method != Method::Adaptive && !(1..=MAX_TABLE_INTERVALS).contains(&a.samples) {
         if a.samples == 0 {
-            return Err(Error::Io(
+            return Err(Error::Usage(
                 "--samples 0: a table needs at least 1 interval".into(),
             ));
         }

@@ -263,7 +263,7 @@ pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
     let rotations: Vec<&str> = doc.rotations.iter().map(|r| r.name()).collect();
     let tracks: Vec<&Track> = match channel {
         Some(c) if rotations.contains(&c) => {
-            return Err(Error::Io(format!(
+            return Err(Error::Usage(format!(
                 "{}: '{c}' is a rotation; plot draws value channels",
                 file.display()
             )));
@@ -271,7 +271,7 @@ pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
         Some(c) => vec![
             doc.clip
                 .channel(c)
-                .ok_or_else(|| Error::Io(format!("{}: no channel '{c}'", file.display())))?,
+                .ok_or_else(|| Error::Usage(format!("{}: no channel '{c}'", file.display())))?,
         ],
         None => {
             if !rotations.is_empty() {
@@ -283,7 +283,7 @@ pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
         }
     };
     if tracks.is_empty() {
-        return Err(Error::Io(format!(
+        return Err(Error::Usage(format!(
             "{}: the file has no channels",
             file.display()
         )));

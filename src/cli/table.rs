@@ -109,7 +109,7 @@ impl Times {
 /// Parses `A:B:STEP` (A, B may be negative).
 pub fn parse_times(spec: &str) -> Result<Times> {
     let bad = || {
-        Error::Io(format!(
+        Error::Usage(format!(
             "--times {spec}: expected A:B:STEP with finite A <= B and STEP > 0"
         ))
     };

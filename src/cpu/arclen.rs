@@ -3,9 +3,9 @@
 //! as the workgroup's invocations, run totals then prefix-summed.
 
 use super::eval::{eval_track, grid_time};
-use crate::batch::Batch;
 use crate::error::Result;
-use crate::gpu::layout::{GpuSegment, GpuTrack};
+use crate::packed::batch::Batch;
+use crate::packed::layout::{PackedSegment, PackedTrack};
 use glam::Vec4;
 
 /// Invocations per table workgroup (WGSL `TABLE_WORKGROUP`).
@@ -13,8 +13,8 @@ pub const TABLE_WORKGROUP: usize = 256;
 
 /// WGSL `table_point`: the point at table entry `i` of track `ti`.
 pub fn table_point(
-    tracks: &[GpuTrack],
-    segments: &[GpuSegment],
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
     steps: &[[f32; 2]],
     entries: u32,
     ti: usize,
@@ -26,8 +26,8 @@ pub fn table_point(
 
 /// WGSL `build_tables` for one track: `entries` cumulative lengths, the first 0.
 pub fn build_table(
-    tracks: &[GpuTrack],
-    segments: &[GpuSegment],
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
     steps: &[[f32; 2]],
     entries: u32,
     ti: usize,

@@ -1,10 +1,10 @@
 //! Mirror of `shaders/eval.wgsl`: the same per-invocation functions in f32.
 
-use crate::batch::{Batch, Query, Samples};
 use crate::error::Result;
-use crate::gpu::layout::{
-    EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, QUERY_REVERSED, ROT_MASK, ROT_NLERP, ROT_SHIFT,
-    ROT_SLERP, ROT_SQUAD, TRACK_STEP,
+use crate::packed::batch::{Batch, Query, Samples};
+use crate::packed::layout::{
+    EXTRAP_LINEAR, PackedQuery, PackedSegment, PackedTrack, QUERY_REVERSED, ROT_MASK, ROT_NLERP,
+    ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP,
 };
 use glam::Vec4;
 
@@ -25,7 +25,7 @@ pub fn time_diff(q_hi: f32, q_lo: f32, r_hi: f32, r_lo: f32) -> f32 {
 
 /// WGSL `bezier_eval`: the segment at `u` in Bernstein form and d/du.
 #[inline]
-pub fn bezier_eval(s: &GpuSegment, u: f32) -> Sample {
+pub fn bezier_eval(s: &PackedSegment, u: f32) -> Sample {
     let (x0, x1, x2, x3) = (
         Vec4::from_array(s.x0),
         Vec4::from_array(s.x1),
@@ -45,7 +45,7 @@ pub fn bezier_eval(s: &GpuSegment, u: f32) -> Sample {
 /// WGSL `rotation_eval`: the rotation segment at `u` (the same formulas,
 /// [`crate::rotation::eval_generic`], over f32 dual numbers): the unit
 /// quaternion and the world-frame angular velocity per unit of `u`.
-pub fn rotation_eval(s: &GpuSegment, u: f32, kind: u32) -> Sample {
+pub fn rotation_eval(s: &PackedSegment, u: f32, kind: u32) -> Sample {
     use crate::rotation::{Dual, RotationInterpolation as R, conj, eval_generic, qmul};
     let interpolation = match kind {
         ROT_SLERP => R::Slerp,
@@ -65,7 +65,7 @@ pub fn rotation_eval(s: &GpuSegment, u: f32, kind: u32) -> Sample {
 
 /// WGSL `find_segment`: the last segment of `tr` whose start is ≤ the time.
 #[inline]
-pub fn find_segment(tr: &GpuTrack, segments: &[GpuSegment], q_hi: f32, q_lo: f32) -> usize {
+pub fn find_segment(tr: &PackedTrack, segments: &[PackedSegment], q_hi: f32, q_lo: f32) -> usize {
     let mut lo = tr.first_segment as usize;
     let mut hi = lo + tr.segment_count as usize;
     while hi - lo > 1 {
@@ -81,8 +81,8 @@ pub fn find_segment(tr: &GpuTrack, segments: &[GpuSegment], q_hi: f32, q_lo: f32
 
 /// WGSL `eval_track`: track `ti` at time `q_hi + q_lo` after its first key.
 pub fn eval_track(
-    tracks: &[GpuTrack],
-    segments: &[GpuSegment],
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
     ti: usize,
     q_hi: f32,
     q_lo: f32,
@@ -150,7 +150,7 @@ pub fn eval_track(
 /// two-float time after its first key (the last exactly on the last key).
 #[inline]
 pub fn grid_time(
-    tracks: &[GpuTrack],
+    tracks: &[PackedTrack],
     steps: &[[f32; 2]],
     samples: u32,
     ti: usize,
@@ -165,8 +165,8 @@ pub fn grid_time(
 
 /// WGSL `grid` for one flat index: track `flat / samples`, sample `flat % samples`.
 pub fn grid_sample(
-    tracks: &[GpuTrack],
-    segments: &[GpuSegment],
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
     steps: &[[f32; 2]],
     samples: u32,
     flat: u32,
@@ -177,7 +177,7 @@ pub fn grid_sample(
 }
 
 /// WGSL `query` for one packed query.
-pub fn query_sample(tracks: &[GpuTrack], segments: &[GpuSegment], q: &GpuQuery) -> Sample {
+pub fn query_sample(tracks: &[PackedTrack], segments: &[PackedSegment], q: &PackedQuery) -> Sample {
     let mut r = eval_track(tracks, segments, q.track as usize, q.t_hi, q.t_lo);
     if q.flags & QUERY_REVERSED != 0 {
         r.deriv = -r.deriv;
@@ -185,10 +185,10 @@ pub fn query_sample(tracks: &[GpuTrack], segments: &[GpuSegment], q: &GpuQuery) 
     r
 }
 
-fn collect(n: usize, derivative: bool, f: impl Fn(usize) -> Sample) -> Samples {
+fn collect(n: usize, derivative: bool, f: impl Fn(usize) -> Sample) -> Result<Samples> {
     let mut out = Samples {
-        values: Vec::with_capacity(n),
-        derivs: Vec::with_capacity(if derivative { n } else { 0 }),
+        values: crate::error::try_vec(n, "CPU mirror results")?,
+        derivs: crate::error::try_vec(if derivative { n } else { 0 }, "CPU mirror derivatives")?,
     };
     for i in 0..n {
         let s = f(i);
@@ -197,17 +197,17 @@ fn collect(n: usize, derivative: bool, f: impl Fn(usize) -> Sample) -> Samples {
             out.derivs.push(s.deriv.to_array());
         }
     }
-    out
+    Ok(out)
 }
 
 /// Every track at `samples` evenly spaced times over its keys
 /// ([`Batch::grid_time`]), track-major: result `j * samples + k`.
 ///
-/// Errors: [`crate::Error::TooManySamples`].
+/// Errors: [`crate::Error::TooManySamples`], [`crate::Error::HostMemory`].
 pub fn grid(batch: &Batch, samples: usize, derivative: bool) -> Result<Samples> {
     let steps = batch.grid_steps(samples)?;
     let n = batch.len() * samples;
-    Ok(collect(n, derivative, |i| {
+    collect(n, derivative, |i| {
         grid_sample(
             &batch.tracks,
             &batch.segments,
@@ -215,15 +215,15 @@ pub fn grid(batch: &Batch, samples: usize, derivative: bool) -> Result<Samples> 
             samples as u32,
             i as u32,
         )
-    }))
+    })
 }
 
 /// Each query's track at its time, in query order.
 ///
-/// Errors: those of [`Batch::pack_queries`].
+/// Errors: those of [`Batch::pack_queries`], [`crate::Error::HostMemory`].
 pub fn queries(batch: &Batch, queries: &[Query], derivative: bool) -> Result<Samples> {
     let packed = batch.pack_queries(queries)?;
-    Ok(collect(packed.len(), derivative, |i| {
+    collect(packed.len(), derivative, |i| {
         query_sample(&batch.tracks, &batch.segments, &packed[i])
-    }))
+    })
 }

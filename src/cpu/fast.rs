@@ -6,9 +6,9 @@
 //! track's extent.
 
 use super::eval::time_diff;
-use crate::batch::{Batch, Query};
 use crate::error::Result;
-use crate::gpu::layout::{EXTRAP_LINEAR, GpuQuery, QUERY_REVERSED, TRACK_STEP};
+use crate::packed::batch::{Batch, Query};
+use crate::packed::layout::{EXTRAP_LINEAR, PackedQuery, QUERY_REVERSED, TRACK_STEP};
 use crate::track::Track;
 use glam::Vec4;
 use rayon::prelude::*;
@@ -187,7 +187,7 @@ impl FastBatch {
 
     /// One packed query's value (the mirror's `eval_track` with the power basis).
     #[inline]
-    pub fn query_value(&self, q: &GpuQuery) -> (Vec4, Vec4) {
+    pub fn query_value(&self, q: &PackedQuery) -> (Vec4, Vec4) {
         let b = &self.batch;
         let tr = &b.tracks[q.track as usize];
         let start = Vec4::from_array(tr.start_value);
@@ -229,8 +229,8 @@ impl FastBatch {
     }
 
     /// Values of packed queries ([`Batch::pack_queries`]) into `out`.
-    pub fn queries_into(&self, packed: &[GpuQuery], out: &mut [Vec4], threads: Threads) {
-        let f = |(q, o): (&GpuQuery, &mut Vec4)| *o = self.query_value(q).0;
+    pub fn queries_into(&self, packed: &[PackedQuery], out: &mut [Vec4], threads: Threads) {
+        let f = |(q, o): (&PackedQuery, &mut Vec4)| *o = self.query_value(q).0;
         match threads {
             Threads::One => packed.iter().zip(out.iter_mut()).for_each(f),
             Threads::All => packed

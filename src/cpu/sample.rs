@@ -2,15 +2,15 @@
 //! steps and the motion's position and velocity, in f32.
 
 use super::eval::{Sample, eval_track, find_segment, grid_time, time_diff};
-use crate::gpu::layout::{
-    GpuAgent, GpuFrame, GpuProfile, GpuSampleQuery, GpuSegment, GpuTrack, LOOP_PING_PONG,
-    LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE,
+use crate::packed::layout::{
+    LOOP_PING_PONG, LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE, PackedAgent,
+    PackedFrame, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack,
 };
 use glam::Vec4;
 use std::f32::consts::PI;
 
 /// WGSL `sigma`: (σ(τ), σ'(τ)).
-pub fn sigma(p: &GpuProfile, points: &[[f32; 2]], tau: f32) -> (f32, f32) {
+pub fn sigma(p: &PackedProfile, points: &[[f32; 2]], tau: f32) -> (f32, f32) {
     let x = tau.clamp(0.0, 1.0);
     match p.kind {
         PROFILE_SINE => (
@@ -61,8 +61,8 @@ const GL_W: [f32; 5] = [
 
 /// WGSL `gl5`: ∫|p'| over `[t0 + a, t0 + b]`.
 pub fn gl5(
-    tracks: &[GpuTrack],
-    segments: &[GpuSegment],
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
     ti: usize,
     t0: (f32, f32),
     a: f32,
@@ -81,8 +81,8 @@ pub fn gl5(
 
 /// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]`, a panel per key segment.
 pub fn arc_length(
-    tracks: &[GpuTrack],
-    segments: &[GpuSegment],
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
     ti: usize,
     t0: (f32, f32),
     d: f32,
@@ -113,9 +113,9 @@ pub fn arc_length(
 /// Everything the sample stage reads.
 pub struct SampleInputs<'a> {
     /// Track headers (of the chunk).
-    pub tracks: &'a [GpuTrack],
+    pub tracks: &'a [PackedTrack],
     /// Segments (of the chunk).
-    pub segments: &'a [GpuSegment],
+    pub segments: &'a [PackedSegment],
     /// Grid spacing for `entries` samples per track.
     pub steps: &'a [[f32; 2]],
     /// Tables, `entries` per track, from track `first` on.
@@ -125,7 +125,7 @@ pub struct SampleInputs<'a> {
     /// Entries per table (K + 1).
     pub entries: u32,
     /// Profiles.
-    pub profiles: &'a [GpuProfile],
+    pub profiles: &'a [PackedProfile],
     /// Profile table points.
     pub points: &'a [[f32; 2]],
     /// Newton steps.
@@ -220,7 +220,7 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
 }
 
 /// WGSL `sample` for one query: position, and velocity per unit of τ.
-pub fn sample(inp: &SampleInputs, q: &GpuSampleQuery) -> Sample {
+pub fn sample(inp: &SampleInputs, q: &PackedSampleQuery) -> Sample {
     let m = reparam(inp, q.track as usize, q.profile as usize, q.tau);
     Sample {
         value: m.value,
@@ -229,7 +229,7 @@ pub fn sample(inp: &SampleInputs, q: &GpuSampleQuery) -> Sample {
 }
 
 /// WGSL `agent_tau`: (τ, direction sign) of an agent at a frame time.
-pub fn agent_tau(a: &GpuAgent, frame: &GpuFrame) -> (f32, f32) {
+pub fn agent_tau(a: &PackedAgent, frame: &PackedFrame) -> (f32, f32) {
     let s = frame.time_hi - a.start_hi;
     let bb = s - frame.time_hi;
     let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
@@ -249,7 +249,7 @@ pub fn agent_tau(a: &GpuAgent, frame: &GpuFrame) -> (f32, f32) {
 }
 
 /// WGSL `crowd` for one agent: position and heading.
-pub fn crowd_agent(inp: &SampleInputs, a: &GpuAgent, frame: &GpuFrame) -> Sample {
+pub fn crowd_agent(inp: &SampleInputs, a: &PackedAgent, frame: &PackedFrame) -> Sample {
     let (tau, sign) = agent_tau(a, frame);
     let m = reparam(inp, a.track as usize, a.profile as usize, tau);
     Sample {
@@ -269,14 +269,14 @@ pub fn samples(
     tables: &[f32],
     k: usize,
     profiles: &[crate::Profile],
-    queries: &[GpuSampleQuery],
+    queries: &[PackedSampleQuery],
     newton: u32,
     velocity: bool,
 ) -> crate::Result<crate::Samples> {
     let entries = k.max(1) + 1;
     let steps = batch.grid_steps(entries)?;
-    let (p, points) = crate::velocity::pack_profiles(profiles)?;
-    check_sample_queries(queries, batch.len(), p.len())?;
+    let (p, points) = crate::packed::pack_profiles(profiles)?;
+    crate::packed::check_sample_queries(queries, batch.len(), p.len())?;
     let inp = SampleInputs {
         tracks: &batch.tracks,
         segments: &batch.segments,
@@ -297,36 +297,4 @@ pub fn samples(
         }
     }
     Ok(out)
-}
-
-/// Checks sample queries: track and profile in range, finite τ.
-pub fn check_sample_queries(
-    queries: &[GpuSampleQuery],
-    tracks: usize,
-    profiles: usize,
-) -> crate::Result<()> {
-    use crate::Error;
-    for (i, q) in queries.iter().enumerate() {
-        if q.track as usize >= tracks {
-            return Err(Error::BadQuery {
-                query: i,
-                track: q.track as usize,
-                tracks,
-            });
-        }
-        if q.profile as usize >= profiles {
-            return Err(Error::BadQuery {
-                query: i,
-                track: q.profile as usize,
-                tracks: profiles,
-            });
-        }
-        if !q.tau.is_finite() {
-            return Err(Error::NonFiniteQuery {
-                query: i,
-                value: q.tau as f64,
-            });
-        }
-    }
-    Ok(())
 }

@@ -7,7 +7,7 @@ use super::{
 };
 use crate::crowd::Crowd;
 use crate::error::Result;
-use crate::gpu::layout::{GpuAgent, GpuFrame, GpuParams, PARAM_DERIVATIVE, split};
+use crate::packed::layout::{PARAM_DERIVATIVE, PackedAgent, PackedFrame, PackedParams, split};
 
 /// A crowd kept on the GPU ([`Gpu::upload_crowd`]).
 pub struct GpuCrowd {
@@ -48,7 +48,7 @@ impl Gpu {
             &ranges,
             crowd.gpu_agents(),
             |_, _| {},
-            |a: &GpuAgent| a.track as usize,
+            |a: &PackedAgent| a.track as usize,
         );
         let mut groups = vec![];
         for (g, mut local, order) in parts {
@@ -89,12 +89,12 @@ impl Gpu {
             let base = gc.batch.chunks[gc.tables.chunks[*g].batch_chunk]
                 .tracks
                 .start as u32;
-            let local: Vec<GpuAgent> = match order {
+            let local: Vec<PackedAgent> = match order {
                 ChunkIndices::Range(r) => all[r.clone()].to_vec(),
                 ChunkIndices::List(l) => l.iter().map(|&i| all[i as usize]).collect(),
             }
             .into_iter()
-            .map(|a| GpuAgent {
+            .map(|a| PackedAgent {
                 track: a.track - base,
                 ..a
             })
@@ -110,13 +110,13 @@ impl Gpu {
     /// Agent counts beyond one dispatch are split across several.
     ///
     /// Errors: a time that is not finite or past
-    /// [`crate::gpu::layout::MAX_TIME`] (as [`Crowd::eval_cpu`] answers),
+    /// [`crate::packed::layout::MAX_TIME`] (as [`Crowd::eval_cpu`] answers),
     /// [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64, heading: bool) -> Result<GpuOutput> {
         crate::crowd::check_frame_time(time)?;
         self.check_output(crowd.agents, heading)?;
         let (time_hi, time_lo) = split(time);
-        let frame = GpuFrame {
+        let frame = PackedFrame {
             time_hi,
             time_lo,
             _pad0: 0.0,
@@ -133,7 +133,7 @@ impl Gpu {
             derivative: heading,
         };
         let mut enc = self.device.create_command_encoder(&Default::default());
-        let stride = std::mem::size_of::<GpuAgent>() as u64;
+        let stride = std::mem::size_of::<PackedAgent>() as u64;
         for (g, agents, count, order) in &crowd.groups {
             let tc = &crowd.tables.chunks[*g];
             let chunk = &crowd.batch.chunks[tc.batch_chunk];
@@ -160,7 +160,7 @@ impl Gpu {
                     sub
                 };
                 let (values, derivs) = self.out_buffers(n, heading)?;
-                let params = GpuParams {
+                let params = PackedParams {
                     count: n as u32,
                     first: tc.local_first as u32,
                     samples: crowd.tables.entries as u32,

@@ -13,15 +13,14 @@
 //! ```
 
 pub mod crowd;
-pub mod layout;
 pub mod shaders;
 
 pub use crowd::GpuCrowd;
 
-use crate::batch::{Batch, Query, Samples};
-use crate::cpu::bezier::CurveBatch;
 use crate::error::{Error, Result};
-use layout::{GpuCurveQuery, GpuParams, PARAM_DERIVATIVE};
+use crate::packed::CurveBatch;
+use crate::packed::batch::{Batch, Query, Samples};
+use crate::packed::layout::{self, PARAM_DERIVATIVE, PackedCurveQuery, PackedParams};
 use std::sync::{Arc, Mutex};
 
 /// Threads per workgroup in every stage (WGSL `WORKGROUP`).
@@ -343,7 +342,7 @@ impl Gpu {
         let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
         let limits = ChunkLimits {
             max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
-            max_segments: (binding / std::mem::size_of::<layout::GpuSegment>()).max(1),
+            max_segments: (binding / std::mem::size_of::<layout::PackedSegment>()).max(1),
             max_output_bytes: DEFAULT_MAX_OUTPUT,
         };
         Ok(Self {
@@ -395,7 +394,7 @@ impl Gpu {
         let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
         ChunkLimits {
             max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
-            max_segments: (binding / std::mem::size_of::<layout::GpuSegment>()).max(1),
+            max_segments: (binding / std::mem::size_of::<layout::PackedSegment>()).max(1),
             max_output_bytes: DEFAULT_MAX_OUTPUT,
         }
     }
@@ -543,7 +542,7 @@ impl Gpu {
         indices: ChunkIndices,
     ) -> Result<OutputChunk> {
         let (values, derivs) = self.out_buffers(count, derivative)?;
-        let params = GpuParams {
+        let params = PackedParams {
             count: count as u32,
             first: first as u32,
             samples: samples as u32,
@@ -596,7 +595,7 @@ impl Gpu {
         enc: &mut wgpu::CommandEncoder,
         pipeline: &wgpu::ComputePipeline,
         layout: &wgpu::BindGroupLayout,
-        params: GpuParams,
+        params: PackedParams,
         buffers: &[Option<&wgpu::Buffer>],
         items: usize,
         per_workgroup: bool,
@@ -717,7 +716,7 @@ impl Gpu {
         let parts = partition(
             &groups,
             packed,
-            |q: &mut layout::GpuQuery, base| q.track -= base as u32,
+            |q: &mut layout::PackedQuery, base| q.track -= base as u32,
             |q| q.track as usize,
         );
         for (g, local, order) in parts {
@@ -753,7 +752,7 @@ impl Gpu {
     pub fn curve_points(
         &self,
         curves: &GpuCurves,
-        queries: &[GpuCurveQuery],
+        queries: &[PackedCurveQuery],
         derivative: bool,
     ) -> Result<GpuOutput> {
         curves.host.check(queries)?;
@@ -815,7 +814,7 @@ impl Gpu {
                 let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
                 let table =
                     self.buffer("arc-length tables", (count * entries * 4) as u64, usage)?;
-                let params = GpuParams {
+                let params = PackedParams {
                     count: count as u32,
                     first: first as u32,
                     samples: entries as u32,
@@ -869,7 +868,7 @@ impl Gpu {
 
     /// Uploads velocity profiles. Errors: [`Error::BadProfile`].
     pub fn upload_profiles(&self, profiles: &[crate::velocity::Profile]) -> Result<GpuProfiles> {
-        let (p, pts) = crate::velocity::pack_profiles(profiles)?;
+        let (p, pts) = crate::packed::pack_profiles(profiles)?;
         let storage = wgpu::BufferUsages::STORAGE;
         Ok(GpuProfiles {
             profiles: self.buffer_init("profiles", bytemuck::cast_slice(&p), storage)?,
@@ -891,11 +890,11 @@ impl Gpu {
         batch: &GpuBatch,
         tables: &GpuTables,
         profiles: &GpuProfiles,
-        queries: &[layout::GpuSampleQuery],
+        queries: &[layout::PackedSampleQuery],
         newton: u32,
         velocity: bool,
     ) -> Result<GpuOutput> {
-        crate::cpu::sample::check_sample_queries(queries, tables.tracks, profiles.count)?;
+        crate::packed::check_sample_queries(queries, tables.tracks, profiles.count)?;
         self.check_output(queries.len(), velocity)?;
         let mut out = GpuOutput {
             chunks: vec![],
@@ -922,7 +921,7 @@ impl Gpu {
                     wgpu::BufferUsages::STORAGE,
                 )?;
                 let (values, derivs) = self.out_buffers(count, velocity)?;
-                let params = GpuParams {
+                let params = PackedParams {
                     count: count as u32,
                     first: tc.local_first as u32,
                     samples: tables.entries as u32,
@@ -1004,7 +1003,7 @@ impl Gpu {
         for _ in 0..repeats.max(1) {
             let mut enc = self.device.create_command_encoder(&Default::default());
             for (i, (chunk, step_buf, values, first, count)) in jobs.iter().enumerate() {
-                let params = GpuParams {
+                let params = PackedParams {
                     count: *count as u32,
                     first: *first as u32,
                     samples: samples as u32,
@@ -1140,7 +1139,8 @@ impl Gpu {
 
     /// Reads every chunk of `out` back in one submission, in result order.
     ///
-    /// Errors: [`Error::Gpu`] (device lost, mapping failed), [`Error::OutOfMemory`].
+    /// Errors: [`Error::Gpu`] (device lost, mapping failed), [`Error::OutOfMemory`],
+    /// [`Error::HostMemory`] when the host cannot hold the results.
     pub fn read(&self, out: &GpuOutput) -> Result<Samples> {
         let mut bufs = vec![];
         for c in &out.chunks {
@@ -1151,10 +1151,15 @@ impl Gpu {
             }
         }
         let bytes = self.read_buffers(&bufs)?;
+        let zeros = |what: &str| -> Result<Vec<[f32; 4]>> {
+            let mut v = crate::error::try_vec(out.len, what)?;
+            v.resize(out.len, [0.0; 4]);
+            Ok(v)
+        };
         let mut res = Samples {
-            values: vec![[0.0; 4]; out.len],
+            values: zeros("GPU results read back")?,
             derivs: if out.derivative {
-                vec![[0.0; 4]; out.len]
+                zeros("GPU derivatives read back")?
             } else {
                 vec![]
             },

@@ -1,13 +1,13 @@
 //! Host-side packing: many tracks become one array of track headers and one
-//! array of cubic segments (the layout of [`crate::gpu::layout`]), which the
+//! array of cubic segments (the layout of [`crate::packed::layout`]), which the
 //! GPU and the CPU f32 path both evaluate.
 
 use crate::error::{At, Error, Result};
-use crate::gpu::layout::{
-    EXTRAP_CLAMP, EXTRAP_LINEAR, GpuQuery, GpuSegment, GpuTrack, MAX_TIME, QUERY_REVERSED,
+use crate::interp::Interpolation;
+use crate::packed::layout::{
+    EXTRAP_CLAMP, EXTRAP_LINEAR, MAX_TIME, PackedQuery, PackedSegment, PackedTrack, QUERY_REVERSED,
     ROT_CUBIC, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP, split, split_step,
 };
-use crate::interp::Interpolation;
 use crate::rotation::{RotationInterpolation, RotationTrack};
 use crate::track::{Extrapolation, Track, wrap_time};
 use glam::DVec4;
@@ -48,9 +48,9 @@ pub struct TrackInfo {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Batch {
     /// One header per track; `first_segment` indexes [`Batch::segments`].
-    pub tracks: Vec<GpuTrack>,
+    pub tracks: Vec<PackedTrack>,
     /// Every track's segments, track after track.
-    pub segments: Vec<GpuSegment>,
+    pub segments: Vec<PackedSegment>,
     /// The f64 facts of each track.
     pub info: Vec<TrackInfo>,
 }
@@ -77,10 +77,10 @@ fn pack_segment(
     start: f64,
     dt: f64,
     x: [DVec4; 4],
-) -> Result<GpuSegment> {
+) -> Result<PackedSegment> {
     let (t_hi, t_lo) = split(start);
     let what = "control point in f32";
-    Ok(GpuSegment {
+    Ok(PackedSegment {
         x0: f32x4(|| at(0), what, x[0])?,
         x1: f32x4(|| at(0), what, x[1])?,
         x2: f32x4(|| at(1), what, x[2])?,
@@ -141,7 +141,7 @@ impl Batch {
         let start = track.eval_full(t0);
         let end = track.end_eval();
         let (duration_hi, duration_lo) = split(tn - t0);
-        self.tracks.push(GpuTrack {
+        self.tracks.push(PackedTrack {
             start_value: f32x4(at, "value in f32", start.value)?,
             start_slope: f32x4(at, "slope in f32", start.d1)?,
             end_value: f32x4(at, "value in f32", end.value)?,
@@ -199,7 +199,7 @@ impl Batch {
         };
         let step = track.interpolation() == RotationInterpolation::Step;
         let (duration_hi, duration_lo) = split(tn - t0);
-        self.tracks.push(GpuTrack {
+        self.tracks.push(PackedTrack {
             start_value: q(0),
             start_slope: [0.0; 4],
             end_value: q(keys.len() - 1),
@@ -295,7 +295,7 @@ impl Batch {
     /// [`Error::NonFiniteQuery`] for a NaN or infinite time,
     /// [`Error::OutOfRange`] for a linear-extrapolation time past
     /// [`MAX_TIME`].
-    pub fn pack_queries(&self, queries: &[Query]) -> Result<Vec<GpuQuery>> {
+    pub fn pack_queries(&self, queries: &[Query]) -> Result<Vec<PackedQuery>> {
         queries
             .iter()
             .enumerate()
@@ -327,7 +327,7 @@ impl Batch {
                     });
                 }
                 let (t_hi, t_lo) = split(rel);
-                Ok(GpuQuery {
+                Ok(PackedQuery {
                     track: q.track,
                     flags: if sign < 0.0 { QUERY_REVERSED } else { 0 },
                     t_hi,
@@ -360,7 +360,7 @@ impl Batch {
 
     /// The headers and segments of tracks `range`, with `first_segment`
     /// rebased to the returned segment slice.
-    pub fn chunk(&self, range: Range<usize>) -> (Vec<GpuTrack>, &[GpuSegment]) {
+    pub fn chunk(&self, range: Range<usize>) -> (Vec<PackedTrack>, &[PackedSegment]) {
         let tracks = &self.tracks[range];
         let Some(first) = tracks.first() else {
             return (vec![], &[]);
@@ -370,7 +370,7 @@ impl Batch {
         let end = (last.first_segment + last.segment_count) as usize;
         let rebased = tracks
             .iter()
-            .map(|t| GpuTrack {
+            .map(|t| PackedTrack {
                 first_segment: t.first_segment - base,
                 ..*t
             })

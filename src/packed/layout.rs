@@ -4,16 +4,16 @@
 //!
 //! | struct | WGSL | size | align |
 //! |---|---|---|---|
-//! | [`GpuSegment`] | `Segment` | 80 | 16 |
-//! | [`GpuTrack`] | `Track` | 96 | 16 |
-//! | [`GpuQuery`] | `Query` | 16 | 4 |
-//! | [`GpuParams`] | `Params` | 16 | 4 |
-//! | [`GpuCurve`] | `Curve` | 16 | 4 |
-//! | [`GpuCurveQuery`] | `CurveQuery` | 8 | 4 |
-//! | [`GpuProfile`] | `Profile` | 32 | 4 |
-//! | [`GpuSampleQuery`] | `SampleQuery` | 16 | 4 |
-//! | [`GpuAgent`] | `Agent` | 40 | 4 |
-//! | [`GpuFrame`] | `Frame` (uniform) | 16 | 4 |
+//! | [`PackedSegment`] | `Segment` | 80 | 16 |
+//! | [`PackedTrack`] | `Track` | 96 | 16 |
+//! | [`PackedQuery`] | `Query` | 16 | 4 |
+//! | [`PackedParams`] | `Params` | 16 | 4 |
+//! | [`PackedCurve`] | `Curve` | 16 | 4 |
+//! | [`PackedCurveQuery`] | `CurveQuery` | 8 | 4 |
+//! | [`PackedProfile`] | `Profile` | 32 | 4 |
+//! | [`PackedSampleQuery`] | `SampleQuery` | 16 | 4 |
+//! | [`PackedAgent`] | `Agent` | 40 | 4 |
+//! | [`PackedFrame`] | `Frame` (uniform) | 16 | 4 |
 //!
 //! Values travel as `[f32; 4]` (WGSL `vec4<f32>`, 16-byte aligned); no
 //! `glam::Vec3` ever crosses (WGSL `vec3<f32>` is 16-byte aligned, glam's is not).
@@ -50,7 +50,7 @@ pub const PARAM_DERIVATIVE: u32 = 1;
 /// relative to the track's first key (a two-float).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuSegment {
+pub struct PackedSegment {
     /// Control point x0 (= the key value).
     pub x0: [f32; 4],
     /// Control point x1.
@@ -72,7 +72,7 @@ pub struct GpuSegment {
 /// One track's header.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuTrack {
+pub struct PackedTrack {
     /// Value at the first key.
     pub start_value: [f32; 4],
     /// d/dt at the first key (linear extrapolation).
@@ -102,7 +102,7 @@ pub struct GpuTrack {
 /// One (track, time) query.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuQuery {
+pub struct PackedQuery {
     /// Track index within the chunk.
     pub track: u32,
     /// [`QUERY_REVERSED`] or 0.
@@ -116,7 +116,7 @@ pub struct GpuQuery {
 /// Per-dispatch parameters (a uniform).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuParams {
+pub struct PackedParams {
     /// Invocations that do work.
     pub count: u32,
     /// First query of this dispatch within its chunk.
@@ -130,7 +130,7 @@ pub struct GpuParams {
 /// One any-degree Bezier curve's place in the point buffer.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuCurve {
+pub struct PackedCurve {
     /// Index of its first control point.
     pub first_point: u32,
     /// Number of control points (degree + 1).
@@ -144,7 +144,7 @@ pub struct GpuCurve {
 /// One (curve, u) query.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuCurveQuery {
+pub struct PackedCurveQuery {
     /// Curve index.
     pub curve: u32,
     /// Curve parameter.
@@ -163,7 +163,7 @@ pub const PROFILE_TABLE: u32 = 3;
 /// A velocity profile σ(τ) (WGSL `Profile`, in `shaders/sample.wgsl`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuProfile {
+pub struct PackedProfile {
     /// `PROFILE_*`.
     pub kind: u32,
     /// First point of a table profile.
@@ -185,7 +185,7 @@ pub struct GpuProfile {
 /// One (track, profile, τ) query of the sample stage.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuSampleQuery {
+pub struct PackedSampleQuery {
     /// Track index in the batch.
     pub track: u32,
     /// Profile index.
@@ -206,7 +206,7 @@ pub const LOOP_PING_PONG: u32 = 2;
 /// One crowd agent (WGSL `Agent`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuAgent {
+pub struct PackedAgent {
     /// Path (track) index within the chunk.
     pub track: u32,
     /// Profile index.
@@ -232,7 +232,7 @@ pub struct GpuAgent {
 /// A crowd dispatch's frame time (WGSL `Frame`, a uniform).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct GpuFrame {
+pub struct PackedFrame {
     /// Frame time, high part.
     pub time_hi: f32,
     /// Frame time, low part.

@@ -1,0 +1,44 @@
+//! Velocity profiles packed for f32 evaluation.
+
+use super::layout::{PROFILE_CONSTANT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE, PackedProfile};
+use crate::error::{Error, Result};
+use crate::velocity::Profile;
+
+/// Packs profiles for the GPU: one [`PackedProfile`] each, table points after
+/// one another. Errors: [`Error::BadProfile`] (naming the profile index).
+pub fn pack_profiles(profiles: &[Profile]) -> Result<(Vec<PackedProfile>, Vec<[f32; 2]>)> {
+    let mut out = Vec::with_capacity(profiles.len());
+    let mut points = vec![];
+    for (i, p) in profiles.iter().enumerate() {
+        p.validate().map_err(|e| match e {
+            Error::BadProfile(why) => Error::BadProfile(format!("profile {i}: {why}")),
+            other => other,
+        })?;
+        let mut g = PackedProfile {
+            kind: PROFILE_CONSTANT,
+            first_point: points.len() as u32,
+            point_count: 0,
+            _pad0: 0,
+            ease_in: 0.0,
+            ease_out: 0.0,
+            _pad1: 0.0,
+            _pad2: 0.0,
+        };
+        match p {
+            Profile::Constant => {}
+            Profile::EaseInOutSine => g.kind = PROFILE_SINE,
+            &Profile::Ease { ease_in, ease_out } => {
+                g.kind = PROFILE_EASE;
+                g.ease_in = ease_in as f32;
+                g.ease_out = ease_out as f32;
+            }
+            Profile::Table(t) => {
+                g.kind = PROFILE_TABLE;
+                g.point_count = t.len() as u32;
+                points.extend(t.iter().map(|&(a, b)| [a as f32, b as f32]));
+            }
+        }
+        out.push(g);
+    }
+    Ok((out, points))
+}
