@@ -154,38 +154,41 @@ impl TransformClip {
                 })
                 .collect());
         };
-        // per node: the batch index of each track, if it has one
-        let mut batch = crate::packed::batch::Batch::new();
-        let mut index = vec![];
+        // per node: the baked channel of each track, if it has one
+        use crate::bake::{BakeChannel, Baker, Device};
+        let mut channels = vec![];
+        let mut index: Vec<[Option<usize>; 3]> = vec![];
         for n in &self.nodes {
-            let t = n.translation.as_ref().map(|t| batch.push(t)).transpose()?;
-            let r = n
-                .rotation
-                .as_ref()
-                .map(|r| batch.push_rotation(r))
-                .transpose()?;
-            let s = n.scale.as_ref().map(|s| batch.push(s)).transpose()?;
-            index.push((t, r, s));
+            let parts = [
+                n.translation.as_ref().map(BakeChannel::track),
+                n.rotation.as_ref().map(BakeChannel::rotation),
+                n.scale.as_ref().map(BakeChannel::track),
+            ];
+            let mut ix = [None; 3];
+            for (i, c) in parts.into_iter().enumerate() {
+                if let Some(mut c) = c {
+                    // unique names: node names need not be
+                    c.name = channels.len().to_string();
+                    ix[i] = Some(channels.len());
+                    channels.push(c);
+                }
+            }
+            index.push(ix);
         }
-        let mut values = vec![];
-        if !batch.is_empty() {
-            let up = g.upload(&batch)?;
-            let queries = batch.every_track_at(times);
-            values = g.read(&g.queries(&up, &queries, false)?)?.values;
-        }
+        let baked = Baker::new(channels, Device::Gpu(g))?.bake(times, false)?;
         let nt = times.len();
-        let at = |j: Option<u32>, k: usize| j.map(|j| values[j as usize * nt + k]);
+        let at = |j: Option<usize>, k: usize| j.map(|j| baked.channels[j].value(k));
         Ok((0..nt)
             .map(|k| {
                 self.nodes
                     .iter()
                     .zip(&index)
-                    .map(|(n, &(t, r, s))| {
+                    .map(|(n, &[t, r, s])| {
                         let rest = |v: glam::DVec3| v.as_vec3();
-                        let v3 = |a: [f32; 4]| glam::Vec3::new(a[0], a[1], a[2]);
+                        let v3 = |a: &[f32]| glam::Vec3::new(a[0], a[1], a[2]);
                         let tr = at(t, k).map_or(rest(n.rest.translation), v3);
                         let sc = at(s, k).map_or(rest(n.rest.scale), v3);
-                        let q = at(r, k).map_or(n.rest.rotation.as_quat(), glam::Quat::from_array);
+                        let q = at(r, k).map_or(n.rest.rotation.as_quat(), glam::Quat::from_slice);
                         glam::Mat4::from_scale_rotation_translation(sc, q, tr)
                     })
                     .collect()

@@ -193,20 +193,7 @@ impl GltfChannel {
     }
 }
 
-/// One channel baked at a list of times (see [`GltfAnimation::bake`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct BakedChannel {
-    /// `node/path`.
-    pub name: String,
-    /// Components per value ([`GltfChannel::components`]).
-    pub components: usize,
-    /// Components per derivative ([`GltfChannel::deriv_components`]).
-    pub deriv_components: usize,
-    /// Time after time, `components` numbers each.
-    pub values: Vec<f32>,
-    /// Time after time, `deriv_components` each; empty unless asked for.
-    pub derivs: Vec<f32>,
-}
+pub use crate::bake::BakedChannel;
 
 /// One animation, imported.
 #[derive(Debug, Clone, PartialEq)]
@@ -230,81 +217,41 @@ impl GltfAnimation {
             .unwrap_or((0.0, 0.0))
     }
 
-    /// Every channel at every time in `times`, on the GPU when one is given
-    /// (all channels in one batch and one dispatch, read back once) or on
-    /// the CPU in f64 (then rounded to f32). Outside a channel's keys its
-    /// end values hold. With `derivative`, also d/dt (angular velocity for
-    /// rotations). Errors: a non-finite time ([`Error::NonFiniteQuery`]),
-    /// a value that overflows f32, and the GPU's.
+    /// Every channel at every time in `times`, on the GPU (all channels in
+    /// one batch and one dispatch, read back once) or on the CPU in f64
+    /// (then rounded to f32): [`crate::bake::Baker::bake`] of
+    /// [`GltfAnimation::baker`]. Outside a channel's keys its end values
+    /// hold. With `derivative`, also d/dt (angular velocity for rotations).
+    /// Errors: a non-finite time ([`Error::NonFiniteQuery`]), a value that
+    /// overflows f32, and the GPU's.
     pub fn bake(
         &self,
-        gpu: Option<&crate::gpu::Gpu>,
+        device: crate::bake::Device,
         times: &[f64],
         derivative: bool,
-    ) -> Result<Vec<BakedChannel>> {
-        if let Some((query, &value)) = times.iter().enumerate().find(|(_, t)| !t.is_finite()) {
-            return Err(Error::NonFiniteQuery { query, value });
-        }
-        let mut out: Vec<BakedChannel> = self
+    ) -> Result<crate::bake::Baked> {
+        self.baker(device)?.bake(times, derivative)
+    }
+
+    /// The animation's channels packed (and uploaded) once, to bake at
+    /// any number of time lists; channel names are `node/path`.
+    pub fn baker<'a>(&'a self, device: crate::bake::Device<'a>) -> Result<crate::bake::Baker<'a>> {
+        use crate::bake::{BakeChannel, Part};
+        let channels = self
             .channels
             .iter()
-            .map(|c| BakedChannel {
+            .map(|c| BakeChannel {
                 name: c.name(),
-                components: c.components(),
-                deriv_components: c.deriv_components(),
-                values: Vec::with_capacity(times.len() * c.components()),
-                derivs: vec![],
+                parts: match &c.tracks {
+                    ChannelTracks::Vector(t) => vec![Part::Track(t)],
+                    ChannelTracks::Rotation(r) => vec![Part::Rotation(r)],
+                    ChannelTracks::Weights { tracks, .. } => {
+                        tracks.iter().map(Part::Track).collect()
+                    }
+                },
             })
             .collect();
-        match gpu {
-            Some(g) if !self.channels.is_empty() => {
-                let (batch, ranges) = self.batch()?;
-                let up = g.upload(&batch)?;
-                let queries = batch.every_track_at(times);
-                let s = g.read(&g.queries(&up, &queries, derivative)?)?;
-                let nt = times.len();
-                for (ci, b) in out.iter_mut().enumerate() {
-                    for k in 0..nt {
-                        for j in ranges[ci].clone() {
-                            let dim = batch.info[j].dim;
-                            b.values.extend_from_slice(&s.values[j * nt + k][..dim]);
-                            if derivative {
-                                let dd = if batch.info[j].rotation.is_some() {
-                                    3
-                                } else {
-                                    dim
-                                };
-                                b.derivs.extend_from_slice(&s.derivs[j * nt + k][..dd]);
-                            }
-                        }
-                    }
-                }
-            }
-            _ => {
-                for (c, b) in self.channels.iter().zip(&mut out) {
-                    let f32s = |xs: &[f64], what: &'static str| -> Result<Vec<f32>> {
-                        xs.iter()
-                            .map(|&x| match x as f32 {
-                                y if y.is_finite() || !x.is_finite() => Ok(y),
-                                _ => Err(Error::NonFinite {
-                                    at: crate::error::At::channel(&b.name),
-                                    what,
-                                    value: x,
-                                }),
-                            })
-                            .collect()
-                    };
-                    for &t in times {
-                        let (v, d) = c.eval(t);
-                        b.values.extend(f32s(&v, "value in f32")?);
-                        if derivative {
-                            b.derivs.extend(f32s(&d, "derivative in f32")?);
-                        }
-                    }
-                }
-            }
-        }
-        Ok(out)
+        crate::bake::Baker::new(channels, device)
     }
 
     /// Every channel's tracks packed for the GPU (or the f32 CPU path), in

@@ -27,6 +27,7 @@
 #![warn(missing_docs)]
 
 pub mod arclen;
+pub mod bake;
 pub mod clip;
 pub mod cpu;
 pub mod crowd;

@@ -7,6 +7,7 @@ mod common;
 use assert_cmd::Command;
 use glam::{DQuat, DVec3, DVec4};
 use inbetween::Error;
+use inbetween::bake::Device;
 use inbetween::gltf::{self, ChannelTracks, GltfFile, GltfOptions, TargetPath};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -582,8 +583,8 @@ fn an_animation_bakes_on_the_gpu_as_on_the_cpu() {
     let times: Vec<f64> = (0..=200)
         .map(|i| t0 - 0.2 + (tn - t0 + 0.4) * i as f64 / 200.0)
         .collect();
-    let baked = walk.bake(Some(&gpu), &times, true).unwrap();
-    let cpu = walk.bake(None, &times, true).unwrap();
+    let baked = walk.bake(Device::Gpu(&gpu), &times, true).unwrap().channels;
+    let cpu = walk.bake(Device::Cpu, &times, true).unwrap().channels;
     assert_eq!(baked.len(), walk.channels.len());
     let (mut wv, mut wa, mut wd) = (0.0f64, 0.0f64, 0.0f64);
     for ((c, g), h) in walk.channels.iter().zip(&baked).zip(&cpu) {
@@ -629,7 +630,7 @@ fn an_animation_bakes_on_the_gpu_as_on_the_cpu() {
     );
     assert!(wv < 4e-6 && wa < 1e-6 && wd < 1e-5, "{wv:e} {wa:e} {wd:e}");
     // a non-finite time is an error on both paths
-    for g in [Some(&gpu), None] {
+    for g in [Device::Gpu(&gpu), Device::Cpu] {
         assert!(matches!(
             walk.bake(g, &[0.0, f64::NAN], false),
             Err(Error::NonFiniteQuery { query: 1, .. })

@@ -1,7 +1,7 @@
 //! `eval` and `info` on glTF files.
 
 use super::output::Output;
-use super::table::{self, Table, Times};
+use super::table::{Table, Times};
 use super::{emit, pick_gpu};
 use inbetween::gltf::{self, ChannelTracks, GltfAnimation, GltfFile, GltfOptions};
 use inbetween::{Error, Result};
@@ -86,24 +86,10 @@ pub fn eval(a: &super::EvalArgs) -> Result<()> {
             cols.extend(d.iter().map(|s| format!("{n}.{s}")));
         }
     }
-    let mut table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
+    let baker = anim.baker(super::device(gpu.as_ref()))?;
+    let table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
     let width: usize = anim.channels.iter().map(|c| c.components()).sum();
-    for range in times.chunks(table::CHUNK_EVALUATIONS / width.max(1)) {
-        let ts = times.chunk(range);
-        let baked = anim.bake(gpu.as_ref(), &ts, derivative)?;
-        for (k, &t) in ts.iter().enumerate() {
-            table.row(t);
-            for b in &baked {
-                let (n, d) = (b.components, b.deriv_components);
-                table.cells(&b.name, "value", &b.values[k * n..(k + 1) * n])?;
-                if derivative {
-                    table.cells(&b.name, "derivative", &b.derivs[k * d..(k + 1) * d])?;
-                }
-            }
-            table.end_row()?;
-        }
-    }
-    table.finish()
+    super::stream(table, &times, width, derivative, &baker)
 }
 
 /// Lists animations, channels, key counts, interpolation and time ranges.

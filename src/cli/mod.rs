@@ -22,10 +22,11 @@ pub(crate) use outln;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use inbetween::arclen::{self, Adaptive, ArcTable};
+use inbetween::bake::{self, BakeChannel, Baker};
 use inbetween::gpu::Gpu;
 use inbetween::json::{self, Document};
 use inbetween::velocity::{Profile, motion};
-use inbetween::{Batch, Error, Result, Track};
+use inbetween::{Error, Result, Track};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -59,7 +60,7 @@ enum Command {
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-enum Format {
+pub enum Format {
     Csv,
     Json,
 }
@@ -292,29 +293,11 @@ fn eval(a: &EvalArgs) -> Result<()> {
             .unwrap_or((0.0, 0.0))
     })?;
     let gpu = pick_gpu(a.device)?;
-    // which batch track (on the GPU) each channel is, if any; rotations
-    // follow the channels in the batch
-    let mut slot: Vec<Option<usize>> = vec![None; tracks.len()];
-    let mut on_gpu = None;
-    if let Some(g) = &gpu {
-        let mut batch = Batch::new();
-        for (ci, t) in tracks.iter().enumerate() {
-            if t.interpolation().is_piecewise() {
-                slot[ci] = Some(batch.push(t).map_err(|e| doc.locate(e))? as usize);
-            } else {
-                eprintln!(
-                    "inbetween: channel '{}' ({}) is a global polynomial; evaluated on the CPU",
-                    t.name(),
-                    t.interpolation().name()
-                );
-            }
-        }
-        let first_rotation = batch.len();
-        for r in rots {
-            batch.push_rotation(r).map_err(|e| doc.locate(e))?;
-        }
-        let up = g.upload(&batch)?;
-        on_gpu = Some((g, batch, up, first_rotation));
+    let mut channels: Vec<BakeChannel> = tracks.iter().map(|t| BakeChannel::track(t)).collect();
+    channels.extend(rots.iter().map(BakeChannel::rotation));
+    let baker = Baker::new(channels, device(gpu.as_ref())).map_err(|e| doc.locate(e))?;
+    for name in baker.cpu_only() {
+        eprintln!("inbetween: channel '{name}' is a global polynomial; evaluated on the CPU");
     }
     let mut cols = columns(&tracks, a.derivative);
     for r in rots {
@@ -324,57 +307,35 @@ fn eval(a: &EvalArgs) -> Result<()> {
             cols.extend(["wx", "wy", "wz"].map(|c| format!("{n}.{c}")));
         }
     }
-    let mut table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
-    let per = table::CHUNK_EVALUATIONS / (tracks.len() + rots.len()).max(1);
-    for range in times.chunks(per) {
+    let table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
+    let width = tracks.iter().map(|t| t.dim()).sum::<usize>() + 4 * rots.len();
+    stream(table, &times, width, a.derivative, &baker)
+}
+
+/// The bake device for an optional GPU.
+pub fn device(gpu: Option<&Gpu>) -> bake::Device<'_> {
+    gpu.map_or(bake::Device::Cpu, bake::Device::Gpu)
+}
+
+/// Bakes `times` chunk by chunk (about [`table::CHUNK_EVALUATIONS`]
+/// components at a time, `width` per time) and writes every channel's
+/// values (and derivatives) as a row per time.
+pub fn stream(
+    mut table: Table,
+    times: &Times,
+    width: usize,
+    derivative: bool,
+    baker: &Baker,
+) -> Result<()> {
+    for range in times.chunks(table::CHUNK_EVALUATIONS / width.max(1)) {
         let ts = times.chunk(range);
-        let nt = ts.len();
-        let out = match &on_gpu {
-            Some((g, batch, up, _)) => {
-                let queries = batch.every_track_at(&ts);
-                Some(g.read(&g.queries(up, &queries, a.derivative)?)?)
-            }
-            None => None,
-        };
-        for (k, &tm) in ts.iter().enumerate() {
-            table.row(tm);
-            for (ci, t) in tracks.iter().enumerate() {
-                let dim = t.dim();
-                let (v, d) = match (&out, slot[ci]) {
-                    (Some(o), Some(j)) => (
-                        o.values[j * nt + k],
-                        o.derivs.get(j * nt + k).copied().unwrap_or_default(),
-                    ),
-                    _ => {
-                        let e = t.eval_full(tm);
-                        (e.value.as_vec4().to_array(), e.d1.as_vec4().to_array())
-                    }
-                };
-                table.cells(t.name(), "value", &v[..dim])?;
-                if a.derivative {
-                    table.cells(t.name(), "derivative", &d[..dim])?;
-                }
-            }
-            for (ri, r) in rots.iter().enumerate() {
-                let (q, w) = match (&out, &on_gpu) {
-                    (Some(o), Some((_, _, _, first))) => {
-                        let j = first + ri;
-                        (
-                            o.values[j * nt + k],
-                            o.derivs.get(j * nt + k).copied().unwrap_or_default(),
-                        )
-                    }
-                    _ => {
-                        let e = r.eval_full(tm);
-                        (
-                            glam::DVec4::from(e.q).as_vec4().to_array(),
-                            e.omega.extend(0.0).as_vec4().to_array(),
-                        )
-                    }
-                };
-                table.cells(r.name(), "value", &q)?;
-                if a.derivative {
-                    table.cells(r.name(), "derivative", &w[..3])?;
+        let baked = baker.bake(&ts, derivative)?;
+        for (k, &t) in ts.iter().enumerate() {
+            table.row(t);
+            for c in &baked.channels {
+                table.cells(&c.name, "value", c.value(k))?;
+                if derivative {
+                    table.cells(&c.name, "derivative", c.derivative(k))?;
                 }
             }
             table.end_row()?;
