@@ -2,9 +2,9 @@
 //! for a subset of parameters").
 
 use crate::error::{Error, Result};
-use crate::rotation::{RotationTrack, Transform};
+use crate::rotation::RotationTrack;
 use crate::track::Track;
-use glam::DVec4;
+use glam::{DMat4, DQuat, DVec3, DVec4};
 use std::collections::BTreeMap;
 
 /// A set of named tracks evaluated together; each channel keeps its own key
@@ -194,5 +194,34 @@ impl TransformClip {
                     .collect()
             })
             .collect())
+    }
+}
+
+/// A transform: translation, rotation, scale; its matrix is `T · R · S`
+/// (glTF's order).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transform {
+    /// Translation.
+    pub translation: DVec3,
+    /// Rotation.
+    pub rotation: DQuat,
+    /// Scale.
+    pub scale: DVec3,
+}
+
+impl Default for Transform {
+    fn default() -> Self {
+        Self {
+            translation: DVec3::ZERO,
+            rotation: DQuat::IDENTITY,
+            scale: DVec3::ONE,
+        }
+    }
+}
+
+impl Transform {
+    /// `T · R · S`.
+    pub fn matrix(&self) -> DMat4 {
+        DMat4::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
     }
 }

@@ -33,12 +33,13 @@
 //! buffer, output counts that do not match the inputs, a rotation key that
 //! is not unit length) is an error naming the animation, channel and key.
 
+use crate::clip::Transform;
 pub use crate::clip::{NodeTracks, TransformClip};
 use crate::error::{Error, Result};
 use crate::interp::Interpolation;
 use crate::keys::Key;
 use crate::packed::batch::Batch;
-use crate::rotation::{RotationInterpolation, RotationKey, RotationTrack, Transform};
+use crate::rotation::{RotationInterpolation, RotationKey, RotationTrack};
 use crate::track::Track;
 use ::gltf::animation::util::ReadOutputs;
 use ::gltf::animation::{Interpolation as GInterp, Property};

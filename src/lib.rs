@@ -51,13 +51,13 @@ pub mod velocity;
 pub struct ReadmeDoctests;
 
 pub use arclen::{Adaptive, AdaptiveReport, ArcTable, Path};
-pub use clip::{Clip, NodeTracks, TransformClip};
+pub use clip::{Clip, NodeTracks, Transform, TransformClip};
 pub use error::{At, Error, Result};
 pub use interp::Interpolation;
 pub use interp::bezier_curve::BezierCurve;
 pub use keys::{Key, Tcb};
 pub use packed::{Batch, Query, Samples};
-pub use rotation::{RotationInterpolation, RotationKey, RotationTrack, Transform};
+pub use rotation::{RotationInterpolation, RotationKey, RotationTrack};
 pub use segment::{CubicSegment, Eval};
 pub use track::{Extrapolation, Track};
 pub use value::Value;
