@@ -6,10 +6,15 @@
 //! - [`keys`], [`track`], [`clip`]: keys, validated tracks, named channels.
 //! - [`interp`]: every interpolant of the keyframing lecture, one file each.
 //! - [`segment`]: the canonical cubic segment (Hermite ⇄ Bezier ⇄ power basis).
-//! - [`batch`]: packing many tracks and queries into the GPU layout.
 //! - [`rotation`]: quaternion tracks (slerp, nlerp, squad, Kochanek-Bartels,
-//!   glTF cubic spline) and transforms; [`gltf`]: glTF 2.0 animation import.
-//! - [`gpu`]: the wgpu evaluator; [`cpu`]: its f32 mirror on the CPU.
+//!   glTF cubic spline); [`gltf`]: glTF 2.0 animation import.
+//! - [`packed`]: the data contract under both engines: tracks, curves,
+//!   profiles and queries packed into the f32 layout the shaders mirror.
+//! - [`cpu`] and [`gpu`]: the two engines over [`packed`] (the f32 mirror
+//!   and fast path; the wgpu evaluator); neither imports the other.
+//! - [`bake`]: one device-aware bake of many channels at many times;
+//!   [`arclen`], [`velocity`], [`crowd`]: arc length, velocity control,
+//!   crowds.
 //!
 //! ```
 //! use inbetween::{Interpolation, Track};

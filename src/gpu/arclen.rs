@@ -1,0 +1,85 @@
+//! Stage `shaders/arclen.wgsl` (mirror `cpu/arclen.rs`): arc-length tables.
+
+use super::*;
+
+impl Gpu {
+    /// Arc-length tables of `k + 1` entries (k ≥ 1) for every track, by
+    /// uniform finite differencing at the grid times of `k + 1` samples, one
+    /// workgroup per track (`shaders/arclen.wgsl`). They stay on the GPU for
+    /// [`Gpu::sample`]; [`Gpu::read_tables`] reads them back.
+    ///
+    /// Errors: [`Error::TooManySamples`], [`Error::OutOfMemory`], [`Error::Gpu`].
+    pub fn build_tables(&self, batch: &GpuBatch, k: usize) -> Result<GpuTables> {
+        let entries = k.max(1) + 1;
+        let steps = batch.host.grid_steps(entries)?;
+        let per_chunk = (self.limits.max_queries / entries).max(1);
+        let mut tables = GpuTables {
+            chunks: vec![],
+            entries,
+            tracks: batch.host.len(),
+        };
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        for (ci, chunk) in batch.chunks.iter().enumerate() {
+            let step_buf = self.buffer_init(
+                "table steps",
+                bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
+                wgpu::BufferUsages::STORAGE,
+            )?;
+            let mut first = 0;
+            while first < chunk.tracks.len() {
+                let count = (chunk.tracks.len() - first).min(per_chunk);
+                let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
+                let table =
+                    self.buffer("arc-length tables", (count * entries * 4) as u64, usage)?;
+                let params = PackedParams {
+                    count: count as u32,
+                    first: first as u32,
+                    samples: entries as u32,
+                    flags: 0,
+                };
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    Some(&step_buf),
+                    Some(&table),
+                    None,
+                ];
+                self.dispatch(
+                    &mut enc,
+                    &self.tables,
+                    &self.layout,
+                    params,
+                    &bufs,
+                    count,
+                    true,
+                    None,
+                )?;
+                let start = chunk.tracks.start + first;
+                tables.chunks.push(TableChunk {
+                    batch_chunk: ci,
+                    local_first: first,
+                    tracks: start..start + count,
+                    table,
+                    steps: step_buf.clone(),
+                });
+                first += count;
+            }
+        }
+        self.submit(enc)?;
+        Ok(tables)
+    }
+
+    /// Reads tables back: `k + 1` cumulative lengths per track, track after track.
+    pub fn read_tables(&self, tables: &GpuTables) -> Result<Vec<f32>> {
+        let bufs: Vec<(&wgpu::Buffer, u64)> = tables
+            .chunks
+            .iter()
+            .map(|c| (&c.table, (c.tracks.len() * tables.entries * 4) as u64))
+            .collect();
+        let bytes = self.read_buffers(&bufs)?;
+        Ok(bytes
+            .iter()
+            .flat_map(|b| bytemuck::cast_slice::<u8, f32>(b).iter().copied())
+            .collect())
+    }
+}

@@ -1,0 +1,235 @@
+//! Buffers: uploads, output buffers, submission, readback.
+
+use super::*;
+
+impl Gpu {
+    /// Creates a buffer with contents, reporting out-of-memory as an error.
+    pub(super) fn buffer_init(
+        &self,
+        label: &str,
+        contents: &[u8],
+        usage: wgpu::BufferUsages,
+    ) -> Result<wgpu::Buffer> {
+        let size = if contents.is_empty() {
+            256
+        } else {
+            contents.len() as u64
+        };
+        self.check_size(label, size)?;
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        // not create_buffer_init: mapping at creation panics inside wgpu
+        // when the device is lost; a queued write reports through the
+        // error sink instead
+        let buf = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: size.next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT),
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::OutOfMemory(format!("{label} ({size} bytes): {e}")));
+        }
+        if !contents.is_empty() {
+            let aligned = contents
+                .len()
+                .next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT as usize);
+            if aligned == contents.len() {
+                self.queue.write_buffer(&buf, 0, contents);
+            } else {
+                let mut padded = contents.to_vec();
+                padded.resize(aligned, 0);
+                self.queue.write_buffer(&buf, 0, &padded);
+            }
+        }
+        self.take_error()?;
+        Ok(buf)
+    }
+
+    pub(super) fn buffer(
+        &self,
+        label: &str,
+        size: u64,
+        usage: wgpu::BufferUsages,
+    ) -> Result<wgpu::Buffer> {
+        let size = size.max(16);
+        self.check_size(label, size)?;
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let buf = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::OutOfMemory(format!("{label} ({size} bytes): {e}")));
+        }
+        Ok(buf)
+    }
+
+    pub(super) fn check_size(&self, label: &str, size: u64) -> Result<()> {
+        let max = self.device.limits().max_buffer_size;
+        if size > max {
+            return Err(Error::OutOfMemory(format!(
+                "{label}: {size} bytes is over the device's largest buffer ({max} bytes)"
+            )));
+        }
+        Ok(())
+    }
+
+    /// Uploads a packed batch (split into segment chunks as the limits require).
+    ///
+    /// Errors: [`Error::OutOfMemory`], [`Error::Gpu`].
+    pub fn upload(&self, batch: &Batch) -> Result<GpuBatch> {
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        let mut chunks = vec![];
+        for range in batch.segment_chunks(self.limits.max_segments) {
+            let (tracks, segs) = batch.chunk(range.clone());
+            chunks.push(TrackChunk {
+                tracks: range,
+                track_buf: self.buffer_init("tracks", bytemuck::cast_slice(&tracks), storage)?,
+                segment_buf: self.buffer_init("segments", bytemuck::cast_slice(segs), storage)?,
+            });
+        }
+        self.take_error()?;
+        Ok(GpuBatch {
+            chunks,
+            host: batch.clone(),
+        })
+    }
+
+    /// Uploads any-degree Bezier curves.
+    pub fn upload_curves(&self, curves: &CurveBatch) -> Result<GpuCurves> {
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        Ok(GpuCurves {
+            curves: self.buffer_init("curves", bytemuck::cast_slice(&curves.curves), storage)?,
+            points: self.buffer_init("points", bytemuck::cast_slice(&curves.points), storage)?,
+            host: curves.clone(),
+        })
+    }
+
+    pub(super) fn out_buffers(
+        &self,
+        n: usize,
+        derivative: bool,
+    ) -> Result<(wgpu::Buffer, Option<wgpu::Buffer>)> {
+        let usage =
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::VERTEX;
+        let values = self.buffer("values", n as u64 * 16, usage)?;
+        let derivs = if derivative {
+            Some(self.buffer("derivatives", n as u64 * 16, usage)?)
+        } else {
+            None
+        };
+        Ok((values, derivs))
+    }
+
+    pub(super) fn submit(&self, enc: wgpu::CommandEncoder) -> Result<()> {
+        self.queue.submit([enc.finish()]);
+        self.take_error()
+    }
+
+    /// Copies buffers to mappable ones in one submission, waits, and returns
+    /// their first `len` bytes each.
+    pub(super) fn read_buffers(&self, bufs: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>> {
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        let mut staging = vec![];
+        for &(src, len) in bufs {
+            let dst = self.buffer(
+                "readback",
+                len,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            )?;
+            if len > 0 {
+                enc.copy_buffer_to_buffer(src, 0, &dst, 0, len);
+            }
+            staging.push((dst, len));
+        }
+        self.queue.submit([enc.finish()]);
+        let status: Arc<Mutex<Vec<String>>> = Arc::default();
+        for (b, _) in &staging {
+            let s = status.clone();
+            b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                if let Err(e) = r
+                    && let Ok(mut s) = s.lock()
+                {
+                    s.push(e.to_string());
+                }
+            });
+        }
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: None,
+            })
+            .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+        self.take_error()?;
+        if let Some(e) = status.lock().ok().and_then(|s| s.first().cloned()) {
+            return Err(Error::Gpu(format!("reading results back: {e}")));
+        }
+        staging
+            .iter()
+            .map(|(b, len)| {
+                if *len == 0 {
+                    return Ok(vec![]);
+                }
+                let view = b
+                    .slice(..*len)
+                    .get_mapped_range()
+                    .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
+                Ok(view.to_vec())
+            })
+            .collect()
+    }
+
+    /// Reads every chunk of `out` back in one submission, in result order.
+    ///
+    /// Errors: [`Error::Gpu`] (device lost, mapping failed), [`Error::OutOfMemory`],
+    /// [`Error::HostMemory`] when the host cannot hold the results.
+    pub fn read(&self, out: &GpuOutput) -> Result<Samples> {
+        let mut bufs = vec![];
+        for c in &out.chunks {
+            let len = c.indices.len() as u64 * 16;
+            bufs.push((&c.values, len));
+            if let Some(d) = &c.derivs {
+                bufs.push((d, len));
+            }
+        }
+        let bytes = self.read_buffers(&bufs)?;
+        let zeros = |what: &str| -> Result<Vec<[f32; 4]>> {
+            let mut v = crate::error::try_vec(out.len, what)?;
+            v.resize(out.len, [0.0; 4]);
+            Ok(v)
+        };
+        let mut res = Samples {
+            values: zeros("GPU results read back")?,
+            derivs: if out.derivative {
+                zeros("GPU derivatives read back")?
+            } else {
+                vec![]
+            },
+        };
+        let mut it = bytes.iter();
+        for c in &out.chunks {
+            let place = |dst: &mut Vec<[f32; 4]>, src: &[u8]| {
+                let src: &[[f32; 4]] = bytemuck::cast_slice(src);
+                match &c.indices {
+                    ChunkIndices::Range(r) => dst[r.clone()].copy_from_slice(src),
+                    ChunkIndices::List(l) => {
+                        for (&i, s) in l.iter().zip(src) {
+                            dst[i as usize] = *s;
+                        }
+                    }
+                }
+            };
+            if let Some(v) = it.next() {
+                place(&mut res.values, v);
+            }
+            if c.derivs.is_some()
+                && let Some(d) = it.next()
+            {
+                place(&mut res.derivs, d);
+            }
+        }
+        Ok(res)
+    }
+}

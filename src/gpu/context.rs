@@ -1,0 +1,239 @@
+//! The context: adapter, device, error sink, chunk limits, and the pipelines built once.
+
+use super::*;
+
+fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+fn pick_adapter(instance: &wgpu::Instance) -> Result<wgpu::Adapter> {
+    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    if let Ok(want) = std::env::var("WGPU_ADAPTER_NAME") {
+        let want = want.to_lowercase();
+        let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+        return adapters
+            .into_iter()
+            .find(|a| a.get_info().name.to_lowercase().contains(&want))
+            .ok_or_else(|| {
+                Error::NoAdapter(format!(
+                    "WGPU_ADAPTER_NAME={want} matches none of the adapters found: {names:?}"
+                ))
+            });
+    }
+    let opts = wgpu::RequestAdapterOptions {
+        power_preference: wgpu::PowerPreference::from_env()
+            .unwrap_or(wgpu::PowerPreference::HighPerformance),
+        ..Default::default()
+    };
+    match pollster::block_on(instance.request_adapter(&opts)) {
+        Ok(a) => Ok(a),
+        Err(e) => adapters
+            .into_iter()
+            .next()
+            .ok_or_else(|| Error::NoAdapter(e.to_string())),
+    }
+}
+
+impl Gpu {
+    /// Finds an adapter (honouring `WGPU_BACKEND`, `WGPU_ADAPTER_NAME` and
+    /// `WGPU_POWER_PREF`), creates a device with the adapter's own limits and
+    /// builds the pipelines.
+    ///
+    /// Errors: [`Error::NoAdapter`] (with how to get lavapipe),
+    /// [`Error::Gpu`] when the device cannot be created.
+    pub fn new() -> Result<Self> {
+        let desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        let instance = wgpu::Instance::new(desc);
+        let adapter = pick_adapter(&instance)?;
+        let info = adapter.get_info();
+        let desc = wgpu::DeviceDescriptor {
+            label: Some("inbetween"),
+            // timestamps where the adapter has them (kernel-only timings)
+            required_features: adapter.features() & wgpu::Features::TIMESTAMP_QUERY,
+            required_limits: adapter.limits(),
+            ..Default::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
+            .map_err(|e| Error::Gpu(format!("cannot create a device on {}: {e}", info.name)))?;
+        Self::build(device, queue, Some(info))
+    }
+
+    /// Uses the caller's device and queue (pipelines are built on them).
+    pub fn from_device(device: &wgpu::Device, queue: &wgpu::Queue) -> Result<Self> {
+        Self::build(device.clone(), queue.clone(), None)
+    }
+
+    pub(super) fn build(
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        info: Option<wgpu::AdapterInfo>,
+    ) -> Result<Self> {
+        let errors: Arc<Mutex<Vec<String>>> = Arc::default();
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut v) = sink.lock() {
+                v.push(e.to_string());
+            }
+        }));
+        let lost = errors.clone();
+        device.set_device_lost_callback(move |reason, msg| {
+            if let Ok(mut v) = lost.lock() {
+                v.push(format!("device lost ({reason:?}): {msg}"));
+            }
+        });
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let uniform = wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        // eval, bezier, arclen: params, three inputs, two outputs
+        let mut entries = vec![uniform];
+        entries.extend(
+            [(1, true), (2, true), (3, true), (4, false), (5, false)]
+                .map(|(b, r)| storage_entry(b, r)),
+        );
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("inbetween stage"),
+            entries: &entries,
+        });
+        // sample and crowd: the same, then table, queries or agents,
+        // profiles, profile points, and the frame time
+        entries.extend((6..10).map(|b| storage_entry(b, true)));
+        entries.push(wgpu::BindGroupLayoutEntry {
+            binding: 10,
+            ..uniform
+        });
+        let sample_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("inbetween sample stage"),
+            entries: &entries,
+        });
+        let pipeline_layout = |l: &wgpu::BindGroupLayout| {
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("inbetween stage"),
+                bind_group_layouts: &[Some(l)],
+                immediate_size: 0,
+            })
+        };
+        let (pl, spl) = (pipeline_layout(&layout), pipeline_layout(&sample_layout));
+        let module = |name: &str, src: String| {
+            device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(name),
+                source: wgpu::ShaderSource::Wgsl(src.into()),
+            })
+        };
+        let eval = module("eval.wgsl", shaders::eval());
+        let bez = module("bezier.wgsl", shaders::bezier());
+        let arclen = module("arclen.wgsl", shaders::arclen());
+        let samp = module("sample.wgsl", shaders::sample());
+        let pipeline = |pl: &wgpu::PipelineLayout, m: &wgpu::ShaderModule, entry: &str| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(pl),
+                module: m,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let grid = pipeline(&pl, &eval, "grid");
+        let query = pipeline(&pl, &eval, "query");
+        let bezier = pipeline(&pl, &bez, "curve_points");
+        let tables = pipeline(&pl, &arclen, "build_tables");
+        let sample = pipeline(&spl, &samp, "sample");
+        let crowd = pipeline(&spl, &samp, "crowd");
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!("pipeline creation failed: {e}")));
+        }
+        let l = device.limits();
+        let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
+        let limits = ChunkLimits {
+            max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
+            max_segments: (binding / std::mem::size_of::<layout::PackedSegment>()).max(1),
+            max_output_bytes: DEFAULT_MAX_OUTPUT,
+        };
+        Ok(Self {
+            device,
+            queue,
+            info,
+            layout,
+            grid,
+            query,
+            bezier,
+            tables,
+            sample,
+            crowd,
+            sample_layout,
+            limits,
+            errors,
+        })
+    }
+
+    /// The device.
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    /// The queue.
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    /// The adapter's description, when this context found it itself.
+    pub fn adapter_info(&self) -> Option<&wgpu::AdapterInfo> {
+        self.info.as_ref()
+    }
+
+    /// The chunk limits in force.
+    pub fn chunk_limits(&self) -> ChunkLimits {
+        self.limits
+    }
+
+    /// Sets smaller chunk limits (values are clamped to at least 1 and at
+    /// most the device's own limits).
+    pub fn set_chunk_limits(&mut self, limits: ChunkLimits) {
+        let l = self.limits_from_device();
+        self.limits = ChunkLimits {
+            max_queries: limits.max_queries.clamp(1, l.max_queries),
+            max_segments: limits.max_segments.clamp(1, l.max_segments),
+            max_output_bytes: limits.max_output_bytes,
+        };
+    }
+
+    pub(super) fn limits_from_device(&self) -> ChunkLimits {
+        let l = self.device.limits();
+        let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
+        ChunkLimits {
+            max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
+            max_segments: (binding / std::mem::size_of::<layout::PackedSegment>()).max(1),
+            max_output_bytes: DEFAULT_MAX_OUTPUT,
+        }
+    }
+
+    pub(super) fn take_error(&self) -> Result<()> {
+        let mut v = self
+            .errors
+            .lock()
+            .map_err(|_| Error::Gpu("error sink poisoned".into()))?;
+        if v.is_empty() {
+            return Ok(());
+        }
+        let msg = v.join("; ");
+        v.clear();
+        Err(Error::Gpu(msg))
+    }
+}

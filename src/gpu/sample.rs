@@ -1,0 +1,100 @@
+//! Stage `shaders/sample.wgsl` (mirror `cpu/sample.rs`): constant-speed and eased samples.
+
+use super::*;
+
+impl Gpu {
+    /// Uploads velocity profiles. Errors: [`Error::BadProfile`].
+    pub fn upload_profiles(&self, profiles: &[crate::velocity::Profile]) -> Result<GpuProfiles> {
+        let (p, pts) = crate::packed::pack_profiles(profiles)?;
+        let storage = wgpu::BufferUsages::STORAGE;
+        Ok(GpuProfiles {
+            profiles: self.buffer_init("profiles", bytemuck::cast_slice(&p), storage)?,
+            points: self.buffer_init("profile points", bytemuck::cast_slice(&pts), storage)?,
+            count: p.len(),
+        })
+    }
+
+    /// Constant-speed or eased motion for `(track, profile, τ)` queries in
+    /// one dispatch per chunk (`shaders/sample.wgsl`): s = σ(τ), T(s) from
+    /// the track's table (binary search, linear interpolation, then `newton`
+    /// Newton steps on the true curve, at most 255), and the position; with
+    /// `velocity`, also the velocity per unit of τ (unit tangent × L σ'(τ)).
+    ///
+    /// Errors: [`Error::BadQuery`] (track or profile out of range),
+    /// [`Error::NonFiniteQuery`] (τ), [`Error::OutOfMemory`], [`Error::Gpu`].
+    pub fn sample(
+        &self,
+        batch: &GpuBatch,
+        tables: &GpuTables,
+        profiles: &GpuProfiles,
+        queries: &[layout::PackedSampleQuery],
+        newton: u32,
+        velocity: bool,
+    ) -> Result<GpuOutput> {
+        crate::packed::check_sample_queries(queries, tables.tracks, profiles.count)?;
+        self.check_output(queries.len(), velocity)?;
+        let mut out = GpuOutput {
+            chunks: vec![],
+            len: queries.len(),
+            derivative: velocity,
+        };
+        let groups: Vec<std::ops::Range<usize>> =
+            tables.chunks.iter().map(|c| c.tracks.clone()).collect();
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        let parts = partition(&groups, queries.to_vec(), |_, _| {}, |q| q.track as usize);
+        for (g, mut local, order) in parts {
+            let tc = &tables.chunks[g];
+            let chunk = &batch.chunks[tc.batch_chunk];
+            // track indices relative to the segment chunk
+            for q in local.iter_mut() {
+                q.track -= chunk.tracks.start as u32;
+            }
+            let mut first = 0;
+            while first < local.len() {
+                let count = (local.len() - first).min(self.limits.max_queries);
+                let qbuf = self.buffer_init(
+                    "sample queries",
+                    bytemuck::cast_slice(&local[first..first + count]),
+                    wgpu::BufferUsages::STORAGE,
+                )?;
+                let (values, derivs) = self.out_buffers(count, velocity)?;
+                let params = PackedParams {
+                    count: count as u32,
+                    first: tc.local_first as u32,
+                    samples: tables.entries as u32,
+                    flags: (if velocity { PARAM_DERIVATIVE } else { 0 }) | (newton.min(255) << 8),
+                };
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    Some(&tc.steps),
+                    Some(&values),
+                    derivs.as_ref(),
+                    Some(&tc.table),
+                    Some(&qbuf),
+                    Some(&profiles.profiles),
+                    Some(&profiles.points),
+                    None,
+                ];
+                self.dispatch(
+                    &mut enc,
+                    &self.sample,
+                    &self.sample_layout,
+                    params,
+                    &bufs,
+                    count,
+                    false,
+                    None,
+                )?;
+                out.chunks.push(OutputChunk {
+                    values,
+                    derivs,
+                    indices: order.slice(first..first + count),
+                });
+                first += count;
+            }
+        }
+        self.submit(enc)?;
+        Ok(out)
+    }
+}
