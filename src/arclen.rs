@@ -5,19 +5,22 @@
 //! `S(t)` is the length of the curve from its start, `L = S(t_end)`,
 //! `s = S/L` the normalised distance.
 
+use crate::curve::Curve;
 use crate::interp::bezier_curve::BezierCurve;
 use crate::track::Track;
 use glam::DVec4;
 
 /// A curve with a parameter domain: a track (its time range, no
 /// extrapolation) or an any-degree Bezier curve (u in [0, 1]).
-pub trait Path {
-    /// `(start, end)` of the parameter.
-    fn domain(&self) -> (f64, f64);
-    /// The point at parameter `t`.
-    fn point(&self, t: f64) -> DVec4;
-    /// `dp/dt` at `t`.
-    fn velocity(&self, t: f64) -> DVec4;
+pub trait Path: Curve<Value = DVec4, Derivative = DVec4> {
+    /// The point at parameter `t` ([`Curve::value`]).
+    fn point(&self, t: f64) -> DVec4 {
+        self.value(t)
+    }
+    /// `dp/dt` at `t` ([`Curve::derivative`], or something cheaper).
+    fn velocity(&self, t: f64) -> DVec4 {
+        self.derivative(t)
+    }
     /// Parameters where `|p'|` may be less smooth (key times and the like),
     /// the domain's ends included, increasing: quadrature splits there.
     fn breaks(&self) -> Vec<f64>;
@@ -30,12 +33,6 @@ pub trait Path {
 }
 
 impl Path for Track {
-    fn domain(&self) -> (f64, f64) {
-        self.range()
-    }
-    fn point(&self, t: f64) -> DVec4 {
-        self.eval(t)
-    }
     fn velocity(&self, t: f64) -> DVec4 {
         let (t0, tn) = self.range();
         let segs = self.segments();
@@ -99,17 +96,14 @@ fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
 }
 
 impl Path for BezierCurve {
-    fn domain(&self) -> (f64, f64) {
-        (0.0, 1.0)
-    }
-    fn point(&self, t: f64) -> DVec4 {
-        self.eval_de_casteljau(t)
-    }
-    fn velocity(&self, t: f64) -> DVec4 {
-        self.eval(t)[1]
-    }
     fn breaks(&self) -> Vec<f64> {
         vec![0.0, 1.0]
+    }
+}
+
+impl Path for crate::segment::CubicSegment {
+    fn breaks(&self) -> Vec<f64> {
+        vec![self.t0, self.t1()]
     }
 }
 

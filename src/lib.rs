@@ -24,7 +24,7 @@
 //!     &[(0.0, DVec2::new(0.0, 0.0)), (1.0, DVec2::new(2.0, 1.0)), (3.0, DVec2::new(4.0, 0.0))],
 //!     Interpolation::CatmullRom,
 //! )?;
-//! let p: DVec2 = t.sample(1.0);
+//! let p: DVec2 = t.sample(1.0)?; // a 2-D track: DVec2 or Vec2
 //! assert_eq!(p, DVec2::new(2.0, 1.0));
 //! # Ok::<(), inbetween::Error>(())
 //! ```
@@ -36,6 +36,7 @@ pub mod bake;
 pub mod clip;
 pub mod cpu;
 pub mod crowd;
+pub mod curve;
 pub mod error;
 pub mod fuzzing;
 pub mod gltf;
@@ -57,6 +58,7 @@ pub struct ReadmeDoctests;
 
 pub use arclen::{Adaptive, AdaptiveReport, ArcTable, Path};
 pub use clip::{Clip, NodeTracks, Transform, TransformClip};
+pub use curve::Curve;
 pub use error::{At, Error, Result};
 pub use interp::Interpolation;
 pub use interp::bezier_curve::BezierCurve;

@@ -378,9 +378,21 @@ impl Track {
         self.eval_full(t).value
     }
 
-    /// p(t) as a typed value.
-    pub fn sample<V: Value>(&self, t: f64) -> V {
-        V::from_dvec4(self.eval(t))
+    /// p(t) as a typed value of the track's own dimension.
+    ///
+    /// Errors: [`crate::Error::DimensionMismatch`] when `V` has another
+    /// number of components than the track (a 2-D value of a 3-D track
+    /// would drop z; use [`Track::eval`] for the padded `DVec4`).
+    pub fn sample<V: Value>(&self, t: f64) -> Result<V> {
+        if V::DIM != self.dim {
+            return Err(crate::Error::DimensionMismatch {
+                at: At::channel(&self.name),
+                what: "the requested value type",
+                expected: self.dim,
+                got: V::DIM,
+            });
+        }
+        Ok(V::from_dvec4(self.eval(t)))
     }
 }
 

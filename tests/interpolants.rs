@@ -402,9 +402,25 @@ fn typed_values_round_trip() {
     )
     .unwrap();
     assert_eq!(tr.dim(), 2);
-    assert_eq!(tr.sample::<DVec2>(1.0), DVec2::new(2.0, 4.0));
-    assert_eq!(tr.sample::<glam::Vec2>(1.0), glam::Vec2::new(2.0, 4.0));
+    assert_eq!(tr.sample::<DVec2>(1.0).unwrap(), DVec2::new(2.0, 4.0));
+    assert_eq!(
+        tr.sample::<glam::Vec2>(1.0).unwrap(),
+        glam::Vec2::new(2.0, 4.0)
+    );
+    // another dimension is an error, not a truncation or padding
+    for e in [
+        tr.sample::<glam::DVec3>(1.0).map(|_| ()),
+        tr.sample::<f64>(1.0).map(|_| ()),
+    ] {
+        assert!(
+            matches!(
+                e,
+                Err(inbetween::Error::DimensionMismatch { expected: 2, .. })
+            ),
+            "{e:?}"
+        );
+    }
     let tr =
         Track::from_pairs("s", &[(0.0, 1.0f32), (1.0, 3.0f32)], Interpolation::Linear).unwrap();
-    assert_eq!(tr.sample::<f32>(0.25), 1.5);
+    assert_eq!(tr.sample::<f32>(0.25).unwrap(), 1.5);
 }
