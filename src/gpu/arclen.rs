@@ -25,9 +25,7 @@ impl Gpu {
                 bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
                 wgpu::BufferUsages::STORAGE,
             )?;
-            let mut first = 0;
-            while first < chunk.tracks.len() {
-                let count = (chunk.tracks.len() - first).min(per_chunk);
+            for (first, count) in pieces(chunk.tracks.len(), per_chunk) {
                 let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
                 let table =
                     self.buffer("arc-length tables", (count * entries * 4) as u64, usage)?;
@@ -62,7 +60,6 @@ impl Gpu {
                     table,
                     steps: step_buf.clone(),
                 });
-                first += count;
             }
         }
         self.submit(enc)?;

@@ -3,7 +3,7 @@
 //! `shaders/sample.wgsl`).
 
 use super::{
-    ChunkIndices, Gpu, GpuBatch, GpuOutput, GpuProfiles, GpuTables, OutputChunk, partition,
+    ChunkIndices, Gpu, GpuBatch, GpuOutput, GpuProfiles, GpuTables, OutputChunk, partition, pieces,
 };
 use crate::crowd::Crowd;
 use crate::error::Result;
@@ -137,9 +137,7 @@ impl Gpu {
         for (g, agents, count, order) in &crowd.groups {
             let tc = &crowd.tables.chunks[*g];
             let chunk = &crowd.batch.chunks[tc.batch_chunk];
-            let mut first = 0;
-            while first < *count {
-                let n = (count - first).min(self.limits.max_queries);
+            for (first, n) in pieces(*count, self.limits.max_queries) {
                 // this dispatch's agents: the group's buffer, or a copy of a
                 // sub-range of it when the group needs several dispatches
                 let sub = if n == *count {
@@ -193,7 +191,6 @@ impl Gpu {
                     derivs,
                     indices: order.slice(first..first + n),
                 });
-                first += n;
             }
         }
         self.submit(enc)?;

@@ -154,3 +154,10 @@ pub(super) fn partition<T>(
         .map(|(g, (q, o))| (g, q, ChunkIndices::List(o)))
         .collect()
 }
+
+/// `(first, count)` for consecutive pieces of `total` items, at most `per`
+/// each: the one chunk loop of every stage (a dispatch, a buffer binding).
+pub(super) fn pieces(total: usize, per: usize) -> impl Iterator<Item = (usize, usize)> {
+    let per = per.max(1);
+    (0..total.div_ceil(per)).map(move |i| (i * per, per.min(total - i * per)))
+}

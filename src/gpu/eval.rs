@@ -29,9 +29,7 @@ impl Gpu {
             )?;
             let total = chunk.tracks.len() * samples;
             let base = chunk.tracks.start * samples;
-            let mut first = 0;
-            while first < total {
-                let count = (total - first).min(self.limits.max_queries);
+            for (first, count) in pieces(total, self.limits.max_queries) {
                 out.chunks.push(self.dispatch_results(
                     &mut enc,
                     &self.grid,
@@ -41,7 +39,6 @@ impl Gpu {
                     grid_threads(count),
                     ChunkIndices::Range(base + first..base + first + count),
                 )?);
-                first += count;
             }
         }
         self.submit(enc)?;
@@ -76,9 +73,7 @@ impl Gpu {
         );
         for (g, local, order) in parts {
             let chunk = &batch.chunks[g];
-            let mut first = 0;
-            while first < local.len() {
-                let count = (local.len() - first).min(self.limits.max_queries);
+            for (first, count) in pieces(local.len(), self.limits.max_queries) {
                 let qbuf = self.buffer_init(
                     "queries",
                     bytemuck::cast_slice(&local[first..first + count]),
@@ -93,7 +88,6 @@ impl Gpu {
                     count,
                     order.slice(first..first + count),
                 )?);
-                first += count;
             }
         }
         self.submit(enc)?;
@@ -118,9 +112,7 @@ impl Gpu {
             derivative,
         };
         let mut enc = self.device.create_command_encoder(&Default::default());
-        let mut first = 0;
-        while first < queries.len() {
-            let count = (queries.len() - first).min(self.limits.max_queries);
+        for (first, count) in pieces(queries.len(), self.limits.max_queries) {
             let qbuf = self.buffer_init(
                 "curve queries",
                 bytemuck::cast_slice(&queries[first..first + count]),
@@ -135,7 +127,6 @@ impl Gpu {
                 count,
                 ChunkIndices::Range(first..first + count),
             )?);
-            first += count;
         }
         self.submit(enc)?;
         Ok(out)

@@ -29,7 +29,7 @@ pub mod shaders;
 mod timing;
 
 pub use crowd::GpuCrowd;
-use dispatch::{grid_threads, partition};
+use dispatch::{grid_threads, partition, pieces};
 
 use crate::error::{Error, Result};
 use crate::packed::CurveBatch;

@@ -49,9 +49,7 @@ impl Gpu {
             for q in local.iter_mut() {
                 q.track -= chunk.tracks.start as u32;
             }
-            let mut first = 0;
-            while first < local.len() {
-                let count = (local.len() - first).min(self.limits.max_queries);
+            for (first, count) in pieces(local.len(), self.limits.max_queries) {
                 let qbuf = self.buffer_init(
                     "sample queries",
                     bytemuck::cast_slice(&local[first..first + count]),
@@ -91,7 +89,6 @@ impl Gpu {
                     derivs,
                     indices: order.slice(first..first + count),
                 });
-                first += count;
             }
         }
         self.submit(enc)?;

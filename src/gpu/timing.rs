@@ -17,12 +17,9 @@ impl Gpu {
                 wgpu::BufferUsages::STORAGE,
             )?;
             let total = chunk.tracks.len() * samples;
-            let mut first = 0;
-            while first < total {
-                let count = (total - first).min(self.limits.max_queries);
+            for (first, count) in pieces(total, self.limits.max_queries) {
                 let (values, _) = self.out_buffers(count, false)?;
                 jobs.push((chunk, step_buf.clone(), values, first, count));
-                first += count;
             }
         }
         let stamps = self
