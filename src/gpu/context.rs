@@ -2,6 +2,19 @@
 
 use super::*;
 
+/// The largest chunks the device's limits allow: queries per dispatch
+/// (one 16-byte result each per binding, and the workgroup count), segments
+/// per binding.
+fn device_limits(device: &wgpu::Device) -> ChunkLimits {
+    let l = device.limits();
+    let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
+    ChunkLimits {
+        max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
+        max_segments: (binding / std::mem::size_of::<layout::PackedSegment>()).max(1),
+        max_output_bytes: DEFAULT_MAX_OUTPUT,
+    }
+}
+
 fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
@@ -159,13 +172,7 @@ impl Gpu {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Gpu(format!("pipeline creation failed: {e}")));
         }
-        let l = device.limits();
-        let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
-        let limits = ChunkLimits {
-            max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
-            max_segments: (binding / std::mem::size_of::<layout::PackedSegment>()).max(1),
-            max_output_bytes: DEFAULT_MAX_OUTPUT,
-        };
+        let limits = device_limits(&device);
         Ok(Self {
             device,
             queue,
@@ -215,13 +222,7 @@ impl Gpu {
     }
 
     pub(super) fn limits_from_device(&self) -> ChunkLimits {
-        let l = self.device.limits();
-        let binding = l.max_storage_buffer_binding_size.min(l.max_buffer_size) as usize;
-        ChunkLimits {
-            max_queries: (binding / 16).min(WORKGROUP as usize * 65535 * 1024).max(1),
-            max_segments: (binding / std::mem::size_of::<layout::PackedSegment>()).max(1),
-            max_output_bytes: DEFAULT_MAX_OUTPUT,
-        }
+        device_limits(&self.device)
     }
 
     pub(super) fn take_error(&self) -> Result<()> {
