@@ -44,6 +44,17 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 
 const WALK: &str = "examples/walk.json";
 
+/// `"c0": {...}`, ... : `n` linear channels from 0 to their index.
+fn linear_channels(n: usize) -> Vec<String> {
+    (0..n)
+        .map(|i| {
+            format!(
+                r#""c{i}": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 0}}, {{"t": 1, "v": {i}}}]}}"#
+            )
+        })
+        .collect()
+}
+
 #[test]
 fn counts_past_their_limits_are_refused_with_flag_and_limit() {
     refused(
@@ -93,11 +104,7 @@ fn counts_past_their_limits_are_refused_with_flag_and_limit() {
     );
     // 200 channels would be a picture of 200 panels
     let dir = tempfile::tempdir().unwrap();
-    let chans: Vec<String> = (0..200)
-        .map(|i| {
-            format!(r#""c{i}": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 0}}, {{"t": 1, "v": {i}}}]}}"#)
-        })
-        .collect();
+    let chans = linear_channels(200);
     let many = write(
         dir.path(),
         "many.json",
@@ -468,17 +475,20 @@ fn output_files_follow_links_and_leave_nothing_on_error() {
     std::fs::write(&real, "old").unwrap();
     let link = d.join("link.csv");
     std::os::unix::fs::symlink(&real, &link).unwrap();
-    let (code, _, err) = run(&[
-        "eval",
-        WALK,
-        "--samples",
-        "3",
-        "--device",
-        "cpu",
-        "-o",
-        link.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(0), "{err}");
+    let bake_to = |out: &Path| {
+        let (code, _, err) = run(&[
+            "eval",
+            WALK,
+            "--samples",
+            "3",
+            "--device",
+            "cpu",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+    };
+    bake_to(&link);
     assert!(
         std::fs::symlink_metadata(&link)
             .unwrap()
@@ -499,17 +509,7 @@ fn output_files_follow_links_and_leave_nothing_on_error() {
         let fifo = fifo.clone();
         std::thread::spawn(move || std::fs::read_to_string(fifo).unwrap())
     };
-    let (code, _, err) = run(&[
-        "eval",
-        WALK,
-        "--samples",
-        "3",
-        "--device",
-        "cpu",
-        "-o",
-        fifo.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(0), "{err}");
+    bake_to(&fifo);
     assert!(reader.join().unwrap().starts_with("t,position.x"));
     use std::os::unix::fs::FileTypeExt;
     assert!(
@@ -592,11 +592,7 @@ fn a_closed_standard_output_is_a_quiet_exit() {
 fn a_hundred_thousand_channels_parse_in_linear_time() {
     // a complexity guard, not a speed claim: the quadratic duplicate-name
     // scan took 47 s here, the linear one 0.3 s
-    let chans: Vec<String> = (0..100_000)
-        .map(|i| {
-            format!(r#""c{i}": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 0}}, {{"t": 1, "v": {i}}}]}}"#)
-        })
-        .collect();
+    let chans = linear_channels(100_000);
     let src = format!(r#"{{"channels": {{{}}}}}"#, chans.join(",\n"));
     let t = std::time::Instant::now();
     let doc = json::parse("many.json", &src).unwrap();

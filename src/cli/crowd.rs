@@ -150,29 +150,20 @@ const MAX_TRAIL: usize = 4096;
 
 /// Runs the demo.
 pub fn run(a: &CrowdArgs) -> Result<()> {
-    if a.agents > MAX_AGENTS {
-        return Err(Error::TooLarge {
-            what: "--agents".into(),
-            count: a.agents as f64,
-            limit: MAX_AGENTS as u64,
-            bytes: Some(a.agents as f64 * 500.0),
-        });
-    }
-    if a.frames > MAX_FRAMES {
-        return Err(Error::TooLarge {
-            what: "--frames".into(),
-            count: a.frames as f64,
-            limit: MAX_FRAMES as u64,
-            bytes: None,
-        });
-    }
-    if a.paths > MAX_AGENTS {
-        return Err(Error::TooLarge {
-            what: "--paths".into(),
-            count: a.paths as f64,
-            limit: MAX_AGENTS as u64,
-            bytes: None,
-        });
+    // (flag, asked, limit, bytes each when memory is what limits it)
+    for (flag, n, max, each) in [
+        ("--agents", a.agents, MAX_AGENTS, Some(500.0)),
+        ("--frames", a.frames, MAX_FRAMES, None),
+        ("--paths", a.paths, MAX_AGENTS, None),
+    ] {
+        if n > max {
+            return Err(Error::TooLarge {
+                what: flag.into(),
+                count: n as f64,
+                limit: max as u64,
+                bytes: each.map(|b: f64| n as f64 * b),
+            });
+        }
     }
     let t = Instant::now();
     let crowd = demo_crowd(a.agents, a.paths)?;
