@@ -219,9 +219,16 @@ pub enum Error {
         #[source]
         inner: Option<Box<Error>>,
     },
-    /// An input file could not be read.
-    #[error("{0}")]
-    Io(String),
+    /// An input file could not be read: its path, and the I/O error kept
+    /// as the source.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the operating system said.
+        #[source]
+        source: IoError,
+    },
     /// A command-line mistake: a flag's value out of its range, a channel
     /// or animation that the file does not have, a flag that does not apply.
     #[error("{0}")]
@@ -327,6 +334,52 @@ impl Error {
                 | Self::Output(_)
                 | Self::HostMemory { .. }
         )
+    }
+}
+
+/// An [`std::io::Error`] that can live in the crate's `Clone + PartialEq`
+/// error: shared, and compared by kind and message.
+#[derive(Debug, Clone)]
+pub struct IoError(pub std::sync::Arc<std::io::Error>);
+
+impl IoError {
+    /// The error's kind.
+    pub fn kind(&self) -> std::io::ErrorKind {
+        self.0.kind()
+    }
+}
+
+impl From<std::io::Error> for IoError {
+    fn from(e: std::io::Error) -> Self {
+        Self(std::sync::Arc::new(e))
+    }
+}
+
+impl PartialEq for IoError {
+    fn eq(&self, o: &Self) -> bool {
+        self.0.kind() == o.0.kind() && self.0.to_string() == o.0.to_string()
+    }
+}
+
+impl fmt::Display for IoError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for IoError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+impl Error {
+    /// [`Error::Io`] for `path`.
+    pub fn io(path: &std::path::Path, e: std::io::Error) -> Self {
+        Self::Io {
+            path: path.display().to_string(),
+            source: e.into(),
+        }
     }
 }
 

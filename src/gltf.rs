@@ -423,7 +423,7 @@ fn read_external(
 /// [`Error::Gltf`] for everything the file gets wrong (with the JSON line
 /// and column where the parser gives them).
 pub fn load(path: &Path, options: GltfOptions) -> Result<GltfFile> {
-    let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{}: {e}", path.display())))?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     from_slice(&bytes, path.parent(), &path.display().to_string(), options)
 }
 

@@ -585,7 +585,7 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
 /// else those of [`parse`].
 pub fn load(path: &std::path::Path) -> Result<Document> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| Error::Io(format!("{name}: {e}")))?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     parse_bytes(&name, &bytes)
 }
 

@@ -639,6 +639,17 @@ fn messages_name_the_problem() {
         "{err}"
     );
     assert!(!err.contains("untagged"), "{err}");
+    // a file that cannot be read keeps the operating system's error as the
+    // source, and the kind to match on
+    let e = json::load(&d.join("missing.json")).unwrap_err();
+    match &e {
+        Error::Io { path, source } => {
+            assert!(path.ends_with("missing.json"));
+            assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(std::error::Error::source(&e).is_some());
     // negative times in --times
     let (code, out, err) = run(&["eval", WALK, "--times", "-5:-1:1", "--device", "cpu"]);
     assert_eq!(code, Some(0), "{err}");
