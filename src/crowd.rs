@@ -56,6 +56,21 @@ pub struct Agent {
 
 /// A crowd: paths (any piecewise track of 1 to 4 components), profiles and
 /// agents, with the packed form and the f32 arc-length tables built once.
+///
+/// ```
+/// use inbetween::crowd::{Agent, Crowd, LoopMode};
+/// use inbetween::{Interpolation, Profile, Track};
+/// use glam::DVec2;
+/// let lane = Track::from_pairs("lane", &[(0.0, DVec2::ZERO), (1.0, DVec2::new(3.0, 4.0))], Interpolation::Linear)?;
+/// let agents = (0..100)
+///     .map(|i| Agent { path: 0, profile: 0, start: -0.01 * i as f64, duration: 2.0, loop_mode: LoopMode::Once })
+///     .collect();
+/// let crowd = Crowd::new(vec![lane], vec![Profile::Constant], agents)?;
+/// let frame = crowd.eval_cpu(1.0)?;           // or Gpu::crowd on the uploaded crowd
+/// assert!((frame.values[0][0] - 1.5).abs() < 1e-5); // halfway along 5 units
+/// assert!(crowd.eval_cpu(f64::NAN).is_err());
+/// # Ok::<(), inbetween::Error>(())
+/// ```
 #[derive(Debug, Clone)]
 pub struct Crowd {
     paths: Vec<Track>,

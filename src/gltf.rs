@@ -197,6 +197,20 @@ impl GltfChannel {
 pub use crate::bake::BakedChannel;
 
 /// One animation, imported.
+///
+/// ```
+/// use inbetween::bake::Device;
+/// use inbetween::gltf::{self, GltfOptions};
+/// let file = gltf::load("examples/rig.glb".as_ref(), GltfOptions::default())?;
+/// let walk = file.animation("walk").unwrap();
+/// let (t0, tn) = walk.range();
+/// let baked = walk.bake(Device::Cpu, &[t0, 0.5 * (t0 + tn), tn], true)?;
+/// assert_eq!(baked.channels.len(), walk.channels.len());
+/// for (c, b) in walk.channels.iter().zip(&baked.channels) {
+///     assert_eq!(b.value(1).len(), c.components()); // 3, 4 (x y z w) or the weight count
+/// }
+/// # Ok::<(), inbetween::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct GltfAnimation {
     /// Its name, or `animation<index>` when it has none.

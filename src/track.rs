@@ -53,6 +53,21 @@ pub enum Curve {
 /// components, an interpolant and an extrapolation mode, compiled once.
 ///
 /// A single key is valid for every interpolant: the track is constant.
+///
+/// ```
+/// use inbetween::{Extrapolation, Interpolation, Key, Track};
+/// let keys = vec![Key::new(0.0, 0.0), Key::new(1.0, 2.0).with_tcb(0.5, 0.0, 0.0), Key::new(3.0, 1.0)];
+/// let t = Track::new("height", keys, Interpolation::KochanekBartels)?
+///     .with_extrapolation(Extrapolation::Cycle);
+/// assert_eq!(t.eval(1.0).x, 2.0);             // through its keys
+/// assert_eq!(t.eval(4.0), t.eval(1.0));       // cycle: period 3
+/// let e = t.eval_full(0.5);                   // value, d/dt, d²/dt²
+/// assert!(e.d1.x > 0.0);
+/// // bad keys are an error that names the channel and the key
+/// let bad = Track::new("h", vec![Key::new(1.0, 0.0), Key::new(0.0, 1.0)], Interpolation::Linear);
+/// assert!(bad.unwrap_err().to_string().contains("channel 'h', key 1"));
+/// # Ok::<(), inbetween::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
     name: String,

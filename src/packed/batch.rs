@@ -45,6 +45,17 @@ pub struct TrackInfo {
 }
 
 /// Many tracks packed for evaluation in f32 (GPU or CPU).
+///
+/// ```
+/// use inbetween::{Batch, Interpolation, Query, Track};
+/// let a = Track::from_pairs("a", &[(0.0, 0.0), (1.0, 1.0)], Interpolation::Linear)?;
+/// let b = Track::from_pairs("b", &[(0.0, 5.0), (2.0, 1.0), (3.0, 2.0)], Interpolation::CatmullRom)?;
+/// let batch = Batch::from_tracks([&a, &b])?;  // f32 layout, checked
+/// let out = inbetween::cpu::eval::queries(&batch, &[Query { track: 0, t: 0.25 }, Query { track: 1, t: 2.0 }], false)?;
+/// assert_eq!(out.values[0][0], 0.25);         // the CPU mirror of the GPU kernel
+/// assert_eq!(out.values[1][0], 1.0);
+/// # Ok::<(), inbetween::Error>(())
+/// ```
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Batch {
     /// One header per track; `first_segment` indexes [`Batch::segments`].

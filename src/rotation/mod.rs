@@ -145,6 +145,22 @@ pub struct RotationEval {
 }
 
 /// A validated, compiled rotation track.
+///
+/// ```
+/// use inbetween::{RotationInterpolation, RotationKey, RotationTrack};
+/// use glam::DQuat;
+/// let keys = vec![
+///     RotationKey::new(0.0, DQuat::IDENTITY),
+///     RotationKey::new(1.0, DQuat::from_rotation_y(1.0)),
+///     RotationKey::new(2.0, DQuat::from_rotation_y(1.0) * DQuat::from_rotation_x(0.5)),
+/// ];
+/// let r = RotationTrack::new("head", keys, RotationInterpolation::Squad)?;
+/// let e = r.eval_full(0.5);                   // orientation and angular velocity
+/// assert!((e.q.length() - 1.0).abs() < 1e-12);
+/// assert!(e.omega.y > 0.0);                   // turning about +y
+/// assert!(r.eval(1.0).abs_diff_eq(DQuat::from_rotation_y(1.0), 1e-12));
+/// # Ok::<(), inbetween::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct RotationTrack {
     name: String,
