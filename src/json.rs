@@ -79,30 +79,16 @@ impl Document {
 
     /// Checks that every channel and rotation holds in f32, as the GPU and
     /// the f32 paths carry it: the keys, tangents and Bezier handles of the
-    /// piecewise channels (what [`crate::Batch::push`] packs), the key
-    /// values of the global ones. Errors: [`Error::File`] at the key whose
-    /// number overflows f32 (|x| > 3.4e38), naming channel and key.
+    /// piecewise channels, the key values of the global ones (what
+    /// [`crate::bake::Baker::new`] packs). Errors: [`Error::File`] at the
+    /// key whose number overflows f32 (|x| > 3.4e38), naming channel and key.
     pub fn check_f32(&self) -> Result<()> {
-        let mut b = crate::Batch::new();
-        for t in self.clip.channels() {
-            if t.interpolation().is_piecewise() {
-                b.push(t).map_err(|e| self.locate(e))?;
-            } else {
-                for (i, k) in t.keys().iter().enumerate() {
-                    if !k.v.as_vec4().is_finite() {
-                        return Err(self.locate(Error::NonFinite {
-                            at: crate::error::At::key(t.name(), i),
-                            what: "value in f32",
-                            value: k.v.abs().max_element(),
-                        }));
-                    }
-                }
-            }
-        }
-        for r in &self.rotations {
-            b.push_rotation(r).map_err(|e| self.locate(e))?;
-        }
-        Ok(())
+        use crate::bake::{BakeChannel, Baker, Device};
+        let mut channels: Vec<BakeChannel> = self.clip.channels().map(BakeChannel::track).collect();
+        channels.extend(self.rotations.iter().map(BakeChannel::rotation));
+        Baker::new(channels, Device::Cpu)
+            .map(|_| ())
+            .map_err(|e| self.locate(e))
     }
 }
 

@@ -275,7 +275,6 @@ fn eval(a: &EvalArgs) -> Result<()> {
         )));
     }
     let doc = json::load(&a.file)?;
-    doc.check_f32()?;
     let tracks: Vec<&Track> = doc.clip.channels().collect();
     let rots = &doc.rotations;
     if tracks.is_empty() && rots.is_empty() {
