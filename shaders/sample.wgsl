@@ -54,6 +54,8 @@ struct Frame {
     _pad1: f32,
 }
 
+const PARAM_NEWTON_SHIFT: u32 = 8u;
+const PARAM_NEWTON_MASK: u32 = 255u;
 const LOOP_ONCE: u32 = 0u;
 const LOOP_REPEAT: u32 = 1u;
 const LOOP_PING_PONG: u32 = 2u;
@@ -194,7 +196,7 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
     let t1 = grid_time(ti, lo + 1u);
     let width = time_diff(t1.x, t1.y, t0.x, t0.y);
     var d = frac * width;
-    let newton = (params.flags >> 8u) & 255u;
+    let newton = (params.flags >> PARAM_NEWTON_SHIFT) & PARAM_NEWTON_MASK;
     // Newton on the true curve: the fraction frac of the interval's arc
     var goal_arc = 0.0;
     if newton > 0u {

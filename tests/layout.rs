@@ -182,6 +182,14 @@ fn shader_constants_match_rust() {
         ("LOOP_ONCE", LOOP_ONCE),
         ("LOOP_REPEAT", LOOP_REPEAT),
         ("LOOP_PING_PONG", LOOP_PING_PONG),
+        (
+            "PARAM_NEWTON_SHIFT",
+            inbetween::packed::layout::PARAM_NEWTON_SHIFT,
+        ),
+        (
+            "PARAM_NEWTON_MASK",
+            inbetween::packed::layout::PARAM_NEWTON_MASK,
+        ),
     ] {
         assert!(
             src.contains(&format!("const {name}: u32 = {value}u;")),

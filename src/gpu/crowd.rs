@@ -7,7 +7,7 @@ use super::{
 };
 use crate::crowd::Crowd;
 use crate::error::Result;
-use crate::packed::layout::{PARAM_DERIVATIVE, PackedAgent, PackedFrame, PackedParams, split};
+use crate::packed::layout::{PackedAgent, PackedFrame, PackedParams, param_flags, split};
 
 /// A crowd kept on the GPU ([`Gpu::upload_crowd`]).
 pub struct GpuCrowd {
@@ -162,7 +162,7 @@ impl Gpu {
                     count: n as u32,
                     first: tc.local_first as u32,
                     samples: crowd.tables.entries as u32,
-                    flags: (if heading { PARAM_DERIVATIVE } else { 0 }) | (crowd.newton << 8),
+                    flags: param_flags(heading, crowd.newton),
                 };
                 let bufs = [
                     Some(&chunk.track_buf),

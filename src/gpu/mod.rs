@@ -34,7 +34,7 @@ use dispatch::{grid_threads, partition, pieces};
 use crate::error::{Error, Result};
 use crate::packed::CurveBatch;
 use crate::packed::batch::{Batch, Query, Samples};
-use crate::packed::layout::{self, PARAM_DERIVATIVE, PackedCurveQuery, PackedParams};
+use crate::packed::layout::{self, PARAM_DERIVATIVE, PackedCurveQuery, PackedParams, param_flags};
 use std::sync::{Arc, Mutex};
 
 /// Threads per workgroup in every stage (WGSL `WORKGROUP`).

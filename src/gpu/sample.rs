@@ -60,7 +60,7 @@ impl Gpu {
                     count: count as u32,
                     first: tc.local_first as u32,
                     samples: tables.entries as u32,
-                    flags: (if velocity { PARAM_DERIVATIVE } else { 0 }) | (newton.min(255) << 8),
+                    flags: param_flags(velocity, newton),
                 };
                 let bufs = [
                     Some(&chunk.track_buf),

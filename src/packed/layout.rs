@@ -45,6 +45,18 @@ pub const ROT_CUBIC: u32 = 4;
 pub const QUERY_REVERSED: u32 = 1;
 /// WGSL `Params.flags`: write derivatives too.
 pub const PARAM_DERIVATIVE: u32 = 1;
+/// `PackedParams::flags`: the sample and crowd stages' Newton steps sit at
+/// this bit ...
+pub const PARAM_NEWTON_SHIFT: u32 = 8;
+/// ... masked by this (at most 255 steps).
+pub const PARAM_NEWTON_MASK: u32 = 255;
+
+/// The flags of a dispatch: derivatives or not, and Newton steps (clamped
+/// to [`PARAM_NEWTON_MASK`]).
+pub fn param_flags(derivative: bool, newton: u32) -> u32 {
+    (if derivative { PARAM_DERIVATIVE } else { 0 })
+        | (newton.min(PARAM_NEWTON_MASK) << PARAM_NEWTON_SHIFT)
+}
 
 /// One cubic segment as Bezier control points; `t_hi + t_lo` is its start
 /// relative to the track's first key (a two-float).
@@ -123,7 +135,8 @@ pub struct PackedParams {
     pub first: u32,
     /// Grid samples per track.
     pub samples: u32,
-    /// [`PARAM_DERIVATIVE`] or 0.
+    /// [`param_flags`]: [`PARAM_DERIVATIVE`], and Newton steps above
+    /// [`PARAM_NEWTON_SHIFT`].
     pub flags: u32,
 }
 
