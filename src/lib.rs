@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 
 pub mod arclen;
+pub mod autodiff;
 pub mod bake;
 pub mod clip;
 pub mod cpu;

@@ -5,7 +5,7 @@
 //! 2004): the error is governed by the problem's conditioning, not the
 //! Vandermonde matrix's.
 
-use super::jet::Jet;
+use crate::autodiff::Jet;
 use crate::keys::Key;
 use crate::segment::Eval;
 use glam::DVec4;

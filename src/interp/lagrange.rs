@@ -1,7 +1,7 @@
 //! The lecture's Lagrange form: `p(x) = Σ y_i L_i(x)`,
 //! `L_i(x) = Π_{j≠i} (x − x_j)/(x_i − x_j)`. O(n²) per evaluation.
 
-use super::jet::Jet;
+use crate::autodiff::Jet;
 use crate::keys::Key;
 use crate::segment::Eval;
 use glam::DVec4;

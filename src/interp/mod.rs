@@ -12,7 +12,6 @@ pub mod bezier_curve;
 pub mod cardinal;
 pub mod catmull_rom;
 pub mod hermite;
-pub mod jet;
 pub mod kochanek_bartels;
 pub mod lagrange;
 pub mod linear;

@@ -33,8 +33,9 @@
 mod compile;
 mod quat;
 
-pub use quat::{Dual, Real, conj, exp_pure, log_unit, normalize, qmul, slerp};
+pub use crate::autodiff::{Dual, Real};
 use quat::{add, scale};
+pub use quat::{conj, exp_pure, log_unit, normalize, qmul, slerp};
 
 use crate::error::{At, Error, Result};
 use crate::keys::Tcb;
