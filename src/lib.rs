@@ -39,6 +39,7 @@ pub mod cpu;
 pub mod crowd;
 pub mod curve;
 pub mod error;
+#[cfg(feature = "fuzzing")]
 pub mod fuzzing;
 pub mod gltf;
 pub mod gpu;
