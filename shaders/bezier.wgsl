@@ -2,7 +2,6 @@
 // Mirror: src/cpu/bezier.rs. Prepended at load time: shared/types.wgsl.
 
 const MAX_POINTS: u32 = 64u;
-const WORKGROUP: u32 = 64u;
 
 struct Curve {
     first_point: u32,
@@ -20,8 +19,6 @@ struct CurveQuery {
 @group(0) @binding(1) var<storage, read> curves: array<Curve>;
 @group(0) @binding(2) var<storage, read> points: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> curve_queries: array<CurveQuery>;
-@group(0) @binding(4) var<storage, read_write> out_value: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> out_deriv: array<vec4<f32>>;
 
 // p(u) and dp/du: the last two de Casteljau points b0, b1 give
 // p = (1-u) b0 + u b1 and p' = n (b1 - b0).
@@ -44,14 +41,10 @@ fn de_casteljau(c: Curve, u: f32) -> Sample {
 
 @compute @workgroup_size(64)
 fn curve_points(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = gid.x + gid.y * groups.x * WORKGROUP;
+    let i = flat_index(gid, groups);
     if i >= params.count {
         return;
     }
     let q = curve_queries[params.first + i];
-    let r = de_casteljau(curves[q.curve], q.u);
-    out_value[i] = r.value;
-    if (params.flags & PARAM_DERIVATIVE) != 0u {
-        out_deriv[i] = r.deriv;
-    }
+    store(i, de_casteljau(curves[q.curve], q.u));
 }

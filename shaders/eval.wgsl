@@ -1,23 +1,9 @@
 // Evaluation of packed cubic segments: a grid of K samples per track, or a
 // list of (track, time) queries. Mirror: src/cpu/eval.rs.
-// Prepended at load time: shared/types.wgsl, shared/track.wgsl.
-
-const WORKGROUP: u32 = 64u;
+// Prepended at load time: shared/types.wgsl, shared/rotation.wgsl,
+// shared/track.wgsl, shared/output.wgsl.
 
 @group(0) @binding(3) var<storage, read> queries: array<Query>;
-@group(0) @binding(4) var<storage, read_write> out_value: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> out_deriv: array<vec4<f32>>;
-
-fn flat_index(gid: vec3<u32>, groups: vec3<u32>) -> u32 {
-    return gid.x + gid.y * groups.x * WORKGROUP;
-}
-
-fn store(i: u32, r: Sample) {
-    out_value[i] = r.value;
-    if (params.flags & PARAM_DERIVATIVE) != 0u {
-        out_deriv[i] = r.deriv;
-    }
-}
 
 // Each invocation evaluates GRID_RUN samples, WORKGROUP apart, so that a
 // workgroup covers WORKGROUP * GRID_RUN consecutive samples and every store

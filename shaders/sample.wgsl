@@ -5,11 +5,10 @@
 // Newton steps place the point the table's fraction of the way through
 // its interval along the true curve (∫ |p'| by Gauss-Legendre).
 // Mirror: src/cpu/sample.rs. Prepended at load time: shared/types.wgsl,
-// shared/track.wgsl. params.first: the first track of the table chunk;
+// shared/rotation.wgsl, shared/track.wgsl, shared/output.wgsl. params.first: the first track of the table chunk;
 // params.samples: table entries per track (K + 1); params.flags: bit 0
 // derivative, bits 8..15 Newton steps.
 
-const WORKGROUP: u32 = 64u;
 
 struct Profile {
     // PROFILE_*
@@ -65,8 +64,6 @@ const PROFILE_EASE: u32 = 2u;
 const PROFILE_TABLE: u32 = 3u;
 const PI: f32 = 3.14159265358979;
 
-@group(0) @binding(4) var<storage, read_write> out_value: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> out_deriv: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> tables: array<f32>;
 @group(0) @binding(7) var<storage, read> sample_queries: array<SampleQuery>;
 @group(0) @binding(8) var<storage, read> profiles: array<Profile>;
@@ -246,16 +243,13 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
 
 @compute @workgroup_size(64)
 fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = gid.x + gid.y * groups.x * WORKGROUP;
+    let i = flat_index(gid, groups);
     if i >= params.count {
         return;
     }
     let q = sample_queries[i];
     let m = reparam(q.track, q.profile, q.tau);
-    out_value[i] = m.value;
-    if (params.flags & PARAM_DERIVATIVE) != 0u {
-        out_deriv[i] = m.dir * m.speed;
-    }
+    store(i, Sample(m.value, m.dir * m.speed));
 }
 
 // τ of an agent at the frame time: (time - start) / duration, then its loop
@@ -287,15 +281,12 @@ fn agent_tau(a: Agent) -> vec2<f32> {
 // unit tangent in the direction of travel).
 @compute @workgroup_size(64)
 fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
-    let i = gid.x + gid.y * groups.x * WORKGROUP;
+    let i = flat_index(gid, groups);
     if i >= params.count {
         return;
     }
     let a = agents[i];
     let tau = agent_tau(a);
     let m = reparam(a.track, a.profile, tau.x);
-    out_value[i] = m.value;
-    if (params.flags & PARAM_DERIVATIVE) != 0u {
-        out_deriv[i] = m.dir * tau.y;
-    }
+    store(i, Sample(m.value, m.dir * tau.y));
 }

@@ -1,6 +1,8 @@
 //! WGSL sources, each stage with its shared parts prepended (WGSL has no
 //! includes): `shaders/shared/types.wgsl` always, `shaders/shared/rotation.wgsl`
-//! and `shaders/shared/track.wgsl` for the stages that evaluate tracks.
+//! and `shaders/shared/track.wgsl` for the stages that evaluate tracks,
+//! `shaders/shared/output.wgsl` (the output bindings, `store`, `WORKGROUP`)
+//! for the stages that write values and derivatives.
 
 /// The shared structs and functions.
 pub const TYPES: &str = include_str!("../../shaders/shared/types.wgsl");
@@ -8,6 +10,8 @@ pub const TYPES: &str = include_str!("../../shaders/shared/types.wgsl");
 pub const TRACK: &str = include_str!("../../shaders/shared/track.wgsl");
 /// Rotation segments (`rotation_eval`), used by `eval_track`.
 pub const ROTATION: &str = include_str!("../../shaders/shared/rotation.wgsl");
+/// The value and derivative outputs, `store`, `flat_index` and `WORKGROUP`.
+pub const OUTPUT: &str = include_str!("../../shaders/shared/output.wgsl");
 
 fn with_track(stage: &str) -> String {
     format!("{TYPES}\n{ROTATION}\n{TRACK}\n{stage}")
@@ -15,7 +19,10 @@ fn with_track(stage: &str) -> String {
 
 /// `shaders/eval.wgsl`: entry points `grid` and `query`.
 pub fn eval() -> String {
-    with_track(include_str!("../../shaders/eval.wgsl"))
+    with_track(&format!(
+        "{OUTPUT}\n{}",
+        include_str!("../../shaders/eval.wgsl")
+    ))
 }
 
 /// `shaders/arclen.wgsl`: entry point `build_tables`.
@@ -25,12 +32,18 @@ pub fn arclen() -> String {
 
 /// `shaders/sample.wgsl`: entry point `sample`.
 pub fn sample() -> String {
-    with_track(include_str!("../../shaders/sample.wgsl"))
+    with_track(&format!(
+        "{OUTPUT}\n{}",
+        include_str!("../../shaders/sample.wgsl")
+    ))
 }
 
 /// `shaders/bezier.wgsl`: entry point `curve_points`.
 pub fn bezier() -> String {
-    format!("{TYPES}\n{}", include_str!("../../shaders/bezier.wgsl"))
+    format!(
+        "{TYPES}\n{OUTPUT}\n{}",
+        include_str!("../../shaders/bezier.wgsl")
+    )
 }
 
 /// Every stage by name, for validation.
