@@ -9,7 +9,8 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use glam::{DVec3, Vec4};
 use inbetween::cpu::fast::{FastBatch, Threads};
 use inbetween::gpu::Gpu;
-use inbetween::{Batch, Interpolation, Key, Query, Track};
+use inbetween::workloads;
+use inbetween::{Batch, Interpolation, Query};
 use kurbo::{ParamCurve, ParamCurveArclen};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,29 +20,6 @@ use std::time::Duration;
 const SIZES: [usize; 5] = [1_000, 10_000, 100_000, 1_000_000, 10_000_000];
 /// Samples per track in the grid: size = tracks x SAMPLES.
 const SAMPLES: usize = 1000;
-
-fn tracks(n: usize, interp: Interpolation) -> Vec<Track> {
-    let mut r = ChaCha8Rng::seed_from_u64(1);
-    (0..n)
-        .map(|_| {
-            let mut t = 0.0;
-            let keys = (0..16)
-                .map(|_| {
-                    let v = DVec3::new(
-                        r.random_range(-10.0..10.0),
-                        r.random_range(-10.0..10.0),
-                        r.random_range(-1.0..1.0),
-                    );
-                    let k =
-                        Key::new(t, v).with_in_out(v - DVec3::splat(0.3), v + DVec3::splat(0.3));
-                    t += r.random_range(0.3..1.2);
-                    k
-                })
-                .collect();
-            Track::new("b", keys, interp).unwrap()
-        })
-        .collect()
-}
 
 fn gpu() -> Option<Gpu> {
     Gpu::new()
@@ -61,7 +39,7 @@ fn grid(c: &mut Criterion) {
         } else {
             (1, n)
         };
-        let tr = tracks(count, Interpolation::CatmullRom);
+        let tr = workloads::tracks(count, 16, Interpolation::CatmullRom, 1);
         let fast = FastBatch::from_tracks(&tr).unwrap();
         let mut out = vec![Vec4::ZERO; count * samples];
         g.throughput(Throughput::Elements((count * samples) as u64));
@@ -101,23 +79,7 @@ fn grid(c: &mut Criterion) {
         }
         if n <= 1_000_000 {
             // peers: splines (1D Catmull-Rom keys), kurbo (one cubic per track, 2D)
-            let sp: Vec<splines::Spline<f32, f32>> = tr
-                .iter()
-                .map(|t| {
-                    splines::Spline::from_vec(
-                        t.keys()
-                            .iter()
-                            .map(|k| {
-                                splines::Key::new(
-                                    k.t as f32,
-                                    k.v.x as f32,
-                                    splines::Interpolation::CatmullRom,
-                                )
-                            })
-                            .collect(),
-                    )
-                })
-                .collect();
+            let sp = workloads::splines_catmull_rom(&tr);
             let mut o = vec![0.0f32; count * samples];
             g.bench_function(BenchmarkId::new("peer-splines", n), |b| {
                 b.iter(|| {
@@ -165,7 +127,7 @@ fn grid(c: &mut Criterion) {
 
 fn queries(c: &mut Criterion) {
     let gpu = gpu();
-    let tr = tracks(1000, Interpolation::KochanekBartels);
+    let tr = workloads::tracks(1000, 16, Interpolation::KochanekBartels, 1);
     let fast = FastBatch::from_tracks(&tr).unwrap();
     let up = gpu.as_ref().map(|g| g.upload(&fast.batch).unwrap());
     let mut g = c.benchmark_group("queries");
@@ -211,7 +173,7 @@ fn arclength(c: &mut Criterion) {
     let k = 256;
     for n in [1_000usize, 10_000, 100_000, 1_000_000] {
         // n table entries: n / (k + 1) tracks
-        let tr = tracks((n / (k + 1)).max(1), Interpolation::CatmullRom);
+        let tr = workloads::tracks((n / (k + 1)).max(1), 16, Interpolation::CatmullRom, 1);
         let batch = Batch::from_tracks(&tr).unwrap();
         g.throughput(Throughput::Elements((tr.len() * (k + 1)) as u64));
         g.bench_function(BenchmarkId::new("tables-cpu", n), |b| {
@@ -225,38 +187,9 @@ fn arclength(c: &mut Criterion) {
         }
     }
     // kurbo: arclen and inv_arclen at equal accuracy on the same cubics
-    let mut r = ChaCha8Rng::seed_from_u64(3);
-    let cubics: Vec<[glam::DVec2; 4]> = (0..1000)
-        .map(|_| {
-            [(); 4]
-                .map(|_| glam::DVec2::new(r.random_range(-10.0..10.0), r.random_range(-10.0..10.0)))
-        })
-        .collect();
-    let ours: Vec<Track> = cubics
-        .iter()
-        .map(|x| {
-            Track::new(
-                "c",
-                vec![
-                    Key::new(0.0, x[0]).with_out(x[1]),
-                    Key::new(1.0, x[3]).with_in(x[2]),
-                ],
-                Interpolation::Bezier,
-            )
-            .unwrap()
-        })
-        .collect();
-    let kb: Vec<kurbo::CubicBez> = cubics
-        .iter()
-        .map(|x| {
-            kurbo::CubicBez::new(
-                (x[0].x, x[0].y),
-                (x[1].x, x[1].y),
-                (x[2].x, x[2].y),
-                (x[3].x, x[3].y),
-            )
-        })
-        .collect();
+    let cubics = workloads::cubics(1000, 3);
+    let ours = workloads::cubic_tracks(&cubics);
+    let kb = workloads::kurbo_cubics(&cubics);
     g.throughput(Throughput::Elements(1000));
     for acc in [1e-3, 1e-6, 1e-9] {
         g.bench_function(BenchmarkId::new("length-inbetween", acc), |b| {
@@ -304,7 +237,7 @@ fn constant_speed(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500));
     for n in [1_000usize, 10_000, 100_000, 1_000_000] {
         let mut r = ChaCha8Rng::seed_from_u64(5);
-        let paths = tracks(100, Interpolation::CatmullRom);
+        let paths = workloads::tracks(100, 16, Interpolation::CatmullRom, 1);
         let agents = (0..n)
             .map(|_| inbetween::crowd::Agent {
                 path: r.random_range(0..100),

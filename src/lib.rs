@@ -52,6 +52,7 @@ pub mod segment;
 pub mod track;
 pub mod value;
 pub mod velocity;
+pub mod workloads;
 
 /// The README's examples, compiled and run as doctests.
 #[cfg(doctest)]

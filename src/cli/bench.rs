@@ -1,10 +1,11 @@
 //! `inbetween bench`: this machine's write bandwidth, then every variant
 //! side by side in one run, with the peers on the same inputs.
 
-use glam::{DQuat, DVec2, DVec3, Vec4};
+use glam::{DQuat, DVec3, Vec4};
 use inbetween::arclen;
 use inbetween::cpu::fast::{FastBatch, Threads};
 use inbetween::gpu::Gpu;
+use inbetween::workloads;
 use inbetween::{
     Batch, Interpolation, Key, Query, Result, RotationInterpolation, RotationKey, RotationTrack,
     Track,
@@ -66,29 +67,6 @@ fn bandwidth(bytes: usize) -> f64 {
     bytes as f64 / s
 }
 
-fn tracks(n: usize, keys: usize, interp: Interpolation, seed: u64) -> Vec<Track> {
-    let mut r = ChaCha8Rng::seed_from_u64(seed);
-    (0..n)
-        .map(|i| {
-            let mut t = 0.0;
-            let k = (0..keys)
-                .map(|_| {
-                    let v = DVec3::new(
-                        r.random_range(-10.0..10.0),
-                        r.random_range(-10.0..10.0),
-                        r.random_range(-1.0..1.0),
-                    );
-                    let key =
-                        Key::new(t, v).with_in_out(v + DVec3::splat(0.3), v - DVec3::splat(0.3));
-                    t += r.random_range(0.3..1.2);
-                    key
-                })
-                .collect();
-            Track::new(&format!("t{i}"), k, interp).expect("valid")
-        })
-        .collect()
-}
-
 /// Runs the benchmark and prints the table (or JSON).
 pub fn run(a: &BenchArgs) -> Result<()> {
     let started = Instant::now();
@@ -103,7 +81,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let evals = (n_tracks * samples) as f64;
 
     // grid evaluation of Catmull-Rom tracks, 3D, 16 keys
-    let cr = tracks(n_tracks, 16, Interpolation::CatmullRom, 1);
+    let cr = workloads::tracks(n_tracks, 16, Interpolation::CatmullRom, 1);
     let fast = FastBatch::from_tracks(&cr)?;
     let mut out = vec![Vec4::ZERO; n_tracks * samples];
     let sub = (n_tracks / 50).max(1);
@@ -198,17 +176,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
 
     // peers, one thread, on the same inputs
     let peer_tracks = n_tracks / 4;
-    let one_d: Vec<Track> = cr[..peer_tracks]
-        .iter()
-        .map(|t| {
-            Track::new(
-                t.name(),
-                t.keys().iter().map(|k| Key::new(k.t, k.v.x)).collect(),
-                Interpolation::CatmullRom,
-            )
-            .expect("valid")
-        })
-        .collect();
+    let one_d = workloads::x_tracks(&cr[..peer_tracks]);
     let fast1 = FastBatch::from_tracks(&one_d)?;
     let mut out1 = vec![Vec4::ZERO; peer_tracks * samples];
     let pe = (peer_tracks * samples) as f64;
@@ -225,23 +193,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         bytes: 16.0,
         note: String::new(),
     });
-    let splines: Vec<splines::Spline<f32, f32>> = one_d
-        .iter()
-        .map(|t| {
-            splines::Spline::from_vec(
-                t.keys()
-                    .iter()
-                    .map(|k| {
-                        splines::Key::new(
-                            k.t as f32,
-                            k.v.x as f32,
-                            splines::Interpolation::CatmullRom,
-                        )
-                    })
-                    .collect(),
-            )
-        })
-        .collect();
+    let splines = workloads::splines_catmull_rom(&one_d);
     let s = best(3, || {
         let mut acc = 0.0f32;
         for (sp, t) in splines.iter().zip(&one_d) {
@@ -327,26 +279,8 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     });
 
     // one cubic Bezier per track, 2D: kurbo's CubicBez::eval
-    let mut r = ChaCha8Rng::seed_from_u64(3);
-    let cubics: Vec<[DVec2; 4]> = (0..peer_tracks)
-        .map(|_| {
-            [(); 4].map(|_| DVec2::new(r.random_range(-10.0..10.0), r.random_range(-10.0..10.0)))
-        })
-        .collect();
-    let cubic_tracks: Vec<Track> = cubics
-        .iter()
-        .map(|x| {
-            Track::new(
-                "c",
-                vec![
-                    Key::new(0.0, x[0]).with_out(x[1]),
-                    Key::new(1.0, x[3]).with_in(x[2]),
-                ],
-                Interpolation::Bezier,
-            )
-            .expect("valid")
-        })
-        .collect();
+    let cubics = workloads::cubics(peer_tracks, 3);
+    let cubic_tracks = workloads::cubic_tracks(&cubics);
     let fastc = FastBatch::from_tracks(&cubic_tracks)?;
     let s = best(3, || {
         fastc
@@ -361,17 +295,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         bytes: 16.0,
         note: String::new(),
     });
-    let kb: Vec<kurbo::CubicBez> = cubics
-        .iter()
-        .map(|x| {
-            kurbo::CubicBez::new(
-                (x[0].x, x[0].y),
-                (x[1].x, x[1].y),
-                (x[2].x, x[2].y),
-                (x[3].x, x[3].y),
-            )
-        })
-        .collect();
+    let kb = workloads::kurbo_cubics(&cubics);
     let mut points = vec![kurbo::Point::ZERO; peer_tracks * samples];
     let s = best(3, || {
         for (c, row) in kb.iter().zip(points.chunks_mut(samples)) {

@@ -1,0 +1,118 @@
+//! The inputs of the benchmarks, one definition for `inbetween bench` and
+//! `cargo bench`: random tracks from a fixed seed, and the same curves in
+//! the forms the peers (`splines`, `kurbo`) take, so that every variant of a
+//! workload evaluates the same thing.
+
+use crate::interp::Interpolation;
+use crate::keys::Key;
+use crate::track::Track;
+use glam::{DVec2, DVec3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// `n` random 3-D tracks of `keys` keys (seed `seed`): x and y in ±10, z in
+/// ±1, key intervals 0.3 to 1.2 (non-uniform), every key with in and out
+/// handles (tangents for Hermite) at `v ∓ 0.3`, so any interpolant builds.
+pub fn tracks(n: usize, keys: usize, interp: Interpolation, seed: u64) -> Vec<Track> {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let mut t = 0.0;
+            let k = (0..keys)
+                .map(|_| {
+                    let v = DVec3::new(
+                        r.random_range(-10.0..10.0),
+                        r.random_range(-10.0..10.0),
+                        r.random_range(-1.0..1.0),
+                    );
+                    let key =
+                        Key::new(t, v).with_in_out(v - DVec3::splat(0.3), v + DVec3::splat(0.3));
+                    t += r.random_range(0.3..1.2);
+                    key
+                })
+                .collect();
+            Track::new(&format!("t{i}"), k, interp).expect("the workload's keys are valid")
+        })
+        .collect()
+}
+
+/// The x components of `tracks` as 1-D Catmull-Rom tracks (what the
+/// `splines` peer takes).
+pub fn x_tracks(tracks: &[Track]) -> Vec<Track> {
+    tracks
+        .iter()
+        .map(|t| {
+            Track::new(
+                t.name(),
+                t.keys().iter().map(|k| Key::new(k.t, k.v.x)).collect(),
+                Interpolation::CatmullRom,
+            )
+            .expect("the workload's keys are valid")
+        })
+        .collect()
+}
+
+/// 1-D tracks as `splines` Catmull-Rom splines of f32 (its
+/// `clamped_sample` is the peer of a grid).
+pub fn splines_catmull_rom(tracks: &[Track]) -> Vec<splines::Spline<f32, f32>> {
+    tracks
+        .iter()
+        .map(|t| {
+            splines::Spline::from_vec(
+                t.keys()
+                    .iter()
+                    .map(|k| {
+                        splines::Key::new(
+                            k.t as f32,
+                            k.v.x as f32,
+                            splines::Interpolation::CatmullRom,
+                        )
+                    })
+                    .collect(),
+            )
+        })
+        .collect()
+}
+
+/// `n` random 2-D cubic Beziers (control points in ±10, seed `seed`).
+pub fn cubics(n: usize, seed: u64) -> Vec<[DVec2; 4]> {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            [(); 4].map(|_| DVec2::new(r.random_range(-10.0..10.0), r.random_range(-10.0..10.0)))
+        })
+        .collect()
+}
+
+/// Each cubic as a one-segment Bezier track over t in [0, 1].
+pub fn cubic_tracks(cubics: &[[DVec2; 4]]) -> Vec<Track> {
+    cubics
+        .iter()
+        .map(|x| {
+            Track::new(
+                "c",
+                vec![
+                    Key::new(0.0, x[0]).with_out(x[1]),
+                    Key::new(1.0, x[3]).with_in(x[2]),
+                ],
+                Interpolation::Bezier,
+            )
+            .expect("the workload's keys are valid")
+        })
+        .collect()
+}
+
+/// Each cubic as kurbo's `CubicBez`.
+pub fn kurbo_cubics(cubics: &[[DVec2; 4]]) -> Vec<kurbo::CubicBez> {
+    cubics
+        .iter()
+        .map(|x| {
+            kurbo::CubicBez::new(
+                (x[0].x, x[0].y),
+                (x[1].x, x[1].y),
+                (x[2].x, x[2].y),
+                (x[3].x, x[3].y),
+            )
+        })
+        .collect()
+}
