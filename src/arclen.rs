@@ -315,22 +315,28 @@ impl Adaptive {
     }
 }
 
+/// `k + 1` equally spaced parameters over the path's domain, the last
+/// exactly its end.
+fn even_params(path: &impl Path, k: usize) -> Vec<f64> {
+    let (a, b) = path.domain();
+    (0..=k)
+        .map(|i| {
+            if i == k {
+                b
+            } else {
+                a + (b - a) * i as f64 / k as f64
+            }
+        })
+        .collect()
+}
+
 impl ArcTable {
     /// Uniform finite differencing: `k + 1` equally spaced parameters
     /// (k ≥ 1), cumulative chord lengths. The chords underestimate the
     /// length by O(1/k²) for smooth curves.
     pub fn uniform(path: &impl Path, k: usize) -> Self {
         let k = k.max(1);
-        let (a, b) = path.domain();
-        let t: Vec<f64> = (0..=k)
-            .map(|i| {
-                if i == k {
-                    b
-                } else {
-                    a + (b - a) * i as f64 / k as f64
-                }
-            })
-            .collect();
+        let t = even_params(path, k);
         Self::chords(path, t)
     }
 
@@ -459,16 +465,7 @@ impl ArcTable {
     /// `accuracy` (absolute): the reference table.
     pub fn quadrature(path: &impl Path, k: usize, accuracy: f64) -> Self {
         let k = k.max(1);
-        let (a, b) = path.domain();
-        let t: Vec<f64> = (0..=k)
-            .map(|i| {
-                if i == k {
-                    b
-                } else {
-                    a + (b - a) * i as f64 / k as f64
-                }
-            })
-            .collect();
+        let t = even_params(path, k);
         let mut s_len = vec![0.0];
         let per = accuracy / k as f64;
         for w in t.windows(2) {
