@@ -232,3 +232,55 @@ fn split_step_makes_k_times_hi_exact() {
         }
     }
 }
+
+/// Every `@group(0) @binding(N)` a stage declares is in the table the GPU
+/// builds its bind group layout from, with the same kind of buffer.
+fn bindings_match(m: &naga::Module, name: &str, table: &[(u32, Slot)]) -> usize {
+    let mut seen = 0;
+    for (_, v) in m.global_variables.iter() {
+        let Some(rb) = &v.binding else { continue };
+        assert_eq!(rb.group, 0, "{name}: {:?}", v.name);
+        let slot = table
+            .iter()
+            .find(|(b, _)| *b == rb.binding)
+            .map(|&(_, s)| s)
+            .unwrap_or_else(|| panic!("{name}: binding {} is not in the table", rb.binding));
+        let kind = match v.space {
+            naga::AddressSpace::Uniform => Slot::Uniform,
+            naga::AddressSpace::Storage { access }
+                if access.contains(naga::StorageAccess::STORE) =>
+            {
+                Slot::ReadWrite
+            }
+            naga::AddressSpace::Storage { .. } => Slot::Read,
+            other => panic!("{name}: {:?} in {other:?}", v.name),
+        };
+        assert_eq!(kind, slot, "{name}: binding {} ({:?})", rb.binding, v.name);
+        seen += 1;
+    }
+    seen
+}
+
+#[test]
+fn shader_bindings_match_the_rust_binding_tables() {
+    let stages = [
+        ("eval.wgsl", shaders::eval(), &STAGE_BINDINGS[..]),
+        ("arclen.wgsl", shaders::arclen(), &STAGE_BINDINGS[..]),
+        ("bezier.wgsl", shaders::bezier(), &STAGE_BINDINGS[..]),
+        ("sample.wgsl", shaders::sample(), &SAMPLE_BINDINGS[..]),
+    ];
+    for (name, src, table) in stages {
+        let m = module(&src, name);
+        assert!(
+            bindings_match(&m, name, table) >= 5,
+            "{name} declares its bindings"
+        );
+    }
+    // negative control: a declaration of the wrong kind is caught
+    let bad = shaders::eval().replace(
+        "@group(0) @binding(3) var<storage, read> queries",
+        "@group(0) @binding(3) var<storage, read_write> queries",
+    );
+    let m = module(&bad, "bad");
+    assert!(std::panic::catch_unwind(|| bindings_match(&m, "bad", &STAGE_BINDINGS)).is_err());
+}

@@ -15,12 +15,19 @@ fn device_limits(device: &wgpu::Device) -> ChunkLimits {
     }
 }
 
-fn storage_entry(binding: u32, read_only: bool) -> wgpu::BindGroupLayoutEntry {
+/// The layout entry of one slot of [`layout::STAGE_BINDINGS`] or
+/// [`layout::SAMPLE_BINDINGS`].
+fn layout_entry(binding: u32, slot: layout::Slot) -> wgpu::BindGroupLayoutEntry {
+    let ty = match slot {
+        layout::Slot::Uniform => wgpu::BufferBindingType::Uniform,
+        layout::Slot::Read => wgpu::BufferBindingType::Storage { read_only: true },
+        layout::Slot::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+    };
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
         ty: wgpu::BindingType::Buffer {
-            ty: wgpu::BufferBindingType::Storage { read_only },
+            ty,
             has_dynamic_offset: false,
             min_binding_size: None,
         },
@@ -104,37 +111,18 @@ impl Gpu {
             }
         });
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let uniform = wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
+        let bind_layout = |label: &str, table: &[(u32, layout::Slot)]| {
+            let entries: Vec<wgpu::BindGroupLayoutEntry> = table
+                .iter()
+                .map(|&(b, slot)| layout_entry(b, slot))
+                .collect();
+            device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some(label),
+                entries: &entries,
+            })
         };
-        // eval, bezier, arclen: params, three inputs, two outputs
-        let mut entries = vec![uniform];
-        entries.extend(
-            [(1, true), (2, true), (3, true), (4, false), (5, false)]
-                .map(|(b, r)| storage_entry(b, r)),
-        );
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("inbetween stage"),
-            entries: &entries,
-        });
-        // sample and crowd: the same, then table, queries or agents,
-        // profiles, profile points, and the frame time
-        entries.extend((6..10).map(|b| storage_entry(b, true)));
-        entries.push(wgpu::BindGroupLayoutEntry {
-            binding: 10,
-            ..uniform
-        });
-        let sample_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("inbetween sample stage"),
-            entries: &entries,
-        });
+        let layout = bind_layout("inbetween stage", &layout::STAGE_BINDINGS);
+        let sample_layout = bind_layout("inbetween sample stage", &layout::SAMPLE_BINDINGS);
         let pipeline_layout = |l: &wgpu::BindGroupLayout| {
             device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
                 label: Some("inbetween stage"),

@@ -288,3 +288,45 @@ pub fn split_short(x: f64) -> (f32, f32) {
     let hi = f32::from_bits((x as f32).to_bits() & !((1u32 << 16) - 1));
     (hi, (x - hi as f64) as f32)
 }
+
+/// What a binding slot of a stage's bind group holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    /// A uniform buffer (`var<uniform>`).
+    Uniform,
+    /// A read-only storage buffer (`var<storage, read>`).
+    Read,
+    /// A read-write storage buffer (`var<storage, read_write>`).
+    ReadWrite,
+}
+
+/// The bind group of the eval, bezier and arc-length stages: 0 the
+/// [`PackedParams`] uniform, 1 to 3 inputs (tracks, segments, grid steps or
+/// queries; curves, points, curve queries), 4 values (or the table), 5
+/// derivatives. The GPU builds its layout from this table and
+/// `tests/layout.rs` checks every shader's declarations against it.
+pub const STAGE_BINDINGS: [(u32, Slot); 6] = [
+    (0, Slot::Uniform),
+    (1, Slot::Read),
+    (2, Slot::Read),
+    (3, Slot::Read),
+    (4, Slot::ReadWrite),
+    (5, Slot::ReadWrite),
+];
+
+/// The bind group of the sample and crowd stages: [`STAGE_BINDINGS`], then
+/// 6 the arc-length tables, 7 sample queries or agents, 8 profiles, 9
+/// profile points, 10 the [`PackedFrame`] uniform.
+pub const SAMPLE_BINDINGS: [(u32, Slot); 11] = [
+    (0, Slot::Uniform),
+    (1, Slot::Read),
+    (2, Slot::Read),
+    (3, Slot::Read),
+    (4, Slot::ReadWrite),
+    (5, Slot::ReadWrite),
+    (6, Slot::Read),
+    (7, Slot::Read),
+    (8, Slot::Read),
+    (9, Slot::Read),
+    (10, Slot::Uniform),
+];
