@@ -364,6 +364,26 @@ impl Ctx<'_> {
         (b, key_pos.iter().map(|&k| seek(k)).collect())
     }
 
+    /// Each raw key of a channel parsed as `T`, and the byte offsets of
+    /// the keys; `what` names the channel in errors (`channel 'x'`).
+    fn keys<T: serde::de::DeserializeOwned>(
+        &self,
+        raws: &[&RawValue],
+        what: &str,
+    ) -> Result<(Vec<T>, Vec<usize>)> {
+        let mut defs = Vec::with_capacity(raws.len());
+        let mut pos = Vec::with_capacity(raws.len());
+        for (i, raw) in raws.iter().enumerate() {
+            let base = offset_of(self.src, raw);
+            pos.push(base);
+            defs.push(
+                serde_json::from_str(raw.get())
+                    .map_err(|e| self.serde(base, e, &format!("{what}, key {i}")))?,
+            );
+        }
+        Ok((defs, pos))
+    }
+
     /// A serde error inside the raw value starting at `base`.
     fn serde(&self, base: usize, e: serde_json::Error, what: &str) -> Error {
         let (l, c) = (e.line(), e.column());
@@ -430,13 +450,9 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
                 cx.at(base, format!("channel '{name}': unknown extrapolation '{e}' (clamp, linear, cycle, ping-pong)"), None)
             })?,
         };
-        let mut keys = Vec::with_capacity(ch.keys.len());
-        let mut key_pos = Vec::with_capacity(ch.keys.len());
-        for (i, kraw) in ch.keys.iter().enumerate() {
-            let kbase = offset_of(src, kraw);
-            key_pos.push(kbase);
-            let kd: KeyDef = serde_json::from_str(kraw.get())
-                .map_err(|e| cx.serde(kbase, e, &format!("channel '{name}', key {i}")))?;
+        let (defs, key_pos) = cx.keys::<KeyDef>(&ch.keys, &format!("channel '{name}'"))?;
+        let mut keys = Vec::with_capacity(defs.len());
+        for (i, (kd, &kbase)) in defs.iter().zip(&key_pos).enumerate() {
             let value = |v: &ValueDef, what: &str| {
                 from_components(v.components()).map(|x| (x, v.components().len())).ok_or_else(|| {
                     cx.at(
@@ -500,13 +516,9 @@ pub fn parse(file: &str, src: &str) -> Result<Document> {
                 )
             })?,
         };
-        let mut keys = Vec::with_capacity(rd.keys.len());
-        let mut key_pos = Vec::with_capacity(rd.keys.len());
-        for (i, kraw) in rd.keys.iter().enumerate() {
-            let kbase = offset_of(src, kraw);
-            key_pos.push(kbase);
-            let kd: RotationKeyDef = serde_json::from_str(kraw.get())
-                .map_err(|e| cx.serde(kbase, e, &format!("rotation '{name}', key {i}")))?;
+        let (defs, key_pos) = cx.keys::<RotationKeyDef>(&rd.keys, &format!("rotation '{name}'"))?;
+        let mut keys = Vec::with_capacity(defs.len());
+        for kd in &defs {
             let mut k = RotationKey::new(kd.t, glam::DQuat::from_array(kd.q)).with_tcb(
                 kd.tension.unwrap_or(0.0),
                 kd.continuity.unwrap_or(0.0),
