@@ -151,37 +151,62 @@ impl Batch {
         let at = || At::channel(name);
         let start = track.eval_full(t0);
         let end = track.end_eval();
-        let (duration_hi, duration_lo) = split(tn - t0);
-        self.tracks.push(PackedTrack {
-            start_value: f32x4(at, "value in f32", start.value)?,
-            start_slope: f32x4(at, "slope in f32", start.d1)?,
-            end_value: f32x4(at, "value in f32", end.value)?,
-            end_slope: f32x4(at, "slope in f32", end.d1)?,
-            first_segment: first as u32,
-            segment_count: (self.segments.len() - first) as u32,
-            extrapolation: match track.extrapolation() {
-                Extrapolation::Linear => EXTRAP_LINEAR,
-                _ => EXTRAP_CLAMP,
-            },
-            flags: if track.interpolation() == Interpolation::Step {
-                TRACK_STEP
-            } else {
-                0
-            },
-            duration_hi,
-            duration_lo,
-            _pad0: 0.0,
-            _pad1: 0.0,
-        });
-        self.info.push(TrackInfo {
+        let ends = [
+            f32x4(at, "value in f32", start.value)?,
+            f32x4(at, "slope in f32", start.d1)?,
+            f32x4(at, "value in f32", end.value)?,
+            f32x4(at, "slope in f32", end.d1)?,
+        ];
+        let extrapolation = match track.extrapolation() {
+            Extrapolation::Linear => EXTRAP_LINEAR,
+            _ => EXTRAP_CLAMP,
+        };
+        let step = track.interpolation() == Interpolation::Step;
+        let info = TrackInfo {
             t0,
             tn,
             extrapolation: track.extrapolation(),
             dim: track.dim(),
             extent: track.extent(),
             rotation: None,
+        };
+        Ok(self.push_header(
+            first,
+            ends,
+            extrapolation,
+            if step { TRACK_STEP } else { 0 },
+            info,
+        ))
+    }
+
+    /// Appends the header of the track whose segments start at `first`:
+    /// `ends` = start value, start slope, end value, end slope; its
+    /// extrapolation and flags; and its host facts. Returns its index.
+    fn push_header(
+        &mut self,
+        first: usize,
+        ends: [[f32; 4]; 4],
+        extrapolation: u32,
+        flags: u32,
+        info: TrackInfo,
+    ) -> u32 {
+        let (duration_hi, duration_lo) = split(info.tn - info.t0);
+        self.tracks.push(PackedTrack {
+            start_value: ends[0],
+            start_slope: ends[1],
+            end_value: ends[2],
+            end_slope: ends[3],
+            first_segment: first as u32,
+            segment_count: (self.segments.len() - first) as u32,
+            extrapolation,
+            flags,
+            duration_hi,
+            duration_lo,
+            _pad0: 0.0,
+            _pad1: 0.0,
         });
-        Ok((self.tracks.len() - 1) as u32)
+        self.info.push(info);
+        (self.tracks.len() - 1) as u32
     }
 
     /// Appends one rotation track; returns its index. Its values are unit
@@ -209,30 +234,17 @@ impl Batch {
             RotationInterpolation::Nlerp | RotationInterpolation::Step => ROT_NLERP,
         };
         let step = track.interpolation() == RotationInterpolation::Step;
-        let (duration_hi, duration_lo) = split(tn - t0);
-        self.tracks.push(PackedTrack {
-            start_value: q(0),
-            start_slope: [0.0; 4],
-            end_value: q(keys.len() - 1),
-            end_slope: [0.0; 4],
-            first_segment: first as u32,
-            segment_count: (self.segments.len() - first) as u32,
-            extrapolation: EXTRAP_CLAMP,
-            flags: (kind << ROT_SHIFT) | if step { TRACK_STEP } else { 0 },
-            duration_hi,
-            duration_lo,
-            _pad0: 0.0,
-            _pad1: 0.0,
-        });
-        self.info.push(TrackInfo {
+        let info = TrackInfo {
             t0,
             tn,
             extrapolation: track.extrapolation(),
             dim: 4,
             extent: 1.0,
             rotation: Some(track.interpolation()),
-        });
-        Ok((self.tracks.len() - 1) as u32)
+        };
+        let ends = [q(0), [0.0; 4], q(keys.len() - 1), [0.0; 4]];
+        let flags = (kind << ROT_SHIFT) | if step { TRACK_STEP } else { 0 };
+        Ok(self.push_header(first, ends, EXTRAP_CLAMP, flags, info))
     }
 
     /// Every track at every one of `times`, track-major: query
