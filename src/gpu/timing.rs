@@ -74,15 +74,7 @@ impl Gpu {
             if let Some(q) = &qs {
                 enc.resolve_query_set(q, 0..2, &resolve, 0);
             }
-            let t = std::time::Instant::now();
-            self.queue.submit([enc.finish()]);
-            self.device
-                .poll(wgpu::PollType::Wait {
-                    submission_index: None,
-                    timeout: None,
-                })
-                .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
-            best_wall = best_wall.min(t.elapsed().as_secs_f64());
+            best_wall = best_wall.min(self.submit_and_wait(enc)?);
             self.take_error()?;
             if qs.is_some() {
                 let bytes = self.read_buffers(&[(&resolve, 16)])?;
@@ -109,17 +101,22 @@ impl Gpu {
         for _ in 0..repeats.max(1) {
             let mut enc = self.device.create_command_encoder(&Default::default());
             enc.copy_buffer_to_buffer(&src, 0, &dst, 0, bytes);
-            let t = std::time::Instant::now();
-            self.queue.submit([enc.finish()]);
-            self.device
-                .poll(wgpu::PollType::Wait {
-                    submission_index: None,
-                    timeout: None,
-                })
-                .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
-            best = best.min(t.elapsed().as_secs_f64());
+            best = best.min(self.submit_and_wait(enc)?);
         }
         self.take_error()?;
         Ok(bytes as f64 / best)
+    }
+
+    /// Submits `enc` and waits for the GPU; returns the wall seconds.
+    fn submit_and_wait(&self, enc: wgpu::CommandEncoder) -> Result<f64> {
+        let t = std::time::Instant::now();
+        self.queue.submit([enc.finish()]);
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: None,
+            })
+            .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
+        Ok(t.elapsed().as_secs_f64())
     }
 }
