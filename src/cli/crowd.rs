@@ -14,10 +14,10 @@ use std::time::Instant;
 /// Arguments of the crowd demo.
 #[derive(clap::Args, Debug)]
 pub struct CrowdArgs {
-    /// Number of agents.
+    /// Number of agents (at most 10^7).
     #[arg(long, default_value_t = 100_000)]
     pub agents: usize,
-    /// Number of frames (at 60 fps).
+    /// Number of frames at 60 fps (at most 10^6).
     #[arg(long, default_value_t = 60)]
     pub frames: usize,
     /// Distinct random paths the agents share (at most one per agent).

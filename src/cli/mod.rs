@@ -92,7 +92,8 @@ struct EvalArgs {
     /// trust; by default only regular files inside the model's folder).
     #[arg(long)]
     allow_outside_folder: bool,
-    /// N evenly spaced times over the file's key range (the last on the last key).
+    /// N evenly spaced times over the file's key range (the last on the last
+    /// key); at most 10^9, written as they are computed.
     #[arg(long)]
     samples: Option<usize>,
     /// Times A, A+STEP, ... up to B, written A:B:STEP (A and B may be negative).
@@ -144,7 +145,7 @@ struct ArclengthArgs {
     /// Table construction.
     #[arg(long, value_enum, default_value = "adaptive")]
     method: Method,
-    /// Table intervals (uniform, quadrature).
+    /// Table intervals (uniform, quadrature), 1 to 10^7.
     #[arg(long, default_value_t = 256)]
     samples: usize,
     /// Split threshold of the adaptive method, in length units.
@@ -165,7 +166,7 @@ struct SampleArgs {
     /// The channel to move along.
     #[arg(long)]
     channel: String,
-    /// Number of frames (τ = 0 to 1 inclusive).
+    /// Number of frames (τ = 0 to 1 inclusive), at most 10^9.
     #[arg(long)]
     frames: usize,
     /// constant, ease-sine, or ease:A,B (accelerate until A, decelerate from B).
