@@ -40,6 +40,31 @@ struct Row {
 }
 
 impl Row {
+    /// A row without a note: `evals` evaluations in `secs`, `bytes`
+    /// written per evaluation.
+    fn new(
+        group: &'static str,
+        variant: impl Into<String>,
+        evals: f64,
+        secs: f64,
+        bytes: f64,
+    ) -> Self {
+        Self {
+            group,
+            variant: variant.into(),
+            evals,
+            secs,
+            bytes,
+            note: String::new(),
+        }
+    }
+
+    /// The row with a note.
+    fn note(mut self, note: impl Into<String>) -> Self {
+        self.note = note.into();
+        self
+    }
+
     fn rate(&self) -> f64 {
         self.evals / self.secs
     }
@@ -95,38 +120,32 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         }
         black_box(acc);
     });
-    rows.push(Row {
-        group: "grid",
-        variant: "cpu-reference (f64, 1 thread)".into(),
-        evals: (sub * samples) as f64,
-        secs: s,
-        bytes: 32.0,
-        note: format!("{sub} tracks"),
-    });
+    rows.push(
+        Row::new(
+            "grid",
+            "cpu-reference (f64, 1 thread)",
+            (sub * samples) as f64,
+            s,
+            32.0,
+        )
+        .note(format!("{sub} tracks")),
+    );
     let s = best(3, || {
         fast.grid_into(samples, &mut out, Threads::One)
             .expect("grid")
     });
-    rows.push(Row {
-        group: "grid",
-        variant: "cpu-fast (1 thread)".into(),
-        evals,
-        secs: s,
-        bytes: 16.0,
-        note: String::new(),
-    });
+    rows.push(Row::new("grid", "cpu-fast (1 thread)", evals, s, 16.0));
     let s = best(5, || {
         fast.grid_into(samples, &mut out, Threads::All)
             .expect("grid")
     });
-    rows.push(Row {
-        group: "grid",
-        variant: format!("cpu-fast ({threads} threads)"),
+    rows.push(Row::new(
+        "grid",
+        format!("cpu-fast ({threads} threads)"),
         evals,
-        secs: s,
-        bytes: 16.0,
-        note: String::new(),
-    });
+        s,
+        16.0,
+    ));
     let gpu = Gpu::new();
     let gpu_name = match &gpu {
         Ok(g) => g
@@ -142,36 +161,27 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         let up = g.upload(&batch)?;
         let timing = g.time_grid(&up, samples, 3)?;
         if let Some(k) = timing.kernel_s {
-            rows.push(Row {
-                group: "grid",
-                variant: "gpu kernel (timestamps)".into(),
-                evals,
-                secs: k,
-                bytes: 16.0,
-                note: String::new(),
-            });
+            rows.push(Row::new("grid", "gpu kernel (timestamps)", evals, k, 16.0));
         }
-        rows.push(Row {
-            group: "grid",
-            variant: "gpu dispatch (wall, submit to done)".into(),
+        rows.push(Row::new(
+            "grid",
+            "gpu dispatch (wall, submit to done)",
             evals,
-            secs: timing.wall_s,
-            bytes: 16.0,
-            note: String::new(),
-        });
+            timing.wall_s,
+            16.0,
+        ));
         let s = best(2, || {
             let up = g.upload(&batch).expect("upload");
             let o = g.grid(&up, samples, false).expect("grid");
             black_box(g.read(&o).expect("read"));
         });
-        rows.push(Row {
-            group: "grid",
-            variant: "gpu end to end (upload, dispatch, readback)".into(),
+        rows.push(Row::new(
+            "grid",
+            "gpu end to end (upload, dispatch, readback)",
             evals,
-            secs: s,
-            bytes: 16.0,
-            note: String::new(),
-        });
+            s,
+            16.0,
+        ));
     }
 
     // peers, one thread, on the same inputs
@@ -185,14 +195,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .grid_into(samples, &mut out1, Threads::One)
             .expect("grid")
     });
-    rows.push(Row {
-        group: "catmull-rom 1D",
-        variant: "cpu-fast (1 thread)".into(),
-        evals: pe,
-        secs: s,
-        bytes: 16.0,
-        note: String::new(),
-    });
+    rows.push(Row::new(
+        "catmull-rom 1D",
+        "cpu-fast (1 thread)",
+        pe,
+        s,
+        16.0,
+    ));
     let splines = workloads::splines_catmull_rom(&one_d);
     let s = best(3, || {
         let mut acc = 0.0f32;
@@ -206,14 +215,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         }
         black_box(acc);
     });
-    rows.push(Row {
-        group: "catmull-rom 1D",
-        variant: "splines 5 (clamped_sample)".into(),
-        evals: pe,
-        secs: s,
-        bytes: 4.0,
-        note: String::new(),
-    });
+    rows.push(Row::new(
+        "catmull-rom 1D",
+        "splines 5 (clamped_sample)",
+        pe,
+        s,
+        4.0,
+    ));
     // Bezier keys, 1D
     let bz: Vec<Track> = one_d
         .iter()
@@ -232,14 +240,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .grid_into(samples, &mut out1, Threads::One)
             .expect("grid")
     });
-    rows.push(Row {
-        group: "bezier 1D",
-        variant: "cpu-fast (1 thread)".into(),
-        evals: pe,
-        secs: s,
-        bytes: 16.0,
-        note: String::new(),
-    });
+    rows.push(Row::new("bezier 1D", "cpu-fast (1 thread)", pe, s, 16.0));
     let sb: Vec<splines::Spline<f32, f32>> = bz
         .iter()
         .map(|t| {
@@ -269,14 +270,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         }
         black_box(acc);
     });
-    rows.push(Row {
-        group: "bezier 1D",
-        variant: "splines 5 (clamped_sample)".into(),
-        evals: pe,
-        secs: s,
-        bytes: 4.0,
-        note: String::new(),
-    });
+    rows.push(Row::new(
+        "bezier 1D",
+        "splines 5 (clamped_sample)",
+        pe,
+        s,
+        4.0,
+    ));
 
     // one cubic Bezier per track, 2D: kurbo's CubicBez::eval
     let cubics = workloads::cubics(peer_tracks, 3);
@@ -287,14 +287,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .grid_into(samples, &mut out1, Threads::One)
             .expect("grid")
     });
-    rows.push(Row {
-        group: "cubic bezier 2D",
-        variant: "cpu-fast (1 thread)".into(),
-        evals: pe,
-        secs: s,
-        bytes: 16.0,
-        note: String::new(),
-    });
+    rows.push(Row::new(
+        "cubic bezier 2D",
+        "cpu-fast (1 thread)",
+        pe,
+        s,
+        16.0,
+    ));
     let kb = workloads::kurbo_cubics(&cubics);
     let mut points = vec![kurbo::Point::ZERO; peer_tracks * samples];
     let s = best(3, || {
@@ -305,14 +304,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         }
         black_box(&points);
     });
-    rows.push(Row {
-        group: "cubic bezier 2D",
-        variant: "kurbo 0.13 CubicBez::eval (f64)".into(),
-        evals: pe,
-        secs: s,
-        bytes: 16.0,
-        note: String::new(),
-    });
+    rows.push(Row::new(
+        "cubic bezier 2D",
+        "kurbo 0.13 CubicBez::eval (f64)",
+        pe,
+        s,
+        16.0,
+    ));
 
     // arc length at equal accuracy
     let acc = 1e-6;
@@ -321,14 +319,16 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let s = best(3, || {
         black_box(curves.iter().map(|c| arclen::length(c, acc)).sum::<f64>());
     });
-    rows.push(Row {
-        group: "arc length 1e-6",
-        variant: "inbetween arclen::length (1 thread)".into(),
-        evals: ncurves,
-        secs: s,
-        bytes: 8.0,
-        note: "curves/s".into(),
-    });
+    rows.push(
+        Row::new(
+            "arc length 1e-6",
+            "inbetween arclen::length (1 thread)",
+            ncurves,
+            s,
+            8.0,
+        )
+        .note("curves/s"),
+    );
     let s = best(3, || {
         black_box(
             kb[..curves.len()]
@@ -337,14 +337,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                 .sum::<f64>(),
         );
     });
-    rows.push(Row {
-        group: "arc length 1e-6",
-        variant: "kurbo 0.13 arclen".into(),
-        evals: ncurves,
-        secs: s,
-        bytes: 8.0,
-        note: "curves/s".into(),
-    });
+    rows.push(Row::new("arc length 1e-6", "kurbo 0.13 arclen", ncurves, s, 8.0).note("curves/s"));
 
     // crowd queries: each (track, time) its own
     let nq = n_tracks * samples / 10;
@@ -362,23 +355,21 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let packed = fast.batch.pack_queries(&queries)?;
     let mut qout = vec![Vec4::ZERO; nq];
     let s = best(3, || fast.queries_into(&packed, &mut qout, Threads::One));
-    rows.push(Row {
-        group: "queries",
-        variant: "cpu-fast (1 thread)".into(),
-        evals: nq as f64,
-        secs: s,
-        bytes: 32.0,
-        note: String::new(),
-    });
+    rows.push(Row::new(
+        "queries",
+        "cpu-fast (1 thread)",
+        nq as f64,
+        s,
+        32.0,
+    ));
     let s = best(3, || fast.queries_into(&packed, &mut qout, Threads::All));
-    rows.push(Row {
-        group: "queries",
-        variant: format!("cpu-fast ({threads} threads)"),
-        evals: nq as f64,
-        secs: s,
-        bytes: 32.0,
-        note: String::new(),
-    });
+    rows.push(Row::new(
+        "queries",
+        format!("cpu-fast ({threads} threads)"),
+        nq as f64,
+        s,
+        32.0,
+    ));
     if let Ok(g) = &gpu {
         let up = g.upload(&Batch::from_tracks(&cr)?)?;
         let s = best(2, || {
@@ -387,14 +378,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                     .expect("read"),
             );
         });
-        rows.push(Row {
-            group: "queries",
-            variant: "gpu (pack, upload, dispatch, readback)".into(),
-            evals: nq as f64,
-            secs: s,
-            bytes: 32.0,
-            note: String::new(),
-        });
+        rows.push(Row::new(
+            "queries",
+            "gpu (pack, upload, dispatch, readback)",
+            nq as f64,
+            s,
+            32.0,
+        ));
     }
 
     // arc-length tables and constant-speed sampling
@@ -405,53 +395,42 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     let s = best(2, || {
         black_box(inbetween::cpu::arclen::tables(&tb, k).expect("tables"));
     });
-    rows.push(Row {
-        group: "arc-length tables",
-        variant: "cpu mirror (1 thread)".into(),
-        evals: te,
-        secs: s,
-        bytes: 4.0,
-        note: format!("K = {k}, entries/s"),
-    });
+    rows.push(
+        Row::new("arc-length tables", "cpu mirror (1 thread)", te, s, 4.0)
+            .note(format!("K = {k}, entries/s")),
+    );
     if let Ok(g) = &gpu {
         let up = g.upload(&tb)?;
         let s = best(2, || {
             let t = g.build_tables(&up, k).expect("tables");
             black_box(g.read_tables(&t).expect("read"));
         });
-        rows.push(Row {
-            group: "arc-length tables",
-            variant: "gpu (build and read back)".into(),
-            evals: te,
-            secs: s,
-            bytes: 4.0,
-            note: format!("K = {k}, entries/s"),
-        });
+        rows.push(
+            Row::new("arc-length tables", "gpu (build and read back)", te, s, 4.0)
+                .note(format!("K = {k}, entries/s")),
+        );
     }
     let crowd = super::crowd::demo_crowd(nq / 4, 1000)?;
     let s = best(2, || {
         black_box(crowd.eval_cpu(1.0).expect("crowd"));
     });
     let ne = crowd.agents().len() as f64;
-    rows.push(Row {
-        group: "constant-speed crowd",
-        variant: "cpu mirror (1 thread)".into(),
-        evals: ne,
-        secs: s,
-        bytes: 32.0,
-        note: "agents/s".into(),
-    });
+    rows.push(
+        Row::new("constant-speed crowd", "cpu mirror (1 thread)", ne, s, 32.0).note("agents/s"),
+    );
     let s = best(2, || {
         black_box(crowd.eval_cpu_threads(1.0, Threads::All).expect("crowd"));
     });
-    rows.push(Row {
-        group: "constant-speed crowd",
-        variant: format!("cpu mirror ({threads} threads)"),
-        evals: ne,
-        secs: s,
-        bytes: 32.0,
-        note: "agents/s".into(),
-    });
+    rows.push(
+        Row::new(
+            "constant-speed crowd",
+            format!("cpu mirror ({threads} threads)"),
+            ne,
+            s,
+            32.0,
+        )
+        .note("agents/s"),
+    );
     if let Ok(g) = &gpu {
         let up = g.upload_crowd(&crowd)?;
         let s = best(2, || {
@@ -460,14 +439,16 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                     .expect("read"),
             );
         });
-        rows.push(Row {
-            group: "constant-speed crowd",
-            variant: "gpu (dispatch, readback)".into(),
-            evals: ne,
-            secs: s,
-            bytes: 32.0,
-            note: "agents/s".into(),
-        });
+        rows.push(
+            Row::new(
+                "constant-speed crowd",
+                "gpu (dispatch, readback)",
+                ne,
+                s,
+                32.0,
+            )
+            .note("agents/s"),
+        );
     }
 
     // rotations: squad tracks (16 keys), orientation and angular velocity
@@ -511,25 +492,29 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         }
         black_box(acc);
     });
-    rows.push(Row {
-        group: "rotation grid (squad)",
-        variant: "cpu-reference (f64 duals, 1 thread)".into(),
-        evals: (sub_r * samples) as f64,
-        secs: s,
-        bytes: 32.0,
-        note: format!("{sub_r} tracks, with angular velocity"),
-    });
+    rows.push(
+        Row::new(
+            "rotation grid (squad)",
+            "cpu-reference (f64 duals, 1 thread)",
+            (sub_r * samples) as f64,
+            s,
+            32.0,
+        )
+        .note(format!("{sub_r} tracks, with angular velocity")),
+    );
     let s = best(2, || {
         black_box(inbetween::cpu::eval::grid(&rot_batch, samples, true).expect("grid"));
     });
-    rows.push(Row {
-        group: "rotation grid (squad)",
-        variant: "cpu mirror (f32 duals, 1 thread)".into(),
-        evals: rot_evals,
-        secs: s,
-        bytes: 32.0,
-        note: format!("{} tracks", rot_tracks.len()),
-    });
+    rows.push(
+        Row::new(
+            "rotation grid (squad)",
+            "cpu mirror (f32 duals, 1 thread)",
+            rot_evals,
+            s,
+            32.0,
+        )
+        .note(format!("{} tracks", rot_tracks.len())),
+    );
     if let Ok(g) = &gpu {
         let up = g.upload(&rot_batch)?;
         let s = best(3, || {
@@ -538,14 +523,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
                     .expect("read"),
             );
         });
-        rows.push(Row {
-            group: "rotation grid (squad)",
-            variant: "gpu (dispatch, readback)".into(),
-            evals: rot_evals,
-            secs: s,
-            bytes: 32.0,
-            note: String::new(),
-        });
+        rows.push(Row::new(
+            "rotation grid (squad)",
+            "gpu (dispatch, readback)",
+            rot_evals,
+            s,
+            32.0,
+        ));
     }
 
     let total = started.elapsed().as_secs_f64();
