@@ -52,26 +52,47 @@ pub fn x_tracks(tracks: &[Track]) -> Vec<Track> {
         .collect()
 }
 
-/// 1-D tracks as `splines` Catmull-Rom splines of f32 (its
-/// `clamped_sample` is the peer of a grid).
-pub fn splines_catmull_rom(tracks: &[Track]) -> Vec<splines::Spline<f32, f32>> {
+/// 1-D tracks as `splines` splines of f32 (its `clamped_sample` is the
+/// peer of a grid), each key with the interpolation `interp` gives it.
+pub fn splines_of(
+    tracks: &[Track],
+    interp: impl Fn(&Key) -> splines::Interpolation<f32, f32>,
+) -> Vec<splines::Spline<f32, f32>> {
     tracks
         .iter()
         .map(|t| {
             splines::Spline::from_vec(
                 t.keys()
                     .iter()
-                    .map(|k| {
-                        splines::Key::new(
-                            k.t as f32,
-                            k.v.x as f32,
-                            splines::Interpolation::CatmullRom,
-                        )
-                    })
+                    .map(|k| splines::Key::new(k.t as f32, k.v.x as f32, interp(k)))
                     .collect(),
             )
         })
         .collect()
+}
+
+/// [`splines_of`] with Catmull-Rom keys.
+pub fn splines_catmull_rom(tracks: &[Track]) -> Vec<splines::Spline<f32, f32>> {
+    splines_of(tracks, |_| splines::Interpolation::CatmullRom)
+}
+
+/// Every grid time of `tracks` (`samples` evenly over each one's keys) at
+/// its `splines` twin, summed so the work cannot be skipped.
+pub fn splines_grid(
+    splines: &[splines::Spline<f32, f32>],
+    tracks: &[Track],
+    samples: usize,
+) -> f32 {
+    let mut acc = 0.0f32;
+    for (sp, t) in splines.iter().zip(tracks) {
+        let (t0, tn) = t.range();
+        for k in 0..samples {
+            acc += sp
+                .clamped_sample((t0 + (tn - t0) * k as f64 / (samples.max(2) - 1) as f64) as f32)
+                .unwrap_or(0.0);
+        }
+    }
+    acc
 }
 
 /// `n` random 2-D cubic Beziers (control points in ±10, seed `seed`).

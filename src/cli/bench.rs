@@ -204,16 +204,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     ));
     let splines = workloads::splines_catmull_rom(&one_d);
     let s = best(3, || {
-        let mut acc = 0.0f32;
-        for (sp, t) in splines.iter().zip(&one_d) {
-            let (t0, tn) = t.range();
-            for k in 0..samples {
-                acc += sp
-                    .clamped_sample((t0 + (tn - t0) * k as f64 / (samples - 1) as f64) as f32)
-                    .unwrap_or(0.0);
-            }
-        }
-        black_box(acc);
+        black_box(workloads::splines_grid(&splines, &one_d, samples));
     });
     rows.push(Row::new(
         "catmull-rom 1D",
@@ -241,34 +232,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .expect("grid")
     });
     rows.push(Row::new("bezier 1D", "cpu-fast (1 thread)", pe, s, 16.0));
-    let sb: Vec<splines::Spline<f32, f32>> = bz
-        .iter()
-        .map(|t| {
-            splines::Spline::from_vec(
-                t.keys()
-                    .iter()
-                    .map(|k| {
-                        splines::Key::new(
-                            k.t as f32,
-                            k.v.x as f32,
-                            splines::Interpolation::Bezier(k.v.x as f32 + 0.5),
-                        )
-                    })
-                    .collect(),
-            )
-        })
-        .collect();
+    let sb = workloads::splines_of(&bz, |k| splines::Interpolation::Bezier(k.v.x as f32 + 0.5));
     let s = best(3, || {
-        let mut acc = 0.0f32;
-        for (sp, t) in sb.iter().zip(&bz) {
-            let (t0, tn) = t.range();
-            for k in 0..samples {
-                acc += sp
-                    .clamped_sample((t0 + (tn - t0) * k as f64 / (samples - 1) as f64) as f32)
-                    .unwrap_or(0.0);
-            }
-        }
-        black_box(acc);
+        black_box(workloads::splines_grid(&sb, &bz, samples));
     });
     rows.push(Row::new(
         "bezier 1D",
