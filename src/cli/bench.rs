@@ -93,6 +93,27 @@ fn bandwidth(bytes: usize) -> f64 {
 }
 
 /// Runs the benchmark and prints the table (or JSON).
+/// What every workload shares: the sizes, the grid's tracks and their fast
+/// form, the GPU (or why there is none), and the rows measured so far.
+struct Bench {
+    quick: bool,
+    n_tracks: usize,
+    samples: usize,
+    threads: usize,
+    /// Evaluations of the grid: `n_tracks * samples`.
+    evals: f64,
+    cr: Vec<Track>,
+    fast: FastBatch,
+    gpu: Result<Gpu>,
+    gpu_copy: Option<f64>,
+    rows: Vec<Row>,
+}
+
+/// The workloads, in the order of the table.
+const WORKLOADS: [fn(&mut Bench) -> Result<()>; 6] =
+    [grid, peers_1d, cubics_2d, queries, velocity, rotations];
+
+/// Runs the benchmark and prints the table (or JSON).
 pub fn run(a: &BenchArgs) -> Result<()> {
     let started = Instant::now();
     let (n_tracks, samples, fill) = if a.quick {
@@ -102,12 +123,124 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     };
     let bw = bandwidth(fill);
     let threads = rayon::current_num_threads();
-    let mut rows: Vec<Row> = vec![];
-    let evals = (n_tracks * samples) as f64;
-
-    // grid evaluation of Catmull-Rom tracks, 3D, 16 keys
     let cr = workloads::tracks(n_tracks, 16, Interpolation::CatmullRom, 1);
     let fast = FastBatch::from_tracks(&cr)?;
+    let gpu = Gpu::new();
+    let gpu_name = match &gpu {
+        Ok(g) => g
+            .adapter_info()
+            .map(|i| format!("{} ({:?})", i.name, i.backend))
+            .unwrap_or_default(),
+        Err(e) => format!("none ({e})"),
+    };
+    let mut b = Bench {
+        quick: a.quick,
+        n_tracks,
+        samples,
+        threads,
+        evals: (n_tracks * samples) as f64,
+        cr,
+        fast,
+        gpu,
+        gpu_copy: None,
+        rows: vec![],
+    };
+    for workload in WORKLOADS {
+        workload(&mut b)?;
+    }
+    let evals = b.evals;
+    let (rows, gpu_copy) = (b.rows, b.gpu_copy);
+    let total = started.elapsed().as_secs_f64();
+    if a.json {
+        let v: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| serde_json::json!({"group": r.group, "variant": r.variant, "evaluations": r.evals, "seconds": r.secs, "per_second": r.rate(), "bytes_per_evaluation": r.bytes, "fraction_of_floor": r.rate() * r.bytes / bw, "note": r.note}))
+            .collect();
+        let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "gpu_copy_bytes_per_second": gpu_copy, "threads": threads, "gpu": gpu_name, "seconds": total, "rows": v});
+        let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
+        return super::emit(None, &format!("{text}\n"));
+    }
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "machine: {threads} threads; write bandwidth {:.1} GB/s (fill of {} MiB); gpu: {gpu_name}",
+        bw / 1e9,
+        fill >> 20
+    );
+    if let Some(c) = gpu_copy {
+        let kernel = rows
+            .iter()
+            .find(|r| r.variant.starts_with("gpu kernel"))
+            .map(|r| r.rate() * r.bytes);
+        let _ = write!(
+            s,
+            "gpu copy bandwidth {:.1} GB/s (buffer to buffer, wall)",
+            c / 1e9
+        );
+        if let Some(k) = kernel {
+            let _ = write!(
+                s,
+                "; grid kernel writes {:.1} GB/s = {:.1}% of it",
+                k / 1e9,
+                100.0 * k / c
+            );
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(
+        s,
+        "grid: {n_tracks} Catmull-Rom tracks (3D, 16 keys) x {samples} samples = {evals:.0} evaluations\n"
+    );
+    let _ = writeln!(
+        s,
+        "{:<22} {:<46} {:>12} {:>6} {:>8} {:>10}  note",
+        "workload", "variant", "per second", "B/ev", "floor", "vs first"
+    );
+    let mut first_of_group: Option<(&str, f64)> = None;
+    for r in &rows {
+        let base = match first_of_group {
+            Some((g, b)) if g == r.group => b,
+            _ => {
+                first_of_group = Some((r.group, r.rate()));
+                r.rate()
+            }
+        };
+        let floor = r.rate() * r.bytes / bw;
+        let _ = writeln!(
+            s,
+            "{:<22} {:<46} {:>12.3e} {:>6.0} {:>7.1}% {:>9.2}x  {}",
+            r.group,
+            r.variant,
+            r.rate(),
+            r.bytes,
+            floor * 100.0,
+            r.rate() / base,
+            r.note
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n'floor': evaluations/s x bytes written per evaluation / measured write bandwidth. 'vs first': against the first line of the workload. Total {total:.1} s."
+    );
+    super::emit(None, &s)
+}
+
+/// Workload: the grid: Catmull-Rom tracks, 3D, 16 keys; f64 reference, fast path, GPU.
+fn grid(b: &mut Bench) -> Result<()> {
+    let Bench {
+        quick,
+        n_tracks,
+        samples,
+        threads,
+        evals,
+        ref cr,
+        ref fast,
+        ref gpu,
+        ref mut gpu_copy,
+        ref mut rows,
+        ..
+    } = *b;
+    // grid evaluation of Catmull-Rom tracks, 3D, 16 keys
     let mut out = vec![Vec4::ZERO; n_tracks * samples];
     let sub = (n_tracks / 50).max(1);
     let s = best(2, || {
@@ -146,18 +279,9 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         s,
         16.0,
     ));
-    let gpu = Gpu::new();
-    let gpu_name = match &gpu {
-        Ok(g) => g
-            .adapter_info()
-            .map(|i| format!("{} ({:?})", i.name, i.backend))
-            .unwrap_or_default(),
-        Err(e) => format!("none ({e})"),
-    };
-    let mut gpu_copy = None;
     if let Ok(g) = &gpu {
-        gpu_copy = Some(g.copy_bandwidth(if a.quick { 128 << 20 } else { 1 << 30 }, 3)?);
-        let batch = Batch::from_tracks(&cr)?;
+        *gpu_copy = Some(g.copy_bandwidth(if quick { 128 << 20 } else { 1 << 30 }, 3)?);
+        let batch = Batch::from_tracks(cr)?;
         let up = g.upload(&batch)?;
         let timing = g.time_grid(&up, samples, 3)?;
         if let Some(k) = timing.kernel_s {
@@ -183,7 +307,18 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             16.0,
         ));
     }
+    Ok(())
+}
 
+/// Workload: 1-D Catmull-Rom and Bezier keys against `splines`.
+fn peers_1d(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        ref cr,
+        ref mut rows,
+        ..
+    } = *b;
     // peers, one thread, on the same inputs
     let peer_tracks = n_tracks / 4;
     let one_d = workloads::x_tracks(&cr[..peer_tracks]);
@@ -243,8 +378,21 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         s,
         4.0,
     ));
+    Ok(())
+}
 
+/// Workload: cubic Beziers in 2D against kurbo: evaluation and arc length.
+fn cubics_2d(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        ref mut rows,
+        ..
+    } = *b;
     // one cubic Bezier per track, 2D: kurbo's CubicBez::eval
+    let peer_tracks = n_tracks / 4;
+    let mut out1 = vec![Vec4::ZERO; peer_tracks * samples];
+    let pe = (peer_tracks * samples) as f64;
     let cubics = workloads::cubics(peer_tracks, 3);
     let cubic_tracks = workloads::cubic_tracks(&cubics);
     let fastc = FastBatch::from_tracks(&cubic_tracks)?;
@@ -304,7 +452,21 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         );
     });
     rows.push(Row::new("arc length 1e-6", "kurbo 0.13 arclen", ncurves, s, 8.0).note("curves/s"));
+    Ok(())
+}
 
+/// Workload: queries: each (track, time) its own.
+fn queries(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        threads,
+        ref cr,
+        ref fast,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
     // crowd queries: each (track, time) its own
     let nq = n_tracks * samples / 10;
     let mut r = ChaCha8Rng::seed_from_u64(4);
@@ -337,7 +499,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         32.0,
     ));
     if let Ok(g) = &gpu {
-        let up = g.upload(&Batch::from_tracks(&cr)?)?;
+        let up = g.upload(&Batch::from_tracks(cr)?)?;
         let s = best(2, || {
             black_box(
                 g.read(&g.queries(&up, &queries, false).expect("queries"))
@@ -352,8 +514,22 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             32.0,
         ));
     }
+    Ok(())
+}
 
+/// Workload: arc-length tables and a constant-speed crowd.
+fn velocity(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        threads,
+        ref cr,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
     // arc-length tables and constant-speed sampling
+    let nq = n_tracks * samples / 10;
     let k = 256;
     let tab_tracks = &cr[..(n_tracks / 4).max(1)];
     let tb = Batch::from_tracks(tab_tracks)?;
@@ -416,7 +592,18 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .note("agents/s"),
         );
     }
+    Ok(())
+}
 
+/// Workload: squad rotation tracks with angular velocity.
+fn rotations(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
     // rotations: squad tracks (16 keys), orientation and angular velocity
     let rot_tracks: Vec<RotationTrack> = {
         let mut r = ChaCha8Rng::seed_from_u64(7);
@@ -497,78 +684,5 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             32.0,
         ));
     }
-
-    let total = started.elapsed().as_secs_f64();
-    if a.json {
-        let v: Vec<serde_json::Value> = rows
-            .iter()
-            .map(|r| serde_json::json!({"group": r.group, "variant": r.variant, "evaluations": r.evals, "seconds": r.secs, "per_second": r.rate(), "bytes_per_evaluation": r.bytes, "fraction_of_floor": r.rate() * r.bytes / bw, "note": r.note}))
-            .collect();
-        let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "gpu_copy_bytes_per_second": gpu_copy, "threads": threads, "gpu": gpu_name, "seconds": total, "rows": v});
-        let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
-        return super::emit(None, &format!("{text}\n"));
-    }
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "machine: {threads} threads; write bandwidth {:.1} GB/s (fill of {} MiB); gpu: {gpu_name}",
-        bw / 1e9,
-        fill >> 20
-    );
-    if let Some(c) = gpu_copy {
-        let kernel = rows
-            .iter()
-            .find(|r| r.variant.starts_with("gpu kernel"))
-            .map(|r| r.rate() * r.bytes);
-        let _ = write!(
-            s,
-            "gpu copy bandwidth {:.1} GB/s (buffer to buffer, wall)",
-            c / 1e9
-        );
-        if let Some(k) = kernel {
-            let _ = write!(
-                s,
-                "; grid kernel writes {:.1} GB/s = {:.1}% of it",
-                k / 1e9,
-                100.0 * k / c
-            );
-        }
-        s.push('\n');
-    }
-    let _ = writeln!(
-        s,
-        "grid: {n_tracks} Catmull-Rom tracks (3D, 16 keys) x {samples} samples = {evals:.0} evaluations\n"
-    );
-    let _ = writeln!(
-        s,
-        "{:<22} {:<46} {:>12} {:>6} {:>8} {:>10}  note",
-        "workload", "variant", "per second", "B/ev", "floor", "vs first"
-    );
-    let mut first_of_group: Option<(&str, f64)> = None;
-    for r in &rows {
-        let base = match first_of_group {
-            Some((g, b)) if g == r.group => b,
-            _ => {
-                first_of_group = Some((r.group, r.rate()));
-                r.rate()
-            }
-        };
-        let floor = r.rate() * r.bytes / bw;
-        let _ = writeln!(
-            s,
-            "{:<22} {:<46} {:>12.3e} {:>6.0} {:>7.1}% {:>9.2}x  {}",
-            r.group,
-            r.variant,
-            r.rate(),
-            r.bytes,
-            floor * 100.0,
-            r.rate() / base,
-            r.note
-        );
-    }
-    let _ = writeln!(
-        s,
-        "\n'floor': evaluations/s x bytes written per evaluation / measured write bandwidth. 'vs first': against the first line of the workload. Total {total:.1} s."
-    );
-    super::emit(None, &s)
+    Ok(())
 }
