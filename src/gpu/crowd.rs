@@ -2,12 +2,10 @@
 //! dispatch per chunk and frame evaluates every agent (`crowd` in
 //! `shaders/sample.wgsl`).
 
-use super::{
-    ChunkIndices, Gpu, GpuBatch, GpuOutput, GpuProfiles, GpuTables, OutputChunk, partition, pieces,
-};
+use super::{ChunkIndices, Gpu, GpuBatch, GpuOutput, GpuProfiles, GpuTables, partition, pieces};
 use crate::crowd::Crowd;
 use crate::error::Result;
-use crate::packed::layout::{PackedAgent, PackedFrame, PackedParams, param_flags, split};
+use crate::packed::layout::{PackedAgent, PackedFrame, split};
 
 /// A crowd kept on the GPU ([`Gpu::upload_crowd`]).
 pub struct GpuCrowd {
@@ -157,40 +155,14 @@ impl Gpu {
                     );
                     sub
                 };
-                let (values, derivs) = self.out_buffers(n, heading)?;
-                let params = PackedParams {
-                    count: n as u32,
-                    first: tc.local_first as u32,
-                    samples: crowd.tables.entries as u32,
-                    flags: param_flags(heading, crowd.newton),
-                };
-                let bufs = [
-                    Some(&chunk.track_buf),
-                    Some(&chunk.segment_buf),
-                    Some(&tc.steps),
-                    Some(&values),
-                    derivs.as_ref(),
-                    Some(&tc.table),
-                    Some(&sub),
-                    Some(&crowd.profiles.profiles),
-                    Some(&crowd.profiles.points),
-                    Some(&fbuf),
-                ];
-                self.dispatch(
+                out.chunks.push(self.sample_stage(
                     &mut enc,
                     &self.crowd,
-                    &self.sample_layout,
-                    params,
-                    &bufs,
-                    n,
-                    false,
-                    None,
-                )?;
-                out.chunks.push(OutputChunk {
-                    values,
-                    derivs,
-                    indices: order.slice(first..first + n),
-                });
+                    (chunk, tc, crowd.tables.entries, &crowd.profiles),
+                    (&sub, Some(&fbuf)),
+                    (heading, crowd.newton),
+                    order.slice(first..first + n),
+                )?);
             }
         }
         self.submit(enc)?;

@@ -55,43 +55,68 @@ impl Gpu {
                     bytemuck::cast_slice(&local[first..first + count]),
                     wgpu::BufferUsages::STORAGE,
                 )?;
-                let (values, derivs) = self.out_buffers(count, velocity)?;
-                let params = PackedParams {
-                    count: count as u32,
-                    first: tc.local_first as u32,
-                    samples: tables.entries as u32,
-                    flags: param_flags(velocity, newton),
-                };
-                let bufs = [
-                    Some(&chunk.track_buf),
-                    Some(&chunk.segment_buf),
-                    Some(&tc.steps),
-                    Some(&values),
-                    derivs.as_ref(),
-                    Some(&tc.table),
-                    Some(&qbuf),
-                    Some(&profiles.profiles),
-                    Some(&profiles.points),
-                    None,
-                ];
-                self.dispatch(
+                out.chunks.push(self.sample_stage(
                     &mut enc,
                     &self.sample,
-                    &self.sample_layout,
-                    params,
-                    &bufs,
-                    count,
-                    false,
-                    None,
-                )?;
-                out.chunks.push(OutputChunk {
-                    values,
-                    derivs,
-                    indices: order.slice(first..first + count),
-                });
+                    (chunk, tc, tables.entries, profiles),
+                    (&qbuf, None),
+                    (velocity, newton),
+                    order.slice(first..first + count),
+                )?);
             }
         }
         self.submit(enc)?;
         Ok(out)
+    }
+
+    /// One dispatch of a sample-layout stage (`sample` or `crowd`) over
+    /// the inputs in `input.0` (sample queries or agents; `input.1` the
+    /// crowd's frame) of table chunk `tc` on segment chunk `chunk`, with
+    /// `entries` per table and the uploaded `profiles`: new output buffers
+    /// (derivatives when asked), recorded as the output chunk at `indices`.
+    pub(super) fn sample_stage(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        pipeline: &wgpu::ComputePipeline,
+        (chunk, tc, entries, profiles): (&TrackChunk, &TableChunk, usize, &GpuProfiles),
+        input: (&wgpu::Buffer, Option<&wgpu::Buffer>),
+        (derivative, newton): (bool, u32),
+        indices: ChunkIndices,
+    ) -> Result<OutputChunk> {
+        let n = indices.len();
+        let (values, derivs) = self.out_buffers(n, derivative)?;
+        let params = PackedParams {
+            count: n as u32,
+            first: tc.local_first as u32,
+            samples: entries as u32,
+            flags: param_flags(derivative, newton),
+        };
+        let bufs = [
+            Some(&chunk.track_buf),
+            Some(&chunk.segment_buf),
+            Some(&tc.steps),
+            Some(&values),
+            derivs.as_ref(),
+            Some(&tc.table),
+            Some(input.0),
+            Some(&profiles.profiles),
+            Some(&profiles.points),
+            input.1,
+        ];
+        self.dispatch(
+            enc,
+            pipeline,
+            &self.sample_layout,
+            params,
+            &bufs,
+            n,
+            false,
+            None,
+        )?;
+        Ok(OutputChunk {
+            values,
+            derivs,
+            indices,
+        })
     }
 }
