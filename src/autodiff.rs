@@ -33,42 +33,54 @@ pub trait Real:
 }
 
 impl Real for f64 {
+    #[inline]
     fn c(x: f64) -> Self {
         x
     }
+    #[inline]
     fn val(self) -> f64 {
         self
     }
+    #[inline]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
     }
+    #[inline]
     fn sin(self) -> Self {
         f64::sin(self)
     }
+    #[inline]
     fn cos(self) -> Self {
         f64::cos(self)
     }
+    #[inline]
     fn atan2(self, x: Self) -> Self {
         f64::atan2(self, x)
     }
 }
 
 impl Real for f32 {
+    #[inline]
     fn c(x: f64) -> Self {
         x as f32
     }
+    #[inline]
     fn val(self) -> f64 {
         self as f64
     }
+    #[inline]
     fn sqrt(self) -> Self {
         f32::sqrt(self)
     }
+    #[inline]
     fn sin(self) -> Self {
         f32::sin(self)
     }
+    #[inline]
     fn cos(self) -> Self {
         f32::cos(self)
     }
+    #[inline]
     fn atan2(self, x: Self) -> Self {
         f32::atan2(self, x)
     }
@@ -86,10 +98,12 @@ pub struct Dual<T = f64> {
 
 impl<T: Real> Dual<T> {
     /// A constant.
+    #[inline]
     pub fn constant(v: T) -> Self {
         Self { v, d: T::c(0.0) }
     }
     /// The variable at `x`.
+    #[inline]
     pub fn var(x: T) -> Self {
         Self { v: x, d: T::c(1.0) }
     }
@@ -97,6 +111,7 @@ impl<T: Real> Dual<T> {
 
 impl<T: Real> Add for Dual<T> {
     type Output = Self;
+    #[inline]
     fn add(self, o: Self) -> Self {
         Self {
             v: self.v + o.v,
@@ -106,6 +121,7 @@ impl<T: Real> Add for Dual<T> {
 }
 impl<T: Real> Sub for Dual<T> {
     type Output = Self;
+    #[inline]
     fn sub(self, o: Self) -> Self {
         Self {
             v: self.v - o.v,
@@ -115,6 +131,7 @@ impl<T: Real> Sub for Dual<T> {
 }
 impl<T: Real> Mul for Dual<T> {
     type Output = Self;
+    #[inline]
     fn mul(self, o: Self) -> Self {
         Self {
             v: self.v * o.v,
@@ -124,6 +141,7 @@ impl<T: Real> Mul for Dual<T> {
 }
 impl<T: Real> Div for Dual<T> {
     type Output = Self;
+    #[inline]
     fn div(self, o: Self) -> Self {
         let v = self.v / o.v;
         Self {
@@ -134,6 +152,7 @@ impl<T: Real> Div for Dual<T> {
 }
 impl<T: Real> Neg for Dual<T> {
     type Output = Self;
+    #[inline]
     fn neg(self) -> Self {
         Self {
             v: -self.v,
@@ -142,12 +161,15 @@ impl<T: Real> Neg for Dual<T> {
     }
 }
 impl<T: Real> Real for Dual<T> {
+    #[inline]
     fn c(x: f64) -> Self {
         Self::constant(T::c(x))
     }
+    #[inline]
     fn val(self) -> f64 {
         self.v.val()
     }
+    #[inline]
     fn sqrt(self) -> Self {
         let v = self.v.sqrt();
         let d = if v.val() > 0.0 {
@@ -157,18 +179,21 @@ impl<T: Real> Real for Dual<T> {
         };
         Self { v, d }
     }
+    #[inline]
     fn sin(self) -> Self {
         Self {
             v: self.v.sin(),
             d: self.d * self.v.cos(),
         }
     }
+    #[inline]
     fn cos(self) -> Self {
         Self {
             v: self.v.cos(),
             d: -(self.d * self.v.sin()),
         }
     }
+    #[inline]
     fn atan2(self, x: Self) -> Self {
         let r2 = self.v * self.v + x.v * x.v;
         let d = if r2.val() > 0.0 {
@@ -196,10 +221,12 @@ pub struct Jet {
 
 impl Jet {
     /// A constant.
+    #[inline]
     pub const fn constant(v: f64) -> Self {
         Self { v, d: 0.0, dd: 0.0 }
     }
     /// The variable itself at `x` (derivative 1).
+    #[inline]
     pub const fn var(x: f64) -> Self {
         Self {
             v: x,
@@ -211,6 +238,7 @@ impl Jet {
 
 impl Add for Jet {
     type Output = Jet;
+    #[inline]
     fn add(self, o: Jet) -> Jet {
         Jet {
             v: self.v + o.v,
@@ -221,6 +249,7 @@ impl Add for Jet {
 }
 impl Sub for Jet {
     type Output = Jet;
+    #[inline]
     fn sub(self, o: Jet) -> Jet {
         Jet {
             v: self.v - o.v,
@@ -231,6 +260,7 @@ impl Sub for Jet {
 }
 impl Mul for Jet {
     type Output = Jet;
+    #[inline]
     fn mul(self, o: Jet) -> Jet {
         Jet {
             v: self.v * o.v,
@@ -241,6 +271,7 @@ impl Mul for Jet {
 }
 impl Div for Jet {
     type Output = Jet;
+    #[inline]
     fn div(self, o: Jet) -> Jet {
         let v = self.v / o.v;
         let d = (self.d - v * o.d) / o.v;

@@ -195,15 +195,27 @@ impl Gpu {
             }
         }
         let bytes = self.read_buffers(&bufs)?;
-        let zeros = |what: &str| -> Result<Vec<[f32; 4]>> {
+        // chunks whose ranges tile 0..len in order are appended as they
+        // come; otherwise each is placed at its indices in a zeroed vector
+        let mut next = 0;
+        let in_order = out.chunks.iter().all(|c| match &c.indices {
+            ChunkIndices::Range(r) if r.start == next => {
+                next = r.end;
+                true
+            }
+            _ => false,
+        }) && next == out.len;
+        let start = |what: &str| -> Result<Vec<[f32; 4]>> {
             let mut v = crate::error::try_vec(out.len, what)?;
-            v.resize(out.len, [0.0; 4]);
+            if !in_order {
+                v.resize(out.len, [0.0; 4]);
+            }
             Ok(v)
         };
         let mut res = Samples {
-            values: zeros("GPU results read back")?,
+            values: start("GPU results read back")?,
             derivs: if out.derivative {
-                zeros("GPU derivatives read back")?
+                start("GPU derivatives read back")?
             } else {
                 vec![]
             },
@@ -213,6 +225,7 @@ impl Gpu {
             let place = |dst: &mut Vec<[f32; 4]>, src: &[u8]| {
                 let src: &[[f32; 4]] = bytemuck::cast_slice(src);
                 match &c.indices {
+                    ChunkIndices::Range(_) if in_order => dst.extend_from_slice(src),
                     ChunkIndices::Range(r) => dst[r.clone()].copy_from_slice(src),
                     ChunkIndices::List(l) => {
                         for (&i, s) in l.iter().zip(src) {
@@ -229,6 +242,11 @@ impl Gpu {
             {
                 place(&mut res.derivs, d);
             }
+        }
+        // (a no-op unless a chunk came back without its buffers)
+        res.values.resize(out.len, [0.0; 4]);
+        if out.derivative {
+            res.derivs.resize(out.len, [0.0; 4]);
         }
         Ok(res)
     }
