@@ -320,16 +320,20 @@ impl Crowd {
             let s = crowd_agent(&inp, a, &frame);
             (s.value.to_array(), s.deriv.to_array())
         };
-        let mut pairs: Vec<([f32; 4], [f32; 4])> = try_vec(agents.len(), "crowd samples")?;
+        let mut values = try_vec(agents.len(), "crowd positions")?;
+        let mut derivs = try_vec(agents.len(), "crowd headings")?;
         match threads {
-            Threads::One => pairs.extend(agents.iter().map(one)),
-            Threads::All => pairs.par_extend(agents.par_iter().with_min_len(1024).map(one)),
-        }
-        let mut values = try_vec(pairs.len(), "crowd positions")?;
-        let mut derivs = try_vec(pairs.len(), "crowd headings")?;
-        for (v, d) in pairs {
-            values.push(v);
-            derivs.push(d);
+            Threads::One => {
+                for (v, d) in agents.iter().map(one) {
+                    values.push(v);
+                    derivs.push(d);
+                }
+            }
+            Threads::All => agents
+                .par_iter()
+                .with_min_len(1024)
+                .map(one)
+                .unzip_into_vecs(&mut values, &mut derivs),
         }
         Ok(Samples { values, derivs })
     }

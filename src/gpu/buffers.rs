@@ -3,6 +3,19 @@
 use super::*;
 
 impl Gpu {
+    /// The grid steps of `chunk`'s tracks, uploaded.
+    pub(super) fn chunk_steps(
+        &self,
+        steps: &[[f32; 2]],
+        chunk: &TrackChunk,
+    ) -> Result<wgpu::Buffer> {
+        self.buffer_init(
+            "grid steps",
+            bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
+            wgpu::BufferUsages::STORAGE,
+        )
+    }
+
     /// Creates a buffer with contents, reporting out-of-memory as an error.
     pub(super) fn buffer_init(
         &self,

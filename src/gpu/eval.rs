@@ -22,11 +22,7 @@ impl Gpu {
         }
         let mut enc = self.device.create_command_encoder(&Default::default());
         for chunk in &batch.chunks {
-            let step_buf = self.buffer_init(
-                "grid steps",
-                bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
-                wgpu::BufferUsages::STORAGE,
-            )?;
+            let step_buf = self.chunk_steps(&steps, chunk)?;
             let total = chunk.tracks.len() * samples;
             let base = chunk.tracks.start * samples;
             for (first, count) in pieces(total, self.limits.max_queries) {

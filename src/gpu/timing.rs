@@ -11,11 +11,7 @@ impl Gpu {
         let steps = batch.host.grid_steps(samples)?;
         let mut jobs = vec![];
         for chunk in &batch.chunks {
-            let step_buf = self.buffer_init(
-                "grid steps",
-                bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
-                wgpu::BufferUsages::STORAGE,
-            )?;
+            let step_buf = self.chunk_steps(&steps, chunk)?;
             let total = chunk.tracks.len() * samples;
             for (first, count) in pieces(total, self.limits.max_queries) {
                 let (values, _) = self.out_buffers(count, false)?;

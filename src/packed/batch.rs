@@ -139,15 +139,11 @@ impl Batch {
         for (i, k) in track.keys().iter().enumerate() {
             f32x4(|| At::key(name, i), "value in f32", k.v)?;
         }
-        let first = self.segments.len();
-        for (i, s) in track.segments().iter().enumerate() {
-            self.segments.push(pack_segment(
-                |k| At::key(name, i + k),
-                s.t0 - t0,
-                s.dt,
-                s.bezier(),
-            )?);
-        }
+        let first = self.push_segments(
+            name,
+            t0,
+            track.segments().iter().map(|s| (s.t0, s.dt, s.bezier())),
+        )?;
         let at = || At::channel(name);
         let start = track.eval_full(t0);
         let end = track.end_eval();
@@ -177,6 +173,23 @@ impl Batch {
             if step { TRACK_STEP } else { 0 },
             info,
         ))
+    }
+
+    /// Appends the segments `(start, duration, controls)` of track `name`,
+    /// whose first key is at `t0`; segment `i` spans keys `i` and `i + 1`
+    /// (what an f32 overflow error names). Returns the first's index.
+    fn push_segments(
+        &mut self,
+        name: &str,
+        t0: f64,
+        segments: impl Iterator<Item = (f64, f64, [DVec4; 4])>,
+    ) -> Result<usize> {
+        let first = self.segments.len();
+        for (i, (start, dt, x)) in segments.enumerate() {
+            self.segments
+                .push(pack_segment(|k| At::key(name, i + k), start - t0, dt, x)?);
+        }
+        Ok(first)
     }
 
     /// Appends the header of the track whose segments start at `first`:
@@ -216,15 +229,8 @@ impl Batch {
     pub fn push_rotation(&mut self, track: &RotationTrack) -> Result<u32> {
         let name = track.name();
         let (t0, tn) = track.range();
-        let first = self.segments.len();
-        for (i, s) in track.segments().iter().enumerate() {
-            self.segments.push(pack_segment(
-                |k| At::key(name, i + k),
-                s.t0 - t0,
-                s.dt,
-                s.x,
-            )?);
-        }
+        let first =
+            self.push_segments(name, t0, track.segments().iter().map(|s| (s.t0, s.dt, s.x)))?;
         let keys = track.keys();
         let q = |k: usize| DVec4::from(keys[k].q).as_vec4().to_array();
         let kind = match track.interpolation() {
