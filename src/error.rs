@@ -302,6 +302,32 @@ pub enum Error {
     },
 }
 
+/// The broad class of an [`Error`], for callers that branch on what went
+/// wrong rather than on each variant (a tool that reports bad keys in its
+/// own UI and retries on the CPU after a GPU failure, say). Errors about a
+/// file that wrap a track error are [`ErrorKind::File`]; [`Error::track_error`]
+/// reaches the track error inside.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// A key, track, curve, profile or agent is invalid, or a channel's
+    /// result overflows f32: [`Error::at`] names the channel (and key).
+    Track,
+    /// A query (time, curve, sample count) is invalid or out of range.
+    Query,
+    /// A keyframe or glTF file is malformed, with its position.
+    File,
+    /// No adapter, a device error or GPU memory exhausted: the CPU path
+    /// ([`crate::bake::Device::Cpu`]) still works.
+    Gpu,
+    /// Reading an input or writing an output failed.
+    Io,
+    /// A command-line mistake.
+    Usage,
+    /// A size past a stated limit, or host memory exhausted.
+    Limit,
+}
+
 impl Error {
     /// Where in a track the error sits, for the variants that know.
     pub fn at(&self) -> Option<&At> {
@@ -318,6 +344,51 @@ impl Error {
             | Self::NotUnit { at, .. }
             | Self::Overflow { at, .. }
             | Self::Unsupported { at, .. } => Some(at),
+            _ => None,
+        }
+    }
+
+    /// The broad class of the error.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Self::NonFinite { .. }
+            | Self::UnsortedTimes { .. }
+            | Self::RepeatedTime { .. }
+            | Self::TooFewKeys { .. }
+            | Self::MissingTangent { .. }
+            | Self::MissingHandle { .. }
+            | Self::DimensionMismatch { .. }
+            | Self::BadDimension { .. }
+            | Self::SingularSystem { .. }
+            | Self::NotUnit { .. }
+            | Self::DuplicateChannel(_)
+            | Self::BadCurve { .. }
+            | Self::Unsupported { .. }
+            | Self::BadAgent { .. }
+            | Self::BadProfile(_)
+            | Self::Overflow { .. } => ErrorKind::Track,
+            Self::NonFiniteQuery { .. } | Self::BadQuery { .. } | Self::OutOfRange { .. } => {
+                ErrorKind::Query
+            }
+            Self::File { .. } | Self::Gltf { .. } => ErrorKind::File,
+            Self::NoAdapter(_) | Self::Gpu(_) | Self::OutOfMemory(_) => ErrorKind::Gpu,
+            Self::Io { .. } | Self::Output(_) => ErrorKind::Io,
+            Self::Usage(_) => ErrorKind::Usage,
+            Self::TooManySamples { .. } | Self::TooLarge { .. } | Self::HostMemory { .. } => {
+                ErrorKind::Limit
+            }
+        }
+    }
+
+    /// The track validation error behind this one: itself when it is of
+    /// kind [`ErrorKind::Track`], the error a [`Error::File`] or
+    /// [`Error::Gltf`] wraps when there is one, else `None`.
+    pub fn track_error(&self) -> Option<&Error> {
+        match self {
+            Self::File { inner, .. } | Self::Gltf { inner, .. } => {
+                inner.as_deref().and_then(Error::track_error)
+            }
+            e if e.kind() == ErrorKind::Track => Some(e),
             _ => None,
         }
     }

@@ -62,7 +62,7 @@ pub struct ReadmeDoctests;
 pub use arclen::{Adaptive, AdaptiveReport, ArcTable, Path};
 pub use clip::{Clip, NodeTracks, Transform, TransformClip};
 pub use curve::Curve;
-pub use error::{At, Error, Result};
+pub use error::{At, Error, ErrorKind, Result};
 pub use interp::Interpolation;
 pub use interp::bezier_curve::BezierCurve;
 pub use keys::{Key, Tcb};

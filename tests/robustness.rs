@@ -212,3 +212,42 @@ fn shared_across_threads() {
         assert!(h.join().unwrap().is_finite());
     }
 }
+
+#[test]
+fn error_kinds_group_the_variants_and_reach_the_track_error_inside_a_file() {
+    use inbetween::ErrorKind;
+    // A key out of order inside a file: a File error whose track error
+    // names the channel and key.
+    let src = r#"{"channels": {"x": {"interpolation": "linear",
+        "keys": [{"t": 0, "v": 0}, {"t": 2, "v": 1}, {"t": 1, "v": 2}]}}}"#;
+    let e = inbetween::json::parse("bad.json", src).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::File, "{e}");
+    let inner = e.track_error().expect("the track error is kept");
+    assert_eq!(inner.kind(), ErrorKind::Track);
+    let at = inner.at().expect("it names where");
+    assert_eq!((at.channel.as_str(), at.key), ("x", Some(2)));
+    assert!(
+        std::error::Error::source(&e).is_some(),
+        "the cause chain is kept"
+    );
+
+    // The same mistake straight from the API is a Track error.
+    let keys = vec![Key::new(0.0, 0.0), Key::new(2.0, 1.0), Key::new(1.0, 2.0)];
+    let e = Track::new("x", keys, Interpolation::Linear).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Track);
+    assert_eq!(e.track_error(), Some(&e));
+
+    // A missing file is Io, with the io::Error as its source.
+    let e = inbetween::json::load(std::path::Path::new("/nonexistent/x.json")).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Io);
+    assert!(e.track_error().is_none());
+    let src = std::error::Error::source(&e).expect("io source");
+    assert!(src.to_string().contains("No such file"), "{src}");
+
+    // Negative control: a query error is neither a track nor a file error.
+    let t = Track::from_pairs("x", &[(0.0, 0.0), (1.0, 1.0)], Interpolation::Linear).unwrap();
+    let b = Batch::from_tracks([&t]).unwrap();
+    let e = inbetween::cpu::eval::queries(&b, &[Query { track: 3, t: 0.0 }], false).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::Query, "{e}");
+    assert!(e.track_error().is_none());
+}

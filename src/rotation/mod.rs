@@ -35,7 +35,7 @@ mod quat;
 
 pub use crate::autodiff::{Dual, Real};
 use quat::{add, scale};
-pub use quat::{conj, exp_pure, log_unit, normalize, qmul, slerp};
+pub(crate) use quat::{conj, exp_pure, log_unit, normalize, qmul, slerp};
 
 use crate::error::{At, Error, Result};
 use crate::keys::Tcb;

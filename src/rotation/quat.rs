@@ -7,7 +7,7 @@ use crate::autodiff::Real;
 // ---- scalar-generic quaternion arithmetic ---------------------------------
 
 /// Hamilton product of `[x, y, z, w]` quaternions.
-pub fn qmul<S: Real>(a: [S; 4], b: [S; 4]) -> [S; 4] {
+pub(crate) fn qmul<S: Real>(a: [S; 4], b: [S; 4]) -> [S; 4] {
     let [ax, ay, az, aw] = a;
     let [bx, by, bz, bw] = b;
     [
@@ -19,7 +19,7 @@ pub fn qmul<S: Real>(a: [S; 4], b: [S; 4]) -> [S; 4] {
 }
 
 /// The conjugate (the inverse of a unit quaternion).
-pub fn conj<S: Real>(a: [S; 4]) -> [S; 4] {
+pub(crate) fn conj<S: Real>(a: [S; 4]) -> [S; 4] {
     [-a[0], -a[1], -a[2], a[3]]
 }
 
@@ -32,7 +32,7 @@ pub(super) fn scale<S: Real>(a: [S; 4], s: S) -> [S; 4] {
 }
 
 /// `q / |q|`.
-pub fn normalize<S: Real>(q: [S; 4]) -> [S; 4] {
+pub(crate) fn normalize<S: Real>(q: [S; 4]) -> [S; 4] {
     let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
     q.map(|x| x / n)
 }
@@ -44,7 +44,7 @@ const SMALL: f64 = 1e-6;
 /// log of a unit quaternion: `θ/2 · axis` (half the rotation vector).
 /// Near the identity (and for w > 0) a series avoids 0/0; the identity
 /// and −1 both give zero.
-pub fn log_unit<S: Real>(q: [S; 4]) -> [S; 3] {
+pub(crate) fn log_unit<S: Real>(q: [S; 4]) -> [S; 3] {
     let [x, y, z, w] = q;
     let n2 = x * x + y * y + z * z;
     let g = if n2.val() < SMALL && w.val() > 0.0 {
@@ -62,7 +62,7 @@ pub fn log_unit<S: Real>(q: [S; 4]) -> [S; 3] {
 }
 
 /// exp of a pure quaternion `u` (half a rotation vector): `[sin|u| û, cos|u|]`.
-pub fn exp_pure<S: Real>(u: [S; 3]) -> [S; 4] {
+pub(crate) fn exp_pure<S: Real>(u: [S; 3]) -> [S; 4] {
     let n2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
     let (c, s) = if n2.val() < SMALL {
         let one = S::c(1.0);
@@ -80,7 +80,7 @@ pub fn exp_pure<S: Real>(u: [S; 3]) -> [S; 4] {
 /// `a exp(w log(a⁻¹ b))`: from a (w = 0) to b (w = 1) at constant angular
 /// velocity along the arc that `a⁻¹ b` describes (the shorter one when
 /// `a · b ≥ 0`).
-pub fn slerp<S: Real>(a: [S; 4], b: [S; 4], w: S) -> [S; 4] {
+pub(crate) fn slerp<S: Real>(a: [S; 4], b: [S; 4], w: S) -> [S; 4] {
     let l = log_unit(qmul(conj(a), b));
     qmul(a, exp_pure([l[0] * w, l[1] * w, l[2] * w]))
 }
