@@ -7,16 +7,12 @@
 // shared/track.wgsl.
 
 const TABLE_WORKGROUP: u32 = 256u;
+// chords per block of the serial running sum (src/cpu/arclen.rs TABLE_BLOCK)
+const TABLE_BLOCK: u32 = 16u;
 
 @group(0) @binding(4) var<storage, read_write> table: array<f32>;
 
 var<workgroup> run_total: array<f32, TABLE_WORKGROUP>;
-
-// The point at table entry i of track ti (grid sample i of K + 1).
-fn table_point(ti: u32, i: u32) -> vec4<f32> {
-    let q = grid_time(ti, i);
-    return eval_track(ti, q.x, q.y).value;
-}
 
 @compute @workgroup_size(256)
 fn build_tables(
@@ -34,11 +30,17 @@ fn build_tables(
     let end = min(begin + per, intervals);
     let base = track * entries;
     // this invocation's run: local cumulative sums
+    // (walking the track: one segment load per key crossed, not per point)
     var acc = 0.0;
     if valid && begin < end {
-        var prev = table_point(ti, begin);
+        let tr = tracks[ti];
+        let step = grid_steps[ti];
+        let q0 = grid_time_of(tr, step, begin);
+        var w = walk_start(tr, q0.x, q0.y);
+        var prev = walk_eval(&w, q0.x, q0.y).value;
         for (var i = begin; i < end; i++) {
-            let next = table_point(ti, i + 1u);
+            let q = grid_time_of(tr, step, i + 1u);
+            let next = walk_eval(&w, q.x, q.y).value;
             acc += length(next - prev);
             table[base + i + 1u] = acc;
             prev = next;
@@ -67,5 +69,41 @@ fn build_tables(
         if lid == 0u {
             table[base] = 0.0;
         }
+    }
+}
+
+// The same tables with one invocation per track, each walking all of its
+// track's intervals in order (for CPU-type adapters, where a workgroup's
+// barriers cost more than the scan saves), with a blocked running sum.
+// Mirror: src/cpu/arclen.rs build_table.
+@compute @workgroup_size(64)
+fn build_tables_serial(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let track = gid.x + gid.y * groups.x * 64u;
+    if track >= params.count {
+        return;
+    }
+    let ti = params.first + track;
+    let entries = params.samples;
+    let base = track * entries;
+    let tr = tracks[ti];
+    let step = grid_steps[ti];
+    let q0 = grid_time_of(tr, step, 0u);
+    var w = walk_start(tr, q0.x, q0.y);
+    var prev = walk_eval(&w, q0.x, q0.y).value;
+    // the running sum in blocks of TABLE_BLOCK chords, so that its
+    // rounding grows with TABLE_BLOCK + K / TABLE_BLOCK, not with K
+    var total = 0.0;
+    var block = 0.0;
+    table[base] = 0.0;
+    for (var i = 1u; i < entries; i++) {
+        let q = grid_time_of(tr, step, i);
+        let next = walk_eval(&w, q.x, q.y).value;
+        block += length(next - prev);
+        table[base + i] = total + block;
+        if i % TABLE_BLOCK == 0u {
+            total += block;
+            block = 0.0;
+        }
+        prev = next;
     }
 }

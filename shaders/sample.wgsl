@@ -114,48 +114,56 @@ fn sigma(p: Profile, tau: f32) -> vec2<f32> {
     }
 }
 
-// One Gauss-Legendre node: weight × |p'| at t0 + a + (b - a)(1 + x)/2.
-fn gl_node(ti: u32, t0: vec2<f32>, a: f32, b: f32, x: f32, w: f32) -> f32 {
-    return w * length(eval_track(ti, t0.x, t0.y + a + (b - a) * (1.0 + x) * 0.5).deriv);
+// One Gauss-Legendre node on segment s of track tr: weight × |p'| at
+// t0 + a + (b - a)(1 + x)/2.
+fn gl_node(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32, x: f32, w: f32) -> f32 {
+    let q_lo = t0.y + a + (b - a) * (1.0 + x) * 0.5;
+    let u = clamp(time_diff(t0.x, q_lo, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
+    return w * length(segment_eval(tr, s, u).deriv);
 }
 
-// ∫ |p'| over [t0 + a, t0 + b] by 5-point Gauss-Legendre (t0 a two-float).
-fn gl5(ti: u32, t0: vec2<f32>, a: f32, b: f32) -> f32 {
+// ∫ |p'| over [t0 + a, t0 + b] by 5-point Gauss-Legendre on segment s (the
+// nodes evaluated on the segment already loaded; t0 a two-float).
+fn gl5(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32) -> f32 {
     let x1 = 0.5384693101056831;
     let x2 = 0.9061798459386640;
     let w1 = 0.4786286704993665;
     let w2 = 0.2369268850561891;
-    let sum = gl_node(ti, t0, a, b, -x2, w2) + gl_node(ti, t0, a, b, -x1, w1)
-        + gl_node(ti, t0, a, b, 0.0, 0.5688888888888889) + gl_node(ti, t0, a, b, x1, w1)
-        + gl_node(ti, t0, a, b, x2, w2);
+    let sum = gl_node(tr, s, t0, a, b, -x2, w2) + gl_node(tr, s, t0, a, b, -x1, w1)
+        + gl_node(tr, s, t0, a, b, 0.0, 0.5688888888888889) + gl_node(tr, s, t0, a, b, x1, w1)
+        + gl_node(tr, s, t0, a, b, x2, w2);
     return sum * (b - a) * 0.5;
 }
 
 // ∫ |p'| over [t0, t0 + d], one Gauss-Legendre panel per key segment it
-// crosses (|p'| may kink at keys).
-fn arc_length(ti: u32, t0: vec2<f32>, d: f32) -> f32 {
-    let tr = tracks[ti];
+// crosses (|p'| may kink at keys), from the walk's segment (the one that
+// holds t0): one segment load per panel. Also |p'| at t0 + d, from the
+// last panel's segment (the Newton step's speed).
+fn arc_length(w: Walk, t0: vec2<f32>, d: f32) -> vec2<f32> {
+    let tr = w.tr;
     if tr.segment_count == 0u {
-        return 0.0;
+        return vec2<f32>(0.0, 0.0);
     }
     let last = tr.first_segment + tr.segment_count - 1u;
-    var seg = find_segment(tr, t0.x, t0.y);
+    var seg = w.seg;
+    var s = w.s;
     var a = 0.0;
     var acc = 0.0;
     loop {
-        let s = segments[seg];
         let end = time_diff(s.t_hi, s.t_lo, t0.x, t0.y) + s.dt;
         let b = min(end, d);
         if b > a {
-            acc += gl5(ti, t0, a, b);
+            acc += gl5(tr, s, t0, a, b);
         }
         if end >= d || seg >= last {
             break;
         }
         a = b;
         seg += 1u;
+        s = segments[seg];
     }
-    return acc;
+    let u = clamp(time_diff(t0.x, t0.y + d, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
+    return vec2<f32>(acc, length(segment_eval(tr, s, u).deriv));
 }
 
 // The motion's point for track ti (of this chunk) at τ under profile p:
@@ -189,15 +197,19 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
     if s1 > s0 {
         frac = clamp((goal - s0) / (s1 - s0), 0.0, 1.0);
     }
-    let t0 = grid_time(ti, lo);
-    let t1 = grid_time(ti, lo + 1u);
+    let tr = tracks[ti];
+    let step = grid_steps[ti];
+    let t0 = grid_time_of(tr, step, lo);
+    let t1 = grid_time_of(tr, step, lo + 1u);
     let width = time_diff(t1.x, t1.y, t0.x, t0.y);
     var d = frac * width;
+    // every evaluation below is at or after t0: one walk from there
+    var w = walk_start(tr, t0.x, t0.y);
     let newton = (params.flags >> PARAM_NEWTON_SHIFT) & PARAM_NEWTON_MASK;
     // Newton on the true curve: the fraction frac of the interval's arc
     var goal_arc = 0.0;
     if newton > 0u {
-        goal_arc = frac * arc_length(ti, t0, width);
+        goal_arc = frac * arc_length(w, t0, width).x;
     }
     // safeguarded: arc(d) - goal_arc changes sign in [lo_d, hi_d]
     var lo_d = 0.0;
@@ -206,7 +218,8 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
         if !(total > 0.0) {
             break;
         }
-        let f = arc_length(ti, t0, d) - goal_arc;
+        let arc = arc_length(w, t0, d);
+        let f = arc.x - goal_arc;
         if f == 0.0 {
             break;
         }
@@ -215,7 +228,7 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
         } else {
             hi_d = d;
         }
-        let speed = length(eval_track(ti, t0.x, t0.y + d).deriv);
+        let speed = arc.y;
         let next = d - f / speed;
         if next == d {
             break;
@@ -229,9 +242,9 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
     // at the interval's end, its exact time (t0 + width may round past it)
     var r: Sample;
     if d >= width {
-        r = eval_track(ti, t1.x, t1.y);
+        r = walk_eval(&w, t1.x, t1.y);
     } else {
-        r = eval_track(ti, t0.x, t0.y + d);
+        r = walk_eval(&w, t0.x, t0.y + d);
     }
     let speed = length(r.deriv);
     var dir = vec4<f32>(0.0);

@@ -308,13 +308,7 @@ impl Crowd {
             points: &self.packed_profiles.1,
             newton: self.newton,
         };
-        let (time_hi, time_lo) = split(time);
-        let frame = PackedFrame {
-            time_hi,
-            time_lo,
-            _pad0: 0.0,
-            _pad1: 0.0,
-        };
+        let frame = PackedFrame::at(time);
         let agents = self.gpu_agents();
         let one = |a: &PackedAgent| {
             let s = crowd_agent(&inp, a, &frame);

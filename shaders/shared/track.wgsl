@@ -3,6 +3,9 @@
 // per-invocation function. Mirror: src/cpu/eval.rs.
 // Prepended at load time: shared/types.wgsl, shared/rotation.wgsl.
 
+// false in the pipelines for batches without rotation tracks
+override ROTATIONS: bool = true;
+
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> tracks: array<Track>;
 @group(0) @binding(2) var<storage, read> segments: array<Segment>;
@@ -51,15 +54,124 @@ fn eval_track(ti: u32, q_hi: f32, q_lo: f32) -> Sample {
     let lo = find_segment(tr, q_hi, q_lo);
     let s = segments[lo];
     let u = clamp(time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
+    return segment_eval(tr, s, u);
+}
+
+// Segment s of track tr at u in [0, 1], derivatives per unit of time. With
+// ROTATIONS overridden to false (the position pipelines) the quaternion
+// code is folded away.
+fn segment_eval(tr: Track, s: Segment, u: f32) -> Sample {
     let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
     var r: Sample;
-    if kind != 0u {
+    if ROTATIONS && kind != 0u {
         // the quaternion, and the angular velocity in place of d/du
         r = rotation_eval(s, u, kind);
     } else {
         r = bezier_eval(s, u);
     }
     return Sample(r.value, r.deriv * s.inv_dt);
+}
+
+// A walk along one track at non-decreasing times: the header, the current
+// segment and the next segment's start held in registers, so that a time
+// inside the current segment loads nothing and crossing a key loads one
+// segment. walk_eval gives what eval_track gives, bit for bit.
+struct Walk {
+    tr: Track,
+    seg: u32,
+    s: Segment,
+    // start of segment seg + 1 (a two-float); 3e38 after the last
+    next_hi: f32,
+    next_lo: f32,
+}
+
+// Loads segment i into the walk, with the next one's start.
+fn walk_load(w: ptr<function, Walk>, i: u32) {
+    (*w).seg = i;
+    (*w).s = segments[i];
+    if i + 1u < (*w).tr.first_segment + (*w).tr.segment_count {
+        (*w).next_hi = segments[i + 1u].t_hi;
+        (*w).next_lo = segments[i + 1u].t_lo;
+    } else {
+        // far past any time (not inf: drivers may assume finite math)
+        (*w).next_hi = 3.0e38;
+        (*w).next_lo = 0.0;
+    }
+}
+
+// A walk on track tr starting at the segment that holds time q (one search).
+fn walk_start(tr: Track, q_hi: f32, q_lo: f32) -> Walk {
+    var w: Walk;
+    w.tr = tr;
+    if w.tr.segment_count > 0u {
+        walk_load(&w, find_segment(w.tr, q_hi, q_lo));
+    }
+    return w;
+}
+
+// The walk's track at time q, no earlier than any time it was asked before.
+fn walk_eval(w: ptr<function, Walk>, q_hi: f32, q_lo: f32) -> Sample {
+    let tr = (*w).tr;
+    if tr.segment_count == 0u {
+        return Sample(tr.start_value, vec4<f32>(0.0));
+    }
+    let rel = q_hi + q_lo;
+    if rel < 0.0 {
+        if tr.extrapolation == EXTRAP_LINEAR {
+            return Sample(tr.start_value + tr.start_slope * rel, tr.start_slope);
+        }
+        return Sample(tr.start_value, vec4<f32>(0.0));
+    }
+    let past = time_diff(q_hi, q_lo, tr.duration_hi, tr.duration_lo);
+    if past > 0.0 {
+        if tr.extrapolation == EXTRAP_LINEAR {
+            return Sample(tr.end_value + tr.end_slope * past, tr.end_slope);
+        }
+        return Sample(tr.end_value, vec4<f32>(0.0));
+    }
+    if (tr.flags & TRACK_STEP) != 0u && past >= 0.0 {
+        return Sample(tr.end_value, vec4<f32>(0.0));
+    }
+    // the binary search's answer: the last segment whose start is <= q
+    while time_diff(q_hi, q_lo, (*w).next_hi, (*w).next_lo) >= 0.0 {
+        walk_load(w, (*w).seg + 1u);
+    }
+    let s = (*w).s;
+    let u = clamp(time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
+    return segment_eval(tr, s, u);
+}
+
+// Where the walk must load its next segment: the first k in [k, end)
+// whose grid time k × step is at or past the next segment's start (end if
+// none). Estimated by a division, then settled with walk_eval's own
+// comparison, so the samples before it are those that the binary search
+// puts in the current segment. For times k × step only (not the track's
+// last sample, which grid_time_of puts exactly on the last key).
+fn walk_until(w: ptr<function, Walk>, step: vec2<f32>, k: u32, end: u32) -> u32 {
+    let nh = (*w).next_hi;
+    let nl = (*w).next_lo;
+    let total = step.x + step.y;
+    if (*w).seg + 1u >= (*w).tr.first_segment + (*w).tr.segment_count || !(total > 0.0) {
+        return end;
+    }
+    var e = u32(clamp(ceil((nh + nl) / total), f32(k), f32(end)));
+    while e > k && time_diff(f32(e - 1u) * step.x, f32(e - 1u) * step.y, nh, nl) >= 0.0 {
+        e -= 1u;
+    }
+    while e < end && time_diff(f32(e) * step.x, f32(e) * step.y, nh, nl) < 0.0 {
+        e += 1u;
+    }
+    return e;
+}
+
+// Grid sample k of params.samples on track tr (whose spacing is step), as
+// a two-float time after the first key; the last sample sits exactly on
+// the last key. The same numbers as grid_time.
+fn grid_time_of(tr: Track, step: vec2<f32>, k: u32) -> vec2<f32> {
+    if k + 1u == params.samples && k > 0u {
+        return vec2<f32>(tr.duration_hi, tr.duration_lo);
+    }
+    return vec2<f32>(f32(k) * step.x, f32(k) * step.y);
 }
 
 // Grid sample k of params.samples on track ti, as a two-float time after

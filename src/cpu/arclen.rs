@@ -1,30 +1,20 @@
-//! Mirror of `shaders/arclen.wgsl`: arc-length tables by uniform finite
-//! differencing in f32, each track's intervals split into the same 256 runs
-//! as the workgroup's invocations, run totals then prefix-summed.
+//! Mirror of `shaders/arclen.wgsl` (`build_tables_serial`, the kernel of
+//! [`crate::gpu::Mapping::Runs`]): arc-length tables by uniform finite
+//! differencing in f32, one track's chords summed in order in blocks. The
+//! workgroup kernel of [`crate::gpu::Mapping::Lanes`] sums the same chords
+//! by a prefix scan (the same values to within f32 rounding of the sum).
 
 use super::eval::{eval_track, grid_time};
 use crate::error::Result;
 use crate::packed::batch::Batch;
 use crate::packed::layout::{PackedSegment, PackedTrack};
-use glam::Vec4;
 
-/// Invocations per table workgroup (WGSL `TABLE_WORKGROUP`).
-pub const TABLE_WORKGROUP: usize = 256;
+/// Chords per block of the running sum (WGSL `TABLE_BLOCK`).
+pub const TABLE_BLOCK: usize = 16;
 
-/// WGSL `table_point`: the point at table entry `i` of track `ti`.
-pub fn table_point(
-    tracks: &[PackedTrack],
-    segments: &[PackedSegment],
-    steps: &[[f32; 2]],
-    entries: u32,
-    ti: usize,
-    i: u32,
-) -> Vec4 {
-    let (hi, lo) = grid_time(tracks, steps, entries, ti, i);
-    eval_track(tracks, segments, ti, hi, lo).value
-}
-
-/// WGSL `build_tables` for one track: `entries` cumulative lengths, the first 0.
+/// WGSL `build_tables_serial` for one track: `entries` cumulative lengths,
+/// the first 0. The running sum goes in blocks of [`TABLE_BLOCK`] chords,
+/// so its rounding grows with `TABLE_BLOCK + K / TABLE_BLOCK`, not `K`.
 pub fn build_table(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
@@ -32,24 +22,22 @@ pub fn build_table(
     entries: u32,
     ti: usize,
 ) -> Vec<f32> {
-    let intervals = entries as usize - 1;
-    let per = intervals.div_ceil(TABLE_WORKGROUP);
+    let point = |i: u32| {
+        let (hi, lo) = grid_time(tracks, steps, entries, ti, i);
+        eval_track(tracks, segments, ti, hi, lo).value
+    };
     let mut table = vec![0.0f32; entries as usize];
-    let mut offset = 0.0f32;
-    for run in 0..TABLE_WORKGROUP {
-        let begin = (run * per).min(intervals);
-        let end = (begin + per).min(intervals);
-        let mut acc = 0.0f32;
-        if begin < end {
-            let mut prev = table_point(tracks, segments, steps, entries, ti, begin as u32);
-            for i in begin..end {
-                let next = table_point(tracks, segments, steps, entries, ti, i as u32 + 1);
-                acc += (next - prev).length();
-                table[i + 1] = acc + offset;
-                prev = next;
-            }
+    let (mut total, mut block) = (0.0f32, 0.0f32);
+    let mut prev = point(0);
+    for (i, slot) in table.iter_mut().enumerate().skip(1) {
+        let next = point(i as u32);
+        block += (next - prev).length();
+        *slot = total + block;
+        if i % TABLE_BLOCK == 0 {
+            total += block;
+            block = 0.0;
         }
-        offset += acc;
+        prev = next;
     }
     table
 }

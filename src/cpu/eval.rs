@@ -79,6 +79,23 @@ pub fn find_segment(tr: &PackedTrack, segments: &[PackedSegment], q_hi: f32, q_l
     lo
 }
 
+/// Past an end of track `tr`: the end value `end` moved `dt` along `slope`
+/// when the track extrapolates linearly, else held.
+fn extrapolate(tr: &PackedTrack, end: Vec4, slope: [f32; 4], dt: f32) -> Sample {
+    if tr.extrapolation == EXTRAP_LINEAR {
+        let slope = Vec4::from_array(slope);
+        Sample {
+            value: end + slope * dt,
+            deriv: slope,
+        }
+    } else {
+        Sample {
+            value: end,
+            deriv: Vec4::ZERO,
+        }
+    }
+}
+
 /// WGSL `eval_track`: track `ti` at time `q_hi + q_lo` after its first key.
 pub fn eval_track(
     tracks: &[PackedTrack],
@@ -98,32 +115,12 @@ pub fn eval_track(
     }
     let rel = q_hi + q_lo;
     if rel < 0.0 {
-        let slope = Vec4::from_array(tr.start_slope);
-        if tr.extrapolation == EXTRAP_LINEAR {
-            return Sample {
-                value: start + slope * rel,
-                deriv: slope,
-            };
-        }
-        return Sample {
-            value: start,
-            deriv: zero,
-        };
+        return extrapolate(tr, start, tr.start_slope, rel);
     }
     let end = Vec4::from_array(tr.end_value);
     let past = time_diff(q_hi, q_lo, tr.duration_hi, tr.duration_lo);
     if past > 0.0 {
-        let slope = Vec4::from_array(tr.end_slope);
-        if tr.extrapolation == EXTRAP_LINEAR {
-            return Sample {
-                value: end + slope * past,
-                deriv: slope,
-            };
-        }
-        return Sample {
-            value: end,
-            deriv: zero,
-        };
+        return extrapolate(tr, end, tr.end_slope, past);
     }
     if tr.flags & TRACK_STEP != 0 && past >= 0.0 {
         return Sample {
@@ -134,6 +131,13 @@ pub fn eval_track(
     let lo = find_segment(tr, segments, q_hi, q_lo);
     let s = &segments[lo];
     let u = (time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
+    segment_eval(tr, s, u)
+}
+
+/// WGSL `segment_eval`: segment `s` of track `tr` at `u` in [0, 1],
+/// derivatives per unit of time.
+#[inline]
+pub fn segment_eval(tr: &PackedTrack, s: &PackedSegment, u: f32) -> Sample {
     let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
     let r = if kind != 0 {
         rotation_eval(s, u, kind)

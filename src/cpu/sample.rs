@@ -1,7 +1,7 @@
 //! Mirror of `shaders/sample.wgsl`: σ(τ), table inversion, optional Newton
 //! steps and the motion's position and velocity, in f32.
 
-use super::eval::{Sample, eval_track, find_segment, grid_time, time_diff};
+use super::eval::{Sample, eval_track, find_segment, grid_time, segment_eval, time_diff};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE, PackedAgent,
     PackedFrame, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack,
@@ -59,47 +59,42 @@ const GL_W: [f32; 5] = [
     0.236_926_88,
 ];
 
-/// WGSL `gl5`: ∫|p'| over `[t0 + a, t0 + b]`.
-pub fn gl5(
-    tracks: &[PackedTrack],
-    segments: &[PackedSegment],
-    ti: usize,
-    t0: (f32, f32),
-    a: f32,
-    b: f32,
-) -> f32 {
+/// WGSL `gl5`: ∫|p'| over `[t0 + a, t0 + b]` on segment `s` of track `tr`
+/// (the nodes evaluated on the segment already loaded).
+pub fn gl5(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), a: f32, b: f32) -> f32 {
     let mut acc = 0.0;
     for k in 0..5 {
-        let off = a + (b - a) * (1.0 + GL_X[k]) * 0.5;
-        acc += GL_W[k]
-            * eval_track(tracks, segments, ti, t0.0, t0.1 + off)
-                .deriv
-                .length();
+        let q_lo = t0.1 + a + (b - a) * (1.0 + GL_X[k]) * 0.5;
+        let u = (time_diff(t0.0, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
+        acc += GL_W[k] * segment_eval(tr, s, u).deriv.length();
     }
     acc * (b - a) * 0.5
 }
 
-/// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]`, a panel per key segment.
+/// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]`, a panel per key segment,
+/// from segment `seg` (the one holding `t0`); also |p'| at `t0 + d` from
+/// the last panel's segment (the Newton step's speed).
 pub fn arc_length(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
     ti: usize,
+    seg: usize,
     t0: (f32, f32),
     d: f32,
-) -> f32 {
+) -> (f32, f32) {
     let tr = &tracks[ti];
     if tr.segment_count == 0 {
-        return 0.0;
+        return (0.0, 0.0);
     }
     let last = (tr.first_segment + tr.segment_count - 1) as usize;
-    let mut seg = find_segment(tr, segments, t0.0, t0.1);
+    let mut seg = seg;
     let (mut a, mut acc) = (0.0f32, 0.0f32);
     loop {
         let s = &segments[seg];
         let end = time_diff(s.t_hi, s.t_lo, t0.0, t0.1) + s.dt;
         let b = end.min(d);
         if b > a {
-            acc += gl5(tracks, segments, ti, t0, a, b);
+            acc += gl5(tr, s, t0, a, b);
         }
         if end >= d || seg >= last {
             break;
@@ -107,7 +102,9 @@ pub fn arc_length(
         a = b;
         seg += 1;
     }
-    acc
+    let s = &segments[seg];
+    let u = (time_diff(t0.0, t0.1 + d, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
+    (acc, segment_eval(tr, s, u).deriv.length())
 }
 
 /// Everything the sample stage reads.
@@ -171,14 +168,26 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
     let t1 = grid_time(inp.tracks, inp.steps, inp.entries, ti, lo as u32 + 1);
     let width = time_diff(t1.0, t1.1, t0.0, t0.1);
     let mut d = frac * width;
+    // the segment holding t0: every integral below starts there
+    let tr = &inp.tracks[ti];
+    let seg = if tr.segment_count > 0 {
+        find_segment(tr, inp.segments, t0.0, t0.1)
+    } else {
+        0
+    };
     // Newton on the true curve: the fraction frac of the interval's arc
-    let goal = frac * arc_length(inp.tracks, inp.segments, ti, t0, width);
+    let goal = if inp.newton > 0 {
+        frac * arc_length(inp.tracks, inp.segments, ti, seg, t0, width).0
+    } else {
+        0.0
+    };
     let (mut lo_d, mut hi_d) = (0.0f32, width);
     for _ in 0..inp.newton {
         if total.is_nan() || total <= 0.0 {
             break;
         }
-        let f = arc_length(inp.tracks, inp.segments, ti, t0, d) - goal;
+        let (arc, speed) = arc_length(inp.tracks, inp.segments, ti, seg, t0, d);
+        let f = arc - goal;
         if f == 0.0 {
             break;
         }
@@ -187,9 +196,6 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
         } else {
             hi_d = d;
         }
-        let speed = eval_track(inp.tracks, inp.segments, ti, t0.0, t0.1 + d)
-            .deriv
-            .length();
         let next = d - f / speed;
         if next == d {
             break;

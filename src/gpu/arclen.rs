@@ -4,8 +4,10 @@ use super::*;
 
 impl Gpu {
     /// Arc-length tables of `k + 1` entries (k ≥ 1) for every track, by
-    /// uniform finite differencing at the grid times of `k + 1` samples, one
-    /// workgroup per track (`shaders/arclen.wgsl`). They stay on the GPU for
+    /// uniform finite differencing at the grid times of `k + 1` samples
+    /// (`shaders/arclen.wgsl`): one workgroup per track with
+    /// [`Mapping::Lanes`], one invocation per track with [`Mapping::Runs`]
+    /// (identical to the CPU mirror bit for bit when k ≤ 256). They stay on the GPU for
     /// [`Gpu::sample`]; [`Gpu::read_tables`] reads them back.
     ///
     /// Errors: [`Error::TooManySamples`], [`Error::OutOfMemory`], [`Error::Gpu`].
@@ -42,15 +44,21 @@ impl Gpu {
                     Some(&table),
                     None,
                 ];
+                // one workgroup per table, or one invocation per table
+                let stage = match self.mapping {
+                    Mapping::Lanes => Stage::Tables,
+                    Mapping::Runs => Stage::TablesSerial,
+                };
+                let kernel = Kernel::new(stage, chunk.rotations);
+                let per_workgroup = self.mapping == Mapping::Lanes;
                 self.dispatch(
                     &mut enc,
-                    &self.tables,
+                    kernel,
                     &self.layout,
                     params,
                     &bufs,
                     count,
-                    true,
-                    None,
+                    per_workgroup,
                 )?;
                 let start = chunk.tracks.start + first;
                 tables.chunks.push(TableChunk {

@@ -97,10 +97,14 @@ impl Gpu {
         let mut chunks = vec![];
         for range in batch.segment_chunks(self.limits.max_segments) {
             let (tracks, segs) = batch.chunk(range.clone());
+            let rotations = tracks
+                .iter()
+                .any(|t| (t.flags >> layout::ROT_SHIFT) & layout::ROT_MASK != 0);
             chunks.push(TrackChunk {
                 tracks: range,
                 track_buf: self.buffer_init("tracks", bytemuck::cast_slice(&tracks), storage)?,
                 segment_buf: self.buffer_init("segments", bytemuck::cast_slice(segs), storage)?,
+                rotations,
             });
         }
         self.take_error()?;
@@ -144,24 +148,49 @@ impl Gpu {
     /// Copies buffers to mappable ones in one submission, waits, and returns
     /// their first `len` bytes each.
     pub(super) fn read_buffers(&self, bufs: &[(&wgpu::Buffer, u64)]) -> Result<Vec<Vec<u8>>> {
+        self.read_buffers_with(bufs, &mut vec![])
+    }
+
+    /// [`Gpu::read_buffers`] through `keep`: its staging buffers are used
+    /// where they are large enough, new ones replace the others, and all
+    /// are unmapped and left in `keep` for the next read.
+    pub(super) fn read_buffers_with(
+        &self,
+        bufs: &[(&wgpu::Buffer, u64)],
+        keep: &mut Vec<wgpu::Buffer>,
+    ) -> Result<Vec<Vec<u8>>> {
         let mut enc = self.device.create_command_encoder(&Default::default());
-        let mut staging = vec![];
-        for &(src, len) in bufs {
-            let dst = self.buffer(
-                "readback",
-                len,
-                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            )?;
-            if len > 0 {
-                enc.copy_buffer_to_buffer(src, 0, &dst, 0, len);
+        keep.truncate(bufs.len());
+        for (i, &(src, len)) in bufs.iter().enumerate() {
+            if keep.get(i).is_none_or(|b| b.size() < len.max(16)) {
+                let dst = self.buffer(
+                    "readback",
+                    len,
+                    wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                )?;
+                if i < keep.len() {
+                    keep[i] = dst;
+                } else {
+                    keep.push(dst);
+                }
             }
-            staging.push((dst, len));
+            if len > 0 {
+                enc.copy_buffer_to_buffer(src, 0, &keep[i], 0, len);
+            }
         }
+        let staging: Vec<(&wgpu::Buffer, u64)> = keep
+            .iter()
+            .zip(bufs)
+            .map(|(b, &(_, len))| (b, len))
+            .collect();
         self.queue.submit([enc.finish()]);
         let status: Arc<Mutex<Vec<String>>> = Arc::default();
-        for (b, _) in &staging {
+        for (b, len) in &staging {
+            if *len == 0 {
+                continue;
+            }
             let s = status.clone();
-            b.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+            b.slice(..*len).map_async(wgpu::MapMode::Read, move |r| {
                 if let Err(e) = r
                     && let Ok(mut s) = s.lock()
                 {
@@ -179,7 +208,7 @@ impl Gpu {
         if let Some(e) = status.lock().ok().and_then(|s| s.first().cloned()) {
             return Err(Error::Gpu(format!("reading results back: {e}")));
         }
-        staging
+        let out = staging
             .iter()
             .map(|(b, len)| {
                 if *len == 0 {
@@ -191,7 +220,13 @@ impl Gpu {
                     .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
                 Ok(view.to_vec())
             })
-            .collect()
+            .collect();
+        for (b, len) in &staging {
+            if *len > 0 {
+                b.unmap();
+            }
+        }
+        out
     }
 
     /// Reads every chunk of `out` back in one submission, in result order.
@@ -199,15 +234,25 @@ impl Gpu {
     /// Errors: [`Error::Gpu`] (device lost, mapping failed), [`Error::OutOfMemory`],
     /// [`Error::HostMemory`] when the host cannot hold the results.
     pub fn read(&self, out: &GpuOutput) -> Result<Samples> {
+        self.read_with(out, &mut vec![])
+    }
+
+    /// [`Gpu::read`] through the staging buffers in `staging` (kept for the
+    /// next read; see [`Gpu::read_buffers_with`]).
+    pub(super) fn read_with(
+        &self,
+        out: &GpuOutput,
+        staging: &mut Vec<wgpu::Buffer>,
+    ) -> Result<Samples> {
         let mut bufs = vec![];
         for c in &out.chunks {
             let len = c.indices.len() as u64 * 16;
             bufs.push((&c.values, len));
-            if let Some(d) = &c.derivs {
+            if let Some(d) = c.derivs.as_ref().filter(|_| out.derivative) {
                 bufs.push((d, len));
             }
         }
-        let bytes = self.read_buffers(&bufs)?;
+        let bytes = self.read_buffers_with(&bufs, staging)?;
         // chunks whose ranges tile 0..len in order are appended as they
         // come; otherwise each is placed at its indices in a zeroed vector
         let mut next = 0;
@@ -251,6 +296,7 @@ impl Gpu {
                 place(&mut res.values, v);
             }
             if c.derivs.is_some()
+                && out.derivative
                 && let Some(d) = it.next()
             {
                 place(&mut res.derivs, d);

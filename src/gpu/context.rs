@@ -137,45 +137,113 @@ impl Gpu {
                 source: wgpu::ShaderSource::Wgsl(src.into()),
             })
         };
-        let eval = module("eval.wgsl", shaders::eval());
-        let bez = module("bezier.wgsl", shaders::bezier());
-        let arclen = module("arclen.wgsl", shaders::arclen());
-        let samp = module("sample.wgsl", shaders::sample());
-        let pipeline = |pl: &wgpu::PipelineLayout, m: &wgpu::ShaderModule, entry: &str| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(pl),
-                module: m,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+        let modules = Modules {
+            eval: module("eval.wgsl", shaders::eval()),
+            bezier: module("bezier.wgsl", shaders::bezier()),
+            arclen: module("arclen.wgsl", shaders::arclen()),
+            sample: module("sample.wgsl", shaders::sample()),
+            stage_layout: pl,
+            sample_layout: spl,
         };
-        let grid = pipeline(&pl, &eval, "grid");
-        let query = pipeline(&pl, &eval, "query");
-        let bezier = pipeline(&pl, &bez, "curve_points");
-        let tables = pipeline(&pl, &arclen, "build_tables");
-        let sample = pipeline(&spl, &samp, "sample");
-        let crowd = pipeline(&spl, &samp, "crowd");
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Gpu(format!("pipeline creation failed: {e}")));
+            return Err(Error::Gpu(format!("shader creation failed: {e}")));
         }
         let limits = device_limits(&device);
+        let placeholder = || {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("unused binding"),
+                size: 256,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::UNIFORM,
+                mapped_at_creation: false,
+            })
+        };
+        let placeholders = [placeholder(), placeholder()];
+        let mapping = match info.as_ref().map(|i| i.device_type) {
+            Some(wgpu::DeviceType::Cpu) => Mapping::Runs,
+            _ => Mapping::Lanes,
+        };
         Ok(Self {
             device,
             queue,
             info,
             layout,
-            grid,
-            query,
-            bezier,
-            tables,
-            sample,
-            crowd,
             sample_layout,
+            modules,
+            pipelines: Default::default(),
+            placeholders,
+            mapping,
             limits,
             errors,
         })
+    }
+
+    /// The pipeline of `kernel`, built on first use (with `ROTATIONS`
+    /// overridden to false for [`Kernel::rotations`] false).
+    ///
+    /// Errors: [`Error::Gpu`] when the driver refuses it.
+    pub(super) fn pipeline(&self, kernel: Kernel) -> Result<&wgpu::ComputePipeline> {
+        let cell = &self.pipelines[kernel.slot()];
+        if let Some(p) = cell.get() {
+            return Ok(p);
+        }
+        let m = &self.modules;
+        let (module, layout) = match kernel.stage {
+            Stage::Grid | Stage::GridLanes | Stage::StoreOnly | Stage::Query => {
+                (&m.eval, &m.stage_layout)
+            }
+            Stage::Curves => (&m.bezier, &m.stage_layout),
+            Stage::Tables | Stage::TablesSerial => (&m.arclen, &m.stage_layout),
+            Stage::Sample | Stage::Crowd => (&m.sample, &m.sample_layout),
+        };
+        let constants: &[(&str, f64)] = if kernel.rotations || !kernel.stage.has_tracks() {
+            &[]
+        } else {
+            &[("ROTATIONS", 0.0)]
+        };
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let p = self
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(kernel.stage.entry()),
+                layout: Some(layout),
+                module,
+                entry_point: Some(kernel.stage.entry()),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    ..Default::default()
+                },
+                cache: None,
+            });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Gpu(format!(
+                "pipeline {} creation failed: {e}",
+                kernel.stage.entry()
+            )));
+        }
+        let _ = cell.set(p);
+        cell.get()
+            .ok_or_else(|| Error::Gpu("pipeline cache".into()))
+    }
+
+    /// How the grid and the tables map work to invocations (chosen from the
+    /// adapter: [`Mapping::Runs`] on CPU-type adapters such as lavapipe,
+    /// [`Mapping::Lanes`] elsewhere and for [`Gpu::from_device`]).
+    pub fn mapping(&self) -> Mapping {
+        self.mapping
+    }
+
+    /// Chooses the mapping (both give results equal to the f64 reference
+    /// within the same bounds; the grid's are identical bit for bit).
+    pub fn set_mapping(&mut self, mapping: Mapping) {
+        self.mapping = mapping;
+    }
+
+    /// Whether the adapter is a CPU (lavapipe, SwiftShader, WARP): its
+    /// kernels run on the cores the CPU paths use.
+    pub fn is_cpu_adapter(&self) -> bool {
+        self.info
+            .as_ref()
+            .is_some_and(|i| i.device_type == wgpu::DeviceType::Cpu)
     }
 
     /// The device.

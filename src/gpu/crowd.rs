@@ -2,23 +2,56 @@
 //! dispatch per chunk and frame evaluates every agent (`crowd` in
 //! `shaders/sample.wgsl`).
 
-use super::{ChunkIndices, Gpu, GpuBatch, GpuOutput, GpuProfiles, GpuTables, partition, pieces};
+use super::{
+    ChunkIndices, Gpu, GpuBatch, GpuOutput, GpuProfiles, GpuTables, Kernel, OutputChunk, Stage,
+    partition, pieces, workgroups,
+};
 use crate::crowd::Crowd;
 use crate::error::Result;
-use crate::packed::layout::{PackedAgent, PackedFrame, split};
+use crate::packed::batch::Samples;
+use crate::packed::layout::{PackedAgent, PackedFrame, PackedParams, param_flags};
 
-/// A crowd kept on the GPU ([`Gpu::upload_crowd`]).
+/// A crowd kept on the GPU ([`Gpu::upload_crowd`]): paths, tables,
+/// profiles and agents, and (after the first [`Gpu::crowd_frame`]) the
+/// frame's outputs, parameters, bind groups and staging buffers, which
+/// every later frame reuses.
 pub struct GpuCrowd {
     /// The paths.
     pub batch: GpuBatch,
     /// Their arc-length tables.
     pub tables: GpuTables,
     profiles: GpuProfiles,
-    /// Per table chunk: its index, the agents' buffer, their count and where
-    /// their results go.
-    groups: Vec<(usize, wgpu::Buffer, usize, ChunkIndices)>,
+    /// One per dispatch: the table chunk, the agents' buffer (each pass has
+    /// its own), and where their results go.
+    passes: Vec<CrowdPass>,
+    /// The frame time, rewritten for each frame.
+    frame: wgpu::Buffer,
+    resident: Option<Resident>,
     agents: usize,
     newton: u32,
+}
+
+/// One dispatch of a resident frame: its pipeline, parameters, bind group
+/// and workgroup grid.
+struct ResidentPass {
+    kernel: Kernel,
+    params: wgpu::Buffer,
+    bind: wgpu::BindGroup,
+    groups: [u32; 2],
+}
+
+struct CrowdPass {
+    table_chunk: usize,
+    agents: wgpu::Buffer,
+    indices: ChunkIndices,
+}
+
+/// What [`Gpu::crowd_frame`] keeps from frame to frame.
+struct Resident {
+    heading: bool,
+    output: GpuOutput,
+    passes: Vec<ResidentPass>,
+    staging: Vec<wgpu::Buffer>,
 }
 
 impl GpuCrowd {
@@ -30,10 +63,18 @@ impl GpuCrowd {
     pub fn is_empty(&self) -> bool {
         self.agents == 0
     }
+    /// The outputs of the last [`Gpu::crowd_frame`] (positions; headings as
+    /// the derivatives when asked), on the GPU: bind them as vertex or
+    /// storage buffers to draw without a readback. `None` before the first.
+    pub fn frame_output(&self) -> Option<&GpuOutput> {
+        self.resident.as_ref().map(|r| &r.output)
+    }
 }
 
 impl Gpu {
-    /// Uploads a crowd and builds its tables on the GPU.
+    /// Uploads a crowd, builds its tables on the GPU, compiles the frame
+    /// pipeline and waits for all of it (so that the time this call takes
+    /// is the set-up's, and frame 1 pays for nothing more).
     ///
     /// Errors: [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
     pub fn upload_crowd(&self, crowd: &Crowd) -> Result<GpuCrowd> {
@@ -48,23 +89,41 @@ impl Gpu {
             |_, _| {},
             |a: &PackedAgent| a.track as usize,
         );
-        let mut groups = vec![];
+        let mut passes = vec![];
         for (g, mut local, order) in parts {
             let base = batch.chunks[tables.chunks[g].batch_chunk].tracks.start as u32;
             for a in local.iter_mut() {
                 a.track -= base;
             }
-            let usage = wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::COPY_SRC
-                | wgpu::BufferUsages::COPY_DST;
-            let buf = self.buffer_init("agents", bytemuck::cast_slice(&local), usage)?;
-            groups.push((g, buf, local.len(), order));
+            let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+            for (first, n) in pieces(local.len(), self.limits.max_queries) {
+                let bytes = bytemuck::cast_slice(&local[first..first + n]);
+                passes.push(CrowdPass {
+                    table_chunk: g,
+                    agents: self.buffer_init("agents", bytes, usage)?,
+                    indices: order.slice(first..first + n),
+                });
+            }
         }
+        let frame = self.buffer_init(
+            "frame",
+            bytemuck::bytes_of(&PackedFrame::at(0.0)),
+            wgpu::BufferUsages::UNIFORM,
+        )?;
+        // the frame pipelines are compiled here, not in frame 1
+        for rotations in [false, true] {
+            if batch.chunks.iter().any(|c| c.rotations == rotations) {
+                self.pipeline(Kernel::new(Stage::Crowd, rotations))?;
+            }
+        }
+        self.wait()?;
         Ok(GpuCrowd {
             batch,
             tables,
             profiles,
-            groups,
+            passes,
+            frame,
+            resident: None,
             agents: crowd.agents().len(),
             newton: crowd.newton(),
         })
@@ -83,11 +142,11 @@ impl Gpu {
             });
         }
         let all = crowd.gpu_agents();
-        for (g, buf, _, order) in &gc.groups {
-            let base = gc.batch.chunks[gc.tables.chunks[*g].batch_chunk]
+        for p in &gc.passes {
+            let base = gc.batch.chunks[gc.tables.chunks[p.table_chunk].batch_chunk]
                 .tracks
                 .start as u32;
-            let local: Vec<PackedAgent> = match order {
+            let local: Vec<PackedAgent> = match &p.indices {
                 ChunkIndices::Range(r) => all[r.clone()].to_vec(),
                 ChunkIndices::List(l) => l.iter().map(|&i| all[i as usize]).collect(),
             }
@@ -98,14 +157,15 @@ impl Gpu {
             })
             .collect();
             self.queue
-                .write_buffer(buf, 0, bytemuck::cast_slice(&local));
+                .write_buffer(&p.agents, 0, bytemuck::cast_slice(&local));
         }
         self.take_error()
     }
 
-    /// Every agent at `time`: positions, and headings as the derivatives
-    /// (unit tangents in the direction of travel). Results stay on the GPU.
-    /// Agent counts beyond one dispatch are split across several.
+    /// Every agent at `time` into new output buffers: positions, and
+    /// headings as the derivatives (unit tangents in the direction of
+    /// travel). Results stay on the GPU. For frame after frame,
+    /// [`Gpu::crowd_frame`] reuses its buffers and bind groups instead.
     ///
     /// Errors: a time that is not finite or past
     /// [`crate::packed::layout::MAX_TIME`] (as [`Crowd::eval_cpu`] answers),
@@ -113,59 +173,182 @@ impl Gpu {
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64, heading: bool) -> Result<GpuOutput> {
         crate::crowd::check_frame_time(time)?;
         self.check_output(crowd.agents, heading)?;
-        let (time_hi, time_lo) = split(time);
-        let frame = PackedFrame {
-            time_hi,
-            time_lo,
-            _pad0: 0.0,
-            _pad1: 0.0,
-        };
-        let fbuf = self.buffer_init(
-            "frame",
-            bytemuck::bytes_of(&frame),
-            wgpu::BufferUsages::UNIFORM,
-        )?;
+        self.queue
+            .write_buffer(&crowd.frame, 0, bytemuck::bytes_of(&PackedFrame::at(time)));
         let mut out = GpuOutput {
             chunks: vec![],
             len: crowd.agents,
             derivative: heading,
         };
         let mut enc = self.device.create_command_encoder(&Default::default());
-        let stride = std::mem::size_of::<PackedAgent>() as u64;
-        for (g, agents, count, order) in &crowd.groups {
-            let tc = &crowd.tables.chunks[*g];
+        for p in &crowd.passes {
+            let tc = &crowd.tables.chunks[p.table_chunk];
             let chunk = &crowd.batch.chunks[tc.batch_chunk];
-            for (first, n) in pieces(*count, self.limits.max_queries) {
-                // this dispatch's agents: the group's buffer, or a copy of a
-                // sub-range of it when the group needs several dispatches
-                let sub = if n == *count {
-                    agents.clone()
-                } else {
-                    let sub = self.buffer(
-                        "agents slice",
-                        n as u64 * stride,
-                        wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-                    )?;
-                    enc.copy_buffer_to_buffer(
-                        agents,
-                        first as u64 * stride,
-                        &sub,
-                        0,
-                        n as u64 * stride,
-                    );
-                    sub
-                };
-                out.chunks.push(self.sample_stage(
-                    &mut enc,
-                    &self.crowd,
-                    (chunk, tc, crowd.tables.entries, &crowd.profiles),
-                    (&sub, Some(&fbuf)),
-                    (heading, crowd.newton),
-                    order.slice(first..first + n),
-                )?);
-            }
+            out.chunks.push(self.sample_stage(
+                &mut enc,
+                Stage::Crowd,
+                (chunk, tc, crowd.tables.entries, &crowd.profiles),
+                (&p.agents, Some(&crowd.frame)),
+                (heading, crowd.newton),
+                p.indices.clone(),
+            )?);
         }
         self.submit(enc)?;
         Ok(out)
+    }
+
+    /// Every agent at `time` into the crowd's own outputs
+    /// ([`GpuCrowd::frame_output`]), built on the first call and reused:
+    /// the frame time and (when `heading` changes) the parameters are
+    /// written with `queue.write_buffer`, and the frame is one submission of
+    /// one dispatch per pass. Nothing is read back ([`Gpu::read_frame`]);
+    /// the call returns once the work is submitted.
+    ///
+    /// Errors: as [`Gpu::crowd`].
+    pub fn crowd_frame(&self, crowd: &mut GpuCrowd, time: f64, heading: bool) -> Result<()> {
+        crate::crowd::check_frame_time(time)?;
+        if crowd.resident.is_none() {
+            crowd.resident = Some(self.resident(crowd, heading)?);
+        }
+        let newton = crowd.newton;
+        let Some(res) = crowd.resident.as_mut() else {
+            return Ok(());
+        };
+        if res.heading != heading {
+            for (rp, p) in res.passes.iter().zip(&crowd.passes) {
+                let tc = &crowd.tables.chunks[p.table_chunk];
+                let params = crowd_params(
+                    p.indices.len(),
+                    &crowd.tables,
+                    tc.local_first,
+                    heading,
+                    newton,
+                );
+                self.queue
+                    .write_buffer(&rp.params, 0, bytemuck::bytes_of(&params));
+            }
+            res.heading = heading;
+            res.output.derivative = heading;
+        }
+        self.queue
+            .write_buffer(&crowd.frame, 0, bytemuck::bytes_of(&PackedFrame::at(time)));
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        self.record_frame(&mut enc, res, None)?;
+        self.submit(enc)
+    }
+
+    /// Records the dispatches of a resident frame; with `timestamps`, the
+    /// first pass's start and the last one's end are written to query 0
+    /// and 1 of the set.
+    fn record_frame(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        res: &Resident,
+        timestamps: Option<&wgpu::QuerySet>,
+    ) -> Result<()> {
+        let n = res.passes.len();
+        for (i, rp) in res.passes.iter().enumerate() {
+            let ts = timestamps.map(|q| wgpu::ComputePassTimestampWrites {
+                query_set: q,
+                beginning_of_pass_write_index: (i == 0).then_some(0),
+                end_of_pass_write_index: (i + 1 == n).then_some(1),
+            });
+            Self::record(enc, self.pipeline(rp.kernel)?, &rp.bind, rp.groups, ts);
+        }
+        Ok(())
+    }
+
+    /// Times [`Gpu::crowd_frame`] at `time`: `repeats` frames, the best
+    /// kernel time from timestamps (None without them) and the best wall
+    /// time from submit to done.
+    ///
+    /// Errors: as [`Gpu::crowd_frame`].
+    pub fn time_crowd(
+        &self,
+        crowd: &mut GpuCrowd,
+        time: f64,
+        heading: bool,
+        repeats: usize,
+    ) -> Result<super::GpuTiming> {
+        self.crowd_frame(crowd, time, heading)?;
+        self.wait()?;
+        let Some(res) = crowd.resident.as_ref() else {
+            return Err(crate::Error::Gpu("no frame resources".into()));
+        };
+        self.time_recorded(repeats, |enc, q| self.record_frame(enc, res, q))
+    }
+
+    /// Reads the last [`Gpu::crowd_frame`] back through staging buffers
+    /// kept in the crowd (allocated on the first read, reused after).
+    ///
+    /// Errors: [`crate::Error::Gpu`] (also when no frame was computed),
+    /// [`crate::Error::HostMemory`].
+    pub fn read_frame(&self, crowd: &mut GpuCrowd) -> Result<Samples> {
+        let Some(res) = crowd.resident.as_mut() else {
+            return Err(crate::Error::Gpu(
+                "read_frame before any crowd_frame".into(),
+            ));
+        };
+        self.read_with(&res.output, &mut res.staging)
+    }
+
+    /// The frame resources of `crowd`: outputs (with room for headings),
+    /// parameters and one bind group per pass.
+    fn resident(&self, crowd: &GpuCrowd, heading: bool) -> Result<Resident> {
+        self.check_output(crowd.agents, true)?;
+        let mut output = GpuOutput {
+            chunks: vec![],
+            len: crowd.agents,
+            derivative: heading,
+        };
+        let mut passes = vec![];
+        for p in &crowd.passes {
+            let tc = &crowd.tables.chunks[p.table_chunk];
+            let chunk = &crowd.batch.chunks[tc.batch_chunk];
+            let n = p.indices.len();
+            let (values, derivs) = self.out_buffers(n, true)?;
+            let params = crowd_params(n, &crowd.tables, tc.local_first, heading, crowd.newton);
+            let pbuf = self.params_buffer(params)?;
+            let bufs = self.sample_bindings(
+                (chunk, tc, &crowd.profiles),
+                (&p.agents, Some(&crowd.frame)),
+                (&values, derivs.as_ref()),
+            );
+            let bind = self.bind(&self.sample_layout, &pbuf, &bufs);
+            passes.push(ResidentPass {
+                kernel: Kernel::new(Stage::Crowd, chunk.rotations),
+                params: pbuf,
+                bind,
+                groups: workgroups(n, false),
+            });
+            output.chunks.push(OutputChunk {
+                values,
+                derivs,
+                indices: p.indices.clone(),
+            });
+        }
+        self.take_error()?;
+        Ok(Resident {
+            heading,
+            output,
+            passes,
+            staging: vec![],
+        })
+    }
+}
+
+/// The parameters of a crowd dispatch of `n` agents.
+fn crowd_params(
+    n: usize,
+    tables: &GpuTables,
+    first: usize,
+    heading: bool,
+    newton: u32,
+) -> PackedParams {
+    PackedParams {
+        count: n as u32,
+        first: first as u32,
+        samples: tables.entries as u32,
+        flags: param_flags(heading, newton),
     }
 }

@@ -3,27 +3,23 @@
 use super::*;
 
 impl Gpu {
-    /// One dispatch that writes `count` results: its output buffers, its
-    /// parameters, the three input buffers bound before the outputs, and
-    /// the record of where its results go.
+    /// One dispatch of `kernel` that writes `outputs` results with
+    /// `threads` invocations: its output buffers (derivatives when
+    /// `params.flags` asks), its parameters, the three input buffers bound
+    /// before the outputs, and the record of where its results go.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn dispatch_results(
         &self,
         enc: &mut wgpu::CommandEncoder,
-        pipeline: &wgpu::ComputePipeline,
+        kernel: Kernel,
         inputs: [&wgpu::Buffer; 3],
-        (count, first, samples): (usize, usize, usize),
-        derivative: bool,
+        params: PackedParams,
+        outputs: usize,
         threads: usize,
         indices: ChunkIndices,
     ) -> Result<OutputChunk> {
-        let (values, derivs) = self.out_buffers(count, derivative)?;
-        let params = PackedParams {
-            count: count as u32,
-            first: first as u32,
-            samples: samples as u32,
-            flags: if derivative { PARAM_DERIVATIVE } else { 0 },
-        };
+        let derivative = params.flags & PARAM_DERIVATIVE != 0;
+        let (values, derivs) = self.out_buffers(outputs, derivative)?;
         let bufs = [
             Some(inputs[0]),
             Some(inputs[1]),
@@ -31,16 +27,7 @@ impl Gpu {
             Some(&values),
             derivs.as_ref(),
         ];
-        self.dispatch(
-            enc,
-            pipeline,
-            &self.layout,
-            params,
-            &bufs,
-            threads,
-            false,
-            None,
-        )?;
+        self.dispatch(enc, kernel, &self.layout, params, &bufs, threads, false)?;
         Ok(OutputChunk {
             values,
             derivs,
@@ -60,70 +47,108 @@ impl Gpu {
         Ok(())
     }
 
-    /// Records one dispatch of `pipeline`: binding 0 is `params`, bindings
-    /// 1.. are `buffers` in order; `None` binds a small placeholder (a
-    /// binding the entry point does not use, or derivatives not asked for).
-    /// `invocations` threads of [`WORKGROUP`], or with `per_workgroup`, that
-    /// many workgroups (one per item).
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn dispatch(
-        &self,
-        enc: &mut wgpu::CommandEncoder,
-        pipeline: &wgpu::ComputePipeline,
-        layout: &wgpu::BindGroupLayout,
-        params: PackedParams,
-        buffers: &[Option<&wgpu::Buffer>],
-        items: usize,
-        per_workgroup: bool,
-        timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
-    ) -> Result<()> {
-        let pbuf = self.buffer_init(
+    /// A uniform buffer holding `params`, rewritable with `queue.write_buffer`.
+    pub(super) fn params_buffer(&self, params: PackedParams) -> Result<wgpu::Buffer> {
+        self.buffer_init(
             "params",
             bytemuck::bytes_of(&params),
-            wgpu::BufferUsages::UNIFORM,
-        )?;
-        let placeholder = self.buffer(
-            "unused",
-            256,
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::UNIFORM,
-        )?;
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        )
+    }
+
+    /// A bind group of `layout`: binding 0 is `params`, bindings 1.. are
+    /// `buffers` in order; `None` binds the placeholder (a binding the entry
+    /// point does not use, or derivatives not asked for).
+    pub(super) fn bind(
+        &self,
+        layout: &wgpu::BindGroupLayout,
+        params: &wgpu::Buffer,
+        buffers: &[Option<&wgpu::Buffer>],
+    ) -> wgpu::BindGroup {
         let mut entries = vec![wgpu::BindGroupEntry {
             binding: 0,
-            resource: pbuf.as_entire_binding(),
+            resource: params.as_entire_binding(),
         }];
         for (k, b) in buffers.iter().enumerate() {
+            // a read-write slot gets its own placeholder: one buffer may
+            // not be bound read-only and read-write in one dispatch
+            let rw = layout::SAMPLE_BINDINGS
+                .get(k + 1)
+                .is_some_and(|&(_, slot)| slot == layout::Slot::ReadWrite);
+            let unused = &self.placeholders[rw as usize];
             entries.push(wgpu::BindGroupEntry {
                 binding: k as u32 + 1,
-                resource: b.unwrap_or(&placeholder).as_entire_binding(),
+                resource: b.unwrap_or(unused).as_entire_binding(),
             });
         }
-        let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
             layout,
             entries: &entries,
-        });
-        let groups = if per_workgroup {
-            items.max(1)
-        } else {
-            items.div_ceil(WORKGROUP as usize).max(1)
-        };
-        let x = groups.min(65535);
-        let y = groups.div_ceil(x);
+        })
+    }
+
+    /// Records one compute pass of `pipeline` over `groups` workgroups.
+    pub(super) fn record(
+        enc: &mut wgpu::CommandEncoder,
+        pipeline: &wgpu::ComputePipeline,
+        bind: &wgpu::BindGroup,
+        groups: [u32; 2],
+        timestamps: Option<wgpu::ComputePassTimestampWrites<'_>>,
+    ) {
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: None,
             timestamp_writes: timestamps,
         });
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &bind, &[]);
-        pass.dispatch_workgroups(x as u32, y as u32, 1);
+        pass.set_bind_group(0, bind, &[]);
+        pass.dispatch_workgroups(groups[0], groups[1], 1);
+    }
+
+    /// Records one dispatch of `kernel` with new parameters and a new bind
+    /// group (see [`Gpu::bind`]) over `items` invocations of [`WORKGROUP`]
+    /// threads, or with `per_workgroup`, that many workgroups.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn dispatch(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        kernel: Kernel,
+        layout: &wgpu::BindGroupLayout,
+        params: PackedParams,
+        buffers: &[Option<&wgpu::Buffer>],
+        items: usize,
+        per_workgroup: bool,
+    ) -> Result<()> {
+        let pipeline = self.pipeline(kernel)?;
+        let pbuf = self.params_buffer(params)?;
+        let bind = self.bind(layout, &pbuf, buffers);
+        Self::record(enc, pipeline, &bind, workgroups(items, per_workgroup), None);
         Ok(())
     }
 }
 
-/// Invocations for `count` grid samples: whole workgroups of
-/// [`WORKGROUP`] threads, each thread taking [`GRID_RUN`] samples.
-pub(super) fn grid_threads(count: usize) -> usize {
-    count.div_ceil(WORKGROUP as usize * GRID_RUN) * WORKGROUP as usize
+/// The workgroup grid for `items` invocations of [`WORKGROUP`] threads (or
+/// `items` workgroups with `per_workgroup`): x at most 65,535, y as needed.
+pub(super) fn workgroups(items: usize, per_workgroup: bool) -> [u32; 2] {
+    let groups = if per_workgroup {
+        items.max(1)
+    } else {
+        items.div_ceil(WORKGROUP as usize).max(1)
+    };
+    let x = groups.min(65535);
+    [x as u32, groups.div_ceil(x) as u32]
+}
+
+/// The runs of a grid of `samples` per track over `tracks` tracks, `len`
+/// samples a run (the last of each track shorter): runs per track.
+pub(super) fn runs_per_track(samples: usize, len: usize) -> usize {
+    samples.div_ceil(len)
+}
+
+/// Flat index (track-major) of the first sample of run `run`.
+pub(super) fn run_start(run: usize, samples: usize, len: usize) -> usize {
+    let per = runs_per_track(samples, len);
+    (run / per) * samples + (run % per) * len
 }
 
 /// Splits queries by the track group (a range of track indices) that holds

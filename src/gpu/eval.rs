@@ -21,24 +21,63 @@ impl Gpu {
             return Ok(out);
         }
         let mut enc = self.device.create_command_encoder(&Default::default());
-        for chunk in &batch.chunks {
-            let step_buf = self.chunk_steps(&steps, chunk)?;
-            let total = chunk.tracks.len() * samples;
-            let base = chunk.tracks.start * samples;
-            for (first, count) in pieces(total, self.limits.max_queries) {
-                out.chunks.push(self.dispatch_results(
-                    &mut enc,
-                    &self.grid,
-                    [&chunk.track_buf, &chunk.segment_buf, &step_buf],
-                    (count, first, samples),
-                    derivative,
-                    grid_threads(count),
-                    ChunkIndices::Range(base + first..base + first + count),
-                )?);
-            }
+        for job in self.grid_jobs(batch, &steps, samples, derivative)? {
+            out.chunks.push(self.dispatch_results(
+                &mut enc,
+                job.kernel,
+                [&job.chunk.track_buf, &job.chunk.segment_buf, &job.steps],
+                job.params,
+                job.outputs.len(),
+                job.params.count as usize,
+                ChunkIndices::Range(job.outputs),
+            )?);
         }
         self.submit(enc)?;
         Ok(out)
+    }
+
+    /// The dispatches of a grid of `samples` per track over `batch` in the
+    /// current [`Mapping`]: runs of consecutive samples of one track, as
+    /// many runs per dispatch as `max_queries` results allow.
+    pub(super) fn grid_jobs<'a>(
+        &self,
+        batch: &'a GpuBatch,
+        steps: &[[f32; 2]],
+        samples: usize,
+        derivative: bool,
+    ) -> Result<Vec<GridJob<'a>>> {
+        let (stage, len) = match self.mapping {
+            Mapping::Runs => (Stage::Grid, GRID_RUN),
+            Mapping::Lanes => (Stage::GridLanes, STAGED_RUN),
+        };
+        let mut jobs = vec![];
+        if samples == 0 {
+            return Ok(jobs);
+        }
+        for chunk in &batch.chunks {
+            let step_buf = self.chunk_steps(steps, chunk)?;
+            let runs = chunk.tracks.len() * runs_per_track(samples, len);
+            let base = chunk.tracks.start * samples;
+            for (first, count) in pieces(runs, (self.limits.max_queries / len).max(1)) {
+                let (o0, o1) = (
+                    run_start(first, samples, len),
+                    run_start(first + count, samples, len),
+                );
+                jobs.push(GridJob {
+                    kernel: Kernel::new(stage, chunk.rotations),
+                    chunk,
+                    steps: step_buf.clone(),
+                    params: PackedParams {
+                        count: count as u32,
+                        first: first as u32,
+                        samples: samples as u32,
+                        flags: if derivative { PARAM_DERIVATIVE } else { 0 },
+                    },
+                    outputs: base + o0..base + o1,
+                });
+            }
+        }
+        Ok(jobs)
     }
 
     /// Each query's track at its own time (a crowd where every agent is at
@@ -77,10 +116,15 @@ impl Gpu {
                 )?;
                 out.chunks.push(self.dispatch_results(
                     &mut enc,
-                    &self.query,
+                    Kernel::new(Stage::Query, chunk.rotations),
                     [&chunk.track_buf, &chunk.segment_buf, &qbuf],
-                    (count, 0, 0),
-                    derivative,
+                    PackedParams {
+                        count: count as u32,
+                        first: 0,
+                        samples: 0,
+                        flags: param_flags(derivative, 0),
+                    },
+                    count,
                     count,
                     order.slice(first..first + count),
                 )?);
@@ -116,10 +160,15 @@ impl Gpu {
             )?;
             out.chunks.push(self.dispatch_results(
                 &mut enc,
-                &self.bezier,
+                Kernel::new(Stage::Curves, false),
                 [&curves.curves, &curves.points, &qbuf],
-                (count, 0, 0),
-                derivative,
+                PackedParams {
+                    count: count as u32,
+                    first: 0,
+                    samples: 0,
+                    flags: param_flags(derivative, 0),
+                },
+                count,
                 count,
                 ChunkIndices::Range(first..first + count),
             )?);
@@ -127,4 +176,14 @@ impl Gpu {
         self.submit(enc)?;
         Ok(out)
     }
+}
+
+/// One dispatch of a grid ([`Gpu::grid_jobs`]).
+pub(super) struct GridJob<'a> {
+    pub(super) kernel: Kernel,
+    pub(super) chunk: &'a TrackChunk,
+    pub(super) steps: wgpu::Buffer,
+    pub(super) params: PackedParams,
+    /// The flat result indices (track-major over the batch) it writes.
+    pub(super) outputs: std::ops::Range<usize>,
 }

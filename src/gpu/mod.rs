@@ -29,7 +29,7 @@ pub mod shaders;
 mod timing;
 
 pub use crowd::GpuCrowd;
-use dispatch::{grid_threads, partition, pieces};
+use dispatch::{partition, pieces, run_start, runs_per_track, workgroups};
 
 use crate::error::{Error, Result};
 use crate::packed::CurveBatch;
@@ -39,8 +39,104 @@ use std::sync::{Arc, Mutex};
 
 /// Threads per workgroup in every stage (WGSL `WORKGROUP`).
 pub const WORKGROUP: u32 = 64;
-/// Grid samples per invocation (WGSL `GRID_RUN`).
-pub const GRID_RUN: usize = 8;
+/// Consecutive grid samples per invocation with [`Mapping::Runs`] (WGSL `GRID_RUN`).
+pub const GRID_RUN: usize = 64;
+/// Consecutive grid samples per invocation with [`Mapping::Lanes`] (WGSL `STAGED_RUN`).
+pub const STAGED_RUN: usize = 8;
+
+/// How the grid and table kernels map work to invocations. Both walk runs
+/// of consecutive samples of one track with the current segment in
+/// registers; they differ in how the results reach memory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mapping {
+    /// Each invocation stores its own run of [`GRID_RUN`] samples, and one
+    /// invocation builds each arc-length table: consecutive addresses per
+    /// invocation, no workgroup barriers. What CPU-type adapters want.
+    Runs,
+    /// Runs of [`STAGED_RUN`] samples staged in workgroup memory, then
+    /// stored lane after lane (each store instruction writes consecutive
+    /// addresses); one workgroup per arc-length table with a prefix sum.
+    /// What discrete GPUs want.
+    Lanes,
+}
+
+/// A compute entry point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Stage {
+    Grid,
+    GridLanes,
+    StoreOnly,
+    Query,
+    Curves,
+    Tables,
+    TablesSerial,
+    Sample,
+    Crowd,
+}
+
+impl Stage {
+    const ALL: [Stage; 9] = [
+        Stage::Grid,
+        Stage::GridLanes,
+        Stage::StoreOnly,
+        Stage::Query,
+        Stage::Curves,
+        Stage::Tables,
+        Stage::TablesSerial,
+        Stage::Sample,
+        Stage::Crowd,
+    ];
+
+    fn entry(self) -> &'static str {
+        match self {
+            Stage::Grid => "grid",
+            Stage::GridLanes => "grid_staged",
+            Stage::StoreOnly => "store_only",
+            Stage::Query => "query",
+            Stage::Curves => "curve_points",
+            Stage::Tables => "build_tables",
+            Stage::TablesSerial => "build_tables_serial",
+            Stage::Sample => "sample",
+            Stage::Crowd => "crowd",
+        }
+    }
+
+    /// Whether the stage evaluates tracks (and so has a rotation-free variant).
+    fn has_tracks(self) -> bool {
+        !matches!(self, Stage::Curves | Stage::StoreOnly)
+    }
+}
+
+/// A pipeline: an entry point, with or without the rotation code.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Kernel {
+    stage: Stage,
+    rotations: bool,
+}
+
+impl Kernel {
+    fn new(stage: Stage, rotations: bool) -> Self {
+        Self { stage, rotations }
+    }
+
+    fn slot(self) -> usize {
+        let i = Stage::ALL
+            .iter()
+            .position(|&s| s == self.stage)
+            .unwrap_or(0);
+        2 * i + self.rotations as usize
+    }
+}
+
+/// The shader modules and pipeline layouts that the pipelines are built from.
+struct Modules {
+    eval: wgpu::ShaderModule,
+    bezier: wgpu::ShaderModule,
+    arclen: wgpu::ShaderModule,
+    sample: wgpu::ShaderModule,
+    stage_layout: wgpu::PipelineLayout,
+    sample_layout: wgpu::PipelineLayout,
+}
 
 /// How big one dispatch and one storage binding may get. Defaults come from
 /// the device's limits; smaller values force more chunks (the results are
@@ -68,13 +164,14 @@ pub struct Gpu {
     queue: wgpu::Queue,
     info: Option<wgpu::AdapterInfo>,
     layout: wgpu::BindGroupLayout,
-    grid: wgpu::ComputePipeline,
-    query: wgpu::ComputePipeline,
-    bezier: wgpu::ComputePipeline,
-    tables: wgpu::ComputePipeline,
-    sample: wgpu::ComputePipeline,
-    crowd: wgpu::ComputePipeline,
     sample_layout: wgpu::BindGroupLayout,
+    modules: Modules,
+    /// Built on first use, two per stage (without and with rotations).
+    pipelines: [std::sync::OnceLock<wgpu::ComputePipeline>; 2 * Stage::ALL.len()],
+    /// Bound where a stage's binding is unused: for read-only and uniform
+    /// slots, and for read-write ones.
+    placeholders: [wgpu::Buffer; 2],
+    mapping: Mapping,
     limits: ChunkLimits,
     errors: Arc<Mutex<Vec<String>>>,
 }
@@ -90,6 +187,9 @@ struct TrackChunk {
     tracks: std::ops::Range<usize>,
     track_buf: wgpu::Buffer,
     segment_buf: wgpu::Buffer,
+    /// Whether any of its tracks is a rotation (the kernels with the
+    /// quaternion code run it; the others leave that code out).
+    rotations: bool,
 }
 
 /// Results kept on the GPU: one value buffer (and one derivative buffer when

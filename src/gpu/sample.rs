@@ -57,7 +57,7 @@ impl Gpu {
                 )?;
                 out.chunks.push(self.sample_stage(
                     &mut enc,
-                    &self.sample,
+                    Stage::Sample,
                     (chunk, tc, tables.entries, profiles),
                     (&qbuf, None),
                     (velocity, newton),
@@ -77,7 +77,7 @@ impl Gpu {
     pub(super) fn sample_stage(
         &self,
         enc: &mut wgpu::CommandEncoder,
-        pipeline: &wgpu::ComputePipeline,
+        stage: Stage,
         (chunk, tc, entries, profiles): (&TrackChunk, &TableChunk, usize, &GpuProfiles),
         input: (&wgpu::Buffer, Option<&wgpu::Buffer>),
         (derivative, newton): (bool, u32),
@@ -91,32 +91,43 @@ impl Gpu {
             samples: entries as u32,
             flags: param_flags(derivative, newton),
         };
-        let bufs = [
-            Some(&chunk.track_buf),
-            Some(&chunk.segment_buf),
-            Some(&tc.steps),
-            Some(&values),
-            derivs.as_ref(),
-            Some(&tc.table),
-            Some(input.0),
-            Some(&profiles.profiles),
-            Some(&profiles.points),
-            input.1,
-        ];
+        let bufs = self.sample_bindings((chunk, tc, profiles), input, (&values, derivs.as_ref()));
         self.dispatch(
             enc,
-            pipeline,
+            Kernel::new(stage, chunk.rotations),
             &self.sample_layout,
             params,
             &bufs,
             n,
             false,
-            None,
         )?;
         Ok(OutputChunk {
             values,
             derivs,
             indices,
         })
+    }
+
+    /// Bindings 1..=10 of the sample layout: the chunk's tracks, segments
+    /// and grid steps, the outputs, the table, the queries or agents, the
+    /// profiles, and the crowd's frame (a placeholder for `sample`).
+    pub(super) fn sample_bindings<'a>(
+        &self,
+        (chunk, tc, profiles): (&'a TrackChunk, &'a TableChunk, &'a GpuProfiles),
+        input: (&'a wgpu::Buffer, Option<&'a wgpu::Buffer>),
+        (values, derivs): (&'a wgpu::Buffer, Option<&'a wgpu::Buffer>),
+    ) -> [Option<&'a wgpu::Buffer>; 10] {
+        [
+            Some(&chunk.track_buf),
+            Some(&chunk.segment_buf),
+            Some(&tc.steps),
+            Some(values),
+            derivs,
+            Some(&tc.table),
+            Some(input.0),
+            Some(&profiles.profiles),
+            Some(&profiles.points),
+            input.1,
+        ]
     }
 }

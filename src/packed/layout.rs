@@ -256,6 +256,19 @@ pub struct PackedFrame {
     pub _pad1: f32,
 }
 
+impl PackedFrame {
+    /// The frame at `time`, split into a two-float.
+    pub fn at(time: f64) -> Self {
+        let (time_hi, time_lo) = split(time);
+        Self {
+            time_hi,
+            time_lo,
+            _pad0: 0.0,
+            _pad1: 0.0,
+        }
+    }
+}
+
 /// The largest time magnitude the f32 paths accept: a query's time from its
 /// track's first key (after clamping and wrapping), a crowd's frame time and
 /// an agent's start. Past it `f32` sums of two such times could overflow.
