@@ -10,7 +10,7 @@
 # VK_ICD_FILENAMES, ldconfig); WGPU_ADAPTER_NAME picks an adapter by name.
 set -euo pipefail
 
-tests=(gpu gpu_velocity crowd)
+tests=(gpu gpu_kernels gpu_velocity gpu_rotation crowd bake)
 
 if [ "${1:-}" = "--collect" ]; then
   dir=${2:?usage: $0 --collect DIR}
@@ -34,6 +34,11 @@ export INBETWEEN_REQUIRE_GPU=1
 "$bin/inbetween" info | tee "$out/info.txt"
 "$bin/inbetween" bench | tee "$out/bench.txt"
 "$bin/inbetween" bench --json > "$out/bench.json"
+# every GPU workload is a row of bench.json: grid in both mappings, the
+# store-only ceiling, queries, tables, crowds (bench and demo sizes,
+# resident frames, kernel time, host cost), rotations
+"$bin/inbetween" crowd --device gpu | tee "$out/crowd-gpu.txt"
+"$bin/inbetween" crowd | tee "$out/crowd.txt"
 for t in "${tests[@]}"; do
   "$bin/$t" --test-threads 1 --nocapture 2>&1 | tee "$out/test-$t.txt"
 done

@@ -4,7 +4,7 @@
 use glam::{DQuat, DVec3, Vec4};
 use inbetween::arclen;
 use inbetween::cpu::fast::{FastBatch, Threads};
-use inbetween::gpu::Gpu;
+use inbetween::gpu::{Gpu, Mapping};
 use inbetween::workloads;
 use inbetween::{
     Batch, Interpolation, Key, Query, Result, RotationInterpolation, RotationKey, RotationTrack,
@@ -70,6 +70,29 @@ impl Row {
     }
 }
 
+/// The CPU's model name and the SIMD extensions it has (from
+/// `/proc/cpuinfo` on Linux, else the architecture), for the record.
+fn cpu_model() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |name: &str| {
+        info.lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|v| v.trim().to_owned())
+    };
+    let Some(model) = field("model name") else {
+        return std::env::consts::ARCH.to_owned();
+    };
+    let flags = field("flags").unwrap_or_default();
+    let simd: Vec<&str> = [
+        "sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl",
+    ]
+    .into_iter()
+    .filter(|f| flags.split_whitespace().any(|x| x == *f))
+    .collect();
+    format!("{model} ({})", simd.join(" "))
+}
+
 /// Best of `n` runs of `f`, in seconds.
 fn best(n: usize, mut f: impl FnMut()) -> f64 {
     (0..n.max(1))
@@ -106,6 +129,8 @@ struct Bench {
     fast: FastBatch,
     gpu: Result<Gpu>,
     gpu_copy: Option<f64>,
+    /// Bytes/s the store-only kernel writes (the GPU rows' ceiling).
+    gpu_ceiling: Option<f64>,
     rows: Vec<Row>,
 }
 
@@ -143,24 +168,40 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         fast,
         gpu,
         gpu_copy: None,
+        gpu_ceiling: None,
         rows: vec![],
     };
     for workload in WORKLOADS {
         workload(&mut b)?;
     }
     let evals = b.evals;
-    let (rows, gpu_copy) = (b.rows, b.gpu_copy);
+    let (mut rows, gpu_copy, ceiling) = (b.rows, b.gpu_copy, b.gpu_ceiling);
+    // every GPU row as a fraction of the adapter's store-only ceiling
+    let of_ceiling = |r: &Row| {
+        ceiling
+            .filter(|_| r.variant.starts_with("gpu"))
+            .map(|c| r.rate() * r.bytes / c)
+    };
+    let fractions: Vec<Option<f64>> = rows.iter().map(of_ceiling).collect();
     let total = started.elapsed().as_secs_f64();
     if a.json {
         let v: Vec<serde_json::Value> = rows
             .iter()
-            .map(|r| serde_json::json!({"group": r.group, "variant": r.variant, "evaluations": r.evals, "seconds": r.secs, "per_second": r.rate(), "bytes_per_evaluation": r.bytes, "fraction_of_floor": r.rate() * r.bytes / bw, "note": r.note}))
+            .zip(&fractions)
+            .map(|(r, f)| serde_json::json!({"group": r.group, "variant": r.variant, "evaluations": r.evals, "seconds": r.secs, "per_second": r.rate(), "bytes_per_evaluation": r.bytes, "fraction_of_floor": r.rate() * r.bytes / bw, "fraction_of_gpu_ceiling": f, "note": r.note}))
             .collect();
-        let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "gpu_copy_bytes_per_second": gpu_copy, "threads": threads, "gpu": gpu_name, "seconds": total, "rows": v});
+        let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "gpu_copy_bytes_per_second": gpu_copy, "gpu_store_only_bytes_per_second": ceiling, "threads": threads, "gpu": gpu_name, "cpu": cpu_model(), "seconds": total, "rows": v});
         let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
         return super::emit(None, &format!("{text}\n"));
     }
+    for (r, f) in rows.iter_mut().zip(&fractions) {
+        if let Some(f) = f {
+            let sep = if r.note.is_empty() { "" } else { "; " };
+            r.note = format!("{}{sep}{:.0}% of the store-only ceiling", r.note, f * 100.0);
+        }
+    }
     let mut s = String::new();
+    let _ = writeln!(s, "cpu: {}", cpu_model());
     let _ = writeln!(
         s,
         "machine: {threads} threads; write bandwidth {:.1} GB/s (fill of {} MiB); gpu: {gpu_name}",
@@ -235,8 +276,9 @@ fn grid(b: &mut Bench) -> Result<()> {
         evals,
         ref cr,
         ref fast,
-        ref gpu,
+        ref mut gpu,
         ref mut gpu_copy,
+        ref mut gpu_ceiling,
         ref mut rows,
         ..
     } = *b;
@@ -279,14 +321,44 @@ fn grid(b: &mut Bench) -> Result<()> {
         s,
         16.0,
     ));
-    if let Ok(g) = &gpu {
+    if let Ok(g) = gpu {
         *gpu_copy = Some(g.copy_bandwidth(if quick { 128 << 20 } else { 1 << 30 }, 3)?);
+        // the adapter's own ceiling: the grid's stores, nothing read
+        let ceiling = g.time_store_only(n_tracks, samples, 3)?;
+        let secs = ceiling.kernel_s.unwrap_or(ceiling.wall_s);
+        *gpu_ceiling = Some(evals * 16.0 / secs);
+        rows.push(
+            Row::new("grid", "gpu store-only ceiling (kernel)", evals, secs, 16.0)
+                .note("writes the grid's results, reads nothing"),
+        );
         let batch = Batch::from_tracks(cr)?;
         let up = g.upload(&batch)?;
-        let timing = g.time_grid(&up, samples, 3)?;
-        if let Some(k) = timing.kernel_s {
-            rows.push(Row::new("grid", "gpu kernel (timestamps)", evals, k, 16.0));
+        let chosen = g.mapping();
+        let other = match chosen {
+            Mapping::Runs => Mapping::Lanes,
+            Mapping::Lanes => Mapping::Runs,
+        };
+        for mapping in [chosen, other] {
+            g.set_mapping(mapping);
+            let timing = g.time_grid(&up, samples, 3)?;
+            let which = if mapping == chosen {
+                "this adapter's"
+            } else {
+                "the other"
+            };
+            rows.push(
+                Row::new(
+                    "grid",
+                    format!("gpu kernel, {mapping:?} mapping (kernel)"),
+                    evals,
+                    timing.kernel_s.unwrap_or(timing.wall_s),
+                    16.0,
+                )
+                .note(format!("{which} mapping")),
+            );
         }
+        g.set_mapping(chosen);
+        let timing = g.time_grid(&up, samples, 3)?;
         rows.push(Row::new(
             "grid",
             "gpu dispatch (wall, submit to done)",
@@ -552,29 +624,81 @@ fn velocity(b: &mut Bench) -> Result<()> {
                 .note(format!("K = {k}, entries/s")),
         );
     }
-    let crowd = super::crowd::demo_crowd(nq / 4, 1000)?;
+    // the bench's crowd and the demo's (`inbetween crowd` defaults) side by side
+    for (agents, label) in [(nq / 4, "bench"), (100_000, "demo")] {
+        let crowd = super::crowd::demo_crowd(agents, 1000)?;
+        crowd_rows(&crowd, label, threads, gpu, rows)?;
+    }
+    // per-frame host cost of a crowd frame that stays on the GPU
+    if let Ok(g) = &gpu {
+        let crowd = super::crowd::demo_crowd(1000, 100)?;
+        let mut up = g.upload_crowd(&crowd)?;
+        g.crowd_frame(&mut up, 0.0, true)?;
+        g.wait()?;
+        let frames = 200;
+        let mut host = 0.0;
+        // the host's time in the call (encode, write the frame time,
+        // submit); the GPU's work is waited for outside it
+        for f in 0..frames {
+            let t = Instant::now();
+            g.crowd_frame(&mut up, f as f64 / 60.0, true)?;
+            host += t.elapsed().as_secs_f64();
+            g.wait()?;
+        }
+        g.wait()?;
+        rows.push(
+            Row::new(
+                "crowd frame host cost",
+                "gpu crowd_frame, 1,000 agents, no readback",
+                frames as f64,
+                host,
+                0.0,
+            )
+            .note(format!(
+                "{:.3} ms a frame on the host",
+                host / frames as f64 * 1e3
+            )),
+        );
+    }
+    Ok(())
+}
+
+/// The rows of one crowd: the CPU mirror on one and all threads, and on
+/// the GPU new buffers per frame, the resident frame (buffers and bind
+/// groups kept, staging reused) and its kernel time.
+fn crowd_rows(
+    crowd: &inbetween::crowd::Crowd,
+    label: &str,
+    threads: usize,
+    gpu: &Result<Gpu>,
+    rows: &mut Vec<Row>,
+) -> Result<()> {
+    let group = "constant-speed crowd";
+    let ne = crowd.agents().len() as f64;
+    let note = format!(
+        "{label}: {} agents on {} paths, agents/s",
+        crowd.agents().len(),
+        crowd.paths().len()
+    );
     let s = best(2, || {
         black_box(crowd.eval_cpu(1.0).expect("crowd"));
     });
-    let ne = crowd.agents().len() as f64;
-    rows.push(
-        Row::new("constant-speed crowd", "cpu mirror (1 thread)", ne, s, 32.0).note("agents/s"),
-    );
+    rows.push(Row::new(group, "cpu mirror (1 thread)", ne, s, 32.0).note(note.clone()));
     let s = best(2, || {
         black_box(crowd.eval_cpu_threads(1.0, Threads::All).expect("crowd"));
     });
     rows.push(
         Row::new(
-            "constant-speed crowd",
+            group,
             format!("cpu mirror ({threads} threads)"),
             ne,
             s,
             32.0,
         )
-        .note("agents/s"),
+        .note(note.clone()),
     );
     if let Ok(g) = &gpu {
-        let up = g.upload_crowd(&crowd)?;
+        let mut up = g.upload_crowd(crowd)?;
         let s = best(2, || {
             black_box(
                 g.read(&g.crowd(&up, 1.0, true).expect("crowd"))
@@ -582,14 +706,34 @@ fn velocity(b: &mut Bench) -> Result<()> {
             );
         });
         rows.push(
+            Row::new(group, "gpu new buffers (dispatch, readback)", ne, s, 32.0).note(note.clone()),
+        );
+        g.crowd_frame(&mut up, 1.0, true)?;
+        g.read_frame(&mut up)?;
+        let s = best(3, || {
+            g.crowd_frame(&mut up, 1.0, true).expect("crowd");
+            black_box(g.read_frame(&mut up).expect("read"));
+        });
+        rows.push(
             Row::new(
-                "constant-speed crowd",
-                "gpu (dispatch, readback)",
+                group,
+                "gpu resident frame (dispatch, readback)",
                 ne,
                 s,
                 32.0,
             )
-            .note("agents/s"),
+            .note(note.clone()),
+        );
+        let t = g.time_crowd(&mut up, 1.0, true, 3)?;
+        rows.push(
+            Row::new(
+                group,
+                "gpu resident frame (kernel)",
+                ne,
+                t.kernel_s.unwrap_or(t.wall_s),
+                32.0,
+            )
+            .note(note),
         );
     }
     Ok(())

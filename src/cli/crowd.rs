@@ -190,22 +190,40 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             .adapter_info()
             .map(|i| format!("{} ({:?})", i.name, i.backend))
             .unwrap_or_default();
+        if gpu.is_cpu_adapter() {
+            outln!(
+                "gpu: {name} is a CPU-type adapter: its kernels run on this machine's cores, the ones the cpu line uses too"
+            );
+        }
         let t = Instant::now();
-        let up = gpu.upload_crowd(&crowd)?;
+        let mut up = gpu.upload_crowd(&crowd)?;
         outln!(
-            "gpu: {name}; upload and tables {:.2} s",
+            "gpu: upload and tables {:.2} s (waited for)",
             t.elapsed().as_secs_f64()
         );
         let t = Instant::now();
         for (i, tm) in times.clone().enumerate() {
-            let out = gpu.read(&gpu.crowd(&up, tm, true)?)?;
+            gpu.crowd_frame(&mut up, tm, true)?;
+            let out = gpu.read_frame(&mut up)?;
             progress("gpu", i, frames);
             last_gpu = Some(out);
         }
         let s = t.elapsed().as_secs_f64();
         gpu_rate = Some(evals / s);
+        let timing = gpu.time_crowd(&mut up, 1.0, true, 3)?;
+        let kernel = match timing.kernel_s {
+            Some(k) => format!(
+                "{:.3e} agent evaluations/s (timestamps)",
+                a.agents as f64 / k
+            ),
+            None => format!(
+                "{:.3e} agent evaluations/s (submit to done; no timestamps)",
+                a.agents as f64 / timing.wall_s
+            ),
+        };
+        outln!("gpu: kernel {kernel}");
         outln!(
-            "gpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s (end to end: dispatch and readback)",
+            "gpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s end to end (dispatch and readback of every frame)",
             evals / s
         );
     }
@@ -225,7 +243,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
         );
     }
     if let (Some(g), Some(c)) = (gpu_rate, cpu_rate) {
-        outln!("gpu / cpu: {:.2}x", g / c);
+        outln!("gpu / cpu: {:.2}x (end to end)", g / c);
     }
     let tm = (frames - 1) as f64 / 60.0;
     for (label, out) in [("gpu", &last_gpu), ("cpu", &last_cpu)] {
