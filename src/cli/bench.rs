@@ -179,7 +179,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     // every GPU row as a fraction of the adapter's store-only ceiling
     let of_ceiling = |r: &Row| {
         ceiling
-            .filter(|_| r.variant.starts_with("gpu"))
+            .filter(|_| r.variant.starts_with("gpu") && r.bytes > 0.0)
             .map(|c| r.rate() * r.bytes / c)
     };
     let fractions: Vec<Option<f64>> = rows.iter().map(of_ceiling).collect();
