@@ -263,6 +263,26 @@ fn resident_crowd_frames_match_new_buffers_and_the_reference() {
         assert!(worst_cpu <= GPU_TOL, "cpu mirror t = {time}: {worst_cpu:e}");
     }
     assert!(up.frame_output().is_some());
+    // readback one frame behind: the same frames, oldest first
+    let times = [0.5, 0.75, 1.0];
+    let fresh: Vec<_> = times
+        .iter()
+        .map(|&t| gpu.read(&gpu.crowd(&up, t, true).unwrap()).unwrap())
+        .collect();
+    gpu.crowd_frame_readback(&mut up, times[0], true).unwrap();
+    gpu.crowd_frame_readback(&mut up, times[1], true).unwrap();
+    assert!(
+        matches!(
+            gpu.crowd_frame_readback(&mut up, times[2], true),
+            Err(inbetween::Error::Usage(_))
+        ),
+        "a third frame waiting is refused"
+    );
+    assert!(gpu.read_frame(&mut up).unwrap() == fresh[0]);
+    gpu.crowd_frame_readback(&mut up, times[2], false).unwrap();
+    assert!(gpu.read_frame(&mut up).unwrap() == fresh[1]);
+    let last = gpu.read_frame(&mut up).unwrap();
+    assert!(last.values == fresh[2].values && last.derivs.is_empty());
     let t = gpu.time_crowd(&mut up, 2.0, true, 2).unwrap();
     assert!(t.wall_s > 0.0 && t.kernel_s.is_none_or(|k| k > 0.0));
 }

@@ -724,6 +724,28 @@ fn crowd_rows(
             )
             .note(note.clone()),
         );
+        // four frames, each submitted with its readback before the one
+        // before it is read
+        let s = best(3, || {
+            for f in 0..4 {
+                g.crowd_frame_readback(&mut up, 1.0 + f as f64 / 60.0, true)
+                    .expect("crowd");
+                if f > 0 {
+                    black_box(g.read_frame(&mut up).expect("read"));
+                }
+            }
+            black_box(g.read_frame(&mut up).expect("read"));
+        });
+        rows.push(
+            Row::new(
+                group,
+                "gpu resident frame, readback one frame behind",
+                4.0 * ne,
+                s,
+                32.0,
+            )
+            .note(note.clone()),
+        );
         let t = g.time_crowd(&mut up, 1.0, true, 3)?;
         rows.push(
             Row::new(

@@ -202,12 +202,17 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             t.elapsed().as_secs_f64()
         );
         let t = Instant::now();
+        // frame i + 1 is submitted (with its readback) before frame i is
+        // read, so the GPU computes while the host copies
         for (i, tm) in times.clone().enumerate() {
-            gpu.crowd_frame(&mut up, tm, true)?;
-            let out = gpu.read_frame(&mut up)?;
+            gpu.crowd_frame_readback(&mut up, tm, true)?;
+            if i > 0 {
+                // (each frame is read; the last is kept for the check below)
+                std::hint::black_box(gpu.read_frame(&mut up)?);
+            }
             progress("gpu", i, frames);
-            last_gpu = Some(out);
         }
+        last_gpu = Some(gpu.read_frame(&mut up)?);
         let s = t.elapsed().as_secs_f64();
         gpu_rate = Some(evals / s);
         let timing = gpu.time_crowd(&mut up, 1.0, true, 3)?;
@@ -223,7 +228,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
         };
         outln!("gpu: kernel {kernel}");
         outln!(
-            "gpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s end to end (dispatch and readback of every frame)",
+            "gpu: {frames} frames in {s:.3} s, {:.3e} agent evaluations/s end to end (dispatch and readback of every frame, one frame ahead)",
             evals / s
         );
     }

@@ -160,6 +160,22 @@ impl Gpu {
         keep: &mut Vec<wgpu::Buffer>,
     ) -> Result<Vec<Vec<u8>>> {
         let mut enc = self.device.create_command_encoder(&Default::default());
+        self.stage_copies(&mut enc, bufs, keep)?;
+        self.queue.submit([enc.finish()]);
+        let lens: Vec<u64> = bufs.iter().map(|b| b.1).collect();
+        let status = start_maps(keep, &lens);
+        self.finish_maps(keep, &lens, &status, None)
+    }
+
+    /// Records copies of `bufs` (each its first `len` bytes) into the
+    /// staging buffers of `keep`: used where large enough, replaced where
+    /// not, one per buffer.
+    pub(super) fn stage_copies(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        bufs: &[(&wgpu::Buffer, u64)],
+        keep: &mut Vec<wgpu::Buffer>,
+    ) -> Result<()> {
         keep.truncate(bufs.len());
         for (i, &(src, len)) in bufs.iter().enumerate() {
             if keep.get(i).is_none_or(|b| b.size() < len.max(16)) {
@@ -178,29 +194,22 @@ impl Gpu {
                 enc.copy_buffer_to_buffer(src, 0, &keep[i], 0, len);
             }
         }
-        let staging: Vec<(&wgpu::Buffer, u64)> = keep
-            .iter()
-            .zip(bufs)
-            .map(|(b, &(_, len))| (b, len))
-            .collect();
-        self.queue.submit([enc.finish()]);
-        let status: Arc<Mutex<Vec<String>>> = Arc::default();
-        for (b, len) in &staging {
-            if *len == 0 {
-                continue;
-            }
-            let s = status.clone();
-            b.slice(..*len).map_async(wgpu::MapMode::Read, move |r| {
-                if let Err(e) = r
-                    && let Ok(mut s) = s.lock()
-                {
-                    s.push(e.to_string());
-                }
-            });
-        }
+        Ok(())
+    }
+
+    /// Waits for the maps that [`start_maps`] asked for (for submission
+    /// `after` to finish, or for all work), copies the mapped bytes out and
+    /// unmaps the staging buffers for their next use.
+    pub(super) fn finish_maps(
+        &self,
+        staging: &[wgpu::Buffer],
+        lens: &[u64],
+        status: &Arc<Mutex<Vec<String>>>,
+        after: Option<wgpu::SubmissionIndex>,
+    ) -> Result<Vec<Vec<u8>>> {
         self.device
             .poll(wgpu::PollType::Wait {
-                submission_index: None,
+                submission_index: after,
                 timeout: None,
             })
             .map_err(|e| Error::Gpu(format!("waiting for the GPU: {e}")))?;
@@ -210,19 +219,20 @@ impl Gpu {
         }
         let out = staging
             .iter()
-            .map(|(b, len)| {
-                if *len == 0 {
+            .zip(lens)
+            .map(|(b, &len)| {
+                if len == 0 {
                     return Ok(vec![]);
                 }
                 let view = b
-                    .slice(..*len)
+                    .slice(..len)
                     .get_mapped_range()
                     .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
                 Ok(view.to_vec())
             })
             .collect();
-        for (b, len) in &staging {
-            if *len > 0 {
+        for (b, &len) in staging.iter().zip(lens) {
+            if len > 0 {
                 b.unmap();
             }
         }
@@ -244,69 +254,102 @@ impl Gpu {
         out: &GpuOutput,
         staging: &mut Vec<wgpu::Buffer>,
     ) -> Result<Samples> {
-        let mut bufs = vec![];
-        for c in &out.chunks {
-            let len = c.indices.len() as u64 * 16;
-            bufs.push((&c.values, len));
-            if let Some(d) = c.derivs.as_ref().filter(|_| out.derivative) {
-                bufs.push((d, len));
-            }
+        let bytes = self.read_buffers_with(&output_buffers(out, out.derivative), staging)?;
+        assemble(out, out.derivative, &bytes)
+    }
+}
+
+/// The buffers to read back for `out`, each with its length in bytes:
+/// values, and derivatives when `derivative` (and `out` has them), chunk
+/// after chunk.
+pub(super) fn output_buffers(out: &GpuOutput, derivative: bool) -> Vec<(&wgpu::Buffer, u64)> {
+    let mut bufs = vec![];
+    for c in &out.chunks {
+        let len = c.indices.len() as u64 * 16;
+        bufs.push((&c.values, len));
+        if let Some(d) = c.derivs.as_ref().filter(|_| derivative) {
+            bufs.push((d, len));
         }
-        let bytes = self.read_buffers_with(&bufs, staging)?;
-        // chunks whose ranges tile 0..len in order are appended as they
-        // come; otherwise each is placed at its indices in a zeroed vector
-        let mut next = 0;
-        let in_order = out.chunks.iter().all(|c| match &c.indices {
-            ChunkIndices::Range(r) if r.start == next => {
-                next = r.end;
-                true
+    }
+    bufs
+}
+
+/// Asks for every staging buffer with a non-zero length to be mapped once
+/// the GPU is done with it; failures land in the returned list.
+pub(super) fn start_maps(staging: &[wgpu::Buffer], lens: &[u64]) -> Arc<Mutex<Vec<String>>> {
+    let status: Arc<Mutex<Vec<String>>> = Arc::default();
+    for (b, &len) in staging.iter().zip(lens) {
+        if len == 0 {
+            continue;
+        }
+        let s = status.clone();
+        b.slice(..len).map_async(wgpu::MapMode::Read, move |r| {
+            if let Err(e) = r
+                && let Ok(mut s) = s.lock()
+            {
+                s.push(e.to_string());
             }
-            _ => false,
-        }) && next == out.len;
-        let start = |what: &str| -> Result<Vec<[f32; 4]>> {
-            let mut v = crate::error::try_vec(out.len, what)?;
-            if !in_order {
-                v.resize(out.len, [0.0; 4]);
-            }
-            Ok(v)
-        };
-        let mut res = Samples {
-            values: start("GPU results read back")?,
-            derivs: if out.derivative {
-                start("GPU derivatives read back")?
-            } else {
-                vec![]
-            },
-        };
-        let mut it = bytes.iter();
-        for c in &out.chunks {
-            let place = |dst: &mut Vec<[f32; 4]>, src: &[u8]| {
-                let src: &[[f32; 4]] = bytemuck::cast_slice(src);
-                match &c.indices {
-                    ChunkIndices::Range(_) if in_order => dst.extend_from_slice(src),
-                    ChunkIndices::Range(r) => dst[r.clone()].copy_from_slice(src),
-                    ChunkIndices::List(l) => {
-                        for (&i, s) in l.iter().zip(src) {
-                            dst[i as usize] = *s;
-                        }
+        });
+    }
+    status
+}
+
+/// The results of `out` from the bytes of [`output_buffers`] (read with
+/// `derivative`), in result order.
+pub(super) fn assemble(out: &GpuOutput, derivative: bool, bytes: &[Vec<u8>]) -> Result<Samples> {
+    // chunks whose ranges tile 0..len in order are appended as they
+    // come; otherwise each is placed at its indices in a zeroed vector
+    let mut next = 0;
+    let in_order = out.chunks.iter().all(|c| match &c.indices {
+        ChunkIndices::Range(r) if r.start == next => {
+            next = r.end;
+            true
+        }
+        _ => false,
+    }) && next == out.len;
+    let start = |what: &str| -> Result<Vec<[f32; 4]>> {
+        let mut v = crate::error::try_vec(out.len, what)?;
+        if !in_order {
+            v.resize(out.len, [0.0; 4]);
+        }
+        Ok(v)
+    };
+    let mut res = Samples {
+        values: start("GPU results read back")?,
+        derivs: if derivative {
+            start("GPU derivatives read back")?
+        } else {
+            vec![]
+        },
+    };
+    let mut it = bytes.iter();
+    for c in &out.chunks {
+        let place = |dst: &mut Vec<[f32; 4]>, src: &[u8]| {
+            let src: &[[f32; 4]] = bytemuck::cast_slice(src);
+            match &c.indices {
+                ChunkIndices::Range(_) if in_order => dst.extend_from_slice(src),
+                ChunkIndices::Range(r) => dst[r.clone()].copy_from_slice(src),
+                ChunkIndices::List(l) => {
+                    for (&i, s) in l.iter().zip(src) {
+                        dst[i as usize] = *s;
                     }
                 }
-            };
-            if let Some(v) = it.next() {
-                place(&mut res.values, v);
             }
-            if c.derivs.is_some()
-                && out.derivative
-                && let Some(d) = it.next()
-            {
-                place(&mut res.derivs, d);
-            }
+        };
+        if let Some(v) = it.next() {
+            place(&mut res.values, v);
         }
-        // (a no-op unless a chunk came back without its buffers)
-        res.values.resize(out.len, [0.0; 4]);
-        if out.derivative {
-            res.derivs.resize(out.len, [0.0; 4]);
+        if c.derivs.is_some()
+            && derivative
+            && let Some(d) = it.next()
+        {
+            place(&mut res.derivs, d);
         }
-        Ok(res)
     }
+    // (a no-op unless a chunk came back without its buffers)
+    res.values.resize(out.len, [0.0; 4]);
+    if derivative {
+        res.derivs.resize(out.len, [0.0; 4]);
+    }
+    Ok(res)
 }

@@ -10,6 +10,7 @@ use crate::crowd::Crowd;
 use crate::error::Result;
 use crate::packed::batch::Samples;
 use crate::packed::layout::{PackedAgent, PackedFrame, PackedParams, param_flags};
+use std::sync::{Arc, Mutex};
 
 /// A crowd kept on the GPU ([`Gpu::upload_crowd`]): paths, tables,
 /// profiles and agents, and (after the first [`Gpu::crowd_frame`]) the
@@ -51,7 +52,20 @@ struct Resident {
     heading: bool,
     output: GpuOutput,
     passes: Vec<ResidentPass>,
-    staging: Vec<wgpu::Buffer>,
+    /// Two sets of staging buffers, so that one frame can be read while
+    /// the next is computed and copied.
+    staging: [Vec<wgpu::Buffer>; 2],
+    /// Frames submitted with their readback, oldest first (at most two).
+    pending: std::collections::VecDeque<Pending>,
+}
+
+/// A frame whose results are being copied to staging set `slot`.
+struct Pending {
+    slot: usize,
+    heading: bool,
+    lens: Vec<u64>,
+    status: Arc<Mutex<Vec<String>>>,
+    index: wgpu::SubmissionIndex,
 }
 
 impl GpuCrowd {
@@ -206,13 +220,74 @@ impl Gpu {
     ///
     /// Errors: as [`Gpu::crowd`].
     pub fn crowd_frame(&self, crowd: &mut GpuCrowd, time: f64, heading: bool) -> Result<()> {
+        let enc = self.encode_frame(crowd, time, heading)?;
+        self.submit(enc)
+    }
+
+    /// [`Gpu::crowd_frame`] with the frame's readback in the same
+    /// submission: the results are copied to one of two staging sets and
+    /// mapped when the GPU is done, and [`Gpu::read_frame`] returns them
+    /// (oldest first). So a loop that submits frame n + 1 before reading
+    /// frame n keeps the GPU busy while the host copies. At most two frames
+    /// may wait to be read.
+    ///
+    /// Errors: as [`Gpu::crowd_frame`]; [`crate::Error::Usage`] when two
+    /// frames already wait.
+    pub fn crowd_frame_readback(
+        &self,
+        crowd: &mut GpuCrowd,
+        time: f64,
+        heading: bool,
+    ) -> Result<()> {
+        if crowd
+            .resident
+            .as_ref()
+            .is_some_and(|r| r.pending.len() >= 2)
+        {
+            return Err(crate::Error::Usage(
+                "two crowd frames already wait to be read: call read_frame first".into(),
+            ));
+        }
+        let mut enc = self.encode_frame(crowd, time, heading)?;
+        let Some(res) = crowd.resident.as_mut() else {
+            return Ok(());
+        };
+        let slot = match res.pending.front() {
+            Some(p) => 1 - p.slot,
+            None => 0,
+        };
+        let bufs = super::buffers::output_buffers(&res.output, heading);
+        let lens: Vec<u64> = bufs.iter().map(|b| b.1).collect();
+        self.stage_copies(&mut enc, &bufs, &mut res.staging[slot])?;
+        let index = self.queue.submit([enc.finish()]);
+        self.take_error()?;
+        let status = super::buffers::start_maps(&res.staging[slot], &lens);
+        res.pending.push_back(Pending {
+            slot,
+            heading,
+            lens,
+            status,
+            index,
+        });
+        Ok(())
+    }
+
+    /// The frame's command encoder: resident resources built on the first
+    /// call, parameters rewritten when `heading` changes, the frame time
+    /// written, the passes recorded.
+    fn encode_frame(
+        &self,
+        crowd: &mut GpuCrowd,
+        time: f64,
+        heading: bool,
+    ) -> Result<wgpu::CommandEncoder> {
         crate::crowd::check_frame_time(time)?;
         if crowd.resident.is_none() {
             crowd.resident = Some(self.resident(crowd, heading)?);
         }
         let newton = crowd.newton;
         let Some(res) = crowd.resident.as_mut() else {
-            return Ok(());
+            return Err(crate::Error::Gpu("no frame resources".into()));
         };
         if res.heading != heading {
             for (rp, p) in res.passes.iter().zip(&crowd.passes) {
@@ -234,7 +309,7 @@ impl Gpu {
             .write_buffer(&crowd.frame, 0, bytemuck::bytes_of(&PackedFrame::at(time)));
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.record_frame(&mut enc, res, None)?;
-        self.submit(enc)
+        Ok(enc)
     }
 
     /// Records the dispatches of a resident frame; with `timestamps`, the
@@ -278,8 +353,10 @@ impl Gpu {
         self.time_recorded(repeats, |enc, q| self.record_frame(enc, res, q))
     }
 
-    /// Reads the last [`Gpu::crowd_frame`] back through staging buffers
-    /// kept in the crowd (allocated on the first read, reused after).
+    /// The oldest frame submitted with [`Gpu::crowd_frame_readback`] and not
+    /// yet read; when there is none, the last [`Gpu::crowd_frame`], copied
+    /// back now. Staging buffers are kept in the crowd (allocated on the
+    /// first read, reused after).
     ///
     /// Errors: [`crate::Error::Gpu`] (also when no frame was computed),
     /// [`crate::Error::HostMemory`].
@@ -289,7 +366,12 @@ impl Gpu {
                 "read_frame before any crowd_frame".into(),
             ));
         };
-        self.read_with(&res.output, &mut res.staging)
+        if let Some(p) = res.pending.pop_front() {
+            let bytes =
+                self.finish_maps(&res.staging[p.slot], &p.lens, &p.status, Some(p.index))?;
+            return super::buffers::assemble(&res.output, p.heading, &bytes);
+        }
+        self.read_with(&res.output, &mut res.staging[0])
     }
 
     /// The frame resources of `crowd`: outputs (with room for headings),
@@ -332,7 +414,8 @@ impl Gpu {
             heading,
             output,
             passes,
-            staging: vec![],
+            staging: [vec![], vec![]],
+            pending: Default::default(),
         })
     }
 }
