@@ -16,6 +16,19 @@ impl Gpu {
         )
     }
 
+    /// A read-only storage buffer holding `items`.
+    pub(super) fn storage_of<T: bytemuck::Pod>(
+        &self,
+        label: &str,
+        items: &[T],
+    ) -> Result<wgpu::Buffer> {
+        self.buffer_init(
+            label,
+            bytemuck::cast_slice(items),
+            wgpu::BufferUsages::STORAGE,
+        )
+    }
+
     /// Creates a buffer with contents, reporting out-of-memory as an error.
     pub(super) fn buffer_init(
         &self,

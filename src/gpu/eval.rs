@@ -109,21 +109,12 @@ impl Gpu {
         for (g, local, order) in parts {
             let chunk = &batch.chunks[g];
             for (first, count) in pieces(local.len(), self.limits.max_queries) {
-                let qbuf = self.buffer_init(
-                    "queries",
-                    bytemuck::cast_slice(&local[first..first + count]),
-                    wgpu::BufferUsages::STORAGE,
-                )?;
+                let qbuf = self.storage_of("queries", &local[first..first + count])?;
                 out.chunks.push(self.dispatch_results(
                     &mut enc,
                     Kernel::new(Stage::Query, chunk.rotations),
                     [&chunk.track_buf, &chunk.segment_buf, &qbuf],
-                    PackedParams {
-                        count: count as u32,
-                        first: 0,
-                        samples: 0,
-                        flags: param_flags(derivative, 0),
-                    },
+                    PackedParams::list(count, derivative),
                     count,
                     count,
                     order.slice(first..first + count),
@@ -153,21 +144,12 @@ impl Gpu {
         };
         let mut enc = self.device.create_command_encoder(&Default::default());
         for (first, count) in pieces(queries.len(), self.limits.max_queries) {
-            let qbuf = self.buffer_init(
-                "curve queries",
-                bytemuck::cast_slice(&queries[first..first + count]),
-                wgpu::BufferUsages::STORAGE,
-            )?;
+            let qbuf = self.storage_of("curve queries", &queries[first..first + count])?;
             out.chunks.push(self.dispatch_results(
                 &mut enc,
                 Kernel::new(Stage::Curves, false),
                 [&curves.curves, &curves.points, &qbuf],
-                PackedParams {
-                    count: count as u32,
-                    first: 0,
-                    samples: 0,
-                    flags: param_flags(derivative, 0),
-                },
+                PackedParams::list(count, derivative),
                 count,
                 count,
                 ChunkIndices::Range(first..first + count),

@@ -50,11 +50,7 @@ impl Gpu {
                 q.track -= chunk.tracks.start as u32;
             }
             for (first, count) in pieces(local.len(), self.limits.max_queries) {
-                let qbuf = self.buffer_init(
-                    "sample queries",
-                    bytemuck::cast_slice(&local[first..first + count]),
-                    wgpu::BufferUsages::STORAGE,
-                )?;
+                let qbuf = self.storage_of("sample queries", &local[first..first + count])?;
                 out.chunks.push(self.sample_stage(
                     &mut enc,
                     Stage::Sample,

@@ -140,6 +140,19 @@ pub struct PackedParams {
     pub flags: u32,
 }
 
+impl PackedParams {
+    /// The parameters of a dispatch over `count` listed queries (no grid),
+    /// derivatives when `derivative`.
+    pub fn list(count: usize, derivative: bool) -> Self {
+        Self {
+            count: count as u32,
+            first: 0,
+            samples: 0,
+            flags: param_flags(derivative, 0),
+        }
+    }
+}
+
 /// One any-degree Bezier curve's place in the point buffer.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]

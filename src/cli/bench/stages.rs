@@ -1,0 +1,339 @@
+//! The GPU stages past the grid against their CPU mirrors: queries,
+//! arc-length tables, constant-speed crowds (and a frame's host cost),
+//! rotations.
+
+use super::{Bench, Row, best};
+use glam::{DQuat, DVec3, Vec4};
+use inbetween::cpu::fast::Threads;
+use inbetween::gpu::Gpu;
+use inbetween::{Batch, Query, Result, RotationInterpolation, RotationKey, RotationTrack};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::hint::black_box;
+use std::time::Instant;
+
+/// Workload: queries: each (track, time) its own.
+pub(super) fn queries(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        threads,
+        ref cr,
+        ref fast,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
+    // crowd queries: each (track, time) its own
+    let nq = n_tracks * samples / 10;
+    let mut r = ChaCha8Rng::seed_from_u64(4);
+    let queries: Vec<Query> = (0..nq)
+        .map(|_| {
+            let j = r.random_range(0..n_tracks);
+            let (t0, tn) = cr[j].range();
+            Query {
+                track: j as u32,
+                t: r.random_range(t0..tn),
+            }
+        })
+        .collect();
+    let packed = fast.batch.pack_queries(&queries)?;
+    let mut qout = vec![Vec4::ZERO; nq];
+    let s = best(3, || fast.queries_into(&packed, &mut qout, Threads::One));
+    rows.push(Row::new(
+        "queries",
+        "cpu-fast (1 thread)",
+        nq as f64,
+        s,
+        32.0,
+    ));
+    let s = best(3, || fast.queries_into(&packed, &mut qout, Threads::All));
+    rows.push(Row::new(
+        "queries",
+        format!("cpu-fast ({threads} threads)"),
+        nq as f64,
+        s,
+        32.0,
+    ));
+    if let Ok(g) = &gpu {
+        let up = g.upload(&Batch::from_tracks(cr)?)?;
+        let s = best(2, || {
+            black_box(
+                g.read(&g.queries(&up, &queries, false).expect("queries"))
+                    .expect("read"),
+            );
+        });
+        rows.push(Row::new(
+            "queries",
+            "gpu (pack, upload, dispatch, readback)",
+            nq as f64,
+            s,
+            32.0,
+        ));
+    }
+    Ok(())
+}
+
+/// Workload: arc-length tables and a constant-speed crowd.
+pub(super) fn velocity(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        threads,
+        ref cr,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
+    // arc-length tables and constant-speed sampling
+    let nq = n_tracks * samples / 10;
+    let k = 256;
+    let tab_tracks = &cr[..(n_tracks / 4).max(1)];
+    let tb = Batch::from_tracks(tab_tracks)?;
+    let te = (tab_tracks.len() * (k + 1)) as f64;
+    let s = best(2, || {
+        black_box(inbetween::cpu::arclen::tables(&tb, k).expect("tables"));
+    });
+    rows.push(
+        Row::new("arc-length tables", "cpu mirror (1 thread)", te, s, 4.0)
+            .note(format!("K = {k}, entries/s")),
+    );
+    if let Ok(g) = &gpu {
+        let up = g.upload(&tb)?;
+        let s = best(2, || {
+            let t = g.build_tables(&up, k).expect("tables");
+            black_box(g.read_tables(&t).expect("read"));
+        });
+        rows.push(
+            Row::new("arc-length tables", "gpu (build and read back)", te, s, 4.0)
+                .note(format!("K = {k}, entries/s")),
+        );
+    }
+    // the bench's crowd and the demo's (`inbetween crowd` defaults) side by side
+    for (agents, label) in [(nq / 4, "bench"), (100_000, "demo")] {
+        let crowd = crate::cli::crowd::demo_crowd(agents, 1000)?;
+        crowd_rows(&crowd, label, threads, gpu, rows)?;
+    }
+    // per-frame host cost of a crowd frame that stays on the GPU
+    if let Ok(g) = &gpu {
+        let crowd = crate::cli::crowd::demo_crowd(1000, 100)?;
+        let mut up = g.upload_crowd(&crowd)?;
+        g.crowd_frame(&mut up, 0.0, true)?;
+        g.wait()?;
+        let frames = 200;
+        let mut host = 0.0;
+        // the host's time in the call (encode, write the frame time,
+        // submit); the GPU's work is waited for outside it
+        for f in 0..frames {
+            let t = Instant::now();
+            g.crowd_frame(&mut up, f as f64 / 60.0, true)?;
+            host += t.elapsed().as_secs_f64();
+            g.wait()?;
+        }
+        g.wait()?;
+        rows.push(
+            Row::new(
+                "crowd frame host cost",
+                "gpu crowd_frame, 1,000 agents, no readback",
+                frames as f64,
+                host,
+                0.0,
+            )
+            .note(format!(
+                "{:.3} ms a frame on the host",
+                host / frames as f64 * 1e3
+            )),
+        );
+    }
+    Ok(())
+}
+
+/// The rows of one crowd: the CPU mirror on one and all threads, and on
+/// the GPU new buffers per frame, the resident frame (buffers and bind
+/// groups kept, staging reused) and its kernel time.
+pub(super) fn crowd_rows(
+    crowd: &inbetween::crowd::Crowd,
+    label: &str,
+    threads: usize,
+    gpu: &Result<Gpu>,
+    rows: &mut Vec<Row>,
+) -> Result<()> {
+    let group = "constant-speed crowd";
+    let ne = crowd.agents().len() as f64;
+    let note = format!(
+        "{label}: {} agents on {} paths, agents/s",
+        crowd.agents().len(),
+        crowd.paths().len()
+    );
+    let s = best(2, || {
+        black_box(crowd.eval_cpu(1.0).expect("crowd"));
+    });
+    rows.push(Row::new(group, "cpu mirror (1 thread)", ne, s, 32.0).note(note.clone()));
+    let s = best(2, || {
+        black_box(crowd.eval_cpu_threads(1.0, Threads::All).expect("crowd"));
+    });
+    rows.push(
+        Row::new(
+            group,
+            format!("cpu mirror ({threads} threads)"),
+            ne,
+            s,
+            32.0,
+        )
+        .note(note.clone()),
+    );
+    if let Ok(g) = &gpu {
+        let mut up = g.upload_crowd(crowd)?;
+        let s = best(2, || {
+            black_box(
+                g.read(&g.crowd(&up, 1.0, true).expect("crowd"))
+                    .expect("read"),
+            );
+        });
+        rows.push(
+            Row::new(group, "gpu new buffers (dispatch, readback)", ne, s, 32.0).note(note.clone()),
+        );
+        g.crowd_frame(&mut up, 1.0, true)?;
+        g.read_frame(&mut up)?;
+        let s = best(3, || {
+            g.crowd_frame(&mut up, 1.0, true).expect("crowd");
+            black_box(g.read_frame(&mut up).expect("read"));
+        });
+        rows.push(
+            Row::new(
+                group,
+                "gpu resident frame (dispatch, readback)",
+                ne,
+                s,
+                32.0,
+            )
+            .note(note.clone()),
+        );
+        // four frames, each submitted with its readback before the one
+        // before it is read
+        let s = best(3, || {
+            for f in 0..4 {
+                g.crowd_frame_readback(&mut up, 1.0 + f as f64 / 60.0, true)
+                    .expect("crowd");
+                if f > 0 {
+                    black_box(g.read_frame(&mut up).expect("read"));
+                }
+            }
+            black_box(g.read_frame(&mut up).expect("read"));
+        });
+        rows.push(
+            Row::new(
+                group,
+                "gpu resident frame, readback one frame behind",
+                4.0 * ne,
+                s,
+                32.0,
+            )
+            .note(note.clone()),
+        );
+        let t = g.time_crowd(&mut up, 1.0, true, 3)?;
+        rows.push(
+            Row::new(
+                group,
+                "gpu resident frame (kernel)",
+                ne,
+                t.kernel_s.unwrap_or(t.wall_s),
+                32.0,
+            )
+            .note(note),
+        );
+    }
+    Ok(())
+}
+
+/// Workload: squad rotation tracks with angular velocity.
+pub(super) fn rotations(b: &mut Bench) -> Result<()> {
+    let Bench {
+        n_tracks,
+        samples,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
+    // rotations: squad tracks (16 keys), orientation and angular velocity
+    let rot_tracks: Vec<RotationTrack> = {
+        let mut r = ChaCha8Rng::seed_from_u64(7);
+        (0..n_tracks / 4)
+            .map(|i| {
+                let mut t = 0.0;
+                let keys = (0..16)
+                    .map(|_| {
+                        let q = DQuat::from_scaled_axis(DVec3::new(
+                            r.random_range(-2.0..2.0),
+                            r.random_range(-2.0..2.0),
+                            r.random_range(-2.0..2.0),
+                        ));
+                        t += r.random_range(0.3..1.2);
+                        RotationKey::new(t, q)
+                    })
+                    .collect();
+                RotationTrack::new(&format!("r{i}"), keys, RotationInterpolation::Squad)
+                    .expect("valid")
+            })
+            .collect()
+    };
+    let mut rot_batch = Batch::new();
+    for t in &rot_tracks {
+        rot_batch.push_rotation(t)?;
+    }
+    let rot_evals = (rot_tracks.len() * samples) as f64;
+    let sub_r = (rot_tracks.len() / 50).max(1);
+    let s = best(2, || {
+        let mut acc = 0.0;
+        for t in &rot_tracks[..sub_r] {
+            let (t0, tn) = t.range();
+            for k in 0..samples {
+                acc += t
+                    .eval_full(t0 + (tn - t0) * k as f64 / (samples - 1) as f64)
+                    .omega
+                    .x;
+            }
+        }
+        black_box(acc);
+    });
+    rows.push(
+        Row::new(
+            "rotation grid (squad)",
+            "cpu-reference (f64 duals, 1 thread)",
+            (sub_r * samples) as f64,
+            s,
+            32.0,
+        )
+        .note(format!("{sub_r} tracks, with angular velocity")),
+    );
+    let s = best(2, || {
+        black_box(inbetween::cpu::eval::grid(&rot_batch, samples, true).expect("grid"));
+    });
+    rows.push(
+        Row::new(
+            "rotation grid (squad)",
+            "cpu mirror (f32 duals, 1 thread)",
+            rot_evals,
+            s,
+            32.0,
+        )
+        .note(format!("{} tracks", rot_tracks.len())),
+    );
+    if let Ok(g) = &gpu {
+        let up = g.upload(&rot_batch)?;
+        let s = best(3, || {
+            black_box(
+                g.read(&g.grid(&up, samples, true).expect("grid"))
+                    .expect("read"),
+            );
+        });
+        rows.push(Row::new(
+            "rotation grid (squad)",
+            "gpu (dispatch, readback)",
+            rot_evals,
+            s,
+            32.0,
+        ));
+    }
+    Ok(())
+}
