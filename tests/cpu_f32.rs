@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use inbetween::{Batch, Query, Samples};
+use inbetween::{Batch, Interpolation, Query, Samples};
 use rand::Rng;
 
 #[test]
@@ -158,5 +158,39 @@ fn fast_path_matches_the_reference_on_one_and_all_threads() {
         let at: Vec<(usize, f64)> = queries.iter().map(|q| (q.track as usize, q.t)).collect();
         let (wq, _) = worst(&as_samples(&q), &tracks, &at);
         assert!(wq <= GPU_TOL, "{} queries: {wq:e}", interp.name());
+    }
+}
+
+#[test]
+fn fast_grid_in_eight_lanes_matches_the_reference() {
+    use inbetween::cpu::fast::{FastBatch, Threads, simd_variant};
+    // few keys and many samples: long runs inside each segment, so most
+    // samples go through the 8-lane step and the rest through its tail
+    let mut r = rng(44);
+    println!("cpu-fast variant: {}", simd_variant());
+    for interp in [
+        Interpolation::CatmullRom,
+        Interpolation::Bezier,
+        Interpolation::Linear,
+    ] {
+        let tracks = gpu_tracks(&mut r, interp, 40, 5);
+        let fast = FastBatch::from_tracks(&tracks).unwrap();
+        for samples in [7usize, 8, 9, 1000, 1001] {
+            let one = fast.grid(samples, Threads::One).unwrap();
+            let all = fast.grid(samples, Threads::All).unwrap();
+            assert_eq!(one, all, "threads do not change results");
+            let at: Vec<(usize, f64)> = (0..tracks.len())
+                .flat_map(|j| (0..samples).map(move |k| (j, k)))
+                .map(|(j, k)| (j, fast.batch.grid_time(j, k, samples)))
+                .collect();
+            let got = Samples {
+                values: one.iter().map(|x| x.to_array()).collect(),
+                derivs: vec![],
+            };
+            let (wv, _) = worst(&got, &tracks, &at);
+            assert!(wv <= GPU_TOL, "{} x {samples}: {wv:e}", interp.name());
+            let (bad, _) = worst(&got, &perturbed(&tracks), &at);
+            assert!(bad > GPU_TOL, "negative control {bad:e}");
+        }
     }
 }

@@ -118,71 +118,7 @@ impl FastBatch {
     }
 
     fn grid_track(&self, j: usize, step: &[f32; 2], row: &mut [Vec4]) {
-        let tr = &self.batch.tracks[j];
-        let n = row.len();
-        if tr.segment_count == 0 {
-            row.fill(Vec4::from_array(tr.start_value));
-            return;
-        }
-        let first = tr.first_segment as usize;
-        let end = first + tr.segment_count as usize;
-        let segs = &self.batch.segments;
-        let (s_hi, s_lo) = (step[0], step[1]);
-        let time = |k: usize| (k as f32 * s_hi, k as f32 * s_lo);
-        // every sample but the last (which sits exactly on the last key)
-        let inner = if n > 1 { n - 1 } else { n };
-        let total = s_hi as f64 + s_lo as f64;
-        let mut k = 0;
-        for seg in first..end {
-            if k >= inner {
-                break;
-            }
-            // the samples before the next segment's start: estimated, then
-            // settled with the same comparison the mirror makes
-            let k1 = if seg + 1 < end && total > 0.0 {
-                let nx = &segs[seg + 1];
-                let est = ((nx.t_hi as f64 + nx.t_lo as f64) / total)
-                    .ceil()
-                    .clamp(k as f64, inner as f64) as usize;
-                let before = |k: usize| {
-                    let (h, l) = time(k);
-                    time_diff(h, l, nx.t_hi, nx.t_lo) < 0.0
-                };
-                let mut e = est;
-                while e > k && !before(e - 1) {
-                    e -= 1;
-                }
-                while e < inner && before(e) {
-                    e += 1;
-                }
-                e
-            } else {
-                inner
-            };
-            let s = &segs[seg];
-            let p = &self.power[seg];
-            let (t_hi, t_lo, inv) = (s.t_hi, s.t_lo, s.inv_dt);
-            for (i, slot) in row[k..k1].iter_mut().enumerate() {
-                let kf = (k + i) as f32;
-                let u = (((kf * s_hi - t_hi) + (kf * s_lo - t_lo)) * inv).clamp(0.0, 1.0);
-                *slot = ((p.a * u + p.b) * u + p.c) * u + p.d;
-            }
-            k = k1;
-        }
-        if n > 1 {
-            row[n - 1] = if tr.flags & TRACK_STEP != 0 {
-                Vec4::from_array(tr.end_value)
-            } else {
-                let p = &self.power[end - 1];
-                let s = &segs[end - 1];
-                let u = (time_diff(tr.duration_hi, tr.duration_lo, s.t_hi, s.t_lo) * s.inv_dt)
-                    .clamp(0.0, 1.0);
-                ((p.a * u + p.b) * u + p.c) * u + p.d
-            };
-        } else if n == 1 {
-            let p = &self.power[first];
-            row[0] = p.d;
-        }
+        grid_row(&self.batch, &self.power, j, step, row)
     }
 
     /// One packed query's value (the mirror's `eval_track` with the power basis).
@@ -247,5 +183,149 @@ impl FastBatch {
         let mut out = vec![Vec4::ZERO; packed.len()];
         self.queries_into(&packed, &mut out, threads);
         Ok(out)
+    }
+}
+
+/// The SIMD extensions the fast path's grid runs with on this CPU, chosen at
+/// run time: "AVX2+FMA" or "SSE4.1" on x86-64, "NEON" on AArch64, else
+/// "baseline". Every variant gives the same results bit for bit (the same
+/// operations in the same order, 8 samples a step where the registers hold
+/// them).
+pub fn simd_variant() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return "AVX2+FMA";
+        }
+        if std::arch::is_x86_feature_detected!("sse4.1") {
+            return "SSE4.1";
+        }
+    }
+    #[cfg(target_arch = "aarch64")]
+    {
+        if std::arch::is_aarch64_feature_detected!("neon") {
+            return "NEON";
+        }
+    }
+    "baseline"
+}
+
+/// One track's grid row: the power-basis segments walked in time order.
+/// Compiled for AVX2+FMA, SSE4.1 and NEON as well as the baseline, and
+/// dispatched at run time ([`simd_variant`]).
+#[multiversion::multiversion(targets("x86_64+avx2+fma", "x86_64+sse4.1", "aarch64+neon"))]
+fn grid_row(batch: &Batch, power: &[Power], j: usize, step: &[f32; 2], row: &mut [Vec4]) {
+    let tr = &batch.tracks[j];
+    let n = row.len();
+    if tr.segment_count == 0 {
+        row.fill(Vec4::from_array(tr.start_value));
+        return;
+    }
+    let first = tr.first_segment as usize;
+    let end = first + tr.segment_count as usize;
+    let segs = &batch.segments;
+    let (s_hi, s_lo) = (step[0], step[1]);
+    let time = |k: usize| (k as f32 * s_hi, k as f32 * s_lo);
+    // every sample but the last (which sits exactly on the last key)
+    let inner = if n > 1 { n - 1 } else { n };
+    let total = s_hi as f64 + s_lo as f64;
+    let mut k = 0;
+    for seg in first..end {
+        if k >= inner {
+            break;
+        }
+        // the samples before the next segment's start: estimated, then
+        // settled with the same comparison the mirror makes
+        let k1 = if seg + 1 < end && total > 0.0 {
+            let nx = &segs[seg + 1];
+            let est = ((nx.t_hi as f64 + nx.t_lo as f64) / total)
+                .ceil()
+                .clamp(k as f64, inner as f64) as usize;
+            let before = |k: usize| {
+                let (h, l) = time(k);
+                time_diff(h, l, nx.t_hi, nx.t_lo) < 0.0
+            };
+            let mut e = est;
+            while e > k && !before(e - 1) {
+                e -= 1;
+            }
+            while e < inner && before(e) {
+                e += 1;
+            }
+            e
+        } else {
+            inner
+        };
+        let s = &segs[seg];
+        span(
+            &power[seg],
+            (s.t_hi, s.t_lo, s.inv_dt),
+            (s_hi, s_lo),
+            k,
+            &mut row[k..k1],
+        );
+        k = k1;
+    }
+    if n > 1 {
+        row[n - 1] = if tr.flags & TRACK_STEP != 0 {
+            Vec4::from_array(tr.end_value)
+        } else {
+            let p = &power[end - 1];
+            let s = &segs[end - 1];
+            let u = (time_diff(tr.duration_hi, tr.duration_lo, s.t_hi, s.t_lo) * s.inv_dt)
+                .clamp(0.0, 1.0);
+            ((p.a * u + p.b) * u + p.c) * u + p.d
+        };
+    } else if n == 1 {
+        let p = &power[first];
+        row[0] = p.d;
+    }
+}
+
+/// Samples `k0 ..` of one segment (power basis `p`, start `t_hi + t_lo`,
+/// 1 / duration `inv`) at grid times `k × (s_hi + s_lo)` into `out`: eight
+/// at a time as structure of arrays (the u's, then each component's
+/// Horner's rule across the eight, then the eight `Vec4`s), the rest one by
+/// one, with the same operations either way.
+#[inline(always)]
+fn span(
+    p: &Power,
+    (t_hi, t_lo, inv): (f32, f32, f32),
+    (s_hi, s_lo): (f32, f32),
+    k0: usize,
+    out: &mut [Vec4],
+) {
+    let u_at = |k: usize| {
+        let kf = k as i32 as f32;
+        (((kf * s_hi - t_hi) + (kf * s_lo - t_lo)) * inv).clamp(0.0, 1.0)
+    };
+    let (a, b, c, d) = (
+        p.a.to_array(),
+        p.b.to_array(),
+        p.c.to_array(),
+        p.d.to_array(),
+    );
+    let mut chunks = out.chunks_exact_mut(8);
+    let mut k = k0;
+    for chunk in &mut chunks {
+        let mut u = [0.0f32; 8];
+        for (i, ui) in u.iter_mut().enumerate() {
+            *ui = u_at(k + i);
+        }
+        let mut x = [[0.0f32; 8]; 4];
+        for (comp, xc) in x.iter_mut().enumerate() {
+            for (i, v) in xc.iter_mut().enumerate() {
+                *v = ((a[comp] * u[i] + b[comp]) * u[i] + c[comp]) * u[i] + d[comp];
+            }
+        }
+        for (i, slot) in chunk.iter_mut().enumerate() {
+            *slot = Vec4::new(x[0][i], x[1][i], x[2][i], x[3][i]);
+        }
+        k += 8;
+    }
+    for (i, slot) in chunks.into_remainder().iter_mut().enumerate() {
+        let u = u_at(k + i);
+        *slot = ((p.a * u + p.b) * u + p.c) * u + p.d;
     }
 }

@@ -5,7 +5,7 @@
 use super::{Bench, Row, best};
 use glam::Vec4;
 use inbetween::arclen;
-use inbetween::cpu::fast::{FastBatch, Threads};
+use inbetween::cpu::fast::{FastBatch, Threads, simd_variant};
 use inbetween::gpu::Mapping;
 use inbetween::workloads;
 use inbetween::{Batch, Interpolation, Key, Result, Track};
@@ -55,14 +55,20 @@ pub(super) fn grid(b: &mut Bench) -> Result<()> {
         fast.grid_into(samples, &mut out, Threads::One)
             .expect("grid")
     });
-    rows.push(Row::new("grid", "cpu-fast (1 thread)", evals, s, 16.0));
+    rows.push(Row::new(
+        "grid",
+        format!("cpu-fast (1 thread, {})", simd_variant()),
+        evals,
+        s,
+        16.0,
+    ));
     let s = best(5, || {
         fast.grid_into(samples, &mut out, Threads::All)
             .expect("grid")
     });
     rows.push(Row::new(
         "grid",
-        format!("cpu-fast ({threads} threads)"),
+        format!("cpu-fast ({threads} threads, {})", simd_variant()),
         evals,
         s,
         16.0,
@@ -150,7 +156,7 @@ pub(super) fn peers_1d(b: &mut Bench) -> Result<()> {
     });
     rows.push(Row::new(
         "catmull-rom 1D",
-        "cpu-fast (1 thread)",
+        format!("cpu-fast (1 thread, {})", simd_variant()),
         pe,
         s,
         16.0,
@@ -184,7 +190,13 @@ pub(super) fn peers_1d(b: &mut Bench) -> Result<()> {
             .grid_into(samples, &mut out1, Threads::One)
             .expect("grid")
     });
-    rows.push(Row::new("bezier 1D", "cpu-fast (1 thread)", pe, s, 16.0));
+    rows.push(Row::new(
+        "bezier 1D",
+        format!("cpu-fast (1 thread, {})", simd_variant()),
+        pe,
+        s,
+        16.0,
+    ));
     let sb = workloads::splines_of(&bz, |k| splines::Interpolation::Bezier(k.v.x as f32 + 0.5));
     let s = best(3, || {
         black_box(workloads::splines_grid(&sb, &bz, samples));
@@ -221,7 +233,7 @@ pub(super) fn cubics_2d(b: &mut Bench) -> Result<()> {
     });
     rows.push(Row::new(
         "cubic bezier 2D",
-        "cpu-fast (1 thread)",
+        format!("cpu-fast (1 thread, {})", simd_variant()),
         pe,
         s,
         16.0,
