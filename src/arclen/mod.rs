@@ -7,8 +7,12 @@
 
 use crate::curve::Curve;
 use crate::interp::bezier_curve::BezierCurve;
+use crate::segment::CubicSegment;
 use crate::track::Track;
 use glam::DVec4;
+
+mod cubic;
+pub use cubic::{MAX_PIECES, segment_length};
 
 /// A curve with a parameter domain: a track (its time range, no
 /// extrapolation) or an any-degree Bezier curve (u in [0, 1]).
@@ -29,6 +33,11 @@ pub trait Path: Curve<Value = DVec4, Derivative = DVec4> {
     /// [`Path::breaks`].
     fn knots(&self) -> Vec<f64> {
         self.breaks()
+    }
+    /// The cubic segments the path is made of, where it is (then lengths
+    /// go through [`segment_length`]); `None` by default.
+    fn cubic_segments(&self) -> Option<&[CubicSegment]> {
+        None
     }
 }
 
@@ -51,6 +60,11 @@ impl Path for Track {
     /// cusp), where `|p'|` has a kink that one quadrature panel would miss.
     fn knots(&self) -> Vec<f64> {
         self.keys().iter().map(|k| k.t).collect()
+    }
+    fn cubic_segments(&self) -> Option<&[CubicSegment]> {
+        let i = self.interpolation();
+        (i.is_piecewise() && i != crate::Interpolation::Step && !self.segments().is_empty())
+            .then(|| self.segments())
     }
     fn breaks(&self) -> Vec<f64> {
         let mut b: Vec<f64> = self.keys().iter().map(|k| k.t).collect();
@@ -96,14 +110,52 @@ fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
 }
 
 impl Path for BezierCurve {
+    /// The ends, and where the speed `|p'|` has its extrema: the sign
+    /// changes of `d|p'|²/du = 2 p'·p''` on a grid of 32 per degree (at
+    /// least 256), each closed in by bisection. A near-cusp (the speed
+    /// dipping towards zero) then sits at a piece's end, where the adaptive
+    /// rule closes in on it, not inside a panel that the rule would trust.
     fn breaks(&self) -> Vec<f64> {
-        vec![0.0, 1.0]
+        let h1 = self.hodograph();
+        let h2 = crate::interp::bezier_curve::hodograph(&h1);
+        let g = |u: f64| {
+            use crate::interp::bezier_curve::de_casteljau;
+            de_casteljau(&h1, u).dot(de_casteljau(&h2, u))
+        };
+        let n = (32 * self.degree()).max(256);
+        let mut b = vec![0.0];
+        let mut prev = g(0.0);
+        for i in 1..=n {
+            let (mut lo, mut hi) = ((i - 1) as f64 / n as f64, i as f64 / n as f64);
+            let next = g(hi);
+            if prev.signum() * next.signum() < 0.0 {
+                let s = prev.signum();
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    if mid <= lo || mid >= hi {
+                        break;
+                    }
+                    if g(mid).signum() == s {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                b.push(0.5 * (lo + hi));
+            }
+            prev = next;
+        }
+        b.push(1.0);
+        b
     }
 }
 
-impl Path for crate::segment::CubicSegment {
+impl Path for CubicSegment {
     fn breaks(&self) -> Vec<f64> {
         vec![self.t0, self.t1()]
+    }
+    fn cubic_segments(&self) -> Option<&[CubicSegment]> {
+        Some(std::slice::from_ref(self))
     }
 }
 
@@ -168,7 +220,8 @@ fn adaptive_gl(
     *budget = budget.saturating_sub(1);
     // below f64's own rounding of the sum no halving helps
     let tol = tol.max(1e-15 * (l + r).abs());
-    if (l + r - whole).abs() <= tol || depth >= 48 || m <= a || m >= b || *budget == 0 {
+    // (a sixteenth: near a cusp two levels can agree while both are off)
+    if (l + r - whole).abs() <= 0.0625 * tol || depth >= 48 || m <= a || m >= b || *budget == 0 {
         return l + r;
     }
     adaptive_gl(path, a, m, l, tol / 2.0, depth + 1, budget)
@@ -189,6 +242,12 @@ fn adaptive_gl(
 pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
     if b <= a {
         return 0.0;
+    }
+    if let Some(segs) = path.cubic_segments() {
+        let (t0, tn) = path.domain();
+        if a >= t0 && b <= tn {
+            return cubic_pieces(segs, a, b, accuracy);
+        }
     }
     let mut knots: Vec<f64> = path
         .breaks()
@@ -214,6 +273,27 @@ pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
             )
         })
         .sum()
+}
+
+/// `S(b) − S(a)` over cubic segments: [`segment_length`] on each one's
+/// overlap with `[a, b]`, the accuracy shared in proportion to time.
+fn cubic_pieces(segs: &[CubicSegment], a: f64, b: f64, accuracy: f64) -> f64 {
+    let first = crate::track::segment_index(segs, a);
+    let span = b - a;
+    let mut total = 0.0;
+    for s in &segs[first..] {
+        if s.t0 >= b {
+            break;
+        }
+        let (lo, hi) = (a.max(s.t0), b.min(s.t1()));
+        if hi <= lo {
+            continue;
+        }
+        let u0 = ((lo - s.t0) / s.dt).clamp(0.0, 1.0);
+        let u1 = ((hi - s.t0) / s.dt).clamp(0.0, 1.0);
+        total += segment_length(s, u0, u1, accuracy * (hi - lo) / span);
+    }
+    total
 }
 
 /// The whole path's length by [`length_between`].
