@@ -1,4 +1,4 @@
-//! The arc length of cubic segments: Gauss-Kronrod quadrature (7 and 15
+//! The arc length of cubic segments: Gauss-Kronrod quadrature (10 and 21
 //! points) of the speed `|p'(u)|`, on pieces split where the speed has its
 //! extrema (so that a near-cusp, where the speed dips towards zero, sits at
 //! a piece's end and the bisection closes in on it), bisected until a
@@ -10,35 +10,42 @@
 use crate::segment::CubicSegment;
 use glam::DVec4;
 
-/// Kronrod nodes on [0, 1] of the 15-point rule (the 7-point Gauss nodes
-/// are the odd ones), from QUADPACK's `qk15`.
-const XK: [f64; 8] = [
-    0.991_455_371_120_812_6,
-    0.949_107_912_342_758_5,
-    0.864_864_423_359_769_1,
-    0.741_531_185_599_394_4,
-    0.586_087_235_467_691_1,
-    0.405_845_151_377_397_2,
-    0.207_784_955_007_898_5,
+/// Kronrod nodes on [0, 1] of the 21-point rule (the 10-point Gauss nodes
+/// are the odd ones), from QUADPACK's `qk21`.
+const XK: [f64; 11] = [
+    0.995_657_163_025_808_1,
+    0.973_906_528_517_171_7,
+    0.930_157_491_355_708_2,
+    0.865_063_366_688_984_5,
+    0.780_817_726_586_416_9,
+    0.679_409_568_299_024_4,
+    0.562_757_134_668_604_7,
+    0.433_395_394_129_247_2,
+    0.294_392_862_701_460_2,
+    0.148_874_338_981_631_2,
     0.0,
 ];
 /// Kronrod weights.
-const WK: [f64; 8] = [
-    0.022_935_322_010_529_225,
-    0.063_092_092_629_978_55,
-    0.104_790_010_322_250_18,
-    0.140_653_259_715_525_92,
-    0.169_004_726_639_267_9,
-    0.190_350_578_064_785_4,
-    0.204_432_940_075_298_9,
-    0.209_482_141_084_727_83,
+const WK: [f64; 11] = [
+    0.011_694_638_867_371_874,
+    0.032_558_162_307_964_73,
+    0.054_755_896_574_352,
+    0.075_039_674_810_919_95,
+    0.093_125_454_583_697_6,
+    0.109_387_158_802_297_64,
+    0.123_491_976_262_065_85,
+    0.134_709_217_311_473_33,
+    0.142_775_938_577_060_08,
+    0.147_739_104_901_338_5,
+    0.149_445_554_002_916_9,
 ];
-/// Gauss weights of the nodes `XK[1]`, `XK[3]`, `XK[5]` and `XK[7]`.
-const WG: [f64; 4] = [
-    0.129_484_966_168_869_7,
-    0.279_705_391_489_276_7,
-    0.381_830_050_505_118_9,
-    0.417_959_183_673_469_4,
+/// Gauss weights of the nodes `XK[1]`, `XK[3]`, … `XK[9]`.
+const WG: [f64; 5] = [
+    0.066_671_344_308_688_14,
+    0.149_451_349_150_580_6,
+    0.219_086_362_515_982_04,
+    0.269_266_719_309_996_36,
+    0.295_524_224_714_752_87,
 ];
 
 /// Most bisections one segment may take (a guard: a segment with finite
@@ -59,15 +66,15 @@ impl Speed {
         ((self.a * u + self.b) * u + self.c).length()
     }
 
-    /// The 15-point Kronrod estimate of `∫_lo^hi` and its difference from
-    /// the 7-point Gauss estimate on the same nodes.
+    /// The 21-point Kronrod estimate of `∫_lo^hi` and its difference from
+    /// the 10-point Gauss estimate on the same nodes.
     #[inline]
-    fn gk15(&self, lo: f64, hi: f64) -> (f64, f64) {
+    fn gk(&self, lo: f64, hi: f64) -> (f64, f64) {
         let h = 0.5 * (hi - lo);
         let m = 0.5 * (hi + lo);
-        let fc = self.at(m);
-        let (mut k, mut g) = (fc * WK[7], fc * WG[3]);
-        for j in 0..7 {
+        let mut k = self.at(m) * WK[10];
+        let mut g = 0.0;
+        for j in 0..10 {
             let x = h * XK[j];
             let f = self.at(m - x) + self.at(m + x);
             k += WK[j] * f;
@@ -78,28 +85,41 @@ impl Speed {
         (k * h, (k - g).abs() * h)
     }
 
-    /// `∫_lo^hi |p'|` to within `tol` (absolute), given `whole`, the
-    /// 15-point estimate on the piece: its halves are estimated, and the
-    /// piece is accepted when their sum agrees with `whole` to within `tol`
-    /// and the halves' own 7- and 15-point rules agree too (the sum of the
-    /// halves is then far more accurate than either test), else each half
-    /// is refined with half the tolerance.
-    fn adaptive(&self, lo: f64, hi: f64, whole: f64, tol: f64, budget: &mut usize) -> f64 {
+    /// `∫_lo^hi |p'|` to within `tol` (absolute), given the piece's
+    /// estimate and error estimate: accepted on its own when the 10- and
+    /// 21-point rules agree to a quarter of `tol` and the speed at both
+    /// ends is at least a quarter of its mean (no dip that both rules could
+    /// miss); else its halves are estimated, and accepted when their sum
+    /// agrees with the piece's to a quarter of `tol` and their own rules
+    /// agree too; else each half is refined with half the tolerance.
+    fn adaptive(
+        &self,
+        lo: f64,
+        hi: f64,
+        (whole, err): (f64, f64),
+        tol: f64,
+        budget: &mut usize,
+    ) -> f64 {
+        let mean = whole / (hi - lo);
+        if err <= 0.25 * tol && self.at(lo).min(self.at(hi)) >= 0.25 * mean {
+            return whole;
+        }
         let mid = 0.5 * (lo + hi);
         if mid <= lo || mid >= hi {
             return whole;
         }
-        let (l, el) = self.gk15(lo, mid);
-        let (r, er) = self.gk15(mid, hi);
+        let (l, el) = self.gk(lo, mid);
+        let (r, er) = self.gk(mid, hi);
         // below f64's own rounding of the piece no bisection helps
         let tol = tol.max(4e-16 * (l + r));
-        // (a quarter of the tolerance: near a cusp the halves' sum can be
-        // off by as much as its difference from the whole)
+        // (a quarter: near a cusp the halves' sum can be off by as much as
+        // its difference from the whole)
         if ((l + r - whole).abs() <= 0.25 * tol && el + er <= 0.25 * tol) || *budget == 0 {
             return l + r;
         }
         *budget -= 1;
-        self.adaptive(lo, mid, l, 0.5 * tol, budget) + self.adaptive(mid, hi, r, 0.5 * tol, budget)
+        self.adaptive(lo, mid, (l, el), 0.5 * tol, budget)
+            + self.adaptive(mid, hi, (r, er), 0.5 * tol, budget)
     }
 }
 
@@ -168,12 +188,15 @@ fn roots_in_unit(c: [f64; 4]) -> ([f64; 3], usize) {
             }
             let d = df(x);
             let next = x - fx / d;
+            let prev = x;
             x = if d != 0.0 && next > lo && next < hi {
                 next
             } else {
                 0.5 * (lo + hi)
             };
-            if hi - lo <= 4.0 * f64::EPSILON * hi.max(1e-300) {
+            // converged: the step (or the bracket) is down to rounding
+            let eps = 4.0 * f64::EPSILON * x.abs().max(1e-300);
+            if (x - prev).abs() <= eps || hi - lo <= eps {
                 break;
             }
         }
@@ -221,7 +244,7 @@ pub fn segment_length(s: &CubicSegment, u0: f64, u1: f64, accuracy: f64) -> f64 
     for &x in r[..n].iter().chain(std::iter::once(&u1)) {
         let hi = x.min(u1);
         if hi > lo {
-            let whole = sp.gk15(lo, hi).0;
+            let whole = sp.gk(lo, hi);
             total += sp.adaptive(lo, hi, whole, tol * (hi - lo) / span, &mut budget);
             lo = hi;
         }
