@@ -143,7 +143,7 @@ impl Crowd {
         let packed_profiles = pack_profiles(&profiles)?;
         let batch = Batch::from_tracks(&paths)?;
         let table_size = table_size.max(1);
-        let tables = crate::cpu::arclen::tables(&batch, table_size)?;
+        let tables = crate::cpu::arclen::tables_threads(&batch, table_size, Threads::All)?;
         Ok(Self {
             paths,
             profiles,

@@ -166,6 +166,10 @@ fn tables_match_the_reference_in_both_mappings() {
     let batch = Batch::from_tracks(&tracks).unwrap();
     for k in [1usize, 64, 256, 1000] {
         let mirror = inbetween::cpu::arclen::tables(&batch, k).unwrap();
+        let threaded =
+            inbetween::cpu::arclen::tables_threads(&batch, k, inbetween::cpu::fast::Threads::All)
+                .unwrap();
+        assert!(threaded == mirror, "all threads build the same tables");
         let wm = table_error(&mirror, &tracks, k);
         assert!(wm <= GPU_TOL, "mirror K = {k}: {wm:e}");
         for mapping in MAPPINGS {

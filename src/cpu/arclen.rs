@@ -5,9 +5,11 @@
 //! by a prefix scan (the same values to within f32 rounding of the sum).
 
 use super::eval::{eval_track, grid_time};
+use crate::cpu::fast::Threads;
 use crate::error::Result;
 use crate::packed::batch::Batch;
 use crate::packed::layout::{PackedSegment, PackedTrack};
+use rayon::prelude::*;
 
 /// Chords per block of the running sum (WGSL `TABLE_BLOCK`).
 pub const TABLE_BLOCK: usize = 16;
@@ -47,17 +49,30 @@ pub fn build_table(
 ///
 /// Errors: [`crate::Error::TooManySamples`].
 pub fn tables(batch: &Batch, k: usize) -> Result<Vec<f32>> {
+    tables_threads(batch, k, Threads::One)
+}
+
+/// [`tables`] on the calling thread or on all of rayon's (the same values:
+/// each table is built alone).
+///
+/// Errors: [`crate::Error::TooManySamples`], [`crate::Error::HostMemory`].
+pub fn tables_threads(batch: &Batch, k: usize, threads: Threads) -> Result<Vec<f32>> {
     let entries = k.max(1) + 1;
     let steps = batch.grid_steps(entries)?;
-    let mut out = Vec::with_capacity(batch.len() * entries);
-    for ti in 0..batch.len() {
-        out.extend(build_table(
+    let mut out = crate::error::try_vec(batch.len() * entries, "arc-length tables")?;
+    out.resize(batch.len() * entries, 0.0);
+    let work = |(ti, row): (usize, &mut [f32])| {
+        row.copy_from_slice(&build_table(
             &batch.tracks,
             &batch.segments,
             &steps,
             entries as u32,
             ti,
-        ));
+        ))
+    };
+    match threads {
+        Threads::One => out.chunks_mut(entries).enumerate().for_each(work),
+        Threads::All => out.par_chunks_mut(entries).enumerate().for_each(work),
     }
     Ok(out)
 }

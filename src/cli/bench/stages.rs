@@ -98,6 +98,19 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
         Row::new("arc-length tables", "cpu mirror (1 thread)", te, s, 4.0)
             .note(format!("K = {k}, entries/s")),
     );
+    let s = best(2, || {
+        black_box(inbetween::cpu::arclen::tables_threads(&tb, k, Threads::All).expect("tables"));
+    });
+    rows.push(
+        Row::new(
+            "arc-length tables",
+            format!("cpu mirror ({threads} threads)"),
+            te,
+            s,
+            4.0,
+        )
+        .note(format!("K = {k}, entries/s")),
+    );
     if let Ok(g) = &gpu {
         let up = g.upload(&tb)?;
         let s = best(2, || {
