@@ -52,18 +52,36 @@ const WG: [f64; 5] = [
 /// values needs a few dozen at 1e-11).
 pub const MAX_PIECES: usize = 4096;
 
-/// The speed of one cubic, `|A u² + B u + C|`.
-#[derive(Debug, Clone, Copy)]
-struct Speed {
-    a: DVec4,
-    b: DVec4,
-    c: DVec4,
+/// A value type the speed is evaluated in: `DVec2` for curves in the
+/// plane, `DVec4` otherwise (the same numbers: the other components are 0).
+trait Lanes: Copy + std::ops::Mul<f64, Output = Self> + std::ops::Add<Output = Self> {
+    fn norm(self) -> f64;
+}
+impl Lanes for glam::DVec2 {
+    #[inline(always)]
+    fn norm(self) -> f64 {
+        self.length()
+    }
+}
+impl Lanes for DVec4 {
+    #[inline(always)]
+    fn norm(self) -> f64 {
+        self.length()
+    }
 }
 
-impl Speed {
+/// The speed of one cubic, `|A u² + B u + C|`.
+#[derive(Debug, Clone, Copy)]
+struct Speed<V> {
+    a: V,
+    b: V,
+    c: V,
+}
+
+impl<V: Lanes> Speed<V> {
     #[inline(always)]
     fn at(&self, u: f64) -> f64 {
-        ((self.a * u + self.b) * u + self.c).length()
+        ((self.a * u + self.b) * u + self.c).norm()
     }
 
     /// The 21-point Kronrod estimate of `∫_lo^hi` and its difference from
@@ -236,12 +254,27 @@ pub fn segment_length(s: &CubicSegment, u0: f64, u1: f64, accuracy: f64) -> f64 
         2.0 * sp.a.dot(sp.a),
     ];
     let (r, n) = roots_in_unit(coef);
+    let planar = [sp.a, sp.b, sp.c].iter().all(|v| v.z == 0.0 && v.w == 0.0);
+    if planar {
+        let sp2 = Speed {
+            a: sp.a.truncate().truncate(),
+            b: sp.b.truncate().truncate(),
+            c: sp.c.truncate().truncate(),
+        };
+        return pieces(&sp2, &r[..n], u0, u1, accuracy);
+    }
+    pieces(&sp, &r[..n], u0, u1, accuracy)
+}
+
+/// `∫_u0^u1` of the speed, split at `roots`, each piece to its share of
+/// `accuracy`.
+fn pieces<V: Lanes>(sp: &Speed<V>, roots: &[f64], u0: f64, u1: f64, accuracy: f64) -> f64 {
     let mut budget = MAX_PIECES;
     let span = u1 - u0;
     let tol = accuracy.max(0.0);
     let mut total = 0.0;
     let mut lo = u0;
-    for &x in r[..n].iter().chain(std::iter::once(&u1)) {
+    for &x in roots.iter().chain(std::iter::once(&u1)) {
         let hi = x.min(u1);
         if hi > lo {
             let whole = sp.gk(lo, hi);
