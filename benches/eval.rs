@@ -59,12 +59,15 @@ fn grid(c: &mut Criterion) {
                 })
             });
         }
-        g.bench_function(BenchmarkId::new("cpu-fast-1", n), |b| {
+        // the rows name the SIMD variant the grid dispatched to
+        let variant = inbetween::cpu::fast::simd_variant();
+        g.bench_function(BenchmarkId::new(format!("cpu-fast-1 {variant}"), n), |b| {
             b.iter(|| fast.grid_into(samples, &mut out, Threads::One).unwrap())
         });
-        g.bench_function(BenchmarkId::new("cpu-fast-all", n), |b| {
-            b.iter(|| fast.grid_into(samples, &mut out, Threads::All).unwrap())
-        });
+        g.bench_function(
+            BenchmarkId::new(format!("cpu-fast-all {variant}"), n),
+            |b| b.iter(|| fast.grid_into(samples, &mut out, Threads::All).unwrap()),
+        );
         if let Some(gpu) = &gpu {
             let up = gpu.upload(&Batch::from_tracks(&tr).unwrap()).unwrap();
             g.bench_function(BenchmarkId::new("gpu-dispatch", n), |b| {
