@@ -1,9 +1,10 @@
 //! The arc length of cubic segments: Gauss-Kronrod quadrature (10 and 21
 //! points) of the speed `|p'(u)|`, on pieces split where the speed has its
 //! extrema (so that a near-cusp, where the speed dips towards zero, sits at
-//! a piece's end and the bisection closes in on it), bisected until a
-//! piece's estimate and the sum of its halves' agree to within its share of
-//! the accuracy.
+//! a piece's end and the bisection closes in on it): a piece is accepted
+//! alone where its two rules agree and its speed does not dip at the ends,
+//! else bisected until its estimate and the sum of its halves' agree, each
+//! to a quarter of its share of the accuracy.
 //! No allocation; the speed is a quadratic `A u² + B u + C` in each
 //! component, evaluated directly.
 
@@ -228,12 +229,15 @@ fn roots_in_unit(c: [f64; 4]) -> ([f64; 3], usize) {
 
 /// The length of segment `s` between `u0` and `u1` (0 ≤ u0 ≤ u1 ≤ 1, in the
 /// segment's own parameter), to within `accuracy` (absolute, in length
-/// units): split where the speed has its extrema, then Gauss-Kronrod on
-/// each piece, bisected until a piece and its two halves agree to within
-/// its share (tested on 20,000 cubics against an independent reference,
-/// `tests/arclen_contract.rs`). Accuracies finer than f64's rounding of
-/// the length are taken as that; a segment with non-finite values gives
-/// NaN. Work is capped at [`MAX_PIECES`] bisections.
+/// units): split where the speed has its extrema, then Gauss-Kronrod
+/// (10/21) on each piece, accepted alone where the two rules agree and the
+/// speed does not dip at its ends, else bisected until a piece and its two
+/// halves agree (tested at 1e-3 … 1e-11 on 20,000 cubics against an
+/// independent reference, `tests/arclen_contract.rs`). Planar segments are
+/// integrated in two components (the same numbers). Accuracies finer than
+/// f64's rounding of the length are taken as that; `u0 >= u1` gives 0; a
+/// segment with non-finite values gives NaN. Work is capped at
+/// [`MAX_PIECES`] bisections.
 pub fn segment_length(s: &CubicSegment, u0: f64, u1: f64, accuracy: f64) -> f64 {
     // (also when either is NaN)
     if u1.partial_cmp(&u0) != Some(std::cmp::Ordering::Greater) {
