@@ -1,4 +1,5 @@
-//! The accuracy contract of cubic arc length: on 20,000 random cubics
+//! The accuracy contract of arc length (the cubic path, and the general
+//! quadrature on the same curves as degree-3 Bezier curves): on 20,000 random cubics
 //! (uniform control points, near-cusps, loops, curves that turn back,
 //! coincident control points, straight and zero-length ones),
 //! `arclen::segment_length(s, 0, 1, accuracy)` is within `accuracy` of a
@@ -228,18 +229,21 @@ fn cubic_arc_length_is_within_its_accuracy_on_20000_cubics() {
         .map(|(s, &l)| (arclen::gauss_legendre(s, 0.0, 1.0) - l).abs())
         .fold(0.0, f64::max);
     assert!(crude > 1e-3, "the reference can tell: {crude:e}");
-    // the general adaptive quadrature (any-degree curves and other
-    // tracks), on the same cubics as degree-3 Bezier curves, for the record
-    let mut general = (0.0f64, 0usize);
-    for (p, &l) in curves.iter().zip(&exact) {
-        let c = inbetween::BezierCurve::from_dvec4("c", p.to_vec(), 3).unwrap();
-        let e = (arclen::length(&c, 1e-6) - l).abs();
-        general = (general.0.max(e), general.1 + (e > 1e-6) as usize);
+    // the general adaptive quadrature (any-degree curves and other paths),
+    // on the same cubics as degree-3 Bezier curves: the same contract
+    let general: Vec<inbetween::BezierCurve> = curves
+        .iter()
+        .map(|p| inbetween::BezierCurve::from_dvec4("c", p.to_vec(), 3).unwrap())
+        .collect();
+    for acc in [1e-3, 1e-6, 1e-9] {
+        let worst = general
+            .iter()
+            .zip(&exact)
+            .map(|(c, &l)| (arclen::length(c, acc) - l).abs())
+            .fold(0.0, f64::max);
+        println!("general quadrature at {acc:e}: worst error {worst:.2e}");
+        assert!(worst <= acc, "general quadrature at {acc:e}: {worst:e}");
     }
-    println!(
-        "general quadrature at 1e-6: worst error {:.2e}, {} of 20000 over",
-        general.0, general.1
-    );
     // how kurbo fares on the same (2-D) curves, for the README
     for acc in [1e-6, 1e-9] {
         let mut worst = 0.0f64;

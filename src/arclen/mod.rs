@@ -221,7 +221,12 @@ fn adaptive_gl(
     // below f64's own rounding of the sum no halving helps
     let tol = tol.max(1e-15 * (l + r).abs());
     // (a sixteenth: near a cusp two levels can agree while both are off)
-    if (l + r - whole).abs() <= 0.0625 * tol || depth >= 48 || m <= a || m >= b || *budget == 0 {
+    if ((l + r - whole).abs() <= 0.0625 * tol && depth >= 2)
+        || depth >= 48
+        || m <= a
+        || m >= b
+        || *budget == 0
+    {
         return l + r;
     }
     adaptive_gl(path, a, m, l, tol / 2.0, depth + 1, budget)
