@@ -1,0 +1,413 @@
+//! Arc-length tables (`S` at increasing parameters) by uniform and
+//! adaptive finite differencing or by quadrature, and the inverse `T(s)`.
+
+use super::*;
+
+/// An arc-length table: increasing parameters `t` and the cumulative length
+/// `s_len` at each (starting at 0). Built by [`ArcTable::uniform`],
+/// [`ArcTable::adaptive`] or [`ArcTable::quadrature`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArcTable {
+    /// Parameters, increasing, from the domain's start to its end.
+    pub t: Vec<f64>,
+    /// `S(t_i)`, non-decreasing, `s_len[0] = 0`.
+    pub s_len: Vec<f64>,
+}
+
+/// Most entries of an adaptive table beyond 64 per key piece: past it no
+/// candidate is split (a guard against an epsilon far below what the
+/// curve's size allows).
+pub const MAX_TABLE: usize = 1 << 16;
+
+/// What [`ArcTable::adaptive_report`] found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveReport {
+    /// The entry cap was reached before every candidate passed the test.
+    pub capped: bool,
+    /// The largest chord excess among the candidates left unsplit by the
+    /// cap (0 when not capped): the table meets this in place of epsilon.
+    pub worst_excess: f64,
+    /// The cap that applied.
+    pub cap: usize,
+}
+
+/// A candidate interval of the adaptive table, ordered by its score
+/// (the unconditional halvings of `min_depth` first).
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    forced: bool,
+    score: f64,
+    lo: f64,
+    hi: f64,
+    depth: u32,
+    /// Curve points at 0, ¼, ½, ¾ and 1 of `[lo, hi]`.
+    p: [DVec4; 5],
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Candidate {}
+impl PartialOrd for Candidate {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Candidate {
+    // worst first; ties by earlier start, so the order is deterministic
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.forced
+            .cmp(&o.forced)
+            .then_with(|| self.score.total_cmp(&o.score))
+            .then_with(|| o.lo.total_cmp(&self.lo))
+    }
+}
+
+/// Options for [`ArcTable::adaptive`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Adaptive {
+    /// Split a candidate `[a, b]` while
+    /// `|‖p(m)−p(a)‖ + ‖p(b)−p(m)‖ − ‖p(b)−p(a)‖| > epsilon`, m = (a+b)/2
+    /// (the curve point at the parameter midpoint: the slide's
+    /// `(p(a)+p(b))/2` would make the test identically zero).
+    pub epsilon: f64,
+    /// Halvings of every key segment made before any test (default 2: four
+    /// candidates per key segment), so one lucky midpoint cannot end it.
+    pub min_depth: u32,
+    /// Most halvings of a key segment (default 24).
+    pub max_depth: u32,
+    /// Accept a candidate only when both of its halves pass the test too
+    /// (default true): an S-bend whose midpoint lies on its chord passes a
+    /// single test but not the look-ahead.
+    pub look_ahead: bool,
+}
+
+impl Adaptive {
+    /// The defaults with this epsilon.
+    pub fn new(epsilon: f64) -> Self {
+        Self {
+            epsilon,
+            min_depth: 2,
+            max_depth: 24,
+            look_ahead: true,
+        }
+    }
+}
+
+/// `k + 1` equally spaced parameters over the path's domain, the last
+/// exactly its end.
+fn even_params(path: &impl Path, k: usize) -> Vec<f64> {
+    let (a, b) = path.domain();
+    (0..=k)
+        .map(|i| {
+            if i == k {
+                b
+            } else {
+                a + (b - a) * i as f64 / k as f64
+            }
+        })
+        .collect()
+}
+
+impl ArcTable {
+    /// Uniform finite differencing: `k + 1` equally spaced parameters
+    /// (k ≥ 1), cumulative chord lengths. The chords underestimate the
+    /// length by O(1/k²) for smooth curves.
+    pub fn uniform(path: &impl Path, k: usize) -> Self {
+        let k = k.max(1);
+        let t = even_params(path, k);
+        Self::chords(path, t)
+    }
+
+    /// Cumulative chord lengths through the parameters `t`.
+    pub fn chords(path: &impl Path, t: Vec<f64>) -> Self {
+        let p: Vec<DVec4> = t.iter().map(|&x| path.point(x)).collect();
+        let mut s_len = Vec::with_capacity(t.len());
+        let mut acc = 0.0;
+        s_len.push(0.0);
+        for w in p.windows(2) {
+            acc += (w[1] - w[0]).length();
+            s_len.push(acc);
+        }
+        Self { t, s_len }
+    }
+
+    /// The lecture's adaptive finite differencing (see [`Adaptive`]),
+    /// starting from one candidate per key segment; the table's breakpoints
+    /// are the parameters it settled on. See [`ArcTable::adaptive_report`]
+    /// for what happens when the entry cap is reached.
+    pub fn adaptive(path: &impl Path, opts: Adaptive) -> Self {
+        Self::adaptive_report(path, opts).0
+    }
+
+    /// [`ArcTable::adaptive`], and whether the test was met everywhere.
+    ///
+    /// Candidates are split worst first (largest chord excess, counting the
+    /// look-ahead halves), so the table is the same as a depth-first split
+    /// whenever every candidate passes, and when the cap of
+    /// `max(MAX_TABLE, 64 per key segment)` entries is reached first (an
+    /// epsilon far below what the curve's size allows, or 0) the entries
+    /// are spent where the chords are worst over the whole track instead of
+    /// on its first segment. The report says so and gives the worst chord
+    /// excess left, so a caller can warn or refuse.
+    pub fn adaptive_report(path: &impl Path, opts: Adaptive) -> (Self, AdaptiveReport) {
+        let breaks = path.knots();
+        let (a, b) = path.domain();
+        let starts: Vec<f64> = if breaks.len() >= 2 {
+            breaks
+        } else {
+            vec![a, b]
+        };
+        let cap = MAX_TABLE.max(64 * starts.len());
+        // a candidate carries its curve points at 0, ¼, ½, ¾ and 1 of its
+        // span, so the test and the look-ahead cost two new points per
+        // candidate, and its halves inherit three of them
+        let make = |lo: f64, hi: f64, depth: u32, p_lo: DVec4, p_m: DVec4, p_hi: DVec4| {
+            let m = 0.5 * (lo + hi);
+            let (q1, q3) = (0.5 * (lo + m), 0.5 * (m + hi));
+            let p = [p_lo, path.point(q1), p_m, path.point(q3), p_hi];
+            let excess = |a: DVec4, m: DVec4, b: DVec4| {
+                ((m - a).length() + (b - m).length() - (b - a).length()).abs()
+            };
+            let mut score = excess(p[0], p[2], p[4]);
+            if opts.look_ahead {
+                score = score
+                    .max(excess(p[0], p[1], p[2]))
+                    .max(excess(p[2], p[3], p[4]));
+            }
+            Candidate {
+                forced: depth < opts.min_depth,
+                score,
+                lo,
+                hi,
+                depth,
+                p,
+            }
+        };
+        let splits = |c: &Candidate| {
+            let m = 0.5 * (c.lo + c.hi);
+            c.depth < opts.max_depth && m > c.lo && m < c.hi && (c.forced || c.score > opts.epsilon)
+        };
+        let mut done: Vec<f64> = vec![];
+        let mut heap = std::collections::BinaryHeap::new();
+        for w in starts.windows(2) {
+            let (lo, hi) = (w[0], w[1]);
+            let c = make(
+                lo,
+                hi,
+                0,
+                path.point(lo),
+                path.point(0.5 * (lo + hi)),
+                path.point(hi),
+            );
+            if splits(&c) {
+                heap.push(c);
+            } else {
+                done.push(lo);
+            }
+        }
+        let (mut capped, mut worst_excess) = (false, 0.0f64);
+        // every piece is one table interval: the table has count + 1 entries
+        let mut count = done.len() + heap.len();
+        while let Some(c) = heap.pop() {
+            if count + 1 >= cap {
+                capped = true;
+                worst_excess = worst_excess.max(c.score);
+                done.push(c.lo);
+                continue;
+            }
+            count += 1;
+            let m = 0.5 * (c.lo + c.hi);
+            let halves = [
+                make(c.lo, m, c.depth + 1, c.p[0], c.p[1], c.p[2]),
+                make(m, c.hi, c.depth + 1, c.p[2], c.p[3], c.p[4]),
+            ];
+            for h in halves {
+                if splits(&h) {
+                    heap.push(h);
+                } else {
+                    done.push(h.lo);
+                }
+            }
+        }
+        done.sort_by(f64::total_cmp);
+        done.push(starts[starts.len() - 1]);
+        let report = AdaptiveReport {
+            capped,
+            worst_excess,
+            cap,
+        };
+        (Self::chords(path, done), report)
+    }
+
+    /// `k + 1` equally spaced parameters with `S(t_i)` by quadrature to
+    /// `accuracy` (absolute): the reference table.
+    pub fn quadrature(path: &impl Path, k: usize, accuracy: f64) -> Self {
+        let k = k.max(1);
+        let t = even_params(path, k);
+        let mut s_len = vec![0.0];
+        let per = accuracy / k as f64;
+        for w in t.windows(2) {
+            let last = s_len[s_len.len() - 1];
+            s_len.push(last + length_between(path, w[0], w[1], per));
+        }
+        Self { t, s_len }
+    }
+
+    /// Total length `L` as the table sees it.
+    pub fn length(&self) -> f64 {
+        self.s_len.last().copied().unwrap_or(0.0)
+    }
+
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether the table is empty (never, for the constructors here).
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Normalised `s_i = S(t_i)/L` (all 0 for a zero-length curve).
+    pub fn s(&self, i: usize) -> f64 {
+        let l = self.length();
+        if l > 0.0 { self.s_len[i] / l } else { 0.0 }
+    }
+
+    /// `S(t)` by linear interpolation in the table (t clamped to it).
+    pub fn s_of_t(&self, t: f64) -> f64 {
+        let n = self.t.len();
+        if t <= self.t[0] {
+            return 0.0;
+        }
+        if t >= self.t[n - 1] {
+            return self.length();
+        }
+        let i = self.t.partition_point(|&x| x <= t) - 1;
+        let f = (t - self.t[i]) / (self.t[i + 1] - self.t[i]);
+        self.s_len[i] + f * (self.s_len[i + 1] - self.s_len[i])
+    }
+
+    /// The entry interval `i` holding normalised distance `s` (clamped to
+    /// [0, 1]) and the fraction within it.
+    fn locate(&self, s: f64) -> (usize, f64) {
+        let n = self.t.len();
+        let target = s.clamp(0.0, 1.0) * self.length();
+        if n < 2 {
+            return (0, 0.0);
+        }
+        let i = (self.s_len.partition_point(|&x| x <= target).max(1) - 1).min(n - 2);
+        let ds = self.s_len[i + 1] - self.s_len[i];
+        let f = if ds > 0.0 {
+            ((target - self.s_len[i]) / ds).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (i, f)
+    }
+
+    /// The inverse `T(s)`: binary search on the lengths, linear
+    /// interpolation between entries. `s` is clamped to [0, 1]. A
+    /// zero-length curve maps `s` linearly onto the parameter range (every
+    /// parameter gives the same point).
+    pub fn t_of_s(&self, s: f64) -> f64 {
+        let n = self.t.len();
+        if self.length() <= 0.0 {
+            return self.t[0] + s.clamp(0.0, 1.0) * (self.t[n - 1] - self.t[0]);
+        }
+        let (i, f) = self.locate(s);
+        if n < 2 {
+            return self.t[0];
+        }
+        self.t[i] + f * (self.t[i + 1] - self.t[i])
+    }
+
+    /// `T(s)` on the true curve to `accuracy` (in length units): as
+    /// [`ArcTable::t_of_s_newton`], but each `∫|p'|` by adaptive quadrature
+    /// ([`length_between`]) and as many safeguarded steps as it takes (at
+    /// most 64) for `|∫_{t_i}^t |p'| − f ∫_{t_i}^{t_{i+1}} |p'|| ≤ accuracy`.
+    /// Slower; exact also where `|p'|` kinks or vanishes inside an interval.
+    pub fn t_of_s_exact(&self, path: &impl Path, s: f64, accuracy: f64) -> f64 {
+        let acc = accuracy.max(0.0);
+        self.refine(path, s, 64, acc / 2.0, |a, b| {
+            length_between(path, a, b, acc / 4.0)
+        })
+    }
+
+    /// `T(s)` refined by up to `steps` Newton steps on the true curve. With
+    /// `s` a fraction `f` of the way through table interval `[t_i, t_{i+1}]`
+    /// (by the table's lengths), the steps solve
+    /// `∫_{t_i}^t |p'| = f ∫_{t_i}^{t_{i+1}} |p'|`, the integrals by one
+    /// 5-point Gauss-Legendre panel per key piece
+    /// ([`gauss_legendre_pieces`], as on the GPU): inside the interval the
+    /// distance follows the true curve, and the table's entries stay fixed
+    /// (s = 1 is the last key exactly, whatever the chords' error). With a
+    /// [`ArcTable::quadrature`] table this is the true inverse. The
+    /// steps are safeguarded: the interval where `S(t) − sL` changes sign
+    /// shrinks with each, and a Newton step that would leave it, that meets
+    /// a zero speed (a cusp) or, from the fourth step on, that follows a
+    /// step which did not halve the residual (Newton can jump between two
+    /// points across a corner in `|p'|`) is replaced by bisection, so it
+    /// always converges.
+    pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
+        self.refine(path, s, steps, 0.0, |a, b| {
+            gauss_legendre_pieces(path, a, b)
+        })
+    }
+
+    /// Safeguarded Newton inside the table interval holding `s`: solves
+    /// `arc(t_i, t) = f · arc(t_i, t_{i+1})` with `arc` the given integral of
+    /// `|p'|`, keeping a bracket where the residual changes sign and
+    /// bisecting where a Newton step would leave it; stops after `steps`,
+    /// when the residual is within `tol`, or when a step no longer moves `t`.
+    fn refine(
+        &self,
+        path: &impl Path,
+        s: f64,
+        steps: usize,
+        tol: f64,
+        arc: impl Fn(f64, f64) -> f64,
+    ) -> f64 {
+        let mut t = self.t_of_s(s);
+        if self.length() <= 0.0 || self.t.len() < 2 {
+            return t;
+        }
+        let (i, frac) = self.locate(s);
+        let (start, end) = (self.t[i], self.t[i + 1]);
+        // the fraction `frac` of the way through table interval i, measured
+        // along the true curve: the table's entries stay fixed points
+        let goal = frac * arc(start, end);
+        let (mut lo, mut hi) = (start, end);
+        let mut last = f64::INFINITY;
+        for step in 0..steps {
+            // f changes sign in [lo, hi]: f(start) = -goal <= 0 <= f(end)
+            let f = arc(start, t) - goal;
+            if f == 0.0 || f.abs() <= tol {
+                break;
+            }
+            if f < 0.0 {
+                lo = t;
+            } else {
+                hi = t;
+            }
+            let speed = path.velocity(t).length();
+            let newton = t - f / speed;
+            if newton == t {
+                break; // converged to the last bit
+            }
+            // Newton while it stays inside the bracket; from the fourth
+            // step on also only while it halves the residual, since across
+            // a corner in |p'| plain Newton can jump between two points for
+            // ever. (The first three steps are those of the GPU's sampler,
+            // which the f64 reference must match step for step.)
+            let newton_ok =
+                speed > 0.0 && newton >= lo && newton <= hi && (step < 3 || f.abs() <= 0.5 * last);
+            last = f.abs();
+            t = if newton_ok { newton } else { 0.5 * (lo + hi) };
+        }
+        t
+    }
+}
