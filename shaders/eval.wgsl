@@ -14,7 +14,7 @@
 //   memory, and the workgroup then stores its samples lane after lane, so
 //   each store instruction writes consecutive addresses (coalesced, for
 //   discrete GPUs).
-// Both give what eval_track gives at grid_time, bit for bit.
+// Both give what eval_track gives at grid_time_of, bit for bit.
 
 @group(0) @binding(3) var<storage, read> queries: array<Query>;
 

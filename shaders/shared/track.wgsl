@@ -28,28 +28,45 @@ fn find_segment(tr: Track, q_hi: f32, q_lo: f32) -> u32 {
     return lo;
 }
 
-// Track `ti` at time (q_hi + q_lo) after its first key.
-fn eval_track(ti: u32, q_hi: f32, q_lo: f32) -> Sample {
-    let tr = tracks[ti];
+// What track tr gives at time (q_hi + q_lo) without a segment: a track of
+// one key, extrapolation before the first key and past the last, the step
+// at the last key. `inside` is false then, and `sample` is the answer.
+struct Edge {
+    inside: bool,
+    sample: Sample,
+}
+
+fn edge_eval(tr: Track, q_hi: f32, q_lo: f32) -> Edge {
+    let zero = vec4<f32>(0.0);
     if tr.segment_count == 0u {
-        return Sample(tr.start_value, vec4<f32>(0.0));
+        return Edge(false, Sample(tr.start_value, zero));
     }
     let rel = q_hi + q_lo;
     if rel < 0.0 {
         if tr.extrapolation == EXTRAP_LINEAR {
-            return Sample(tr.start_value + tr.start_slope * rel, tr.start_slope);
+            return Edge(false, Sample(tr.start_value + tr.start_slope * rel, tr.start_slope));
         }
-        return Sample(tr.start_value, vec4<f32>(0.0));
+        return Edge(false, Sample(tr.start_value, zero));
     }
     let past = time_diff(q_hi, q_lo, tr.duration_hi, tr.duration_lo);
     if past > 0.0 {
         if tr.extrapolation == EXTRAP_LINEAR {
-            return Sample(tr.end_value + tr.end_slope * past, tr.end_slope);
+            return Edge(false, Sample(tr.end_value + tr.end_slope * past, tr.end_slope));
         }
-        return Sample(tr.end_value, vec4<f32>(0.0));
+        return Edge(false, Sample(tr.end_value, zero));
     }
     if (tr.flags & TRACK_STEP) != 0u && past >= 0.0 {
-        return Sample(tr.end_value, vec4<f32>(0.0));
+        return Edge(false, Sample(tr.end_value, zero));
+    }
+    return Edge(true, Sample(zero, zero));
+}
+
+// Track `ti` at time (q_hi + q_lo) after its first key.
+fn eval_track(ti: u32, q_hi: f32, q_lo: f32) -> Sample {
+    let tr = tracks[ti];
+    let edge = edge_eval(tr, q_hi, q_lo);
+    if !edge.inside {
+        return edge.sample;
     }
     let lo = find_segment(tr, q_hi, q_lo);
     let s = segments[lo];
@@ -112,25 +129,9 @@ fn walk_start(tr: Track, q_hi: f32, q_lo: f32) -> Walk {
 // The walk's track at time q, no earlier than any time it was asked before.
 fn walk_eval(w: ptr<function, Walk>, q_hi: f32, q_lo: f32) -> Sample {
     let tr = (*w).tr;
-    if tr.segment_count == 0u {
-        return Sample(tr.start_value, vec4<f32>(0.0));
-    }
-    let rel = q_hi + q_lo;
-    if rel < 0.0 {
-        if tr.extrapolation == EXTRAP_LINEAR {
-            return Sample(tr.start_value + tr.start_slope * rel, tr.start_slope);
-        }
-        return Sample(tr.start_value, vec4<f32>(0.0));
-    }
-    let past = time_diff(q_hi, q_lo, tr.duration_hi, tr.duration_lo);
-    if past > 0.0 {
-        if tr.extrapolation == EXTRAP_LINEAR {
-            return Sample(tr.end_value + tr.end_slope * past, tr.end_slope);
-        }
-        return Sample(tr.end_value, vec4<f32>(0.0));
-    }
-    if (tr.flags & TRACK_STEP) != 0u && past >= 0.0 {
-        return Sample(tr.end_value, vec4<f32>(0.0));
+    let edge = edge_eval(tr, q_hi, q_lo);
+    if !edge.inside {
+        return edge.sample;
     }
     // the binary search's answer: the last segment whose start is <= q
     while time_diff(q_hi, q_lo, (*w).next_hi, (*w).next_lo) >= 0.0 {
@@ -166,20 +167,10 @@ fn walk_until(w: ptr<function, Walk>, step: vec2<f32>, k: u32, end: u32) -> u32 
 
 // Grid sample k of params.samples on track tr (whose spacing is step), as
 // a two-float time after the first key; the last sample sits exactly on
-// the last key. The same numbers as grid_time.
+// the last key. Mirror: src/cpu/eval.rs grid_time.
 fn grid_time_of(tr: Track, step: vec2<f32>, k: u32) -> vec2<f32> {
     if k + 1u == params.samples && k > 0u {
         return vec2<f32>(tr.duration_hi, tr.duration_lo);
     }
-    return vec2<f32>(f32(k) * step.x, f32(k) * step.y);
-}
-
-// Grid sample k of params.samples on track ti, as a two-float time after
-// the first key; the last sample sits exactly on the last key.
-fn grid_time(ti: u32, k: u32) -> vec2<f32> {
-    if k + 1u == params.samples && k > 0u {
-        return vec2<f32>(tracks[ti].duration_hi, tracks[ti].duration_lo);
-    }
-    let step = grid_steps[ti];
     return vec2<f32>(f32(k) * step.x, f32(k) * step.y);
 }

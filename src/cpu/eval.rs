@@ -150,7 +150,7 @@ pub fn segment_eval(tr: &PackedTrack, s: &PackedSegment, u: f32) -> Sample {
     }
 }
 
-/// WGSL `grid_time`: grid sample `k` of `samples` on track `ti` as a
+/// WGSL `grid_time_of`: grid sample `k` of `samples` on track `ti` as a
 /// two-float time after its first key (the last exactly on the last key).
 #[inline]
 pub fn grid_time(
@@ -167,7 +167,8 @@ pub fn grid_time(
     }
 }
 
-/// WGSL `grid` for one flat index: track `flat / samples`, sample `flat % samples`.
+/// Grid sample `flat` (track-major): track `flat / samples`, sample
+/// `flat % samples`, by [`eval_track`] (what the walking `grid` kernels give).
 pub fn grid_sample(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
