@@ -158,26 +158,15 @@ fn roots_in_unit(c: [f64; 4]) -> ([f64; 3], usize) {
     // the derivative's roots split [0, 1] into monotone stretches
     let mut cuts = [0.0, 1.0, 1.0, 1.0];
     let mut m = 1;
-    let (qa, qb, qc) = (3.0 * c3, 2.0 * c2, c1);
-    let push = |x: f64, cuts: &mut [f64; 4], m: &mut usize| {
-        if x > 0.0 && x < 1.0 {
-            cuts[*m] = x;
-            *m += 1;
+    let (mut d, nd) = super::quadratic_roots(3.0 * c3, 2.0 * c2, c1);
+    if nd == 2 && d[1] < d[0] {
+        d.swap(0, 1);
+    }
+    for &x in &d[..nd] {
+        if x > 0.0 && x < 1.0 && x != cuts[m - 1] {
+            cuts[m] = x;
+            m += 1;
         }
-    };
-    if qa.abs() > 1e-14 {
-        let d = qb * qb - 4.0 * qa * qc;
-        if d >= 0.0 {
-            let q = -0.5 * (qb + qb.signum() * d.sqrt());
-            let (r1, r2) = (q / qa, if q != 0.0 { qc / q } else { q / qa });
-            let (r1, r2) = (r1.min(r2), r1.max(r2));
-            push(r1, &mut cuts, &mut m);
-            if r2 != r1 {
-                push(r2, &mut cuts, &mut m);
-            }
-        }
-    } else if qb.abs() > 1e-14 {
-        push(-qc / qb, &mut cuts, &mut m);
     }
     cuts[m] = 1.0;
     for w in 0..m {

@@ -78,7 +78,8 @@ impl Path for Track {
             let [pa, pb, pc, _] = s.power();
             for c in 0..self.dim() {
                 // d/du: 3a u² + 2b u + c
-                for u in quadratic_roots(3.0 * pa[c], 2.0 * pb[c], pc[c]) {
+                let (roots, n) = quadratic_roots(3.0 * pa[c], 2.0 * pb[c], pc[c]);
+                for &u in &roots[..n] {
                     if u > 0.0 && u < 1.0 {
                         b.push(s.t0 + u * s.dt);
                     }
@@ -92,27 +93,32 @@ impl Path for Track {
 }
 
 /// Real roots of `a x² + b x + c` (none when the polynomial vanishes or is
-/// a non-zero constant).
-fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
+/// a non-zero constant), with their count; no allocation. The coefficients
+/// are scaled to the largest first; below 1e-12 of it `a` counts as zero.
+pub(crate) fn quadratic_roots(a: f64, b: f64, c: f64) -> ([f64; 2], usize) {
     let scale = a.abs().max(b.abs()).max(c.abs());
     if scale.is_nan() || scale <= 0.0 || !scale.is_finite() {
-        return vec![];
+        return ([0.0; 2], 0);
     }
     let (a, b, c) = (a / scale, b / scale, c / scale);
     if a.abs() < 1e-12 {
-        return if b != 0.0 { vec![-c / b] } else { vec![] };
+        return if b != 0.0 {
+            ([-c / b, 0.0], 1)
+        } else {
+            ([0.0; 2], 0)
+        };
     }
     let d = b * b - 4.0 * a * c;
     if d < 0.0 {
-        return vec![];
+        return ([0.0; 2], 0);
     }
     // the stable form: no cancellation in either root
     let q = -0.5 * (b + b.signum() * d.sqrt());
-    let mut r = vec![q / a];
     if q != 0.0 {
-        r.push(c / q);
+        ([q / a, c / q], 2)
+    } else {
+        ([q / a, 0.0], 1)
     }
-    r
 }
 
 impl Path for BezierCurve {
