@@ -6,7 +6,7 @@
 //! `cargo bench --bench eval` (all), `cargo bench --bench eval -- grid` (one group).
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use glam::{DVec3, Vec4};
+use glam::Vec4;
 use inbetween::cpu::fast::{FastBatch, Threads};
 use inbetween::gpu::Gpu;
 use inbetween::workloads;
@@ -269,30 +269,12 @@ fn constant_speed(c: &mut Criterion) {
 /// Squad rotation tracks (16 keys), grid of orientations with angular
 /// velocity: the f64 reference (duals), the f32 mirror, and the GPU.
 fn rotations(c: &mut Criterion) {
-    use inbetween::{RotationInterpolation, RotationKey, RotationTrack};
     let gpu = gpu();
     let mut g = c.benchmark_group("rotations");
     g.sample_size(10)
         .measurement_time(Duration::from_secs(2))
         .warm_up_time(Duration::from_millis(500));
-    let mut r = ChaCha8Rng::seed_from_u64(9);
-    let all: Vec<RotationTrack> = (0..1000)
-        .map(|i| {
-            let mut t = 0.0;
-            let keys = (0..16)
-                .map(|_| {
-                    let q = glam::DQuat::from_scaled_axis(DVec3::new(
-                        r.random_range(-2.0..2.0),
-                        r.random_range(-2.0..2.0),
-                        r.random_range(-2.0..2.0),
-                    ));
-                    t += r.random_range(0.3..1.2);
-                    RotationKey::new(t, q)
-                })
-                .collect();
-            RotationTrack::new(&format!("r{i}"), keys, RotationInterpolation::Squad).unwrap()
-        })
-        .collect();
+    let all = workloads::squad_tracks(1000, 9);
     for n in [1_000usize, 10_000, 100_000, 1_000_000] {
         let count = (n / SAMPLES).max(1);
         let samples = n / count;

@@ -137,3 +137,29 @@ pub fn kurbo_cubics(cubics: &[[DVec2; 4]]) -> Vec<kurbo::CubicBez> {
         })
         .collect()
 }
+
+/// `n` squad rotation tracks of 16 keys, random orientations (scaled axes
+/// in [−2, 2]³) at key spacings in [0.3, 1.2): the rotation workload of
+/// `inbetween bench` and the criterion benchmarks.
+pub fn squad_tracks(n: usize, seed: u64) -> Vec<crate::rotation::RotationTrack> {
+    use crate::rotation::{RotationInterpolation, RotationKey, RotationTrack};
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let mut t = 0.0;
+            let keys = (0..16)
+                .map(|_| {
+                    let q = glam::DQuat::from_scaled_axis(DVec3::new(
+                        r.random_range(-2.0..2.0),
+                        r.random_range(-2.0..2.0),
+                        r.random_range(-2.0..2.0),
+                    ));
+                    t += r.random_range(0.3..1.2);
+                    RotationKey::new(t, q)
+                })
+                .collect();
+            RotationTrack::new(&format!("r{i}"), keys, RotationInterpolation::Squad)
+                .expect("the workload's keys are valid")
+        })
+        .collect()
+}

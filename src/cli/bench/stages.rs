@@ -3,10 +3,10 @@
 //! rotations.
 
 use super::{Bench, Row, best};
-use glam::{DQuat, DVec3, Vec4};
+use glam::Vec4;
 use inbetween::cpu::fast::Threads;
 use inbetween::gpu::Gpu;
-use inbetween::{Batch, Query, Result, RotationInterpolation, RotationKey, RotationTrack};
+use inbetween::{Batch, Query, Result, workloads};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::hint::black_box;
@@ -269,27 +269,7 @@ pub(super) fn rotations(b: &mut Bench) -> Result<()> {
         ..
     } = *b;
     // rotations: squad tracks (16 keys), orientation and angular velocity
-    let rot_tracks: Vec<RotationTrack> = {
-        let mut r = ChaCha8Rng::seed_from_u64(7);
-        (0..n_tracks / 4)
-            .map(|i| {
-                let mut t = 0.0;
-                let keys = (0..16)
-                    .map(|_| {
-                        let q = DQuat::from_scaled_axis(DVec3::new(
-                            r.random_range(-2.0..2.0),
-                            r.random_range(-2.0..2.0),
-                            r.random_range(-2.0..2.0),
-                        ));
-                        t += r.random_range(0.3..1.2);
-                        RotationKey::new(t, q)
-                    })
-                    .collect();
-                RotationTrack::new(&format!("r{i}"), keys, RotationInterpolation::Squad)
-                    .expect("valid")
-            })
-            .collect()
-    };
+    let rot_tracks = workloads::squad_tracks(n_tracks / 4, 7);
     let mut rot_batch = Batch::new();
     for t in &rot_tracks {
         rot_batch.push_rotation(t)?;
