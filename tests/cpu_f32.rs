@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use inbetween::{Batch, Interpolation, Query, Samples};
+use inbetween::{Batch, Interpolation, Query};
 use rand::Rng;
 
 #[test]
@@ -125,22 +125,15 @@ fn fast_path_matches_the_reference_on_one_and_all_threads() {
         let one = fast.grid(samples, Threads::One).unwrap();
         let all = fast.grid(samples, Threads::All).unwrap();
         assert_eq!(one, all, "threads do not change results");
-        let at: Vec<(usize, f64)> = (0..tracks.len())
-            .flat_map(|j| (0..samples).map(move |k| (j, k)))
-            .map(|(j, k)| (j, fast.batch.grid_time(j, k, samples)))
-            .collect();
-        let as_samples = |v: &[glam::Vec4]| Samples {
-            values: v.iter().map(|x| x.to_array()).collect(),
-            derivs: vec![],
-        };
-        let (wv, _) = worst(&as_samples(&one), &tracks, &at);
+        let at = grid_at(&fast.batch, samples);
+        let (wv, _) = worst(&values_of(&one), &tracks, &at);
         println!(
             "cpu-fast {:>16}: grid within {wv:.2e} of the extent",
             interp.name()
         );
         assert!(wv <= GPU_TOL, "{}: {wv:e}", interp.name());
         assert!(
-            worst(&as_samples(&one), &perturbed(&tracks), &at).0 > GPU_TOL,
+            worst(&values_of(&one), &perturbed(&tracks), &at).0 > GPU_TOL,
             "negative control"
         );
         let queries: Vec<Query> = (0..4000)
@@ -156,7 +149,7 @@ fn fast_path_matches_the_reference_on_one_and_all_threads() {
             .collect();
         let q = fast.queries(&queries, Threads::All).unwrap();
         let at: Vec<(usize, f64)> = queries.iter().map(|q| (q.track as usize, q.t)).collect();
-        let (wq, _) = worst(&as_samples(&q), &tracks, &at);
+        let (wq, _) = worst(&values_of(&q), &tracks, &at);
         assert!(wq <= GPU_TOL, "{} queries: {wq:e}", interp.name());
     }
 }
@@ -179,14 +172,8 @@ fn fast_grid_in_eight_lanes_matches_the_reference() {
             let one = fast.grid(samples, Threads::One).unwrap();
             let all = fast.grid(samples, Threads::All).unwrap();
             assert_eq!(one, all, "threads do not change results");
-            let at: Vec<(usize, f64)> = (0..tracks.len())
-                .flat_map(|j| (0..samples).map(move |k| (j, k)))
-                .map(|(j, k)| (j, fast.batch.grid_time(j, k, samples)))
-                .collect();
-            let got = Samples {
-                values: one.iter().map(|x| x.to_array()).collect(),
-                derivs: vec![],
-            };
+            let at = grid_at(&fast.batch, samples);
+            let got = values_of(&one);
             let (wv, _) = worst(&got, &tracks, &at);
             assert!(wv <= GPU_TOL, "{} x {samples}: {wv:e}", interp.name());
             let (bad, _) = worst(&got, &perturbed(&tracks), &at);

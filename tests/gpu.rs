@@ -12,13 +12,6 @@ use inbetween::packed::layout::PackedCurveQuery;
 use inbetween::{Batch, BezierCurve, Error, Interpolation, Key, Query, Track};
 use rand::Rng;
 
-fn grid_at(batch: &Batch, samples: usize) -> Vec<(usize, f64)> {
-    (0..batch.len())
-        .flat_map(|j| (0..samples).map(move |k| (j, k)))
-        .map(|(j, k)| (j, batch.grid_time(j, k, samples)))
-        .collect()
-}
-
 #[test]
 fn grid_matches_reference_for_every_interpolant() {
     let Some(gpu) = gpu() else { return };

@@ -13,13 +13,6 @@ use rand::Rng;
 
 const MAPPINGS: [Mapping; 2] = [Mapping::Runs, Mapping::Lanes];
 
-fn grid_at(batch: &Batch, samples: usize) -> Vec<(usize, f64)> {
-    (0..batch.len())
-        .flat_map(|j| (0..samples).map(move |k| (j, k)))
-        .map(|(j, k)| (j, batch.grid_time(j, k, samples)))
-        .collect()
-}
-
 /// Tracks that exercise the walk: every piecewise interpolant, one
 /// segment, one key, thousands of keys, keys far from t = 0.
 fn walk_tracks(seed: u64) -> Vec<Track> {
@@ -138,18 +131,6 @@ fn chunked_walks_equal_unchunked_bit_for_bit_in_both_mappings() {
             .unwrap();
         assert!(t == tables, "{mapping:?} tables");
     }
-}
-
-fn table_error(tables: &[f32], tracks: &[Track], k: usize) -> f64 {
-    let mut w = 0.0f64;
-    for (j, t) in tracks.iter().enumerate() {
-        let reference = ArcTable::uniform(t, k);
-        let scale = reference.length().max(t.extent()).max(f64::MIN_POSITIVE);
-        for i in 0..=k {
-            w = w.max((tables[j * (k + 1) + i] as f64 - reference.s_len[i]).abs() / scale);
-        }
-    }
-    w
 }
 
 #[test]

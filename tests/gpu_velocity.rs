@@ -28,19 +28,6 @@ fn smooth_tracks(r: &mut rand_chacha::ChaCha8Rng, per: usize) -> Vec<Track> {
     out
 }
 
-/// Worst |table − reference| / max(L, extent) over all tracks.
-fn table_error(tables: &[f32], tracks: &[Track]) -> f64 {
-    let mut w = 0.0f64;
-    for (j, t) in tracks.iter().enumerate() {
-        let reference = ArcTable::uniform(t, K);
-        let scale = reference.length().max(t.extent()).max(f64::MIN_POSITIVE);
-        for i in 0..=K {
-            w = w.max((tables[j * (K + 1) + i] as f64 - reference.s_len[i]).abs() / scale);
-        }
-    }
-    w
-}
-
 #[test]
 fn gpu_tables_match_the_reference() {
     let Some(gpu) = gpu() else { return };
@@ -52,16 +39,16 @@ fn gpu_tables_match_the_reference() {
     assert_eq!(tables.entries(), K + 1);
     let read = gpu.read_tables(&tables).unwrap();
     assert_eq!(read.len(), tracks.len() * (K + 1));
-    let w = table_error(&read, &tracks);
+    let w = table_error(&read, &tracks, K);
     println!("GPU arc-length tables (K = {K}): worst error {w:.2e} of max(L, extent)");
     assert!(w <= GPU_TOL, "{w:e}");
     assert!(
-        table_error(&read, &perturbed(&tracks)) > GPU_TOL,
+        table_error(&read, &perturbed(&tracks), K) > GPU_TOL,
         "negative control"
     );
     // the CPU mirror builds the same tables
     let cpu = inbetween::cpu::arclen::tables(&batch, K).unwrap();
-    assert!(table_error(&cpu, &tracks) <= GPU_TOL);
+    assert!(table_error(&cpu, &tracks, K) <= GPU_TOL);
 }
 
 #[test]

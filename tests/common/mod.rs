@@ -201,3 +201,34 @@ pub fn perturbed(tracks: &[Track]) -> Vec<Track> {
         .with_extrapolation(t.extrapolation());
     out
 }
+
+/// The (track, time) of every grid sample of `batch` at `samples` per
+/// track, track-major (the order of `Gpu::grid` and the CPU grids).
+pub fn grid_at(batch: &inbetween::Batch, samples: usize) -> Vec<(usize, f64)> {
+    (0..batch.len())
+        .flat_map(|j| (0..samples).map(move |k| (j, k)))
+        .map(|(j, k)| (j, batch.grid_time(j, k, samples)))
+        .collect()
+}
+
+/// Values as `Samples` (no derivatives), for [`worst`].
+pub fn values_of(v: &[glam::Vec4]) -> inbetween::Samples {
+    inbetween::Samples {
+        values: v.iter().map(|x| x.to_array()).collect(),
+        derivs: vec![],
+    }
+}
+
+/// Worst |table − f64 uniform table| / max(L, extent) over all tracks, for
+/// tables of `k + 1` entries per track.
+pub fn table_error(tables: &[f32], tracks: &[Track], k: usize) -> f64 {
+    let mut w = 0.0f64;
+    for (j, t) in tracks.iter().enumerate() {
+        let reference = inbetween::arclen::ArcTable::uniform(t, k);
+        let scale = reference.length().max(t.extent()).max(f64::MIN_POSITIVE);
+        for i in 0..=k {
+            w = w.max((tables[j * (k + 1) + i] as f64 - reference.s_len[i]).abs() / scale);
+        }
+    }
+    w
+}
