@@ -170,7 +170,8 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
     let mut d = frac * width;
     // the segment holding t0: every integral below starts there
     let tr = &inp.tracks[ti];
-    let seg = if tr.segment_count > 0 {
+    // (searched only when the Newton steps need it)
+    let seg = if tr.segment_count > 0 && inp.newton > 0 {
         find_segment(tr, inp.segments, t0.0, t0.1)
     } else {
         0
