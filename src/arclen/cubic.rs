@@ -1,4 +1,7 @@
-//! The arc length of cubic segments: Gauss-Kronrod quadrature (10 and 21
+//! The arc length of cubic segments. Planar ones (the third and fourth
+//! components 0, as for every 2-D track) go to `planar.rs`: Gauss-Legendre
+//! orders chosen up front from the speed's singularities, with an error
+//! bound. The others: Gauss-Kronrod quadrature (10 and 21
 //! points) of the speed `|p'(u)|`, on pieces split where the speed has its
 //! extrema (so that a near-cusp, where the speed dips towards zero, sits at
 //! a piece's end and the bisection closes in on it): a piece is accepted
@@ -53,16 +56,10 @@ const WG: [f64; 5] = [
 /// values needs a few dozen at 1e-11).
 pub const MAX_PIECES: usize = 4096;
 
-/// A value type the speed is evaluated in: `DVec2` for curves in the
-/// plane, `DVec4` otherwise (the same numbers: the other components are 0).
+/// A value type the speed is evaluated in (`DVec4`; kept generic so that
+/// a narrower type can serve curves of fewer components).
 trait Lanes: Copy + std::ops::Mul<f64, Output = Self> + std::ops::Add<Output = Self> {
     fn norm(self) -> f64;
-}
-impl Lanes for glam::DVec2 {
-    #[inline(always)]
-    fn norm(self) -> f64 {
-        self.length()
-    }
 }
 impl Lanes for DVec4 {
     #[inline(always)]
@@ -218,12 +215,16 @@ fn roots_in_unit(c: [f64; 4]) -> ([f64; 3], usize) {
 
 /// The length of segment `s` between `u0` and `u1` (0 ≤ u0 ≤ u1 ≤ 1, in the
 /// segment's own parameter), to within `accuracy` (absolute, in length
-/// units): split where the speed has its extrema, then Gauss-Kronrod
-/// (10/21) on each piece, accepted alone where the two rules agree and the
-/// speed does not dip at its ends, else bisected until a piece and its two
-/// halves agree (tested at 1e-3 … 1e-11 on 20,000 cubics against an
-/// independent reference, `tests/arclen_contract.rs`). Planar segments are
-/// integrated in two components (the same numbers). Accuracies finer than
+/// units). Planar segments (components 3 and 4 zero): the speed's complex
+/// singularities in closed form, each piece given the smallest
+/// Gauss-Legendre order whose a-priori error bound meets its share of the
+/// accuracy, split at a near singularity only where that bound asks for
+/// more than 48 points. Others: split where the speed has its extrema,
+/// then Gauss-Kronrod (10/21) on each piece, accepted alone where the two
+/// rules agree and the speed does not dip at its ends, else bisected until
+/// a piece and its two halves agree. Both are tested at 1e-3 … 1e-11 on
+/// 20,000 cubics against an independent reference
+/// (`tests/arclen_contract.rs`). Accuracies finer than
 /// f64's rounding of the length are taken as that; `u0 >= u1` gives 0; a
 /// segment with non-finite values gives NaN. Work is capped at
 /// [`MAX_PIECES`] bisections.
@@ -239,6 +240,11 @@ pub fn segment_length(s: &CubicSegment, u0: f64, u1: f64, accuracy: f64) -> f64 
         b: 2.0 * b,
         c,
     };
+    let planar = [sp.a, sp.b, sp.c].iter().all(|v| v.z == 0.0 && v.w == 0.0);
+    if planar {
+        let xy = |v: DVec4| v.truncate().truncate();
+        return super::planar::length(xy(sp.a), xy(sp.b), xy(sp.c), u0, u1, accuracy);
+    }
     // d/du |p'|² / 2 = 2(A·A) u³ + 3(A·B) u² + (B·B + 2 A·C) u + B·C
     let coef = [
         sp.b.dot(sp.c),
@@ -247,15 +253,6 @@ pub fn segment_length(s: &CubicSegment, u0: f64, u1: f64, accuracy: f64) -> f64 
         2.0 * sp.a.dot(sp.a),
     ];
     let (r, n) = roots_in_unit(coef);
-    let planar = [sp.a, sp.b, sp.c].iter().all(|v| v.z == 0.0 && v.w == 0.0);
-    if planar {
-        let sp2 = Speed {
-            a: sp.a.truncate().truncate(),
-            b: sp.b.truncate().truncate(),
-            c: sp.c.truncate().truncate(),
-        };
-        return pieces(&sp2, &r[..n], u0, u1, accuracy);
-    }
     pieces(&sp, &r[..n], u0, u1, accuracy)
 }
 

@@ -16,6 +16,7 @@ use crate::track::Track;
 use glam::DVec4;
 
 mod cubic;
+mod planar;
 mod table;
 pub use cubic::{MAX_PIECES, segment_length};
 pub use table::{Adaptive, AdaptiveReport, ArcTable, MAX_TABLE};

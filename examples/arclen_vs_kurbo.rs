@@ -1,0 +1,46 @@
+//! Cubic arc length against kurbo's `arclen` at equal accuracy: the same
+//! random 2-D cubics (control points uniform in [-10, 10]²), one thread,
+//! best of five, at 1e-3, 1e-6 and 1e-9.
+//! `cargo run --release --example arclen_vs_kurbo`
+use inbetween::{arclen, segment::CubicSegment, workloads};
+use kurbo::ParamCurveArclen;
+use std::hint::black_box;
+use std::time::Instant;
+
+fn best(mut f: impl FnMut()) -> f64 {
+    (0..5)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn main() {
+    let n = 20_000;
+    let cubics = workloads::cubics(n, 3);
+    let segs: Vec<CubicSegment> = cubics
+        .iter()
+        .map(|c| CubicSegment::from_bezier(0.0, 1.0, c.map(|p| p.extend(0.0).extend(0.0))))
+        .collect();
+    let kb = workloads::kurbo_cubics(&cubics);
+    for acc in [1e-3, 1e-6, 1e-9] {
+        let ours = best(|| {
+            black_box(
+                segs.iter()
+                    .map(|s| arclen::segment_length(s, 0.0, 1.0, acc))
+                    .sum::<f64>(),
+            );
+        });
+        let theirs = best(|| {
+            black_box(kb.iter().map(|c| c.arclen(acc)).sum::<f64>());
+        });
+        println!(
+            "accuracy {acc:e}: inbetween {:.3e} curves/s, kurbo {:.3e} curves/s, ratio {:.2}",
+            n as f64 / ours,
+            n as f64 / theirs,
+            theirs / ours
+        );
+    }
+}
