@@ -7,7 +7,8 @@
 //!
 //! Files: this one (the `Path` trait, the general quadrature and
 //! `length`), `cubic.rs` (cubic segments: split at the speed's extrema,
-//! Gauss-Kronrod), `table.rs` (`ArcTable` and its inverse).
+//! Gauss-Kronrod), `planar.rs` (planar cubics: Gauss-Legendre orders from
+//! the speed's singularities), `table.rs` (`ArcTable` and its inverse).
 
 use crate::curve::Curve;
 use crate::interp::bezier_curve::BezierCurve;
