@@ -33,7 +33,7 @@ bin=$(cd "$bin" && pwd)
 export INBETWEEN_REQUIRE_GPU=1
 "$bin/inbetween" info | tee "$out/info.txt"
 "$bin/inbetween" bench | tee "$out/bench.txt"
-"$bin/inbetween" bench --json > "$out/bench.json"
+"$bin/inbetween" bench --format json -o "$out/bench.json"
 # every GPU workload is a row of bench.json: grid in both mappings, the
 # store-only ceiling, queries, tables, crowds (bench and demo sizes,
 # resident frames, kernel time, host cost), rotations

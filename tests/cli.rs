@@ -517,3 +517,254 @@ fn rotation_channels_are_named_where_they_do_not_apply() {
     );
     assert!(svg.exists());
 }
+
+/// A CSV table read by a CSV parser (comment lines `#` skipped): the
+/// header and the numbers.
+fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut r = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
+    let head = r.headers().unwrap().iter().map(str::to_owned).collect();
+    let rows = r
+        .records()
+        .map(|rec| rec.unwrap().iter().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    (head, rows)
+}
+
+#[test]
+fn awkward_channel_names_round_trip_through_a_csv_parser() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(
+        dir.path(),
+        "names.json",
+        r#"{"channels": {
+            "hand, left": {"interpolation": "linear", "keys": [{"t": 0, "v": [0, 1]}, {"t": 1, "v": [2, 3]}]},
+            "say \"hi\"": {"interpolation": "linear", "keys": [{"t": 0, "v": 5}, {"t": 1, "v": 7}]},
+            "two\nlines": {"interpolation": "step", "keys": [{"t": 0, "v": 1}]}
+        }}"#,
+    );
+    let text = run_ok(&["eval", &file, "--samples", "3", "--device", "cpu"]);
+    let (head, rows) = parse_csv(&text);
+    let mut want = vec![
+        "t",
+        "hand, left.x",
+        "hand, left.y",
+        "say \"hi\"",
+        "two\nlines",
+    ];
+    want.sort();
+    let mut got: Vec<&str> = head.iter().map(String::as_str).collect();
+    got.sort();
+    assert_eq!(got, want, "{text}");
+    assert_eq!(rows.len(), 3);
+    assert!(rows.iter().all(|r| r.len() == head.len()));
+    let col = |n: &str| head.iter().position(|h| h == n).unwrap();
+    assert_eq!(rows[1][col("say \"hi\"")], 6.0);
+    assert_eq!(rows[2][col("hand, left.y")], 3.0);
+    // the naive split the old writer invited would not even agree on widths
+    assert_ne!(text.lines().next().unwrap().split(',').count(), head.len());
+}
+
+#[test]
+fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
+    let Some(_) = common::gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // arclength: uniform tables on both, the GPU in f32
+    let table = |device: &str, format: &str| {
+        let out = dir.path().join(format!("arc-{device}.{format}"));
+        run_ok(&[
+            "arclength",
+            "examples/walk.json",
+            "--channel",
+            "position",
+            "--method",
+            "uniform",
+            "--intervals",
+            "200",
+            "--device",
+            device,
+            "--format",
+            format,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        std::fs::read_to_string(out).unwrap()
+    };
+    let (hc, cpu) = parse_csv(&table("cpu", "csv"));
+    let (hg, gpu) = parse_csv(&table("gpu", "csv"));
+    assert_eq!(hc, ["t", "s", "S"]);
+    assert_eq!((hc, cpu.len()), (hg, gpu.len()));
+    assert_eq!(cpu.len(), 201);
+    let length = cpu.last().unwrap()[2];
+    let worst = cpu
+        .iter()
+        .zip(&gpu)
+        .map(|(c, g)| (c[0] - g[0]).abs().max((c[2] - g[2]).abs()))
+        .fold(0.0, f64::max);
+    // f32 sums of 200 chords: a few ulps of the length
+    assert!(worst < 2e-6 * length, "{worst:e} of {length}");
+    // negative control: the adaptive table is a different table
+    let (_, adaptive) = parse_csv(&run_ok(&[
+        "arclength",
+        "examples/walk.json",
+        "--channel",
+        "position",
+    ]));
+    assert_ne!(adaptive.len(), cpu.len());
+    // JSON carries the same numbers and the lengths
+    let doc: serde_json::Value = serde_json::from_str(&table("cpu", "json")).unwrap();
+    assert_eq!(doc["rows"].as_array().unwrap().len(), 201);
+    assert!((doc["length"].as_f64().unwrap() - length).abs() < 1e-12 * length);
+    assert!(doc["reference_length"].as_f64().unwrap() >= length);
+
+    // sample: positions and velocities, every flag
+    let sample = |device: &str, newton: &str| {
+        parse_csv(&run_ok(&[
+            "sample",
+            "examples/walk.json",
+            "--channel",
+            "position",
+            "--frames",
+            "300",
+            "--profile",
+            "ease:0.2,0.8",
+            "--table",
+            "512",
+            "--newton",
+            newton,
+            "--derivative",
+            "--device",
+            device,
+        ]))
+    };
+    let (hc, cpu) = sample("cpu", "2");
+    let (hg, gpu) = sample("gpu", "2");
+    assert_eq!(
+        hc,
+        [
+            "frame",
+            "tau",
+            "position.x",
+            "position.y",
+            "position.z",
+            "position.dx",
+            "position.dy",
+            "position.dz"
+        ]
+    );
+    assert_eq!(hc, hg);
+    let worst = |a: &[Vec<f64>], b: &[Vec<f64>], cols: std::ops::Range<usize>| {
+        a.iter()
+            .zip(b)
+            .flat_map(|(x, y)| cols.clone().map(move |c| (x[c] - y[c]).abs()))
+            .fold(0.0, f64::max)
+    };
+    // positions within the GPU sampler's f32 tolerance (extent ~ 7)
+    assert!(
+        worst(&cpu, &gpu, 2..5) < 5e-5,
+        "{:e}",
+        worst(&cpu, &gpu, 2..5)
+    );
+    // velocities (speed up to L σ' ~ 20) within the same relative margin
+    assert!(
+        worst(&cpu, &gpu, 5..8) < 5e-4,
+        "{:e}",
+        worst(&cpu, &gpu, 5..8)
+    );
+    // negative control: without Newton steps on a coarse table the CPU moves
+    let (_, coarse) = parse_csv(&run_ok(&[
+        "sample",
+        "examples/walk.json",
+        "--channel",
+        "position",
+        "--frames",
+        "300",
+        "--profile",
+        "ease:0.2,0.8",
+        "--table",
+        "4",
+        "--newton",
+        "0",
+        "--device",
+        "cpu",
+    ]));
+    assert!(worst(&cpu, &coarse, 2..5) > 1e-3);
+}
+
+#[test]
+fn every_subcommand_has_an_example_and_the_version_is_printed() {
+    for c in [
+        "eval",
+        "arclength",
+        "sample",
+        "plot",
+        "crowd",
+        "info",
+        "bench",
+        "completions",
+    ] {
+        let help = run_ok(&[c, "--help"]);
+        assert!(
+            help.lines()
+                .any(|l| l.trim_start().starts_with("inbetween ")),
+            "{c}: {help}"
+        );
+    }
+    let v = run_ok(&["--version"]);
+    assert_eq!(v.trim(), format!("inbetween {}", env!("CARGO_PKG_VERSION")));
+    let script = run_ok(&["completions", "bash"]);
+    assert!(script.contains("arclength") && script.contains("--intervals"));
+    // the shared flags are the same on every computing subcommand
+    for c in ["eval", "arclength", "sample"] {
+        let help = run_ok(&[c, "--help"]);
+        for flag in ["--device", "--format", "--output"] {
+            assert!(help.contains(flag), "{c} lacks {flag}");
+        }
+    }
+    // the old spellings still parse
+    fails_with(
+        &[
+            "arclength",
+            "examples/walk.json",
+            "--channel",
+            "position",
+            "--method",
+            "uniform",
+            "--samples",
+            "0",
+        ],
+        2,
+        "--intervals 0",
+    );
+}
+
+#[test]
+fn crowd_writes_its_picture_with_dash_o_and_the_old_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    for flag in ["-o", "--plot"] {
+        let svg = dir.path().join(format!("trails{flag}.svg"));
+        run_ok(&[
+            "crowd",
+            "--agents",
+            "500",
+            "--frames",
+            "2",
+            "--paths",
+            "20",
+            "--device",
+            "cpu",
+            flag,
+            svg.to_str().unwrap(),
+        ]);
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(
+            text.starts_with("<svg") || text.starts_with("<?xml"),
+            "{flag}"
+        );
+        assert!(
+            text.contains("<path") || text.contains("<polyline"),
+            "{flag}"
+        );
+    }
+}

@@ -88,7 +88,7 @@ fn counts_past_their_limits_are_refused_with_flag_and_limit() {
             "--samples",
             "1000000000",
         ],
-        &["--samples", "limit of 10000000", "GB of memory"],
+        &["--intervals", "limit of 10000000", "GB of memory"],
     );
     refused(
         &["crowd", "--agents", "1000000000"],
@@ -203,10 +203,10 @@ fn arc_length_options_are_validated_and_the_cap_is_spread() {
             "position",
             "--method",
             "uniform",
-            "--samples",
+            "--intervals",
             "0",
         ],
-        &["--samples 0"],
+        &["--intervals 0"],
     );
     // an epsilon no table can meet: the cap is spent over the whole track,
     // so the length is still far better than the default epsilon's, and

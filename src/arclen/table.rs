@@ -112,6 +112,13 @@ fn even_params(path: &impl Path, k: usize) -> Vec<f64> {
 }
 
 impl ArcTable {
+    /// The `k + 1` parameters of [`ArcTable::uniform`] (and of the GPU's
+    /// tables): evenly spaced over the path's domain, the last exactly its
+    /// end; `k = 0` is taken as 1.
+    pub fn uniform_times(path: &impl Path, k: usize) -> Vec<f64> {
+        even_params(path, k.max(1))
+    }
+
     /// Uniform finite differencing: `k + 1` equally spaced parameters
     /// (k ≥ 1), cumulative chord lengths. The chords underestimate the
     /// length by O(1/k²) for smooth curves.

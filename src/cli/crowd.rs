@@ -26,9 +26,10 @@ pub struct CrowdArgs {
     /// Where to evaluate: auto runs the GPU and the CPU side by side.
     #[arg(long, value_enum, default_value = "auto")]
     pub device: Device,
-    /// Write the trails of the first 100 agents (over twice the frames) as an SVG picture.
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
+    /// Write the trails of the first 100 agents (over twice the frames) as
+    /// a picture: SVG, or PNG when the name ends in .png.
+    #[arg(short, long, visible_alias = "plot")]
+    pub output: Option<PathBuf>,
 }
 
 impl Default for CrowdArgs {
@@ -38,7 +39,7 @@ impl Default for CrowdArgs {
             frames: 60,
             paths: 1000,
             device: Device::Auto,
-            plot: None,
+            output: None,
         }
     }
 }
@@ -259,7 +260,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             );
         }
     }
-    if let Some(p) = &a.plot {
+    if let Some(p) = &a.output {
         let show = a.agents.min(100);
         let few = Crowd::new(
             crowd.paths().to_vec(),

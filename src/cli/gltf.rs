@@ -68,11 +68,12 @@ pub fn eval(a: &super::EvalArgs) -> Result<()> {
     let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
         anim.range()
     })?;
-    let gpu = pick_gpu(a.device)?;
+    let gpu = pick_gpu(a.dev.device)?;
     let derivative = a.derivative;
     let mut cols = vec!["t".to_owned()];
-    for c in &anim.channels {
-        let n = c.name();
+    let names: Vec<String> = anim.channels.iter().map(|c| c.name()).collect();
+    let names = super::table::unique_names(names.iter().map(String::as_str));
+    for (c, n) in anim.channels.iter().zip(&names) {
         cols.extend(c.component_names().iter().map(|s| format!("{n}.{s}")));
         if derivative {
             let d: Vec<String> = match c.tracks {
@@ -87,7 +88,7 @@ pub fn eval(a: &super::EvalArgs) -> Result<()> {
         }
     }
     let baker = anim.baker(super::device(gpu.as_ref()))?;
-    let table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
+    let table = Table::begin(Output::open(a.out.output.as_deref())?, a.out.format, &cols)?;
     let width: usize = anim.channels.iter().map(|c| c.components()).sum();
     super::stream(table, &times, width, derivative, &baker)
 }

@@ -27,7 +27,6 @@ use inbetween::gpu::Gpu;
 use inbetween::json::{self, Document};
 use inbetween::velocity::{Profile, motion};
 use inbetween::{Error, Result, Track};
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Fills in the in-between frames of keyframed animation, on the GPU or the CPU.
@@ -43,26 +42,70 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Evaluate every channel of a keyframe file at a list of times.
+    #[command(
+        after_help = "Examples:\n  inbetween eval examples/walk.json --samples 5\n  inbetween eval examples/rig.glb --times 0:1:0.25 --derivative --format json -o rig.json"
+    )]
     Eval(EvalArgs),
     /// Arc length of one channel, with its table.
+    #[command(
+        after_help = "Example:\n  inbetween arclength examples/walk.json --channel position --method uniform --intervals 64"
+    )]
     Arclength(ArclengthArgs),
     /// Positions at constant speed or eased, one row per frame.
+    #[command(
+        after_help = "Example:\n  inbetween sample examples/walk.json --channel position --frames 120 --profile ease:0.2,0.8 --derivative"
+    )]
     Sample(SampleArgs),
     /// Draw the channels of a file as an SVG picture.
+    #[command(after_help = "Example:\n  inbetween plot examples/walk.json -o walk.svg")]
     Plot(PlotArgs),
     /// The crowd demo: many agents on random paths, GPU and CPU side by side.
+    #[command(after_help = "Example:\n  inbetween crowd --agents 10000 --frames 30 -o trails.png")]
     Crowd(crowd::CrowdArgs),
     /// The GPU adapter, backend and limits wgpu reports (or why there is
     /// none); with a glTF file, its animations and channels.
+    #[command(after_help = "Examples:\n  inbetween info\n  inbetween info examples/rig.glb")]
     Info(InfoArgs),
     /// Measure this machine's write bandwidth, then every variant side by side.
+    #[command(after_help = "Example:\n  inbetween bench --quick --format json -o bench.json")]
     Bench(bench::BenchArgs),
+    /// Print a completion script for a shell (bash, zsh, fish, elvish, powershell).
+    #[command(
+        after_help = "Example:\n  inbetween completions bash > ~/.local/share/bash-completion/completions/inbetween"
+    )]
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
 }
 
+/// Output format of the computing subcommands.
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
+    /// Comma-separated values, RFC 4180 (a header row, then one row per time).
     Csv,
+    /// `{"columns": [...], "rows": [[...], ...]}`.
     Json,
+}
+
+/// `--format` and `-o`, the same in every subcommand that writes a table.
+#[derive(clap::Args, Debug, Clone)]
+pub struct OutputArgs {
+    /// Output format.
+    #[arg(long, value_enum, default_value = "csv")]
+    pub format: Format,
+    /// Write to this file instead of standard output (nothing is written on error).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+/// `--device`, the same in every subcommand that computes.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct DeviceArgs {
+    /// Where to compute: auto takes the GPU when there is one (else the CPU,
+    /// with a notice), cpu the f64 reference, gpu the GPU or an error.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub device: Device,
 }
 
 /// Where to evaluate.
@@ -105,15 +148,10 @@ struct EvalArgs {
     /// Also print d/dt of every channel.
     #[arg(long)]
     derivative: bool,
-    /// Output format.
-    #[arg(long, value_enum, default_value = "csv")]
-    format: Format,
-    /// Where to evaluate.
-    #[arg(long, value_enum, default_value = "auto")]
-    device: Device,
-    /// Write to this file instead of standard output (nothing is written on error).
-    #[arg(short, long)]
-    output: Option<PathBuf>,
+    #[command(flatten)]
+    out: OutputArgs,
+    #[command(flatten)]
+    dev: DeviceArgs,
 }
 
 #[derive(clap::Args, Debug)]
@@ -142,21 +180,23 @@ struct ArclengthArgs {
     /// The channel to measure.
     #[arg(long)]
     channel: String,
-    /// Table construction.
+    /// Table construction (the GPU builds uniform tables; adaptive and
+    /// quadrature run on the CPU).
     #[arg(long, value_enum, default_value = "adaptive")]
     method: Method,
     /// Table intervals (uniform, quadrature), 1 to 10^7.
-    #[arg(long, default_value_t = 256)]
-    samples: usize,
+    #[arg(long, visible_alias = "samples", default_value_t = 256)]
+    intervals: usize,
     /// Split threshold of the adaptive method, in length units.
     #[arg(long, default_value_t = 1e-6)]
     epsilon: f64,
     /// Absolute accuracy of the quadrature.
     #[arg(long, default_value_t = 1e-9)]
     accuracy: f64,
-    /// Write to this file instead of standard output.
-    #[arg(short, long)]
-    output: Option<PathBuf>,
+    #[command(flatten)]
+    out: OutputArgs,
+    #[command(flatten)]
+    dev: DeviceArgs,
 }
 
 #[derive(clap::Args, Debug)]
@@ -172,9 +212,19 @@ struct SampleArgs {
     /// constant, ease-sine, or ease:A,B (accelerate until A, decelerate from B).
     #[arg(long, default_value = "constant")]
     profile: String,
-    /// Write to this file instead of standard output.
-    #[arg(short, long)]
-    output: Option<PathBuf>,
+    /// Intervals of the arc-length table that T(s) is looked up in, 1 to 10^7.
+    #[arg(long, default_value_t = 1024)]
+    table: usize,
+    /// Newton steps that refine T(s) on the true curve, 0 to 255.
+    #[arg(long, default_value_t = 1)]
+    newton: u32,
+    /// Also print the velocity per unit of τ (`<channel>.dx ...`).
+    #[arg(long)]
+    derivative: bool,
+    #[command(flatten)]
+    out: OutputArgs,
+    #[command(flatten)]
+    dev: DeviceArgs,
 }
 
 #[derive(clap::Args, Debug)]
@@ -207,6 +257,12 @@ pub fn run(cli: Cli) -> Result<()> {
             None => info(),
         },
         Some(Command::Bench(a)) => bench::run(&a),
+        Some(Command::Completions { shell }) => {
+            let mut cmd = <Cli as clap::CommandFactory>::command();
+            let mut buf = vec![];
+            clap_complete::generate(shell, &mut cmd, "inbetween", &mut buf);
+            emit_bytes(None, &buf)
+        }
     }
 }
 
@@ -237,32 +293,30 @@ pub fn pick_gpu(device: Device) -> Result<Option<Gpu>> {
     }
 }
 
-fn columns(tracks: &[&Track], derivative: bool) -> Vec<String> {
-    let mut cols = vec!["t".to_owned()];
-    for t in tracks {
-        let n = t.name();
-        if t.dim() == 1 {
-            cols.push(n.to_owned());
+/// The value (and derivative) columns of one channel called `n` with
+/// `dim` components: `n` and `n.d` for one component, else `n.x ...` and
+/// `n.dx ...`.
+fn channel_columns(cols: &mut Vec<String>, n: &str, dim: usize, derivative: bool) {
+    if dim == 1 {
+        cols.push(n.to_owned());
+    } else {
+        cols.extend(
+            ["x", "y", "z", "w"][..dim]
+                .iter()
+                .map(|c| format!("{n}.{c}")),
+        );
+    }
+    if derivative {
+        if dim == 1 {
+            cols.push(format!("{n}.d"));
         } else {
             cols.extend(
-                ["x", "y", "z", "w"][..t.dim()]
+                ["dx", "dy", "dz", "dw"][..dim]
                     .iter()
                     .map(|c| format!("{n}.{c}")),
             );
         }
-        if derivative {
-            if t.dim() == 1 {
-                cols.push(format!("{n}.d"));
-            } else {
-                cols.extend(
-                    ["dx", "dy", "dz", "dw"][..t.dim()]
-                        .iter()
-                        .map(|c| format!("{n}.{c}")),
-                );
-            }
-        }
     }
-    cols
 }
 
 fn eval(a: &EvalArgs) -> Result<()> {
@@ -292,22 +346,30 @@ fn eval(a: &EvalArgs) -> Result<()> {
             .reduce(|x, y| (x.0.min(y.0), x.1.max(y.1)))
             .unwrap_or((0.0, 0.0))
     })?;
-    let gpu = pick_gpu(a.device)?;
+    let gpu = pick_gpu(a.dev.device)?;
     let mut channels: Vec<BakeChannel> = tracks.iter().map(|t| BakeChannel::track(t)).collect();
     channels.extend(rots.iter().map(BakeChannel::rotation));
     let baker = Baker::new(channels, device(gpu.as_ref())).map_err(|e| doc.locate(e))?;
     for name in baker.cpu_only() {
         eprintln!("inbetween: channel '{name}' is a global polynomial; evaluated on the CPU");
     }
-    let mut cols = columns(&tracks, a.derivative);
-    for r in rots {
-        let n = r.name();
+    let names = table::unique_names(
+        tracks
+            .iter()
+            .map(|t| t.name())
+            .chain(rots.iter().map(|r| r.name())),
+    );
+    let mut cols = vec!["t".to_owned()];
+    for (t, n) in tracks.iter().zip(&names) {
+        channel_columns(&mut cols, n, t.dim(), a.derivative);
+    }
+    for n in &names[tracks.len()..] {
         cols.extend(["x", "y", "z", "w"].map(|c| format!("{n}.{c}")));
         if a.derivative {
             cols.extend(["wx", "wy", "wz"].map(|c| format!("{n}.{c}")));
         }
     }
-    let table = Table::begin(Output::open(a.output.as_deref())?, a.format, &cols)?;
+    let table = Table::begin(Output::open(a.out.output.as_deref())?, a.out.format, &cols)?;
     let width = tracks.iter().map(|t| t.dim()).sum::<usize>() + 4 * rots.len();
     stream(table, &times, width, a.derivative, &baker)
 }
@@ -375,57 +437,103 @@ fn positive(flag: &str, x: f64) -> Result<f64> {
     }
 }
 
+/// `--intervals` / `--table` checked: 1 to [`MAX_TABLE_INTERVALS`].
+fn table_intervals(flag: &str, k: usize) -> Result<usize> {
+    if k == 0 {
+        return Err(Error::Usage(format!(
+            "{flag} 0: a table needs at least 1 interval"
+        )));
+    }
+    if k > MAX_TABLE_INTERVALS {
+        return Err(Error::TooLarge {
+            what: format!("{flag} (table intervals)"),
+            count: k as f64,
+            limit: MAX_TABLE_INTERVALS as u64,
+            bytes: Some(k as f64 * 48.0),
+        });
+    }
+    Ok(k)
+}
+
+/// The GPU for a stage it can run: `None` for the CPU; `auto` takes the
+/// CPU without a word where `gpu_can` is false, `gpu` is then an error
+/// that says why.
+fn pick_gpu_for(device: Device, gpu_can: std::result::Result<(), &str>) -> Result<Option<Gpu>> {
+    match (device, gpu_can) {
+        (Device::Gpu, Err(why)) => Err(Error::Usage(format!("--device gpu: {why}"))),
+        (Device::Auto, Err(_)) => Ok(None),
+        _ => pick_gpu(device),
+    }
+}
+
 fn arclength(a: &ArclengthArgs) -> Result<()> {
     let accuracy = positive("--accuracy", a.accuracy)?;
-    if a.method != Method::Adaptive && !(1..=MAX_TABLE_INTERVALS).contains(&a.samples) {
-        if a.samples == 0 {
-            return Err(Error::Usage(
-                "--samples 0: a table needs at least 1 interval".into(),
-            ));
-        }
-        return Err(Error::TooLarge {
-            what: "--samples (table intervals)".into(),
-            count: a.samples as f64,
-            limit: MAX_TABLE_INTERVALS as u64,
-            bytes: Some(a.samples as f64 * 48.0),
-        });
+    if a.method != Method::Adaptive {
+        table_intervals("--intervals", a.intervals)?;
     }
     let doc = json::load(&a.file)?;
     let t = channel(&doc, &a.file, &a.channel)?;
-    let table = match a.method {
-        Method::Uniform => ArcTable::uniform(t, a.samples),
-        Method::Adaptive => {
-            let eps = positive("--epsilon", a.epsilon)?;
-            let (table, report) = ArcTable::adaptive_report(t, Adaptive::new(eps));
-            if report.capped {
-                eprintln!(
-                    "inbetween: --epsilon {eps:e} was not reached within the table's cap of {} entries; the entries went where the chords were worst, and the worst chord excess left is {:e}",
-                    report.cap, report.worst_excess
-                );
-            }
-            table
-        }
-        Method::Quadrature => ArcTable::quadrature(t, a.samples, accuracy),
+    let can = if a.method == Method::Uniform {
+        doc.check_f32()
+            .map_err(|_| "the channel's keys do not fit f32")
+    } else {
+        Err("the GPU builds uniform tables only (--method uniform)")
     };
-    let mut out = Output::open(a.output.as_deref())?;
-    let mut s = String::new();
-    let _ = writeln!(s, "# length {}", table.length());
-    let _ = writeln!(
-        s,
-        "# reference length {} (quadrature, accuracy {})",
-        arclen::length(t, accuracy),
-        accuracy
-    );
-    s.push_str("t,s,S\n");
-    for i in 0..table.len() {
-        let _ = writeln!(s, "{},{},{}", table.t[i], table.s(i), table.s_len[i]);
-        if s.len() >= 1 << 20 {
-            out.write(s.as_bytes())?;
-            s.clear();
-        }
+    let gpu = pick_gpu_for(a.dev.device, can)?;
+    let (ts, s_len, length): (Vec<f64>, Vec<f64>, f64) = if let Some(g) = &gpu {
+        let batch = inbetween::packed::Batch::from_tracks([t])?;
+        let up = g.upload(&batch)?;
+        let s_len: Vec<f64> = g
+            .read_tables(&g.build_tables(&up, a.intervals)?)?
+            .into_iter()
+            .map(f64::from)
+            .collect();
+        let grid = ArcTable::uniform_times(t, a.intervals);
+        let l = s_len.last().copied().unwrap_or(0.0);
+        (grid, s_len, l)
+    } else {
+        let table = match a.method {
+            Method::Uniform => ArcTable::uniform(t, a.intervals),
+            Method::Adaptive => {
+                let eps = positive("--epsilon", a.epsilon)?;
+                let (table, report) = ArcTable::adaptive_report(t, Adaptive::new(eps));
+                if report.capped {
+                    eprintln!(
+                        "inbetween: --epsilon {eps:e} was not reached within the table's cap of {} entries; the entries went where the chords were worst, and the worst chord excess left is {:e}",
+                        report.cap, report.worst_excess
+                    );
+                }
+                table
+            }
+            Method::Quadrature => ArcTable::quadrature(t, a.intervals, accuracy),
+        };
+        let l = table.length();
+        (table.t, table.s_len, l)
+    };
+    let reference = arclen::length(t, accuracy);
+    let cols = ["t", "s", "S"].map(String::from);
+    let meta = [
+        ("length", length),
+        ("reference_length", reference),
+        ("accuracy", accuracy),
+    ];
+    let mut out = Table::begin_with(
+        Output::open(a.out.output.as_deref())?,
+        a.out.format,
+        &meta,
+        &cols,
+    )?;
+    for (i, (&ti, &si)) in ts.iter().zip(&s_len).enumerate() {
+        out.row(ti);
+        out.number(if length > 0.0 {
+            si / length
+        } else {
+            i as f64 / (ts.len().max(2) - 1) as f64
+        });
+        out.number(si);
+        out.end_row()?;
     }
-    out.write(s.as_bytes())?;
-    out.commit()
+    out.finish()
 }
 
 /// Parses `constant`, `ease-sine` or `ease:A,B`.
@@ -455,27 +563,72 @@ pub fn parse_profile(spec: &str) -> Result<Profile> {
     Ok(p)
 }
 
+/// Frames written per chunk by `sample` (memory stays bounded).
+const SAMPLE_CHUNK: usize = 1 << 18;
+
 fn sample(a: &SampleArgs) -> Result<()> {
     let frames = table::check_rows("--frames", a.frames as f64)?;
+    let k = table_intervals("--table", a.table)?;
+    if a.newton > 255 {
+        return Err(Error::Usage(format!(
+            "--newton {}: at most 255 steps",
+            a.newton
+        )));
+    }
     let doc = json::load(&a.file)?;
     doc.check_f32()?;
     let t = channel(&doc, &a.file, &a.channel)?;
     let profile = parse_profile(&a.profile)?;
-    let arc = ArcTable::uniform(t, 1024);
-    let comps = ["x", "y", "z", "w"];
+    let gpu = pick_gpu(a.dev.device)?;
     let mut cols = vec!["frame".to_owned(), "tau".to_owned()];
-    cols.extend(comps[..t.dim()].iter().map(|c| c.to_string()));
-    let mut out = Table::begin(Output::open(a.output.as_deref())?, Format::Csv, &cols)?;
-    for f in 0..frames {
-        let tau = if frames > 1 {
+    channel_columns(&mut cols, t.name(), t.dim(), a.derivative);
+    let mut out = Table::begin(Output::open(a.out.output.as_deref())?, a.out.format, &cols)?;
+    let tau_of = |f: usize| {
+        if frames > 1 {
             f as f64 / (frames - 1) as f64
         } else {
             0.0
-        };
-        let (p, _) = motion(t, &arc, &profile, tau, 1);
+        }
+    };
+    let dim = t.dim();
+    if let Some(g) = &gpu {
+        let batch = inbetween::packed::Batch::from_tracks([t])?;
+        let up = g.upload(&batch)?;
+        let tables = g.build_tables(&up, k)?;
+        let gp = g.upload_profiles(std::slice::from_ref(&profile))?;
+        for start in (0..frames).step_by(SAMPLE_CHUNK) {
+            let end = (start + SAMPLE_CHUNK).min(frames);
+            let queries: Vec<inbetween::packed::layout::PackedSampleQuery> = (start..end)
+                .map(|f| inbetween::packed::layout::PackedSampleQuery {
+                    track: 0,
+                    profile: 0,
+                    tau: tau_of(f) as f32,
+                    _pad: 0,
+                })
+                .collect();
+            let got = g.read(&g.sample(&up, &tables, &gp, &queries, a.newton, a.derivative)?)?;
+            for (i, f) in (start..end).enumerate() {
+                out.row(f as f64);
+                out.number(tau_of(f));
+                out.cells(t.name(), "value", &got.values[i][..dim])?;
+                if a.derivative {
+                    out.cells(t.name(), "derivative", &got.derivs[i][..dim])?;
+                }
+                out.end_row()?;
+            }
+        }
+        return out.finish();
+    }
+    let arc = ArcTable::uniform(t, k);
+    for f in 0..frames {
+        let tau = tau_of(f);
+        let (p, v) = motion(t, &arc, &profile, tau, a.newton as usize);
         out.row(f as f64);
         out.number(tau);
-        out.cells(t.name(), "value", &p.as_vec4().to_array()[..t.dim()])?;
+        out.cells(t.name(), "value", &p.as_vec4().to_array()[..dim])?;
+        if a.derivative {
+            out.cells(t.name(), "derivative", &v.as_vec4().to_array()[..dim])?;
+        }
         out.end_row()?;
     }
     out.finish()

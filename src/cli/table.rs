@@ -130,6 +130,46 @@ pub fn parse_times(spec: &str) -> Result<Times> {
     Ok(Times::Step { a, step, n })
 }
 
+/// The CSV header line of `cols` (RFC 4180: a name with a comma, a quote
+/// or a line break is quoted, its quotes doubled), newline included.
+pub fn csv_header(cols: &[String]) -> Result<String> {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(vec![]);
+    w.write_record(cols)
+        .map_err(|e| Error::Output(format!("CSV header: {e}")))?;
+    let bytes = w
+        .into_inner()
+        .map_err(|e| Error::Output(format!("CSV header: {e}")))?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Channel names made unique for column headers: the first of a name
+/// keeps it, the N-th after it becomes `name#N` (N = 2, 3, ...), skipping
+/// any `name#N` that another channel already has.
+pub fn unique_names<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    let names: Vec<&str> = names.into_iter().collect();
+    let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
+    let mut out = Vec::with_capacity(names.len());
+    for (i, n) in names.iter().enumerate() {
+        let mut name = n.to_string();
+        if names[..i].contains(n) || taken.contains(&name) {
+            let mut k = 2;
+            loop {
+                let candidate = format!("{n}#{k}");
+                if !taken.contains(&candidate) && !names.contains(&candidate.as_str()) {
+                    name = candidate;
+                    break;
+                }
+                k += 1;
+            }
+        }
+        taken.insert(name.clone());
+        out.push(name);
+    }
+    out
+}
+
 /// Rows written as they come: CSV, or JSON `{"columns": [...], "rows":
 /// [[...], ...]}`. Every number is checked: a result that overflowed f32
 /// is an error naming the channel and time (so JSON output is always
@@ -146,6 +186,17 @@ pub struct Table {
 impl Table {
     /// Starts the table with its header.
     pub fn begin(out: Output, format: Format, cols: &[String]) -> Result<Self> {
+        Self::begin_with(out, format, &[], cols)
+    }
+
+    /// Starts the table with named numbers before it: CSV comment lines
+    /// `# name value` above the header, JSON keys beside `"columns"`.
+    pub fn begin_with(
+        out: Output,
+        format: Format,
+        meta: &[(&str, f64)],
+        cols: &[String],
+    ) -> Result<Self> {
         let mut t = Self {
             out,
             format,
@@ -156,19 +207,26 @@ impl Table {
         };
         match format {
             Format::Csv => {
-                t.buf.push_str(&cols.join(","));
-                t.buf.push('\n');
+                for (k, v) in meta {
+                    let _ = writeln!(t.buf, "# {k} {v}");
+                }
+                t.buf.push_str(&csv_header(cols)?);
             }
             Format::Json => {
                 let quoted: Vec<String> = cols
                     .iter()
                     .map(|c| serde_json::to_string(c).unwrap_or_default())
                     .collect();
-                let _ = write!(
-                    t.buf,
-                    "{{\"columns\": [{}],\n \"rows\": [",
-                    quoted.join(", ")
-                );
+                t.buf.push('{');
+                for (k, v) in meta {
+                    let _ = write!(
+                        t.buf,
+                        "{}: {}, ",
+                        serde_json::json!(k),
+                        serde_json::json!(v)
+                    );
+                }
+                let _ = write!(t.buf, "\"columns\": [{}],\n \"rows\": [", quoted.join(", "));
             }
         }
         Ok(t)
@@ -240,5 +298,29 @@ impl Table {
         }
         self.out.write(self.buf.as_bytes())?;
         self.out.commit()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duplicate_names_get_their_occurrence_and_never_collide() {
+        let got = unique_names(["a", "b", "a", "a#2", "a"]);
+        assert_eq!(got, ["a", "b", "a#3", "a#2", "a#4"]);
+        let set: std::collections::HashSet<&String> = got.iter().collect();
+        assert_eq!(set.len(), got.len());
+        assert_eq!(unique_names(["x", "y"]), ["x", "y"]);
+    }
+
+    #[test]
+    fn csv_headers_quote_what_needs_it() {
+        let cols = ["t", "hand, left.x", "say \"hi\"", "two\nlines", "plain"].map(String::from);
+        let h = csv_header(&cols).unwrap();
+        assert_eq!(
+            h,
+            "t,\"hand, left.x\",\"say \"\"hi\"\"\",\"two\nlines\",plain\n"
+        );
     }
 }

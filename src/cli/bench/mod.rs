@@ -23,9 +23,24 @@ pub struct BenchArgs {
     /// A smaller run that finishes in well under 30 seconds.
     #[arg(long)]
     pub quick: bool,
-    /// Print the results as JSON instead of a table.
-    #[arg(long)]
+    /// table (for people) or json (every row with its figures).
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: BenchFormat,
+    /// The same as --format json (kept for scripts that use it).
+    #[arg(long, hide = true)]
     pub json: bool,
+    /// Write to this file instead of standard output.
+    #[arg(short, long)]
+    pub output: Option<std::path::PathBuf>,
+}
+
+/// What `bench` prints.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BenchFormat {
+    /// Aligned columns with the machine's description above them.
+    Table,
+    /// One JSON document.
+    Json,
 }
 
 /// One measured line.
@@ -183,7 +198,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     };
     let fractions: Vec<Option<f64>> = rows.iter().map(of_ceiling).collect();
     let total = started.elapsed().as_secs_f64();
-    if a.json {
+    if a.json || a.format == BenchFormat::Json {
         let v: Vec<serde_json::Value> = rows
             .iter()
             .zip(&fractions)
@@ -191,7 +206,7 @@ pub fn run(a: &BenchArgs) -> Result<()> {
             .collect();
         let doc = serde_json::json!({"bandwidth_bytes_per_second": bw, "gpu_copy_bytes_per_second": gpu_copy, "gpu_store_only_bytes_per_second": ceiling, "threads": threads, "gpu": gpu_name, "cpu": cpu_model(), "seconds": total, "rows": v});
         let text = serde_json::to_string_pretty(&doc).unwrap_or_default();
-        return super::emit(None, &format!("{text}\n"));
+        return super::emit(a.output.as_deref(), &format!("{text}\n"));
     }
     for (r, f) in rows.iter_mut().zip(&fractions) {
         if let Some(f) = f {
@@ -262,5 +277,5 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         s,
         "\n'floor': evaluations/s x bytes written per evaluation / measured write bandwidth. 'vs first': against the first line of the workload. Total {total:.1} s."
     );
-    super::emit(None, &s)
+    super::emit(a.output.as_deref(), &s)
 }
