@@ -768,3 +768,88 @@ fn crowd_writes_its_picture_with_dash_o_and_the_old_flag() {
         );
     }
 }
+
+#[test]
+fn npy_output_reads_back_as_the_csv_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs: [&[&str]; 3] = [
+        &[
+            "eval",
+            "examples/walk.json",
+            "--samples",
+            "1000",
+            "--derivative",
+        ],
+        &[
+            "sample",
+            "examples/walk.json",
+            "--channel",
+            "position",
+            "--frames",
+            "77",
+            "--derivative",
+        ],
+        &[
+            "arclength",
+            "examples/walk.json",
+            "--channel",
+            "position",
+            "--method",
+            "uniform",
+            "--intervals",
+            "33",
+        ],
+    ];
+    for args in runs {
+        let mut with = args.to_vec();
+        with.extend(["--device", "cpu"]);
+        let text = run_ok(&with);
+        let (head, _) = parse_csv(&text);
+        // the cells as written, to parse each at its own width
+        let rows: Vec<Vec<String>> = csv::ReaderBuilder::new()
+            .comment(Some(b'#'))
+            .from_reader(text.as_bytes())
+            .records()
+            .map(|r| r.unwrap().iter().map(str::to_owned).collect())
+            .collect();
+        let path = dir.path().join("out.npy");
+        let p = path.to_str().unwrap();
+        with.extend(["--format", "npy", "-o", p]);
+        run_ok(&with);
+        let bytes = std::fs::read(&path).unwrap();
+        let file = npyz::NpyFile::new(&bytes[..]).unwrap();
+        assert_eq!(file.shape(), [rows.len() as u64], "{args:?}");
+        let npyz::DType::Record(fields) = file.dtype() else {
+            panic!("{args:?}: not a structured array")
+        };
+        let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+        assert_eq!(names, head, "{args:?}");
+        let wide: Vec<bool> = fields.iter().map(|f| f.dtype.descr() == "'<f8'").collect();
+        let row_size: usize = wide.iter().map(|&w| if w { 8 } else { 4 }).sum();
+        let data = &bytes[bytes.len() - rows.len() * row_size..];
+        for (i, want) in rows.iter().enumerate() {
+            let mut at = i * row_size;
+            for (c, (&w, x)) in wide.iter().zip(want).enumerate() {
+                if w {
+                    let v = f64::from_le_bytes(data[at..at + 8].try_into().unwrap());
+                    at += 8;
+                    assert_eq!(
+                        v,
+                        x.parse::<f64>().unwrap(),
+                        "{args:?}: row {i}, {}",
+                        head[c]
+                    );
+                } else {
+                    let v = f32::from_le_bytes(data[at..at + 4].try_into().unwrap());
+                    at += 4;
+                    assert_eq!(
+                        v,
+                        x.parse::<f32>().unwrap(),
+                        "{args:?}: row {i}, {}",
+                        head[c]
+                    );
+                }
+            }
+        }
+    }
+}

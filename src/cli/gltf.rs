@@ -88,7 +88,16 @@ pub fn eval(a: &super::EvalArgs) -> Result<()> {
         }
     }
     let baker = anim.baker(super::device(gpu.as_ref()))?;
-    let table = Table::begin(Output::open(a.out.output.as_deref())?, a.out.format, &cols)?;
+    let shape = super::table::Shape {
+        rows: times.len(),
+        f64_columns: 1,
+    };
+    let table = Table::begin(
+        Output::open(a.out.output.as_deref())?,
+        a.out.format,
+        &cols,
+        shape,
+    )?;
     let width: usize = anim.channels.iter().map(|c| c.components()).sum();
     super::stream(table, &times, width, derivative, &baker)
 }

@@ -86,6 +86,9 @@ pub enum Format {
     Csv,
     /// `{"columns": [...], "rows": [[...], ...]}`.
     Json,
+    /// NumPy `.npy`: one structured array, a field per column (times
+    /// `<f8`, values `<f4`), streamed.
+    Npy,
 }
 
 /// `--format` and `-o`, the same in every subcommand that writes a table.
@@ -369,7 +372,16 @@ fn eval(a: &EvalArgs) -> Result<()> {
             cols.extend(["wx", "wy", "wz"].map(|c| format!("{n}.{c}")));
         }
     }
-    let table = Table::begin(Output::open(a.out.output.as_deref())?, a.out.format, &cols)?;
+    let shape = table::Shape {
+        rows: times.len(),
+        f64_columns: 1,
+    };
+    let table = Table::begin(
+        Output::open(a.out.output.as_deref())?,
+        a.out.format,
+        &cols,
+        shape,
+    )?;
     let width = tracks.iter().map(|t| t.dim()).sum::<usize>() + 4 * rots.len();
     stream(table, &times, width, a.derivative, &baker)
 }
@@ -522,6 +534,10 @@ fn arclength(a: &ArclengthArgs) -> Result<()> {
         a.out.format,
         &meta,
         &cols,
+        table::Shape {
+            rows: ts.len(),
+            f64_columns: 3,
+        },
     )?;
     for (i, (&ti, &si)) in ts.iter().zip(&s_len).enumerate() {
         out.row(ti);
@@ -582,7 +598,15 @@ fn sample(a: &SampleArgs) -> Result<()> {
     let gpu = pick_gpu(a.dev.device)?;
     let mut cols = vec!["frame".to_owned(), "tau".to_owned()];
     channel_columns(&mut cols, t.name(), t.dim(), a.derivative);
-    let mut out = Table::begin(Output::open(a.out.output.as_deref())?, a.out.format, &cols)?;
+    let mut out = Table::begin(
+        Output::open(a.out.output.as_deref())?,
+        a.out.format,
+        &cols,
+        table::Shape {
+            rows: frames,
+            f64_columns: 2,
+        },
+    )?;
     let tau_of = |f: usize| {
         if frames > 1 {
             f as f64 / (frames - 1) as f64

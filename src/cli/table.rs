@@ -181,21 +181,100 @@ pub struct Table {
     rows: usize,
     cells: usize,
     time: f64,
+    npy: Option<Npy>,
+}
+
+/// The row count and how many leading columns are f64 (times, frame
+/// numbers, τ; the rest are f32 values): what an `.npy` header states
+/// before the first row.
+#[derive(Debug, Clone, Copy)]
+pub struct Shape {
+    pub rows: usize,
+    pub f64_columns: usize,
+}
+
+/// A row of an `.npy` structured array: its cells, written as the
+/// dtype's fields say (`<f8` or `<f4`).
+struct NpyRow(Vec<f64>);
+
+/// Writes an [`NpyRow`] field by field.
+struct NpyRowWriter {
+    wide: Vec<bool>,
+}
+
+impl npyz::TypeWrite for NpyRowWriter {
+    type Value = NpyRow;
+    fn write_one<W: std::io::Write>(&self, mut w: W, row: &NpyRow) -> std::io::Result<()> {
+        for (x, &wide) in row.0.iter().zip(&self.wide) {
+            if wide {
+                w.write_all(&x.to_le_bytes())?;
+            } else {
+                w.write_all(&(*x as f32).to_le_bytes())?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl npyz::Serialize for NpyRow {
+    type TypeWriter = NpyRowWriter;
+    fn writer(dtype: &npyz::DType) -> std::result::Result<NpyRowWriter, npyz::DTypeError> {
+        let npyz::DType::Record(fields) = dtype else {
+            return Err(npyz::DTypeError::custom("a row is a structured array"));
+        };
+        let wide = fields
+            .iter()
+            .map(|f| match &f.dtype {
+                npyz::DType::Plain(t) if t.to_string() == "<f8" => Ok(true),
+                npyz::DType::Plain(t) if t.to_string() == "<f4" => Ok(false),
+                _ => Err(npyz::DTypeError::custom("fields are <f8 or <f4")),
+            })
+            .collect::<std::result::Result<_, _>>()?;
+        Ok(NpyRowWriter { wide })
+    }
+}
+
+/// A byte buffer the npy writer fills and the table empties into its output.
+#[derive(Clone, Default)]
+struct Shared(std::rc::Rc<std::cell::RefCell<Vec<u8>>>);
+
+impl std::io::Write for Shared {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.borrow_mut().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+struct Npy {
+    writer: npyz::NpyWriter<NpyRow, Shared>,
+    bytes: Shared,
+    row: NpyRow,
+}
+
+fn npy_error(e: std::io::Error) -> Error {
+    Error::Output(format!(".npy: {e}"))
 }
 
 impl Table {
     /// Starts the table with its header.
-    pub fn begin(out: Output, format: Format, cols: &[String]) -> Result<Self> {
-        Self::begin_with(out, format, &[], cols)
+    pub fn begin(out: Output, format: Format, cols: &[String], shape: Shape) -> Result<Self> {
+        Self::begin_with(out, format, &[], cols, shape)
     }
 
     /// Starts the table with named numbers before it: CSV comment lines
-    /// `# name value` above the header, JSON keys beside `"columns"`.
+    /// `# name value` above the header, JSON keys beside `"columns"`
+    /// (`.npy` has no place for them). `.npy`: one structured array of
+    /// `shape.rows` rows whose fields are the columns, the first
+    /// `shape.f64_columns` `<f8`, the others `<f4`.
     pub fn begin_with(
         out: Output,
         format: Format,
         meta: &[(&str, f64)],
         cols: &[String],
+        shape: Shape,
     ) -> Result<Self> {
         let mut t = Self {
             out,
@@ -204,6 +283,7 @@ impl Table {
             rows: 0,
             cells: 0,
             time: 0.0,
+            npy: None,
         };
         match format {
             Format::Csv => {
@@ -228,6 +308,35 @@ impl Table {
                 }
                 let _ = write!(t.buf, "\"columns\": [{}],\n \"rows\": [", quoted.join(", "));
             }
+            Format::Npy => {
+                use npyz::WriterBuilder;
+                let fields = cols
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| {
+                        let ty = if i < shape.f64_columns { "<f8" } else { "<f4" };
+                        Ok(npyz::Field {
+                            name: c.clone(),
+                            dtype: npyz::DType::Plain(
+                                ty.parse()
+                                    .map_err(|e| Error::Output(format!(".npy dtype: {e}")))?,
+                            ),
+                        })
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                let bytes = Shared::default();
+                let writer = npyz::WriteOptions::new()
+                    .dtype(npyz::DType::Record(fields))
+                    .shape(&[shape.rows as u64])
+                    .writer(bytes.clone())
+                    .begin_nd()
+                    .map_err(npy_error)?;
+                t.npy = Some(Npy {
+                    writer,
+                    bytes,
+                    row: NpyRow(Vec::with_capacity(cols.len())),
+                });
+            }
         }
         Ok(t)
     }
@@ -235,7 +344,7 @@ impl Table {
     /// Starts a row at time `t` (its first cell).
     pub fn row(&mut self, t: f64) {
         match self.format {
-            Format::Csv => {}
+            Format::Csv | Format::Npy => {}
             Format::Json => self
                 .buf
                 .push_str(if self.rows == 0 { "\n  [" } else { ",\n  [" }),
@@ -243,13 +352,20 @@ impl Table {
         self.rows += 1;
         self.cells = 0;
         self.time = t;
+        if let Some(n) = &mut self.npy {
+            n.row.0.clear();
+            n.row.0.push(t);
+        }
         self.raw(format_args!("{t}"));
     }
 
     fn raw(&mut self, x: std::fmt::Arguments) {
+        if self.npy.is_some() {
+            return;
+        }
         if self.cells > 0 {
             self.buf.push_str(match self.format {
-                Format::Csv => ",",
+                Format::Csv | Format::Npy => ",",
                 Format::Json => ", ",
             });
         }
@@ -259,6 +375,9 @@ impl Table {
 
     /// A cell of a plain number (a frame index, τ).
     pub fn number(&mut self, x: f64) {
+        if let Some(n) = &mut self.npy {
+            n.row.0.push(x);
+        }
         self.raw(format_args!("{x}"));
     }
 
@@ -273,6 +392,9 @@ impl Table {
                     what,
                 });
             }
+            if let Some(n) = &mut self.npy {
+                n.row.0.push(f64::from(x));
+            }
             self.raw(format_args!("{x}"));
         }
         Ok(())
@@ -280,8 +402,17 @@ impl Table {
 
     /// Ends the row; writes out what has gathered once it is large.
     pub fn end_row(&mut self) -> Result<()> {
+        if let Some(n) = &mut self.npy {
+            n.writer.push(&n.row).map_err(npy_error)?;
+            let mut b = n.bytes.0.borrow_mut();
+            if b.len() >= 1 << 20 {
+                self.out.write(&b)?;
+                b.clear();
+            }
+            return Ok(());
+        }
         match self.format {
-            Format::Csv => self.buf.push('\n'),
+            Format::Csv | Format::Npy => self.buf.push('\n'),
             Format::Json => self.buf.push(']'),
         }
         if self.buf.len() >= 1 << 20 {
@@ -293,6 +424,13 @@ impl Table {
 
     /// Closes the table and the output.
     pub fn finish(mut self) -> Result<()> {
+        if let Some(n) = self.npy.take() {
+            // (an error where fewer rows came than the header states)
+            n.writer.finish().map_err(npy_error)?;
+            let b = n.bytes.0.borrow();
+            self.out.write(&b)?;
+            return self.out.commit();
+        }
         if self.format == Format::Json {
             self.buf.push_str("\n]}\n");
         }
