@@ -1,7 +1,6 @@
 //! `eval` and `info` on glTF files.
 
-use super::output::Output;
-use super::table::{Table, Times};
+use super::table::Times;
 use super::{emit, pick_gpu};
 use inbetween::gltf::{self, ChannelTracks, GltfAnimation, GltfFile, GltfOptions};
 use inbetween::{Error, Result};
@@ -92,12 +91,7 @@ pub fn eval(a: &super::EvalArgs) -> Result<()> {
         rows: times.len(),
         f64_columns: 1,
     };
-    let table = Table::begin(
-        Output::open(a.out.output.as_deref())?,
-        a.out.format,
-        &cols,
-        shape,
-    )?;
+    let table = a.out.table(&[], &cols, shape)?;
     let width: usize = anim.channels.iter().map(|c| c.components()).sum();
     super::stream(table, &times, width, derivative, &baker)
 }

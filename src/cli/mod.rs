@@ -102,6 +102,19 @@ pub struct OutputArgs {
     pub output: Option<PathBuf>,
 }
 
+impl OutputArgs {
+    /// Opens the output and starts a table on it in the chosen format.
+    fn table(&self, meta: &[(&str, f64)], cols: &[String], shape: table::Shape) -> Result<Table> {
+        Table::begin_with(
+            Output::open(self.output.as_deref())?,
+            self.format,
+            meta,
+            cols,
+            shape,
+        )
+    }
+}
+
 /// `--device`, the same in every subcommand that computes.
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct DeviceArgs {
@@ -376,12 +389,7 @@ fn eval(a: &EvalArgs) -> Result<()> {
         rows: times.len(),
         f64_columns: 1,
     };
-    let table = Table::begin(
-        Output::open(a.out.output.as_deref())?,
-        a.out.format,
-        &cols,
-        shape,
-    )?;
+    let table = a.out.table(&[], &cols, shape)?;
     let width = tracks.iter().map(|t| t.dim()).sum::<usize>() + 4 * rots.len();
     stream(table, &times, width, a.derivative, &baker)
 }
@@ -529,16 +537,11 @@ fn arclength(a: &ArclengthArgs) -> Result<()> {
         ("reference_length", reference),
         ("accuracy", accuracy),
     ];
-    let mut out = Table::begin_with(
-        Output::open(a.out.output.as_deref())?,
-        a.out.format,
-        &meta,
-        &cols,
-        table::Shape {
-            rows: ts.len(),
-            f64_columns: 3,
-        },
-    )?;
+    let shape = table::Shape {
+        rows: ts.len(),
+        f64_columns: 3,
+    };
+    let mut out = a.out.table(&meta, &cols, shape)?;
     for (i, (&ti, &si)) in ts.iter().zip(&s_len).enumerate() {
         out.row(ti);
         out.number(if length > 0.0 {
@@ -598,15 +601,11 @@ fn sample(a: &SampleArgs) -> Result<()> {
     let gpu = pick_gpu(a.dev.device)?;
     let mut cols = vec!["frame".to_owned(), "tau".to_owned()];
     channel_columns(&mut cols, t.name(), t.dim(), a.derivative);
-    let mut out = Table::begin(
-        Output::open(a.out.output.as_deref())?,
-        a.out.format,
-        &cols,
-        table::Shape {
-            rows: frames,
-            f64_columns: 2,
-        },
-    )?;
+    let shape = table::Shape {
+        rows: frames,
+        f64_columns: 2,
+    };
+    let mut out = a.out.table(&[], &cols, shape)?;
     let tau_of = |f: usize| {
         if frames > 1 {
             f as f64 / (frames - 1) as f64

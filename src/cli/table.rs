@@ -259,12 +259,7 @@ fn npy_error(e: std::io::Error) -> Error {
 }
 
 impl Table {
-    /// Starts the table with its header.
-    pub fn begin(out: Output, format: Format, cols: &[String], shape: Shape) -> Result<Self> {
-        Self::begin_with(out, format, &[], cols, shape)
-    }
-
-    /// Starts the table with named numbers before it: CSV comment lines
+    /// Starts the table with its header, and named numbers before it: CSV comment lines
     /// `# name value` above the header, JSON keys beside `"columns"`
     /// (`.npy` has no place for them). `.npy`: one structured array of
     /// `shape.rows` rows whose fields are the columns, the first
