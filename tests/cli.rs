@@ -404,6 +404,39 @@ fn plots_are_well_formed_svg_with_every_key() {
         let paths = doc.clip.channels().filter(|t| t.dim() > 1).count();
         assert_eq!(count("arc-dot"), 24 * paths);
         assert_eq!(count("time-dot"), 24 * paths);
+        // a speed panel under every path: keyed, constant and eased speed
+        for c in ["speed-keyed", "speed-constant", "speed-eased"] {
+            assert_eq!(count(c), paths, "{}: {c}", f.display());
+        }
+        let panels = doc.clip.channels().count() + paths;
+        assert_eq!(count("legend"), panels, "{}", f.display());
+        // ticks on both axes of every panel, labelled with numbers, inside
+        // the picture, grid lines beside them
+        let root = xml.root_element();
+        let (w, h): (f64, f64) = (
+            root.attribute("width").unwrap().parse().unwrap(),
+            root.attribute("height").unwrap().parse().unwrap(),
+        );
+        for axis in ["x", "y"] {
+            let ticks: Vec<_> = xml
+                .descendants()
+                .filter(|n| n.attribute("class") == Some(&format!("tick-{axis}")))
+                .collect();
+            assert!(
+                ticks.len() >= 3 * panels,
+                "{}: {} {axis} ticks",
+                f.display(),
+                ticks.len()
+            );
+            assert_eq!(count(&format!("grid-{axis}")), ticks.len());
+            for t in ticks {
+                let at = |a: &str| t.attribute(a).unwrap().parse::<f64>().unwrap();
+                assert!((0.0..=w).contains(&at("x")) && (0.0..=h).contains(&at("y")));
+                let text = t.text().unwrap();
+                assert!(text.parse::<f64>().is_ok(), "tick label {text:?}");
+            }
+        }
+        assert!(count("axis-label") >= 2 * panels);
     }
 }
 
@@ -851,5 +884,37 @@ fn npy_output_reads_back_as_the_csv_numbers() {
                 }
             }
         }
+    }
+}
+
+#[test]
+fn progress_is_drawn_on_a_terminal_only_and_never_with_quiet() {
+    let bin_path = assert_cmd::cargo::cargo_bin("inbetween");
+    let args = "crowd --agents 20000 --frames 120 --paths 50 --device cpu";
+    // not a terminal (the test's pipe): nothing on stderr
+    let out = bin().args(args.split(' ')).output().unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("frames"), "progress on a pipe: {err}");
+    // on a terminal (script(1) gives the command one): the bar, unless --quiet
+    let on_tty = |quiet: &str| {
+        std::process::Command::new("script")
+            .args([
+                "-qec",
+                &format!("{} {quiet} {args} > /dev/null", bin_path.display()),
+                "/dev/null",
+            ])
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+    };
+    match on_tty("") {
+        Some(tty) => {
+            assert!(tty.contains("/120 frames"), "no bar on a terminal: {tty:?}");
+            let quiet = on_tty("--quiet").unwrap();
+            assert!(!quiet.contains("frames"), "--quiet: {quiet:?}");
+        }
+        None => eprintln!("script(1) is not here: the terminal half of this test is skipped"),
     }
 }

@@ -102,7 +102,8 @@ fn counts_past_their_limits_are_refused_with_flag_and_limit() {
         &["crowd", "--agents", "10", "--frames", "1000000000"],
         &["--frames", "limit"],
     );
-    // 200 channels would be a picture of 200 panels
+    // 200 channels would be a picture of 200 panels: the first 8 are
+    // drawn, and the notice says how to pick
     let dir = tempfile::tempdir().unwrap();
     let chans = linear_channels(200);
     let many = write(
@@ -110,12 +111,15 @@ fn counts_past_their_limits_are_refused_with_flag_and_limit() {
         "many.json",
         &format!(r#"{{"channels": {{{}}}}}"#, chans.join(",")),
     );
-    let png = dir.path().join("p.png");
-    refused(
-        &["plot", &many, "-o", png.to_str().unwrap()],
-        &["channels to plot", "--channel", "limit of 64"],
+    let svg = dir.path().join("p.svg");
+    let (code, _, err) = run(&["plot", &many, "-o", svg.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("200 channels; drawing the first 8") && err.contains("--channel NAME"),
+        "{err}"
     );
-    assert!(!png.exists());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(text.matches("class=\"key\"").count(), 8 * 2);
 }
 
 #[test]

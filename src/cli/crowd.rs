@@ -7,7 +7,6 @@ use inbetween::crowd::{Agent, Crowd, LoopMode};
 use inbetween::{Error, Interpolation, Key, Profile, Result, Samples, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -104,17 +103,6 @@ pub fn demo_crowd(agents: usize, paths: usize) -> Result<Crowd> {
     Crowd::new(paths, profiles, agents)
 }
 
-fn progress(label: &str, i: usize, n: usize) {
-    let err = std::io::stderr();
-    if err.is_terminal() {
-        let mut e = err.lock();
-        let _ = write!(e, "\r{label}: frame {}/{n}   ", i + 1);
-        if i + 1 == n {
-            let _ = writeln!(e);
-        }
-    }
-}
-
 /// Worst position error (relative to max(L, extent)) and heading error of
 /// `out` against the f64 reference, over `probe` agents spread evenly.
 fn worst(c: &Crowd, out: &Samples, time: f64, probe: usize) -> (f64, f64) {
@@ -203,6 +191,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             t.elapsed().as_secs_f64()
         );
         let t = Instant::now();
+        let bar = super::progress::bar(frames as u64, "gpu", "frames");
         // frame i + 1 is submitted (with its readback) before frame i is
         // read, so the GPU computes while the host copies
         for (i, tm) in times.clone().enumerate() {
@@ -211,8 +200,9 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
                 // (each frame is read; the last is kept for the check below)
                 std::hint::black_box(gpu.read_frame(&mut up)?);
             }
-            progress("gpu", i, frames);
+            bar.inc(1);
         }
+        bar.finish_and_clear();
         last_gpu = Some(gpu.read_frame(&mut up)?);
         let s = t.elapsed().as_secs_f64();
         gpu_rate = Some(evals / s);
@@ -237,10 +227,12 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let mut last_cpu = None;
     if a.device != Device::Gpu {
         let t = Instant::now();
-        for (i, tm) in times.clone().enumerate() {
+        let bar = super::progress::bar(frames as u64, "cpu", "frames");
+        for tm in times.clone() {
             last_cpu = Some(crowd.eval_cpu(tm)?);
-            progress("cpu", i, frames);
+            bar.inc(1);
         }
+        bar.finish_and_clear();
         let s = t.elapsed().as_secs_f64();
         cpu_rate = Some(evals / s);
         outln!(

@@ -5,6 +5,7 @@ mod crowd;
 mod gltf;
 mod output;
 mod plot;
+mod progress;
 mod table;
 
 use output::Output;
@@ -37,6 +38,10 @@ use std::path::{Path, PathBuf};
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// No progress bars (they are drawn on standard error only when it is a
+    /// terminal).
+    #[arg(short, long, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -56,8 +61,10 @@ enum Command {
         after_help = "Example:\n  inbetween sample examples/walk.json --channel position --frames 120 --profile ease:0.2,0.8 --derivative"
     )]
     Sample(SampleArgs),
-    /// Draw the channels of a file as an SVG picture.
-    #[command(after_help = "Example:\n  inbetween plot examples/walk.json -o walk.svg")]
+    /// Draw the channels of a file as an SVG or PNG picture.
+    #[command(
+        after_help = "Examples:\n  inbetween plot examples/walk.json -o walk.svg\n  inbetween plot examples/walk.json --channel position -o walk.png"
+    )]
     Plot(PlotArgs),
     /// The crowd demo: many agents on random paths, GPU and CPU side by side.
     #[command(after_help = "Example:\n  inbetween crowd --agents 10000 --frames 30 -o trails.png")]
@@ -250,19 +257,20 @@ struct PlotArgs {
     /// Output file: SVG, or PNG when it ends in .png.
     #[arg(short, long)]
     output: PathBuf,
-    /// Only this channel (default: all).
+    /// A channel to draw (repeatable; default: all, at most 8).
     #[arg(long)]
-    channel: Option<String>,
+    channel: Vec<String>,
 }
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    progress::set_quiet(cli.quiet);
     match cli.command {
         None => crowd::run(&crowd::CrowdArgs::default()),
         Some(Command::Eval(a)) => eval(&a),
         Some(Command::Arclength(a)) => arclength(&a),
         Some(Command::Sample(a)) => sample(&a),
-        Some(Command::Plot(a)) => plot::run(&a.file, &a.output, a.channel.as_deref()),
+        Some(Command::Plot(a)) => plot::run(&a.file, &a.output, &a.channel),
         Some(Command::Crowd(a)) => crowd::run(&a),
         Some(Command::Info(a)) => match &a.file {
             Some(f) if gltf::is_gltf(f) => gltf::info(f, a.normalize, a.allow_outside_folder),
@@ -409,7 +417,14 @@ pub fn stream(
     derivative: bool,
     baker: &Baker,
 ) -> Result<()> {
+    // a bar for bakes of a second or more (about 10⁶ rows)
+    let bar = if times.len() >= 1_000_000 {
+        progress::bar(times.len() as u64, "bake", "rows")
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     for range in times.chunks(table::CHUNK_EVALUATIONS / width.max(1)) {
+        bar.inc(range.len() as u64);
         let ts = times.chunk(range);
         let baked = baker.bake(&ts, derivative)?;
         for (k, &t) in ts.iter().enumerate() {
@@ -423,6 +438,7 @@ pub fn stream(
             table.end_row()?;
         }
     }
+    bar.finish_and_clear();
     table.finish()
 }
 

@@ -6,9 +6,45 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 const W: f64 = 820.0;
+/// Height of a value or path panel.
 const H: f64 = 420.0;
-const PAD: f64 = 48.0;
+/// Height of a speed panel.
+const HS: f64 = 240.0;
+/// Left margin (tick labels), top margin (title and legend), other margins.
+const LEFT: f64 = 64.0;
+const TOP: f64 = 58.0;
+const PAD: f64 = 40.0;
 const DOTS: usize = 24;
+
+/// Round-number ticks over `[lo, hi]`: steps of 1, 2 or 5 × 10^k, about
+/// `target` of them, every tick inside the range.
+pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return vec![];
+    }
+    let raw = span / target.max(1) as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|&st| st >= raw)
+        .unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    (first..=last)
+        .map(|k| k as f64 * step)
+        // -0 and rounding noise written as the round number it stands for
+        .map(|x| if x.abs() < step * 1e-9 { 0.0 } else { x })
+        .collect()
+}
+
+/// A tick label: the shortest text of the round number.
+fn label(x: f64) -> String {
+    let s = format!("{:.6}", x);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
+}
 
 /// Maps data bounds to a panel.
 struct Frame {
@@ -17,10 +53,11 @@ struct Frame {
     y0: f64,
     y1: f64,
     top: f64,
+    h: f64,
 }
 
 impl Frame {
-    fn new(points: impl Iterator<Item = (f64, f64)>, top: f64, equal: bool) -> Self {
+    fn new(points: impl Iterator<Item = (f64, f64)>, top: f64, h: f64, equal: bool) -> Self {
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
@@ -44,11 +81,11 @@ impl Frame {
         (x0, x1, y0, y1) = (x0 - mx, x1 + mx, y0 - my, y1 + my);
         if equal {
             // same scale on both axes, so paths keep their shape
-            let sx = (x1 - x0) / (W - 2.0 * PAD);
-            let sy = (y1 - y0) / (H - 2.0 * PAD);
+            let sx = (x1 - x0) / (W - LEFT - PAD);
+            let sy = (y1 - y0) / (h - TOP - PAD);
             let s = sx.max(sy);
             let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-            let (hx, hy) = (s * (W - 2.0 * PAD) / 2.0, s * (H - 2.0 * PAD) / 2.0);
+            let (hx, hy) = (s * (W - LEFT - PAD) / 2.0, s * (h - TOP - PAD) / 2.0);
             (x0, x1, y0, y1) = (cx - hx, cx + hx, cy - hy, cy + hy);
         }
         Self {
@@ -57,45 +94,63 @@ impl Frame {
             y0,
             y1,
             top,
+            h,
         }
     }
     fn px(&self, x: f64) -> f64 {
-        PAD + (x - self.x0) / (self.x1 - self.x0) * (W - 2.0 * PAD)
+        LEFT + (x - self.x0) / (self.x1 - self.x0) * (W - LEFT - PAD)
     }
     fn py(&self, y: f64) -> f64 {
-        self.top + H - PAD - (y - self.y0) / (self.y1 - self.y0) * (H - 2.0 * PAD)
+        self.top + self.h - PAD - (y - self.y0) / (self.y1 - self.y0) * (self.h - TOP - PAD)
     }
+    /// The panel's box, title, grid lines at round-number ticks with their
+    /// labels on both axes, and the axis labels (with units).
     fn axes(&self, s: &mut String, title: &str, xlabel: &str, ylabel: &str) {
+        let (l, r, t, b) = (LEFT, W - PAD, self.top + TOP, self.top + self.h - PAD);
         let _ = writeln!(
             s,
-            r##"<rect x="{PAD}" y="{}" width="{}" height="{}" fill="#fbfbfd" stroke="#c8c8d0"/>"##,
-            self.top + PAD,
-            W - 2.0 * PAD,
-            H - 2.0 * PAD
+            r##"<rect x="{l}" y="{t}" width="{}" height="{}" fill="#fbfbfd" stroke="#c8c8d0"/>"##,
+            r - l,
+            b - t
         );
+        for x in nice_ticks(self.x0, self.x1, 8) {
+            let px = self.px(x);
+            let _ = writeln!(
+                s,
+                r##"<line class="grid-x" x1="{px:.2}" y1="{t}" x2="{px:.2}" y2="{b}" stroke="#e2e2ea"/><text class="tick-x" x="{px:.2}" y="{}" font-size="10" fill="#555" text-anchor="middle">{}</text>"##,
+                b + 13.0,
+                label(x)
+            );
+        }
+        for y in nice_ticks(self.y0, self.y1, 6) {
+            let py = self.py(y);
+            let _ = writeln!(
+                s,
+                r##"<line class="grid-y" x1="{l}" y1="{py:.2}" x2="{r}" y2="{py:.2}" stroke="#e2e2ea"/><text class="tick-y" x="{}" y="{:.2}" font-size="10" fill="#555" text-anchor="end">{}</text>"##,
+                l - 5.0,
+                py + 3.5,
+                label(y)
+            );
+        }
         let _ = writeln!(
             s,
-            r#"<text x="{PAD}" y="{}" font-size="15" font-weight="bold">{}</text>"#,
-            self.top + 28.0,
+            r#"<text x="{l}" y="{}" font-size="15" font-weight="bold">{}</text>"#,
+            self.top + 24.0,
             esc(title)
         );
         let _ = writeln!(
             s,
-            r##"<text x="{}" y="{}" font-size="11" fill="#666" text-anchor="middle">{} {:.4} … {:.4}</text>"##,
-            W / 2.0,
-            self.top + H - 14.0,
-            esc(xlabel),
-            self.x0,
-            self.x1
+            r##"<text class="axis-label" x="{}" y="{}" font-size="11" fill="#333" text-anchor="middle">{}</text>"##,
+            (l + r) / 2.0,
+            b + 30.0,
+            esc(xlabel)
         );
         let _ = writeln!(
             s,
-            r##"<text x="14" y="{}" font-size="11" fill="#666" transform="rotate(-90 14 {})" text-anchor="middle">{} {:.4} … {:.4}</text>"##,
-            self.top + H / 2.0,
-            self.top + H / 2.0,
-            esc(ylabel),
-            self.y0,
-            self.y1
+            r##"<text class="axis-label" x="14" y="{}" font-size="11" fill="#333" transform="rotate(-90 14 {})" text-anchor="middle">{}</text>"##,
+            (t + b) / 2.0,
+            (t + b) / 2.0,
+            esc(ylabel)
         );
     }
     fn polyline(&self, s: &mut String, pts: &[(f64, f64)], style: &str) {
@@ -109,6 +164,27 @@ impl Frame {
             d.join(" ")
         );
     }
+    /// A legend in a row between the title and the panel, right-aligned:
+    /// (SVG of a 20 × 10 marker drawn at the origin, text) per entry.
+    fn legend(&self, s: &mut String, entries: &[(&str, &str)]) {
+        // (text width estimated at 6.2 px a character of 11 px type)
+        let widths: Vec<f64> = entries
+            .iter()
+            .map(|(_, t)| 26.0 + 6.2 * t.chars().count() as f64 + 14.0)
+            .collect();
+        let mut x = W - PAD - widths.iter().sum::<f64>();
+        let y = self.top + 36.0;
+        s.push_str("<g class=\"legend\" font-size=\"11\">\n");
+        for ((marker, text), w) in entries.iter().zip(&widths) {
+            let _ = writeln!(
+                s,
+                r#"<g class="legend-entry" transform="translate({x:.1} {y})">{marker}<text x="26" y="9">{}</text></g>"#,
+                esc(text)
+            );
+            x += w;
+        }
+        s.push_str("</g>\n");
+    }
 }
 
 fn esc(s: &str) -> String {
@@ -118,6 +194,11 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+const CURVE: &str = r##"stroke="#2b6cb0" stroke-width="2""##;
+const LEG_CURVE: &str =
+    r##"<line x1="0" y1="5" x2="20" y2="5" stroke="#2b6cb0" stroke-width="2"/>"##;
+const LEG_KEY: &str = r##"<circle cx="10" cy="5" r="5" fill="#e53e3e" stroke="white"/>"##;
+
 fn value_panel(s: &mut String, t: &Track, top: f64) {
     let (a, b) = t.range();
     let span = (b - a).max(1e-9);
@@ -126,7 +207,7 @@ fn value_panel(s: &mut String, t: &Track, top: f64) {
         .map(|i| lo + (hi - lo) * i as f64 / 400.0)
         .map(|x| (x, t.eval(x).x))
         .collect();
-    let f = Frame::new(curve.iter().copied(), top, false);
+    let f = Frame::new(curve.iter().copied(), top, H, false);
     f.axes(
         s,
         &format!(
@@ -135,10 +216,10 @@ fn value_panel(s: &mut String, t: &Track, top: f64) {
             t.interpolation().name(),
             t.extrapolation().name()
         ),
-        "t",
+        "time t (s)",
         "value",
     );
-    f.polyline(s, &curve, r##"stroke="#2b6cb0" stroke-width="2""##);
+    f.polyline(s, &curve, CURVE);
     for (i, k) in t.keys().iter().enumerate() {
         let _ = writeln!(
             s,
@@ -149,6 +230,7 @@ fn value_panel(s: &mut String, t: &Track, top: f64) {
             k.v.x
         );
     }
+    f.legend(s, &[(LEG_CURVE, "the channel"), (LEG_KEY, "key")]);
 }
 
 fn path_panel(s: &mut String, t: &Track, top: f64) {
@@ -168,14 +250,14 @@ fn path_panel(s: &mut String, t: &Track, top: f64) {
         .iter()
         .copied()
         .chain(handles.iter().flat_map(|&(p, q)| [p, q]));
-    let f = Frame::new(all, top, true);
+    let f = Frame::new(all, top, H, true);
     f.axes(
         s,
         &format!("{} ({}), XY projection", t.name(), t.interpolation().name()),
         "x",
         "y",
     );
-    f.polyline(s, &curve, r##"stroke="#2b6cb0" stroke-width="2""##);
+    f.polyline(s, &curve, CURVE);
     for &((x0, y0), (x1, y1)) in &handles {
         let _ = writeln!(
             s,
@@ -216,72 +298,162 @@ fn path_panel(s: &mut String, t: &Track, top: f64) {
             k.t
         );
     }
-    let _ = writeln!(
+    f.legend(
         s,
-        r##"<g font-size="11"><circle cx="{}" cy="{}" r="3.5" fill="#3182ce"/><text x="{}" y="{}">equal time steps</text><circle cx="{}" cy="{}" r="6" fill="none" stroke="#dd6b20" stroke-width="2"/><text x="{}" y="{}">equal arc length</text></g>"##,
-        W - 250.0,
-        top + 24.0,
-        W - 240.0,
-        top + 28.0,
-        W - 130.0,
-        top + 24.0,
-        W - 120.0,
-        top + 28.0
+        &[
+            (LEG_CURVE, "the path"),
+            (LEG_KEY, "key"),
+            (
+                r##"<line x1="0" y1="5" x2="20" y2="5" stroke="#999" stroke-dasharray="4 3"/>"##,
+                "tangent handle",
+            ),
+            (
+                r##"<circle cx="10" cy="5" r="3.5" fill="#3182ce"/>"##,
+                "equal time steps",
+            ),
+            (
+                r##"<circle cx="10" cy="5" r="5" fill="none" stroke="#dd6b20" stroke-width="2"/>"##,
+                "equal arc length",
+            ),
+        ],
     );
 }
 
-/// An SVG document of `panels` panels stacked vertically.
-fn document(panels: usize, body: &str) -> String {
-    let h = H * panels.max(1) as f64;
+/// Speed over time under a path: `|p'(t)|` as keyed, and the speed of
+/// the same path traversed in the same time at constant speed (`L / T`)
+/// and eased in and out (`L/T · σ'(τ)`, the lecture's sine ease).
+fn speed_panel(s: &mut String, t: &Track, top: f64) {
+    let (a, b) = t.range();
+    let dur = (b - a).max(1e-300);
+    let n = 400;
+    let keyed: Vec<(f64, f64)> = (0..=n)
+        .map(|i| a + (b - a) * i as f64 / n as f64)
+        .map(|x| (x, t.velocity(x).length()))
+        .collect();
+    let length = inbetween::arclen::length(t, 1e-9);
+    let constant = length / dur;
+    let ease = inbetween::velocity::Profile::EaseInOutSine;
+    let eased: Vec<(f64, f64)> = (0..=n)
+        .map(|i| i as f64 / n as f64)
+        .map(|u| (a + (b - a) * u, constant * ease.sigma_dot(u)))
+        .collect();
+    let f = Frame::new(
+        keyed
+            .iter()
+            .chain(&eased)
+            .copied()
+            .chain([(a, 0.0), (a, constant)]),
+        top,
+        HS,
+        false,
+    );
+    f.axes(
+        s,
+        &format!("{}: speed over time", t.name()),
+        "time t (s)",
+        "speed (units/s)",
+    );
+    f.polyline(s, &keyed, &format!(r#"class="speed-keyed" {CURVE}"#));
+    f.polyline(
+        s,
+        &[(a, constant), (b, constant)],
+        r##"class="speed-constant" stroke="#dd6b20" stroke-width="2" stroke-dasharray="6 4""##,
+    );
+    f.polyline(
+        s,
+        &eased,
+        r##"class="speed-eased" stroke="#38a169" stroke-width="2""##,
+    );
+    f.legend(
+        s,
+        &[
+            (LEG_CURVE, "|p'(t)| as keyed"),
+            (
+                r##"<line x1="0" y1="5" x2="20" y2="5" stroke="#dd6b20" stroke-width="2" stroke-dasharray="6 4"/>"##,
+                "constant speed (sample)",
+            ),
+            (
+                r##"<line x1="0" y1="5" x2="20" y2="5" stroke="#38a169" stroke-width="2"/>"##,
+                "ease-sine (sample)",
+            ),
+        ],
+    );
+}
+
+/// An SVG document `height` high.
+fn document(height: f64, body: &str) -> String {
+    let h = height.max(H);
     format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{h}\" viewBox=\"0 0 {W} {h}\" font-family=\"sans-serif\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n{body}</svg>\n"
     )
 }
 
-/// The picture of one or all channels of a file.
+/// The picture of one or all channels of a file: a value panel per
+/// 1-component channel, a path panel and a speed panel per path.
 pub fn svg(tracks: &[&Track]) -> String {
     let mut body = String::new();
-    for (i, t) in tracks.iter().enumerate() {
-        let top = i as f64 * H;
+    let mut top = 0.0;
+    for t in tracks {
         if t.dim() == 1 {
             value_panel(&mut body, t, top);
+            top += H;
         } else {
             path_panel(&mut body, t, top);
+            speed_panel(&mut body, t, top + H);
+            top += H + HS;
         }
     }
-    document(tracks.len(), &body)
+    document(top, &body)
 }
 
-/// The most channels one picture draws (each is a panel of its own).
+/// The most channels one picture draws when none are named: a file with
+/// more gets the first ones drawn and a notice of how to pick others.
+pub const MAX_DRAWN: usize = 8;
+/// The most channels `--channel` may name (each is a panel of its own).
 pub const MAX_CHANNELS: usize = 64;
 /// The most pixels of a PNG (400 MB of pixmap).
 pub const MAX_PIXELS: u64 = 100_000_000;
 
-/// `inbetween plot`.
-pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
+/// `inbetween plot`: the named channels (all when none is named, at most
+/// [`MAX_DRAWN`] of them).
+pub fn run(file: &Path, out: &Path, channels: &[String]) -> Result<()> {
     let doc = json::load(file)?;
     let rotations: Vec<&str> = doc.rotations.iter().map(|r| r.name()).collect();
-    let tracks: Vec<&Track> = match channel {
-        Some(c) if rotations.contains(&c) => {
+    let mut tracks: Vec<&Track> = vec![];
+    for c in channels {
+        if rotations.contains(&c.as_str()) {
             return Err(Error::Usage(format!(
                 "{}: '{c}' is a rotation; plot draws value channels",
                 file.display()
             )));
         }
-        Some(c) => vec![
+        tracks.push(
             doc.clip
                 .channel(c)
                 .ok_or_else(|| Error::Usage(format!("{}: no channel '{c}'", file.display())))?,
-        ],
-        None => {
-            if !rotations.is_empty() {
-                eprintln!(
-                    "inbetween: rotation channels {rotations:?} are not drawn (plot draws value channels)"
-                );
-            }
-            doc.clip.channels().collect()
+        );
+    }
+    if channels.is_empty() {
+        if !rotations.is_empty() {
+            eprintln!(
+                "inbetween: rotation channels {rotations:?} are not drawn (plot draws value channels)"
+            );
         }
-    };
+        tracks = doc.clip.channels().collect();
+        if tracks.len() > MAX_DRAWN {
+            eprintln!(
+                "inbetween: {}: {} channels; drawing the first {MAX_DRAWN} ({}); name the ones to draw with --channel NAME (repeatable)",
+                file.display(),
+                tracks.len(),
+                tracks[..MAX_DRAWN]
+                    .iter()
+                    .map(|t| t.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            tracks.truncate(MAX_DRAWN);
+        }
+    }
     if tracks.is_empty() {
         return Err(Error::Usage(format!(
             "{}: the file has no channels",
@@ -290,10 +462,7 @@ pub fn run(file: &Path, out: &Path, channel: Option<&str>) -> Result<()> {
     }
     if tracks.len() > MAX_CHANNELS {
         return Err(Error::TooLarge {
-            what: format!(
-                "{}: channels to plot (choose one with --channel)",
-                file.display()
-            ),
+            what: "--channel (channels to plot)".into(),
             count: tracks.len() as f64,
             limit: MAX_CHANNELS as u64,
             bytes: None,
@@ -356,7 +525,7 @@ pub fn png(svg: &str) -> Result<Vec<u8>> {
 
 /// Trails of agents (XY), one polyline each, and their last positions.
 pub fn trails(title: &str, trails: &[Vec<(f64, f64)>]) -> String {
-    let f = Frame::new(trails.iter().flatten().copied(), 0.0, true);
+    let f = Frame::new(trails.iter().flatten().copied(), 0.0, H, true);
     let mut body = String::new();
     f.axes(&mut body, title, "x", "y");
     for (i, tr) in trails.iter().enumerate() {
@@ -375,5 +544,46 @@ pub fn trails(title: &str, trails: &[Vec<(f64, f64)>]) -> String {
             );
         }
     }
-    document(1, &body)
+    document(H, &body)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_are_round_numbers_inside_the_range() {
+        for (lo, hi) in [
+            (0.0, 1.0),
+            (-1.76, 7.89),
+            (1e-7, 3.3e-7),
+            (-1234.5, -1200.0),
+            (0.0, 4.0),
+            (99.0, 101.0),
+        ] {
+            let t = nice_ticks(lo, hi, 6);
+            assert!((3..=15).contains(&t.len()), "{lo} {hi}: {t:?}");
+            assert!(t.iter().all(|&x| x >= lo && x <= hi), "{lo} {hi}: {t:?}");
+            let step = t[1] - t[0];
+            let mag = 10f64.powf(step.log10().floor());
+            let m = step / mag;
+            assert!(
+                [1.0, 2.0, 5.0].iter().any(|r| (m - r).abs() < 1e-9),
+                "{lo} {hi}: step {step}"
+            );
+            for w in t.windows(2) {
+                assert!(((w[1] - w[0]) - step).abs() < 1e-9 * step);
+            }
+            // every tick a whole multiple of the step, written short
+            for &x in &t {
+                assert!(((x / step) - (x / step).round()).abs() < 1e-6);
+                assert!(label(x).len() <= 12, "{}", label(x));
+            }
+        }
+        assert!(nice_ticks(1.0, 1.0, 6).is_empty());
+        assert!(nice_ticks(f64::NAN, 1.0, 6).is_empty());
+        assert_eq!(label(-0.0), "0");
+        assert_eq!(label(0.5), "0.5");
+        assert_eq!(label(2.0), "2");
+    }
 }

@@ -185,9 +185,12 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         gpu_ceiling: None,
         rows: vec![],
     };
+    let bar = super::progress::bar(WORKLOADS.len() as u64, "bench", "workloads");
     for workload in WORKLOADS {
         workload(&mut b)?;
+        bar.inc(1);
     }
+    bar.finish_and_clear();
     let evals = b.evals;
     let (mut rows, gpu_copy, ceiling) = (b.rows, b.gpu_copy, b.gpu_ceiling);
     // every GPU row as a fraction of the adapter's store-only ceiling
