@@ -918,3 +918,31 @@ fn progress_is_drawn_on_a_terminal_only_and_never_with_quiet() {
         None => eprintln!("script(1) is not here: the terminal half of this test is skipped"),
     }
 }
+
+#[test]
+fn plot_channel_repeats_and_picks() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p.svg");
+    let o = out.to_str().unwrap();
+    let legends = |args: &[&str]| {
+        let mut a = vec!["plot", "examples/walk.json", "-o", o];
+        a.extend_from_slice(args);
+        run_ok(&a);
+        std::fs::read_to_string(&out)
+            .unwrap()
+            .matches("class=\"legend\"")
+            .count()
+    };
+    // a path is two panels (its speed under it), a value channel one
+    assert_eq!(legends(&["--channel", "position"]), 2);
+    assert_eq!(legends(&["--channel", "roughness"]), 1);
+    assert_eq!(
+        legends(&["--channel", "roughness", "--channel", "position"]),
+        3
+    );
+    fails_with(
+        &["plot", "examples/walk.json", "-o", o, "--channel", "nope"],
+        2,
+        "no channel 'nope'",
+    );
+}

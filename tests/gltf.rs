@@ -1063,3 +1063,49 @@ fn a_byte_stride_shorter_than_the_element_is_an_error() {
     let bytes = serde_json::to_vec(&doc).unwrap();
     assert!(gltf::from_slice(&bytes, None, "stride.gltf", GltfOptions::default()).is_ok());
 }
+
+#[test]
+fn nodes_of_one_name_and_awkward_names_give_distinct_quoted_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = data(7);
+    let (b, anims) = scene(&d);
+    let mut doc: Value = serde_json::from_slice(&b.embedded(anims)).unwrap();
+    // hip and arm both called `hand, "left"`: both have a rotation channel
+    doc["nodes"][0]["name"] = json!("hand, \"left\"");
+    doc["nodes"][1]["name"] = json!("hand, \"left\"");
+    let p = dir.path().join("same.gltf");
+    std::fs::write(&p, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let out = bin()
+        .args([
+            "eval",
+            p.to_str().unwrap(),
+            "--animation",
+            "walk",
+            "--samples",
+            "3",
+            "--device",
+            "cpu",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut r = csv::Reader::from_reader(&out.stdout[..]);
+    let head: Vec<String> = r.headers().unwrap().iter().map(str::to_owned).collect();
+    let unique: std::collections::HashSet<&String> = head.iter().collect();
+    assert_eq!(unique.len(), head.len(), "{head:?}");
+    for c in [
+        "hand, \"left\"/translation.x",
+        "hand, \"left\"/rotation.w",
+        "hand, \"left\"/scale.z",
+        "hand, \"left\"/rotation#2.x",
+    ] {
+        assert!(head.iter().any(|h| h == c), "{c} not in {head:?}");
+    }
+    let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+    assert_eq!(rows.len(), 3);
+    assert!(rows.iter().all(|x| x.len() == head.len()));
+}
