@@ -26,6 +26,8 @@ def build():
         accessors.append(acc)
         return len(accessors) - 1
     floats([0, 0, 0, 1, 0, 0, 0, 1, 0], "VEC3")  # mesh positions
+    # six morph targets (the weights channel animates six weights)
+    targets = [floats([0, 0, 0.1 * j, 0.1 * j, 0, 0, 0, 0.1 * j, 0], "VEC3") for j in range(1, 7)]
     times = floats([0.0, 0.5, 2.0, 2.25], "SCALAR")
     def rot(a):
         return [0.0, math.sin(a / 2), 0.0, math.cos(a / 2)]
@@ -61,7 +63,9 @@ def build():
         return {
             "asset": {"version": "2.0"},
             "nodes": [{"name": "hip"}, {"name": "arm"}, {"name": "face", "mesh": 0}],
-            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}], "weights": [0] * 6}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0},
+                                        "targets": [{"POSITION": t} for t in targets]}],
+                        "weights": [0] * 6}],
             "buffers": [buf], "bufferViews": views, "accessors": accessors,
             "animations": anims,
         }

@@ -20,10 +20,72 @@ struct Builder {
     bin: Vec<u8>,
     views: Vec<Value>,
     accessors: Vec<Value>,
+    /// The mesh's morph-target POSITION accessors.
+    targets: Vec<usize>,
 }
 
 impl Builder {
+    /// `n` morph targets for the mesh (POSITION displacements of its three
+    /// vertices), as the last accessors.
+    fn morph_targets(&mut self, n: usize) {
+        self.targets = (1..=n)
+            .map(|j| {
+                let d = 0.1 * j as f32;
+                self.floats(&[0.0, 0.0, d, d, 0.0, 0.0, 0.0, d, 0.0], "VEC3")
+            })
+            .collect();
+    }
+
+    /// Pads the binary buffer to 4 bytes (every view starts aligned).
+    fn align(&mut self) {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+    }
+
+    /// An integer accessor of glTF component type `ctype` (5120 i8, 5121
+    /// u8, 5122 i16, 5123 u16, 5125 u32).
+    fn ints(&mut self, data: &[i64], ctype: u32, ty: &str, normalized: bool) -> usize {
+        self.align();
+        let offset = self.bin.len();
+        for &x in data {
+            match ctype {
+                5120 => self.bin.push(x as i8 as u8),
+                5121 => self.bin.push(x as u8),
+                5122 => self.bin.extend_from_slice(&(x as i16).to_le_bytes()),
+                5123 => self.bin.extend_from_slice(&(x as u16).to_le_bytes()),
+                _ => self.bin.extend_from_slice(&(x as u32).to_le_bytes()),
+            }
+        }
+        let comps = if ty == "VEC4" { 4 } else { 1 };
+        self.views.push(
+            json!({"buffer": 0, "byteOffset": offset, "byteLength": self.bin.len() - offset}),
+        );
+        let mut acc = json!({
+            "bufferView": self.views.len() - 1,
+            "componentType": ctype,
+            "count": data.len() / comps,
+            "type": ty,
+        });
+        if normalized {
+            acc["normalized"] = json!(true);
+        }
+        self.accessors.push(acc);
+        self.accessors.len() - 1
+    }
+
+    /// Raw bytes as a buffer view of their own; its index.
+    fn view(&mut self, bytes: &[u8]) -> usize {
+        self.align();
+        let offset = self.bin.len();
+        self.bin.extend_from_slice(bytes);
+        self.views
+            .push(json!({"buffer": 0, "byteOffset": offset, "byteLength": bytes.len()}));
+        self.views.len() - 1
+    }
+
     fn floats(&mut self, data: &[f32], ty: &str) -> usize {
+        self.align();
         let comps = match ty {
             "SCALAR" => 1,
             "VEC3" => 3,
@@ -69,7 +131,13 @@ impl Builder {
                 {"name": "arm", "scale": [2.0, 2.0, 2.0]},
                 {"name": "face", "mesh": 0}
             ],
-            "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}], "weights": [0,0,0,0,0,0]}],
+            "meshes": [{
+                "primitives": [{
+                    "attributes": {"POSITION": 0},
+                    "targets": self.targets.iter().map(|&t| json!({"POSITION": t})).collect::<Vec<_>>(),
+                }],
+                "weights": vec![0; self.targets.len()],
+            }],
             "scenes": [{"nodes": [0, 1, 2]}],
             "buffers": [buffer],
             "bufferViews": self.views,
@@ -182,7 +250,7 @@ fn data(seed: u64) -> Data {
 /// The test scene: animation "walk" with every path and mode.
 fn scene(d: &Data) -> (Builder, Value) {
     let mut b = Builder::default();
-    // accessor 0: the morph mesh's positions
+    // accessor 0: the morph mesh's positions (its six morph targets last)
     b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
     let input = b.floats(&d.times, "SCALAR");
     let trans: Vec<f32> = d.trans.iter().flat_map(|k| k.concat()).collect();
@@ -195,6 +263,7 @@ fn scene(d: &Data) -> (Builder, Value) {
     let s = b.floats(&sc, "VEC3");
     let w: Vec<f32> = d.weights.iter().flat_map(|k| k.concat()).collect();
     let wa = b.floats(&w, "SCALAR");
+    b.morph_targets(6);
     let anims = json!([
         {
             "name": "walk",
@@ -531,7 +600,7 @@ fn bad_files_are_errors_that_name_the_place() {
     assert!(e.contains("channel 1: the target path is not"), "{e}");
     let e = broken(&|d| d["animations"][0]["channels"][0]["target"]["node"] = json!(7));
     assert!(e.contains("channel 0: node 7 does not exist"), "{e}");
-    // a rotation output read as vec3, an unsigned int rotation, sparse times
+    // a rotation output read as vec3, an unsigned int rotation, bad sparse times
     let e = broken(&|d| d["animations"][0]["samplers"][4]["output"] = json!(2));
     assert!(e.contains("not what glTF allows for rotation"), "{e}");
     let e = broken(&|d| {
@@ -541,12 +610,17 @@ fn bad_files_are_errors_that_name_the_place() {
         d["accessors"][r]["componentType"] = json!(5125);
     });
     assert!(e.contains("not what glTF allows for rotation"), "{e}");
+    // sparse indices that do not increase (the first bytes of the
+    // positions' view: two zeros)
     let e = broken(&|d| {
-        d["accessors"][1]["sparse"] = json!({"count": 1,
+        d["accessors"][1]["sparse"] = json!({"count": 2,
             "indices": {"bufferView": 0, "componentType": 5121},
             "values": {"bufferView": 0}});
     });
-    assert!(e.contains("sparse"), "{e}");
+    assert!(
+        e.contains("sparse index 1 is 0; indices increase strictly"),
+        "{e}"
+    );
 
     // a node with a matrix that an animation moves
     let mut doc: Value = serde_json::from_slice(&b.embedded(anims)).unwrap();
@@ -820,6 +894,7 @@ fn every_mode_and_path_matches_the_specification() {
         anims
             .push(json!({"name": mode.to_lowercase(), "samplers": samplers, "channels": channels}));
     }
+    b.morph_targets(WEIGHTS);
     let f = import(&b.glb(json!(anims)));
     assert_eq!(f.animations.len(), 3);
     for (mi, mode) in ["STEP", "LINEAR", "CUBICSPLINE"].into_iter().enumerate() {
@@ -1108,4 +1183,351 @@ fn nodes_of_one_name_and_awkward_names_give_distinct_quoted_columns() {
     let rows: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
     assert_eq!(rows.len(), 3);
     assert!(rows.iter().all(|x| x.len() == head.len()));
+}
+
+/// The specification's decoding of a normalised integer component.
+fn decode(c: i64, max: i64, signed: bool) -> f64 {
+    if signed {
+        (c as f64 / max as f64).max(-1.0)
+    } else {
+        c as f64 / max as f64
+    }
+}
+
+#[test]
+fn quantised_rotations_and_weights_decode_as_the_specification_says() {
+    for (ctype, max, signed) in [
+        (5120u32, 127i64, true),
+        (5121, 255, false),
+        (5122, 32767, true),
+        (5123, 65535, false),
+    ] {
+        let m = (max as f64 * std::f64::consts::FRAC_1_SQRT_2).round() as i64;
+        // unit quaternions to the type's rounding: identity, 90° about y,
+        // and (signed) the most negative code, which decodes to -1
+        let mut rot = vec![0, 0, 0, max, 0, m, 0, m];
+        let mut times = vec![0.0f32, 1.0];
+        if signed {
+            rot.extend([-max - 1, 0, 0, 0]);
+            times.push(2.0);
+        }
+        let n = times.len();
+        // two morph targets: each key's pair of weights
+        let weights: Vec<i64> = (0..n)
+            .flat_map(|k| {
+                let w = [max, max / 3, if signed { -max - 1 } else { 0 }];
+                [w[k % 3], w[(k + 1) % 3]]
+            })
+            .collect();
+        let mut b = Builder::default();
+        b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+        let input = b.floats(&times, "SCALAR");
+        let r = b.ints(&rot, ctype, "VEC4", true);
+        let w = b.ints(&weights, ctype, "SCALAR", true);
+        b.morph_targets(2);
+        let anims = json!([{
+            "name": "q",
+            "samplers": [sampler(input, r, "LINEAR"), sampler(input, w, "LINEAR")],
+            "channels": [channel(0, 0, "rotation"), channel(1, 2, "weights")],
+        }]);
+        let f = import(&b.glb(anims));
+        let a = &f.animations[0];
+        for k in 0..n {
+            let t = times[k] as f64;
+            let want = DQuat::from_xyzw(
+                decode(rot[4 * k], max, signed),
+                decode(rot[4 * k + 1], max, signed),
+                decode(rot[4 * k + 2], max, signed),
+                decode(rot[4 * k + 3], max, signed),
+            )
+            .normalize();
+            let got = DQuat::from_slice(&a.channels[0].eval(t).0);
+            assert!(
+                got.abs_diff_eq(want, 1e-12),
+                "{ctype} key {k}: {got} vs {want}"
+            );
+            let wv = a.channels[1].eval(t).0;
+            for j in 0..2 {
+                assert_eq!(
+                    wv[j],
+                    decode(weights[2 * k + j], max, signed),
+                    "{ctype} key {k}"
+                );
+            }
+        }
+        if signed {
+            // the most negative code is -1 (exactly, in the weights above;
+            // the rotation to the slerp's rounding at its end)
+            assert!(weights.contains(&(-max - 1)));
+            let q = DQuat::from_slice(&a.channels[0].eval(2.0).0);
+            assert!((q.x + 1.0).abs() < 1e-15, "{ctype}: {q}");
+        }
+    }
+    // the i8 keys: (0,0,0,127) and (0,90,0,90), length 1.0022
+    let mut b = Builder::default();
+    b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let input = b.floats(&[0.0, 1.0], "SCALAR");
+    let r = b.ints(&[0, 0, 0, 127, 0, 90, 0, 90], 5120, "VEC4", true);
+    let anims = json!([{"samplers": [sampler(input, r, "LINEAR")], "channels": [channel(0, 0, "rotation")]}]);
+    let f = import(&b.glb(anims.clone()));
+    let q = DQuat::from_slice(&f.animations[0].channels[0].eval(1.0).0);
+    assert!((q.length() - 1.0).abs() < 1e-15 && (q.y - q.w).abs() < 1e-15);
+    // negative control: a quantised key far from unit length is refused
+    let mut b = Builder::default();
+    b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let input = b.floats(&[0.0, 1.0], "SCALAR");
+    let r = b.ints(&[0, 0, 0, 127, 0, 0, 0, 60], 5120, "VEC4", true);
+    let anims = json!([{"samplers": [sampler(input, r, "LINEAR")], "channels": [channel(0, 0, "rotation")]}]);
+    let e = gltf::from_slice(&b.glb(anims), None, "far.glb", GltfOptions::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("key 1: the quantised quaternion has length"),
+        "{e}"
+    );
+}
+
+#[test]
+fn sparse_accessors_are_read_with_every_index_type() {
+    let times = [0.0f32, 0.5, 1.0, 2.0];
+    let dense: Vec<f32> = (0..12).map(|i| i as f32).collect();
+    for (itype, isize) in [(5121u32, 1usize), (5123, 2), (5125, 4)] {
+        for with_view in [true, false] {
+            let mut b = Builder::default();
+            b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+            let input = b.floats(&times, "SCALAR");
+            let out = b.floats(&dense, "VEC3");
+            // elements 1 and 3 replaced
+            let idx: Vec<u8> = [1u32, 3]
+                .iter()
+                .flat_map(|&i| i.to_le_bytes()[..isize].to_vec())
+                .collect();
+            let iv = b.view(&idx);
+            let vals: Vec<u8> = [-1.0f32, -2.0, -3.0, -4.0, -5.0, -6.0]
+                .iter()
+                .flat_map(|x| x.to_le_bytes())
+                .collect();
+            let vv = b.view(&vals);
+            let acc = &mut b.accessors[out];
+            acc["sparse"] = json!({"count": 2,
+                "indices": {"bufferView": iv, "componentType": itype},
+                "values": {"bufferView": vv}});
+            if !with_view {
+                acc.as_object_mut().unwrap().remove("bufferView");
+                acc.as_object_mut().unwrap().remove("min");
+                acc.as_object_mut().unwrap().remove("max");
+            }
+            let anims = json!([{"samplers": [sampler(input, out, "STEP")], "channels": [channel(0, 0, "translation")]}]);
+            let f = import(&b.glb(anims));
+            let c = &f.animations[0].channels[0];
+            for (k, &t) in times.iter().enumerate() {
+                let want: Vec<f64> = match k {
+                    1 => vec![-1.0, -2.0, -3.0],
+                    3 => vec![-4.0, -5.0, -6.0],
+                    _ if with_view => (0..3).map(|j| (3 * k + j) as f64).collect(),
+                    _ => vec![0.0; 3],
+                };
+                assert_eq!(
+                    c.eval(t as f64).0,
+                    want,
+                    "index type {itype}, view {with_view}, key {k}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn weights_counts_are_checked_against_the_mesh() {
+    for (mode, per) in [("LINEAR", 1usize), ("CUBICSPLINE", 3)] {
+        let mut b = Builder::default();
+        b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+        let input = b.floats(&[0.0, 1.0], "SCALAR");
+        // 2 keys × per × 2 weights, for a mesh of 3 morph targets
+        let w = b.floats(&vec![0.5; 2 * per * 2], "SCALAR");
+        b.morph_targets(3);
+        let anims = json!([{"samplers": [sampler(input, w, mode)], "channels": [channel(0, 2, "weights")]}]);
+        let e = gltf::from_slice(&b.glb(anims), None, "w.glb", GltfOptions::default()).unwrap_err();
+        let need = 2 * per * 3;
+        assert!(
+            e.to_string().contains(&format!(
+                "sampler 0 has {} weights for 2 keys of mesh 0 (''), which has 3 morph targets; {mode} needs 2 × {per} × 3 = {need}",
+                2 * per * 2
+            )),
+            "{e}"
+        );
+        // negative control: the right count loads
+        let mut b = Builder::default();
+        b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+        let input = b.floats(&[0.0, 1.0], "SCALAR");
+        let w = b.floats(&vec![0.5; need], "SCALAR");
+        b.morph_targets(3);
+        let anims = json!([{"samplers": [sampler(input, w, mode)], "channels": [channel(0, 2, "weights")]}]);
+        assert_eq!(
+            import(&b.glb(anims)).animations[0].channels[0].components(),
+            3
+        );
+    }
+    // weights on a mesh without morph targets
+    let mut b = Builder::default();
+    b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let input = b.floats(&[0.0, 1.0], "SCALAR");
+    let w = b.floats(&[0.5; 2], "SCALAR");
+    let anims = json!([{"samplers": [sampler(input, w, "LINEAR")], "channels": [channel(0, 2, "weights")]}]);
+    let e = gltf::from_slice(&b.glb(anims), None, "w.glb", GltfOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("which has 0 morph targets"), "{e}");
+}
+
+#[test]
+fn forbidden_but_tolerated_cases_give_notices_and_strict_refuses_them() {
+    type Edit = dyn Fn(&mut Value);
+    let cases: [(&str, &Edit); 5] = [
+        ("the first key time is -1 < 0", &|d| {
+            let acc = d["animations"][0]["samplers"][0]["input"].as_u64().unwrap() as usize;
+            d["accessors"][acc]["min"] = json!([-1.0]);
+        }),
+        ("a CUBICSPLINE sampler with one key", &|_| {}),
+        ("has no min and max", &|d| {
+            let acc = d["animations"][0]["samplers"][0]["input"].as_u64().unwrap() as usize;
+            d["accessors"][acc].as_object_mut().unwrap().remove("min");
+            d["accessors"][acc].as_object_mut().unwrap().remove("max");
+        }),
+        ("has no channels", &|d| {
+            d["animations"]
+                .as_array_mut()
+                .unwrap()
+                .push(json!({"name": "empty", "samplers": [], "channels": []}));
+        }),
+        ("2 default weights for 0 morph targets", &|d| {
+            d["meshes"][0]["weights"] = json!([0, 0]);
+        }),
+    ];
+    for (i, (needle, edit)) in cases.iter().enumerate() {
+        let mut b = Builder::default();
+        b.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+        // case 0: a first key at -1; case 1: one CUBICSPLINE key
+        let (times, vals, mode): (Vec<f32>, Vec<f32>, &str) = match i {
+            0 => (vec![-1.0, 1.0], vec![0.0; 6], "LINEAR"),
+            1 => (vec![0.5], vec![0.0; 9], "CUBICSPLINE"),
+            _ => (vec![0.0, 1.0], vec![0.0; 6], "LINEAR"),
+        };
+        let input = b.floats(&times, "SCALAR");
+        let out = b.floats(&vals, "VEC3");
+        let anims = json!([{"name": "a", "samplers": [sampler(input, out, mode)], "channels": [channel(0, 0, "translation")]}]);
+        let mut doc: Value = serde_json::from_slice(&b.embedded(anims)).unwrap();
+        edit(&mut doc);
+        let bytes = serde_json::to_vec(&doc).unwrap();
+        let f = gltf::from_slice(&bytes, None, "t.gltf", GltfOptions::default()).unwrap();
+        assert!(
+            f.notices.iter().any(|n| n.contains(needle)),
+            "case {i}: {:?}",
+            f.notices
+        );
+        let strict = GltfOptions {
+            strict: true,
+            ..Default::default()
+        };
+        let e = gltf::from_slice(&bytes, None, "t.gltf", strict).unwrap_err();
+        assert!(
+            e.to_string().contains(needle) && e.to_string().contains("--strict"),
+            "case {i}: {e}"
+        );
+    }
+    // negative control: the clean file has no notices
+    let d = data(3);
+    let (b, anims) = scene(&d);
+    assert!(import(&b.glb(anims)).notices.is_empty());
+}
+
+/// `node scripts/validate-gltf.js` with the Khronos validator resolvable
+/// (`target/gltf-validator/node_modules`, or `INBETWEEN_GLTF_VALIDATOR`);
+/// `None` with a notice when node or the package is missing, a failure
+/// instead when `INBETWEEN_REQUIRE_VALIDATOR=1` (CI).
+fn validator() -> Option<std::process::Command> {
+    let modules = std::env::var("INBETWEEN_GLTF_VALIDATOR")
+        .unwrap_or_else(|_| "target/gltf-validator/node_modules".into());
+    let node = std::process::Command::new("node").arg("--version").output();
+    let have = node.is_ok_and(|o| o.status.success())
+        && Path::new(&modules).join("gltf-validator").is_dir();
+    if !have {
+        assert!(
+            std::env::var("INBETWEEN_REQUIRE_VALIDATOR").as_deref() != Ok("1"),
+            "INBETWEEN_REQUIRE_VALIDATOR=1 but node or {modules}/gltf-validator is missing"
+        );
+        eprintln!(
+            "the glTF validator is not here (node, {modules}/gltf-validator): skipped; `npm install --prefix target/gltf-validator gltf-validator` installs it"
+        );
+        return None;
+    }
+    let mut c = std::process::Command::new("node");
+    c.arg("scripts/validate-gltf.js").env("NODE_PATH", modules);
+    Some(c)
+}
+
+#[test]
+fn every_example_and_every_file_written_here_passes_the_khronos_validator() {
+    let Some(mut v) = validator() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = data(9);
+    let (b, anims) = scene(&d);
+    let mut files = vec![];
+    let mut put = |name: &str, bytes: Vec<u8>| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        files.push(p);
+    };
+    put("scene.glb", b.glb(anims.clone()));
+    put("scene.gltf", b.embedded(anims));
+    // quantised keys and a sparse output, as the import tests write them
+    let mut q = Builder::default();
+    q.floats(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], "VEC3");
+    let input = q.floats(&[0.0, 1.0], "SCALAR");
+    let r = q.ints(&[0, 0, 0, 127, 0, 90, 0, 90], 5120, "VEC4", true);
+    let w = q.ints(&[32767, 0, 0, 32767], 5122, "SCALAR", true);
+    let t = q.floats(&[0.0; 6], "VEC3");
+    let iv = q.view(&[1u8]);
+    let vv = q.view(
+        &[1.0f32, 2.0, 3.0]
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect::<Vec<_>>(),
+    );
+    q.accessors[t]["sparse"] = json!({"count": 1,
+        "indices": {"bufferView": iv, "componentType": 5121},
+        "values": {"bufferView": vv}});
+    q.accessors[t]["max"] = json!([1.0, 2.0, 3.0]);
+    q.morph_targets(2);
+    let anims = json!([{"name": "q",
+        "samplers": [sampler(input, r, "LINEAR"), sampler(input, w, "LINEAR"), sampler(input, t, "STEP")],
+        "channels": [channel(0, 0, "rotation"), channel(1, 2, "weights"), channel(2, 1, "translation")]}]);
+    put("quantised-sparse.glb", q.glb(anims));
+    let mut args: Vec<std::path::PathBuf> = std::fs::read_dir("examples")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "glb" || x == "gltf"))
+        .collect();
+    assert!(!args.is_empty());
+    args.extend(files);
+    let out = v.args(&args).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(text.matches(": 0 errors").count(), args.len(), "{text}");
+    // negative control: the validator finds the old example's error (a
+    // weights channel on a mesh without morph targets)
+    let mut bad: Value = serde_json::from_slice(&b.embedded(json!([]))).unwrap();
+    bad["meshes"][0]["primitives"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("targets");
+    let p = dir.path().join("bad.gltf");
+    std::fs::write(&p, serde_json::to_vec(&bad).unwrap()).unwrap();
+    let out = validator().unwrap().arg(&p).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        !out.status.success() && text.contains("MESH_INVALID_WEIGHTS_COUNT"),
+        "{text}"
+    );
 }

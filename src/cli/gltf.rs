@@ -14,16 +14,16 @@ pub fn is_gltf(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
 }
 
-fn load(path: &Path, normalize: bool, allow_outside_folder: bool) -> Result<GltfFile> {
-    let f = gltf::load(
-        path,
-        GltfOptions {
-            normalize_rotations: normalize,
-            allow_outside_folder,
-        },
-    )?;
+fn load(path: &Path, options: GltfOptions) -> Result<GltfFile> {
+    let f = gltf::load(path, options)?;
     for u in &f.unsupported {
         eprintln!("inbetween: {}: not imported: {u}", path.display());
+    }
+    for n in &f.notices {
+        eprintln!(
+            "inbetween: {}: the glTF specification forbids this, read anyway (--strict refuses it): {n}",
+            path.display()
+        );
     }
     Ok(f)
 }
@@ -62,7 +62,7 @@ fn pick<'f>(f: &'f GltfFile, path: &Path, name: Option<&str>) -> Result<&'f Gltf
 /// `node/path.x ...` (weights `node/weights.0 ...`), derivatives `.dx ...`
 /// (angular velocity `.wx .wy .wz` for rotations), streamed chunk by chunk.
 pub fn eval(a: &super::EvalArgs) -> Result<()> {
-    let f = load(&a.file, a.normalize, a.allow_outside_folder)?;
+    let f = load(&a.file, a.gltf_options())?;
     let anim = pick(&f, &a.file, a.animation.as_deref())?;
     let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
         anim.range()
@@ -97,8 +97,8 @@ pub fn eval(a: &super::EvalArgs) -> Result<()> {
 }
 
 /// Lists animations, channels, key counts, interpolation and time ranges.
-pub fn info(path: &Path, normalize: bool, allow_outside_folder: bool) -> Result<()> {
-    let f = load(path, normalize, allow_outside_folder)?;
+pub fn info(path: &Path, options: GltfOptions) -> Result<()> {
+    let f = load(path, options)?;
     let mut s = String::new();
     let _ = writeln!(
         s,

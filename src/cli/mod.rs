@@ -158,6 +158,10 @@ struct EvalArgs {
     /// trust; by default only regular files inside the model's folder).
     #[arg(long)]
     allow_outside_folder: bool,
+    /// glTF: refuse what the specification forbids but players accept
+    /// (without it: a notice on stderr).
+    #[arg(long)]
+    strict: bool,
     /// N evenly spaced times over the file's key range (the last on the last
     /// key); at most 10^9, written as they are computed.
     #[arg(long)]
@@ -187,6 +191,19 @@ struct InfoArgs {
     /// Read buffer files wherever their URIs point (trusted files only).
     #[arg(long)]
     allow_outside_folder: bool,
+    /// Refuse what the glTF specification forbids but players accept.
+    #[arg(long)]
+    strict: bool,
+}
+
+impl EvalArgs {
+    fn gltf_options(&self) -> inbetween::gltf::GltfOptions {
+        inbetween::gltf::GltfOptions {
+            normalize_rotations: self.normalize,
+            allow_outside_folder: self.allow_outside_folder,
+            strict: self.strict,
+        }
+    }
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -273,7 +290,14 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Plot(a)) => plot::run(&a.file, &a.output, &a.channel),
         Some(Command::Crowd(a)) => crowd::run(&a),
         Some(Command::Info(a)) => match &a.file {
-            Some(f) if gltf::is_gltf(f) => gltf::info(f, a.normalize, a.allow_outside_folder),
+            Some(f) if gltf::is_gltf(f) => gltf::info(
+                f,
+                inbetween::gltf::GltfOptions {
+                    normalize_rotations: a.normalize,
+                    allow_outside_folder: a.allow_outside_folder,
+                    strict: a.strict,
+                },
+            ),
             Some(f) => Err(Error::Usage(format!(
                 "{}: info reads .gltf and .glb files",
                 f.display()

@@ -176,7 +176,7 @@ pub(super) fn precheck(bytes: &[u8], label: &str) -> Result<()> {
 /// The accessor types the specification allows for a sampler (the `gltf`
 /// reader assumes them and panics on others): float scalar times; float
 /// vec3 translation and scale; float or normalised-integer vec4 rotations
-/// and scalar weights. Sparse accessors are not read.
+/// and scalar weights. (Sparse accessors are read: `accessor.rs`.)
 pub(super) fn check_types(
     input: &::gltf::Accessor,
     output: &::gltf::Accessor,
@@ -217,66 +217,6 @@ pub(super) fn check_types(
             },
             path.name()
         ));
-    }
-    for a in [input, output] {
-        if a.sparse().is_some() {
-            return Err(format!(
-                "accessor {} is sparse; sparse animation data is not read",
-                a.index()
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// The accessor's bytes lie inside its buffer view, and the view inside
-/// its buffer (the `gltf` reader slices without checking).
-pub(super) fn check_accessor(
-    acc: &::gltf::Accessor,
-    buffers: &[Vec<u8>],
-) -> std::result::Result<(), String> {
-    let elem = acc.size();
-    let check_view = |view: &::gltf::buffer::View, offset: usize, count: usize, elem: usize| {
-        let data = buffers
-            .get(view.buffer().index())
-            .ok_or("a buffer view names a missing buffer")?;
-        let end = view
-            .offset()
-            .checked_add(view.length())
-            .ok_or("buffer view overflows")?;
-        if end > data.len() {
-            return Err(format!(
-                "buffer view {} ends at byte {end}, its buffer has {}",
-                view.index(),
-                data.len()
-            ));
-        }
-        let stride = view.stride().unwrap_or(elem);
-        if stride < elem {
-            return Err(format!(
-                "buffer view {} has byteStride {stride}, less than accessor {}'s element of {elem} bytes",
-                view.index(),
-                acc.index()
-            ));
-        }
-        if count > 0 {
-            let last = stride
-                .checked_mul(count - 1)
-                .and_then(|x| x.checked_add(offset))
-                .and_then(|x| x.checked_add(elem))
-                .ok_or("accessor overflows")?;
-            if last > view.length() {
-                return Err(format!(
-                    "accessor {} reads {last} bytes from a {}-byte buffer view",
-                    acc.index(),
-                    view.length()
-                ));
-            }
-        }
-        Ok(())
-    };
-    if let Some(view) = acc.view() {
-        check_view(&view, acc.offset(), acc.count(), elem)?;
     }
     Ok(())
 }

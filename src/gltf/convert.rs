@@ -10,6 +10,28 @@ use crate::track::Track;
 use ::gltf::animation::Interpolation as GInterp;
 use glam::{DQuat, DVec4};
 
+/// The morph targets a weights channel's mesh has, for the count check.
+pub(super) struct Morphs {
+    /// Morph targets of the mesh (its first primitive's).
+    pub count: usize,
+    /// The mesh, for messages.
+    pub mesh: String,
+    /// The sampler's index, for messages.
+    pub sampler: usize,
+}
+
+/// How a channel's outputs are taken.
+pub(super) struct Decoding {
+    /// Normalise rotation keys of any length (`--normalize`).
+    pub normalize: bool,
+    /// The output accessor holds integers (decoded already): rotation keys
+    /// within [`super::QUANTISED_UNIT_TOLERANCE`] of unit length are
+    /// normalised.
+    pub quantised: bool,
+    /// For weights: the mesh's morph targets.
+    pub morphs: Option<Morphs>,
+}
+
 /// The tracks of one channel from its key `times` and output elements;
 /// returns the sampler's name, the key count and the tracks. `here` names
 /// the channel in errors (the output count, a track's validation error).
@@ -22,8 +44,9 @@ pub(super) fn channel_tracks(
     node_name: &str,
     here: &str,
     label: &str,
-    normalize: bool,
+    decoding: Decoding,
 ) -> Result<(&'static str, usize, ChannelTracks)> {
+    let normalize = decoding.normalize;
     let (kind, per_key) = match interpolation {
         GInterp::Step => ("STEP", 1),
         GInterp::Linear => ("LINEAR", 1),
@@ -37,7 +60,24 @@ pub(super) fn channel_tracks(
             None,
         ));
     }
-    let width = if path == TargetPath::Weights {
+    let width = if let Some(m) = &decoding.morphs {
+        let need = n * per_key * m.count;
+        if outputs.len() != need || m.count == 0 {
+            return Err(gltf_error(
+                label,
+                format!(
+                    "{here}: sampler {} has {} weights for {n} keys of {}, which has {} morph targets; {kind} needs {n} × {per_key} × {} = {need}",
+                    m.sampler,
+                    outputs.len(),
+                    m.mesh,
+                    m.count,
+                    m.count
+                ),
+                None,
+            ));
+        }
+        m.count
+    } else if path == TargetPath::Weights {
         if !outputs.len().is_multiple_of(n * per_key) || outputs.is_empty() {
             return Err(gltf_error(
                 label,
@@ -78,9 +118,25 @@ pub(super) fn channel_tracks(
             GInterp::Linear => RotationInterpolation::Slerp,
             GInterp::CubicSpline => RotationInterpolation::CubicSpline,
         };
+        let value = |k: usize| if per_key == 3 { elem(k, 1) } else { elem(k, 0) };
+        if decoding.quantised && !normalize {
+            for k in 0..n {
+                let len = DVec4::from_slice(value(k)).length();
+                if (len - 1.0).abs() > super::QUANTISED_UNIT_TOLERANCE {
+                    return Err(gltf_error(
+                        label,
+                        format!(
+                            "{here}: key {k}: the quantised quaternion has length {len}, more than {} from 1 (--normalize takes it anyway)",
+                            super::QUANTISED_UNIT_TOLERANCE
+                        ),
+                        None,
+                    ));
+                }
+            }
+        }
         let keys = (0..n)
             .map(|k| {
-                let v = if per_key == 3 { elem(k, 1) } else { elem(k, 0) };
+                let v = value(k);
                 let mut key = RotationKey::new(times[k], DQuat::from_slice(v));
                 if per_key == 3 {
                     key = key.with_tangents(
@@ -91,7 +147,7 @@ pub(super) fn channel_tracks(
                 key
             })
             .collect();
-        let r = if normalize {
+        let r = if normalize || decoding.quantised {
             RotationTrack::normalized(&tname, keys, interp)
         } else {
             RotationTrack::new(&tname, keys, interp)

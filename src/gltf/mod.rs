@@ -18,9 +18,19 @@
 //! time, which is how this crate's Hermite keys take them, so the `t_d`
 //! factor is the one every Hermite segment applies.
 //!
-//! Morph-target weights become N-component channels; as tracks hold 1 to
-//! 4 components, a channel of N weights is split into ⌈N/4⌉ tracks that
-//! share its key times ([`ChannelTracks::Weights`]).
+//! Morph-target weights become N-component channels, N the morph targets
+//! of the node's mesh (a sampler whose output count does not fit is an
+//! error); as tracks hold 1 to 4 components, a channel of N weights is
+//! split into ⌈N/4⌉ tracks that share its key times
+//! ([`ChannelTracks::Weights`]).
+//!
+//! Accessors are read as the specification defines them (`accessor.rs`):
+//! sparse substitutions over a buffer view or zeros, normalised integers
+//! decoded by its formulas; quantised rotation keys within
+//! [`QUANTISED_UNIT_TOLERANCE`] of unit length are normalised.
+//!
+//! What the specification forbids but players accept is loaded and listed
+//! in [`GltfFile::notices`], or refused with [`GltfOptions::strict`].
 //!
 //! What is not imported is said, never dropped in silence: a file that
 //! requires an extension is an error naming it (the `gltf` crate's
@@ -40,13 +50,13 @@ use crate::packed::batch::Batch;
 use crate::rotation::RotationTrack;
 use crate::track::Track;
 use ::gltf::animation::Property;
-use ::gltf::animation::util::ReadOutputs;
 use glam::{DQuat, DVec3, DVec4};
 use std::path::Path;
 
+mod accessor;
 mod checks;
 mod convert;
-use checks::{check_accessor, check_types, precheck};
+use checks::{check_types, precheck};
 
 /// Import options.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -59,7 +69,19 @@ pub struct GltfOptions {
     /// files you trust. Off by default: a buffer URI must then name a
     /// regular file inside the folder of the model.
     pub allow_outside_folder: bool,
+    /// Refuse what the specification forbids but players accept (listed
+    /// in [`GltfFile::notices`] otherwise): a negative first key time, a
+    /// CUBICSPLINE sampler with one key, a sampler input without `min` and
+    /// `max`, an animation without channels, a mesh whose `weights` count
+    /// is not its morph-target count.
+    pub strict: bool,
 }
+
+/// How far from 1 the length of a quantised rotation key (i8, u8, i16,
+/// u16 components) may be: such keys are normalised after decoding (the
+/// Khronos validator's tolerance for quantised data; 8-bit components
+/// alone put most rotations 1e-3 off).
+pub const QUANTISED_UNIT_TOLERANCE: f64 = 0.00769;
 
 /// What a channel animates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -352,6 +374,9 @@ pub struct GltfFile {
     pub animations: Vec<GltfAnimation>,
     /// What was not imported, by name.
     pub unsupported: Vec<String>,
+    /// What the specification forbids and this import tolerated (see
+    /// [`GltfOptions::strict`]), by place.
+    pub notices: Vec<String>,
 }
 
 impl GltfFile {
@@ -410,6 +435,36 @@ pub fn from_slice(
     })?;
     let doc = &g.document;
     let mut unsupported: Vec<String> = vec![];
+    let mut notices: Vec<String> = vec![];
+    // a forbidden-but-tolerated case: a notice, or with `strict` an error
+    let mut tolerate = |what: String| -> Result<()> {
+        if options.strict {
+            Err(gltf_error(
+                label,
+                format!("{what} (refused by --strict)"),
+                None,
+            ))
+        } else {
+            notices.push(what);
+            Ok(())
+        }
+    };
+    for m in doc.meshes() {
+        let targets = m
+            .primitives()
+            .next()
+            .map_or(0, |p| p.morph_targets().count());
+        if let Some(w) = m.weights() {
+            if w.len() != targets {
+                tolerate(format!(
+                    "mesh {} ('{}'): {} default weights for {targets} morph targets",
+                    m.index(),
+                    m.name().unwrap_or(""),
+                    w.len()
+                ))?;
+            }
+        }
+    }
     let buffers = checks::buffers(doc, g.blob.as_ref(), base, label, options)?;
     let nodes: Vec<GltfNode> = doc
         .nodes()
@@ -433,6 +488,9 @@ pub fn from_slice(
             .name()
             .map_or_else(|| format!("animation{}", a.index()), str::to_owned);
         let mut channels: Vec<GltfChannel> = vec![];
+        if a.channels().next().is_none() {
+            tolerate(format!("animation '{aname}' has no channels"))?;
+        }
         for (ci, c) in a.channels().enumerate() {
             // the gltf crate's validation leaves channel targets unchecked,
             // and its accessors unwrap them: check the raw JSON first
@@ -487,39 +545,53 @@ pub fn from_slice(
                 ));
             }
             let sampler = c.sampler();
-            check_types(&sampler.input(), &sampler.output(), path)
+            let (input, output) = (sampler.input(), sampler.output());
+            check_types(&input, &output, path)
                 .map_err(|m| gltf_error(label, format!("{here}: {m}"), None))?;
-            for acc in [sampler.input(), sampler.output()] {
-                check_accessor(&acc, &buffers)
-                    .map_err(|m| gltf_error(label, format!("{here}: {m}"), None))?;
-            }
-            let reader = c.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
-            let times: Vec<f64> = reader
-                .read_inputs()
-                .ok_or_else(|| {
-                    gltf_error(
-                        label,
-                        format!("{here}: the sampler's input cannot be read"),
-                        None,
-                    )
-                })?
-                .map(f64::from)
+            let read = |acc: &::gltf::Accessor| {
+                accessor::read(acc, &buffers)
+                    .map_err(|m| gltf_error(label, format!("{here}: {m}"), None))
+            };
+            let times = read(&input)?;
+            let comps = output.dimensions().multiplicity();
+            let outputs: Vec<Vec<f64>> = read(&output)?
+                .chunks_exact(comps)
+                .map(<[f64]>::to_vec)
                 .collect();
-            let outputs: Vec<Vec<f64>> = match reader.read_outputs().ok_or_else(|| {
-                gltf_error(
-                    label,
-                    format!("{here}: the sampler's output cannot be read"),
-                    None,
-                )
-            })? {
-                ReadOutputs::Translations(it) => it.map(|v| v.map(f64::from).to_vec()).collect(),
-                ReadOutputs::Scales(it) => it.map(|v| v.map(f64::from).to_vec()).collect(),
-                ReadOutputs::Rotations(r) => {
-                    r.into_f32().map(|v| v.map(f64::from).to_vec()).collect()
-                }
-                ReadOutputs::MorphTargetWeights(w) => {
-                    w.into_f32().map(|v| vec![f64::from(v)]).collect()
-                }
+            if input.min().is_none() || input.max().is_none() {
+                tolerate(format!(
+                    "{here}: input accessor {} has no min and max",
+                    input.index()
+                ))?;
+            }
+            if times.first().is_some_and(|&t| t < 0.0) {
+                tolerate(format!("{here}: the first key time is {} < 0", times[0]))?;
+            }
+            if times.len() == 1
+                && sampler.interpolation() == ::gltf::animation::Interpolation::CubicSpline
+            {
+                tolerate(format!("{here}: a CUBICSPLINE sampler with one key"))?;
+            }
+            // weights: as many per key as the node's mesh has morph targets
+            let targets = if path == TargetPath::Weights {
+                let Some(mesh) = node.mesh() else {
+                    return Err(gltf_error(
+                        label,
+                        format!("{here}: node '{node_name}' has no mesh to take weights"),
+                        None,
+                    ));
+                };
+                let n = mesh
+                    .primitives()
+                    .next()
+                    .map_or(0, |p| p.morph_targets().count());
+                Some(convert::Morphs {
+                    count: n,
+                    mesh: format!("mesh {} ('{}')", mesh.index(), mesh.name().unwrap_or("")),
+                    sampler: sampler.index(),
+                })
+            } else {
+                None
             };
             let (kind, n, tracks) = convert::channel_tracks(
                 sampler.interpolation(),
@@ -529,7 +601,11 @@ pub fn from_slice(
                 &node_name,
                 &here,
                 label,
-                options.normalize_rotations,
+                convert::Decoding {
+                    normalize: options.normalize_rotations,
+                    quantised: output.data_type() != ::gltf::accessor::DataType::F32,
+                    morphs: targets,
+                },
             )?;
             channels.push(GltfChannel {
                 node: node.index(),
@@ -550,5 +626,6 @@ pub fn from_slice(
         nodes,
         animations,
         unsupported,
+        notices,
     })
 }
