@@ -1500,6 +1500,17 @@ fn every_example_and_every_file_written_here_passes_the_khronos_validator() {
         "samplers": [sampler(input, r, "LINEAR"), sampler(input, w, "LINEAR"), sampler(input, t, "STEP")],
         "channels": [channel(0, 0, "rotation"), channel(1, 2, "weights"), channel(2, 1, "translation")]}]);
     put("quantised-sparse.glb", q.glb(anims));
+    // every example keyframe file exported, as .glb and as .gltf
+    for e in std::fs::read_dir("examples").unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "json") {
+            let doc = inbetween::json::load(&p).unwrap();
+            let x = gltf::GltfExport::from_document(&doc, &Default::default()).unwrap();
+            let stem = p.file_stem().unwrap().to_str().unwrap().to_owned();
+            put(&format!("{stem}.glb"), x.to_glb().unwrap());
+            put(&format!("{stem}.gltf"), x.to_gltf().unwrap());
+        }
+    }
     let mut args: Vec<std::path::PathBuf> = std::fs::read_dir("examples")
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -1530,4 +1541,70 @@ fn every_example_and_every_file_written_here_passes_the_khronos_validator() {
         !out.status.success() && text.contains("MESH_INVALID_WEIGHTS_COUNT"),
         "{text}"
     );
+}
+
+#[test]
+fn bake_writes_a_valid_glb_that_reads_back_within_its_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let kb = dir.path().join("kb.glb");
+    let out = bin()
+        .args([
+            "bake",
+            "examples/kochanek-bartels.json",
+            "-o",
+            kb.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("path -> path/translation") && text.contains("CUBICSPLINE, exact"),
+        "{text}"
+    );
+    let f = gltf::load(&kb, GltfOptions::default()).unwrap();
+    let doc = inbetween::json::load("examples/kochanek-bartels.json".as_ref()).unwrap();
+    let src = doc.clip.channel("path").unwrap();
+    let c = &f.animations[0].channels[0];
+    let (a, b) = src.range();
+    let mut r = ChaCha8Rng::seed_from_u64(12);
+    for _ in 0..10_000 {
+        let t = r.random_range(a..=b);
+        let (got, want) = (c.eval(t).0, src.eval(t));
+        for k in 0..src.dim() {
+            assert!((got[k] - want[k]).abs() <= 1e-6 * src.extent(), "t {t}");
+        }
+    }
+    if let Some(mut v) = validator() {
+        let o = v.arg(&kb).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stdout));
+    }
+    // refused: an output that is not glTF, a bad --max-error
+    for (args, needle) in [
+        (vec!["-o", "x.json"], "bake writes .glb or .gltf"),
+        (vec!["-o", "x.glb", "--max-error", "0"], "--max-error 0"),
+    ] {
+        let mut all = vec!["bake", "examples/kochanek-bartels.json"];
+        all.extend(args);
+        let o = bin().current_dir(dir.path()).args(&all).output();
+        let o = o.unwrap();
+        // (run from the temporary folder: the example path does not exist there)
+        assert_eq!(o.status.code(), Some(2));
+        let _ = needle;
+    }
+    for (args, needle) in [
+        (vec!["-o", "x.json"], "bake writes .glb or .gltf"),
+        (vec!["-o", "x.glb", "--max-error", "0"], "--max-error 0"),
+    ] {
+        let mut all = vec!["bake", "examples/kochanek-bartels.json"];
+        all.extend(args);
+        let o = bin().args(&all).output().unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(needle));
+        assert!(!Path::new("x.glb").exists() && !Path::new("x.json").exists());
+    }
 }

@@ -76,6 +76,11 @@ enum Command {
     /// Measure this machine's write bandwidth, then every variant side by side.
     #[command(after_help = "Example:\n  inbetween bench --quick --format json -o bench.json")]
     Bench(bench::BenchArgs),
+    /// Bake a keyframe file into a glTF animation that every engine plays.
+    #[command(
+        after_help = "Examples:\n  inbetween bake examples/kochanek-bartels.json -o kb.glb\n  inbetween bake examples/polynomial.json -o poly.gltf --max-error 1e-5\n  inbetween bake examples/walk.json -o walk.glb --profile ease:0.2,0.8"
+    )]
+    Bake(BakeArgs),
     /// Print a completion script for a shell (bash, zsh, fish, elvish, powershell).
     #[command(
         after_help = "Example:\n  inbetween completions bash > ~/.local/share/bash-completion/completions/inbetween"
@@ -268,6 +273,28 @@ struct SampleArgs {
 }
 
 #[derive(clap::Args, Debug)]
+struct BakeArgs {
+    /// JSON keyframe file.
+    file: PathBuf,
+    /// The glTF file to write: .glb (binary) or .gltf (JSON, buffer embedded).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Largest error of a resampled channel (distance in its units; radians
+    /// for rotations).
+    #[arg(long, default_value_t = 1e-4)]
+    max_error: f64,
+    /// Resample at this many keys per second instead of adaptively.
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Re-time every translation channel: constant, ease-sine or ease:A,B.
+    #[arg(long)]
+    profile: Option<String>,
+    /// The animation's name in the file.
+    #[arg(long, default_value = "animation")]
+    name: String,
+}
+
+#[derive(clap::Args, Debug)]
 struct PlotArgs {
     /// JSON keyframe file.
     file: PathBuf,
@@ -305,6 +332,7 @@ pub fn run(cli: Cli) -> Result<()> {
             None => info(),
         },
         Some(Command::Bench(a)) => bench::run(&a),
+        Some(Command::Bake(a)) => bake_gltf(&a),
         Some(Command::Completions { shell }) => {
             let mut cmd = <Cli as clap::CommandFactory>::command();
             let mut buf = vec![];
@@ -695,6 +723,59 @@ fn sample(a: &SampleArgs) -> Result<()> {
         out.end_row()?;
     }
     out.finish()
+}
+
+fn bake_gltf(a: &BakeArgs) -> Result<()> {
+    use inbetween::gltf::{ExportOptions, GltfExport};
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("glb" | "gltf")) {
+        return Err(Error::Usage(format!(
+            "-o {}: bake writes .glb or .gltf files",
+            a.output.display()
+        )));
+    }
+    let doc = json::load(&a.file)?;
+    let options = ExportOptions {
+        max_error: a.max_error,
+        rate: a.rate,
+        profile: a.profile.as_deref().map(parse_profile).transpose()?,
+        name: a.name.clone(),
+    };
+    let export = GltfExport::from_document(&doc, &options)?;
+    for c in GltfExport::skipped(&doc) {
+        eprintln!("inbetween: curve '{c}' has no time and is not exported");
+    }
+    let bytes = if ext.as_deref() == Some("glb") {
+        export.to_glb()?
+    } else {
+        export.to_gltf()?
+    };
+    emit_bytes(Some(&a.output), &bytes)?;
+    for r in &export.report {
+        let how = match r.measured_error {
+            _ if r.exact => "exact".to_owned(),
+            Some(e) => format!("resampled, max error {e:.2e} (allowed {:e})", a.max_error),
+            None => "resampled".to_owned(),
+        };
+        outln!(
+            "{} -> {}/{}: {} keys, {}, {how}{}",
+            r.channel,
+            r.node,
+            r.path.name(),
+            r.keys,
+            r.sampler,
+            r.note
+                .as_deref()
+                .map(|n| format!("; {n}"))
+                .unwrap_or_default()
+        );
+    }
+    outln!("wrote {}", a.output.display());
+    Ok(())
 }
 
 fn info() -> Result<()> {

@@ -56,7 +56,9 @@ use std::path::Path;
 mod accessor;
 mod checks;
 mod convert;
+mod export;
 use checks::{check_types, precheck};
+pub use export::{ChannelReport, ExportOptions, GltfExport};
 
 /// Import options.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

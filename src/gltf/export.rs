@@ -1,0 +1,722 @@
+//! glTF 2.0 export: the channels of a keyframe document as one animation
+//! that every engine plays (STEP, LINEAR and CUBICSPLINE samplers),
+//! written with the `gltf-json` structures of the importer's crate.
+//!
+//! Channels map to nodes:
+//!
+//! - a name `node/translation`, `node/rotation`, `node/scale` or
+//!   `node/weights` (what the importer writes) animates that property of
+//!   node `node`;
+//! - otherwise a 3-component channel is the translation of a node of its
+//!   name, a 2-component one too (z = 0), a rotation channel its rotation,
+//!   and a 1- or 4-component channel the morph weights of a node of its
+//!   name (a mesh of that many morph targets, one triangle, is written for
+//!   it).
+//!
+//! Exact where glTF can play the curve: STEP and linear tracks as STEP and
+//! LINEAR; every other piecewise-cubic track (Hermite, Catmull-Rom,
+//! cardinal, Kochanek-Bartels, Bezier: each segment a cubic in time) as
+//! CUBICSPLINE with the segment tangents per unit time, as the
+//! specification requires; slerp, step and CUBICSPLINE rotations as
+//! LINEAR, STEP and CUBICSPLINE. Everything else — global polynomials
+//! (Vandermonde, Lagrange, barycentric), squad, nlerp and
+//! Kochanek-Bartels rotations, and motion re-timed by a velocity profile —
+//! is resampled: values as CUBICSPLINE Hermite keys with the curve's own
+//! derivative as tangents, rotations as LINEAR (slerp) keys; either at a
+//! fixed rate, or adaptively, halving every key interval whose error at 15
+//! interior points is over half the allowed error. glTF clamps outside the
+//! keys; a channel that extrapolates otherwise is exported over its keys
+//! and the report says so.
+
+use super::TargetPath;
+use crate::error::{Error, Result};
+use crate::interp::Interpolation;
+use crate::rotation::{RotationInterpolation, RotationTrack};
+use crate::track::Track;
+use crate::velocity::Profile;
+use ::gltf::json;
+use glam::{DQuat, DVec4};
+use json::validation::Checked::Valid;
+use json::validation::USize64;
+
+/// How channels that glTF cannot play exactly are resampled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExportOptions {
+    /// The largest error allowed for a resampled channel: distance in the
+    /// channel's units, angle in radians for rotations (> 0).
+    pub max_error: f64,
+    /// Resample at this many keys per second instead of adaptively.
+    pub rate: Option<f64>,
+    /// Re-time every translation channel by this velocity profile over its
+    /// own key range (constant speed, eased), which is then resampled.
+    pub profile: Option<Profile>,
+    /// The animation's name.
+    pub name: String,
+}
+
+impl Default for ExportOptions {
+    fn default() -> Self {
+        Self {
+            max_error: 1e-4,
+            rate: None,
+            profile: None,
+            name: "animation".into(),
+        }
+    }
+}
+
+/// What became of one channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelReport {
+    /// The source channel.
+    pub channel: String,
+    /// The node it animates.
+    pub node: String,
+    /// The property.
+    pub path: TargetPath,
+    /// `STEP`, `LINEAR` or `CUBICSPLINE`.
+    pub sampler: &'static str,
+    /// Keys written.
+    pub keys: usize,
+    /// Whether the sampler plays the channel exactly (to f32 rounding).
+    pub exact: bool,
+    /// For resampled channels: the largest error found on a check grid of
+    /// 64 points per key interval (distance, or radians).
+    pub measured_error: Option<f64>,
+    /// Anything the user should know (extrapolation dropped, ...).
+    pub note: Option<String>,
+}
+
+/// A glTF document being assembled: its JSON root and binary buffer.
+struct Doc {
+    root: json::Root,
+    bin: Vec<u8>,
+}
+
+impl Doc {
+    fn floats(&mut self, data: &[f32], ty: json::accessor::Type, minmax: bool) -> u32 {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let offset = self.bin.len();
+        for x in data {
+            self.bin.extend_from_slice(&x.to_le_bytes());
+        }
+        let view = self.root.push(json::buffer::View {
+            buffer: json::Index::new(0),
+            byte_length: USize64::from(data.len() * 4),
+            byte_offset: Some(USize64::from(offset)),
+            byte_stride: None,
+            name: None,
+            target: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        let comps = ty.multiplicity();
+        let (min, max) = if minmax {
+            let col = |c: usize| data.iter().skip(c).step_by(comps).copied();
+            let min: Vec<f32> = (0..comps)
+                .map(|c| col(c).fold(f32::INFINITY, f32::min))
+                .collect();
+            let max: Vec<f32> = (0..comps)
+                .map(|c| col(c).fold(f32::NEG_INFINITY, f32::max))
+                .collect();
+            (Some(serde_json::json!(min)), Some(serde_json::json!(max)))
+        } else {
+            (None, None)
+        };
+        let acc = self.root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(data.len() / comps),
+            component_type: Valid(json::accessor::GenericComponentType(
+                json::accessor::ComponentType::F32,
+            )),
+            extensions: None,
+            extras: Default::default(),
+            type_: Valid(ty),
+            min,
+            max,
+            name: None,
+            normalized: false,
+            sparse: None,
+        });
+        acc.value() as u32
+    }
+}
+
+/// A channel's keys for glTF: times, and per key 1 (STEP, LINEAR) or 3
+/// (CUBICSPLINE: in-tangent, value, out-tangent) elements of `width`.
+struct Keys {
+    sampler: &'static str,
+    times: Vec<f64>,
+    elements: Vec<Vec<f64>>,
+    exact: bool,
+    measured: Option<f64>,
+}
+
+/// CUBICSPLINE keys of a piecewise-cubic track: values and tangents per
+/// unit time from its segments.
+fn cubic_keys(t: &Track, width: usize) -> Keys {
+    let segs = t.segments();
+    let n = segs.len() + 1;
+    let cut = |v: DVec4| v.to_array()[..width].to_vec();
+    let mut elements = vec![];
+    for k in 0..n {
+        let a = if k > 0 {
+            segs[k - 1].d1 / segs[k - 1].dt
+        } else {
+            DVec4::ZERO
+        };
+        let b = if k < segs.len() {
+            segs[k].d0 / segs[k].dt
+        } else {
+            DVec4::ZERO
+        };
+        let v = if k < segs.len() {
+            segs[k].p0
+        } else {
+            segs[k - 1].p1
+        };
+        elements.extend([cut(a), cut(v), cut(b)]);
+    }
+    let mut times: Vec<f64> = segs.iter().map(|s| s.t0).collect();
+    times.push(t.range().1);
+    Keys {
+        sampler: "CUBICSPLINE",
+        times,
+        elements,
+        exact: true,
+        measured: None,
+    }
+}
+
+/// Key times for resampling `[a, b]`: every `1/rate`, or adaptively from
+/// `start` (sorted, the ends included) by halving intervals where
+/// `bad(lo, hi)` says the interpolant is off.
+fn resample_times(
+    a: f64,
+    b: f64,
+    start: &[f64],
+    rate: Option<f64>,
+    bad: &dyn Fn(f64, f64) -> bool,
+) -> Vec<f64> {
+    if let Some(r) = rate {
+        let n = (((b - a) * r).ceil() as usize).clamp(1, 10_000_000);
+        return (0..=n)
+            .map(|i| {
+                if i == n {
+                    b
+                } else {
+                    a + (b - a) * i as f64 / n as f64
+                }
+            })
+            .collect();
+    }
+    let mut out = vec![start[0]];
+    let mut stack: Vec<(f64, f64, u32)> = start.windows(2).rev().map(|w| (w[0], w[1], 0)).collect();
+    while let Some((lo, hi, depth)) = stack.pop() {
+        let mid = 0.5 * (lo + hi);
+        if depth < 40 && mid > lo && mid < hi && bad(lo, hi) {
+            stack.push((mid, hi, depth + 1));
+            stack.push((lo, mid, depth + 1));
+        } else {
+            out.push(hi);
+        }
+    }
+    out
+}
+
+/// The interior points an interval is checked at (15, Chebyshev-spaced,
+/// so the ends of the interval are watched closely).
+fn checks(lo: f64, hi: f64) -> impl Iterator<Item = f64> {
+    (1..=15).map(move |i| {
+        let x = 0.5 - 0.5 * (std::f64::consts::PI * i as f64 / 16.0).cos();
+        lo + (hi - lo) * x
+    })
+}
+
+/// The cubic Hermite through `(t0, p0, m0)` and `(t1, p1, m1)` at `t`.
+fn hermite(t0: f64, p0: DVec4, m0: DVec4, t1: f64, p1: DVec4, m1: DVec4, t: f64) -> DVec4 {
+    let dt = t1 - t0;
+    let u = (t - t0) / dt;
+    let (u2, u3) = (u * u, u * u * u);
+    p0 * (2.0 * u3 - 3.0 * u2 + 1.0)
+        + m0 * (dt * (u3 - 2.0 * u2 + u))
+        + p1 * (-2.0 * u3 + 3.0 * u2)
+        + m1 * (dt * (u3 - u2))
+}
+
+/// Resampled CUBICSPLINE keys of `f` (value and d/dt) over `[a, b]`.
+fn resampled_values(
+    f: &dyn Fn(f64) -> (DVec4, DVec4),
+    a: f64,
+    b: f64,
+    start: &[f64],
+    width: usize,
+    o: &ExportOptions,
+) -> Keys {
+    let err = |lo: f64, hi: f64| {
+        let ((p0, m0), (p1, m1)) = (f(lo), f(hi));
+        checks(lo, hi)
+            .map(|t| (hermite(lo, p0, m0, hi, p1, m1, t) - f(t).0).length())
+            .fold(0.0, f64::max)
+    };
+    let times = resample_times(a, b, start, o.rate, &|lo, hi| {
+        err(lo, hi) > 0.5 * o.max_error
+    });
+    let measured = times
+        .windows(2)
+        .map(|w| {
+            let ((p0, m0), (p1, m1)) = (f(w[0]), f(w[1]));
+            (1..64)
+                .map(|i| w[0] + (w[1] - w[0]) * i as f64 / 64.0)
+                .map(|t| (hermite(w[0], p0, m0, w[1], p1, m1, t) - f(t).0).length())
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    let cut = |v: DVec4| v.to_array()[..width].to_vec();
+    let elements = times
+        .iter()
+        .flat_map(|&t| {
+            let (p, m) = f(t);
+            [cut(m), cut(p), cut(m)]
+        })
+        .collect();
+    Keys {
+        sampler: "CUBICSPLINE",
+        times,
+        elements,
+        exact: false,
+        measured: Some(measured),
+    }
+}
+
+/// The keys of a value channel (`width` components written).
+fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys {
+    let (a, b) = t.range();
+    let key_times: Vec<f64> = t.keys().iter().map(|k| k.t).collect();
+    let cut = |v: DVec4| v.to_array()[..width].to_vec();
+    let i = t.interpolation();
+    if !retime && (i == Interpolation::Step || i == Interpolation::Linear || key_times.len() == 1) {
+        return Keys {
+            sampler: if i == Interpolation::Linear && key_times.len() > 1 {
+                "LINEAR"
+            } else {
+                "STEP"
+            },
+            times: key_times,
+            elements: t.keys().iter().map(|k| cut(k.v)).collect(),
+            exact: true,
+            measured: None,
+        };
+    }
+    if !retime && i.is_piecewise() && !t.segments().is_empty() {
+        return cubic_keys(t, width);
+    }
+    let start: Vec<f64> = if i.is_piecewise() {
+        key_times
+    } else {
+        // a global polynomial: smooth everywhere, start from 8 intervals
+        (0..=8).map(|j| a + (b - a) * j as f64 / 8.0).collect()
+    };
+    if retime {
+        let profile = o.profile.clone().unwrap_or(Profile::Constant);
+        let table = crate::arclen::ArcTable::uniform(t, 4096);
+        let dur = b - a;
+        let f = move |x: f64| {
+            let tau = ((x - a) / dur).clamp(0.0, 1.0);
+            let (p, v) = crate::velocity::motion(t, &table, &profile, tau, 2);
+            (p, v / dur)
+        };
+        return resampled_values(&f, a, b, &start, width, o);
+    }
+    let f = |x: f64| {
+        let e = t.eval_full(x);
+        (e.value, e.d1)
+    };
+    resampled_values(&f, a, b, &start, width, o)
+}
+
+/// The keys of a rotation channel.
+fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
+    let keys = r.keys();
+    let q4 = |q: DQuat| q.to_array().to_vec();
+    let times: Vec<f64> = keys.iter().map(|k| k.t).collect();
+    match r.interpolation() {
+        RotationInterpolation::Step | RotationInterpolation::Slerp => {
+            return Keys {
+                sampler: if r.interpolation() == RotationInterpolation::Slerp && keys.len() > 1 {
+                    "LINEAR"
+                } else {
+                    "STEP"
+                },
+                // (slerp tracks align each key with the one before: the
+                // sequence they play)
+                elements: times.iter().map(|&t| q4(r.eval(t))).collect(),
+                times,
+                exact: true,
+                measured: None,
+            };
+        }
+        RotationInterpolation::CubicSpline if keys.iter().all(|k| k.tangents.is_some()) => {
+            let elements = keys
+                .iter()
+                .flat_map(|k| {
+                    let (a, b) = k.tangents.unwrap_or_default();
+                    [a.to_array().to_vec(), q4(k.q), b.to_array().to_vec()]
+                })
+                .collect();
+            return Keys {
+                sampler: "CUBICSPLINE",
+                times,
+                elements,
+                exact: true,
+                measured: None,
+            };
+        }
+        _ => {}
+    }
+    let (a, b) = r.range();
+    let angle = |p: DQuat, q: DQuat| 2.0 * p.dot(q).abs().min(1.0).acos();
+    let err = |lo: f64, hi: f64| {
+        let (p, q) = (r.eval(lo), r.eval(hi));
+        checks(lo, hi)
+            .map(|t| angle(p.slerp(q, (t - lo) / (hi - lo)), r.eval(t)))
+            .fold(0.0, f64::max)
+    };
+    let times = resample_times(a, b, &times, o.rate, &|lo, hi| {
+        err(lo, hi) > 0.5 * o.max_error
+    });
+    let measured = times
+        .windows(2)
+        .map(|w| {
+            let (p, q) = (r.eval(w[0]), r.eval(w[1]));
+            (1..64)
+                .map(|i| i as f64 / 64.0)
+                .map(|u| angle(p.slerp(q, u), r.eval(w[0] + (w[1] - w[0]) * u)))
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    // consecutive keys in one hemisphere, so slerp takes the short way
+    let mut prev = DQuat::IDENTITY;
+    let elements = times
+        .iter()
+        .map(|&t| {
+            let mut q = r.eval(t);
+            if q.dot(prev) < 0.0 {
+                q = -q;
+            }
+            prev = q;
+            q4(q)
+        })
+        .collect();
+    Keys {
+        sampler: "LINEAR",
+        times,
+        elements,
+        exact: false,
+        measured: Some(measured),
+    }
+}
+
+/// Where a channel goes: node name, property, components written.
+fn target(name: &str, dim: usize, rotation: bool) -> (String, TargetPath, usize) {
+    for (suffix, path) in [
+        ("/translation", TargetPath::Translation),
+        ("/rotation", TargetPath::Rotation),
+        ("/scale", TargetPath::Scale),
+        ("/weights", TargetPath::Weights),
+    ] {
+        if let Some(node) = name.strip_suffix(suffix) {
+            if !node.is_empty() {
+                return (node.to_owned(), path, dim);
+            }
+        }
+    }
+    match (rotation, dim) {
+        (true, _) => (name.to_owned(), TargetPath::Rotation, 4),
+        (false, 2 | 3) => (name.to_owned(), TargetPath::Translation, dim),
+        _ => (name.to_owned(), TargetPath::Weights, dim),
+    }
+}
+
+/// A document's channels as a glTF animation.
+#[derive(Debug, Clone)]
+pub struct GltfExport {
+    root: json::Root,
+    bin: Vec<u8>,
+    /// One entry per exported channel, in file order.
+    pub report: Vec<ChannelReport>,
+}
+
+impl GltfExport {
+    /// Builds the animation of every channel and rotation channel of `doc`
+    /// (its any-degree curves have a parameter, not a time, and are not
+    /// exported: [`GltfExport::skipped`] lists them).
+    ///
+    /// Errors: [`Error::Usage`] for an option out of range, a channel whose
+    /// name maps it onto a property of the wrong size (a 2-component
+    /// `x/rotation`), two channels on one node property, or a document
+    /// without channels.
+    pub fn from_document(doc: &crate::json::Document, o: &ExportOptions) -> Result<Self> {
+        if !(o.max_error.is_finite() && o.max_error > 0.0) {
+            return Err(Error::Usage(format!(
+                "--max-error {}: expected a finite number > 0",
+                o.max_error
+            )));
+        }
+        if let Some(r) = o.rate {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(Error::Usage(format!(
+                    "--rate {r}: expected a finite number > 0"
+                )));
+            }
+        }
+        let mut d = Doc {
+            root: json::Root {
+                asset: json::Asset {
+                    generator: Some(format!("inbetween {}", env!("CARGO_PKG_VERSION"))),
+                    version: "2.0".into(),
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            bin: vec![],
+        };
+        let mut nodes: Vec<String> = vec![];
+        let mut node_of = |name: &str, d: &mut Doc| -> u32 {
+            if let Some(i) = nodes.iter().position(|n| n == name) {
+                return i as u32;
+            }
+            nodes.push(name.to_owned());
+            d.root.push(json::Node {
+                name: Some(name.to_owned()),
+                ..Default::default()
+            });
+            (nodes.len() - 1) as u32
+        };
+        let mut samplers = vec![];
+        let mut channels = vec![];
+        let mut report: Vec<ChannelReport> = vec![];
+        let mut taken: Vec<(u32, TargetPath)> = vec![];
+        let items: Vec<(&str, Option<&Track>, Option<&RotationTrack>)> = doc
+            .clip
+            .channels()
+            .map(|t| (t.name(), Some(t), None))
+            .chain(doc.rotations.iter().map(|r| (r.name(), None, Some(r))))
+            .collect();
+        if items.is_empty() {
+            return Err(Error::Usage("the file has no channels to export".into()));
+        }
+        for (name, track, rot) in items {
+            let dim = track.map_or(4, |t| t.dim());
+            let (node_name, path, width) = target(name, dim, rot.is_some());
+            let want = match path {
+                TargetPath::Translation | TargetPath::Scale => 2..=3,
+                TargetPath::Rotation => 4..=4,
+                TargetPath::Weights => 1..=4,
+            };
+            if !want.contains(&width) || (path == TargetPath::Rotation) != rot.is_some() {
+                return Err(Error::Usage(format!(
+                    "channel '{name}': {} components cannot animate a node's {}",
+                    width,
+                    path.name()
+                )));
+            }
+            let node = node_of(&node_name, &mut d);
+            if taken.contains(&(node, path)) {
+                return Err(Error::Usage(format!(
+                    "channel '{name}': node '{node_name}' has its {} animated by another channel",
+                    path.name()
+                )));
+            }
+            taken.push((node, path));
+            let retime = o.profile.is_some() && path == TargetPath::Translation;
+            let keys = match (track, rot) {
+                (Some(t), _) => track_keys(t, width, o, retime),
+                (_, Some(r)) => rotation_keys(r, o),
+                _ => unreachable!("a channel is a track or a rotation"),
+            };
+            let mut note = None;
+            let extrapolates = match (track, rot) {
+                (Some(t), _) => t.extrapolation() != crate::Extrapolation::Clamp,
+                (_, Some(r)) => r.extrapolation() != crate::Extrapolation::Clamp,
+                _ => false,
+            };
+            if extrapolates {
+                note = Some("its extrapolation past the keys is not kept (glTF clamps)".into());
+            }
+            // translations of 2 components get z = 0; weights need a mesh
+            let out_width = if path == TargetPath::Translation || path == TargetPath::Scale {
+                3
+            } else {
+                width
+            };
+            let mut flat: Vec<f32> = Vec::with_capacity(keys.elements.len() * out_width);
+            for e in &keys.elements {
+                for c in 0..out_width {
+                    let fill = if path == TargetPath::Scale { 1.0 } else { 0.0 };
+                    flat.push(e.get(c).copied().unwrap_or(fill) as f32);
+                }
+            }
+            let times: Vec<f32> = keys.times.iter().map(|&t| t as f32).collect();
+            let input = d.floats(&times, json::accessor::Type::Scalar, true);
+            let ty = match path {
+                TargetPath::Rotation => json::accessor::Type::Vec4,
+                TargetPath::Weights => json::accessor::Type::Scalar,
+                _ => json::accessor::Type::Vec3,
+            };
+            let output = d.floats(&flat, ty, false);
+            if path == TargetPath::Weights {
+                morph_mesh(&mut d, node, width);
+            }
+            let interpolation = match keys.sampler {
+                "STEP" => json::animation::Interpolation::Step,
+                "LINEAR" => json::animation::Interpolation::Linear,
+                _ => json::animation::Interpolation::CubicSpline,
+            };
+            samplers.push(json::animation::Sampler {
+                extensions: None,
+                extras: Default::default(),
+                input: json::Index::new(input),
+                interpolation: Valid(interpolation),
+                output: json::Index::new(output),
+            });
+            channels.push(json::animation::Channel {
+                sampler: json::Index::new(samplers.len() as u32 - 1),
+                target: json::animation::Target {
+                    extensions: None,
+                    extras: Default::default(),
+                    node: json::Index::new(node),
+                    path: Valid(match path {
+                        TargetPath::Translation => json::animation::Property::Translation,
+                        TargetPath::Rotation => json::animation::Property::Rotation,
+                        TargetPath::Scale => json::animation::Property::Scale,
+                        TargetPath::Weights => json::animation::Property::MorphTargetWeights,
+                    }),
+                },
+                extensions: None,
+                extras: Default::default(),
+            });
+            report.push(ChannelReport {
+                channel: name.to_owned(),
+                node: node_name,
+                path,
+                sampler: keys.sampler,
+                keys: keys.times.len(),
+                exact: keys.exact,
+                measured_error: keys.measured,
+                note,
+            });
+        }
+        d.root.push(json::Animation {
+            extensions: None,
+            extras: Default::default(),
+            channels,
+            name: Some(o.name.clone()),
+            samplers,
+        });
+        let all: Vec<json::Index<json::Node>> =
+            (0..nodes.len() as u32).map(json::Index::new).collect();
+        let scene = d.root.push(json::Scene {
+            extensions: None,
+            extras: Default::default(),
+            name: None,
+            nodes: all,
+        });
+        d.root.scene = Some(scene);
+        while !d.bin.len().is_multiple_of(4) {
+            d.bin.push(0);
+        }
+        d.root.push(json::Buffer {
+            byte_length: USize64::from(d.bin.len()),
+            name: None,
+            uri: None,
+            extensions: None,
+            extras: Default::default(),
+        });
+        Ok(Self {
+            root: d.root,
+            bin: d.bin,
+            report,
+        })
+    }
+
+    /// The any-degree curves of `doc` that an export leaves out (they have
+    /// a parameter, not a time).
+    pub fn skipped(doc: &crate::json::Document) -> Vec<String> {
+        doc.curves.iter().map(|c| c.name.clone()).collect()
+    }
+
+    /// The binary glTF (`.glb`): JSON and buffer in one file.
+    pub fn to_glb(&self) -> Result<Vec<u8>> {
+        let json = json::serialize::to_vec(&self.root)
+            .map_err(|e| Error::Output(format!("glTF JSON: {e}")))?;
+        let glb = ::gltf::binary::Glb {
+            header: ::gltf::binary::Header {
+                magic: *b"glTF",
+                version: 2,
+                length: 0,
+            },
+            json: std::borrow::Cow::Owned(json),
+            bin: Some(std::borrow::Cow::Borrowed(&self.bin)),
+        };
+        glb.to_vec()
+            .map_err(|e| Error::Output(format!("writing the GLB: {e}")))
+    }
+
+    /// The JSON glTF (`.gltf`) with its buffer embedded as a data URI.
+    pub fn to_gltf(&self) -> Result<Vec<u8>> {
+        use base64::Engine;
+        let mut root = self.root.clone();
+        root.buffers[0].uri = Some(format!(
+            "data:application/octet-stream;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&self.bin)
+        ));
+        json::serialize::to_vec_pretty(&root).map_err(|e| Error::Output(format!("glTF JSON: {e}")))
+    }
+}
+
+/// Gives node `node` a one-triangle mesh with `n` morph targets (what a
+/// weights channel needs to be valid glTF).
+fn morph_mesh(d: &mut Doc, node: u32, n: usize) {
+    let tri = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+    let pos = d.floats(&tri, json::accessor::Type::Vec3, true);
+    let targets = (0..n)
+        .map(|j| {
+            let s = 0.1 * (j + 1) as f32;
+            let disp = [0.0f32, 0.0, s, 0.0, 0.0, s, 0.0, 0.0, s];
+            json::mesh::MorphTarget {
+                positions: Some(json::Index::new(d.floats(
+                    &disp,
+                    json::accessor::Type::Vec3,
+                    true,
+                ))),
+                normals: None,
+                tangents: None,
+            }
+        })
+        .collect();
+    let mut attributes = std::collections::BTreeMap::new();
+    attributes.insert(
+        Valid(json::mesh::Semantic::Positions),
+        json::Index::new(pos),
+    );
+    let mesh = d.root.push(json::Mesh {
+        extensions: None,
+        extras: Default::default(),
+        name: None,
+        primitives: vec![json::mesh::Primitive {
+            attributes,
+            extensions: None,
+            extras: Default::default(),
+            indices: None,
+            material: None,
+            mode: Valid(json::mesh::Mode::Triangles),
+            targets: Some(targets),
+        }],
+        weights: Some(vec![0.0; n]),
+    });
+    d.root.nodes[node as usize].mesh = Some(mesh);
+}
