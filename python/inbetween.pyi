@@ -1,0 +1,113 @@
+"""Keyframe interpolation for thousands to millions of curves: NumPy arrays
+in and out, on the CPU (f64 reference, f32 fast path) and the GPU."""
+
+from typing import Literal, Sequence, Union, overload
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+ArrayLike = npt.ArrayLike
+Device = Union[Literal["auto", "cpu", "gpu"], "Gpu"]
+ProfileSpec = Union[str, Sequence[tuple[float, float]]]
+
+class GpuError(RuntimeError):
+    """The GPU failed, or none is there when one was asked for."""
+
+class Gpu:
+    """A GPU context, created once and shared (``device=gpu``)."""
+    def __init__(self) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def backend(self) -> str: ...
+
+class Track:
+    """A value channel of 1 to 4 components through keys."""
+    def __init__(
+        self,
+        times: ArrayLike,
+        values: ArrayLike,
+        interpolation: str = "kochanek-bartels",
+        tcb: ArrayLike | None = None,
+        tangents: ArrayLike | None = None,
+        extrapolation: str = "clamp",
+        tension: float | None = None,
+        name: str = "track",
+    ) -> None: ...
+    @overload
+    def __call__(self, t: ArrayLike, derivative: Literal[False] = False) -> npt.NDArray[np.float64]: ...
+    @overload
+    def __call__(
+        self, t: ArrayLike, derivative: Literal[True]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def interpolation(self) -> str: ...
+    @property
+    def range(self) -> tuple[float, float]: ...
+    @property
+    def times(self) -> npt.NDArray[np.float64]: ...
+
+class Rotation:
+    """A rotation channel of unit quaternions [x, y, z, w]."""
+    def __init__(
+        self,
+        times: ArrayLike,
+        quaternions: ArrayLike,
+        interpolation: str = "slerp",
+        tangents: ArrayLike | None = None,
+        normalize: bool = False,
+        name: str = "rotation",
+    ) -> None: ...
+    def __call__(self, t: ArrayLike, derivative: bool = False) -> npt.NDArray[np.float64] | tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def range(self) -> tuple[float, float]: ...
+
+class Crowd:
+    """Agents moving along paths at velocity profiles."""
+    def __init__(
+        self,
+        paths: Sequence[Track],
+        profiles: Sequence[ProfileSpec],
+        agents: object,
+        device: Device | None = None,
+    ) -> None: ...
+    def frame(self, time: float) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+    def __len__(self) -> int: ...
+
+class Batch:
+    """Tracks packed once for the CPU fast path (f32)."""
+    def __init__(self, tracks: Sequence[Track]) -> None: ...
+    def grid(
+        self,
+        samples: int,
+        threads: Literal["all", "one"] = "all",
+        out: npt.NDArray[np.float32] | None = None,
+    ) -> npt.NDArray[np.float32]: ...
+    def __len__(self) -> int: ...
+
+def bake(
+    tracks: Sequence[Track | Rotation],
+    times: ArrayLike,
+    derivative: bool = False,
+    device: Device | None = None,
+) -> list[npt.NDArray[np.float32]] | tuple[list[npt.NDArray[np.float32]], list[npt.NDArray[np.float32]]]: ...
+def grid(tracks: Sequence[Track], samples: int, threads: Literal["all", "one"] = "all") -> npt.NDArray[np.float32]: ...
+def arc_length(track: Track, accuracy: float = 1e-9, start: float | None = None, end: float | None = None) -> float: ...
+def sample(
+    track: Track,
+    frames: int,
+    profile: ProfileSpec | None = None,
+    table: int = 1024,
+    newton: int = 1,
+    derivative: bool = False,
+    device: Device | None = None,
+) -> npt.NDArray[np.floating] | tuple[npt.NDArray[np.floating], npt.NDArray[np.floating]]: ...
+def load_json(path: str) -> dict[str, Track | Rotation]: ...
+def load_gltf(path: str, animation: str | None = None, normalize: bool = False, strict: bool = False) -> dict[str, Track | Rotation | list[Track]]: ...

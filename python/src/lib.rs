@@ -1,0 +1,1064 @@
+//! `import inbetween`: tracks, baking, arc length, velocity control and
+//! crowds with NumPy arrays in and out. Inputs of any float dtype and any
+//! memory order are converted once; outputs are float64 from the CPU
+//! reference (`Track.__call__`, `arc_length`, `sample` on the CPU) and
+//! float32 from the f32 engines (`bake`, `grid`, the GPU, crowds). The GIL
+//! is released while the engines run. Errors: `ValueError` for bad input
+//! (the message names the channel and key as the command does), `OSError`
+//! for files, `GpuError` (a `RuntimeError`) for the device.
+
+use glam::{DQuat, DVec4};
+use inbetween::bake::{BakeChannel, Baker};
+use inbetween::crowd::{Agent, LoopMode};
+use inbetween::gpu::Gpu as CoreGpu;
+use inbetween::rotation::{RotationKey, RotationTrack};
+use inbetween::{Error, ErrorKind, Key, Profile};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArray3, PyArrayLike1, PyArrayLike2, PyArrayMethods,
+    PyUntypedArrayMethods,
+};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::sync::{Arc, Mutex};
+
+create_exception!(
+    inbetween,
+    GpuError,
+    PyRuntimeError,
+    "The GPU failed, or none is there when one was asked for."
+);
+
+/// The crate's error as the Python exception of its kind.
+fn py_err(e: Error) -> PyErr {
+    let msg = e.to_string();
+    match e.kind() {
+        ErrorKind::Gpu => GpuError::new_err(msg),
+        ErrorKind::Io => PyOSError::new_err(msg),
+        _ => PyValueError::new_err(msg),
+    }
+}
+
+fn value_error(msg: impl Into<String>) -> PyErr {
+    PyValueError::new_err(msg.into())
+}
+
+/// The GPU a call may share: created on first use and kept.
+static SHARED_GPU: Mutex<Option<Arc<CoreGpu>>> = Mutex::new(None);
+
+fn shared_gpu() -> Result<Arc<CoreGpu>, Error> {
+    let mut g = SHARED_GPU.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(g) = g.as_ref() {
+        return Ok(g.clone());
+    }
+    let new = Arc::new(CoreGpu::new()?);
+    *g = Some(new.clone());
+    Ok(new)
+}
+
+/// A GPU context (adapter and device), created once and shared by the
+/// calls that are given it (`device=gpu`).
+#[pyclass(module = "inbetween", frozen)]
+struct Gpu {
+    inner: Arc<CoreGpu>,
+}
+
+#[pymethods]
+impl Gpu {
+    /// Opens the default adapter. Raises `GpuError` where there is none.
+    #[new]
+    fn new(py: Python<'_>) -> PyResult<Self> {
+        let inner = py.detach(shared_gpu).map_err(py_err)?;
+        Ok(Self { inner })
+    }
+    /// The adapter's name (e.g. "llvmpipe (LLVM 15.0.6, 256 bits)").
+    #[getter]
+    fn name(&self) -> String {
+        self.inner
+            .adapter_info()
+            .map(|i| i.name.clone())
+            .unwrap_or_default()
+    }
+    /// The graphics API wgpu uses ("Vulkan", "Metal", ...).
+    #[getter]
+    fn backend(&self) -> String {
+        self.inner
+            .adapter_info()
+            .map(|i| format!("{:?}", i.backend))
+            .unwrap_or_default()
+    }
+    fn __repr__(&self) -> String {
+        format!("Gpu({:?}, {})", self.name(), self.backend())
+    }
+}
+
+/// Where to compute: `None` for the CPU.
+fn pick_device(device: &Bound<'_, PyAny>) -> PyResult<Option<Arc<CoreGpu>>> {
+    if let Ok(g) = device.cast::<Gpu>() {
+        return Ok(Some(g.get().inner.clone()));
+    }
+    let name: String = device
+        .extract()
+        .map_err(|_| value_error("device: 'auto', 'cpu', 'gpu' or an inbetween.Gpu"))?;
+    match name.as_str() {
+        "cpu" => Ok(None),
+        "gpu" => shared_gpu().map(Some).map_err(py_err),
+        "auto" => Ok(shared_gpu().ok()),
+        other => Err(value_error(format!(
+            "device '{other}': expected 'auto', 'cpu', 'gpu' or an inbetween.Gpu"
+        ))),
+    }
+}
+
+/// `x` as a C-contiguous float64 array (`numpy.ascontiguousarray`: no copy
+/// when it is one already; fields of structured arrays, other dtypes and
+/// orders are converted once).
+fn contiguous<'py>(x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    x.py()
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (x, "float64"))
+}
+
+/// Times from a float, a sequence or an array of any float dtype.
+fn times_of(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {
+    if let Ok(x) = t.extract::<f64>() {
+        return Ok((vec![x], true));
+    }
+    let a: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(t)?.extract()?;
+    Ok((a.as_array().iter().copied().collect(), false))
+}
+
+/// A value channel: keys and an interpolant, compiled once.
+#[pyclass(module = "inbetween", frozen)]
+#[derive(Clone)]
+struct Track {
+    inner: inbetween::Track,
+}
+
+#[pymethods]
+impl Track {
+    /// A track through `values` (shape `(n,)` or `(n, dim)`, dim 1 to 4)
+    /// at increasing `times` (shape `(n,)`).
+    ///
+    /// `interpolation`: step, linear, hermite, catmull-rom, cardinal,
+    /// kochanek-bartels, bezier, polynomial, lagrange, barycentric.
+    /// `tcb`: `(n, 3)` tension, continuity, bias per key
+    /// (kochanek-bartels). `tangents`: `(n, dim)` one tangent per key (in =
+    /// out) or `(n, 2, dim)` in and out (hermite: per unit time; bezier:
+    /// the handle points). `tension`: cardinal's. `extrapolation`: clamp,
+    /// linear, cycle, ping-pong. Raises `ValueError` naming the key for
+    /// times that do not increase, non-finite values and the like.
+    #[new]
+    #[pyo3(signature = (times, values, interpolation = "kochanek-bartels", tcb = None, tangents = None, extrapolation = "clamp", tension = None, name = "track"))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        times: &Bound<'_, PyAny>,
+        values: &Bound<'_, PyAny>,
+        interpolation: &str,
+        tcb: Option<&Bound<'_, PyAny>>,
+        tangents: Option<&Bound<'_, PyAny>>,
+        extrapolation: &str,
+        tension: Option<f64>,
+        name: &str,
+    ) -> PyResult<Self> {
+        let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
+        let times = times.as_array();
+        let n = times.len();
+        let values = rows(values, n, "values")?;
+        let dim = values.first().map_or(1, Vec::len);
+        if !(1..=4).contains(&dim) {
+            return Err(value_error(format!(
+                "values: {dim} components; a track has 1 to 4"
+            )));
+        }
+        let interp = inbetween::json::interpolation_from_name(interpolation, tension)
+            .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
+        let extr = inbetween::json::extrapolation_from_name(extrapolation)
+            .ok_or_else(|| value_error(format!("extrapolation '{extrapolation}' is not known")))?;
+        let v4 = |v: &[f64]| {
+            let mut a = [0.0; 4];
+            a[..v.len()].copy_from_slice(v);
+            DVec4::from_array(a)
+        };
+        let mut keys: Vec<Key> = (0..n)
+            .map(|k| Key::from_dvec4(times[k], v4(&values[k]), dim))
+            .collect();
+        if let Some(tcb) = tcb {
+            let tcb: PyArrayLike2<'_, f64, AllowTypeChange> = contiguous(tcb)?.extract()?;
+            let tcb = tcb.as_array();
+            if tcb.shape() != [n, 3] {
+                return Err(value_error(format!(
+                    "tcb: shape {:?}, expected ({n}, 3)",
+                    tcb.shape()
+                )));
+            }
+            for (k, key) in keys.iter_mut().enumerate() {
+                *key = (*key).with_tcb(tcb[[k, 0]], tcb[[k, 1]], tcb[[k, 2]]);
+            }
+        }
+        if let Some(tg) = tangents {
+            let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> = contiguous(tg)?.extract()?;
+            let a = a.as_array();
+            let sh = a.shape().to_vec();
+            let pair = match sh.as_slice() {
+                [m, d] if *m == n && *d == dim => false,
+                [m, 2, d] if *m == n && *d == dim => true,
+                [m] if *m == n && dim == 1 => false,
+                _ => {
+                    return Err(value_error(format!(
+                        "tangents: shape {sh:?}, expected ({n}, {dim}) or ({n}, 2, {dim})"
+                    )));
+                }
+            };
+            let flat: Vec<f64> = a.iter().copied().collect();
+            for (k, key) in keys.iter_mut().enumerate() {
+                let (tin, tout) = if pair {
+                    (
+                        v4(&flat[(2 * k) * dim..(2 * k + 1) * dim]),
+                        v4(&flat[(2 * k + 1) * dim..(2 * k + 2) * dim]),
+                    )
+                } else {
+                    let t = v4(&flat[k * dim..(k + 1) * dim]);
+                    (t, t)
+                };
+                key.tin = Some((tin, dim));
+                key.tout = Some((tout, dim));
+            }
+        }
+        let t = inbetween::Track::new(name, keys, interp).map_err(py_err)?;
+        Ok(Self {
+            inner: t.with_extrapolation(extr),
+        })
+    }
+
+    /// The track at `t` (a float or an array of times): shape `(dim,)` for
+    /// a float, `(len(t), dim)` otherwise, float64 (the f64 reference).
+    /// With `derivative=True`, `(values, d/dt)`.
+    #[pyo3(signature = (t, derivative = false))]
+    fn __call__<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        derivative: bool,
+    ) -> PyResult<Py<PyAny>> {
+        let (ts, scalar) = times_of(t)?;
+        if let Some((i, x)) = ts.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(value_error(format!("time {i} is {x}; times are finite")));
+        }
+        let dim = self.inner.dim();
+        let tr = &self.inner;
+        let (v, d) = py.detach(|| {
+            let mut v = Vec::with_capacity(ts.len() * dim);
+            let mut d = Vec::with_capacity(if derivative { ts.len() * dim } else { 0 });
+            for &x in &ts {
+                let e = tr.eval_full(x);
+                v.extend_from_slice(&e.value.to_array()[..dim]);
+                if derivative {
+                    d.extend_from_slice(&e.d1.to_array()[..dim]);
+                }
+            }
+            (v, d)
+        });
+        shaped(py, v, d, ts.len(), dim, dim, scalar, derivative)
+    }
+
+    /// The channel's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name().to_owned()
+    }
+    /// Components (1 to 4).
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+    /// The interpolation's name.
+    #[getter]
+    fn interpolation(&self) -> &'static str {
+        self.inner.interpolation().name()
+    }
+    /// `(first key time, last key time)`.
+    #[getter]
+    fn range(&self) -> (f64, f64) {
+        self.inner.range()
+    }
+    /// The key times, float64.
+    #[getter]
+    fn times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from_iter(self.inner.keys().iter().map(|k| k.t)).into_pyarray(py)
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Track({:?}, {} keys, dim {}, {})",
+            self.inner.name(),
+            self.inner.keys().len(),
+            self.inner.dim(),
+            self.inner.interpolation().name()
+        )
+    }
+}
+
+/// Rows of `x` as vectors: `(n,)` gives 1-component rows, `(n, d)` rows of
+/// d; `what` names it in errors.
+fn rows(x: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Vec<Vec<f64>>> {
+    let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> = contiguous(x)?.extract()?;
+    let a = a.as_array();
+    match a.shape() {
+        [m] if *m == n => Ok(a.iter().map(|&v| vec![v]).collect()),
+        [m, _] if *m == n => Ok(a
+            .rows()
+            .into_iter()
+            .map(|r| r.iter().copied().collect())
+            .collect()),
+        sh => Err(value_error(format!(
+            "{what}: shape {sh:?}, expected ({n},) or ({n}, dim) for {n} times"
+        ))),
+    }
+}
+
+/// `(values, derivs)` as arrays `(n, dim)` / `(n, ddim)` (or `(dim,)` for
+/// one scalar time); the derivatives only when asked for.
+#[allow(clippy::too_many_arguments)]
+fn shaped<T: numpy::Element>(
+    py: Python<'_>,
+    v: Vec<T>,
+    d: Vec<T>,
+    n: usize,
+    dim: usize,
+    ddim: usize,
+    scalar: bool,
+    derivative: bool,
+) -> PyResult<Py<PyAny>> {
+    let arr = |x: Vec<T>, w: usize| -> PyResult<Py<PyAny>> {
+        Ok(if scalar {
+            Array1::from_vec(x).into_pyarray(py).into_any().unbind()
+        } else {
+            Array2::from_shape_vec((n, w), x)
+                .map_err(|e| value_error(e.to_string()))?
+                .into_pyarray(py)
+                .into_any()
+                .unbind()
+        })
+    };
+    let values = arr(v, dim)?;
+    if !derivative {
+        return Ok(values);
+    }
+    let derivs = arr(d, ddim)?;
+    Ok((values, derivs).into_pyobject(py)?.into_any().unbind())
+}
+
+/// A rotation channel: unit quaternion keys `[x, y, z, w]`.
+#[pyclass(module = "inbetween", frozen)]
+#[derive(Clone)]
+struct Rotation {
+    inner: RotationTrack,
+}
+
+#[pymethods]
+impl Rotation {
+    /// Rotations through `quaternions` (shape `(n, 4)`, `[x, y, z, w]`) at
+    /// increasing `times`. `interpolation`: step, slerp, nlerp, squad,
+    /// kochanek-bartels, cubic-spline (with `tangents` `(n, 2, 4)`, glTF's
+    /// in and out tangents). Keys further than 1e-4 from unit length raise
+    /// `ValueError` unless `normalize=True`.
+    #[new]
+    #[pyo3(signature = (times, quaternions, interpolation = "slerp", tangents = None, normalize = false, name = "rotation"))]
+    fn new(
+        times: &Bound<'_, PyAny>,
+        quaternions: &Bound<'_, PyAny>,
+        interpolation: &str,
+        tangents: Option<&Bound<'_, PyAny>>,
+        normalize: bool,
+        name: &str,
+    ) -> PyResult<Self> {
+        let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
+        let times = times.as_array();
+        let q: PyArrayLike2<'_, f64, AllowTypeChange> = contiguous(quaternions)?.extract()?;
+        let q = q.as_array();
+        let n = times.len();
+        if q.shape() != [n, 4] {
+            return Err(value_error(format!(
+                "quaternions: shape {:?}, expected ({n}, 4)",
+                q.shape()
+            )));
+        }
+        let interp = inbetween::json::rotation_from_name(interpolation)
+            .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
+        let tg: Option<Vec<f64>> = match tangents {
+            Some(t) => {
+                let t: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> =
+                    contiguous(t)?.extract()?;
+                let t = t.as_array();
+                if t.shape() != [n, 2, 4] {
+                    return Err(value_error(format!(
+                        "tangents: shape {:?}, expected ({n}, 2, 4)",
+                        t.shape()
+                    )));
+                }
+                Some(t.iter().copied().collect())
+            }
+            None => None,
+        };
+        let keys: Vec<RotationKey> = (0..n)
+            .map(|k| {
+                let key = RotationKey::new(
+                    times[k],
+                    DQuat::from_xyzw(q[[k, 0]], q[[k, 1]], q[[k, 2]], q[[k, 3]]),
+                );
+                match &tg {
+                    Some(t) => key.with_tangents(
+                        DVec4::from_slice(&t[8 * k..8 * k + 4]),
+                        DVec4::from_slice(&t[8 * k + 4..8 * k + 8]),
+                    ),
+                    None => key,
+                }
+            })
+            .collect();
+        let r = if normalize {
+            RotationTrack::normalized(name, keys, interp)
+        } else {
+            RotationTrack::new(name, keys, interp)
+        };
+        Ok(Self {
+            inner: r.map_err(py_err)?,
+        })
+    }
+
+    /// The rotation at `t`: `(4,)` or `(len(t), 4)` float64 quaternions;
+    /// with `derivative=True`, also the world-frame angular velocity
+    /// `(len(t), 3)`.
+    #[pyo3(signature = (t, derivative = false))]
+    fn __call__<'py>(
+        &self,
+        py: Python<'py>,
+        t: &Bound<'py, PyAny>,
+        derivative: bool,
+    ) -> PyResult<Py<PyAny>> {
+        let (ts, scalar) = times_of(t)?;
+        let r = &self.inner;
+        let (v, d) = py.detach(|| {
+            let mut v = Vec::with_capacity(ts.len() * 4);
+            let mut d = vec![];
+            for &x in &ts {
+                v.extend_from_slice(&r.eval(x).to_array());
+                if derivative {
+                    d.extend_from_slice(&r.angular_velocity(x).to_array());
+                }
+            }
+            (v, d)
+        });
+        shaped(py, v, d, ts.len(), 4, 3, scalar, derivative)
+    }
+
+    /// The channel's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name().to_owned()
+    }
+    /// `(first key time, last key time)`.
+    #[getter]
+    fn range(&self) -> (f64, f64) {
+        self.inner.range()
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "Rotation({:?}, {} keys, {})",
+            self.inner.name(),
+            self.inner.keys().len(),
+            self.inner.interpolation().name()
+        )
+    }
+}
+
+/// A track or a rotation, as the calls take them.
+enum Channel {
+    Track(inbetween::Track),
+    Rotation(RotationTrack),
+}
+
+fn channels_of(tracks: &Bound<'_, PyAny>) -> PyResult<Vec<Channel>> {
+    let mut out = vec![];
+    for item in tracks.try_iter()? {
+        let item = item?;
+        if let Ok(t) = item.cast::<Track>() {
+            out.push(Channel::Track(t.get().inner.clone()));
+        } else if let Ok(r) = item.cast::<Rotation>() {
+            out.push(Channel::Rotation(r.get().inner.clone()));
+        } else {
+            return Err(value_error(
+                "tracks: expected inbetween.Track and inbetween.Rotation objects",
+            ));
+        }
+    }
+    Ok(out)
+}
+
+/// Every channel of `tracks` at `times`, in one batch: a list of float32
+/// arrays `(len(times), dim)` in the order given (rotations `(…, 4)`);
+/// with `derivative=True`, `(values, derivatives)` (angular velocity
+/// `(…, 3)` for rotations). `device`: "auto" (the GPU when there is one),
+/// "cpu" (the f64 reference rounded to f32), "gpu", or an `inbetween.Gpu`.
+#[pyfunction]
+#[pyo3(signature = (tracks, times, derivative = false, device = None))]
+fn bake<'py>(
+    py: Python<'py>,
+    tracks: &Bound<'py, PyAny>,
+    times: &Bound<'py, PyAny>,
+    derivative: bool,
+    device: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Py<PyAny>> {
+    let chans = channels_of(tracks)?;
+    // contiguous float64 times are read in place (no copy)
+    let arr: PyArrayLike1<'py, f64, AllowTypeChange> = if let Ok(x) = times.extract::<f64>() {
+        numpy::PyArray1::from_vec(py, vec![x])
+            .into_any()
+            .extract()?
+    } else {
+        contiguous(times)?.extract()?
+    };
+    let view = arr.as_array();
+    let owned: Vec<f64>;
+    let ts: &[f64] = match view.as_slice() {
+        Some(s) => s,
+        None => {
+            owned = view.iter().copied().collect();
+            &owned
+        }
+    };
+    let gpu = match device {
+        Some(d) => pick_device(d)?,
+        None => shared_gpu().ok(),
+    };
+    let baked = py
+        .detach(|| {
+            let list: Vec<BakeChannel> = chans
+                .iter()
+                .map(|c| match c {
+                    Channel::Track(t) => BakeChannel::track(t),
+                    Channel::Rotation(r) => BakeChannel::rotation(r),
+                })
+                .collect();
+            let dev = gpu
+                .as_deref()
+                .map_or(inbetween::bake::Device::Cpu, inbetween::bake::Device::Gpu);
+            Baker::new(list, dev)?.bake(ts, derivative)
+        })
+        .map_err(py_err)?;
+    let n = ts.len();
+    let mut values = vec![];
+    let mut derivs = vec![];
+    for c in baked.channels {
+        values.push(
+            Array2::from_shape_vec((n, c.components), c.values)
+                .map_err(|e| value_error(e.to_string()))?
+                .into_pyarray(py),
+        );
+        if derivative {
+            derivs.push(
+                Array2::from_shape_vec((n, c.deriv_components), c.derivs)
+                    .map_err(|e| value_error(e.to_string()))?
+                    .into_pyarray(py),
+            );
+        }
+    }
+    if derivative {
+        Ok((values, derivs).into_pyobject(py)?.into_any().unbind())
+    } else {
+        Ok(values.into_pyobject(py)?.into_any().unbind())
+    }
+}
+
+fn threads_of(threads: &str) -> PyResult<inbetween::cpu::fast::Threads> {
+    match threads {
+        "all" => Ok(inbetween::cpu::fast::Threads::All),
+        "one" => Ok(inbetween::cpu::fast::Threads::One),
+        o => Err(value_error(format!("threads '{o}': 'all' or 'one'"))),
+    }
+}
+
+/// Tracks packed once for the CPU fast path (f32 power-basis segments):
+/// bake the same tracks again and again without packing them each time.
+#[pyclass(module = "inbetween", frozen)]
+struct Batch {
+    fast: inbetween::cpu::fast::FastBatch,
+}
+
+#[pymethods]
+impl Batch {
+    /// Packs `tracks` (a sequence of `Track`s). Raises `ValueError` for a
+    /// track the f32 layout cannot hold (values past f32, 10^9 segments).
+    #[new]
+    fn new(py: Python<'_>, tracks: Vec<PyRef<'_, Track>>) -> PyResult<Self> {
+        let owned: Vec<inbetween::Track> = tracks.iter().map(|t| t.inner.clone()).collect();
+        let fast = py
+            .detach(|| inbetween::cpu::fast::FastBatch::from_tracks(owned.iter()))
+            .map_err(py_err)?;
+        Ok(Self { fast })
+    }
+
+    /// Every track at `samples` evenly spaced times over its own key
+    /// range, as one float32 array `(len(tracks), samples, 4)` (components
+    /// past a track's dim are 0), computed into the array NumPy allocated,
+    /// on all threads (`threads="all"`) or one ("one"). Within about 2e-6
+    /// of each track's extent of the f64 reference. `out`: a float32
+    /// C-contiguous array of that shape to write into instead (reused from
+    /// frame to frame, no allocation).
+    #[pyo3(signature = (samples, threads = "all", out = None))]
+    fn grid<'py>(
+        &self,
+        py: Python<'py>,
+        samples: usize,
+        threads: &str,
+        out: Option<Bound<'py, PyArray3<f32>>>,
+    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let th = threads_of(threads)?;
+        let n = self.fast.len();
+        let out = match out {
+            Some(o) => {
+                if o.shape() != [n, samples, 4] || !o.is_c_contiguous() {
+                    return Err(value_error(format!(
+                        "out: shape {:?}, expected a C-contiguous float32 array ({n}, {samples}, 4)",
+                        o.shape()
+                    )));
+                }
+                o
+            }
+            // SAFETY: every element is written by `grid_into` below before
+            // the array is handed out (it fills every sample of every
+            // track); on an error the array is dropped unread.
+            None => unsafe { PyArray3::<f32>::new(py, [n, samples, 4], false) },
+        };
+        {
+            let mut rw = out.readwrite();
+            let flat = rw.as_slice_mut().map_err(|e| value_error(e.to_string()))?;
+            let fast = &self.fast;
+            let res = match bytemuck::try_cast_slice_mut::<f32, glam::Vec4>(flat) {
+                // numpy's buffer is 16-byte aligned: written in place
+                Ok(v4) => py.detach(|| fast.grid_into(samples, v4, th)),
+                Err(_) => {
+                    let mut tmp = vec![glam::Vec4::ZERO; n * samples];
+                    let r = py.detach(|| fast.grid_into(samples, &mut tmp, th));
+                    for (o, v) in flat.chunks_exact_mut(4).zip(&tmp) {
+                        o.copy_from_slice(&v.to_array());
+                    }
+                    r
+                }
+            };
+            res.map_err(py_err)?;
+        }
+        Ok(out)
+    }
+
+    fn __len__(&self) -> usize {
+        self.fast.len()
+    }
+}
+
+/// `Batch(tracks).grid(samples, threads)`: the CPU fast path for tracks
+/// baked once (pack them into a `Batch` to bake them again).
+#[pyfunction]
+#[pyo3(signature = (tracks, samples, threads = "all"))]
+fn grid<'py>(
+    py: Python<'py>,
+    tracks: Vec<PyRef<'py, Track>>,
+    samples: usize,
+    threads: &str,
+) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    Batch::new(py, tracks)?.grid(py, samples, threads, None)
+}
+
+/// The best of `reps` times (seconds) of the Rust fast path doing what
+/// [`Batch::grid`] does, with no Python in it: `FastBatch::grid_into` on
+/// the batch's tracks into one buffer (as `grid(out=...)` does), or with
+/// `fresh`, `FastBatch::grid` (a new output each time). What the binding's
+/// overhead is measured against (`python/bench.py`).
+#[pyfunction]
+#[pyo3(signature = (batch, samples, threads = "all", reps = 5, fresh = false))]
+fn _time_grid(
+    py: Python<'_>,
+    batch: PyRef<'_, Batch>,
+    samples: usize,
+    threads: &str,
+    reps: usize,
+    fresh: bool,
+) -> PyResult<f64> {
+    let th = threads_of(threads)?;
+    let fast = &batch.fast;
+    py.detach(|| {
+        let mut buf = vec![glam::Vec4::ZERO; if fresh { 0 } else { fast.len() * samples }];
+        let mut best = f64::INFINITY;
+        for _ in 0..reps.max(1) {
+            let t = std::time::Instant::now();
+            if fresh {
+                std::hint::black_box(fast.grid(samples, th)?);
+            } else {
+                fast.grid_into(samples, &mut buf, th)?;
+                std::hint::black_box(&buf);
+            }
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        Ok(best)
+    })
+    .map_err(py_err)
+}
+
+/// The arc length of `track` between `start` and `end` (default: its key
+/// range), to within `accuracy` (absolute), by adaptive Gauss-Legendre
+/// quadrature in f64.
+#[pyfunction]
+#[pyo3(signature = (track, accuracy = 1e-9, start = None, end = None))]
+fn arc_length(
+    py: Python<'_>,
+    track: PyRef<'_, Track>,
+    accuracy: f64,
+    start: Option<f64>,
+    end: Option<f64>,
+) -> PyResult<f64> {
+    if !(accuracy.is_finite() && accuracy > 0.0) {
+        return Err(value_error(format!(
+            "accuracy {accuracy}: expected a finite number > 0"
+        )));
+    }
+    let t = track.inner.clone();
+    let (a, b) = t.range();
+    let (a, b) = (start.unwrap_or(a), end.unwrap_or(b));
+    Ok(py.detach(|| inbetween::arclen::length_between(&t, a, b, accuracy)))
+}
+
+/// A velocity profile from a name (constant, ease-sine, ease:A,B) or a
+/// sequence of `(τ, s)` points.
+fn profile_of(p: &Bound<'_, PyAny>) -> PyResult<Profile> {
+    let prof = if let Ok(s) = p.extract::<String>() {
+        match s.as_str() {
+            "constant" => Profile::Constant,
+            "ease-sine" => Profile::EaseInOutSine,
+            _ => {
+                let bad = || value_error(format!("profile '{s}': constant, ease-sine or ease:A,B"));
+                let rest = s.strip_prefix("ease:").ok_or_else(bad)?;
+                let v: Vec<f64> = rest
+                    .split(',')
+                    .map(|x| x.trim().parse().map_err(|_| bad()))
+                    .collect::<PyResult<_>>()?;
+                let [ease_in, ease_out] = v[..] else {
+                    return Err(bad());
+                };
+                Profile::Ease { ease_in, ease_out }
+            }
+        }
+    } else {
+        let pts: Vec<(f64, f64)> = p.extract()?;
+        Profile::Table(pts)
+    };
+    prof.validate().map_err(py_err)?;
+    Ok(prof)
+}
+
+/// Positions along `track` at constant speed (or eased) for `frames`
+/// frames, τ = 0 … 1: float64 `(frames, dim)` from the CPU (T(s) from a
+/// uniform table of `table` intervals refined by `newton` Newton steps),
+/// float32 from the GPU (`device="gpu"` or a `Gpu`); with
+/// `derivative=True`, also the velocity per unit of τ.
+#[pyfunction]
+#[pyo3(signature = (track, frames, profile = None, table = 1024, newton = 1, derivative = false, device = None))]
+#[allow(clippy::too_many_arguments)]
+fn sample<'py>(
+    py: Python<'py>,
+    track: PyRef<'py, Track>,
+    frames: usize,
+    profile: Option<&Bound<'py, PyAny>>,
+    table: usize,
+    newton: u32,
+    derivative: bool,
+    device: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Py<PyAny>> {
+    let prof = match profile {
+        Some(p) => profile_of(p)?,
+        None => Profile::Constant,
+    };
+    if !(1..=10_000_000).contains(&table) || newton > 255 {
+        return Err(value_error(format!(
+            "table {table} (1 to 10^7), newton {newton} (0 to 255)"
+        )));
+    }
+    let t = track.inner.clone();
+    let dim = t.dim();
+    let tau = |f: usize| {
+        if frames > 1 {
+            f as f64 / (frames - 1) as f64
+        } else {
+            0.0
+        }
+    };
+    let gpu = match device {
+        Some(d) => pick_device(d)?,
+        None => None,
+    };
+    if let Some(g) = gpu {
+        let samples = py
+            .detach(|| -> Result<inbetween::Samples, Error> {
+                let batch = inbetween::packed::Batch::from_tracks([&t])?;
+                let up = g.upload(&batch)?;
+                let tables = g.build_tables(&up, table)?;
+                let gp = g.upload_profiles(std::slice::from_ref(&prof))?;
+                let q: Vec<_> = (0..frames)
+                    .map(|f| inbetween::packed::layout::PackedSampleQuery {
+                        track: 0,
+                        profile: 0,
+                        tau: tau(f) as f32,
+                        _pad: 0,
+                    })
+                    .collect();
+                g.read(&g.sample(&up, &tables, &gp, &q, newton, derivative)?)
+            })
+            .map_err(py_err)?;
+        let v: Vec<f32> = samples
+            .values
+            .iter()
+            .flat_map(|x| x[..dim].to_vec())
+            .collect();
+        let d: Vec<f32> = samples
+            .derivs
+            .iter()
+            .flat_map(|x| x[..dim].to_vec())
+            .collect();
+        return shaped(py, v, d, frames, dim, dim, false, derivative);
+    }
+    let (v, d) = py.detach(|| {
+        let arc = inbetween::arclen::ArcTable::uniform(&t, table);
+        let mut v = Vec::with_capacity(frames * dim);
+        let mut d = vec![];
+        for f in 0..frames {
+            let (p, vel) = inbetween::velocity::motion(&t, &arc, &prof, tau(f), newton as usize);
+            v.extend_from_slice(&p.to_array()[..dim]);
+            if derivative {
+                d.extend_from_slice(&vel.to_array()[..dim]);
+            }
+        }
+        (v, d)
+    });
+    shaped(py, v, d, frames, dim, dim, false, derivative)
+}
+
+/// Agents on paths: each moves along its path at a velocity profile,
+/// starting at its time, taking its duration, then stopping, repeating or
+/// going back and forth.
+#[pyclass(module = "inbetween", unsendable)]
+struct Crowd {
+    crowd: inbetween::crowd::Crowd,
+    gpu: Option<(Arc<CoreGpu>, inbetween::gpu::GpuCrowd)>,
+    dim: usize,
+}
+
+#[pymethods]
+impl Crowd {
+    /// `paths`: a list of `Track`s (piecewise, 1 to 4 components);
+    /// `profiles`: names ("constant", "ease-sine", "ease:A,B") or `(τ, s)`
+    /// tables; `agents`: a dict of arrays or a structured array with fields
+    /// `path`, `profile` (indices), `start`, `duration` (seconds) and
+    /// optionally `loop` (0 once, 1 repeat, 2 ping-pong). The GPU
+    /// (`device`) gets the crowd uploaded once; frames reuse it.
+    #[new]
+    #[pyo3(signature = (paths, profiles, agents, device = None))]
+    fn new(
+        py: Python<'_>,
+        paths: Vec<PyRef<'_, Track>>,
+        profiles: &Bound<'_, PyAny>,
+        agents: &Bound<'_, PyAny>,
+        device: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let paths: Vec<inbetween::Track> = paths.iter().map(|t| t.inner.clone()).collect();
+        let dim = paths.iter().map(|t| t.dim()).max().unwrap_or(1);
+        let profs: Vec<Profile> = profiles
+            .try_iter()?
+            .map(|p| profile_of(&p?))
+            .collect::<PyResult<_>>()?;
+        let col = |name: &str| -> PyResult<Option<Vec<f64>>> {
+            match agents.get_item(name) {
+                Ok(v) => {
+                    let a: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(&v)?.extract()?;
+                    Ok(Some(a.as_array().to_vec()))
+                }
+                Err(_) => Ok(None),
+            }
+        };
+        let need = |name: &str| -> PyResult<Vec<f64>> {
+            col(name)?.ok_or_else(|| value_error(format!("agents: no '{name}' field")))
+        };
+        let (path, profile, start, duration) = (
+            need("path")?,
+            need("profile")?,
+            need("start")?,
+            need("duration")?,
+        );
+        let n = path.len();
+        let lp = col("loop")?.unwrap_or_else(|| vec![0.0; n]);
+        for (name, c) in [
+            ("profile", &profile),
+            ("start", &start),
+            ("duration", &duration),
+            ("loop", &lp),
+        ] {
+            if c.len() != n {
+                return Err(value_error(format!(
+                    "agents: '{name}' has {} entries, 'path' {n}",
+                    c.len()
+                )));
+            }
+        }
+        let agents: Vec<Agent> = (0..n)
+            .map(|i| {
+                let idx = |x: f64, what: &str| {
+                    if x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64 {
+                        Ok(x as u32)
+                    } else {
+                        Err(value_error(format!(
+                            "agent {i}: {what} {x} is not an index"
+                        )))
+                    }
+                };
+                Ok(Agent {
+                    path: idx(path[i], "path")?,
+                    profile: idx(profile[i], "profile")?,
+                    start: start[i],
+                    duration: duration[i],
+                    loop_mode: match lp[i] as i64 {
+                        1 => LoopMode::Loop,
+                        2 => LoopMode::PingPong,
+                        _ => LoopMode::Once,
+                    },
+                })
+            })
+            .collect::<PyResult<_>>()?;
+        let crowd = py
+            .detach(|| inbetween::crowd::Crowd::new(paths, profs, agents))
+            .map_err(py_err)?;
+        let gpu = match device {
+            Some(d) => pick_device(d)?,
+            None => None,
+        };
+        let gpu = match gpu {
+            Some(g) => {
+                let up = py.detach(|| g.upload_crowd(&crowd)).map_err(py_err)?;
+                Some((g, up))
+            }
+            None => None,
+        };
+        Ok(Self { crowd, gpu, dim })
+    }
+
+    /// Every agent at `time` (seconds): `(positions, headings)`, float32
+    /// arrays `(n_agents, dim)`, headings unit tangents (zero where the
+    /// path has none), on the GPU when the crowd was made with one.
+    fn frame<'py>(&mut self, py: Python<'py>, time: f64) -> PyResult<Py<PyAny>> {
+        let s = match &mut self.gpu {
+            Some((g, up)) => {
+                let (g, up) = (g.clone(), up);
+                g.crowd_frame_readback(up, time, true).map_err(py_err)?;
+                g.read_frame(up).map_err(py_err)?
+            }
+            None => {
+                let c = &self.crowd;
+                py.detach(|| c.eval_cpu_threads(time, inbetween::cpu::fast::Threads::All))
+                    .map_err(py_err)?
+            }
+        };
+        let dim = self.dim;
+        let n = s.values.len();
+        let v: Vec<f32> = s.values.iter().flat_map(|x| x[..dim].to_vec()).collect();
+        let d: Vec<f32> = s.derivs.iter().flat_map(|x| x[..dim].to_vec()).collect();
+        shaped(py, v, d, n, dim, dim, false, true)
+    }
+
+    /// Number of agents.
+    fn __len__(&self) -> usize {
+        self.crowd.agents().len()
+    }
+}
+
+/// Every channel and rotation channel of a JSON keyframe file, by name.
+#[pyfunction]
+fn load_json<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let doc = py.detach(|| inbetween::json::load(&path)).map_err(py_err)?;
+    let d = PyDict::new(py);
+    for t in doc.clip.channels() {
+        d.set_item(t.name(), Track { inner: t.clone() })?;
+    }
+    for r in &doc.rotations {
+        d.set_item(r.name(), Rotation { inner: r.clone() })?;
+    }
+    Ok(d)
+}
+
+/// The channels of one animation of a glTF file (`.gltf`, `.glb`), by
+/// name: `node/translation` and `node/scale` as `Track`s, `node/rotation`
+/// as `Rotation`s, `node/weights` as a list of `Track`s of up to four
+/// weights each. `animation`: a name or index (needed when the file has
+/// several).
+#[pyfunction]
+#[pyo3(signature = (path, animation = None, normalize = false, strict = false))]
+fn load_gltf<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    animation: Option<&str>,
+    normalize: bool,
+    strict: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    use inbetween::gltf::{ChannelTracks, GltfOptions};
+    let opts = GltfOptions {
+        normalize_rotations: normalize,
+        strict,
+        ..Default::default()
+    };
+    let f = py
+        .detach(|| inbetween::gltf::load(&path, opts))
+        .map_err(py_err)?;
+    let anim = match animation {
+        Some(a) => f
+            .animation(a)
+            .ok_or_else(|| value_error(format!("{}: no animation '{a}'", path.display())))?,
+        None if f.animations.len() == 1 => &f.animations[0],
+        None => {
+            return Err(value_error(format!(
+                "{}: {} animations; name one with animation=",
+                path.display(),
+                f.animations.len()
+            )));
+        }
+    };
+    let d = PyDict::new(py);
+    for c in &anim.channels {
+        match &c.tracks {
+            ChannelTracks::Vector(t) => d.set_item(c.name(), Track { inner: t.clone() })?,
+            ChannelTracks::Rotation(r) => d.set_item(c.name(), Rotation { inner: r.clone() })?,
+            ChannelTracks::Weights { tracks, .. } => {
+                let list: Vec<Track> = tracks.iter().map(|t| Track { inner: t.clone() }).collect();
+                d.set_item(c.name(), list)?
+            }
+        }
+    }
+    Ok(d)
+}
+
+/// NumPy arrays in and out for keyframe interpolation on the CPU and the GPU.
+#[pymodule]
+#[pyo3(name = "inbetween")]
+fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Track>()?;
+    m.add_class::<Rotation>()?;
+    m.add_class::<Gpu>()?;
+    m.add_class::<Crowd>()?;
+    m.add_class::<Batch>()?;
+    m.add_function(wrap_pyfunction!(bake, m)?)?;
+    m.add_function(wrap_pyfunction!(grid, m)?)?;
+    m.add_function(wrap_pyfunction!(_time_grid, m)?)?;
+    m.add_function(wrap_pyfunction!(arc_length, m)?)?;
+    m.add_function(wrap_pyfunction!(sample, m)?)?;
+    m.add_function(wrap_pyfunction!(load_json, m)?)?;
+    m.add_function(wrap_pyfunction!(load_gltf, m)?)?;
+    m.add("GpuError", m.py().get_type::<GpuError>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,318 @@
+"""The Python package against SciPy where SciPy has the interpolant, against
+formulas written out here where it does not, GPU against CPU, errors, and
+the cost of a big bake."""
+
+import os
+import resource
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.interpolate
+from scipy.spatial.transform import Rotation as SciRot
+from scipy.spatial.transform import Slerp
+
+import inbetween
+
+RNG = np.random.default_rng(2026)
+REQUIRE_GPU = os.environ.get("INBETWEEN_REQUIRE_GPU") == "1"
+
+
+def keys(n=9, dim=3, uneven=True):
+    t = np.cumsum(RNG.uniform(0.3, 2.0, n)) if uneven else np.arange(n, dtype=float)
+    return t - t[0], RNG.uniform(-5, 5, (n, dim))
+
+
+def queries(t, m=2000):
+    return np.sort(np.concatenate([RNG.uniform(t[0], t[-1], m), t]))
+
+
+def hermite(t, v, m_in, m_out, x):
+    """The cubic Hermite spline with per-key incoming and outgoing tangents
+    (per unit time), evaluated here."""
+    i = np.clip(np.searchsorted(t, x, side="right") - 1, 0, len(t) - 2)
+    dt = (t[i + 1] - t[i])[:, None]
+    u = ((x - t[i]) / (t[i + 1] - t[i]))[:, None]
+    h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+    h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+    return h00 * v[i] + h10 * dt * m_out[i] + h01 * v[i + 1] + h11 * dt * m_in[i + 1]
+
+
+def test_hermite_matches_scipy_cubic_hermite_spline():
+    t, v = keys()
+    m = RNG.uniform(-3, 3, v.shape)
+    x = queries(t)
+    ours = inbetween.Track(t, v, "hermite", tangents=m)(x)
+    ref = scipy.interpolate.CubicHermiteSpline(t, v, m)(x)
+    assert np.abs(ours - ref).max() < 1e-12 * np.abs(v).max()
+    # negative control: other tangents give another curve
+    other = inbetween.Track(t, v, "hermite", tangents=-m)(x)
+    assert np.abs(other - ref).max() > 1e-2
+
+
+def catmull_rom_tangents(t, v):
+    m = np.empty_like(v)
+    m[1:-1] = (v[2:] - v[:-2]) / (t[2:] - t[:-2])[:, None]
+    m[0] = (v[1] - v[0]) / (t[1] - t[0])
+    m[-1] = (v[-1] - v[-2]) / (t[-1] - t[-2])
+    return m
+
+
+@pytest.mark.parametrize("uneven", [False, True])
+def test_catmull_rom_is_a_scipy_hermite_spline_with_its_tangents(uneven):
+    t, v = keys(uneven=uneven)
+    x = queries(t)
+    ref = scipy.interpolate.CubicHermiteSpline(t, v, catmull_rom_tangents(t, v))(x)
+    ours = inbetween.Track(t, v, "catmull-rom")(x)
+    assert np.abs(ours - ref).max() < 1e-12 * np.abs(v).max()
+
+
+@pytest.mark.parametrize("kind", ["polynomial", "lagrange", "barycentric"])
+def test_global_polynomials_match_scipy_barycentric(kind):
+    t = np.linspace(0, 4, 7) + RNG.uniform(-0.1, 0.1, 7)
+    v = RNG.uniform(-2, 2, (7, 2))
+    x = queries(t, 500)
+    ref = scipy.interpolate.BarycentricInterpolator(t, v)(x)
+    ours = inbetween.Track(t, v, kind)(x)
+    assert np.abs(ours - ref).max() < 1e-9 * np.abs(ref).max()
+
+
+def test_linear_and_step_match_numpy():
+    t, v = keys(dim=1)
+    x = queries(t)
+    assert np.allclose(inbetween.Track(t, v[:, 0], "linear")(x)[:, 0], np.interp(x, t, v[:, 0]), atol=1e-13)
+    idx = np.clip(np.searchsorted(t, x, side="right") - 1, 0, len(t) - 1)
+    # (a step segment is the cubic with equal ends: exact to an ulp)
+    assert np.abs(inbetween.Track(t, v, "step")(x)[:, 0] - v[idx, 0]).max() < 1e-14 * np.abs(v).max()
+
+
+def kb_tangents(t, v, tcb):
+    """The lecture's combined Kochanek-Bartels formula, with the
+    non-uniform adjustment and reflected end neighbours of DESIGN.md."""
+    n = len(t)
+    vp = np.vstack([2 * v[0] - v[1], v, 2 * v[-1] - v[-2]])
+    d = np.diff(t)
+    dp = np.concatenate([[d[0]], d, [d[-1]]])
+    m_in, m_out = np.empty_like(v), np.empty_like(v)
+    for i in range(n):
+        T, C, B = tcb[i]
+        a, b = vp[i + 1] - vp[i], vp[i + 2] - vp[i + 1]
+        left = (1 - T) * (1 - C) * (1 + B) / 2 * a + (1 - T) * (1 + C) * (1 - B) / 2 * b
+        right = (1 - T) * (1 + C) * (1 + B) / 2 * a + (1 - T) * (1 - C) * (1 - B) / 2 * b
+        s = 2 / (dp[i] + dp[i + 1])
+        m_in[i], m_out[i] = left * s, right * s
+    return m_in, m_out
+
+
+def test_kochanek_bartels_follows_the_lecture_formula():
+    t, v = keys()
+    tcb = RNG.uniform(-0.8, 0.8, (len(t), 3))
+    x = queries(t)
+    m_in, m_out = kb_tangents(t, v, tcb)
+    ref = hermite(t, v, m_in, m_out, x)
+    ours = inbetween.Track(t, v, "kochanek-bartels", tcb=tcb)(x)
+    assert np.abs(ours - ref).max() < 1e-12 * np.abs(v).max()
+    # KB(0, 0, 0) is Catmull-Rom, KB(T = c) is cardinal(c)
+    zero = inbetween.Track(t, v, "kochanek-bartels")(x)
+    assert np.abs(zero - inbetween.Track(t, v, "catmull-rom")(x)).max() < 1e-12
+    c = np.tile([[0.4, 0, 0]], (len(t), 1))
+    card = inbetween.Track(t, v, "cardinal", tension=0.4)(x)
+    assert np.abs(inbetween.Track(t, v, "kochanek-bartels", tcb=c)(x) - card).max() < 1e-12
+    # negative control: the formula with continuity and bias swapped
+    swapped = hermite(t, v, *kb_tangents(t, v, tcb[:, [0, 2, 1]]), x)
+    assert np.abs(ours - swapped).max() > 1e-3
+
+
+def test_slerp_rotations_match_scipy():
+    t = np.array([0.0, 0.7, 1.5, 3.0])
+    q = SciRot.random(4, random_state=3).as_quat()
+    # consecutive keys in one hemisphere (scipy's Slerp takes them as given)
+    for i in range(1, 4):
+        if np.dot(q[i], q[i - 1]) < 0:
+            q[i] = -q[i]
+    x = queries(t, 500)
+    ours = inbetween.Rotation(t, q, "slerp")(x)
+    ref = Slerp(t, SciRot.from_quat(q))(x).as_quat()
+    angle = 2 * np.arccos(np.clip(np.abs(np.sum(ours * ref, axis=1)), 0, 1))
+    assert angle.max() < 1e-7
+    # the angular velocity: the rotation vector of the key chord over its duration
+    _, w = inbetween.Rotation(t, q, "slerp")(np.array([0.3]), derivative=True)
+    chord = (SciRot.from_quat(q[1]) * SciRot.from_quat(q[0]).inv()).as_rotvec() / 0.7
+    assert np.abs(w[0] - chord).max() < 1e-9
+
+
+def test_arc_length_matches_scipy_quad():
+    t, v = keys(n=6, dim=2)
+    tr = inbetween.Track(t, v, "catmull-rom")
+    m = catmull_rom_tangents(t, v)
+    spline = scipy.interpolate.CubicHermiteSpline(t, v, m)
+    d = spline.derivative()
+    ref = sum(
+        scipy.integrate.quad(lambda x: np.linalg.norm(d(x)), a, b, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
+        for a, b in zip(t[:-1], t[1:])
+    )
+    assert abs(inbetween.arc_length(tr, 1e-10) - ref) < 1e-8
+    # a chord sum is shorter: the quadrature is not a polyline
+    assert np.sum(np.linalg.norm(np.diff(v, axis=0), axis=1)) < ref - 1e-3
+
+
+def test_constant_speed_sampling_moves_at_constant_speed():
+    t, v = keys(n=6, dim=2)
+    tr = inbetween.Track(t, v, "catmull-rom")
+    p = inbetween.sample(tr, 400, "constant", table=2048, newton=2)
+    steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    # equal arc steps: their chords agree except across the sharpest turns
+    # (where a chord cuts the corner)
+    near = np.abs(steps / np.median(steps) - 1) < 1e-3
+    assert near.mean() > 0.9, near.mean()
+    timed = np.linalg.norm(np.diff(tr(np.linspace(t[0], t[-1], 400)), axis=0), axis=1)
+    assert timed.std() / timed.mean() > 0.05
+
+
+def gpu_or_skip():
+    try:
+        return inbetween.Gpu()
+    except inbetween.GpuError:
+        if REQUIRE_GPU:
+            raise
+        pytest.skip("no GPU adapter")
+
+
+def test_gpu_bakes_what_the_cpu_bakes():
+    gpu = gpu_or_skip()
+    assert gpu.name
+    tracks = [inbetween.Track(*keys(dim=d), "catmull-rom") for d in (1, 2, 3, 4)]
+    tracks.append(inbetween.Rotation([0, 1, 2], SciRot.random(3, random_state=5).as_quat(), "slerp"))
+    x = RNG.uniform(0, 10, 5000)
+    g = inbetween.bake(tracks, x, device=gpu)
+    c = inbetween.bake(tracks, x, device="cpu")
+    assert [a.shape for a in g] == [(5000, 1), (5000, 2), (5000, 3), (5000, 4), (5000, 4)]
+    assert all(a.dtype == np.float32 for a in g)
+    for tr, a, b in zip(tracks, g, c):
+        ref = tr(np.clip(x, *tr.range))
+        extent = np.abs(ref).max()
+        assert np.abs(a - ref).max() < 2e-6 * extent + 1e-6
+        assert np.abs(b - ref).max() < 2e-6 * extent + 1e-6
+    # negative control: the tracks are told apart
+    assert np.abs(g[2][:, :1] - g[0]).max() > 1e-2
+    # sampling on the GPU against the CPU
+    tr = tracks[2]
+    pg = inbetween.sample(tr, 300, "ease:0.2,0.8", device=gpu, newton=2)
+    pc = inbetween.sample(tr, 300, "ease:0.2,0.8", newton=2)
+    assert np.abs(pg - pc).max() < 1e-4 * np.abs(pc).max()
+
+
+def test_crowds_on_cpu_and_gpu():
+    paths = [inbetween.Track(*keys(n=5, dim=2), "catmull-rom") for _ in range(3)]
+    n = 2000
+    agents = {
+        "path": RNG.integers(0, 3, n),
+        "profile": RNG.integers(0, 2, n),
+        "start": RNG.uniform(-2, 0, n),
+        "duration": RNG.uniform(2, 5, n),
+        "loop": RNG.integers(0, 3, n),
+    }
+    cpu = inbetween.Crowd(paths, ["constant", "ease-sine"], agents, device="cpu")
+    pos, head = cpu.frame(1.25)
+    assert pos.shape == (n, 2) and head.shape == (n, 2) and len(cpu) == n
+    assert np.allclose(np.linalg.norm(head, axis=1), 1, atol=1e-4)
+    # a structured array works as well as a dict
+    st = np.zeros(n, dtype=[("path", "i4"), ("profile", "i4"), ("start", "f8"), ("duration", "f8"), ("loop", "i4")])
+    for k, col in agents.items():
+        st[k] = col
+    assert np.array_equal(inbetween.Crowd(paths, ["constant", "ease-sine"], st, device="cpu").frame(1.25)[0], pos)
+    gpu = gpu_or_skip()
+    g = inbetween.Crowd(paths, ["constant", "ease-sine"], agents, device=gpu)
+    for time in (0.5, 1.25, 3.0):
+        gp, _ = g.frame(time)
+        cp, _ = cpu.frame(time)
+        assert np.abs(gp - cp).max() < 1e-3
+
+
+def test_errors_are_python_exceptions_with_their_places():
+    with pytest.raises(ValueError, match="key 2"):
+        inbetween.Track([0, 1, 1], [0, 1, 2], "linear")
+    with pytest.raises(ValueError, match="interpolation 'cubic' is not known"):
+        inbetween.Track([0, 1], [0, 1], "cubic")
+    with pytest.raises(ValueError, match="shape"):
+        inbetween.Track([0, 1, 2], np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="not unit length|length"):
+        inbetween.Rotation([0, 1], [[0, 0, 0, 1], [0, 0, 0, 2]])
+    assert inbetween.Rotation([0, 1], [[0, 0, 0, 1], [0, 0, 0, 2]], normalize=True)(1.0)[3] == 1.0
+    with pytest.raises(OSError):
+        inbetween.load_json("/nonexistent/file.json")
+    with pytest.raises(ValueError, match="device"):
+        inbetween.bake([inbetween.Track([0, 1], [0, 1], "linear")], [0.5], device="tpu")
+    assert issubclass(inbetween.GpuError, RuntimeError)
+
+
+def test_inputs_of_any_float_dtype_and_order():
+    t, v = keys(dim=3)
+    ref = inbetween.Track(t, v, "catmull-rom")(t)
+    for arr in (v.astype(np.float32), np.asfortranarray(v), v[::1].copy(order="F"), v.astype(np.float16).astype(np.float64)):
+        out = inbetween.Track(t.astype(np.float32), arr, "catmull-rom")(t.astype(np.float32))
+        assert out.dtype == np.float64
+        assert np.abs(out - ref).max() < 5e-3 * np.abs(v).max()
+    # a list works, and a scalar time gives a vector
+    assert inbetween.Track([0, 1], [[0, 0], [2, 4]], "linear")(0.5).tolist() == [1.0, 2.0]
+
+
+def test_files_load_as_tracks():
+    here = os.path.dirname(__file__)
+    walk = inbetween.load_json(os.path.join(here, "..", "..", "examples", "walk.json"))
+    assert walk["position"].dim == 3 and walk["roughness"].dim == 1
+    rig = inbetween.load_gltf(os.path.join(here, "..", "..", "examples", "rig.glb"), animation="walk")
+    assert isinstance(rig["hip/rotation"], inbetween.Rotation)
+    assert sum(w.dim for w in rig["face/weights"]) == 6
+
+
+def peak_rss_bytes():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def test_a_ten_million_sample_bake_copies_its_output_at_most_once():
+    tr = inbetween.Track(*keys(n=16, dim=3), "catmull-rom")
+    times = np.linspace(*tr.range, 10_000_000)
+    out_bytes = 10_000_000 * 3 * 4
+    before = peak_rss_bytes()
+    (a,) = inbetween.bake([tr], times, device="cpu")
+    grew = peak_rss_bytes() - before
+    assert a.shape == (10_000_000, 3) and a.flags["C_CONTIGUOUS"]
+    # the result, one more output's worth at most, and the chunk buffers
+    assert grew < 2 * out_bytes + 64 * 2**20, f"peak grew by {grew / 2**20:.0f} MiB"
+
+
+def test_grid_is_the_fast_path_with_little_overhead():
+    t = np.linspace(0, 10, 16)
+    tracks = [inbetween.Track(t, RNG.uniform(-5, 5, (16, 3)), "catmull-rom") for _ in range(200)]
+    g = inbetween.grid(tracks, 100)
+    assert g.shape == (200, 100, 4) and g.dtype == np.float32
+    x = np.linspace(0, 10, 100)
+    for i in (0, 57, 199):
+        ref = tracks[i](x)
+        assert np.abs(g[i, :, :3] - ref).max() < 2e-6 * np.abs(ref).max() + 1e-6
+        assert np.all(g[i, :, 3] == 0)
+
+
+def test_a_batch_writes_into_the_array_it_is_given():
+    t = np.linspace(0, 2, 5)
+    tracks = [inbetween.Track(t, RNG.uniform(-1, 1, (5, 2)), "catmull-rom") for _ in range(7)]
+    b = inbetween.Batch(tracks)
+    out = np.full((7, 33, 4), np.nan, dtype=np.float32)
+    got = b.grid(33, out=out)
+    assert got is out and not np.isnan(out).any()
+    assert np.array_equal(out, inbetween.grid(tracks, 33))
+    with pytest.raises(ValueError, match="out: shape"):
+        b.grid(32, out=out)
+    with pytest.raises(ValueError, match="out: shape"):
+        b.grid(33, out=np.zeros((7, 4, 33), dtype=np.float32).transpose(0, 2, 1))
+
+
+def test_the_readme_example_runs_as_written(tmp_path, monkeypatch):
+    readme = open(os.path.join(os.path.dirname(__file__), "..", "..", "README.md")).read()
+    start = readme.index("```python\nimport inbetween")
+    code = readme[start + len("```python\n") : readme.index("```", start + 10)]
+    pytest.importorskip("matplotlib")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    assert (tmp_path / "path.png").stat().st_size > 10_000
