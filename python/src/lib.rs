@@ -799,19 +799,12 @@ fn sample<'py>(
     if let Some(g) = gpu {
         let samples = py
             .detach(|| -> Result<inbetween::Samples, Error> {
-                let batch = inbetween::packed::Batch::from_tracks([&t])?;
-                let up = g.upload(&batch)?;
-                let tables = g.build_tables(&up, table)?;
-                let gp = g.upload_profiles(std::slice::from_ref(&prof))?;
-                let q: Vec<_> = (0..frames)
-                    .map(|f| inbetween::packed::layout::PackedSampleQuery {
-                        track: 0,
-                        profile: 0,
-                        tau: tau(f) as f32,
-                        _pad: 0,
-                    })
-                    .collect();
-                g.read(&g.sample(&up, &tables, &gp, &q, newton, derivative)?)
+                inbetween::gpu::TrackSampler::new(&g, &t, table, &prof)?.sample(
+                    &g,
+                    (0..frames).map(tau),
+                    newton,
+                    derivative,
+                )
             })
             .map_err(py_err)?;
         let v: Vec<f32> = samples

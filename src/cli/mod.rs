@@ -683,21 +683,10 @@ fn sample(a: &SampleArgs) -> Result<()> {
     };
     let dim = t.dim();
     if let Some(g) = &gpu {
-        let batch = inbetween::packed::Batch::from_tracks([t])?;
-        let up = g.upload(&batch)?;
-        let tables = g.build_tables(&up, k)?;
-        let gp = g.upload_profiles(std::slice::from_ref(&profile))?;
+        let sampler = inbetween::gpu::TrackSampler::new(g, t, k, &profile)?;
         for start in (0..frames).step_by(SAMPLE_CHUNK) {
             let end = (start + SAMPLE_CHUNK).min(frames);
-            let queries: Vec<inbetween::packed::layout::PackedSampleQuery> = (start..end)
-                .map(|f| inbetween::packed::layout::PackedSampleQuery {
-                    track: 0,
-                    profile: 0,
-                    tau: tau_of(f) as f32,
-                    _pad: 0,
-                })
-                .collect();
-            let got = g.read(&g.sample(&up, &tables, &gp, &queries, a.newton, a.derivative)?)?;
+            let got = sampler.sample(g, (start..end).map(tau_of), a.newton, a.derivative)?;
             for (i, f) in (start..end).enumerate() {
                 out.row(f as f64);
                 out.number(tau_of(f));

@@ -25,6 +25,7 @@ pub mod crowd;
 mod dispatch;
 mod eval;
 mod sample;
+pub use sample::TrackSampler;
 pub mod shaders;
 mod timing;
 

@@ -127,3 +127,62 @@ impl Gpu {
         ]
     }
 }
+
+/// One track made ready for constant-speed or eased sampling on the GPU:
+/// uploaded, its arc-length table built and its profile uploaded once, so
+/// that frames can be asked for chunk after chunk.
+pub struct TrackSampler {
+    batch: GpuBatch,
+    tables: GpuTables,
+    profiles: GpuProfiles,
+}
+
+impl TrackSampler {
+    /// Packs `track` (f32 layout), builds its table of `table` intervals
+    /// and uploads `profile`. Errors: as [`Gpu::upload`],
+    /// [`Gpu::build_tables`] and [`Gpu::upload_profiles`].
+    pub fn new(
+        gpu: &Gpu,
+        track: &crate::Track,
+        table: usize,
+        profile: &crate::velocity::Profile,
+    ) -> Result<Self> {
+        let batch = gpu.upload(&crate::packed::Batch::from_tracks([track])?)?;
+        let tables = gpu.build_tables(&batch, table)?;
+        let profiles = gpu.upload_profiles(std::slice::from_ref(profile))?;
+        Ok(Self {
+            batch,
+            tables,
+            profiles,
+        })
+    }
+
+    /// Positions (and with `velocity` the velocities per unit of τ) at the
+    /// normalised times `taus` (clamped to [0, 1]), `newton` Newton steps
+    /// on the curve (at most 255), read back. Errors: as [`Gpu::sample`].
+    pub fn sample(
+        &self,
+        gpu: &Gpu,
+        taus: impl IntoIterator<Item = f64>,
+        newton: u32,
+        velocity: bool,
+    ) -> Result<crate::Samples> {
+        let queries: Vec<layout::PackedSampleQuery> = taus
+            .into_iter()
+            .map(|tau| layout::PackedSampleQuery {
+                track: 0,
+                profile: 0,
+                tau: tau as f32,
+                _pad: 0,
+            })
+            .collect();
+        gpu.read(&gpu.sample(
+            &self.batch,
+            &self.tables,
+            &self.profiles,
+            &queries,
+            newton,
+            velocity,
+        )?)
+    }
+}
