@@ -946,3 +946,35 @@ fn plot_channel_repeats_and_picks() {
         "no channel 'nope'",
     );
 }
+
+#[test]
+fn bench_writes_json_to_the_file_of_dash_o() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bench.json");
+    let text = run_ok(&[
+        "bench",
+        "--quick",
+        "--format",
+        "json",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(text.is_empty(), "nothing on stdout with -o: {text}");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let rows = doc["rows"].as_array().unwrap();
+    assert!(rows.len() > 10);
+    assert!(doc["cpu"].as_str().is_some_and(|c| !c.is_empty()));
+    // every row has its figures; the fast path names its SIMD variant
+    for r in rows {
+        assert!(r["per_second"].as_f64().is_some_and(|x| x > 0.0), "{r}");
+    }
+    assert!(rows.iter().any(|r| {
+        let v = r["variant"].as_str().unwrap_or("");
+        v.starts_with("cpu-fast")
+            && ["AVX2", "SSE", "NEON", "scalar"]
+                .iter()
+                .any(|s| v.contains(s))
+    }));
+    fails_with(&["bench", "--format", "yaml"], 2, "yaml");
+}
