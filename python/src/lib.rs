@@ -34,6 +34,9 @@ create_exception!(
 /// The crate's error as the Python exception of its kind.
 fn py_err(e: Error) -> PyErr {
     let msg = e.to_string();
+    if matches!(e, Error::HostMemory { .. }) {
+        return pyo3::exceptions::PyMemoryError::new_err(msg);
+    }
     match e.kind() {
         ErrorKind::Gpu => GpuError::new_err(msg),
         ErrorKind::Io => PyOSError::new_err(msg),
@@ -626,10 +629,12 @@ impl Batch {
                 }
                 o
             }
-            // SAFETY: every element is written by `grid_into` below before
-            // the array is handed out (it fills every sample of every
-            // track); on an error the array is dropped unread.
-            None => unsafe { PyArray3::<f32>::new(py, [n, samples, 4], false) },
+            // numpy.empty: a MemoryError where the array does not fit;
+            // `grid_into` writes every element
+            None => py
+                .import("numpy")?
+                .call_method1("empty", ((n, samples, 4), "float32"))?
+                .cast_into::<PyArray3<f32>>()?,
         };
         {
             let mut rw = out.readwrite();
@@ -796,42 +801,51 @@ fn sample<'py>(
         Some(d) => pick_device(d)?,
         None => None,
     };
+    if frames as u64 > 1_000_000_000 {
+        return Err(value_error(format!("frames {frames}: at most 10^9")));
+    }
     if let Some(g) = gpu {
-        let samples = py
-            .detach(|| -> Result<inbetween::Samples, Error> {
-                inbetween::gpu::TrackSampler::new(&g, &t, table, &prof)?.sample(
-                    &g,
-                    (0..frames).map(tau),
-                    newton,
-                    derivative,
-                )
+        // in chunks, so that the queries and readbacks stay bounded
+        let (v, d) = py
+            .detach(|| -> Result<(Vec<f32>, Vec<f32>), Error> {
+                let sampler = inbetween::gpu::TrackSampler::new(&g, &t, table, &prof)?;
+                let total = frames * dim;
+                let mut v = inbetween::error::try_vec(total, "sampled positions")?;
+                let mut d = inbetween::error::try_vec(
+                    if derivative { total } else { 0 },
+                    "sampled velocities",
+                )?;
+                for start in (0..frames).step_by(1 << 18) {
+                    let end = (start + (1 << 18)).min(frames);
+                    let s = sampler.sample(&g, (start..end).map(tau), newton, derivative)?;
+                    v.extend(s.values.iter().flat_map(|x| x[..dim].to_vec()));
+                    d.extend(s.derivs.iter().flat_map(|x| x[..dim].to_vec()));
+                }
+                Ok((v, d))
             })
             .map_err(py_err)?;
-        let v: Vec<f32> = samples
-            .values
-            .iter()
-            .flat_map(|x| x[..dim].to_vec())
-            .collect();
-        let d: Vec<f32> = samples
-            .derivs
-            .iter()
-            .flat_map(|x| x[..dim].to_vec())
-            .collect();
         return shaped(py, v, d, frames, dim, dim, false, derivative);
     }
-    let (v, d) = py.detach(|| {
-        let arc = inbetween::arclen::ArcTable::uniform(&t, table);
-        let mut v = Vec::with_capacity(frames * dim);
-        let mut d = vec![];
-        for f in 0..frames {
-            let (p, vel) = inbetween::velocity::motion(&t, &arc, &prof, tau(f), newton as usize);
-            v.extend_from_slice(&p.to_array()[..dim]);
-            if derivative {
-                d.extend_from_slice(&vel.to_array()[..dim]);
+    let (v, d) = py
+        .detach(|| -> Result<(Vec<f64>, Vec<f64>), Error> {
+            let arc = inbetween::arclen::ArcTable::uniform(&t, table);
+            let total = frames.saturating_mul(dim);
+            let mut v = inbetween::error::try_vec(total, "sampled positions")?;
+            let mut d = inbetween::error::try_vec(
+                if derivative { total } else { 0 },
+                "sampled velocities",
+            )?;
+            for f in 0..frames {
+                let (p, vel) =
+                    inbetween::velocity::motion(&t, &arc, &prof, tau(f), newton as usize);
+                v.extend_from_slice(&p.to_array()[..dim]);
+                if derivative {
+                    d.extend_from_slice(&vel.to_array()[..dim]);
+                }
             }
-        }
-        (v, d)
-    });
+            Ok((v, d))
+        })
+        .map_err(py_err)?;
     shaped(py, v, d, frames, dim, dim, false, derivative)
 }
 

@@ -244,6 +244,16 @@ def test_errors_are_python_exceptions_with_their_places():
     with pytest.raises(ValueError, match="device"):
         inbetween.bake([inbetween.Track([0, 1], [0, 1], "linear")], [0.5], device="tpu")
     assert issubclass(inbetween.GpuError, RuntimeError)
+    # sizes past memory are exceptions, not a crash
+    tr = inbetween.Track([0, 1], [[0, 0], [1, 1]], "linear")
+    with pytest.raises((MemoryError, ValueError)):
+        inbetween.grid([tr] * 1000, 10**12)
+    with pytest.raises(ValueError, match="at most 10\\^9"):
+        inbetween.sample(tr, 10**10)
+    with pytest.raises(ValueError, match="finite|NaN"):
+        inbetween.Track([0, 1], [0, float("nan")], "linear")
+    with pytest.raises(ValueError, match="agents: no 'duration' field"):
+        inbetween.Crowd([tr], ["constant"], {"path": [0], "profile": [0], "start": [0.0]})
 
 
 def test_inputs_of_any_float_dtype_and_order():
