@@ -173,6 +173,19 @@ fn a_fixed_rate_gives_that_many_keys_and_bad_options_are_refused() {
     )
     .unwrap();
     assert_eq!(e.report[0].keys, ((b - a) * 10.0).ceil() as usize + 1);
+    // an error f32 keys cannot hold is refused, not claimed
+    let e = GltfExport::from_document(
+        &doc,
+        &ExportOptions {
+            max_error: 1e-12,
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("below what f32 keys can hold"),
+        "{e}"
+    );
     for bad in [0.0, -1.0, f64::NAN] {
         let o = ExportOptions {
             max_error: bad,

@@ -217,7 +217,10 @@ fn resample_times(
     let mut stack: Vec<(f64, f64, u32)> = start.windows(2).rev().map(|w| (w[0], w[1], 0)).collect();
     while let Some((lo, hi, depth)) = stack.pop() {
         let mid = 0.5 * (lo + hi);
-        if depth < 40 && mid > lo && mid < hi && bad(lo, hi) {
+        // (past the cap the intervals stay as they are: the measured
+        // error then says the allowed one was not reached)
+        let room = out.len() + stack.len() < MAX_RESAMPLED_KEYS;
+        if room && depth < 40 && mid > lo && mid < hi && bad(lo, hi) {
             stack.push((mid, hi, depth + 1));
             stack.push((lo, mid, depth + 1));
         } else {
@@ -225,6 +228,19 @@ fn resample_times(
         }
     }
     out
+}
+
+/// The most keys an adaptive resampling writes for one channel.
+pub const MAX_RESAMPLED_KEYS: usize = 1_000_000;
+
+/// `v` as the f32 a glTF accessor holds, back in f64.
+fn f32_of(v: DVec4) -> DVec4 {
+    v.as_vec4().as_dvec4()
+}
+
+/// `t` as an f32 key time, back in f64.
+fn t32(t: f64) -> f64 {
+    t as f32 as f64
 }
 
 /// The interior points an interval is checked at (15, Chebyshev-spaced,
@@ -265,13 +281,16 @@ fn resampled_values(
     let times = resample_times(a, b, start, o.rate, &|lo, hi| {
         err(lo, hi) > 0.5 * o.max_error
     });
+    // measured on the keys as written: times and values in f32
     let measured = times
         .windows(2)
         .map(|w| {
             let ((p0, m0), (p1, m1)) = (f(w[0]), f(w[1]));
+            let (p0, m0, p1, m1) = (f32_of(p0), f32_of(m0), f32_of(p1), f32_of(m1));
+            let (a, b) = (t32(w[0]), t32(w[1]));
             (1..64)
-                .map(|i| w[0] + (w[1] - w[0]) * i as f64 / 64.0)
-                .map(|t| (hermite(w[0], p0, m0, w[1], p1, m1, t) - f(t).0).length())
+                .map(|i| a + (b - a) * i as f64 / 64.0)
+                .map(|t| (hermite(a, p0, m0, b, p1, m1, t) - f(t).0).length())
                 .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max);
@@ -388,13 +407,16 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
     let times = resample_times(a, b, &times, o.rate, &|lo, hi| {
         err(lo, hi) > 0.5 * o.max_error
     });
+    // measured on the keys as written: times and quaternions in f32
+    let q32 = |q: DQuat| q.as_quat().as_dquat().normalize();
     let measured = times
         .windows(2)
         .map(|w| {
-            let (p, q) = (r.eval(w[0]), r.eval(w[1]));
+            let (p, q) = (q32(r.eval(w[0])), q32(r.eval(w[1])));
+            let (a, b) = (t32(w[0]), t32(w[1]));
             (1..64)
                 .map(|i| i as f64 / 64.0)
-                .map(|u| angle(p.slerp(q, u), r.eval(w[0] + (w[1] - w[0]) * u)))
+                .map(|u| angle(p.slerp(q, u), r.eval(a + (b - a) * u)))
                 .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max);
@@ -538,6 +560,15 @@ impl GltfExport {
                 (_, Some(r)) => rotation_keys(r, o),
                 _ => unreachable!("a channel is a track or a rotation"),
             };
+            if let (None, Some(m)) = (o.rate, keys.measured) {
+                if m > o.max_error {
+                    return Err(Error::Usage(format!(
+                        "channel '{name}': resampled to {} keys the error is {m:.2e}, over --max-error {:e} (below what f32 keys can hold, or past {MAX_RESAMPLED_KEYS} keys); allow a larger error",
+                        keys.times.len(),
+                        o.max_error
+                    )));
+                }
+            }
             let mut note = None;
             let extrapolates = match (track, rot) {
                 (Some(t), _) => t.extrapolation() != crate::Extrapolation::Clamp,
