@@ -1003,7 +1003,8 @@ fn load_json<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
 /// name: `node/translation` and `node/scale` as `Track`s, `node/rotation`
 /// as `Rotation`s, `node/weights` as a list of `Track`s of up to four
 /// weights each. `animation`: a name or index (needed when the file has
-/// several).
+/// several). What was not imported, and what the specification forbids
+/// but was read, come as `UserWarning`s; `strict=True` refuses the latter.
 #[pyfunction]
 #[pyo3(signature = (path, animation = None, normalize = false, strict = false))]
 fn load_gltf<'py>(
@@ -1022,6 +1023,20 @@ fn load_gltf<'py>(
     let f = py
         .detach(|| inbetween::gltf::load(&path, opts))
         .map_err(py_err)?;
+    // what was not imported, and what the specification forbids but was
+    // read anyway, as Python warnings
+    let warn = py.import("warnings")?;
+    for (what, list) in [
+        ("not imported", &f.unsupported),
+        (
+            "read although the glTF specification forbids it (strict=True refuses it)",
+            &f.notices,
+        ),
+    ] {
+        for item in list {
+            warn.call_method1("warn", (format!("{}: {what}: {item}", path.display()),))?;
+        }
+    }
     let anim = match animation {
         Some(a) => f
             .animation(a)

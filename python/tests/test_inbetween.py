@@ -276,6 +276,34 @@ def test_files_load_as_tracks():
     assert sum(w.dim for w in rig["face/weights"]) == 6
 
 
+def test_gltf_notices_are_warnings_and_strict_refuses(tmp_path):
+    import json
+    import struct
+
+    # a two-key LINEAR translation whose first key is at t = -1
+    data = struct.pack("<2f", -1.0, 1.0) + struct.pack("<6f", 0, 0, 0, 1, 2, 3)
+    import base64
+
+    doc = {
+        "asset": {"version": "2.0"},
+        "nodes": [{"name": "n"}],
+        "buffers": [{"byteLength": len(data), "uri": "data:application/octet-stream;base64," + base64.b64encode(data).decode()}],
+        "bufferViews": [{"buffer": 0, "byteLength": 8}, {"buffer": 0, "byteOffset": 8, "byteLength": 24}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [-1.0], "max": [1.0]},
+            {"bufferView": 1, "componentType": 5126, "count": 2, "type": "VEC3"},
+        ],
+        "animations": [{"samplers": [{"input": 0, "output": 1}], "channels": [{"sampler": 0, "target": {"node": 0, "path": "translation"}}]}],
+    }
+    p = tmp_path / "neg.gltf"
+    p.write_text(json.dumps(doc))
+    with pytest.warns(UserWarning, match="first key time is -1"):
+        ch = inbetween.load_gltf(str(p))
+    assert np.allclose(ch["n/translation"](0.0), [0.5, 1.0, 1.5])
+    with pytest.raises(ValueError, match="strict"):
+        inbetween.load_gltf(str(p), strict=True)
+
+
 def peak_rss_bytes():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
