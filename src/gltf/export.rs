@@ -21,8 +21,8 @@
 //! LINEAR, STEP and CUBICSPLINE. Everything else — global polynomials
 //! (Vandermonde, Lagrange, barycentric), squad, nlerp and
 //! Kochanek-Bartels rotations, and motion re-timed by a velocity profile —
-//! is resampled: values as CUBICSPLINE Hermite keys with the curve's own
-//! derivative as tangents, rotations as LINEAR (slerp) keys; either at a
+//! is resampled as CUBICSPLINE keys with the curve's own derivative as
+//! tangents (for rotations dq/dt = ½ ω q); either at a
 //! fixed rate, or adaptively, halving every key interval whose error at 15
 //! interior points is over half the allowed error. glTF clamps outside the
 //! keys; a channel that extrapolates otherwise is exported over its keys
@@ -398,43 +398,67 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
     }
     let (a, b) = r.range();
     let angle = |p: DQuat, q: DQuat| 2.0 * p.dot(q).abs().min(1.0).acos();
+    // q and dq/dt = ½ ω q (ω the world-frame angular velocity), as vec4s
+    let qd = |t: f64| {
+        let q = r.eval(t);
+        let w = r.angular_velocity(t);
+        let d = DQuat::from_xyzw(w.x, w.y, w.z, 0.0) * q * 0.5;
+        (
+            DVec4::from_array(q.to_array()),
+            DVec4::from_array(d.to_array()),
+        )
+    };
+    // glTF's CUBICSPLINE rotation: the Hermite of the components,
+    // normalised; the second key in the first one's hemisphere
+    let cubic = |t0: f64, (p0, m0): (DVec4, DVec4), t1: f64, (p1, m1): (DVec4, DVec4), t: f64| {
+        let (p1, m1) = if p0.dot(p1) < 0.0 {
+            (-p1, -m1)
+        } else {
+            (p1, m1)
+        };
+        DQuat::from_vec4(hermite(t0, p0, m0, t1, p1, m1, t)).normalize()
+    };
     let err = |lo: f64, hi: f64| {
-        let (p, q) = (r.eval(lo), r.eval(hi));
+        let (k0, k1) = (qd(lo), qd(hi));
         checks(lo, hi)
-            .map(|t| angle(p.slerp(q, (t - lo) / (hi - lo)), r.eval(t)))
+            .map(|t| angle(cubic(lo, k0, hi, k1, t), r.eval(t)))
             .fold(0.0, f64::max)
     };
     let times = resample_times(a, b, &times, o.rate, &|lo, hi| {
         err(lo, hi) > 0.5 * o.max_error
     });
-    // measured on the keys as written: times and quaternions in f32
-    let q32 = |q: DQuat| q.as_quat().as_dquat().normalize();
+    // measured on the keys as written: times, values and tangents in f32
+    let r32 = |(p, m): (DVec4, DVec4)| (f32_of(p), f32_of(m));
     let measured = times
         .windows(2)
         .map(|w| {
-            let (p, q) = (q32(r.eval(w[0])), q32(r.eval(w[1])));
+            let (k0, k1) = (r32(qd(w[0])), r32(qd(w[1])));
             let (a, b) = (t32(w[0]), t32(w[1]));
             (1..64)
-                .map(|i| i as f64 / 64.0)
-                .map(|u| angle(p.slerp(q, u), r.eval(a + (b - a) * u)))
+                .map(|i| a + (b - a) * i as f64 / 64.0)
+                .map(|t| angle(cubic(a, k0, b, k1, t), r.eval(t)))
                 .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max);
-    // consecutive keys in one hemisphere, so slerp takes the short way
-    let mut prev = DQuat::IDENTITY;
+    // consecutive keys in one hemisphere, each with its tangent
+    let mut prev = DVec4::W;
     let elements = times
         .iter()
-        .map(|&t| {
-            let mut q = r.eval(t);
+        .flat_map(|&t| {
+            let (mut q, mut m) = qd(t);
             if q.dot(prev) < 0.0 {
-                q = -q;
+                (q, m) = (-q, -m);
             }
             prev = q;
-            q4(q)
+            [
+                m.to_array().to_vec(),
+                q.to_array().to_vec(),
+                m.to_array().to_vec(),
+            ]
         })
         .collect();
     Keys {
-        sampler: "LINEAR",
+        sampler: "CUBICSPLINE",
         times,
         elements,
         exact: false,
