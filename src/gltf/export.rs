@@ -263,42 +263,72 @@ fn hermite(t0: f64, p0: DVec4, m0: DVec4, t1: f64, p1: DVec4, m1: DVec4, t: f64)
         + m1 * (dt * (u3 - u2))
 }
 
-/// Resampled CUBICSPLINE keys of `f` (value and d/dt) over `[a, b]`.
-fn resampled_values(
-    f: &dyn Fn(f64) -> (DVec4, DVec4),
-    a: f64,
-    b: f64,
-    start: &[f64],
-    width: usize,
-    o: &ExportOptions,
-) -> Keys {
+/// A curve to resample: its value and d/dt at a time (as vec4s), and the
+/// error of a candidate value against it at that time.
+struct Source<'a> {
+    f: &'a dyn Fn(f64) -> (DVec4, DVec4),
+    error: &'a dyn Fn(DVec4, f64) -> f64,
+    /// Quaternions: each key in the hemisphere of the one before (q and
+    /// −q are one rotation), and the Hermite normalised as glTF does.
+    rotation: bool,
+}
+
+impl Source<'_> {
+    /// The CUBICSPLINE value between keys `(t0, k0)` and `(t1, k1)` at `t`.
+    fn cubic(
+        &self,
+        t0: f64,
+        (p0, m0): (DVec4, DVec4),
+        t1: f64,
+        (p1, m1): (DVec4, DVec4),
+        t: f64,
+    ) -> DVec4 {
+        let (p1, m1) = if self.rotation && p0.dot(p1) < 0.0 {
+            (-p1, -m1)
+        } else {
+            (p1, m1)
+        };
+        let v = hermite(t0, p0, m0, t1, p1, m1, t);
+        if self.rotation { v.normalize() } else { v }
+    }
+}
+
+/// Resampled CUBICSPLINE keys of `src` over `[a, b]` (tangents its own
+/// d/dt), `width` components written; the measured error is that of the
+/// keys as written (f32 times, values and tangents).
+fn resampled(src: &Source, a: f64, b: f64, start: &[f64], width: usize, o: &ExportOptions) -> Keys {
+    let f = src.f;
     let err = |lo: f64, hi: f64| {
-        let ((p0, m0), (p1, m1)) = (f(lo), f(hi));
+        let (k0, k1) = (f(lo), f(hi));
         checks(lo, hi)
-            .map(|t| (hermite(lo, p0, m0, hi, p1, m1, t) - f(t).0).length())
+            .map(|t| (src.error)(src.cubic(lo, k0, hi, k1, t), t))
             .fold(0.0, f64::max)
     };
     let times = resample_times(a, b, start, o.rate, &|lo, hi| {
         err(lo, hi) > 0.5 * o.max_error
     });
-    // measured on the keys as written: times and values in f32
+    let r32 = |(p, m): (DVec4, DVec4)| (f32_of(p), f32_of(m));
     let measured = times
         .windows(2)
         .map(|w| {
-            let ((p0, m0), (p1, m1)) = (f(w[0]), f(w[1]));
-            let (p0, m0, p1, m1) = (f32_of(p0), f32_of(m0), f32_of(p1), f32_of(m1));
+            let (k0, k1) = (r32(f(w[0])), r32(f(w[1])));
             let (a, b) = (t32(w[0]), t32(w[1]));
             (1..64)
                 .map(|i| a + (b - a) * i as f64 / 64.0)
-                .map(|t| (hermite(a, p0, m0, b, p1, m1, t) - f(t).0).length())
+                .map(|t| (src.error)(src.cubic(a, k0, b, k1, t), t))
                 .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max);
     let cut = |v: DVec4| v.to_array()[..width].to_vec();
+    let mut prev: Option<DVec4> = None;
     let elements = times
         .iter()
         .flat_map(|&t| {
-            let (p, m) = f(t);
+            let (mut p, mut m) = f(t);
+            if src.rotation && prev.is_some_and(|q| q.dot(p) < 0.0) {
+                (p, m) = (-p, -m);
+            }
+            prev = Some(p);
             [cut(m), cut(p), cut(m)]
         })
         .collect();
@@ -348,13 +378,25 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys 
             let (p, v) = crate::velocity::motion(t, &table, &profile, tau, 2);
             (p, v / dur)
         };
-        return resampled_values(&f, a, b, &start, width, o);
+        let error = |v: DVec4, x: f64| (v - f(x).0).length();
+        let src = Source {
+            f: &f,
+            error: &error,
+            rotation: false,
+        };
+        return resampled(&src, a, b, &start, width, o);
     }
     let f = |x: f64| {
         let e = t.eval_full(x);
         (e.value, e.d1)
     };
-    resampled_values(&f, a, b, &start, width, o)
+    let error = |v: DVec4, x: f64| (v - t.eval(x)).length();
+    let src = Source {
+        f: &f,
+        error: &error,
+        rotation: false,
+    };
+    resampled(&src, a, b, &start, width, o)
 }
 
 /// The keys of a rotation channel.
@@ -397,9 +439,8 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
         _ => {}
     }
     let (a, b) = r.range();
-    let angle = |p: DQuat, q: DQuat| 2.0 * p.dot(q).abs().min(1.0).acos();
     // q and dq/dt = ½ ω q (ω the world-frame angular velocity), as vec4s
-    let qd = |t: f64| {
+    let f = |t: f64| {
         let q = r.eval(t);
         let w = r.angular_velocity(t);
         let d = DQuat::from_xyzw(w.x, w.y, w.z, 0.0) * q * 0.5;
@@ -408,62 +449,17 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
             DVec4::from_array(d.to_array()),
         )
     };
-    // glTF's CUBICSPLINE rotation: the Hermite of the components,
-    // normalised; the second key in the first one's hemisphere
-    let cubic = |t0: f64, (p0, m0): (DVec4, DVec4), t1: f64, (p1, m1): (DVec4, DVec4), t: f64| {
-        let (p1, m1) = if p0.dot(p1) < 0.0 {
-            (-p1, -m1)
-        } else {
-            (p1, m1)
-        };
-        DQuat::from_vec4(hermite(t0, p0, m0, t1, p1, m1, t)).normalize()
+    // the angle between the played rotation and the source's
+    let error = |v: DVec4, t: f64| {
+        let q = DQuat::from_vec4(v);
+        2.0 * q.dot(r.eval(t)).abs().min(1.0).acos()
     };
-    let err = |lo: f64, hi: f64| {
-        let (k0, k1) = (qd(lo), qd(hi));
-        checks(lo, hi)
-            .map(|t| angle(cubic(lo, k0, hi, k1, t), r.eval(t)))
-            .fold(0.0, f64::max)
+    let src = Source {
+        f: &f,
+        error: &error,
+        rotation: true,
     };
-    let times = resample_times(a, b, &times, o.rate, &|lo, hi| {
-        err(lo, hi) > 0.5 * o.max_error
-    });
-    // measured on the keys as written: times, values and tangents in f32
-    let r32 = |(p, m): (DVec4, DVec4)| (f32_of(p), f32_of(m));
-    let measured = times
-        .windows(2)
-        .map(|w| {
-            let (k0, k1) = (r32(qd(w[0])), r32(qd(w[1])));
-            let (a, b) = (t32(w[0]), t32(w[1]));
-            (1..64)
-                .map(|i| a + (b - a) * i as f64 / 64.0)
-                .map(|t| angle(cubic(a, k0, b, k1, t), r.eval(t)))
-                .fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max);
-    // consecutive keys in one hemisphere, each with its tangent
-    let mut prev = DVec4::W;
-    let elements = times
-        .iter()
-        .flat_map(|&t| {
-            let (mut q, mut m) = qd(t);
-            if q.dot(prev) < 0.0 {
-                (q, m) = (-q, -m);
-            }
-            prev = q;
-            [
-                m.to_array().to_vec(),
-                q.to_array().to_vec(),
-                m.to_array().to_vec(),
-            ]
-        })
-        .collect();
-    Keys {
-        sampler: "CUBICSPLINE",
-        times,
-        elements,
-        exact: false,
-        measured: Some(measured),
-    }
+    resampled(&src, a, b, &times, 4, o)
 }
 
 /// Where a channel goes: node name, property, components written.
