@@ -186,6 +186,14 @@ fn a_fixed_rate_gives_that_many_keys_and_bad_options_are_refused() {
         e.to_string().contains("below what f32 keys can hold"),
         "{e}"
     );
+    // keys closer than f32 can tell apart (at t = 10^6) are refused
+    let close = json::parse(
+        "close.json",
+        r#"{"channels": {"p": {"interpolation": "linear", "keys": [{"t": 1000000.0, "v": [0, 0, 0]}, {"t": 1000000.01, "v": [1, 0, 0]}]}}}"#,
+    )
+    .unwrap();
+    let e = GltfExport::from_document(&close, &Default::default()).unwrap_err();
+    assert!(e.to_string().contains("one time in f32"), "{e}");
     for bad in [0.0, -1.0, f64::NAN] {
         let o = ExportOptions {
             max_error: bad,

@@ -612,6 +612,13 @@ impl GltfExport {
                 }
             }
             let times: Vec<f32> = keys.times.iter().map(|&t| t as f32).collect();
+            // glTF key times are f32 and must increase
+            if let Some(w) = times.windows(2).find(|w| w[1] <= w[0]) {
+                return Err(Error::Usage(format!(
+                    "channel '{name}': key times {} and {} are one time in f32 (glTF's key times); space the keys further apart or lower --rate",
+                    w[0], w[1]
+                )));
+            }
             let input = d.floats(&times, json::accessor::Type::Scalar, true);
             let ty = match path {
                 TargetPath::Rotation => json::accessor::Type::Vec4,
