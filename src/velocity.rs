@@ -29,6 +29,35 @@ pub enum Profile {
 }
 
 impl Profile {
+    /// Parses `constant`, `ease-sine` or `ease:A,B` (accelerate until A,
+    /// decelerate from B), validated. Errors: [`Error::BadProfile`] naming
+    /// the text, or what [`Profile::validate`] finds.
+    pub fn parse(spec: &str) -> Result<Self> {
+        let p = match spec {
+            "constant" => Self::Constant,
+            "ease-sine" => Self::EaseInOutSine,
+            _ => {
+                let bad = || {
+                    Error::BadProfile(format!(
+                        "'{spec}': expected constant, ease-sine or ease:A,B"
+                    ))
+                };
+                let rest = spec.strip_prefix("ease:").ok_or_else(bad)?;
+                let v: Vec<f64> = rest
+                    .split(',')
+                    .map(|x| x.trim().parse())
+                    .collect::<std::result::Result<_, _>>()
+                    .map_err(|_| bad())?;
+                let [ease_in, ease_out] = v[..] else {
+                    return Err(bad());
+                };
+                Self::Ease { ease_in, ease_out }
+            }
+        };
+        p.validate()?;
+        Ok(p)
+    }
+
     /// Checks the parameters. Errors: [`Error::BadProfile`].
     pub fn validate(&self) -> Result<()> {
         let bad = |why: String| Err(Error::BadProfile(why));

@@ -246,25 +246,14 @@ impl Track {
         t: &Bound<'py, PyAny>,
         derivative: bool,
     ) -> PyResult<Py<PyAny>> {
-        let (ts, scalar) = times_of(t)?;
-        if let Some((i, x)) = ts.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-            return Err(value_error(format!("time {i} is {x}; times are finite")));
-        }
-        let dim = self.inner.dim();
-        let tr = &self.inner;
-        let (v, d) = py.detach(|| {
-            let mut v = Vec::with_capacity(ts.len() * dim);
-            let mut d = Vec::with_capacity(if derivative { ts.len() * dim } else { 0 });
-            for &x in &ts {
-                let e = tr.eval_full(x);
-                v.extend_from_slice(&e.value.to_array()[..dim]);
-                if derivative {
-                    d.extend_from_slice(&e.d1.to_array()[..dim]);
-                }
+        let (tr, dim) = (&self.inner, self.inner.dim());
+        evaluate(py, t, dim, dim, derivative, |x, v, d| {
+            let e = tr.eval_full(x);
+            v.extend_from_slice(&e.value.to_array()[..dim]);
+            if derivative {
+                d.extend_from_slice(&e.d1.to_array()[..dim]);
             }
-            (v, d)
-        });
-        shaped(py, v, d, ts.len(), dim, dim, scalar, derivative)
+        })
     }
 
     /// The channel's name.
@@ -301,6 +290,32 @@ impl Track {
             self.inner.interpolation().name()
         )
     }
+}
+
+/// `each(time, values, derivatives)` at every time of `t` (a float or an
+/// array), appending `dim` values and `ddim` derivatives, as [`shaped`]
+/// arrays, with the GIL released; a non-finite time is a `ValueError`.
+fn evaluate(
+    py: Python<'_>,
+    t: &Bound<'_, PyAny>,
+    dim: usize,
+    ddim: usize,
+    derivative: bool,
+    each: impl Fn(f64, &mut Vec<f64>, &mut Vec<f64>) + Sync,
+) -> PyResult<Py<PyAny>> {
+    let (ts, scalar) = times_of(t)?;
+    if let Some((i, x)) = ts.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+        return Err(value_error(format!("time {i} is {x}; times are finite")));
+    }
+    let (v, d) = py.detach(|| {
+        let mut v = Vec::with_capacity(ts.len() * dim);
+        let mut d = Vec::with_capacity(if derivative { ts.len() * ddim } else { 0 });
+        for &x in &ts {
+            each(x, &mut v, &mut d);
+        }
+        (v, d)
+    });
+    shaped(py, v, d, ts.len(), dim, ddim, scalar, derivative)
 }
 
 /// Rows of `x` as vectors: `(n,)` gives 1-component rows, `(n, d)` rows of
@@ -440,20 +455,13 @@ impl Rotation {
         t: &Bound<'py, PyAny>,
         derivative: bool,
     ) -> PyResult<Py<PyAny>> {
-        let (ts, scalar) = times_of(t)?;
         let r = &self.inner;
-        let (v, d) = py.detach(|| {
-            let mut v = Vec::with_capacity(ts.len() * 4);
-            let mut d = vec![];
-            for &x in &ts {
-                v.extend_from_slice(&r.eval(x).to_array());
-                if derivative {
-                    d.extend_from_slice(&r.angular_velocity(x).to_array());
-                }
+        evaluate(py, t, 4, 3, derivative, |x, v, d| {
+            v.extend_from_slice(&r.eval(x).to_array());
+            if derivative {
+                d.extend_from_slice(&r.angular_velocity(x).to_array());
             }
-            (v, d)
-        });
-        shaped(py, v, d, ts.len(), 4, 3, scalar, derivative)
+        })
     }
 
     /// The channel's name.
@@ -736,27 +744,10 @@ fn arc_length(
 /// A velocity profile from a name (constant, ease-sine, ease:A,B) or a
 /// sequence of `(τ, s)` points.
 fn profile_of(p: &Bound<'_, PyAny>) -> PyResult<Profile> {
-    let prof = if let Ok(s) = p.extract::<String>() {
-        match s.as_str() {
-            "constant" => Profile::Constant,
-            "ease-sine" => Profile::EaseInOutSine,
-            _ => {
-                let bad = || value_error(format!("profile '{s}': constant, ease-sine or ease:A,B"));
-                let rest = s.strip_prefix("ease:").ok_or_else(bad)?;
-                let v: Vec<f64> = rest
-                    .split(',')
-                    .map(|x| x.trim().parse().map_err(|_| bad()))
-                    .collect::<PyResult<_>>()?;
-                let [ease_in, ease_out] = v[..] else {
-                    return Err(bad());
-                };
-                Profile::Ease { ease_in, ease_out }
-            }
-        }
-    } else {
-        let pts: Vec<(f64, f64)> = p.extract()?;
-        Profile::Table(pts)
-    };
+    if let Ok(s) = p.extract::<String>() {
+        return Profile::parse(&s).map_err(py_err);
+    }
+    let prof = Profile::Table(p.extract()?);
     prof.validate().map_err(py_err)?;
     Ok(prof)
 }

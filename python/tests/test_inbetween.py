@@ -252,6 +252,10 @@ def test_errors_are_python_exceptions_with_their_places():
         inbetween.sample(tr, 10**10)
     with pytest.raises(ValueError, match="finite|NaN"):
         inbetween.Track([0, 1], [0, float("nan")], "linear")
+    # a non-finite query time is refused on either kind of channel
+    for ch in (tr, inbetween.Rotation([0, 1], [[0, 0, 0, 1], [0, 0, 1, 0]])):
+        with pytest.raises(ValueError, match="time 1 is NaN"):
+            ch([0.5, float("nan")])
     with pytest.raises(ValueError, match="agents: no 'duration' field"):
         inbetween.Crowd([tr], ["constant"], {"path": [0], "profile": [0], "start": [0.0]})
 

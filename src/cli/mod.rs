@@ -623,33 +623,6 @@ fn arclength(a: &ArclengthArgs) -> Result<()> {
     out.finish()
 }
 
-/// Parses `constant`, `ease-sine` or `ease:A,B`.
-pub fn parse_profile(spec: &str) -> Result<Profile> {
-    let p = match spec {
-        "constant" => Profile::Constant,
-        "ease-sine" => Profile::EaseInOutSine,
-        _ => {
-            let bad = || {
-                Error::BadProfile(format!(
-                    "'{spec}': expected constant, ease-sine or ease:A,B"
-                ))
-            };
-            let rest = spec.strip_prefix("ease:").ok_or_else(bad)?;
-            let v: Vec<f64> = rest
-                .split(',')
-                .map(|x| x.trim().parse())
-                .collect::<std::result::Result<_, _>>()
-                .map_err(|_| bad())?;
-            let [ease_in, ease_out] = v[..] else {
-                return Err(bad());
-            };
-            Profile::Ease { ease_in, ease_out }
-        }
-    };
-    p.validate()?;
-    Ok(p)
-}
-
 /// Frames written per chunk by `sample` (memory stays bounded).
 const SAMPLE_CHUNK: usize = 1 << 18;
 
@@ -665,7 +638,7 @@ fn sample(a: &SampleArgs) -> Result<()> {
     let doc = json::load(&a.file)?;
     doc.check_f32()?;
     let t = channel(&doc, &a.file, &a.channel)?;
-    let profile = parse_profile(&a.profile)?;
+    let profile = Profile::parse(&a.profile)?;
     let gpu = pick_gpu(a.dev.device)?;
     let mut cols = vec!["frame".to_owned(), "tau".to_owned()];
     channel_columns(&mut cols, t.name(), t.dim(), a.derivative);
@@ -731,7 +704,7 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
     let options = ExportOptions {
         max_error: a.max_error,
         rate: a.rate,
-        profile: a.profile.as_deref().map(parse_profile).transpose()?,
+        profile: a.profile.as_deref().map(Profile::parse).transpose()?,
         name: a.name.clone(),
     };
     let export = GltfExport::from_document(&doc, &options)?;
