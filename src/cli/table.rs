@@ -148,22 +148,28 @@ pub fn csv_header(cols: &[String]) -> Result<String> {
 /// keeps it, the N-th after it becomes `name#N` (N = 2, 3, ...), skipping
 /// any `name#N` that another channel already has.
 pub fn unique_names<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    use std::collections::{HashMap, HashSet};
     let names: Vec<&str> = names.into_iter().collect();
-    let mut taken: std::collections::HashSet<String> = std::collections::HashSet::new();
+    // sets, so that 10^5 channels take linear time
+    let given: HashSet<&str> = names.iter().copied().collect();
+    let mut seen: HashSet<&str> = HashSet::new();
+    let mut taken: HashSet<String> = HashSet::new();
+    // per name, the suffix to try next (those below it are taken or given)
+    let mut next: HashMap<&str, usize> = HashMap::new();
     let mut out = Vec::with_capacity(names.len());
-    for (i, n) in names.iter().enumerate() {
-        let mut name = n.to_string();
-        if names[..i].contains(n) || taken.contains(&name) {
-            let mut k = 2;
+    for &n in &names {
+        let name = if seen.insert(n) && !taken.contains(n) {
+            n.to_owned()
+        } else {
+            let k = next.entry(n).or_insert(2);
             loop {
                 let candidate = format!("{n}#{k}");
-                if !taken.contains(&candidate) && !names.contains(&candidate.as_str()) {
-                    name = candidate;
-                    break;
+                *k += 1;
+                if !taken.contains(&candidate) && !given.contains(candidate.as_str()) {
+                    break candidate;
                 }
-                k += 1;
             }
-        }
+        };
         taken.insert(name.clone());
         out.push(name);
     }
@@ -445,6 +451,11 @@ mod tests {
         let set: std::collections::HashSet<&String> = got.iter().collect();
         assert_eq!(set.len(), got.len());
         assert_eq!(unique_names(["x", "y"]), ["x", "y"]);
+        // many of one name (glTF exporters repeat node names)
+        let many = unique_names(std::iter::repeat_n("n", 50_000));
+        assert_eq!(many.last().map(String::as_str), Some("n#50000"));
+        let set: std::collections::HashSet<&String> = many.iter().collect();
+        assert_eq!(set.len(), 50_000);
     }
 
     #[test]
