@@ -56,30 +56,18 @@ const WG: [f64; 5] = [
 /// values needs a few dozen at 1e-11).
 pub const MAX_PIECES: usize = 4096;
 
-/// A value type the speed is evaluated in (`DVec4`; kept generic so that
-/// a narrower type can serve curves of fewer components).
-trait Lanes: Copy + std::ops::Mul<f64, Output = Self> + std::ops::Add<Output = Self> {
-    fn norm(self) -> f64;
-}
-impl Lanes for DVec4 {
-    #[inline(always)]
-    fn norm(self) -> f64 {
-        self.length()
-    }
-}
-
 /// The speed of one cubic, `|A u² + B u + C|`.
 #[derive(Debug, Clone, Copy)]
-struct Speed<V> {
-    a: V,
-    b: V,
-    c: V,
+struct Speed {
+    a: DVec4,
+    b: DVec4,
+    c: DVec4,
 }
 
-impl<V: Lanes> Speed<V> {
+impl Speed {
     #[inline(always)]
     fn at(&self, u: f64) -> f64 {
-        ((self.a * u + self.b) * u + self.c).norm()
+        ((self.a * u + self.b) * u + self.c).length()
     }
 
     /// The 21-point Kronrod estimate of `∫_lo^hi` and its difference from
@@ -258,7 +246,7 @@ pub fn segment_length(s: &CubicSegment, u0: f64, u1: f64, accuracy: f64) -> f64 
 
 /// `∫_u0^u1` of the speed, split at `roots`, each piece to its share of
 /// `accuracy`.
-fn pieces<V: Lanes>(sp: &Speed<V>, roots: &[f64], u0: f64, u1: f64, accuracy: f64) -> f64 {
+fn pieces(sp: &Speed, roots: &[f64], u0: f64, u1: f64, accuracy: f64) -> f64 {
     let mut budget = MAX_PIECES;
     let span = u1 - u0;
     let tol = accuracy.max(0.0);

@@ -196,23 +196,38 @@ impl Planar {
     /// of the smallest order whose bound meets `tol`, or a split.
     #[inline(always)]
     fn plan(&self, lo: f64, hi: f64, tol: f64) -> Step {
-        let (h, m) = (0.5 * (hi - lo), 0.5 * (hi + lo));
-        let roots = &self.roots[..self.n_roots];
         let len = hi - lo;
-        if roots.iter().any(|z| z.im.abs() <= 1e-3 * len) {
+        if self.roots[..self.n_roots]
+            .iter()
+            .any(|z| z.im.abs() <= 1e-3 * len)
+        {
             return self.plan_near_real(lo, hi, tol);
         }
-        // the ellipse through the nearest root
+        self.plan_ellipse(lo, hi, tol, [false; 2])
+    }
+
+    /// The order for `[lo, hi]` from the ellipse through the nearest root
+    /// not taken as real (`as_real`: those are kinks at their real parts),
+    /// or a split where more than [`SPLIT_ABOVE`] points would be needed.
+    #[inline(always)]
+    fn plan_ellipse(&self, lo: f64, hi: f64, tol: f64, as_real: [bool; 2]) -> Step {
+        let (h, m) = (0.5 * (hi - lo), 0.5 * (hi + lo));
         let mut a = f64::INFINITY;
         let mut nearest = m;
-        for z in roots {
-            let s = semi_major(*z, m, h);
-            if s < a {
-                a = s;
-                nearest = z.re;
-            }
+        let mut taken = [Complex64::new(0.0, 0.0); 2];
+        for (k, z) in self.roots[..self.n_roots].iter().enumerate() {
+            taken[k] = if as_real[k] {
+                Complex64::new(z.re, 0.0)
+            } else {
+                let s = semi_major(*z, m, h);
+                if s < a {
+                    a = s;
+                    nearest = z.re;
+                }
+                *z
+            };
         }
-        let n = order_for(a, self.bound(roots, m, h, a), h, tol);
+        let n = order_for(a, self.bound(&taken[..self.n_roots], m, h, a), h, tol);
         if n <= SPLIT_ABOVE {
             return Step::Rule(n);
         }
@@ -254,27 +269,7 @@ impl Planar {
             }
         }
         // the ellipse: limited by the roots not taken as real
-        let mut a = f64::INFINITY;
-        let mut nearest = m;
-        let mut taken = [Complex64::new(0.0, 0.0); 2];
-        for (k, z) in roots.iter().enumerate() {
-            taken[k] = if as_real[k] {
-                Complex64::new(z.re, 0.0)
-            } else {
-                let s = semi_major(*z, m, h);
-                if s < a {
-                    a = s;
-                    nearest = z.re;
-                }
-                *z
-            };
-        }
-        let qtol = tol - real_cost;
-        let n = order_for(a, self.bound(&taken[..self.n_roots], m, h, a), h, qtol);
-        if n <= SPLIT_ABOVE {
-            return Step::Rule(n);
-        }
-        split_at(lo, hi, nearest, qtol, n)
+        self.plan_ellipse(lo, hi, tol - real_cost, as_real)
     }
 }
 
