@@ -451,11 +451,17 @@ pub fn from_slice(
             Ok(())
         }
     };
+    // each mesh's morph targets (its first primitive's: all have as many)
+    let morph_targets: Vec<usize> = doc
+        .meshes()
+        .map(|m| {
+            m.primitives()
+                .next()
+                .map_or(0, |p| p.morph_targets().count())
+        })
+        .collect();
     for m in doc.meshes() {
-        let targets = m
-            .primitives()
-            .next()
-            .map_or(0, |p| p.morph_targets().count());
+        let targets = morph_targets[m.index()];
         if let Some(w) = m.weights() {
             if w.len() != targets {
                 tolerate(format!(
@@ -583,12 +589,8 @@ pub fn from_slice(
                         None,
                     ));
                 };
-                let n = mesh
-                    .primitives()
-                    .next()
-                    .map_or(0, |p| p.morph_targets().count());
                 Some(convert::Morphs {
-                    count: n,
+                    count: morph_targets[mesh.index()],
                     mesh: format!("mesh {} ('{}')", mesh.index(), mesh.name().unwrap_or("")),
                     sampler: sampler.index(),
                 })
