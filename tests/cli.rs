@@ -10,13 +10,7 @@ fn bin() -> Command {
 }
 
 fn examples() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir("examples")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    v.sort();
-    v
+    common::example_files(&["json"])
 }
 
 fn run_ok(args: &[&str]) -> String {
@@ -652,7 +646,7 @@ fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
     assert!(doc["reference_length"].as_f64().unwrap() >= length);
 
     // sample: positions and velocities, every flag
-    let sample = |device: &str, newton: &str| {
+    let sample = |device: &str, table: &str, newton: &str| {
         parse_csv(&run_ok(&[
             "sample",
             "examples/walk.json",
@@ -663,7 +657,7 @@ fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
             "--profile",
             "ease:0.2,0.8",
             "--table",
-            "512",
+            table,
             "--newton",
             newton,
             "--derivative",
@@ -671,8 +665,8 @@ fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
             device,
         ]))
     };
-    let (hc, cpu) = sample("cpu", "2");
-    let (hg, gpu) = sample("gpu", "2");
+    let (hc, cpu) = sample("cpu", "512", "2");
+    let (hg, gpu) = sample("gpu", "512", "2");
     assert_eq!(
         hc,
         [
@@ -706,22 +700,7 @@ fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
         worst(&cpu, &gpu, 5..8)
     );
     // negative control: without Newton steps on a coarse table the CPU moves
-    let (_, coarse) = parse_csv(&run_ok(&[
-        "sample",
-        "examples/walk.json",
-        "--channel",
-        "position",
-        "--frames",
-        "300",
-        "--profile",
-        "ease:0.2,0.8",
-        "--table",
-        "4",
-        "--newton",
-        "0",
-        "--device",
-        "cpu",
-    ]));
+    let (_, coarse) = sample("cpu", "4", "0");
     assert!(worst(&cpu, &coarse, 2..5) > 1e-3);
 }
 

@@ -1501,21 +1501,14 @@ fn every_example_and_every_file_written_here_passes_the_khronos_validator() {
         "channels": [channel(0, 0, "rotation"), channel(1, 2, "weights"), channel(2, 1, "translation")]}]);
     put("quantised-sparse.glb", q.glb(anims));
     // every example keyframe file exported, as .glb and as .gltf
-    for e in std::fs::read_dir("examples").unwrap() {
-        let p = e.unwrap().path();
-        if p.extension().is_some_and(|x| x == "json") {
-            let doc = inbetween::json::load(&p).unwrap();
-            let x = gltf::GltfExport::from_document(&doc, &Default::default()).unwrap();
-            let stem = p.file_stem().unwrap().to_str().unwrap().to_owned();
-            put(&format!("{stem}.glb"), x.to_glb().unwrap());
-            put(&format!("{stem}.gltf"), x.to_gltf().unwrap());
-        }
+    for p in common::example_files(&["json"]) {
+        let doc = inbetween::json::load(&p).unwrap();
+        let x = gltf::GltfExport::from_document(&doc, &Default::default()).unwrap();
+        let stem = p.file_stem().unwrap().to_str().unwrap().to_owned();
+        put(&format!("{stem}.glb"), x.to_glb().unwrap());
+        put(&format!("{stem}.gltf"), x.to_gltf().unwrap());
     }
-    let mut args: Vec<std::path::PathBuf> = std::fs::read_dir("examples")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "glb" || x == "gltf"))
-        .collect();
+    let mut args = common::example_files(&["glb", "gltf"]);
     assert!(!args.is_empty());
     args.extend(files);
     let out = v.args(&args).output().unwrap();

@@ -3,22 +3,13 @@
 //! random times; exact mappings to 1e-6 of the extent, resampled ones
 //! within the allowed error; the files pass the Khronos validator.
 
+mod common;
+
 use glam::DQuat;
 use inbetween::gltf::{self, ChannelTracks, ExportOptions, GltfExport, GltfOptions};
 use inbetween::json;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::path::PathBuf;
-
-fn examples() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir("examples")
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    v.sort();
-    v
-}
 
 /// Bakes `doc`, reads it back, and returns the worst error per channel
 /// (name, exact, worst, allowed).
@@ -94,7 +85,7 @@ fn round_trip(doc: &json::Document, o: &ExportOptions, glb: bool) -> Vec<(String
 fn every_example_bakes_to_gltf_and_reads_back_within_its_bound() {
     let mut exact = 0;
     let mut resampled = 0;
-    for f in examples() {
+    for f in common::example_files(&["json"]) {
         let doc = json::load(&f).unwrap();
         for (o, glb) in [
             (ExportOptions::default(), true),

@@ -232,3 +232,18 @@ pub fn table_error(tables: &[f32], tracks: &[Track], k: usize) -> f64 {
     }
     w
 }
+
+/// The files under `examples/` whose extension is one of `exts`, sorted.
+pub fn example_files(exts: &[&str]) -> Vec<std::path::PathBuf> {
+    let mut v: Vec<std::path::PathBuf> = std::fs::read_dir("examples")
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.extension()
+                .and_then(|x| x.to_str())
+                .is_some_and(|x| exts.contains(&x))
+        })
+        .collect();
+    v.sort();
+    v
+}
