@@ -181,3 +181,69 @@ fn fast_grid_in_eight_lanes_matches_the_reference() {
         }
     }
 }
+
+/// The tables as the mirror's definition gives them: every point by
+/// `eval_track` at `grid_time` (a search per point), the chords
+/// √((dx² + dz²) + (dy² + dw²)), summed in order in blocks of 16.
+fn tables_point_by_point(batch: &Batch, k: usize) -> Vec<f32> {
+    use inbetween::cpu::eval::{eval_track, grid_time};
+    let entries = k + 1;
+    let steps = batch.grid_steps(entries).unwrap();
+    let mut out = vec![];
+    for ti in 0..batch.len() {
+        let at = |i: usize| {
+            let (hi, lo) = grid_time(&batch.tracks, &steps, entries as u32, ti, i as u32);
+            eval_track(&batch.tracks, &batch.segments, ti, hi, lo).value
+        };
+        let (mut total, mut block) = (0.0f32, 0.0f32);
+        out.push(0.0);
+        for i in 1..entries {
+            let d = at(i) - at(i - 1);
+            block += ((d.x * d.x + d.z * d.z) + (d.y * d.y + d.w * d.w)).sqrt();
+            out.push(total + block);
+            if i % inbetween::cpu::arclen::TABLE_BLOCK == 0 {
+                total += block;
+                block = 0.0;
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn tables_walked_as_structure_of_arrays_equal_point_by_point_bit_for_bit() {
+    use inbetween::cpu::arclen::tables_threads;
+    use inbetween::cpu::fast::Threads;
+    use inbetween::{Key, RotationInterpolation, RotationKey, RotationTrack, Track};
+    let mut r = rng(41);
+    let mut tracks = vec![];
+    for interp in piecewise() {
+        tracks.extend(gpu_tracks(&mut r, interp, 40, 40));
+    }
+    tracks.push(Track::new("one key", vec![Key::new(2.0, 3.5)], Interpolation::Linear).unwrap());
+    for t0 in [1e4, 1e6] {
+        let keys = rkeys(&mut r, 40, 3, 3.0, t0);
+        tracks.push(Track::new("late", keys, Interpolation::Hermite).unwrap());
+    }
+    let mut batch = Batch::from_tracks(&tracks).unwrap();
+    let q = |a: f64| glam::DQuat::from_rotation_z(a);
+    let keys = vec![
+        RotationKey::new(0.0, q(0.0)),
+        RotationKey::new(0.7, q(1.0)),
+        RotationKey::new(1.5, q(-0.5)),
+    ];
+    let rot = RotationTrack::new("turn", keys, RotationInterpolation::Slerp).unwrap();
+    batch.push_rotation(&rot).unwrap();
+    for k in [1usize, 2, 7, 8, 9, 16, 17, 100, 256] {
+        let want = tables_point_by_point(&batch, k);
+        let one = inbetween::cpu::arclen::tables(&batch, k).unwrap();
+        let all = tables_threads(&batch, k, Threads::All).unwrap();
+        let same = |a: &[f32]| a.iter().zip(&want).all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(one.len() == want.len() && same(&one), "K = {k}, one thread");
+        assert!(same(&all), "K = {k}, all threads");
+        // negative control: other tracks give other tables
+        let other = Batch::from_tracks(&perturbed(&tracks)).unwrap();
+        let moved = inbetween::cpu::arclen::tables(&other, k).unwrap();
+        assert!(!same(&moved[..]), "K = {k}: a moved key changes a table");
+    }
+}

@@ -79,6 +79,83 @@ pub fn find_segment(tr: &PackedTrack, segments: &[PackedSegment], q_hi: f32, q_l
     lo
 }
 
+/// Grid samples `0 .. inner` (at `k × (step.0 + step.1)` after the first
+/// key) of a track walked through its segments in time order: yields
+/// `(segment, k0, k1)` for each segment holding samples `k0 .. k1`, in
+/// order, the ranges covering `0 .. inner` (none for a track without
+/// segments). Sample `k` goes to the segment [`find_segment`] would pick
+/// (the count before the next key estimated, then settled with its
+/// comparison), without a search per sample.
+pub struct GridWalk<'a> {
+    segs: &'a [PackedSegment],
+    seg: usize,
+    end: usize,
+    step: (f32, f32),
+    total: f64,
+    inner: usize,
+    k: usize,
+}
+
+impl<'a> GridWalk<'a> {
+    /// The walk of track `tr` (segments `segs`) with grid step `step`.
+    #[inline(always)]
+    pub fn new(
+        tr: &PackedTrack,
+        segs: &'a [PackedSegment],
+        step: (f32, f32),
+        inner: usize,
+    ) -> Self {
+        let seg = tr.first_segment as usize;
+        Self {
+            segs,
+            seg,
+            end: seg + tr.segment_count as usize,
+            step,
+            total: step.0 as f64 + step.1 as f64,
+            inner,
+            k: 0,
+        }
+    }
+}
+
+impl Iterator for GridWalk<'_> {
+    type Item = (usize, usize, usize);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        let (seg, k, inner) = (self.seg, self.k, self.inner);
+        if seg >= self.end || k >= inner {
+            return None;
+        }
+        let (s_hi, s_lo) = self.step;
+        // the samples before the next segment's start: estimated, then
+        // settled with the same comparison the search makes
+        let k1 = if seg + 1 < self.end && self.total > 0.0 {
+            let nx = &self.segs[seg + 1];
+            let est = ((nx.t_hi as f64 + nx.t_lo as f64) / self.total)
+                .ceil()
+                .clamp(k as f64, inner as f64) as usize;
+            let before = |k: usize| {
+                let kf = k as f32;
+                time_diff(kf * s_hi, kf * s_lo, nx.t_hi, nx.t_lo) < 0.0
+            };
+            let mut e = est;
+            while e > k && !before(e - 1) {
+                e -= 1;
+            }
+            while e < inner && before(e) {
+                e += 1;
+            }
+            e
+        } else {
+            inner
+        };
+        self.seg += 1;
+        self.k = k1;
+        Some((seg, k, k1))
+    }
+}
+
 /// Past an end of track `tr`: the end value `end` moved `dt` along `slope`
 /// when the track extrapolates linearly, else held.
 fn extrapolate(tr: &PackedTrack, end: Vec4, slope: [f32; 4], dt: f32) -> Sample {

@@ -5,7 +5,7 @@
 //! segments, and Horner's rule in f32 stays within about 2e-6 of the
 //! track's extent.
 
-use super::eval::time_diff;
+use super::eval::{GridWalk, time_diff};
 use crate::error::Result;
 use crate::packed::batch::{Batch, Query};
 use crate::packed::layout::{EXTRAP_LINEAR, PackedQuery, QUERY_REVERSED, TRACK_STEP};
@@ -226,46 +226,17 @@ fn grid_row(batch: &Batch, power: &[Power], j: usize, step: &[f32; 2], row: &mut
     let end = first + tr.segment_count as usize;
     let segs = &batch.segments;
     let (s_hi, s_lo) = (step[0], step[1]);
-    let time = |k: usize| (k as f32 * s_hi, k as f32 * s_lo);
     // every sample but the last (which sits exactly on the last key)
     let inner = if n > 1 { n - 1 } else { n };
-    let total = s_hi as f64 + s_lo as f64;
-    let mut k = 0;
-    for seg in first..end {
-        if k >= inner {
-            break;
-        }
-        // the samples before the next segment's start: estimated, then
-        // settled with the same comparison the mirror makes
-        let k1 = if seg + 1 < end && total > 0.0 {
-            let nx = &segs[seg + 1];
-            let est = ((nx.t_hi as f64 + nx.t_lo as f64) / total)
-                .ceil()
-                .clamp(k as f64, inner as f64) as usize;
-            let before = |k: usize| {
-                let (h, l) = time(k);
-                time_diff(h, l, nx.t_hi, nx.t_lo) < 0.0
-            };
-            let mut e = est;
-            while e > k && !before(e - 1) {
-                e -= 1;
-            }
-            while e < inner && before(e) {
-                e += 1;
-            }
-            e
-        } else {
-            inner
-        };
+    for (seg, k0, k1) in GridWalk::new(tr, segs, (s_hi, s_lo), inner) {
         let s = &segs[seg];
         span(
             &power[seg],
             (s.t_hi, s.t_lo, s.inv_dt),
             (s_hi, s_lo),
-            k,
-            &mut row[k..k1],
+            k0,
+            &mut row[k0..k1],
         );
-        k = k1;
     }
     if n > 1 {
         row[n - 1] = if tr.flags & TRACK_STEP != 0 {
