@@ -136,7 +136,9 @@ impl Iterator for GridWalk<'_> {
                 .ceil()
                 .clamp(k as f64, inner as f64) as usize;
             let before = |k: usize| {
-                let kf = k as f32;
+                // (k < 2³¹: through i32, the same value without the slow
+                // conversion of an unsigned 64-bit integer)
+                let kf = k as i32 as f32;
                 time_diff(kf * s_hi, kf * s_lo, nx.t_hi, nx.t_lo) < 0.0
             };
             let mut e = est;

@@ -1,6 +1,7 @@
-//! The CPU fast path: f32, glam's SIMD `Vec4` (one value per register),
-//! power-basis segments walked in time order for grids, and all cores
-//! through rayon. Results agree with the GPU path within its tolerance
+//! The CPU fast path: f32, power-basis segments walked in time order for
+//! grids (eight samples per register, structure of arrays, chosen at run
+//! time: [`simd_variant`]), glam's SIMD `Vec4` for single queries, and all
+//! cores through rayon. Results agree with the GPU path within its tolerance
 //! (tested): the power-basis coefficients are rounded once from the f64
 //! segments, and Horner's rule in f32 stays within about 2e-6 of the
 //! track's extent.
@@ -190,7 +191,8 @@ impl FastBatch {
 /// run time: "AVX2+FMA" or "SSE4.1" on x86-64, "NEON" on AArch64, else
 /// "baseline". Every variant gives the same results bit for bit (the same
 /// operations in the same order, 8 samples a step where the registers hold
-/// them).
+/// them; with AVX2, explicit AVX2 code: eight samples per register for each
+/// component, then a transpose into `Vec4`s).
 pub fn simd_variant() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
@@ -216,6 +218,11 @@ pub fn simd_variant() -> &'static str {
 /// dispatched at run time ([`simd_variant`]).
 #[multiversion::multiversion(targets("x86_64+avx2+fma", "x86_64+sse4.1", "aarch64+neon"))]
 fn grid_row(batch: &Batch, power: &[Power], j: usize, step: &[f32; 2], row: &mut [Vec4]) {
+    // the AVX2 clone evaluates eight samples with explicit AVX2 code
+    let avx2 = multiversion::target::match_target! {
+        "x86_64+avx2+fma" => true,
+        _ => false,
+    };
     let tr = &batch.tracks[j];
     let n = row.len();
     if tr.segment_count == 0 {
@@ -236,6 +243,7 @@ fn grid_row(batch: &Batch, power: &[Power], j: usize, step: &[f32; 2], row: &mut
             (s_hi, s_lo),
             k0,
             &mut row[k0..k1],
+            avx2,
         );
     }
     if n > 1 {
@@ -266,7 +274,9 @@ fn span(
     (s_hi, s_lo): (f32, f32),
     k0: usize,
     out: &mut [Vec4],
+    avx2: bool,
 ) {
+    let _ = avx2;
     let u_at = |k: usize| {
         let kf = k as i32 as f32;
         (((kf * s_hi - t_hi) + (kf * s_lo - t_lo)) * inv).clamp(0.0, 1.0)
@@ -280,6 +290,15 @@ fn span(
     let mut chunks = out.chunks_exact_mut(8);
     let mut k = k0;
     for chunk in &mut chunks {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            let chunk: &mut [Vec4; 8] = chunk.try_into().expect("a chunk of 8");
+            // SAFETY: `avx2` is set only in code compiled for (and run on)
+            // CPUs with AVX2
+            unsafe { span8_avx2(p, (t_hi, t_lo, inv), (s_hi, s_lo), k, chunk) };
+            k += 8;
+            continue;
+        }
         let mut u = [0.0f32; 8];
         for (i, ui) in u.iter_mut().enumerate() {
             *ui = u_at(k + i);
@@ -295,8 +314,126 @@ fn span(
         }
         k += 8;
     }
-    for (i, slot) in chunks.into_remainder().iter_mut().enumerate() {
+    let rest = chunks.into_remainder();
+    #[cfg(target_arch = "x86_64")]
+    if avx2 && !rest.is_empty() {
+        // the last few samples of the segment: eight computed, some kept
+        let mut eight = [Vec4::ZERO; 8];
+        // SAFETY: as above
+        unsafe { span8_avx2(p, (t_hi, t_lo, inv), (s_hi, s_lo), k, &mut eight) };
+        rest.copy_from_slice(&eight[..rest.len()]);
+        return;
+    }
+    for (i, slot) in rest.iter_mut().enumerate() {
         let u = u_at(k + i);
         *slot = ((p.a * u + p.b) * u + p.c) * u + p.d;
+    }
+}
+
+/// [`span`]'s eight samples `k .. k + 8` with AVX2: the u's, each
+/// component's Horner's rule in one register of eight, then a 4 × 8
+/// transpose into eight `Vec4`s (four 32-byte stores). The same operations
+/// as [`span`]'s portable code (no fused multiply-add; `clamp` as
+/// `min(1, max(0, u))`, which keeps a NaN and −0 as `f32::clamp` does), so
+/// the same results bit for bit.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn span8_avx2(
+    p: &Power,
+    (t_hi, t_lo, inv): (f32, f32, f32),
+    (s_hi, s_lo): (f32, f32),
+    k: usize,
+    out: &mut [Vec4; 8],
+) {
+    use std::arch::x86_64::*;
+    let set = _mm256_set1_ps;
+    let kv = _mm256_add_epi32(
+        _mm256_set1_epi32(k as i32),
+        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+    );
+    let kf = _mm256_cvtepi32_ps(kv);
+    let hi = _mm256_sub_ps(_mm256_mul_ps(kf, set(s_hi)), set(t_hi));
+    let lo = _mm256_sub_ps(_mm256_mul_ps(kf, set(s_lo)), set(t_lo));
+    let u = _mm256_mul_ps(_mm256_add_ps(hi, lo), set(inv));
+    // max/min return their second operand when either is NaN
+    let u = _mm256_min_ps(set(1.0), _mm256_max_ps(set(0.0), u));
+    let horner = |c: usize| {
+        let (a, b, cc, d) = (p.a[c], p.b[c], p.c[c], p.d[c]);
+        let x = _mm256_add_ps(_mm256_mul_ps(set(a), u), set(b));
+        let x = _mm256_add_ps(_mm256_mul_ps(x, u), set(cc));
+        _mm256_add_ps(_mm256_mul_ps(x, u), set(d))
+    };
+    let (x, y, z, w) = (horner(0), horner(1), horner(2), horner(3));
+    let t0 = _mm256_unpacklo_ps(x, y);
+    let t1 = _mm256_unpackhi_ps(x, y);
+    let t2 = _mm256_unpacklo_ps(z, w);
+    let t3 = _mm256_unpackhi_ps(z, w);
+    let r0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let r1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let r2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let r3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let dst = out.as_mut_ptr() as *mut f32;
+    // SAFETY: `out` holds eight `Vec4`s, 32 contiguous f32s
+    unsafe {
+        _mm256_storeu_ps(dst, _mm256_permute2f128_ps::<0x20>(r0, r1));
+        _mm256_storeu_ps(dst.add(8), _mm256_permute2f128_ps::<0x20>(r2, r3));
+        _mm256_storeu_ps(dst.add(16), _mm256_permute2f128_ps::<0x31>(r0, r1));
+        _mm256_storeu_ps(dst.add(24), _mm256_permute2f128_ps::<0x31>(r2, r3));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_span_equals_the_portable_span_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let v = |r: &mut rand_chacha::ChaCha8Rng, m: f32| {
+            Vec4::from_array(std::array::from_fn(|_| r.random_range(-m..m)))
+        };
+        let mut differ = 0;
+        for _ in 0..5000 {
+            let m = 10f32.powf(r.random_range(-3.0..4.0));
+            let p = Power {
+                a: v(&mut r, m),
+                b: v(&mut r, m),
+                c: v(&mut r, m),
+                d: v(&mut r, m),
+            };
+            let dt = 10f32.powf(r.random_range(-2.0..2.0));
+            let t = (
+                r.random_range(0.0..1e4),
+                r.random_range(-1e-4..1e-4),
+                1.0 / dt,
+            );
+            let n: usize = r.random_range(8..40);
+            // steps that put some samples before the segment and some past it
+            let step = (dt * r.random_range(0.01..0.2), r.random_range(-1e-7..1e-7));
+            let k0 = ((t.0 / step.0) as usize).saturating_sub(r.random_range(0..8));
+            let (mut want, mut got) = (vec![Vec4::ZERO; n], vec![Vec4::ZERO; n]);
+            span(&p, t, step, k0, &mut want, false);
+            span(&p, t, step, k0, &mut got, true);
+            let bits = |x: &[Vec4]| -> Vec<u32> {
+                x.iter()
+                    .flat_map(|v| v.to_array().map(f32::to_bits))
+                    .collect()
+            };
+            assert_eq!(bits(&got), bits(&want));
+            // negative control: another segment gives other values
+            let q = Power { a: p.a * 2.0, ..p };
+            span(&q, t, step, k0, &mut got, true);
+            differ += (bits(&got) != bits(&want)) as usize;
+        }
+        assert!(differ > 4000, "{differ}");
     }
 }
