@@ -10,6 +10,7 @@ use crate::error::Result;
 use crate::packed::batch::Batch;
 use crate::packed::layout::{PackedSegment, PackedTrack, ROT_MASK, ROT_SHIFT, TRACK_STEP};
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// Chords per block of the running sum (WGSL `TABLE_BLOCK`).
 pub const TABLE_BLOCK: usize = 16;
@@ -178,22 +179,33 @@ pub fn tables(batch: &Batch, k: usize) -> Result<Vec<f32>> {
 pub fn tables_threads(batch: &Batch, k: usize, threads: Threads) -> Result<Vec<f32>> {
     let entries = k.max(1) + 1;
     let steps = batch.grid_steps(entries)?;
-    let mut out = crate::error::try_vec(batch.len() * entries, "arc-length tables")?;
-    out.resize(batch.len() * entries, 0.0);
-    let work = |pts: &mut Points, (ti, row): (usize, &mut [f32])| {
+    let n = batch.len() * entries;
+    let mut out: Vec<f32> = crate::error::try_vec(n, "arc-length tables")?;
+    // each table is zeroed and built by the thread that builds it (so the
+    // pages are first touched there, not by one thread up front)
+    let work = |pts: &mut Points, (ti, row): (usize, &mut [MaybeUninit<f32>])| {
+        row.fill(MaybeUninit::new(0.0));
+        // SAFETY: every element of `row` was just initialised, and
+        // `MaybeUninit<f32>` has the layout of `f32`
+        let row = unsafe { &mut *(row as *mut [MaybeUninit<f32>] as *mut [f32]) };
         table_row(&batch.tracks, &batch.segments, &steps, ti, row, pts)
     };
+    let spare = &mut out.spare_capacity_mut()[..n];
     match threads {
         Threads::One => {
             let mut pts = Points::default();
-            out.chunks_mut(entries)
+            spare
+                .chunks_mut(entries)
                 .enumerate()
                 .for_each(|r| work(&mut pts, r))
         }
-        Threads::All => out
+        Threads::All => spare
             .par_chunks_mut(entries)
             .enumerate()
             .for_each_init(Points::default, work),
     }
+    // SAFETY: the capacity is at least `n` and the first `n` elements were
+    // all initialised above (every chunk of `entries`, `n` a multiple of it)
+    unsafe { out.set_len(n) };
     Ok(out)
 }
