@@ -385,12 +385,11 @@ unsafe fn span8_avx2(
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx2_span_equals_the_portable_span_bit_for_bit() {
         if !std::arch::is_x86_feature_detected!("avx2") {
