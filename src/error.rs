@@ -492,5 +492,15 @@ pub fn try_vec<T>(n: usize, what: &str) -> Result<Vec<T>> {
     Ok(v)
 }
 
+/// `s` with every item set to `T::default()`, as initialised items: for
+/// filling a vector's spare capacity chunk by chunk (each chunk first
+/// touched by the thread that fills it), then `set_len`.
+pub(crate) fn zeroed<T: Copy + Default>(s: &mut [std::mem::MaybeUninit<T>]) -> &mut [T] {
+    s.fill(std::mem::MaybeUninit::new(T::default()));
+    // SAFETY: every item was just initialised, and `MaybeUninit<T>` has
+    // the layout of `T`
+    unsafe { &mut *(s as *mut [std::mem::MaybeUninit<T>] as *mut [T]) }
+}
+
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

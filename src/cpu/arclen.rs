@@ -184,10 +184,7 @@ pub fn tables_threads(batch: &Batch, k: usize, threads: Threads) -> Result<Vec<f
     // each table is zeroed and built by the thread that builds it (so the
     // pages are first touched there, not by one thread up front)
     let work = |pts: &mut Points, (ti, row): (usize, &mut [MaybeUninit<f32>])| {
-        row.fill(MaybeUninit::new(0.0));
-        // SAFETY: every element of `row` was just initialised, and
-        // `MaybeUninit<f32>` has the layout of `f32`
-        let row = unsafe { &mut *(row as *mut [MaybeUninit<f32>] as *mut [f32]) };
+        let row = crate::error::zeroed(row);
         table_row(&batch.tracks, &batch.segments, &steps, ti, row, pts)
     };
     let spare = &mut out.spare_capacity_mut()[..n];
