@@ -4,8 +4,9 @@
 
 use crate::arclen::{self, ArcTable, Path};
 use crate::cpu::fast::Threads;
-use crate::cpu::sample::{SampleInputs, crowd_agent};
-use crate::error::{Error, Result, try_vec};
+use crate::cpu::lanes::crowd_agents;
+use crate::cpu::sample::SampleInputs;
+use crate::error::{Error, Result, try_vec, zeroed};
 use crate::packed::batch::{Batch, Samples};
 use crate::packed::layout::{
     LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, PackedAgent, PackedFrame, PackedProfile,
@@ -16,6 +17,7 @@ use crate::track::Track;
 use crate::velocity::Profile;
 use glam::DVec4;
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// What an agent does after its duration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -288,6 +290,22 @@ impl Crowd {
         self.eval_cpu_threads(time, Threads::One)
     }
 
+    /// What the CPU mirror of the `crowd` stage reads; `steps` from
+    /// `self.batch().grid_steps(self.table_size() + 1)`.
+    pub(crate) fn sample_inputs<'a>(&'a self, steps: &'a [[f32; 2]]) -> SampleInputs<'a> {
+        SampleInputs {
+            tracks: &self.batch.tracks,
+            segments: &self.batch.segments,
+            steps,
+            tables: &self.tables,
+            first: 0,
+            entries: (self.table_size + 1) as u32,
+            profiles: &self.packed_profiles.0,
+            points: &self.packed_profiles.1,
+            newton: self.newton,
+        }
+    }
+
     /// [`Crowd::eval_cpu`] on one thread or all of rayon's (same results).
     ///
     /// Errors: [`Error::NonFiniteQuery`] for a NaN or infinite `time`,
@@ -295,39 +313,41 @@ impl Crowd {
     /// [`crate::gpu::Gpu::crowd`] answers the same), [`Error::HostMemory`].
     pub fn eval_cpu_threads(&self, time: f64, threads: Threads) -> Result<Samples> {
         check_frame_time(time)?;
-        let entries = self.table_size + 1;
-        let steps = self.batch.grid_steps(entries)?;
-        let inp = SampleInputs {
-            tracks: &self.batch.tracks,
-            segments: &self.batch.segments,
-            steps: &steps,
-            tables: &self.tables,
-            first: 0,
-            entries: entries as u32,
-            profiles: &self.packed_profiles.0,
-            points: &self.packed_profiles.1,
-            newton: self.newton,
-        };
+        let steps = self.batch.grid_steps(self.table_size + 1)?;
+        let inp = self.sample_inputs(&steps);
         let frame = PackedFrame::at(time);
         let agents = self.gpu_agents();
-        let one = |a: &PackedAgent| {
-            let s = crowd_agent(&inp, a, &frame);
-            (s.value.to_array(), s.deriv.to_array())
+        let n = agents.len();
+        let mut values: Vec<[f32; 4]> = try_vec(n, "crowd positions")?;
+        let mut derivs: Vec<[f32; 4]> = try_vec(n, "crowd headings")?;
+        // whole groups of eight agents per chunk, each chunk's outputs
+        // zeroed and filled where it is computed
+        const CHUNK: usize = 1024;
+        type Out<'a> = &'a mut [MaybeUninit<[f32; 4]>];
+        let work = |((a, v), d): ((&[PackedAgent], Out), Out)| {
+            crowd_agents(&inp, a, &frame, zeroed(v), zeroed(d));
         };
-        let mut values = try_vec(agents.len(), "crowd positions")?;
-        let mut derivs = try_vec(agents.len(), "crowd headings")?;
+        let (v, d) = (
+            &mut values.spare_capacity_mut()[..n],
+            &mut derivs.spare_capacity_mut()[..n],
+        );
         match threads {
-            Threads::One => {
-                for (v, d) in agents.iter().map(one) {
-                    values.push(v);
-                    derivs.push(d);
-                }
-            }
+            Threads::One => agents
+                .chunks(CHUNK)
+                .zip(v.chunks_mut(CHUNK))
+                .zip(d.chunks_mut(CHUNK))
+                .for_each(work),
             Threads::All => agents
-                .par_iter()
-                .with_min_len(1024)
-                .map(one)
-                .unzip_into_vecs(&mut values, &mut derivs),
+                .par_chunks(CHUNK)
+                .zip(v.par_chunks_mut(CHUNK))
+                .zip(d.par_chunks_mut(CHUNK))
+                .for_each(work),
+        }
+        // SAFETY: both have capacity for `n` and their first `n` items were
+        // all initialised above (the chunks cover `0 .. n`)
+        unsafe {
+            values.set_len(n);
+            derivs.set_len(n);
         }
         Ok(Samples { values, derivs })
     }

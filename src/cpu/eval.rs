@@ -23,6 +23,14 @@ pub fn time_diff(q_hi: f32, q_lo: f32, r_hi: f32, r_lo: f32) -> f32 {
     (q_hi - r_hi) + (q_lo - r_lo)
 }
 
+/// |v| as the mirrors compute it: `√((x² + z²) + (y² + w²))` (glam's
+/// order on x86-64, fixed here so that every platform and every lane
+/// layout gives the same bits).
+#[inline]
+pub fn norm(v: Vec4) -> f32 {
+    ((v.x * v.x + v.z * v.z) + (v.y * v.y + v.w * v.w)).sqrt()
+}
+
 /// WGSL `bezier_eval`: the segment at `u` in Bernstein form and d/du.
 #[inline]
 pub fn bezier_eval(s: &PackedSegment, u: f32) -> Sample {

@@ -6,4 +6,5 @@ pub mod arclen;
 pub mod bezier;
 pub mod eval;
 pub mod fast;
+pub mod lanes;
 pub mod sample;

@@ -1,7 +1,7 @@
 //! Mirror of `shaders/sample.wgsl`: σ(τ), table inversion, optional Newton
 //! steps and the motion's position and velocity, in f32.
 
-use super::eval::{Sample, eval_track, find_segment, grid_time, segment_eval, time_diff};
+use super::eval::{Sample, eval_track, find_segment, grid_time, norm, segment_eval, time_diff};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE, PackedAgent,
     PackedFrame, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack,
@@ -50,8 +50,8 @@ pub fn sigma(p: &PackedProfile, points: &[[f32; 2]], tau: f32) -> (f32, f32) {
     }
 }
 
-const GL_X: [f32; 5] = [-0.906_179_85, -0.538_469_3, 0.0, 0.538_469_3, 0.906_179_85];
-const GL_W: [f32; 5] = [
+pub(crate) const GL_X: [f32; 5] = [-0.906_179_85, -0.538_469_3, 0.0, 0.538_469_3, 0.906_179_85];
+pub(crate) const GL_W: [f32; 5] = [
     0.236_926_88,
     0.478_628_67,
     0.568_888_9,
@@ -66,7 +66,7 @@ pub fn gl5(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), a: f32, b: f32) 
     for k in 0..5 {
         let q_lo = t0.1 + a + (b - a) * (1.0 + GL_X[k]) * 0.5;
         let u = (time_diff(t0.0, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
-        acc += GL_W[k] * segment_eval(tr, s, u).deriv.length();
+        acc += GL_W[k] * norm(segment_eval(tr, s, u).deriv);
     }
     acc * (b - a) * 0.5
 }
@@ -104,7 +104,7 @@ pub fn arc_length(
     }
     let s = &segments[seg];
     let u = (time_diff(t0.0, t0.1 + d, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
-    (acc, segment_eval(tr, s, u).deriv.length())
+    (acc, norm(segment_eval(tr, s, u).deriv))
 }
 
 /// Everything the sample stage reads.
@@ -213,7 +213,7 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
     } else {
         eval_track(inp.tracks, inp.segments, ti, t0.0, t0.1 + d)
     };
-    let speed = r.deriv.length();
+    let speed = norm(r.deriv);
     let dir = if speed > 0.0 {
         r.deriv / speed
     } else {
