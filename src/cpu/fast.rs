@@ -187,7 +187,8 @@ impl FastBatch {
     }
 }
 
-/// The SIMD extensions the fast path's grid runs with on this CPU, chosen at
+/// The SIMD extensions the fast path's grid (and the table and crowd
+/// mirrors, compiled for the same targets) run with on this CPU, chosen at
 /// run time: "AVX2+FMA" or "SSE4.1" on x86-64, "NEON" on AArch64, else
 /// "baseline". Every variant gives the same results bit for bit (the same
 /// operations in the same order, 8 samples a step where the registers hold

@@ -4,7 +4,7 @@
 
 use super::{Bench, Row, best};
 use glam::Vec4;
-use inbetween::cpu::fast::Threads;
+use inbetween::cpu::fast::{Threads, simd_variant};
 use inbetween::gpu::Gpu;
 use inbetween::{Batch, Query, Result, workloads};
 use rand::{Rng, SeedableRng};
@@ -95,8 +95,14 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
         black_box(inbetween::cpu::arclen::tables(&tb, k).expect("tables"));
     });
     rows.push(
-        Row::new("arc-length tables", "cpu mirror (1 thread)", te, s, 4.0)
-            .note(format!("K = {k}, entries/s")),
+        Row::new(
+            "arc-length tables",
+            format!("cpu mirror (1 thread, {})", simd_variant()),
+            te,
+            s,
+            4.0,
+        )
+        .note(format!("K = {k}, entries/s")),
     );
     let s = best(2, || {
         black_box(inbetween::cpu::arclen::tables_threads(&tb, k, Threads::All).expect("tables"));
@@ -104,7 +110,7 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
     rows.push(
         Row::new(
             "arc-length tables",
-            format!("cpu mirror ({threads} threads)"),
+            format!("cpu mirror ({threads} threads, {})", simd_variant()),
             te,
             s,
             4.0,
@@ -181,14 +187,23 @@ pub(super) fn crowd_rows(
     let s = best(2, || {
         black_box(crowd.eval_cpu(1.0).expect("crowd"));
     });
-    rows.push(Row::new(group, "cpu mirror (1 thread)", ne, s, 32.0).note(note.clone()));
+    rows.push(
+        Row::new(
+            group,
+            format!("cpu mirror (1 thread, {})", simd_variant()),
+            ne,
+            s,
+            32.0,
+        )
+        .note(note.clone()),
+    );
     let s = best(2, || {
         black_box(crowd.eval_cpu_threads(1.0, Threads::All).expect("crowd"));
     });
     rows.push(
         Row::new(
             group,
-            format!("cpu mirror ({threads} threads)"),
+            format!("cpu mirror ({threads} threads, {})", simd_variant()),
             ne,
             s,
             32.0,
