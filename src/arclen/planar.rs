@@ -79,11 +79,13 @@ fn rule(n: usize) -> Rule {
     }
     for i in 0..n / 2 {
         let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        // (converged when the step is within a few ulps of z: further
+        // steps only move it by rounding)
         for _ in 0..100 {
             let (p, dp) = legendre(z);
             let dz = p / dp;
             z -= dz;
-            if dz.abs() < 1e-17 {
+            if dz.abs() <= 4.0 * f64::EPSILON * z.abs() {
                 break;
             }
         }
@@ -306,6 +308,13 @@ fn split_at(lo: f64, hi: f64, at: f64, tol: f64, n: usize) -> Step {
     "aarch64+neon"
 ))]
 fn integrate(p: &Planar, u0: f64, u1: f64, tol: f64) -> f64 {
+    // the x86-64 clones evaluate four nodes per register with AVX2 code
+    let avx2 = multiversion::target::match_target! {
+        "x86_64+avx512f+avx512vl+fma" => true,
+        "x86_64+avx2+fma" => true,
+        _ => false,
+    };
+    let _ = avx2;
     const DEPTH: usize = 64;
     let mut stack = [(0.0f64, 0.0f64, 0.0f64); DEPTH];
     stack[0] = (u0, u1, tol);
@@ -338,18 +347,76 @@ fn integrate(p: &Planar, u0: f64, u1: f64, tol: f64) -> f64 {
         let r = &RULES[n.min(MAX_ORDER)];
         let mut acc = [0.0f64; 4];
         for (x4, w4) in r.xs.chunks_exact(4).zip(r.ws.chunks_exact(4)) {
-            let mut f = [0.0f64; 4];
-            for j in 0..4 {
-                let x = h * x4[j];
-                f[j] = p.speed(m - x) + p.speed(m + x);
+            let (x4, w4) = (x4.try_into().expect("4"), w4.try_into().expect("4"));
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: `avx2` is set only in code compiled for (and run
+                // on) CPUs with AVX2
+                unsafe { nodes4_avx2(p, m, h, x4, w4, &mut acc) };
+                continue;
             }
-            for j in 0..4 {
-                acc[j] += w4[j] * f[j];
-            }
+            nodes4(p, m, h, x4, w4, &mut acc);
         }
         total += (r.centre * p.speed(m) + ((acc[0] + acc[2]) + (acc[1] + acc[3]))) * h;
     }
     total
+}
+
+/// One chunk of [`integrate`]'s nodes: the speeds at `m ∓ h x` for four
+/// nodes `x`, added to `acc` with their weights.
+#[inline(always)]
+fn nodes4(p: &Planar, m: f64, h: f64, x4: &[f64; 4], w4: &[f64; 4], acc: &mut [f64; 4]) {
+    let mut f = [0.0f64; 4];
+    for j in 0..4 {
+        let x = h * x4[j];
+        f[j] = p.speed(m - x) + p.speed(m + x);
+    }
+    for j in 0..4 {
+        acc[j] += w4[j] * f[j];
+    }
+}
+
+/// [`nodes4`] with AVX2: the four nodes across the lanes of one register
+/// (each component's Horner's rule and the square root four at a time).
+/// The same operations (no fused multiply-add), so the same bits.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn nodes4_avx2(
+    p: &Planar,
+    m: f64,
+    h: f64,
+    x4: &[f64; 4],
+    w4: &[f64; 4],
+    acc: &mut [f64; 4],
+) {
+    use std::arch::x86_64::*;
+    let set = _mm256_set1_pd;
+    // SAFETY: the arrays hold four f64s each
+    let (x4, w4, a4) = unsafe {
+        (
+            _mm256_loadu_pd(x4.as_ptr()),
+            _mm256_loadu_pd(w4.as_ptr()),
+            _mm256_loadu_pd(acc.as_ptr()),
+        )
+    };
+    let speed = |u: __m256d| {
+        let x = _mm256_add_pd(_mm256_mul_pd(set(p.a.x), u), set(p.b.x));
+        let x = _mm256_add_pd(_mm256_mul_pd(x, u), set(p.c.x));
+        let y = _mm256_add_pd(_mm256_mul_pd(set(p.a.y), u), set(p.b.y));
+        let y = _mm256_add_pd(_mm256_mul_pd(y, u), set(p.c.y));
+        _mm256_sqrt_pd(_mm256_add_pd(_mm256_mul_pd(x, x), _mm256_mul_pd(y, y)))
+    };
+    let hx = _mm256_mul_pd(set(h), x4);
+    let f = _mm256_add_pd(
+        speed(_mm256_sub_pd(set(m), hx)),
+        speed(_mm256_add_pd(set(m), hx)),
+    );
+    let a4 = _mm256_add_pd(a4, _mm256_mul_pd(w4, f));
+    // SAFETY: `acc` holds four f64s
+    unsafe { _mm256_storeu_pd(acc.as_mut_ptr(), a4) };
 }
 
 /// The smallest n ≥ 2 with `h (64/15) M ρ^(−2(n−1)) / (ρ² − 1) ≤ tol`, for the
@@ -411,6 +478,48 @@ pub(super) fn length(a: DVec2, b: DVec2, c: DVec2, u0: f64, u1: f64, accuracy: f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_nodes_equal_the_portable_nodes_bit_for_bit() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        use rand::{Rng, SeedableRng};
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut next = |scale: f64| r.random_range(-1.0..1.0) * scale;
+        let mut differ = 0;
+        for _ in 0..20_000 {
+            let s = 10f64.powf(next(3.0));
+            let p = Planar::new(
+                DVec2::new(next(s), next(s)),
+                DVec2::new(next(s), next(s)),
+                DVec2::new(next(s), next(s)),
+            );
+            let (m, h) = (0.5 + next(0.5), next(0.5).abs());
+            let x4 = [next(1.0), next(1.0), next(1.0), next(1.0)];
+            let w4 = [next(1.0).abs(), next(1.0).abs(), 0.0, next(1.0).abs()];
+            let start = [next(9.0), next(9.0), next(9.0), next(9.0)];
+            let (mut want, mut got) = (start, start);
+            nodes4(&p, m, h, &x4, &w4, &mut want);
+            // SAFETY: AVX2 was detected above
+            unsafe { nodes4_avx2(&p, m, h, &x4, &w4, &mut got) };
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
+            // negative control: other nodes give other sums
+            let mut moved = start;
+            nodes4(
+                &p,
+                m,
+                h,
+                &[x4[0] * 0.5, x4[1], x4[2], x4[3]],
+                &w4,
+                &mut moved,
+            );
+            differ += (moved != want) as usize;
+        }
+        assert!(differ > 15_000, "{differ}");
+    }
 
     /// The bit-by-bit search gives the smallest order whose bound meets
     /// the tolerance, as a plain count upwards does.
