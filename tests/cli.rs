@@ -1,26 +1,12 @@
 //! End-to-end tests of the `inbetween` binary on the files under examples/.
 
 mod common;
-use assert_cmd::Command;
+use common::{bin, run_ok};
 use inbetween::json;
 use std::path::{Path, PathBuf};
 
-fn bin() -> Command {
-    Command::cargo_bin("inbetween").unwrap()
-}
-
 fn examples() -> Vec<PathBuf> {
     common::example_files(&["json"])
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = bin().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
 }
 
 fn csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {

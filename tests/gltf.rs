@@ -4,7 +4,7 @@
 
 mod common;
 
-use assert_cmd::Command;
+use common::{bin, run_ok};
 use glam::{DQuat, DVec3, DVec4};
 use inbetween::Error;
 use inbetween::bake::Device;
@@ -712,10 +712,6 @@ fn an_animation_bakes_on_the_gpu_as_on_the_cpu() {
     }
 }
 
-fn bin() -> Command {
-    Command::cargo_bin("inbetween").unwrap()
-}
-
 fn write_glb(dir: &Path) -> std::path::PathBuf {
     let d = data(7);
     let (b, anims) = scene(&d);
@@ -728,25 +724,16 @@ fn write_glb(dir: &Path) -> std::path::PathBuf {
 fn cli_eval_and_info_on_a_glb() {
     let dir = tempfile::tempdir().unwrap();
     let p = write_glb(dir.path());
-    let out = bin()
-        .args([
-            "eval",
-            p.to_str().unwrap(),
-            "--animation",
-            "walk",
-            "--samples",
-            "5",
-            "--device",
-            "cpu",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = run_ok(&[
+        "eval",
+        p.to_str().unwrap(),
+        "--animation",
+        "walk",
+        "--samples",
+        "5",
+        "--device",
+        "cpu",
+    ]);
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(
@@ -782,9 +769,7 @@ fn cli_eval_and_info_on_a_glb() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("'walk', 'wave'"));
 
-    let out = bin().args(["info", p.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = run_ok(&["info", p.to_str().unwrap()]);
     assert!(
         text.contains("animation 0 'walk': 5 channel(s), t 0.25 .. 2.5"),
         "{text}"
@@ -1150,25 +1135,17 @@ fn nodes_of_one_name_and_awkward_names_give_distinct_quoted_columns() {
     doc["nodes"][1]["name"] = json!("hand, \"left\"");
     let p = dir.path().join("same.gltf");
     std::fs::write(&p, serde_json::to_vec(&doc).unwrap()).unwrap();
-    let out = bin()
-        .args([
-            "eval",
-            p.to_str().unwrap(),
-            "--animation",
-            "walk",
-            "--samples",
-            "3",
-            "--device",
-            "cpu",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let mut r = csv::Reader::from_reader(&out.stdout[..]);
+    let stdout = run_ok(&[
+        "eval",
+        p.to_str().unwrap(),
+        "--animation",
+        "walk",
+        "--samples",
+        "3",
+        "--device",
+        "cpu",
+    ]);
+    let mut r = csv::Reader::from_reader(stdout.as_bytes());
     let head: Vec<String> = r.headers().unwrap().iter().map(str::to_owned).collect();
     let unique: std::collections::HashSet<&String> = head.iter().collect();
     assert_eq!(unique.len(), head.len(), "{head:?}");
@@ -1540,21 +1517,12 @@ fn every_example_and_every_file_written_here_passes_the_khronos_validator() {
 fn bake_writes_a_valid_glb_that_reads_back_within_its_error() {
     let dir = tempfile::tempdir().unwrap();
     let kb = dir.path().join("kb.glb");
-    let out = bin()
-        .args([
-            "bake",
-            "examples/kochanek-bartels.json",
-            "-o",
-            kb.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = run_ok(&[
+        "bake",
+        "examples/kochanek-bartels.json",
+        "-o",
+        kb.to_str().unwrap(),
+    ]);
     assert!(
         text.contains("path -> path/translation") && text.contains("CUBICSPLINE, exact"),
         "{text}"

@@ -5,15 +5,11 @@
 //! belongs; nothing aborts or panics.
 
 mod common;
-use assert_cmd::Command;
+use common::bin;
 use inbetween::arclen::{self, Adaptive, ArcTable};
 use inbetween::crowd::{Agent, Crowd, LoopMode};
 use inbetween::{Batch, Error, Extrapolation, Interpolation, Key, Profile, Query, Track, json};
 use std::path::Path;
-
-fn bin() -> Command {
-    Command::cargo_bin("inbetween").unwrap()
-}
 
 /// Runs the command; returns (exit code, stdout, stderr).
 fn run(args: &[&str]) -> (Option<i32>, String, String) {

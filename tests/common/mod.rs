@@ -6,6 +6,23 @@ use inbetween::{Interpolation, Key, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+/// The `inbetween` command, built by cargo for the tests.
+pub fn bin() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("inbetween").unwrap()
+}
+
+/// Runs the command with `args`, asserts that it succeeded (the failure
+/// names the arguments and shows stderr), and returns its stdout.
+pub fn run_ok(args: &[&str]) -> String {
+    let out = bin().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
 /// A fixed-seed generator.
 pub fn rng(seed: u64) -> ChaCha8Rng {
     ChaCha8Rng::seed_from_u64(seed)
