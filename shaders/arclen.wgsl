@@ -1,13 +1,16 @@
-// Arc-length tables by uniform finite differencing, one workgroup per track:
-// each invocation sums the chords of its run of table intervals, then a
-// workgroup prefix sum turns the runs into cumulative lengths.
+// Arc-length tables for inversion, one workgroup per track: each table
+// interval's true arc length (arc_length: 5-point Gauss-Legendre on each
+// key segment it spans, shared/track.wgsl), each invocation summing those
+// of its run of intervals, then a workgroup prefix sum turns the runs into
+// cumulative lengths. (The lecture's chord tables are the CPU's
+// ArcTable::uniform.)
 // Table j holds S at the K + 1 grid times of track j (Batch::grid_time with
 // K + 1 samples): table[j * (K + 1) + i], S(t_0) = 0.
 // Mirror: src/cpu/arclen.rs. Prepended at load time: shared/types.wgsl,
 // shared/track.wgsl.
 
 const TABLE_WORKGROUP: u32 = 256u;
-// chords per block of the serial running sum (src/cpu/arclen.rs TABLE_BLOCK)
+// arcs per block of the serial running sum (src/cpu/arclen.rs TABLE_BLOCK)
 const TABLE_BLOCK: u32 = 16u;
 
 @group(0) @binding(4) var<storage, read_write> table: array<f32>;
@@ -35,15 +38,16 @@ fn build_tables(
     if valid && begin < end {
         let tr = tracks[ti];
         let step = grid_steps[ti];
-        let q0 = grid_time_of(tr, step, begin);
-        var w = walk_start(tr, q0.x, q0.y);
-        var prev = walk_eval(&w, q0.x, q0.y).value;
+        var prev = grid_time_of(tr, step, begin);
+        var w = walk_start(tr, prev.x, prev.y);
         for (var i = begin; i < end; i++) {
             let q = grid_time_of(tr, step, i + 1u);
-            let next = walk_eval(&w, q.x, q.y).value;
-            acc += length(next - prev);
+            if tr.segment_count > 0u {
+                walk_to(&w, prev.x, prev.y);
+            }
+            acc += arc_length(w, prev, time_diff(q.x, q.y, prev.x, prev.y));
             table[base + i + 1u] = acc;
-            prev = next;
+            prev = q;
         }
     }
     run_total[lid] = acc;
@@ -87,23 +91,24 @@ fn build_tables_serial(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
     let base = track * entries;
     let tr = tracks[ti];
     let step = grid_steps[ti];
-    let q0 = grid_time_of(tr, step, 0u);
-    var w = walk_start(tr, q0.x, q0.y);
-    var prev = walk_eval(&w, q0.x, q0.y).value;
-    // the running sum in blocks of TABLE_BLOCK chords, so that its
+    var prev = grid_time_of(tr, step, 0u);
+    var w = walk_start(tr, prev.x, prev.y);
+    // the running sum in blocks of TABLE_BLOCK arcs, so that its
     // rounding grows with TABLE_BLOCK + K / TABLE_BLOCK, not with K
     var total = 0.0;
     var block = 0.0;
     table[base] = 0.0;
     for (var i = 1u; i < entries; i++) {
         let q = grid_time_of(tr, step, i);
-        let next = walk_eval(&w, q.x, q.y).value;
-        block += length(next - prev);
+        if tr.segment_count > 0u {
+            walk_to(&w, prev.x, prev.y);
+        }
+        block += arc_length(w, prev, time_diff(q.x, q.y, prev.x, prev.y));
         table[base + i] = total + block;
         if i % TABLE_BLOCK == 0u {
             total += block;
             block = 0.0;
         }
-        prev = next;
+        prev = q;
     }
 }

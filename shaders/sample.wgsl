@@ -2,8 +2,11 @@
 // T(s) from the track's arc-length table (binary search, linear
 // interpolation, optional Newton steps on the true curve), then the
 // position and the velocity (unit tangent × L σ'(τ)), per unit of τ.
-// Newton steps place the point the table's fraction of the way through
-// its interval along the true curve (∫ |p'| by Gauss-Legendre).
+// The tables hold true arc lengths (shaders/arclen.wgsl), so the Newton
+// steps solve arc(t0, t) = sL − S(t0) with the same Gauss-Legendre panels,
+// inside the key segment's piece of the table interval that holds the
+// point, starting from the inverse of that piece's cubic Hermite (its end
+// speeds).
 // Mirror: src/cpu/sample.rs. Prepended at load time: shared/types.wgsl,
 // shared/rotation.wgsl, shared/track.wgsl, shared/output.wgsl. params.first: the first track of the table chunk;
 // params.samples: table entries per track (K + 1); params.flags: bit 0
@@ -114,56 +117,24 @@ fn sigma(p: Profile, tau: f32) -> vec2<f32> {
     }
 }
 
-// One Gauss-Legendre node on segment s of track tr: weight × |p'| at
-// t0 + a + (b - a)(1 + x)/2.
-fn gl_node(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32, x: f32, w: f32) -> f32 {
-    let q_lo = t0.y + a + (b - a) * (1.0 + x) * 0.5;
-    let u = clamp(time_diff(t0.x, q_lo, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
-    return w * length(segment_eval(tr, s, u).deriv);
-}
-
-// ∫ |p'| over [t0 + a, t0 + b] by 5-point Gauss-Legendre on segment s (the
-// nodes evaluated on the segment already loaded; t0 a two-float).
-fn gl5(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32) -> f32 {
-    let x1 = 0.5384693101056831;
-    let x2 = 0.9061798459386640;
-    let w1 = 0.4786286704993665;
-    let w2 = 0.2369268850561891;
-    let sum = gl_node(tr, s, t0, a, b, -x2, w2) + gl_node(tr, s, t0, a, b, -x1, w1)
-        + gl_node(tr, s, t0, a, b, 0.0, 0.5688888888888889) + gl_node(tr, s, t0, a, b, x1, w1)
-        + gl_node(tr, s, t0, a, b, x2, w2);
-    return sum * (b - a) * 0.5;
-}
-
-// ∫ |p'| over [t0, t0 + d], one Gauss-Legendre panel per key segment it
-// crosses (|p'| may kink at keys), from the walk's segment (the one that
-// holds t0): one segment load per panel. Also |p'| at t0 + d, from the
-// last panel's segment (the Newton step's speed).
-fn arc_length(w: Walk, t0: vec2<f32>, d: f32) -> vec2<f32> {
-    let tr = w.tr;
-    if tr.segment_count == 0u {
-        return vec2<f32>(0.0, 0.0);
+// Where the Newton steps start in a piece [0, width] of arc ds: the
+// fraction frac of the arc inverted through the cubic Hermite with the
+// piece's end speeds v0, v1 (dt/ds = 1/|p'|), its slopes capped at three
+// times the secant's so that it stays monotone (Fritsch-Carlson). Off by
+// O(width^4) where |p'| is smooth, where the straight line is off by
+// O(width^2). Mirror: src/cpu/sample.rs hermite_guess.
+fn hermite_guess(v0: f32, v1: f32, width: f32, ds: f32, frac: f32) -> f32 {
+    var m0 = 3.0 * width;
+    if v0 > 0.0 {
+        m0 = min(ds / v0, m0);
     }
-    let last = tr.first_segment + tr.segment_count - 1u;
-    var seg = w.seg;
-    var s = w.s;
-    var a = 0.0;
-    var acc = 0.0;
-    loop {
-        let end = time_diff(s.t_hi, s.t_lo, t0.x, t0.y) + s.dt;
-        let b = min(end, d);
-        if b > a {
-            acc += gl5(tr, s, t0, a, b);
-        }
-        if end >= d || seg >= last {
-            break;
-        }
-        a = b;
-        seg += 1u;
-        s = segments[seg];
+    var m1 = 3.0 * width;
+    if v1 > 0.0 {
+        m1 = min(ds / v1, m1);
     }
-    let u = clamp(time_diff(t0.x, t0.y + d, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
-    return vec2<f32>(acc, length(segment_eval(tr, s, u).deriv));
+    let f = frac;
+    let g = 1.0 - f;
+    return clamp(f * g * g * m0 + f * f * (3.0 - 2.0 * f) * width - f * f * g * m1, 0.0, width);
 }
 
 // The motion's point for track ti (of this chunk) at τ under profile p:
@@ -206,37 +177,76 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
     // every evaluation below is at or after t0: one walk from there
     var w = walk_start(tr, t0.x, t0.y);
     let newton = (params.flags >> PARAM_NEWTON_SHIFT) & PARAM_NEWTON_MASK;
-    // Newton on the true curve: the fraction frac of the interval's arc
-    var goal_arc = 0.0;
-    if newton > 0u {
-        goal_arc = frac * arc_length(w, t0, width).x;
-    }
-    // safeguarded: arc(d) - goal_arc changes sign in [lo_d, hi_d]
-    var lo_d = 0.0;
-    var hi_d = width;
-    for (var n = 0u; n < newton; n++) {
-        if !(total > 0.0) {
-            break;
+    if newton > 0u && total > 0.0 {
+        // the table holds true arc lengths: the arc still to go from t0
+        let goal_arc = frac * (s1 - s0);
+        // the interval's key-segment piece [a, b] (offsets from t0) that
+        // holds it, the arc before that piece and the piece's own: inside a
+        // piece |p'| is smooth, so the start below and Newton's steps
+        // converge as they should (across a key it may kink)
+        let last = tr.first_segment + tr.segment_count - 1u;
+        var seg = w.seg;
+        var s = w.s;
+        var a = 0.0;
+        var b = width;
+        var before = 0.0;
+        var piece = 0.0;
+        loop {
+            let end = time_diff(s.t_hi, s.t_lo, t0.x, t0.y) + s.dt;
+            b = min(end, width);
+            if end >= width || seg >= last {
+                piece = max((s1 - s0) - before, 0.0);
+                break;
+            }
+            var arc = 0.0;
+            if b > a {
+                arc = gl5(tr, s, t0, a, b);
+            }
+            if before + arc >= goal_arc {
+                piece = arc;
+                break;
+            }
+            before += arc;
+            a = b;
+            seg += 1u;
+            s = segments[seg];
         }
-        let arc = arc_length(w, t0, d);
-        let f = arc.x - goal_arc;
-        if f == 0.0 {
-            break;
+        let goal = goal_arc - before;
+        var pf = 0.0;
+        if piece > 0.0 {
+            pf = clamp(goal / piece, 0.0, 1.0);
         }
-        if f < 0.0 {
-            lo_d = d;
-        } else {
-            hi_d = d;
-        }
-        let speed = arc.y;
-        let next = d - f / speed;
-        if next == d {
-            break;
-        }
-        if speed > 0.0 && next >= lo_d && next <= hi_d {
-            d = next;
-        } else {
-            d = 0.5 * (lo_d + hi_d);
+        let v0 = speed_on(tr, s, t0, a);
+        let v1 = speed_on(tr, s, t0, b);
+        d = a + hermite_guess(v0, v1, b - a, piece, pf);
+        // Newton on the true curve, safeguarded: the arc from a minus the
+        // goal changes sign in [lo_d, hi_d]
+        var lo_d = a;
+        var hi_d = b;
+        for (var n = 0u; n < newton; n++) {
+            var arc = 0.0;
+            if d > a {
+                arc = gl5(tr, s, t0, a, d);
+            }
+            let f = arc - goal;
+            if f == 0.0 {
+                break;
+            }
+            if f < 0.0 {
+                lo_d = d;
+            } else {
+                hi_d = d;
+            }
+            let speed = speed_on(tr, s, t0, d);
+            let next = d - f / speed;
+            if next == d {
+                break;
+            }
+            if speed > 0.0 && next >= lo_d && next <= hi_d {
+                d = next;
+            } else {
+                d = 0.5 * (lo_d + hi_d);
+            }
         }
     }
     // at the interval's end, its exact time (t0 + width may round past it)

@@ -87,7 +87,7 @@ pub struct Crowd {
 
 impl Crowd {
     /// Arc-length table intervals per path by default.
-    pub const DEFAULT_TABLE: usize = 64;
+    pub const DEFAULT_TABLE: usize = 256;
     /// Newton steps per sample by default.
     pub const DEFAULT_NEWTON: u32 = 1;
 
@@ -260,9 +260,14 @@ impl Crowd {
     }
 
     /// The f64 reference for agent `i` at `time`: position and heading (unit
-    /// tangent in the direction of travel), with a uniform f64 table of the
-    /// crowd's size and its Newton steps. `table` may pass the path's
-    /// [`ArcTable::uniform`] to save building it.
+    /// tangent in the direction of travel) at the exact constant-speed (or
+    /// eased) point, `T(s)` by adaptive quadrature and safeguarded root
+    /// finding to `10⁻¹²` of the path's length ([`ArcTable::exact`] and
+    /// [`ArcTable::t_of_s_exact`]): no table of the crowd's size and none
+    /// of its Newton steps, so the f32 paths are checked against the truth.
+    /// `table` may pass the path's [`ArcTable::exact`] to save building it
+    /// (any other table of true lengths gives the same answer to within
+    /// its accuracy).
     pub fn reference(&self, i: usize, time: f64, table: Option<&ArcTable>) -> (DVec4, DVec4) {
         let a = &self.agents[i];
         let path = &self.paths[a.path as usize];
@@ -270,13 +275,13 @@ impl Crowd {
         let table = match table {
             Some(t) => t,
             None => {
-                own = ArcTable::uniform(path, self.table_size);
+                own = ArcTable::exact(path);
                 &own
             }
         };
         let (tau, sign) = Self::tau(a, time);
         let s = self.profiles[a.profile as usize].sigma(tau);
-        let t = table.t_of_s_newton(path, s, self.newton as usize);
+        let t = table.t_of_s_exact(path, s, 1e-12 * table.length());
         let v = path.velocity(t);
         let len = v.length();
         let dir = if len > 0.0 { v / len } else { DVec4::ZERO };

@@ -819,7 +819,7 @@ fn sample<'py>(
     }
     let (v, d) = py
         .detach(|| -> Result<(Vec<f64>, Vec<f64>), Error> {
-            let arc = inbetween::arclen::ArcTable::uniform(&t, table);
+            let arc = inbetween::arclen::ArcTable::arcs(&t, table);
             let total = frames.saturating_mul(dim);
             let mut v = inbetween::error::try_vec(total, "sampled positions")?;
             let mut d = inbetween::error::try_vec(

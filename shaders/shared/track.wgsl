@@ -126,6 +126,15 @@ fn walk_start(tr: Track, q_hi: f32, q_lo: f32) -> Walk {
     return w;
 }
 
+// Moves the walk on to the binary search's answer for time q (the last
+// segment whose start is <= q), no earlier than any time it was at before;
+// the track must have segments.
+fn walk_to(w: ptr<function, Walk>, q_hi: f32, q_lo: f32) {
+    while time_diff(q_hi, q_lo, (*w).next_hi, (*w).next_lo) >= 0.0 {
+        walk_load(w, (*w).seg + 1u);
+    }
+}
+
 // The walk's track at time q, no earlier than any time it was asked before.
 fn walk_eval(w: ptr<function, Walk>, q_hi: f32, q_lo: f32) -> Sample {
     let tr = (*w).tr;
@@ -133,10 +142,7 @@ fn walk_eval(w: ptr<function, Walk>, q_hi: f32, q_lo: f32) -> Sample {
     if !edge.inside {
         return edge.sample;
     }
-    // the binary search's answer: the last segment whose start is <= q
-    while time_diff(q_hi, q_lo, (*w).next_hi, (*w).next_lo) >= 0.0 {
-        walk_load(w, (*w).seg + 1u);
-    }
+    walk_to(w, q_hi, q_lo);
     let s = (*w).s;
     let u = clamp(time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
     return segment_eval(tr, s, u);
@@ -173,4 +179,63 @@ fn grid_time_of(tr: Track, step: vec2<f32>, k: u32) -> vec2<f32> {
         return vec2<f32>(tr.duration_hi, tr.duration_lo);
     }
     return vec2<f32>(f32(k) * step.x, f32(k) * step.y);
+}
+
+// One Gauss-Legendre node on segment s of track tr: weight × |p'| at
+// t0 + a + (b - a)(1 + x)/2.
+fn gl_node(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32, x: f32, w: f32) -> f32 {
+    let q_lo = t0.y + a + (b - a) * (1.0 + x) * 0.5;
+    let u = clamp(time_diff(t0.x, q_lo, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
+    return w * length(segment_eval(tr, s, u).deriv);
+}
+
+// ∫ |p'| over [t0 + a, t0 + b] by 5-point Gauss-Legendre on segment s (the
+// nodes evaluated on the segment already loaded; t0 a two-float).
+fn gl5(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32) -> f32 {
+    let x1 = 0.5384693101056831;
+    let x2 = 0.9061798459386640;
+    let w1 = 0.4786286704993665;
+    let w2 = 0.2369268850561891;
+    let sum = gl_node(tr, s, t0, a, b, -x2, w2) + gl_node(tr, s, t0, a, b, -x1, w1)
+        + gl_node(tr, s, t0, a, b, 0.0, 0.5688888888888889) + gl_node(tr, s, t0, a, b, x1, w1)
+        + gl_node(tr, s, t0, a, b, x2, w2);
+    return sum * (b - a) * 0.5;
+}
+
+// ∫ |p'| over [t0, t0 + d] (d >= 0), one Gauss-Legendre panel per key
+// segment it crosses (|p'| may kink at keys), from the walk's segment (the
+// one that holds t0): one segment load per panel. The arc-length tables
+// sum these over their intervals, and the sampler's Newton steps use the
+// same panels (gl5) inside one, so both measure the same arcs.
+fn arc_length(w: Walk, t0: vec2<f32>, d: f32) -> f32 {
+    let tr = w.tr;
+    if tr.segment_count == 0u {
+        return 0.0;
+    }
+    let last = tr.first_segment + tr.segment_count - 1u;
+    var seg = w.seg;
+    var s = w.s;
+    var a = 0.0;
+    var acc = 0.0;
+    loop {
+        let end = time_diff(s.t_hi, s.t_lo, t0.x, t0.y) + s.dt;
+        let b = min(end, d);
+        if b > a {
+            acc += gl5(tr, s, t0, a, b);
+        }
+        if end >= d || seg >= last {
+            break;
+        }
+        a = b;
+        seg += 1u;
+        s = segments[seg];
+    }
+    return acc;
+}
+
+// |p'| at t0 + x on segment s of track tr (x an offset from the two-float
+// t0, clamped to the segment).
+fn speed_on(tr: Track, s: Segment, t0: vec2<f32>, x: f32) -> f32 {
+    let u = clamp(time_diff(t0.x, t0.y + x, s.t_hi, s.t_lo) * s.inv_dt, 0.0, 1.0);
+    return length(segment_eval(tr, s, u).deriv);
 }

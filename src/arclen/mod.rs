@@ -33,6 +33,12 @@ pub trait Path: Curve<Value = DVec4, Derivative = DVec4> {
     fn velocity(&self, t: f64) -> DVec4 {
         self.derivative(t)
     }
+    /// `dp/dt` just before `t`: at a key where the tangent jumps, the
+    /// incoming one ([`Path::velocity`] gives the outgoing one).
+    /// Defaults to [`Path::velocity`].
+    fn velocity_before(&self, t: f64) -> DVec4 {
+        self.velocity(t)
+    }
     /// Parameters where `|p'|` may be less smooth (key times and the like),
     /// the domain's ends included, increasing: quadrature splits there.
     fn breaks(&self) -> Vec<f64>;
@@ -62,6 +68,20 @@ impl Path for Track {
             return segs[crate::track::segment_index(segs, t)].velocity(t);
         }
         self.eval_full(t).d1
+    }
+    fn velocity_before(&self, t: f64) -> DVec4 {
+        let (t0, tn) = self.range();
+        let segs = self.segments();
+        if !segs.is_empty()
+            && t > t0
+            && t <= tn
+            && self.interpolation() != crate::Interpolation::Step
+        {
+            // the segment whose span (t_i, t_{i+1}] holds t
+            let i = segs.partition_point(|s| s.t0 < t).clamp(1, segs.len()) - 1;
+            return segs[i].velocity(t);
+        }
+        self.velocity(t)
     }
     /// The key times, and inside each cubic segment the times where a
     /// component's derivative vanishes (a 1-D track turning back, or a

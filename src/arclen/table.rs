@@ -128,6 +128,42 @@ impl ArcTable {
         Self::chords(path, t)
     }
 
+    /// `k + 1` equally spaced parameters (those of [`ArcTable::uniform`])
+    /// with the true length `S(t_i)` of the curve: each interval by
+    /// adaptive quadrature ([`length_between`]) to `10⁻¹³ L` over the
+    /// whole table. The table for inversion ([`ArcTable::t_of_s_newton`],
+    /// velocity control, crowds): unlike the lecture's chord sums it has no
+    /// O(1/k²) bias, so its inverse converges to the exact constant-speed
+    /// point. `k = 0` is taken as 1.
+    pub fn arcs(path: &impl Path, k: usize) -> Self {
+        let (a, b) = path.domain();
+        let rough = gauss_legendre_pieces(path, a, b);
+        Self::quadrature(path, k, 1e-13 * rough)
+    }
+
+    /// A table at the path's knots (key times; the domain's ends for a
+    /// curve without keys) with `S` by adaptive quadrature to `10⁻¹³ L`:
+    /// with [`ArcTable::t_of_s_exact`] the exact inverse, independent of
+    /// any uniform table (the reference for the f32 and GPU paths).
+    pub fn exact(path: &impl Path) -> Self {
+        let (a, b) = path.domain();
+        let mut t: Vec<f64> = path
+            .knots()
+            .into_iter()
+            .filter(|&x| x > a && x < b)
+            .collect();
+        t.insert(0, a);
+        t.push(b);
+        let rough = gauss_legendre_pieces(path, a, b);
+        let per = 1e-13 * rough / t.len() as f64;
+        let mut s_len = vec![0.0];
+        for w in t.windows(2) {
+            let last = s_len[s_len.len() - 1];
+            s_len.push(last + length_between(path, w[0], w[1], per));
+        }
+        Self { t, s_len }
+    }
+
     /// Cumulative chord lengths through the parameters `t`.
     pub fn chords(path: &impl Path, t: Vec<f64>) -> Self {
         let p: Vec<DVec4> = t.iter().map(|&x| path.point(x)).collect();
@@ -333,10 +369,12 @@ impl ArcTable {
     }
 
     /// `T(s)` on the true curve to `accuracy` (in length units): as
-    /// [`ArcTable::t_of_s_newton`], but each `∫|p'|` by adaptive quadrature
-    /// ([`length_between`]) and as many safeguarded steps as it takes (at
-    /// most 64) for `|∫_{t_i}^t |p'| − f ∫_{t_i}^{t_{i+1}} |p'|| ≤ accuracy`.
-    /// Slower; exact also where `|p'|` kinks or vanishes inside an interval.
+    /// [`ArcTable::t_of_s_newton`], with as many safeguarded steps as it
+    /// takes (at most 64) for `|∫_{t_i}^t |p'| − f ∫_{t_i}^{t_{i+1}} |p'|| ≤
+    /// accuracy`, each `∫|p'|` by adaptive quadrature to a quarter of it.
+    /// With a table of true lengths ([`ArcTable::exact`],
+    /// [`ArcTable::arcs`], [`ArcTable::quadrature`]) this is the exact
+    /// inverse to within `accuracy` plus the table's own error.
     pub fn t_of_s_exact(&self, path: &impl Path, s: f64, accuracy: f64) -> f64 {
         let acc = accuracy.max(0.0);
         self.refine(path, s, 64, acc / 2.0, |a, b| {
@@ -347,22 +385,29 @@ impl ArcTable {
     /// `T(s)` refined by up to `steps` Newton steps on the true curve. With
     /// `s` a fraction `f` of the way through table interval `[t_i, t_{i+1}]`
     /// (by the table's lengths), the steps solve
-    /// `∫_{t_i}^t |p'| = f ∫_{t_i}^{t_{i+1}} |p'|`, the integrals by one
-    /// 5-point Gauss-Legendre panel per key piece
-    /// ([`gauss_legendre_pieces`], as on the GPU): inside the interval the
-    /// distance follows the true curve, and the table's entries stay fixed
-    /// (s = 1 is the last key exactly, whatever the chords' error). With a
-    /// [`ArcTable::quadrature`] table this is the true inverse. The
-    /// steps are safeguarded: the interval where `S(t) − sL` changes sign
-    /// shrinks with each, and a Newton step that would leave it, that meets
-    /// a zero speed (a cusp) or, from the fourth step on, that follows a
-    /// step which did not halve the residual (Newton can jump between two
-    /// points across a corner in `|p'|`) is replaced by bisection, so it
-    /// always converges.
+    /// `∫_{t_i}^t |p'| = f ∫_{t_i}^{t_{i+1}} |p'|`, each integral by
+    /// adaptive quadrature to `10⁻¹⁴` of the table's length: inside the
+    /// interval the distance follows the true curve and the table's
+    /// entries stay fixed (s = 1 is the last key exactly). With a table of
+    /// true lengths ([`ArcTable::arcs`]) that is the exact constant-speed
+    /// point: one step from the start below puts it within about `10⁻⁹ L`
+    /// of it with 1024 intervals, and each further step squares the error
+    /// until f64 rounding (tested against an independent quadrature with
+    /// root finding). With the lecture's chord tables the entries
+    /// themselves are short by O(1/k²) and so is the answer.
+    ///
+    /// The steps start from the inverse of the interval's cubic Hermite
+    /// (its lengths and end speeds; off by O(h⁴) where the speed is smooth,
+    /// the straight line by O(h²)), and are safeguarded: the interval
+    /// where `S(t) − sL` changes sign shrinks with each, and a Newton step
+    /// that would leave it, that meets a zero speed (a cusp) or, from the
+    /// fourth step on, that follows a step which did not halve the residual
+    /// (Newton can jump between two points across a corner in `|p'|`) is
+    /// replaced by bisection, so it always converges. `steps = 0` is
+    /// [`ArcTable::t_of_s`].
     pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
-        self.refine(path, s, steps, 0.0, |a, b| {
-            gauss_legendre_pieces(path, a, b)
-        })
+        let acc = 1e-14 * self.length();
+        self.refine(path, s, steps, 0.0, |a, b| length_between(path, a, b, acc))
     }
 
     /// Safeguarded Newton inside the table interval holding `s`: solves
@@ -379,19 +424,50 @@ impl ArcTable {
         arc: impl Fn(f64, f64) -> f64,
     ) -> f64 {
         let mut t = self.t_of_s(s);
-        if self.length() <= 0.0 || self.t.len() < 2 {
+        if self.length() <= 0.0 || self.t.len() < 2 || steps == 0 {
             return t;
         }
         let (i, frac) = self.locate(s);
         let (start, end) = (self.t[i], self.t[i + 1]);
         // the fraction `frac` of the way through table interval i, measured
         // along the true curve: the table's entries stay fixed points
-        let goal = frac * arc(start, end);
-        let (mut lo, mut hi) = (start, end);
+        let whole = arc(start, end);
+        let goal_arc = frac * whole;
+        // the piece between the path's knots that holds it (|p'| may kink
+        // at a knot, not inside a piece), and the arc before that piece
+        let (mut a, mut before) = (start, 0.0);
+        let mut piece_end = (end, f64::NAN);
+        for k in path.knots().into_iter().filter(|&k| k > start && k < end) {
+            let p = arc(a, k);
+            if before + p >= goal_arc {
+                piece_end = (k, p);
+                break;
+            }
+            before += p;
+            a = k;
+        }
+        let (b, piece) = match piece_end {
+            (b, p) if !p.is_nan() => (b, p),
+            _ => (end, (whole - before).max(0.0)),
+        };
+        let goal = goal_arc - before;
+        let pf = if piece > 0.0 {
+            (goal / piece).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        t = hermite_start(
+            path.velocity(a).length(),
+            path.velocity_before(b).length(),
+            (a, b),
+            piece,
+            pf,
+        );
+        // the bracket where f = arc(a, ·) − goal changes sign
+        let (mut lo, mut hi) = (a, b);
         let mut last = f64::INFINITY;
         for step in 0..steps {
-            // f changes sign in [lo, hi]: f(start) = -goal <= 0 <= f(end)
-            let f = arc(start, t) - goal;
+            let f = arc(a, t) - goal;
             if f == 0.0 || f.abs() <= tol {
                 break;
             }
@@ -408,8 +484,7 @@ impl ArcTable {
             // Newton while it stays inside the bracket; from the fourth
             // step on also only while it halves the residual, since across
             // a corner in |p'| plain Newton can jump between two points for
-            // ever. (The first three steps are those of the GPU's sampler,
-            // which the f64 reference must match step for step.)
+            // ever (the first three are the GPU sampler's rule)
             let newton_ok =
                 speed > 0.0 && newton >= lo && newton <= hi && (step < 3 || f.abs() <= 0.5 * last);
             last = f.abs();
@@ -417,4 +492,19 @@ impl ArcTable {
         }
         t
     }
+}
+
+/// The inverse of an interval's cubic Hermite `S(t)`: the parameter a
+/// fraction `frac` of the way along the interval `[a, b]` of arc `ds`,
+/// where the speed is `v0` at `a` and `v1` just before `b`; the slopes
+/// `dt/ds = 1/v` capped at three times the secant's (Fritsch–Carlson), so
+/// the cubic stays monotone and the answer inside `[a, b]` (the f64 twin of
+/// [`crate::cpu::sample::hermite_guess`]).
+fn hermite_start(v0: f64, v1: f64, (a, b): (f64, f64), ds: f64, frac: f64) -> f64 {
+    let w = b - a;
+    let cap = 3.0 * w;
+    let m0 = if v0 > 0.0 { (ds / v0).min(cap) } else { cap };
+    let m1 = if v1 > 0.0 { (ds / v1).min(cap) } else { cap };
+    let (f, g) = (frac, 1.0 - frac);
+    a + (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * w - f * f * g * m1).clamp(0.0, w)
 }

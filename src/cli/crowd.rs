@@ -104,7 +104,9 @@ pub fn demo_crowd(agents: usize, paths: usize) -> Result<Crowd> {
 }
 
 /// Worst position error (relative to max(L, extent)) and heading error of
-/// `out` against the f64 reference, over `probe` agents spread evenly.
+/// `out` against the exact constant-speed (or eased) position
+/// ([`Crowd::reference`]: quadrature and root finding, no table), over
+/// `probe` agents spread evenly.
 fn worst(c: &Crowd, out: &Samples, time: f64, probe: usize) -> (f64, f64) {
     let n = c.agents().len();
     let step = (n / probe.max(1)).max(1);
@@ -112,8 +114,7 @@ fn worst(c: &Crowd, out: &Samples, time: f64, probe: usize) -> (f64, f64) {
     let (mut wp, mut wh) = (0.0f64, 0.0f64);
     for i in (0..n).step_by(step) {
         let path = c.agents()[i].path as usize;
-        let tab =
-            tables[path].get_or_insert_with(|| ArcTable::uniform(&c.paths()[path], c.table_size()));
+        let tab = tables[path].get_or_insert_with(|| ArcTable::exact(&c.paths()[path]));
         let (p, h) = c.reference(i, time, Some(tab));
         let scale = tab
             .length()

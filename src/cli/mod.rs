@@ -672,7 +672,7 @@ fn sample(a: &SampleArgs) -> Result<()> {
         }
         return out.finish();
     }
-    let arc = ArcTable::uniform(t, k);
+    let arc = ArcTable::arcs(t, k);
     for f in 0..frames {
         let tau = tau_of(f);
         let (p, v) = motion(t, &arc, &profile, tau, a.newton as usize);

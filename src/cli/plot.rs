@@ -271,7 +271,7 @@ fn path_panel(s: &mut String, t: &Track, top: f64) {
         );
     }
     // equal steps in time vs equal steps along the curve
-    let table = ArcTable::uniform(t, 1024);
+    let table = ArcTable::arcs(t, 1024);
     for i in 0..DOTS {
         let u = i as f64 / (DOTS - 1) as f64;
         let p = t.point(a + (b - a) * u);

@@ -3,7 +3,8 @@
 //! The table and segment searches go in lockstep (no branch on their
 //! comparisons), and the Gauss-Legendre nodes of every arc and the Newton
 //! step's speed are evaluated for the eight agents' segments at once (the
-//! segments gathered into columns once and used by every Newton step); the
+//! segments gathered into columns once and used by every Newton step and
+//! the end speeds of the Hermite start); the
 //! final point is evaluated lane by lane on `Vec4`s as `eval_track` does.
 //! Every lane performs [`crowd_agent`]'s operations in its order, so the
 //! results are the same bit for bit (tested). A lane whose agent needs what
@@ -12,7 +13,7 @@
 //! again by [`crowd_agent`].
 
 use super::eval::{Sample, grid_time, norm, segment_eval, time_diff};
-use super::sample::{GL_W, GL_X, SampleInputs, crowd_agent, sigma};
+use super::sample::{GL_W, GL_X, SampleInputs, crowd_agent, hermite_guess, sigma};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PackedAgent, PackedFrame, PackedSegment, PackedTrack, ROT_MASK,
     ROT_SHIFT, TRACK_STEP,
@@ -215,17 +216,17 @@ fn agent_taus(a: &[PackedAgent; LANES], frame: &PackedFrame) -> ([f32; LANES], [
     (tau, sign)
 }
 
-/// `arc_length` from `t0` over `d` for each lane where the arc stays on
-/// its segment `s` (the one holding `t0`, the track's last when `last`):
-/// (∫|p'|, |p'| at `t0 + d`), and whether the lane's arc reaches past that
-/// segment (its figures are then not those of `arc_length`).
+/// `min(end, d)` for each lane's segment `s` (the one holding `t0`, the
+/// track's last when `last`; `end` its end as an offset from `t0`), and
+/// whether the lane's interval `[t0, t0 + d]` reaches past that segment
+/// (`newton_in_interval` then looks at the next one).
 #[inline(always)]
-fn arc_on_segment(
+fn beyond_segment(
     s: &SegLanes,
     last: &[bool; LANES],
     t0: &[(f32, f32); LANES],
     d: &[f32; LANES],
-) -> ([f32; LANES], [f32; LANES], [bool; LANES]) {
+) -> ([f32; LANES], [bool; LANES]) {
     let mut b = [0.0f32; LANES];
     let mut beyond = [false; LANES];
     for l in 0..LANES {
@@ -233,12 +234,33 @@ fn arc_on_segment(
         b[l] = end.min(d[l]);
         beyond[l] = !(end >= d[l] || last[l]);
     }
-    // gl5 over [0, b], its nodes one after the other across the lanes
+    (b, beyond)
+}
+
+/// `speed_on` at `t0 + d` for each lane on its segment `s`.
+#[inline(always)]
+fn speed_on_segment(s: &SegLanes, t0: &[(f32, f32); LANES], d: &[f32; LANES]) -> [f32; LANES] {
+    let u: [f32; LANES] = each(|l| {
+        (time_diff(t0[l].0, t0[l].1 + d[l], s.t_hi[l], s.t_lo[l]) * s.inv_dt[l]).clamp(0.0, 1.0)
+    });
+    s.speed(&u)
+}
+
+/// `gl5` over `[t0, t0 + d]` on each lane's segment `s` (0 where `d` is
+/// not positive) and `speed_on` at `t0 + d`, as `newton_in_interval`
+/// computes them on a one-segment piece.
+#[inline(always)]
+fn arc_on_segment(
+    s: &SegLanes,
+    t0: &[(f32, f32); LANES],
+    d: &[f32; LANES],
+) -> ([f32; LANES], [f32; LANES]) {
+    // gl5 over [0, d], its nodes one after the other across the lanes
     let a = 0.0f32;
     let mut acc = [0.0f32; LANES];
     for k in 0..5 {
         let u: [f32; LANES] = each(|l| {
-            let q_lo = t0[l].1 + a + (b[l] - a) * (1.0 + GL_X[k]) * 0.5;
+            let q_lo = t0[l].1 + a + (d[l] - a) * (1.0 + GL_X[k]) * 0.5;
             (time_diff(t0[l].0, q_lo, s.t_hi[l], s.t_lo[l]) * s.inv_dt[l]).clamp(0.0, 1.0)
         });
         let v = s.speed(&u);
@@ -247,17 +269,13 @@ fn arc_on_segment(
         }
     }
     let arc: [f32; LANES] = each(|l| {
-        // `arc_length` adds the panel to 0 only when it is not empty
-        if b[l] > a {
-            0.0 + acc[l] * (b[l] - a) * 0.5
+        if d[l] > a {
+            acc[l] * (d[l] - a) * 0.5
         } else {
             0.0
         }
     });
-    let u: [f32; LANES] = each(|l| {
-        (time_diff(t0[l].0, t0[l].1 + d[l], s.t_hi[l], s.t_lo[l]) * s.inv_dt[l]).clamp(0.0, 1.0)
-    });
-    (arc, s.speed(&u), beyond)
+    (arc, speed_on_segment(s, t0, d))
 }
 
 /// `crowd_agent` for eight agents of a crowd with Newton steps; a lane
@@ -331,27 +349,39 @@ fn lanes(
         seg[l] + 1 >= (tr.first_segment + tr.segment_count) as usize
     });
     let here = SegLanes::gather(segments, &seg);
-    let (arc, _, beyond) = arc_on_segment(&here, &last, &t0, &width);
+    // `newton_in_interval` where the interval lies on one key segment (the
+    // piece is then the whole interval, [0, b]; others go alone)
+    let (b, beyond) = beyond_segment(&here, &last, &t0, &width);
+    let v0 = speed_on_segment(&here, &t0, &[0.0; LANES]);
+    let v1 = speed_on_segment(&here, &t0, &b);
     let mut goal = [0.0f32; LANES];
-    for l in 0..LANES {
-        goal[l] = frac[l] * arc[l];
-        alone[l] |= beyond[l];
-    }
-    let (mut lo_d, mut hi_d) = ([0.0f32; LANES], width);
     let mut done = [false; LANES];
-    for _ in 0..inp.newton {
-        for l in 0..LANES {
-            done[l] |= total[l].is_nan() || total[l] <= 0.0;
+    for l in 0..LANES {
+        alone[l] |= beyond[l];
+        done[l] = total[l].is_nan() || total[l] <= 0.0;
+        let (s0, s1) = (tables[base[l] + lo[l]], tables[base[l] + lo[l] + 1]);
+        let goal_arc = frac[l] * (s1 - s0);
+        let piece = ((s1 - s0) - 0.0f32).max(0.0);
+        goal[l] = goal_arc - 0.0;
+        let pf = if piece > 0.0 {
+            (goal[l] / piece).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        if !done[l] {
+            d[l] = 0.0 + hermite_guess(v0[l], v1[l], b[l] - 0.0, piece, pf);
         }
+    }
+    let (mut lo_d, mut hi_d) = ([0.0f32; LANES], b);
+    for _ in 0..inp.newton {
         if done.iter().zip(&alone).all(|(d, a)| *d || *a) {
             break;
         }
-        let (arc, speed, beyond) = arc_on_segment(&here, &last, &t0, &d);
+        let (arc, speed) = arc_on_segment(&here, &t0, &d);
         for l in 0..LANES {
             if done[l] {
                 continue;
             }
-            alone[l] |= beyond[l];
             let f = arc[l] - goal[l];
             if f == 0.0 {
                 done[l] = true;

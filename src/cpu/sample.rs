@@ -1,5 +1,6 @@
 //! Mirror of `shaders/sample.wgsl`: σ(τ), table inversion, optional Newton
-//! steps and the motion's position and velocity, in f32.
+//! steps and the motion's position and velocity, in f32; also the arcs
+//! (`arc_length`, WGSL `shared/track.wgsl`) that the tables sum.
 
 use super::eval::{Sample, eval_track, find_segment, grid_time, norm, segment_eval, time_diff};
 use crate::packed::layout::{
@@ -71,9 +72,9 @@ pub fn gl5(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), a: f32, b: f32) 
     acc * (b - a) * 0.5
 }
 
-/// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]`, a panel per key segment,
-/// from segment `seg` (the one holding `t0`); also |p'| at `t0 + d` from
-/// the last panel's segment (the Newton step's speed).
+/// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]` (`d ≥ 0`), a panel per key
+/// segment, from segment `seg` (the one holding `t0`). The tables sum these
+/// over their intervals and the Newton steps use them inside one.
 pub fn arc_length(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
@@ -81,10 +82,10 @@ pub fn arc_length(
     seg: usize,
     t0: (f32, f32),
     d: f32,
-) -> (f32, f32) {
+) -> f32 {
     let tr = &tracks[ti];
     if tr.segment_count == 0 {
-        return (0.0, 0.0);
+        return 0.0;
     }
     let last = (tr.first_segment + tr.segment_count - 1) as usize;
     let mut seg = seg;
@@ -102,9 +103,29 @@ pub fn arc_length(
         a = b;
         seg += 1;
     }
-    let s = &segments[seg];
-    let u = (time_diff(t0.0, t0.1 + d, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
-    (acc, norm(segment_eval(tr, s, u).deriv))
+    acc
+}
+
+/// WGSL `speed_on`: |p'| at `t0 + x` on segment `s` of track `tr`.
+#[inline(always)]
+pub fn speed_on(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), x: f32) -> f32 {
+    let u = (time_diff(t0.0, t0.1 + x, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
+    norm(segment_eval(tr, s, u).deriv)
+}
+
+/// WGSL `hermite_guess`: where the Newton steps start in a piece
+/// `[0, width]` of arc `ds`, given the speeds `v0`, `v1` at its ends:
+/// the fraction `frac` of the arc inverted through the cubic Hermite with
+/// slopes `dt/ds = 1/|p'|`, capped at three times the secant's (so it stays
+/// monotone). Off by O(width⁴) where `|p'|` is smooth (the straight line
+/// through the table's entries: O(width²)).
+#[inline(always)]
+pub fn hermite_guess(v0: f32, v1: f32, width: f32, ds: f32, frac: f32) -> f32 {
+    let cap = 3.0 * width;
+    let m0 = if v0 > 0.0 { (ds / v0).min(cap) } else { cap };
+    let m1 = if v1 > 0.0 { (ds / v1).min(cap) } else { cap };
+    let (f, g) = (frac, 1.0 - frac);
+    (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * width - f * f * g * m1).clamp(0.0, width)
 }
 
 /// Everything the sample stage reads.
@@ -168,44 +189,8 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
     let t1 = grid_time(inp.tracks, inp.steps, inp.entries, ti, lo as u32 + 1);
     let width = time_diff(t1.0, t1.1, t0.0, t0.1);
     let mut d = frac * width;
-    // the segment holding t0: every integral below starts there
-    let tr = &inp.tracks[ti];
-    // (searched only when the Newton steps need it)
-    let seg = if tr.segment_count > 0 && inp.newton > 0 {
-        find_segment(tr, inp.segments, t0.0, t0.1)
-    } else {
-        0
-    };
-    // Newton on the true curve: the fraction frac of the interval's arc
-    let goal = if inp.newton > 0 {
-        frac * arc_length(inp.tracks, inp.segments, ti, seg, t0, width).0
-    } else {
-        0.0
-    };
-    let (mut lo_d, mut hi_d) = (0.0f32, width);
-    for _ in 0..inp.newton {
-        if total.is_nan() || total <= 0.0 {
-            break;
-        }
-        let (arc, speed) = arc_length(inp.tracks, inp.segments, ti, seg, t0, d);
-        let f = arc - goal;
-        if f == 0.0 {
-            break;
-        }
-        if f < 0.0 {
-            lo_d = d;
-        } else {
-            hi_d = d;
-        }
-        let next = d - f / speed;
-        if next == d {
-            break;
-        }
-        d = if speed > 0.0 && next >= lo_d && next <= hi_d {
-            next
-        } else {
-            0.5 * (lo_d + hi_d)
-        };
+    if inp.newton > 0 && total > 0.0 {
+        d = newton_in_interval(inp, ti, t0, width, (s0, s1), frac);
     }
     // at the interval's end, its exact time (t0 + width may round past it)
     let r = if d >= width {
@@ -224,6 +209,75 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
         dir,
         speed: total * s_dot,
     }
+}
+
+/// WGSL `reparam`'s Newton steps (with `inp.newton > 0` and a track of
+/// positive length): the offset from `t0` of the point `frac` of the way
+/// along the arc of table interval `[t0, t0 + width]` (entries `s0`,
+/// `s1`), found in the key segment's piece of the interval that holds it.
+fn newton_in_interval(
+    inp: &SampleInputs,
+    ti: usize,
+    t0: (f32, f32),
+    width: f32,
+    (s0, s1): (f32, f32),
+    frac: f32,
+) -> f32 {
+    let (tr, segments) = (&inp.tracks[ti], inp.segments);
+    // the table holds true arc lengths: the arc still to go from t0
+    let goal_arc = frac * (s1 - s0);
+    let last = (tr.first_segment + tr.segment_count - 1) as usize;
+    let mut seg = find_segment(tr, segments, t0.0, t0.1);
+    let (mut a, mut before) = (0.0f32, 0.0f32);
+    let (b, piece) = loop {
+        let s = &segments[seg];
+        let end = time_diff(s.t_hi, s.t_lo, t0.0, t0.1) + s.dt;
+        let b = end.min(width);
+        if end >= width || seg >= last {
+            break (b, ((s1 - s0) - before).max(0.0));
+        }
+        let arc = if b > a { gl5(tr, s, t0, a, b) } else { 0.0 };
+        if before + arc >= goal_arc {
+            break (b, arc);
+        }
+        before += arc;
+        a = b;
+        seg += 1;
+    };
+    let s = &segments[seg];
+    let goal = goal_arc - before;
+    let pf = if piece > 0.0 {
+        (goal / piece).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (v0, v1) = (speed_on(tr, s, t0, a), speed_on(tr, s, t0, b));
+    let mut d = a + hermite_guess(v0, v1, b - a, piece, pf);
+    // safeguarded: the arc from a minus the goal changes sign in [lo_d, hi_d]
+    let (mut lo_d, mut hi_d) = (a, b);
+    for _ in 0..inp.newton {
+        let arc = if d > a { gl5(tr, s, t0, a, d) } else { 0.0 };
+        let f = arc - goal;
+        if f == 0.0 {
+            break;
+        }
+        if f < 0.0 {
+            lo_d = d;
+        } else {
+            hi_d = d;
+        }
+        let speed = speed_on(tr, s, t0, d);
+        let next = d - f / speed;
+        if next == d {
+            break;
+        }
+        d = if speed > 0.0 && next >= lo_d && next <= hi_d {
+            next
+        } else {
+            0.5 * (lo_d + hi_d)
+        };
+    }
+    d
 }
 
 /// WGSL `sample` for one query: position, and velocity per unit of τ.

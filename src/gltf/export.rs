@@ -371,7 +371,7 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys 
     };
     if retime {
         let profile = o.profile.clone().unwrap_or(Profile::Constant);
-        let table = crate::arclen::ArcTable::uniform(t, 4096);
+        let table = crate::arclen::ArcTable::arcs(t, 4096);
         let dur = b - a;
         let f = move |x: f64| {
             let tau = ((x - a) / dur).clamp(0.0, 1.0);

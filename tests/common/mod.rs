@@ -6,6 +6,8 @@ use inbetween::{Interpolation, Key, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub mod truth;
+
 /// The `inbetween` command, built by cargo for the tests.
 pub fn bin() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("inbetween").unwrap()
