@@ -583,7 +583,7 @@ fn awkward_channel_names_round_trip_through_a_csv_parser() {
 fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
     let Some(_) = common::gpu() else { return };
     let dir = tempfile::tempdir().unwrap();
-    // arclength: uniform tables on both, the GPU in f32
+    // arclength: tables of true lengths on both, the GPU in f32
     let table = |device: &str, format: &str| {
         let out = dir.path().join(format!("arc-{device}.{format}"));
         run_ok(&[
@@ -592,7 +592,7 @@ fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
             "--channel",
             "position",
             "--method",
-            "uniform",
+            "quadrature",
             "--intervals",
             "200",
             "--device",
@@ -615,7 +615,7 @@ fn arclength_and_sample_agree_between_gpu_and_cpu_with_every_flag() {
         .zip(&gpu)
         .map(|(c, g)| (c[0] - g[0]).abs().max((c[2] - g[2]).abs()))
         .fold(0.0, f64::max);
-    // f32 sums of 200 chords: a few ulps of the length
+    // f32 sums of 200 Gauss-Legendre arcs: a few ulps of the length
     assert!(worst < 2e-6 * length, "{worst:e} of {length}");
     // negative control: the adaptive table is a different table
     let (_, adaptive) = parse_csv(&run_ok(&[

@@ -154,7 +154,7 @@ fn f64_sampling_is_the_exact_constant_speed_walk() {
     let w1 = worst(&paths, &truths, library(&paths, 1024, 1));
     let w2 = worst(&paths, &truths, library(&paths, 1024, 2));
     println!("f64, K = 1024: 1 Newton step {w1:.2e} of L, 2 steps {w2:.2e}");
-    assert!(w1 <= 4e-9, "{w1:e}");
+    assert!(w1 <= 1e-9, "{w1:e}");
     assert!(w2 <= 1e-13, "{w2:e}");
     // negative control: the lecture's chord table, the same Newton steps
     let chords: Vec<ArcTable> = paths.iter().map(|t| ArcTable::uniform(t, 1024)).collect();

@@ -58,7 +58,7 @@ fn f32_grid_and_queries_match_the_reference() {
 fn f32_tables_and_samples_match_the_reference() {
     use inbetween::arclen::ArcTable;
     use inbetween::packed::layout::PackedSampleQuery;
-    use inbetween::velocity::{Profile, motion};
+    use inbetween::velocity::Profile;
     let mut r = rng(42);
     let mut tracks = vec![];
     for interp in [
@@ -87,12 +87,12 @@ fn f32_tables_and_samples_match_the_reference() {
         .collect();
     let out =
         inbetween::cpu::sample::samples(&batch, &tables, k, &profiles, &queries, 2, true).unwrap();
-    let refs: Vec<ArcTable> = tracks.iter().map(|t| ArcTable::uniform(t, k)).collect();
+    let refs: Vec<ArcTable> = tracks.iter().map(|t| ArcTable::gauss(t, k)).collect();
     let check = |tracks: &[inbetween::Track]| {
         let mut w = 0.0f64;
         for (i, q) in queries.iter().enumerate() {
             let (t, tab) = (&tracks[q.track as usize], &refs[q.track as usize]);
-            let (p, _) = motion(t, tab, &profiles[q.profile as usize], q.tau as f64, 2);
+            let (p, _) = gauss_motion(t, tab, &profiles[q.profile as usize], q.tau as f64, 2);
             let scale = tab.length().max(t.extent()).max(f64::MIN_POSITIVE);
             w = w.max(maxdiff(glam::Vec4::from_array(out.values[i]).as_dvec4(), p) / scale);
         }
@@ -182,24 +182,29 @@ fn fast_grid_in_eight_lanes_matches_the_reference() {
     }
 }
 
-/// The tables as the mirror's definition gives them: every point by
-/// `eval_track` at `grid_time` (a search per point), the chords
-/// √((dx² + dz²) + (dy² + dw²)), summed in order in blocks of 16.
+/// The tables as the mirror's definition gives them: each interval's arc
+/// by `arc_length` from the segment a binary search finds for its start
+/// (the mirror walks the segments instead), summed in order in blocks of 16.
 fn tables_point_by_point(batch: &Batch, k: usize) -> Vec<f32> {
-    use inbetween::cpu::eval::{eval_track, grid_time};
+    use inbetween::cpu::eval::{find_segment, grid_time};
     let entries = k + 1;
     let steps = batch.grid_steps(entries).unwrap();
     let mut out = vec![];
     for ti in 0..batch.len() {
-        let at = |i: usize| {
-            let (hi, lo) = grid_time(&batch.tracks, &steps, entries as u32, ti, i as u32);
-            eval_track(&batch.tracks, &batch.segments, ti, hi, lo).value
-        };
+        let at = |i: usize| grid_time(&batch.tracks, &steps, entries as u32, ti, i as u32);
+        let tr = &batch.tracks[ti];
         let (mut total, mut block) = (0.0f32, 0.0f32);
         out.push(0.0);
         for i in 1..entries {
-            let d = at(i) - at(i - 1);
-            block += ((d.x * d.x + d.z * d.z) + (d.y * d.y + d.w * d.w)).sqrt();
+            let (p, q) = (at(i - 1), at(i));
+            let seg = if tr.segment_count > 0 {
+                find_segment(tr, &batch.segments, p.0, p.1)
+            } else {
+                0
+            };
+            let d = (q.0 - p.0) + (q.1 - p.1);
+            block +=
+                inbetween::cpu::sample::arc_length(&batch.tracks, &batch.segments, ti, seg, p, d);
             out.push(total + block);
             if i % inbetween::cpu::arclen::TABLE_BLOCK == 0 {
                 total += block;
@@ -211,7 +216,7 @@ fn tables_point_by_point(batch: &Batch, k: usize) -> Vec<f32> {
 }
 
 #[test]
-fn tables_walked_as_structure_of_arrays_equal_point_by_point_bit_for_bit() {
+fn tables_walked_along_the_segments_equal_searched_ones_bit_for_bit() {
     use inbetween::cpu::arclen::tables_threads;
     use inbetween::cpu::fast::Threads;
     use inbetween::{Key, RotationInterpolation, RotationKey, RotationTrack, Track};
@@ -241,8 +246,13 @@ fn tables_walked_as_structure_of_arrays_equal_point_by_point_bit_for_bit() {
         let same = |a: &[f32]| a.iter().zip(&want).all(|(x, y)| x.to_bits() == y.to_bits());
         assert!(one.len() == want.len() && same(&one), "K = {k}, one thread");
         assert!(same(&all), "K = {k}, all threads");
-        // negative control: other tracks give other tables
-        let other = Batch::from_tracks(&perturbed(&tracks)).unwrap();
+        // negative control: a moved key (of the first linear track: step
+        // tracks have no length) changes a table
+        let mut moved = tracks.clone();
+        moved.swap(0, 40);
+        let mut moved = perturbed(&moved);
+        moved.swap(0, 40);
+        let other = Batch::from_tracks(&moved).unwrap();
         let moved = inbetween::cpu::arclen::tables(&other, k).unwrap();
         assert!(!same(&moved[..]), "K = {k}: a moved key changes a table");
     }

@@ -36,7 +36,7 @@ fn round_trip(doc: &json::Document, o: &ExportOptions, glb: bool) -> Vec<(String
             let (a, b) = t.range();
             let extent = t.extent().max(1e-300);
             let retimed = o.profile.is_some() && rep.path == gltf::TargetPath::Translation;
-            let table = inbetween::arclen::ArcTable::uniform(t, 4096);
+            let table = inbetween::arclen::ArcTable::arcs(t, 4096);
             for _ in 0..10_000 {
                 let x = r.random_range(a..=b);
                 let want = if retimed {
@@ -143,7 +143,7 @@ fn eased_and_constant_speed_motion_is_resampled_within_the_bound() {
     }
     // negative control: the re-timed path is not the keyed one
     let t = doc.clip.channel("position").unwrap();
-    let table = inbetween::arclen::ArcTable::uniform(t, 4096);
+    let table = inbetween::arclen::ArcTable::arcs(t, 4096);
     let (a, b) = t.range();
     let x = a + 0.3 * (b - a);
     let moved = inbetween::velocity::motion(t, &table, &inbetween::Profile::Constant, 0.3, 2).0;

@@ -200,11 +200,7 @@ fn resident_crowd_frames_match_new_buffers_and_the_reference() {
     let c = crowd();
     let Some(gpu) = gpu() else { return };
     let mut up = gpu.upload_crowd(&c).unwrap();
-    let tables: Vec<ArcTable> = c
-        .paths()
-        .iter()
-        .map(|t| ArcTable::uniform(t, c.table_size()))
-        .collect();
+    let tables: Vec<ArcTable> = c.paths().iter().map(ArcTable::exact).collect();
     assert!(up.frame_output().is_none());
     assert!(gpu.read_frame(&mut up).is_err(), "nothing to read yet");
     // (within a few loops of the starts: far out, lavapipe folds away the
@@ -235,7 +231,7 @@ fn resident_crowd_frames_match_new_buffers_and_the_reference() {
             worst_cpu = worst_cpu.max(maxdiff(mirror, p) / scale);
             let probe = Crowd::new(shifted.clone(), c.profiles().to_vec(), vec![*agent]).unwrap();
             if a < 200 {
-                let tab = ArcTable::uniform(&shifted[agent.path as usize], c.table_size());
+                let tab = ArcTable::exact(&shifted[agent.path as usize]);
                 let bad = probe.reference(0, time, Some(&tab)).0;
                 worst_bad = worst_bad.max(maxdiff(got, bad) / scale);
             }
@@ -243,9 +239,12 @@ fn resident_crowd_frames_match_new_buffers_and_the_reference() {
         println!(
             "resident frame t = {time}: position {worst_p:.2e} of max(L, extent) (cpu mirror {worst_cpu:.2e})"
         );
-        assert!(worst_p <= GPU_TOL, "t = {time}: {worst_p:e}");
-        assert!(worst_bad > GPU_TOL, "negative control {worst_bad:e}");
-        assert!(worst_cpu <= GPU_TOL, "cpu mirror t = {time}: {worst_cpu:e}");
+        assert!(worst_p <= CROWD_TOL, "t = {time}: {worst_p:e}");
+        assert!(worst_bad > CROWD_TOL, "negative control {worst_bad:e}");
+        assert!(
+            worst_cpu <= CROWD_TOL,
+            "cpu mirror t = {time}: {worst_cpu:e}"
+        );
     }
     assert!(up.frame_output().is_some());
     // readback one frame behind: the same frames, oldest first

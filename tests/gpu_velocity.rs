@@ -6,7 +6,7 @@ use common::*;
 use inbetween::arclen::ArcTable;
 use inbetween::gpu::ChunkLimits;
 use inbetween::packed::layout::PackedSampleQuery;
-use inbetween::velocity::{Profile, motion};
+use inbetween::velocity::Profile;
 use inbetween::{Batch, Interpolation, Track};
 use rand::Rng;
 
@@ -77,7 +77,7 @@ fn gpu_samples_match_the_reference() {
             _pad: 0,
         })
         .collect();
-    let refs: Vec<ArcTable> = tracks.iter().map(|t| ArcTable::uniform(t, K)).collect();
+    let refs: Vec<ArcTable> = tracks.iter().map(|t| ArcTable::gauss(t, K)).collect();
     for newton in [0u32, 2] {
         let out = gpu
             .read(
@@ -94,7 +94,7 @@ fn gpu_samples_match_the_reference() {
                 } else {
                     unreachable!()
                 };
-                let (p, v) = motion(
+                let (p, v) = gauss_motion(
                     t,
                     tab,
                     &profiles[q.profile as usize],

@@ -214,8 +214,8 @@ pub fn gauss_legendre(path: &impl Path, a: f64, b: f64) -> f64 {
 }
 
 /// `∫_a^b |p'|` by one 5-point Gauss-Legendre panel per piece between the
-/// path's knots (key times): the rule the sample stage uses for its Newton steps, so
-/// that the f64 reference and the f32 / GPU paths mean the same thing. Exact
+/// path's knots (key times): the rule of the f32 / GPU tables and of their
+/// Newton steps ([`ArcTable::gauss`], [`ArcTable::t_of_s_gauss`]). Exact
 /// when `|p'|` is a polynomial of degree ≤ 9 on each piece; less accurate
 /// across a near-cusp (where `|p'|` dips to zero inside a piece).
 pub fn gauss_legendre_pieces(path: &impl Path, a: f64, b: f64) -> f64 {

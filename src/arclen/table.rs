@@ -141,6 +141,24 @@ impl ArcTable {
         Self::quadrature(path, k, 1e-13 * rough)
     }
 
+    /// The f64 twin of the f32 and GPU tables
+    /// ([`crate::cpu::arclen::tables`], [`crate::gpu::Gpu::build_tables`]):
+    /// `k + 1` equally spaced parameters, each interval's length by one
+    /// 5-point Gauss-Legendre panel per piece between the path's knots
+    /// ([`gauss_legendre_pieces`]). The same rule in f64, for checking
+    /// those tables to f32 rounding; as lengths they are exact where `|p'|`
+    /// is smooth across each piece and less so across a tight turn inside
+    /// one ([`ArcTable::arcs`] is exact everywhere).
+    pub fn gauss(path: &impl Path, k: usize) -> Self {
+        let t = even_params(path, k.max(1));
+        let mut s_len = vec![0.0];
+        for w in t.windows(2) {
+            let last = s_len[s_len.len() - 1];
+            s_len.push(last + gauss_legendre_pieces(path, w[0], w[1]));
+        }
+        Self { t, s_len }
+    }
+
     /// A table at the path's knots (key times; the domain's ends for a
     /// curve without keys) with `S` by adaptive quadrature to `10⁻¹³ L`:
     /// with [`ArcTable::t_of_s_exact`] the exact inverse, independent of
@@ -377,7 +395,7 @@ impl ArcTable {
     /// inverse to within `accuracy` plus the table's own error.
     pub fn t_of_s_exact(&self, path: &impl Path, s: f64, accuracy: f64) -> f64 {
         let acc = accuracy.max(0.0);
-        self.refine(path, s, 64, acc / 2.0, |a, b| {
+        self.refine(path, s, (64, acc / 2.0, true), |a, b| {
             length_between(path, a, b, acc / 4.0)
         })
     }
@@ -398,7 +416,10 @@ impl ArcTable {
     ///
     /// The steps start from the inverse of the interval's cubic Hermite
     /// (its lengths and end speeds; off by O(h⁴) where the speed is smooth,
-    /// the straight line by O(h²)), and are safeguarded: the interval
+    /// the straight line by O(h²)); the first step goes to the same
+    /// inverse on the part of the piece that the start leaves bracketed
+    /// (the arc and speed at both of its ends), the later ones along the
+    /// tangent. They are safeguarded: the interval
     /// where `S(t) − sL` changes sign shrinks with each, and a Newton step
     /// that would leave it, that meets a zero speed (a cusp) or, from the
     /// fourth step on, that follows a step which did not halve the residual
@@ -407,7 +428,20 @@ impl ArcTable {
     /// [`ArcTable::t_of_s`].
     pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
         let acc = 1e-14 * self.length();
-        self.refine(path, s, steps, 0.0, |a, b| length_between(path, a, b, acc))
+        self.refine(path, s, (steps, 0.0, true), |a, b| {
+            length_between(path, a, b, acc)
+        })
+    }
+
+    /// The f64 twin of the f32 and GPU sampler's inversion
+    /// ([`crate::cpu::sample::reparam`]): [`ArcTable::t_of_s_newton`] with
+    /// each arc by one 5-point Gauss-Legendre panel per piece between the
+    /// path's knots, as they compute it; with an [`ArcTable::gauss`] table,
+    /// for checking them to f32 rounding.
+    pub fn t_of_s_gauss(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
+        self.refine(path, s, (steps, 0.0, false), |a, b| {
+            gauss_legendre_pieces(path, a, b)
+        })
     }
 
     /// Safeguarded Newton inside the table interval holding `s`: solves
@@ -419,8 +453,7 @@ impl ArcTable {
         &self,
         path: &impl Path,
         s: f64,
-        steps: usize,
-        tol: f64,
+        (steps, tol, bracketed): (usize, f64, bool),
         arc: impl Fn(f64, f64) -> f64,
     ) -> f64 {
         let mut t = self.t_of_s(s);
@@ -465,6 +498,11 @@ impl ArcTable {
         );
         // the bracket where f = arc(a, ·) − goal changes sign
         let (mut lo, mut hi) = (a, b);
+        // with `bracketed`, the first step goes to the inverse of the cubic
+        // Hermite on the bracket it leaves (the arc and the speed at both
+        // of its ends), not along the tangent
+        let (v0, v1) = (path.velocity(a).length(), path.velocity_before(b).length());
+        let (mut lo_at, mut hi_at) = ((-goal, v0), (piece - goal, v1));
         let mut last = f64::INFINITY;
         for step in 0..steps {
             let f = arc(a, t) - goal;
@@ -477,7 +515,18 @@ impl ArcTable {
                 hi = t;
             }
             let speed = path.velocity(t).length();
-            let newton = t - f / speed;
+            if f < 0.0 {
+                lo_at = (f, speed);
+            } else {
+                hi_at = (f, speed);
+            }
+            let newton = if bracketed && step == 0 {
+                let rise = hi_at.0 - lo_at.0;
+                let frac = (-lo_at.0 / rise).clamp(0.0, 1.0);
+                hermite_start(lo_at.1, hi_at.1, (lo, hi), rise, frac)
+            } else {
+                t - f / speed
+            };
             if newton == t {
                 break; // converged to the last bit
             }
@@ -506,5 +555,8 @@ fn hermite_start(v0: f64, v1: f64, (a, b): (f64, f64), ds: f64, frac: f64) -> f6
     let m0 = if v0 > 0.0 { (ds / v0).min(cap) } else { cap };
     let m1 = if v1 > 0.0 { (ds / v1).min(cap) } else { cap };
     let (f, g) = (frac, 1.0 - frac);
-    a + (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * w - f * f * g * m1).clamp(0.0, w)
+    // (max and min, not clamp: `w` is NaN for a track whose times overflow)
+    a + (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * w - f * f * g * m1)
+        .max(0.0)
+        .min(w)
 }

@@ -561,11 +561,15 @@ fn arclength(a: &ArclengthArgs) -> Result<()> {
     }
     let doc = json::load(&a.file)?;
     let t = channel(&doc, &a.file, &a.channel)?;
-    let can = if a.method == Method::Uniform {
+    // the GPU's tables are those that `sample` inverts: true lengths at
+    // equal time steps, the f32 twin of `--method quadrature`
+    let can = if a.method == Method::Quadrature {
         doc.check_f32()
             .map_err(|_| "the channel's keys do not fit f32")
     } else {
-        Err("the GPU builds uniform tables only (--method uniform)")
+        Err(
+            "the GPU builds tables of true lengths only (--method quadrature); uniform and adaptive are the lecture's chord tables, on the CPU",
+        )
     };
     let gpu = pick_gpu_for(a.dev.device, can)?;
     let (ts, s_len, length): (Vec<f64>, Vec<f64>, f64) = if let Some(g) = &gpu {

@@ -125,7 +125,10 @@ pub fn hermite_guess(v0: f32, v1: f32, width: f32, ds: f32, frac: f32) -> f32 {
     let m0 = if v0 > 0.0 { (ds / v0).min(cap) } else { cap };
     let m1 = if v1 > 0.0 { (ds / v1).min(cap) } else { cap };
     let (f, g) = (frac, 1.0 - frac);
-    (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * width - f * f * g * m1).clamp(0.0, width)
+    // (max and min, not clamp, which panics on a NaN width)
+    (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * width - f * f * g * m1)
+        .max(0.0)
+        .min(width)
 }
 
 /// Everything the sample stage reads.

@@ -243,7 +243,7 @@ pub fn values_of(v: &[glam::Vec4]) -> inbetween::Samples {
 pub fn table_error(tables: &[f32], tracks: &[Track], k: usize) -> f64 {
     let mut w = 0.0f64;
     for (j, t) in tracks.iter().enumerate() {
-        let reference = inbetween::arclen::ArcTable::uniform(t, k);
+        let reference = inbetween::arclen::ArcTable::gauss(t, k);
         let scale = reference.length().max(t.extent()).max(f64::MIN_POSITIVE);
         for i in 0..=k {
             w = w.max((tables[j * (k + 1) + i] as f64 - reference.s_len[i]).abs() / scale);
@@ -266,3 +266,30 @@ pub fn example_files(exts: &[&str]) -> Vec<std::path::PathBuf> {
     v.sort();
     v
 }
+
+/// The f64 twin of the f32 and GPU sampler: position and velocity (per
+/// unit of τ) at τ with an [`inbetween::arclen::ArcTable::gauss`] table and
+/// its Gauss-Legendre Newton steps (`motion`'s rule otherwise).
+pub fn gauss_motion(
+    path: &Track,
+    table: &inbetween::arclen::ArcTable,
+    profile: &inbetween::Profile,
+    tau: f64,
+    newton: usize,
+) -> (DVec4, DVec4) {
+    use inbetween::arclen::Path;
+    let s = profile.sigma(tau);
+    let t = table.t_of_s_gauss(path, s, newton);
+    let v = path.velocity(t);
+    let speed = v.length();
+    let dir = if speed > 0.0 { v / speed } else { DVec4::ZERO };
+    (
+        path.point(t),
+        dir * (table.length() * profile.sigma_dot(tau)),
+    )
+}
+
+/// Crowd agents against the exact constant-speed (or eased) position at
+/// the crowd's defaults (256 table intervals, one Newton step), a fraction
+/// of max(L, extent): the random tracks' tight turns inside one interval.
+pub const CROWD_TOL: f64 = 2e-5;
