@@ -355,22 +355,27 @@ fn lanes(
     let v0 = speed_on_segment(&here, &t0, &[0.0; LANES]);
     let v1 = speed_on_segment(&here, &t0, &b);
     let mut goal = [0.0f32; LANES];
+    let mut piece = [0.0f32; LANES];
     let mut done = [false; LANES];
     for l in 0..LANES {
         alone[l] |= beyond[l];
         done[l] = total[l].is_nan() || total[l] <= 0.0;
         let (s0, s1) = (tables[base[l] + lo[l]], tables[base[l] + lo[l] + 1]);
         let goal_arc = frac[l] * (s1 - s0);
-        let piece = ((s1 - s0) - 0.0f32).max(0.0);
+        piece[l] = ((s1 - s0) - 0.0f32).max(0.0);
         goal[l] = goal_arc - 0.0;
-        let pf = if piece > 0.0 {
-            (goal[l] / piece).clamp(0.0, 1.0)
+    }
+    // (`hermite_guess` across the lanes, its branches as selects)
+    let start: [f32; LANES] = each(|l| {
+        let pf = if piece[l] > 0.0 {
+            (goal[l] / piece[l]).clamp(0.0, 1.0)
         } else {
             0.0
         };
-        if !done[l] {
-            d[l] = 0.0 + hermite_guess(v0[l], v1[l], b[l] - 0.0, piece, pf);
-        }
+        0.0 + hermite_guess(v0[l], v1[l], b[l] - 0.0, piece[l], pf)
+    });
+    for l in 0..LANES {
+        d[l] = if done[l] { d[l] } else { start[l] };
     }
     let (mut lo_d, mut hi_d) = ([0.0f32; LANES], b);
     for _ in 0..inp.newton {
