@@ -486,11 +486,38 @@ pub fn try_reserve<T>(v: &mut Vec<T>, n: usize, what: &str) -> Result<()> {
 }
 
 /// An empty vector with room for `n` items, or [`Error::HostMemory`].
+/// On Linux a room of 4 MiB or more is advised to the kernel for
+/// transparent huge pages (as NumPy does for its arrays), so that filling
+/// it takes one page fault per 2 MiB, not per 4 KiB (a new 160 MB buffer
+/// cost more to fault in than to compute; the advice is only a hint).
 pub fn try_vec<T>(n: usize, what: &str) -> Result<Vec<T>> {
     let mut v = Vec::new();
     try_reserve(&mut v, n, what)?;
+    advise_huge_pages(&mut v);
     Ok(v)
 }
+
+/// `madvise(MADV_HUGEPAGE)` on the 2 MiB-aligned part of `v`'s capacity.
+#[cfg(target_os = "linux")]
+fn advise_huge_pages<T>(v: &mut Vec<T>) {
+    const HUGE: usize = 2 << 20;
+    let bytes = v.capacity() * std::mem::size_of::<T>();
+    if bytes < 2 * HUGE {
+        return;
+    }
+    let start = v.as_mut_ptr() as usize;
+    let (lo, hi) = (start.div_ceil(HUGE) * HUGE, (start + bytes) / HUGE * HUGE);
+    if hi > lo {
+        // SAFETY: [lo, hi) lies inside the vector's own allocation, and
+        // MADV_HUGEPAGE changes no contents (only how pages are backed)
+        unsafe {
+            libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+        }
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn advise_huge_pages<T>(_: &mut Vec<T>) {}
 
 /// `s` with every item set to `T::default()`, as initialised items: for
 /// filling a vector's spare capacity chunk by chunk (each chunk first

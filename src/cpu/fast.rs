@@ -13,6 +13,7 @@ use crate::packed::layout::{EXTRAP_LINEAR, PackedQuery, QUERY_REVERSED, TRACK_ST
 use crate::track::Track;
 use glam::Vec4;
 use rayon::prelude::*;
+use std::mem::MaybeUninit;
 
 /// One segment's power-basis coefficients `a u³ + b u² + c u + d` (f32).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,40 +82,66 @@ impl FastBatch {
     /// Errors: [`crate::Error::TooManySamples`]. Panics never: a short `out`
     /// only gets the tracks that fit.
     pub fn grid_into(&self, samples: usize, out: &mut [Vec4], threads: Threads) -> Result<()> {
+        let used = (self.len() * samples).min(out.len());
+        // SAFETY: `MaybeUninit<Vec4>` has the layout of `Vec4`, and `fill`
+        // leaves every item initialised (it only ever writes whole values)
+        let out = unsafe { &mut *(&mut out[..used] as *mut [Vec4] as *mut [MaybeUninit<Vec4>]) };
+        self.fill(samples, out, threads)
+    }
+
+    /// The grid into `out` (whole rows of `samples`, as many as it holds),
+    /// each row zeroed and then computed by the thread that computes it (so
+    /// a new buffer's pages are first touched there, in parallel).
+    fn fill(&self, samples: usize, out: &mut [MaybeUninit<Vec4>], threads: Threads) -> Result<()> {
         let steps = self.batch.grid_steps(samples)?;
         if samples == 0 {
             return Ok(());
         }
-        let work = |(j, row): (usize, &mut [Vec4])| self.grid_track(j, &steps[j], row);
+        let work = |(j, row): (usize, &mut [MaybeUninit<Vec4>])| {
+            self.grid_track(j, &steps[j], crate::error::zeroed(row))
+        };
         // several tracks per task so that small tracks do not drown in overhead
         let per_task = (16384 / samples).max(1) * samples;
-        let used = (self.len() * samples).min(out.len());
         match threads {
             Threads::One => out
                 .chunks_mut(samples)
                 .take(self.len())
                 .enumerate()
                 .for_each(work),
-            Threads::All => {
-                out[..used]
-                    .par_chunks_mut(per_task)
-                    .enumerate()
-                    .for_each(|(c, block)| {
-                        let first = c * (per_task / samples);
-                        block
-                            .chunks_mut(samples)
-                            .enumerate()
-                            .for_each(|(i, row)| work((first + i, row)));
-                    })
-            }
+            Threads::All => out
+                .par_chunks_mut(per_task)
+                .enumerate()
+                .for_each(|(c, block)| {
+                    let first = c * (per_task / samples);
+                    block
+                        .chunks_mut(samples)
+                        .enumerate()
+                        .for_each(|(i, row)| work((first + i, row)));
+                }),
         }
         Ok(())
     }
 
-    /// [`FastBatch::grid_into`] into a new vector.
+    /// [`FastBatch::grid_into`] into a new vector, allocated without a
+    /// serial fill (each row is zeroed by the thread that computes it).
+    ///
+    /// Errors: as [`FastBatch::grid_into`], and [`crate::Error::HostMemory`]
+    /// where the vector does not fit.
     pub fn grid(&self, samples: usize, threads: Threads) -> Result<Vec<Vec4>> {
-        let mut out = vec![Vec4::ZERO; self.len() * samples];
-        self.grid_into(samples, &mut out, threads)?;
+        self.batch.grid_steps(samples)?;
+        let n = self
+            .len()
+            .checked_mul(samples)
+            .ok_or(crate::Error::TooManySamples {
+                samples,
+                max: crate::packed::batch::MAX_GRID_SAMPLES,
+            })?;
+        let mut out: Vec<Vec4> = crate::error::try_vec(n, "grid values")?;
+        self.fill(samples, &mut out.spare_capacity_mut()[..n], threads)?;
+        // SAFETY: the capacity is at least `n`, and `fill` initialised every
+        // item of the first `n` (whole rows of `samples` for every track;
+        // with `samples = 0`, `n = 0`)
+        unsafe { out.set_len(n) };
         Ok(out)
     }
 
