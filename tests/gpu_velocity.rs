@@ -159,3 +159,31 @@ fn tables_and_samples_chunk_bit_for_bit() {
     assert_eq!(t1, t2);
     assert_eq!(s1, s2);
 }
+
+#[test]
+fn long_tables_are_built_whole_on_both_mappings() {
+    // one invocation per table stopped writing past about 20,000
+    // intervals on lavapipe (the table read back as zeros): long tables
+    // take the workgroup kernel on either mapping
+    let Some(mut gpu) = gpu() else { return };
+    let mut r = rng(53);
+    let tracks = gpu_tracks(&mut r, Interpolation::CatmullRom, 3, 6);
+    let batch = Batch::from_tracks(&tracks).unwrap();
+    let k = 40_000;
+    let mirror = inbetween::cpu::arclen::tables(&batch, k).unwrap();
+    for mapping in [
+        inbetween::gpu::Mapping::Runs,
+        inbetween::gpu::Mapping::Lanes,
+    ] {
+        gpu.set_mapping(mapping);
+        let up = gpu.upload(&batch).unwrap();
+        let t = gpu.read_tables(&gpu.build_tables(&up, k).unwrap()).unwrap();
+        let w = table_error(&t, &tracks, k);
+        println!("{mapping:?}, K = {k}: {w:.2e} of max(L, extent)");
+        assert!(w <= GPU_TOL, "{mapping:?}: {w:e}");
+        let wm = table_error(&mirror, &tracks, k);
+        assert!(wm <= GPU_TOL, "mirror: {wm:e}");
+        // negative control: zeros would be off by the whole length
+        assert!(table_error(&vec![0.0; t.len()], &tracks, k) > 0.1);
+    }
+}

@@ -656,3 +656,116 @@ fn messages_name_the_problem() {
     assert_eq!(out.lines().count(), 6);
     assert!(out.lines().nth(1).unwrap().starts_with("-5,"));
 }
+
+#[test]
+fn gpu_tables_past_32765_intervals_are_right_or_refused_naming_the_flag() {
+    let Some(_) = common::gpu() else { return };
+    let length = |device: &str, k: &str| -> f64 {
+        let (code, out, err) = run(&[
+            "arclength",
+            WALK,
+            "--channel",
+            "position",
+            "--method",
+            "quadrature",
+            "--intervals",
+            k,
+            "--device",
+            device,
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        out.lines()
+            .next()
+            .unwrap()
+            .trim_start_matches("# length ")
+            .parse()
+            .unwrap()
+    };
+    let cpu = length("cpu", "40000");
+    for k in ["32766", "40000", "65536"] {
+        let gpu = length("gpu", k);
+        // (the serial kernel's table read back as zeros from about 20,000)
+        assert!(
+            (gpu - cpu).abs() < 1e-5 * cpu,
+            "--intervals {k}: gpu {gpu}, cpu {cpu}"
+        );
+    }
+    // sample: every frame where the CPU puts it
+    let frames = |device: &str| {
+        let (code, out, err) = run(&[
+            "sample",
+            WALK,
+            "--channel",
+            "position",
+            "--frames",
+            "9",
+            "--table",
+            "40000",
+            "--device",
+            device,
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        out.lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .map(|x| x.parse::<f64>().unwrap())
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>()
+    };
+    let (c, g) = (frames("cpu"), frames("gpu"));
+    let worst = c
+        .iter()
+        .zip(&g)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-4,
+        "sample --table 40000: gpu {worst:e} from the cpu"
+    );
+    // negative control: the middle frame is not at the start
+    assert!(g[4][2..].iter().any(|x| x.abs() > 0.1), "{:?}", g[4]);
+    // past the GPU's limit: refused naming the flag, or the CPU with auto
+    refused(
+        &[
+            "sample",
+            WALK,
+            "--channel",
+            "position",
+            "--frames",
+            "2",
+            "--table",
+            "2000000",
+            "--device",
+            "gpu",
+        ],
+        &["--table 2000000", "1048575"],
+    );
+    refused(
+        &[
+            "arclength",
+            WALK,
+            "--channel",
+            "position",
+            "--method",
+            "quadrature",
+            "--intervals",
+            "2000000",
+            "--device",
+            "gpu",
+        ],
+        &["--intervals 2000000"],
+    );
+    let (code, _, err) = run(&[
+        "sample",
+        WALK,
+        "--channel",
+        "position",
+        "--frames",
+        "2",
+        "--table",
+        "2000000",
+    ]);
+    assert_eq!(code, Some(0), "auto takes the CPU: {err}");
+}

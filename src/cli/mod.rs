@@ -543,10 +543,23 @@ fn table_intervals(flag: &str, k: usize) -> Result<usize> {
     Ok(k)
 }
 
+/// Whether the GPU holds a table of `k` intervals (its grid of `k + 1`
+/// times: at most [`inbetween::packed::batch::MAX_GRID_SAMPLES`]).
+fn gpu_table_fits(flag: &str, k: usize) -> std::result::Result<(), String> {
+    let max = inbetween::packed::batch::MAX_GRID_SAMPLES - 1;
+    if k > max {
+        Err(format!(
+            "{flag} {k}: the GPU's tables hold at most {max} intervals; the CPU takes more (--device cpu)"
+        ))
+    } else {
+        Ok(())
+    }
+}
+
 /// The GPU for a stage it can run: `None` for the CPU; `auto` takes the
 /// CPU without a word where `gpu_can` is false, `gpu` is then an error
 /// that says why.
-fn pick_gpu_for(device: Device, gpu_can: std::result::Result<(), &str>) -> Result<Option<Gpu>> {
+fn pick_gpu_for(device: Device, gpu_can: std::result::Result<(), String>) -> Result<Option<Gpu>> {
     match (device, gpu_can) {
         (Device::Gpu, Err(why)) => Err(Error::Usage(format!("--device gpu: {why}"))),
         (Device::Auto, Err(_)) => Ok(None),
@@ -565,11 +578,10 @@ fn arclength(a: &ArclengthArgs) -> Result<()> {
     // equal time steps, the f32 twin of `--method quadrature`
     let can = if a.method == Method::Quadrature {
         doc.check_f32()
-            .map_err(|_| "the channel's keys do not fit f32")
+            .map_err(|_| "the channel's keys do not fit f32".to_owned())
+            .and(gpu_table_fits("--intervals", a.intervals))
     } else {
-        Err(
-            "the GPU builds tables of true lengths only (--method quadrature); uniform and adaptive are the lecture's chord tables, on the CPU",
-        )
+        Err("the GPU builds tables of true lengths only (--method quadrature); uniform and adaptive are the lecture's chord tables, on the CPU".to_owned())
     };
     let gpu = pick_gpu_for(a.dev.device, can)?;
     let (ts, s_len, length): (Vec<f64>, Vec<f64>, f64) = if let Some(g) = &gpu {
@@ -643,7 +655,7 @@ fn sample(a: &SampleArgs) -> Result<()> {
     doc.check_f32()?;
     let t = channel(&doc, &a.file, &a.channel)?;
     let profile = Profile::parse(&a.profile)?;
-    let gpu = pick_gpu(a.dev.device)?;
+    let gpu = pick_gpu_for(a.dev.device, gpu_table_fits("--table", a.table))?;
     let mut cols = vec!["frame".to_owned(), "tau".to_owned()];
     channel_columns(&mut cols, t.name(), t.dim(), a.derivative);
     let shape = table::Shape {

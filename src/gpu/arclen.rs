@@ -2,12 +2,22 @@
 
 use super::*;
 
+/// The most entries a table gets from one invocation ([`Mapping::Runs`]'s
+/// serial kernel); longer tables take the workgroup kernel on every
+/// adapter, at most `⌈K / 256⌉` (4,096 for the largest) intervals an
+/// invocation. On lavapipe an invocation that walks some 20,000 intervals
+/// or more (30,000 of the chord tables before) wrote nothing and the table
+/// read back as zeros, with no error.
+pub const SERIAL_ENTRIES: usize = 4097;
+
 impl Gpu {
-    /// Arc-length tables of `k + 1` entries (k ≥ 1) for every track, by
-    /// uniform finite differencing at the grid times of `k + 1` samples
-    /// (`shaders/arclen.wgsl`): one workgroup per track with
+    /// Arc-length tables of `k + 1` entries (k ≥ 1) for every track: the
+    /// true length (5-point Gauss-Legendre on each key piece of each
+    /// interval) at the grid times of `k + 1` samples
+    /// (`shaders/arclen.wgsl`, the f32 twin of [`crate::ArcTable::gauss`]): one workgroup per track with
     /// [`Mapping::Lanes`], one invocation per track with [`Mapping::Runs`]
-    /// (identical to the CPU mirror bit for bit when k ≤ 256). They stay on the GPU for
+    /// up to [`SERIAL_ENTRIES`] entries (identical to the CPU mirror bit for
+    /// bit when k ≤ 256), the workgroup kernel beyond. They stay on the GPU for
     /// [`Gpu::sample`]; [`Gpu::read_tables`] reads them back.
     ///
     /// Errors: [`Error::TooManySamples`], [`Error::OutOfMemory`], [`Error::Gpu`].
@@ -45,12 +55,15 @@ impl Gpu {
                     None,
                 ];
                 // one workgroup per table, or one invocation per table
-                let stage = match self.mapping {
-                    Mapping::Lanes => Stage::Tables,
-                    Mapping::Runs => Stage::TablesSerial,
+                // while the tables are short (see SERIAL_ENTRIES)
+                let serial = self.mapping == Mapping::Runs && entries <= SERIAL_ENTRIES;
+                let stage = if serial {
+                    Stage::TablesSerial
+                } else {
+                    Stage::Tables
                 };
                 let kernel = Kernel::new(stage, chunk.rotations);
-                let per_workgroup = self.mapping == Mapping::Lanes;
+                let per_workgroup = !serial;
                 self.dispatch(
                     &mut enc,
                     kernel,

@@ -25,6 +25,7 @@ pub mod crowd;
 mod dispatch;
 mod eval;
 mod sample;
+pub use arclen::SERIAL_ENTRIES;
 pub use sample::TrackSampler;
 pub mod shaders;
 mod timing;
