@@ -496,9 +496,19 @@ fn small_crowd_demo_runs() {
     ]);
     assert!(text.contains("agent evaluations/s"), "{text}");
     assert!(
-        text.contains("worst error against the f64 reference"),
+        text.contains("worst error against the exact constant-speed or eased position"),
         "{text}"
     );
+    // the figure it prints is within the crowd's stated accuracy
+    let line = text.lines().find(|l| l.contains("worst error")).unwrap();
+    let pos: f64 = line
+        .split(": position ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(pos < 2e-5, "{line}");
 }
 
 #[test]

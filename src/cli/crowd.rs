@@ -249,7 +249,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
         if let Some(out) = out {
             let (wp, wh) = worst(&crowd, out, tm, 1000);
             outln!(
-                "{label}: worst error against the f64 reference on 1000 agents: position {wp:.2e} of the path's size, heading {wh:.2e}"
+                "{label}: worst error against the exact constant-speed or eased position (quadrature and root finding) on 1000 agents: position {wp:.2e} of the path's size, heading {wh:.2e}"
             );
         }
     }
