@@ -769,3 +769,60 @@ fn gpu_tables_past_32765_intervals_are_right_or_refused_naming_the_flag() {
     ]);
     assert_eq!(code, Some(0), "auto takes the CPU: {err}");
 }
+
+#[test]
+fn npy_headers_past_64_kib_are_written_as_version_2_or_3() {
+    // (npyz asserted at a header past 65,535 bytes: exit 101)
+    let dir = tempfile::tempdir().unwrap();
+    let key = |v: &str| {
+        format!(
+            r#"{{"interpolation": "linear", "keys": [{{"t": 0, "v": {v}}}, {{"t": 1, "v": {v}}}]}}"#
+        )
+    };
+    let many: Vec<String> = (0..1500)
+        .map(|i| format!("\"c{i}\": {}", key("[1, 2, 3]")))
+        .collect();
+    let long = format!(
+        "\"{}\": {}, \"é\\u0000q\": {}",
+        "x".repeat(70_000),
+        key("1"),
+        key("0")
+    );
+    for (name, channels, cols, version) in
+        [("many", many.join(", "), 4501, 2u8), ("long", long, 3, 3u8)]
+    {
+        let file = write(
+            dir.path(),
+            &format!("{name}.json"),
+            &format!("{{\"channels\": {{{channels}}}}}"),
+        );
+        let out = dir.path().join(format!("{name}.npy"));
+        let (code, _, err) = run(&[
+            "eval",
+            &file,
+            "--samples",
+            "5",
+            "--format",
+            "npy",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(0), "{name}: {err}");
+        let b = std::fs::read(&out).unwrap();
+        assert_eq!(&b[..6], b"\x93NUMPY", "{name}");
+        assert_eq!(b[6], version, "{name}: format version");
+        let len = u32::from_le_bytes(b[8..12].try_into().unwrap()) as usize;
+        assert!(len > 65_535, "{name}: header {len}");
+        assert_eq!((12 + len) % 64, 0, "{name}: the data starts 64-aligned");
+        let header = std::str::from_utf8(&b[12..12 + len]).unwrap();
+        assert!(header.starts_with("{'descr': [(\"t\", '<f8'), "), "{name}");
+        assert!(
+            header.ends_with("'shape': (5,), }") || header.trim_end().ends_with("'shape': (5,), }")
+        );
+        // five rows of one <f8 and the rest <f4: t of row 1 is 0.25
+        let row = 8 + 4 * (cols - 1);
+        assert_eq!(b.len(), 12 + len + 5 * row, "{name}: data size");
+        let t1 = f64::from_le_bytes(b[12 + len + row..12 + len + row + 8].try_into().unwrap());
+        assert_eq!(t1, 0.25, "{name}");
+    }
+}

@@ -255,9 +255,48 @@ impl std::io::Write for Shared {
 }
 
 struct Npy {
-    writer: npyz::NpyWriter<NpyRow, Shared>,
+    /// npyz's writer, or `None` where the header is ours (see
+    /// [`npy_long_header`]) and the rows go straight into `bytes`
+    writer: Option<npyz::NpyWriter<NpyRow, Shared>>,
+    raw: NpyRowWriter,
     bytes: Shared,
     row: NpyRow,
+    /// rows the header states, and rows written
+    rows: (usize, usize),
+}
+
+/// The `.npy` header of a structured array (fields `cols`, the first
+/// `f64_columns` `<f8`, the rest `<f4`; `rows` rows) where its text is too
+/// long for format version 1.0's 2-byte length (npyz 0.8 and 0.9 assert
+/// there instead of moving on): version 2.0 with a 4-byte length, or 3.0
+/// where a name is not ASCII, as NumPy writes them. `None` where version
+/// 1.0 does (npyz writes those). The names are written as JSON strings,
+/// which are Python string literals too (NumPy reads the header with
+/// `ast.literal_eval`).
+fn npy_long_header(cols: &[String], f64_columns: usize, rows: usize) -> Option<Vec<u8>> {
+    let mut text = String::from("{'descr': [");
+    for (i, c) in cols.iter().enumerate() {
+        let ty = if i < f64_columns { "<f8" } else { "<f4" };
+        let name = serde_json::to_string(c).unwrap_or_default();
+        let _ = write!(text, "({name}, '{ty}'), ");
+    }
+    let _ = write!(text, "], 'fortran_order': False, 'shape': ({rows},), }}");
+    // (1.0 below 64 KiB, with room for npyz's own spelling and padding)
+    if text.is_ascii() && text.len() + 1024 <= u16::MAX as usize {
+        return None;
+    }
+    let version = if text.is_ascii() { 2u8 } else { 3u8 };
+    // magic (6), version (2), length (4), then the text padded with spaces
+    // and a newline to a multiple of 64 in all
+    let pad = 63 - (12 + text.len()) % 64;
+    text.extend(std::iter::repeat_n(' ', pad));
+    text.push('\n');
+    let mut out = vec![0x93];
+    out.extend_from_slice(b"NUMPY");
+    out.extend_from_slice(&[version, 0]);
+    out.extend_from_slice(&(text.len() as u32).to_le_bytes());
+    out.extend_from_slice(text.as_bytes());
+    Some(out)
 }
 
 fn npy_error(e: std::io::Error) -> Error {
@@ -326,16 +365,29 @@ impl Table {
                     })
                     .collect::<Result<Vec<_>>>()?;
                 let bytes = Shared::default();
-                let writer = npyz::WriteOptions::new()
-                    .dtype(npyz::DType::Record(fields))
-                    .shape(&[shape.rows as u64])
-                    .writer(bytes.clone())
-                    .begin_nd()
-                    .map_err(npy_error)?;
+                let raw = NpyRowWriter {
+                    wide: (0..cols.len()).map(|i| i < shape.f64_columns).collect(),
+                };
+                let writer = match npy_long_header(cols, shape.f64_columns, shape.rows) {
+                    Some(header) => {
+                        bytes.0.borrow_mut().extend_from_slice(&header);
+                        None
+                    }
+                    None => Some(
+                        npyz::WriteOptions::new()
+                            .dtype(npyz::DType::Record(fields))
+                            .shape(&[shape.rows as u64])
+                            .writer(bytes.clone())
+                            .begin_nd()
+                            .map_err(npy_error)?,
+                    ),
+                };
                 t.npy = Some(Npy {
                     writer,
+                    raw,
                     bytes,
                     row: NpyRow(Vec::with_capacity(cols.len())),
+                    rows: (shape.rows, 0),
                 });
             }
         }
@@ -404,7 +456,16 @@ impl Table {
     /// Ends the row; writes out what has gathered once it is large.
     pub fn end_row(&mut self) -> Result<()> {
         if let Some(n) = &mut self.npy {
-            n.writer.push(&n.row).map_err(npy_error)?;
+            match &mut n.writer {
+                Some(w) => w.push(&n.row).map_err(npy_error)?,
+                None => {
+                    use npyz::TypeWrite;
+                    n.raw
+                        .write_one(&mut *n.bytes.0.borrow_mut(), &n.row)
+                        .map_err(npy_error)?
+                }
+            }
+            n.rows.1 += 1;
             let mut b = n.bytes.0.borrow_mut();
             if b.len() >= 1 << 20 {
                 self.out.write(&b)?;
@@ -427,7 +488,16 @@ impl Table {
     pub fn finish(mut self) -> Result<()> {
         if let Some(n) = self.npy.take() {
             // (an error where fewer rows came than the header states)
-            n.writer.finish().map_err(npy_error)?;
+            match n.writer {
+                Some(w) => w.finish().map_err(npy_error)?,
+                None if n.rows.0 != n.rows.1 => {
+                    return Err(Error::Output(format!(
+                        ".npy: {} rows written where the header states {}",
+                        n.rows.1, n.rows.0
+                    )));
+                }
+                None => {}
+            }
             let b = n.bytes.0.borrow();
             self.out.write(&b)?;
             return self.out.commit();
