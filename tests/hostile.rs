@@ -826,3 +826,70 @@ fn npy_headers_past_64_kib_are_written_as_version_2_or_3() {
         assert_eq!(t1, 0.25, "{name}");
     }
 }
+
+/// A .gltf whose sampler's `which` accessor ("input" or "output") has no
+/// buffer view, `count` elements and one sparse value.
+fn sparse_gltf(which: &str, count: u64) -> String {
+    let (input_count, output_count) = if which == "input" {
+        (count, count)
+    } else {
+        (2, count)
+    };
+    let sparse = |ty: &str| {
+        // the values view: the times' bytes for a scalar, a vec3 after them
+        let offset = if ty == "SCALAR" { 0 } else { 4 };
+        format!(
+            r#""sparse": {{"count": 1, "indices": {{"bufferView": 1, "componentType": 5121}}, "values": {{"bufferView": 2, "byteOffset": {offset}}}}}"#
+        )
+    };
+    let input = if which == "input" {
+        format!(
+            r#"{{"componentType": 5126, "count": {input_count}, "type": "SCALAR", "min": [0], "max": [1], {}}}"#,
+            sparse("SCALAR")
+        )
+    } else {
+        r#"{"bufferView": 0, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0], "max": [1]}"#.to_owned()
+    };
+    let output = format!(
+        r#"{{"componentType": 5126, "count": {output_count}, "type": "VEC3", {}}}"#,
+        sparse("VEC3")
+    );
+    format!(
+        r#"{{"asset": {{"version": "2.0"}}, "nodes": [{{"name": "n"}}], "scenes": [{{"nodes": [0]}}],
+ "buffers": [{{"byteLength": 24, "uri": "data:application/octet-stream;base64,AAAAAAAAgD8AAAAAAACAPwAAAEAAAEBA"}}],
+ "bufferViews": [{{"buffer": 0, "byteOffset": 0, "byteLength": 8}}, {{"buffer": 0, "byteOffset": 8, "byteLength": 4}}, {{"buffer": 0, "byteOffset": 8, "byteLength": 16}}],
+ "accessors": [{input}, {output}],
+ "animations": [{{"name": "a", "samplers": [{{"input": 0, "output": 1}}], "channels": [{{"sampler": 0, "target": {{"node": 0, "path": "translation"}}}}]}}]}}"#
+    )
+}
+
+#[test]
+fn sparse_counts_are_checked_before_anything_is_allocated() {
+    // (count 10^9 aborted allocating 24 GB, exit 134; 2^62 overflowed
+    // capacity, exit 101)
+    let dir = tempfile::tempdir().unwrap();
+    for (which, count, needle) in [
+        (
+            "output",
+            1_000_000_000u64,
+            "has 1000000000 elements for 2 keys",
+        ),
+        ("output", 1 << 62, "elements for 2 keys"),
+        ("input", 1_000_000_000, "without a buffer view"),
+        ("input", 1 << 62, "accessor 0"),
+    ] {
+        let file = write(
+            dir.path(),
+            &format!("{which}-{count}.gltf"),
+            &sparse_gltf(which, count),
+        );
+        refused(&["info", &file], &[needle]);
+        let got = inbetween::gltf::load(Path::new(&file), Default::default());
+        assert!(got.is_err(), "{which} {count}");
+    }
+    // the same file with a count that fits loads, the sparse value in place
+    let file = write(dir.path(), "fits.gltf", &sparse_gltf("output", 2));
+    let (code, out, err) = run(&["eval", &file, "--at", "0"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.lines().nth(1).unwrap().starts_with("0,1,2,3"), "{out}");
+}

@@ -93,6 +93,58 @@ fn read_elements(
     Ok(())
 }
 
+/// The most numbers (elements × components) an accessor without a buffer
+/// view is read to: 2²⁷, 1 GiB of f64 (its count is bounded by nothing in
+/// the file; an 898-byte file declared 10⁹).
+pub const MAX_ZEROS: usize = 1 << 27;
+
+/// The type of a sparse accessor's indices.
+fn index_type(iv: &::gltf::accessor::sparse::Indices) -> DataType {
+    match iv.index_type() {
+        ::gltf::accessor::sparse::IndexType::U8 => DataType::U8,
+        ::gltf::accessor::sparse::IndexType::U16 => DataType::U16,
+        ::gltf::accessor::sparse::IndexType::U32 => DataType::U32,
+    }
+}
+
+/// `n` zeros, or an error naming `what` and the memory it would take.
+fn zeros(n: usize, what: &str) -> Result<Vec<f64>, String> {
+    let mut v = crate::error::try_vec(n, what).map_err(|e| format!("{what}: {e}"))?;
+    v.resize(n, 0.0);
+    Ok(v)
+}
+
+/// Whether `count` elements of `comps` components of type `t` from byte
+/// `offset` with `stride` fit in a buffer view of `len` bytes (the
+/// check [`read_elements`] makes, before anything is allocated).
+fn fits(
+    len: usize,
+    offset: usize,
+    stride: Option<usize>,
+    count: usize,
+    comps: usize,
+    t: DataType,
+    what: &str,
+) -> Result<(), String> {
+    let elem = component_size(t) * comps;
+    let stride = stride.unwrap_or(elem);
+    if count == 0 || stride < elem {
+        // (a stride below the element is read_elements' error to give)
+        return Ok(());
+    }
+    let last = stride
+        .checked_mul(count - 1)
+        .and_then(|x| x.checked_add(offset))
+        .and_then(|x| x.checked_add(elem))
+        .ok_or_else(|| format!("{what}: its byte range overflows"))?;
+    if last > len {
+        return Err(format!(
+            "{what} reads {last} bytes from a {len}-byte buffer view"
+        ));
+    }
+    Ok(())
+}
+
 /// Accessor `acc`'s elements, `count × components` numbers, component by
 /// component: its buffer view's (zeros without one), with a sparse
 /// accessor's values put at its indices (which must increase strictly and
@@ -104,8 +156,56 @@ pub(super) fn read(acc: &::gltf::Accessor, buffers: &[Vec<u8>]) -> Result<Vec<f6
     let total = count
         .checked_mul(comps)
         .ok_or_else(|| format!("accessor {}: count {count} overflows", acc.index()))?;
-    let mut out = vec![0.0; total];
     let name = format!("accessor {}", acc.index());
+    // every byte range checked before anything is allocated
+    if let Some(view) = acc.view() {
+        let bytes = view_bytes(&view, buffers)?;
+        fits(
+            bytes.len(),
+            acc.offset(),
+            view.stride(),
+            count,
+            comps,
+            t,
+            &name,
+        )?;
+    }
+    let sparse = acc.sparse();
+    if let Some(sp) = &sparse {
+        let n = sp.count();
+        if n > count {
+            return Err(format!("{name}: {n} sparse values for {count} elements"));
+        }
+        let (iv, vv) = (sp.indices(), sp.values());
+        let itype = index_type(&iv);
+        let ib = view_bytes(&iv.view(), buffers)?;
+        fits(
+            ib.len(),
+            iv.offset(),
+            None,
+            n,
+            1,
+            itype,
+            &format!("{name}'s sparse indices"),
+        )?;
+        let vb = view_bytes(&vv.view(), buffers)?;
+        fits(
+            vb.len(),
+            vv.offset(),
+            None,
+            n,
+            comps,
+            t,
+            &format!("{name}'s sparse values"),
+        )?;
+    }
+    // without a buffer view the count is bounded by nothing in the file
+    if acc.view().is_none() && total > MAX_ZEROS {
+        return Err(format!(
+            "{name}: {count} elements without a buffer view (zeros but for its sparse values): at most {MAX_ZEROS} numbers are read so"
+        ));
+    }
+    let mut out = zeros(total, &name)?;
     if let Some(view) = acc.view() {
         let bytes = view_bytes(&view, buffers)?;
         read_elements(
@@ -120,18 +220,11 @@ pub(super) fn read(acc: &::gltf::Accessor, buffers: &[Vec<u8>]) -> Result<Vec<f6
             &mut out,
         )?;
     }
-    if let Some(sp) = acc.sparse() {
+    if let Some(sp) = sparse {
         let n = sp.count();
-        if n > count {
-            return Err(format!("{name}: {n} sparse values for {count} elements"));
-        }
         let iv = sp.indices();
-        let itype = match iv.index_type() {
-            ::gltf::accessor::sparse::IndexType::U8 => DataType::U8,
-            ::gltf::accessor::sparse::IndexType::U16 => DataType::U16,
-            ::gltf::accessor::sparse::IndexType::U32 => DataType::U32,
-        };
-        let mut idx = vec![0.0; n];
+        let itype = index_type(&iv);
+        let mut idx = zeros(n, &name)?;
         read_elements(
             view_bytes(&iv.view(), buffers)?,
             iv.offset(),
@@ -143,7 +236,7 @@ pub(super) fn read(acc: &::gltf::Accessor, buffers: &[Vec<u8>]) -> Result<Vec<f6
             &format!("{name}'s sparse indices"),
             &mut idx,
         )?;
-        let mut vals = vec![0.0; n * comps];
+        let mut vals = zeros(n * comps, &name)?;
         let vv = sp.values();
         read_elements(
             view_bytes(&vv.view(), buffers)?,

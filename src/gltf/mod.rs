@@ -560,6 +560,31 @@ pub fn from_slice(
                 accessor::read(acc, &buffers)
                     .map_err(|m| gltf_error(label, format!("{here}: {m}"), None))
             };
+            // the output's count against the input's before either is read
+            // (weights: as many per key as morph targets, at most 2^16 each)
+            let per_key = match sampler.interpolation() {
+                ::gltf::animation::Interpolation::CubicSpline => 3,
+                _ => 1,
+            };
+            let most = input.count().saturating_mul(per_key).saturating_mul(
+                if path == TargetPath::Weights {
+                    1 << 16
+                } else {
+                    1
+                },
+            );
+            if output.count() > most {
+                return Err(gltf_error(
+                    label,
+                    format!(
+                        "{here}: output accessor {} has {} elements for {} keys",
+                        output.index(),
+                        output.count(),
+                        input.count()
+                    ),
+                    None,
+                ));
+            }
             let times = read(&input)?;
             let comps = output.dimensions().multiplicity();
             let outputs: Vec<Vec<f64>> = read(&output)?
