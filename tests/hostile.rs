@@ -872,9 +872,9 @@ fn sparse_counts_are_checked_before_anything_is_allocated() {
         (
             "output",
             1_000_000_000u64,
-            "has 1000000000 elements for 2 keys",
+            "1000000000 output elements for 2 keys",
         ),
-        ("output", 1 << 62, "elements for 2 keys"),
+        ("output", 1 << 62, "output elements for 2 keys"),
         ("input", 1_000_000_000, "without a buffer view"),
         ("input", 1 << 62, "accessor 0"),
     ] {

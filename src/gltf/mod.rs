@@ -561,23 +561,22 @@ pub fn from_slice(
                     .map_err(|m| gltf_error(label, format!("{here}: {m}"), None))
             };
             // the output's count against the input's before either is read
-            // (weights: as many per key as morph targets, at most 2^16 each)
+            // (a guard against allocating for a count nothing bounds: up
+            // to 2^16 morph weights a key; the exact count is checked with
+            // the keys, `convert::channel_tracks`)
             let per_key = match sampler.interpolation() {
                 ::gltf::animation::Interpolation::CubicSpline => 3,
                 _ => 1,
             };
-            let most = input.count().saturating_mul(per_key).saturating_mul(
-                if path == TargetPath::Weights {
-                    1 << 16
-                } else {
-                    1
-                },
-            );
+            let most = input
+                .count()
+                .saturating_mul(per_key)
+                .saturating_mul(1 << 16);
             if output.count() > most {
                 return Err(gltf_error(
                     label,
                     format!(
-                        "{here}: output accessor {} has {} elements for {} keys",
+                        "{here}: output accessor {}: {} output elements for {} keys",
                         output.index(),
                         output.count(),
                         input.count()
