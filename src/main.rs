@@ -17,6 +17,8 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
     let args = cli::Cli::parse();
+    // SIGINT, SIGTERM, SIGHUP: the temporary file of `-o` is removed
+    cli::on_signals();
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         // a reader that stopped reading (`| head`) is not an error

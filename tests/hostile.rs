@@ -893,3 +893,90 @@ fn sparse_counts_are_checked_before_anything_is_allocated() {
     assert_eq!(code, Some(0), "{err}");
     assert!(out.lines().nth(1).unwrap().starts_with("0,1,2,3"), "{out}");
 }
+
+/// The files in `dir` whose names hold "partial".
+fn partials_in(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("partial"))
+        .collect()
+}
+
+#[test]
+fn the_output_temporary_is_unique_exclusive_and_removed_on_signals() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.csv");
+    let o = out.to_str().unwrap();
+    // a link planted at the old fixed temporary name is never followed
+    #[cfg(unix)]
+    {
+        let victim = dir.path().join("victim.txt");
+        std::fs::write(&victim, "keep me").unwrap();
+        std::os::unix::fs::symlink(&victim, dir.path().join("out.csv.inbetween-partial")).unwrap();
+        let (code, _, err) = run(&["eval", WALK, "--samples", "50", "-o", o]);
+        assert_eq!(code, Some(0), "{err}");
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep me");
+        std::fs::remove_file(dir.path().join("out.csv.inbetween-partial")).unwrap();
+        // a new file gets the usual permissions, not a temporary's 0600
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&out).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode & 0o044, 0o044 & !umask(), "mode {mode:o}");
+    }
+    // two runs to the same -o at once: the file is one whole output
+    let long = ["eval", WALK, "--samples", "300000", "-o", o];
+    let spawn = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_inbetween"))
+            .args(args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let mut a = spawn(&long);
+    let mut b = spawn(&long);
+    assert!(a.wait().unwrap().success() && b.wait().unwrap().success());
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(text.lines().count(), 300_001, "header and every row, once");
+    assert!(!text.contains('\0'));
+    assert!(
+        partials_in(dir.path()).is_empty(),
+        "{:?}",
+        partials_in(dir.path())
+    );
+    // stopped by a signal: nothing left behind, the old file kept
+    #[cfg(unix)]
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        let before = std::fs::read(&out).unwrap();
+        let mut c = spawn(&["eval", WALK, "--samples", "20000000", "-o", o]);
+        // (until its temporary file exists)
+        let t0 = std::time::Instant::now();
+        while partials_in(dir.path()).is_empty() && t0.elapsed().as_secs() < 20 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+        // SAFETY: signalling our own child process
+        unsafe { libc::kill(c.id() as i32, sig) };
+        let status = c.wait().unwrap();
+        assert!(!status.success(), "signal {sig}");
+        assert!(
+            partials_in(dir.path()).is_empty(),
+            "signal {sig}: {:?}",
+            partials_in(dir.path())
+        );
+        assert!(
+            std::fs::read(&out).unwrap() == before,
+            "signal {sig}: the old file is kept"
+        );
+    }
+}
+
+#[cfg(unix)]
+fn umask() -> u32 {
+    // SAFETY: umask only swaps the process's mask; set back at once
+    unsafe {
+        let m = libc::umask(0o022);
+        libc::umask(m);
+        m as u32
+    }
+}

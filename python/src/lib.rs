@@ -645,7 +645,13 @@ impl Batch {
                 .cast_into::<PyArray3<f32>>()?,
         };
         {
-            let mut rw = out.readwrite();
+            // (a read-only array, or one another call is writing, is a
+            // ValueError, not a panic)
+            let mut rw = out.try_readwrite().map_err(|e| {
+                value_error(format!(
+                    "out: not writable here ({e}): a writable array that no other call is using"
+                ))
+            })?;
             let flat = rw.as_slice_mut().map_err(|e| value_error(e.to_string()))?;
             let fast = &self.fast;
             let res = match bytemuck::try_cast_slice_mut::<f32, glam::Vec4>(flat) {
@@ -843,7 +849,9 @@ fn sample<'py>(
 /// Agents on paths: each moves along its path at a velocity profile,
 /// starting at its time, taking its duration, then stopping, repeating or
 /// going back and forth.
-#[pyclass(module = "inbetween", unsendable)]
+/// (`Send`: a crowd made on one thread may be used from another; two calls
+/// at once on one crowd get a RuntimeError from the borrow check)
+#[pyclass(module = "inbetween")]
 struct Crowd {
     crowd: inbetween::crowd::Crowd,
     gpu: Option<(Arc<CoreGpu>, inbetween::gpu::GpuCrowd)>,
@@ -922,10 +930,15 @@ impl Crowd {
                     profile: idx(profile[i], "profile")?,
                     start: start[i],
                     duration: duration[i],
-                    loop_mode: match lp[i] as i64 {
-                        1 => LoopMode::Loop,
-                        2 => LoopMode::PingPong,
-                        _ => LoopMode::Once,
+                    loop_mode: match lp[i] {
+                        0.0 => LoopMode::Once,
+                        1.0 => LoopMode::Loop,
+                        2.0 => LoopMode::PingPong,
+                        x => {
+                            return Err(value_error(format!(
+                                "agent {i}: loop {x} is not 0 (once), 1 (repeat) or 2 (ping-pong)"
+                            )));
+                        }
                     },
                 })
             })

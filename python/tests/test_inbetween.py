@@ -350,6 +350,35 @@ def test_a_batch_writes_into_the_array_it_is_given():
         b.grid(33, out=np.zeros((7, 4, 33), dtype=np.float32).transpose(0, 2, 1))
 
 
+def test_out_arrays_and_crowds_refuse_or_work_instead_of_panicking():
+    import threading
+
+    t = np.linspace(0, 2, 5)
+    tracks = [inbetween.Track(t, RNG.uniform(-1, 1, (5, 2)), "catmull-rom") for _ in range(3)]
+    b = inbetween.Batch(tracks)
+    # a read-only out= was a PanicException (a BaseException)
+    ro = np.zeros((3, 9, 4), dtype=np.float32)
+    ro.flags.writeable = False
+    with pytest.raises(ValueError, match="out: not writable"):
+        b.grid(9, out=ro)
+    # loop modes other than 0, 1, 2 were taken as "once" (7, -1, NaN) or "loop" (1.9)
+    paths = [inbetween.Track(*keys(n=5, dim=2), "catmull-rom")]
+    for bad in (7, -1, np.nan, 1.9):
+        agents = {"path": [0], "profile": [0], "start": [0.0], "duration": [1.0], "loop": [bad]}
+        with pytest.raises(ValueError, match="loop"):
+            inbetween.Crowd(paths, ["constant"], agents, device="cpu")
+    # a crowd made here is used from another thread ("unsendable" panicked)
+    agents = {"path": [0, 0], "profile": [0, 0], "start": [0.0, 0.5], "duration": [2.0, 2.0], "loop": [1, 2]}
+    c = inbetween.Crowd(paths, ["constant"], agents, device="cpu")
+    here = c.frame(0.75)[0]
+    got = {}
+    th = threading.Thread(target=lambda: got.setdefault("pos", c.frame(0.75)[0]))
+    th.start()
+    th.join()
+    assert np.array_equal(got["pos"], here)
+    assert not np.array_equal(c.frame(1.5)[0], here)
+
+
 def test_the_readme_example_runs_as_written(tmp_path, monkeypatch):
     readme = open(os.path.join(os.path.dirname(__file__), "..", "..", "README.md")).read()
     start = readme.index("```python\nimport inbetween")

@@ -9,6 +9,7 @@ mod progress;
 mod table;
 
 use output::Output;
+pub use output::partials::on_signals;
 pub use output::stdout_closed;
 use table::{Table, Times};
 

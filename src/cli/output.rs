@@ -1,9 +1,14 @@
 //! Where the command's output goes: standard output, or the file of `-o`.
 //!
 //! A regular file (or a new one) is written through a temporary file beside
-//! it that is renamed into place on success and removed on every error, so
-//! a failed run leaves the old file as it was and nothing else behind. A
-//! symlink is followed: the file it points to is replaced, the link kept.
+//! it that is renamed into place on success and removed on every error and
+//! on SIGINT, SIGTERM and SIGHUP, so a failed or stopped run leaves the old
+//! file as it was and nothing else behind. The temporary file has a name
+//! of its own (`.NAME.XXXXXX.inbetween-partial`, random) created with
+//! `O_CREAT | O_EXCL` ([`tempfile`]), so a link planted in the folder is
+//! never followed and two runs to the same `-o` never share one. A
+//! symlink given as `-o` is followed: the file it points to is replaced,
+//! the link kept.
 //! A FIFO or a device (`-o /dev/stdout`, a named pipe) is written directly.
 //! A closed standard output (`inbetween ... | head -1`) ends the command
 //! quietly with status 0.
@@ -45,7 +50,7 @@ enum Sink {
     Stdout(BufWriter<std::io::StdoutLock<'static>>),
     /// A temporary file, renamed to `dest` by [`Output::commit`].
     Temp {
-        file: BufWriter<File>,
+        file: BufWriter<tempfile::NamedTempFile>,
         tmp: PathBuf,
         dest: PathBuf,
     },
@@ -124,19 +129,32 @@ impl Output {
         let name = dest
             .file_name()
             .ok_or_else(|| Error::Output(format!("{shown}: not a file name")))?;
-        let mut tmp_name = name.to_os_string();
-        tmp_name.push(".inbetween-partial");
-        let tmp = dest.with_file_name(tmp_name);
-        let file = File::create(&tmp).map_err(|e| {
+        let dir = match dest.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let mut prefix = std::ffi::OsString::from(".");
+        prefix.push(name);
+        prefix.push(".");
+        // a new file gets the usual 0666 less the umask, a replaced one
+        // its own permissions
+        #[cfg(unix)]
+        let mode = {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::Permissions::from_mode(meta.as_ref().map_or(0o666, |m| m.permissions().mode()))
+        };
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(&prefix).suffix(".inbetween-partial");
+        #[cfg(unix)]
+        builder.permissions(mode);
+        let file = builder.tempfile_in(&dir).map_err(|e| {
             Error::Output(format!(
-                "{shown}: cannot create the temporary file {} beside it ({e})",
-                tmp.display()
+                "{shown}: cannot create a temporary file in {} beside it ({e})",
+                dir.display()
             ))
         })?;
-        if let Some(m) = &meta {
-            // the replaced file keeps its permissions
-            let _ = file.set_permissions(m.permissions());
-        }
+        let tmp = file.path().to_path_buf();
+        partials::add(&tmp);
         Ok(Self {
             sink: Some(Sink::Temp {
                 file: BufWriter::with_capacity(1 << 16, file),
@@ -152,7 +170,10 @@ impl Output {
         let shown = &self.shown;
         match &mut self.sink {
             Some(Sink::Stdout(w)) => w.write_all(bytes).map_err(stdout_error),
-            Some(Sink::Temp { file, .. } | Sink::Direct { file, .. }) => file
+            Some(Sink::Temp { file, .. }) => file
+                .write_all(bytes)
+                .map_err(|e| Error::Output(format!("{shown}: {e}"))),
+            Some(Sink::Direct { file, .. }) => file
                 .write_all(bytes)
                 .map_err(|e| Error::Output(format!("{shown}: {e}"))),
             None => Ok(()),
@@ -171,8 +192,9 @@ impl Output {
                 let done = file
                     .into_inner()
                     .map_err(|e| e.into_error())
-                    .and_then(|f| f.sync_all())
-                    .and_then(|()| std::fs::rename(&tmp, &dest));
+                    .and_then(|f| f.as_file().sync_all().map(|()| f))
+                    .and_then(|f| f.persist(&dest).map(drop).map_err(|e| e.error));
+                partials::remove(&tmp);
                 done.map_err(|e| {
                     let _ = std::fs::remove_file(&tmp);
                     Error::Output(format!("{shown}: {e}"))
@@ -185,9 +207,45 @@ impl Output {
 
 impl Drop for Output {
     fn drop(&mut self) {
+        // (the NamedTempFile removes its file as it drops)
         if let Some(Sink::Temp { tmp, .. }) = self.sink.take() {
-            let _ = std::fs::remove_file(&tmp);
+            partials::remove(&tmp);
         }
+    }
+}
+
+/// The temporary files being written, removed by [`partials::on_signals`]'s
+/// handler when SIGINT, SIGTERM or SIGHUP stops the command.
+pub mod partials {
+    use std::path::{Path, PathBuf};
+    use std::sync::Mutex;
+
+    static OPEN: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+    pub(super) fn add(p: &Path) {
+        if let Ok(mut v) = OPEN.lock() {
+            v.push(p.to_path_buf());
+        }
+    }
+
+    pub(super) fn remove(p: &Path) {
+        if let Ok(mut v) = OPEN.lock() {
+            v.retain(|q| q != p);
+        }
+    }
+
+    /// Installs the handler (once, at start-up): it removes every
+    /// temporary file still open and exits with 128 + 2 (the status a
+    /// shell gives a command stopped by a signal, for SIGINT).
+    pub fn on_signals() {
+        let _ = ctrlc::set_handler(|| {
+            if let Ok(v) = OPEN.lock() {
+                for p in v.iter() {
+                    let _ = std::fs::remove_file(p);
+                }
+            }
+            std::process::exit(130);
+        });
     }
 }
 
