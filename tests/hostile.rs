@@ -980,3 +980,71 @@ fn umask() -> u32 {
         m as u32
     }
 }
+
+#[test]
+fn colliding_column_names_are_told_apart_in_every_format() {
+    // (a channel `t`, or `a.x` beside a 3-D `a`, gave two columns of one
+    // name: np.load refused the file; a NUL in a name broke the header)
+    let dir = tempfile::tempdir().unwrap();
+    let lin = |v: &str| {
+        format!(
+            r#"{{"interpolation": "linear", "keys": [{{"t": 0, "v": {v}}}, {{"t": 1, "v": {v}}}]}}"#
+        )
+    };
+    let doc = format!(
+        r#"{{"channels": {{"t": {}, "a": {}, "a.x": {}}}}}"#,
+        lin("5"),
+        lin("[1, 2, 3]"),
+        lin("7")
+    );
+    let file = write(dir.path(), "coll.json", &doc);
+    let (code, csv, err) = run(&["eval", &file, "--samples", "2"]);
+    assert_eq!(code, Some(0), "{err}");
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let unique: std::collections::HashSet<&&str> = header.iter().collect();
+    assert_eq!(unique.len(), header.len(), "{header:?}");
+    assert!(
+        header.contains(&"t") && header.contains(&"t#2") && header.contains(&"a.x#2"),
+        "{header:?}"
+    );
+    let out = dir.path().join("coll.npy");
+    let (code, _, err) = run(&[
+        "eval",
+        &file,
+        "--samples",
+        "2",
+        "--format",
+        "npy",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let bytes = std::fs::read(&out).unwrap();
+    let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
+    let npyz::DType::Record(fields) = npy.dtype() else {
+        panic!("a structured array")
+    };
+    let names: Vec<String> = fields.iter().map(|f| f.name.clone()).collect();
+    assert_eq!(names, header, "the npy fields are the CSV columns");
+    // a NUL in a name: written escaped, in a version 2.0 header
+    let doc = format!(r#"{{"channels": {{"n\u0000ul": {}}}}}"#, lin("1"));
+    let file = write(dir.path(), "nul.json", &doc);
+    let out = dir.path().join("nul.npy");
+    let (code, _, err) = run(&[
+        "eval",
+        &file,
+        "--samples",
+        "2",
+        "--format",
+        "npy",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(bytes[6], 2, "version 2.0");
+    let len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    let text = std::str::from_utf8(&bytes[12..12 + len]).unwrap();
+    assert!(text.contains(r#"("n\u0000ul", '<f4')"#), "{text}");
+    assert!(!text.contains('\0'));
+}

@@ -268,9 +268,10 @@ struct Npy {
 /// The `.npy` header of a structured array (fields `cols`, the first
 /// `f64_columns` `<f8`, the rest `<f4`; `rows` rows) where its text is too
 /// long for format version 1.0's 2-byte length (npyz 0.8 and 0.9 assert
-/// there instead of moving on): version 2.0 with a 4-byte length, or 3.0
-/// where a name is not ASCII, as NumPy writes them. `None` where version
-/// 1.0 does (npyz writes those). The names are written as JSON strings,
+/// there instead of moving on) or a name holds a control character (npyz
+/// writes it raw, which NumPy cannot parse): version 2.0 with a 4-byte
+/// length, or 3.0 where a name is not ASCII, as NumPy writes them. `None`
+/// where version 1.0 with plain names does (npyz writes those). The names are written as JSON strings,
 /// which are Python string literals too (NumPy reads the header with
 /// `ast.literal_eval`).
 fn npy_long_header(cols: &[String], f64_columns: usize, rows: usize) -> Option<Vec<u8>> {
@@ -281,8 +282,12 @@ fn npy_long_header(cols: &[String], f64_columns: usize, rows: usize) -> Option<V
         let _ = write!(text, "({name}, '{ty}'), ");
     }
     let _ = write!(text, "], 'fortran_order': False, 'shape': ({rows},), }}");
-    // (1.0 below 64 KiB, with room for npyz's own spelling and padding)
-    if text.is_ascii() && text.len() + 1024 <= u16::MAX as usize {
+    // (1.0 below 64 KiB, with room for npyz's own spelling and padding;
+    // ours where a name holds a control character, which npyz writes raw)
+    let plain = cols
+        .iter()
+        .all(|c| c.bytes().all(|b| b >= 0x20 && b < 0x7f));
+    if plain && text.len() + 1024 <= u16::MAX as usize {
         return None;
     }
     let version = if text.is_ascii() { 2u8 } else { 3u8 };
@@ -316,6 +321,11 @@ impl Table {
         cols: &[String],
         shape: Shape,
     ) -> Result<Self> {
+        // one rule for every format: a column whose name another has
+        // already (a channel named `t`, a 1-component `a.x` beside a 3-D
+        // `a`) gets `#2`, `#3`, ... (NumPy refuses a structured array with
+        // two fields of one name)
+        let cols = &unique_names(cols.iter().map(String::as_str));
         let mut t = Self {
             out,
             format,
