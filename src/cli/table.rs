@@ -286,7 +286,7 @@ fn npy_long_header(cols: &[String], f64_columns: usize, rows: usize) -> Option<V
     // ours where a name holds a control character, which npyz writes raw)
     let plain = cols
         .iter()
-        .all(|c| c.bytes().all(|b| b >= 0x20 && b < 0x7f));
+        .all(|c| c.bytes().all(|b| (0x20..0x7f).contains(&b)));
     if plain && text.len() + 1024 <= u16::MAX as usize {
         return None;
     }
