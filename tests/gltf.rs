@@ -1569,3 +1569,81 @@ fn bake_writes_a_valid_glb_that_reads_back_within_its_error() {
         assert!(!Path::new("x.glb").exists() && !Path::new("x.json").exists());
     }
 }
+
+#[test]
+fn bake_refuses_or_converts_what_gltf_cannot_hold() {
+    // (each wrote a file the validator rejected, with exit 0)
+    let dir = tempfile::tempdir().unwrap();
+    let put = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let bake = |file: &Path, extra: &[&str]| {
+        let out = file.with_extension("glb");
+        let mut args = vec!["bake", file.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        args.extend(extra);
+        let o = common::bin().args(&args).output().unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+            out,
+        )
+    };
+    // negative times: the whole document shifted, said in the report
+    let neg = put(
+        "neg.json",
+        r#"{"channels": {"a/translation": {"interpolation": "catmull-rom", "keys": [
+            {"t": -2, "v": [0, 0, 0]}, {"t": -1, "v": [1, 2, 0]}, {"t": 0.5, "v": [3, 0, 1]}]},
+          "b/translation": {"interpolation": "linear", "keys": [{"t": 0, "v": [0, 0, 0]}, {"t": 1, "v": [1, 1, 1]}]}},
+         "rotations": {"c": {"interpolation": "squad", "keys": [{"t": 0.25, "q": [0, 0, 0, 1]}]},
+           "d": {"interpolation": "kochanek-bartels", "keys": [{"t": 3, "q": [0, 0, 0, 1]}]}}}"#,
+    );
+    let (code, text, err, glb) = bake(&neg, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(text.contains("2 s later"), "{text}");
+    let f = gltf::load(&glb, GltfOptions::default()).unwrap();
+    let anim = &f.animations[0];
+    // b's keys moved by 2 s with the rest: at 2.5 it is halfway
+    let b = anim.channels.iter().find(|c| c.node_name == "b").unwrap();
+    let v = b.eval(2.5).0;
+    assert!((v[0] - 0.5).abs() < 1e-6, "{v:?}");
+    // a one-key translation re-timed by a profile holds still
+    let one = put(
+        "one.json",
+        r#"{"channels": {"p/translation": {"interpolation": "catmull-rom", "keys": [{"t": 1, "v": [1, 2, 3]}]}}}"#,
+    );
+    let (code, text, err, glb1) = bake(&one, &["--profile", "ease-sine"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!text.contains("NaN"), "{text}");
+    let f = gltf::load(&glb1, GltfOptions::default()).unwrap();
+    assert_eq!(
+        f.animations[0].channels[0].eval(1.0).0[..3],
+        [1.0, 2.0, 3.0]
+    );
+    // what f32 cannot hold: refused naming the channel
+    let far = put(
+        "far.json",
+        r#"{"channels": {"q/translation": {"interpolation": "linear", "keys": [{"t": 0, "v": [0, 0, 0]}, {"t": 1e39, "v": [1, 1, 1]}]}}}"#,
+    );
+    let (code, _, err, _) = bake(&far, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("channel 'q/translation'") && err.contains("beyond f32"),
+        "{err}"
+    );
+    let steep = put(
+        "steep.json",
+        r#"{"channels": {"s/translation": {"interpolation": "catmull-rom", "keys": [{"t": 0, "v": [0, 0, 0]}, {"t": 1e-30, "v": [3e38, 0, 0]}, {"t": 1, "v": [0, 0, 0]}]}}}"#,
+    );
+    let (code, _, err, _) = bake(&steep, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("channel 's/translation'"), "{err}");
+    // the files written pass the validator
+    let Some(mut v) = validator() else { return };
+    let out = v.args([&glb, &glb1]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert_eq!(text.matches(": 0 errors").count(), 2, "{text}");
+}

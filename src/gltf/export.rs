@@ -404,6 +404,17 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
     let keys = r.keys();
     let q4 = |q: DQuat| q.to_array().to_vec();
     let times: Vec<f64> = keys.iter().map(|k| k.t).collect();
+    if keys.len() == 1 {
+        // one key of any interpolation holds still: one STEP key (a
+        // one-key CUBICSPLINE sampler is what glTF forbids)
+        return Keys {
+            sampler: "STEP",
+            elements: vec![q4(keys[0].q)],
+            times,
+            exact: true,
+            measured: None,
+        };
+    }
     match r.interpolation() {
         RotationInterpolation::Step | RotationInterpolation::Slerp => {
             return Keys {
@@ -450,9 +461,11 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
         )
     };
     // the angle between the played rotation and the source's
+    // (2 atan2(|v|, |w|) of the difference quaternion: acos of the dot
+    // product cannot tell angles below about 2e-8 rad apart)
     let error = |v: DVec4, t: f64| {
-        let q = DQuat::from_vec4(v);
-        2.0 * q.dot(r.eval(t)).abs().min(1.0).acos()
+        let d = DQuat::from_vec4(v).conjugate() * r.eval(t);
+        2.0 * d.xyz().length().atan2(d.w.abs())
     };
     let src = Source {
         f: &f,
@@ -460,6 +473,36 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
         rotation: true,
     };
     resampled(&src, a, b, &times, 4, o)
+}
+
+/// `t` with every key `shift` later (tangents are per unit time, handles
+/// in value space: both unchanged).
+fn shift_track(t: &Track, shift: f64) -> Result<Track> {
+    let keys = t
+        .keys()
+        .iter()
+        .map(|k| {
+            let mut k = k.clone();
+            k.t += shift;
+            k
+        })
+        .collect();
+    Ok(Track::new(t.name(), keys, t.interpolation())?.with_extrapolation(t.extrapolation()))
+}
+
+/// `r` with every key `shift` later.
+fn shift_rotation(r: &RotationTrack, shift: f64) -> Result<RotationTrack> {
+    let keys = r
+        .keys()
+        .iter()
+        .map(|k| {
+            let mut k = k.clone();
+            k.t += shift;
+            k
+        })
+        .collect();
+    RotationTrack::normalized(r.name(), keys, r.interpolation())?
+        .with_extrapolation(r.extrapolation())
 }
 
 /// Where a channel goes: node name, property, components written.
@@ -526,27 +569,62 @@ impl GltfExport {
             },
             bin: vec![],
         };
-        let mut nodes: Vec<String> = vec![];
+        // nodes by name (a map: 10^5 channels took 132 s by linear search)
+        let mut nodes: std::collections::HashMap<String, u32> = Default::default();
         let mut node_of = |name: &str, d: &mut Doc| -> u32 {
-            if let Some(i) = nodes.iter().position(|n| n == name) {
-                return i as u32;
+            if let Some(&i) = nodes.get(name) {
+                return i;
             }
-            nodes.push(name.to_owned());
+            let i = nodes.len() as u32;
+            nodes.insert(name.to_owned(), i);
             d.root.push(json::Node {
                 name: Some(name.to_owned()),
                 ..Default::default()
             });
-            (nodes.len() - 1) as u32
+            i
         };
         let mut samplers = vec![];
         let mut channels = vec![];
         let mut report: Vec<ChannelReport> = vec![];
-        let mut taken: Vec<(u32, TargetPath)> = vec![];
-        let items: Vec<(&str, Option<&Track>, Option<&RotationTrack>)> = doc
+        let mut taken: std::collections::HashSet<(u32, TargetPath)> = Default::default();
+        // glTF key times are f32 and not negative: a document whose keys
+        // start before 0 is shifted as a whole, so its channels keep their
+        // timing among themselves
+        let first = doc
             .clip
             .channels()
+            .map(|t| t.range().0)
+            .chain(doc.rotations.iter().map(|r| r.range().0))
+            .fold(f64::INFINITY, f64::min);
+        let shift = if first < 0.0 { -first } else { 0.0 };
+        let (shifted, shifted_rot) = if shift > 0.0 {
+            (
+                doc.clip
+                    .channels()
+                    .map(|t| shift_track(t, shift))
+                    .collect::<Result<Vec<_>>>()?,
+                doc.rotations
+                    .iter()
+                    .map(|r| shift_rotation(r, shift))
+                    .collect::<Result<Vec<_>>>()?,
+            )
+        } else {
+            (vec![], vec![])
+        };
+        let tracks: Vec<&Track> = if shift > 0.0 {
+            shifted.iter().collect()
+        } else {
+            doc.clip.channels().collect()
+        };
+        let rotations: Vec<&RotationTrack> = if shift > 0.0 {
+            shifted_rot.iter().collect()
+        } else {
+            doc.rotations.iter().collect()
+        };
+        let items: Vec<(&str, Option<&Track>, Option<&RotationTrack>)> = tracks
+            .into_iter()
             .map(|t| (t.name(), Some(t), None))
-            .chain(doc.rotations.iter().map(|r| (r.name(), None, Some(r))))
+            .chain(rotations.into_iter().map(|r| (r.name(), None, Some(r))))
             .collect();
         if items.is_empty() {
             return Err(Error::Usage("the file has no channels to export".into()));
@@ -567,14 +645,16 @@ impl GltfExport {
                 )));
             }
             let node = node_of(&node_name, &mut d);
-            if taken.contains(&(node, path)) {
+            if !taken.insert((node, path)) {
                 return Err(Error::Usage(format!(
                     "channel '{name}': node '{node_name}' has its {} animated by another channel",
                     path.name()
                 )));
             }
-            taken.push((node, path));
-            let retime = o.profile.is_some() && path == TargetPath::Translation;
+            // (a one-key path holds still: nothing to re-time)
+            let retime = o.profile.is_some()
+                && path == TargetPath::Translation
+                && track.is_some_and(|t| t.keys().len() > 1);
             let keys = match (track, rot) {
                 (Some(t), _) => track_keys(t, width, o, retime),
                 (_, Some(r)) => rotation_keys(r, o),
@@ -598,6 +678,15 @@ impl GltfExport {
             if extrapolates {
                 note = Some("its extrapolation past the keys is not kept (glTF clamps)".into());
             }
+            if shift > 0.0 {
+                let s = format!(
+                    "its keys are {shift} s later (glTF key times are not negative; every channel moved alike)"
+                );
+                note = Some(match note {
+                    Some(n) => format!("{n}; {s}"),
+                    None => s,
+                });
+            }
             // translations of 2 components get z = 0; weights need a mesh
             let out_width = if path == TargetPath::Translation || path == TargetPath::Scale {
                 3
@@ -611,7 +700,19 @@ impl GltfExport {
                     flat.push(e.get(c).copied().unwrap_or(fill) as f32);
                 }
             }
+            // what f32 (glTF's accessors) cannot hold is refused, not
+            // written as Infinity
+            if let Some(e) = flat.iter().find(|x| !x.is_finite()) {
+                return Err(Error::Usage(format!(
+                    "channel '{name}': a value or tangent ({e}) is beyond f32, glTF's numbers; scale the channel down"
+                )));
+            }
             let times: Vec<f32> = keys.times.iter().map(|&t| t as f32).collect();
+            if let Some(t) = keys.times.iter().find(|&&t| !(t as f32).is_finite()) {
+                return Err(Error::Usage(format!(
+                    "channel '{name}': key time {t} is beyond f32, glTF's key times"
+                )));
+            }
             // glTF key times are f32 and must increase
             if let Some(w) = times.windows(2).find(|w| w[1] <= w[0]) {
                 return Err(Error::Usage(format!(
