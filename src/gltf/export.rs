@@ -482,7 +482,7 @@ fn shift_track(t: &Track, shift: f64) -> Result<Track> {
         .keys()
         .iter()
         .map(|k| {
-            let mut k = k.clone();
+            let mut k = *k;
             k.t += shift;
             k
         })
@@ -496,7 +496,7 @@ fn shift_rotation(r: &RotationTrack, shift: f64) -> Result<RotationTrack> {
         .keys()
         .iter()
         .map(|k| {
-            let mut k = k.clone();
+            let mut k = *k;
             k.t += shift;
             k
         })
