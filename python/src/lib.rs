@@ -119,9 +119,18 @@ fn pick_device(device: &Bound<'_, PyAny>) -> PyResult<Option<Arc<CoreGpu>>> {
 /// when it is one already; fields of structured arrays, other dtypes and
 /// orders are converted once).
 fn contiguous<'py>(x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
-    x.py()
-        .import("numpy")?
-        .call_method1("ascontiguousarray", (x, "float64"))
+    let np = x.py().import("numpy")?;
+    // numbers only: complex values lost their imaginary part with a
+    // warning, datetime64 became days, None became NaN
+    let a = np.call_method1("asarray", (x,))?;
+    let kind: String = a.getattr("dtype")?.getattr("kind")?.extract()?;
+    if !matches!(kind.as_str(), "f" | "i" | "u") {
+        let dtype = a.getattr("dtype")?.str()?.to_string();
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "expected real numbers (a float or integer array), got dtype {dtype}"
+        )));
+    }
+    np.call_method1("ascontiguousarray", (a, "float64"))
 }
 
 /// Times from a float, a sequence or an array of any float dtype.
@@ -405,6 +414,12 @@ impl Rotation {
         }
         let interp = inbetween::json::rotation_from_name(interpolation)
             .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
+        // (they were ignored silently for every other interpolation)
+        if tangents.is_some() && interp != inbetween::RotationInterpolation::CubicSpline {
+            return Err(value_error(format!(
+                "tangents: only a cubic-spline rotation takes them, not {interpolation}"
+            )));
+        }
         let tg: Option<Vec<f64>> = match tangents {
             Some(t) => {
                 let t: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> =
@@ -744,6 +759,12 @@ fn arc_length(
     let t = track.inner.clone();
     let (a, b) = t.range();
     let (a, b) = (start.unwrap_or(a), end.unwrap_or(b));
+    // (NaN or infinite ends gave NaN, an end before the start 0.0)
+    if !(a.is_finite() && b.is_finite()) || b < a {
+        return Err(value_error(format!(
+            "start {a}, end {b}: expected finite times with start <= end"
+        )));
+    }
     Ok(py.detach(|| inbetween::arclen::length_between(&t, a, b, accuracy)))
 }
 

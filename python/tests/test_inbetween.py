@@ -379,6 +379,27 @@ def test_out_arrays_and_crowds_refuse_or_work_instead_of_panicking():
     assert not np.array_equal(c.frame(1.5)[0], here)
 
 
+def test_arguments_of_the_wrong_kind_are_refused():
+    t = np.linspace(0, 2, 5)
+    tr = inbetween.Track(t, RNG.uniform(-1, 1, (5, 2)), "catmull-rom")
+    # complex times lost their imaginary part, datetime64 became days, None NaN
+    for bad in (t + 1j, np.array(["2026-12-17"] * 5, dtype="datetime64[D]"), [None] * 5):
+        with pytest.raises(TypeError, match="real numbers"):
+            inbetween.Track(bad, RNG.uniform(-1, 1, (5, 2)), "catmull-rom")
+    with pytest.raises(TypeError, match="real numbers"):
+        tr(np.array([0.5 + 0.5j]))
+    # arc_length ends: NaN and inf gave nan, start > end gave 0.0
+    for start, end in ((np.nan, 1.0), (-np.inf, 1.0), (1.5, 0.5)):
+        with pytest.raises(ValueError, match="start"):
+            inbetween.arc_length(tr, start=start, end=end)
+    assert inbetween.arc_length(tr, start=0.5, end=1.5) > 0
+    # tangents are for cubic-spline rotations only (a slerp ignored them)
+    q = np.tile([0.0, 0.0, 0.0, 1.0], (3, 1))
+    with pytest.raises(ValueError, match="tangents"):
+        inbetween.Rotation([0.0, 1.0, 2.0], q, "slerp", tangents=np.zeros((3, 2, 4)))
+    inbetween.Rotation([0.0, 1.0, 2.0], q, "cubic-spline", tangents=np.zeros((3, 2, 4)))
+
+
 def test_the_readme_example_runs_as_written(tmp_path, monkeypatch):
     readme = open(os.path.join(os.path.dirname(__file__), "..", "..", "README.md")).read()
     start = readme.index("```python\nimport inbetween")
