@@ -16,7 +16,25 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
-    let args = cli::Cli::parse();
+    // --help and --version: printed here so that a failed write (a full
+    // disk, /dev/full) is an error, not exit 0
+    let args = match cli::Cli::try_parse() {
+        Ok(a) => a,
+        Err(e) if e.use_stderr() => e.exit(),
+        Err(e) => {
+            use std::io::Write;
+            let text = e.render().to_string();
+            let mut out = std::io::stdout().lock();
+            return match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(err) if err.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+                Err(err) => {
+                    eprintln!("inbetween: standard output: {err}");
+                    ExitCode::from(1)
+                }
+            };
+        }
+    };
     // SIGINT, SIGTERM, SIGHUP: the temporary file of `-o` is removed
     cli::on_signals();
     match cli::run(args) {

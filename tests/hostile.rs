@@ -1048,3 +1048,54 @@ fn colliding_column_names_are_told_apart_in_every_format() {
     assert!(text.contains(r#"("n\u0000ul", '<f4')"#), "{text}");
     assert!(!text.contains('\0'));
 }
+
+#[test]
+fn messages_say_what_applies() {
+    // bake of a glTF file said "byte 0x80 is not UTF-8"
+    refused(
+        &["bake", "examples/rig.glb", "-o", "/tmp/never-written.glb"],
+        &["bake takes a JSON keyframe file"],
+    );
+    // "1 components cannot animate"
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(
+        dir.path(),
+        "one.json",
+        r#"{"channels": {"n/translation": {"interpolation": "linear", "keys": [{"t": 0, "v": 1}, {"t": 1, "v": 2}]}}}"#,
+    );
+    let out = dir.path().join("one.glb");
+    refused(
+        &["bake", &file, "-o", out.to_str().unwrap()],
+        &["1 component cannot animate"],
+    );
+    // an accuracy of 1e-300 was printed with 300 digits
+    let (code, text, err) = run(&[
+        "arclength",
+        WALK,
+        "--channel",
+        "position",
+        "--accuracy",
+        "1e-300",
+        "--intervals",
+        "4",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(text.contains("# accuracy 1e-300\n"), "{text}");
+    // -q twice was refused
+    let (code, _, err) = run(&["-q", "eval", WALK, "--samples", "2", "-q"]);
+    assert_eq!(code, Some(0), "{err}");
+    // --help and --version to a full device exited 0
+    #[cfg(target_os = "linux")]
+    for flag in ["--help", "--version"] {
+        let full = std::fs::File::create("/dev/full").unwrap();
+        let s = std::process::Command::new(env!("CARGO_BIN_EXE_inbetween"))
+            .arg(flag)
+            .stdout(full)
+            .status()
+            .unwrap();
+        assert_eq!(s.code(), Some(1), "{flag} to /dev/full");
+    }
+    let (code, text, _) = run(&["--version"]);
+    assert_eq!(code, Some(0));
+    assert!(text.starts_with("inbetween "), "{text}");
+}

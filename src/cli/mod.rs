@@ -41,8 +41,8 @@ pub struct Cli {
     command: Option<Command>,
     /// No progress bars (they are drawn on standard error only when it is a
     /// terminal).
-    #[arg(short, long, global = true)]
-    quiet: bool,
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    quiet: u8,
 }
 
 #[derive(Subcommand, Debug)]
@@ -309,7 +309,7 @@ struct PlotArgs {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
-    progress::set_quiet(cli.quiet);
+    progress::set_quiet(cli.quiet > 0);
     match cli.command {
         None => crowd::run(&crowd::CrowdArgs::default()),
         Some(Command::Eval(a)) => eval(&a),
@@ -716,6 +716,21 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
             "-o {}: bake writes .glb or .gltf files",
             a.output.display()
         )));
+    }
+    if gltf::is_gltf(&a.file) {
+        return Err(Error::Usage(format!(
+            "{}: bake takes a JSON keyframe file, this is glTF (`inbetween eval` and `info` read it)",
+            a.file.display()
+        )));
+    }
+    // the output must not replace the input it is made from
+    if let (Ok(i), Ok(o)) = (a.file.canonicalize(), a.output.canonicalize()) {
+        if i == o {
+            return Err(Error::Usage(format!(
+                "-o {}: that is the input file",
+                a.output.display()
+            )));
+        }
     }
     let doc = json::load(&a.file)?;
     let options = ExportOptions {

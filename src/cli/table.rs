@@ -338,7 +338,14 @@ impl Table {
         match format {
             Format::Csv => {
                 for (k, v) in meta {
-                    let _ = writeln!(t.buf, "# {k} {v}");
+                    // (round-trip digits; an exponent where plain digits
+                    // would run to hundreds, as for 1e-300)
+                    let plain = *v == 0.0 || (1e-5..1e16).contains(&v.abs()) || !v.is_finite();
+                    if plain {
+                        let _ = writeln!(t.buf, "# {k} {v}");
+                    } else {
+                        let _ = writeln!(t.buf, "# {k} {v:e}");
+                    }
                 }
                 t.buf.push_str(&csv_header(cols)?);
             }

@@ -639,8 +639,9 @@ impl GltfExport {
             };
             if !want.contains(&width) || (path == TargetPath::Rotation) != rot.is_some() {
                 return Err(Error::Usage(format!(
-                    "channel '{name}': {} components cannot animate a node's {}",
+                    "channel '{name}': {} component{} cannot animate a node's {}",
                     width,
+                    if width == 1 { "" } else { "s" },
                     path.name()
                 )));
             }
