@@ -1647,3 +1647,57 @@ fn bake_refuses_or_converts_what_gltf_cannot_hold() {
     assert!(out.status.success(), "{text}");
     assert_eq!(text.matches(": 0 errors").count(), 2, "{text}");
 }
+
+#[test]
+fn exact_channels_are_measured_on_their_f32_keys() {
+    // (keys at 30 fps from t = 10^4 were reported exact, 0.7% of the
+    // extent off once glTF's f32 key times held them)
+    let dir = tempfile::tempdir().unwrap();
+    let doc = |t0: f64| {
+        let keys: Vec<String> = (0..30)
+            .map(|i| {
+                format!(
+                    r#"{{"t": {}, "v": [{}, {}, 0]}}"#,
+                    t0 + i as f64 / 30.0,
+                    i % 3,
+                    (i * 7) % 5
+                )
+            })
+            .collect();
+        format!(
+            r#"{{"channels": {{"p/translation": {{"interpolation": "catmull-rom", "keys": [{}]}}}}}}"#,
+            keys.join(", ")
+        )
+    };
+    let bake = |t0: f64, extra: &[&str]| {
+        let f = dir.path().join(format!("late{t0}.json"));
+        std::fs::write(&f, doc(t0)).unwrap();
+        let out = f.with_extension("glb");
+        let mut args = vec!["bake", f.to_str().unwrap(), "-o", out.to_str().unwrap()];
+        args.extend(extra);
+        let o = common::bin().args(&args).output().unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    // near 0 the keys are exact
+    let (code, text, err) = bake(0.0, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(text.contains("CUBICSPLINE, exact"), "{text}");
+    // at 10^4 they are not: refused at the default --max-error
+    let (code, _, err) = bake(1e4, &[]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("as glTF holds them") && err.contains("p/translation"),
+        "{err}"
+    );
+    // at 10^3 with a looser bound: written, and measured, not "exact"
+    let (code, text, err) = bake(1e3, &["--max-error", "0.05"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        text.contains("its own keys, max error") && !text.contains("exact"),
+        "{text}"
+    );
+}

@@ -752,7 +752,13 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
     for r in &export.report {
         let how = match r.measured_error {
             _ if r.exact => "exact".to_owned(),
-            Some(e) => format!("resampled, max error {e:.2e} (allowed {:e})", a.max_error),
+            Some(e) if r.resampled => {
+                format!("resampled, max error {e:.2e} (allowed {:e})", a.max_error)
+            }
+            Some(e) => format!(
+                "its own keys, max error {e:.2e} in f32 (allowed {:e})",
+                a.max_error
+            ),
             None => "resampled".to_owned(),
         };
         outln!(

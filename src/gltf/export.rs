@@ -80,8 +80,11 @@ pub struct ChannelReport {
     pub keys: usize,
     /// Whether the sampler plays the channel exactly (to f32 rounding).
     pub exact: bool,
-    /// For resampled channels: the largest error found on a check grid of
-    /// 64 points per key interval (distance, or radians).
+    /// Whether the keys were resampled (else they are the channel's own).
+    pub resampled: bool,
+    /// The largest error of the keys as written (f32) found on a check grid
+    /// of 64 points per key interval (distance, or radians): for resampled
+    /// channels, and for the channel's own keys where f32 moves them.
     pub measured_error: Option<f64>,
     /// Anything the user should know (extrapolation dropped, ...).
     pub note: Option<String>,
@@ -153,6 +156,7 @@ struct Keys {
     elements: Vec<Vec<f64>>,
     exact: bool,
     measured: Option<f64>,
+    resampled: bool,
 }
 
 /// CUBICSPLINE keys of a piecewise-cubic track: values and tangents per
@@ -188,6 +192,7 @@ fn cubic_keys(t: &Track, width: usize) -> Keys {
         elements,
         exact: true,
         measured: None,
+        resampled: false,
     }
 }
 
@@ -338,7 +343,54 @@ fn resampled(src: &Source, a: f64, b: f64, start: &[f64], width: usize, o: &Expo
         elements,
         exact: false,
         measured: Some(measured),
+        resampled: true,
     }
+}
+
+/// The largest distance between what a glTF client plays from `keys` as
+/// written (f32 times and values, STEP / LINEAR / CUBICSPLINE) and
+/// `source`, on 63 points inside each interval between the f32 key times:
+/// the keys that were "exact" in f64 are measured like resampled ones.
+fn written_error(keys: &Keys, width: usize, source: &dyn Fn(f64) -> DVec4) -> f64 {
+    let v4 = |e: &Vec<f64>| {
+        let mut a = [0.0; 4];
+        for (c, x) in e.iter().take(width).enumerate() {
+            a[c] = *x as f32 as f64;
+        }
+        DVec4::from_array(a)
+    };
+    let cubic = keys.sampler == "CUBICSPLINE";
+    let per = if cubic { 3 } else { 1 };
+    let value = |k: usize| v4(&keys.elements[per * k + usize::from(cubic)]);
+    let times: Vec<f64> = keys.times.iter().map(|&t| t32(t)).collect();
+    let mut worst = 0.0f64;
+    for k in 0..times.len().saturating_sub(1) {
+        let (a, b) = (times[k], times[k + 1]);
+        if b <= a {
+            continue;
+        }
+        for i in 1..64 {
+            let t = a + (b - a) * i as f64 / 64.0;
+            let played = match keys.sampler {
+                "STEP" => value(k),
+                "LINEAR" => value(k).lerp(value(k + 1), (t - a) / (b - a)),
+                _ => hermite(
+                    a,
+                    value(k),
+                    v4(&keys.elements[3 * k + 2]),
+                    b,
+                    value(k + 1),
+                    v4(&keys.elements[3 * (k + 1)]),
+                    t,
+                ),
+            };
+            let want = source(t);
+            let mut w = [0.0; 4];
+            w[..width].copy_from_slice(&want.to_array()[..width]);
+            worst = worst.max((played - DVec4::from_array(w)).length());
+        }
+    }
+    worst
 }
 
 /// The keys of a value channel (`width` components written).
@@ -358,6 +410,7 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys 
             elements: t.keys().iter().map(|k| cut(k.v)).collect(),
             exact: true,
             measured: None,
+            resampled: false,
         };
     }
     if !retime && i.is_piecewise() && !t.segments().is_empty() {
@@ -413,6 +466,7 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
             times,
             exact: true,
             measured: None,
+            resampled: false,
         };
     }
     match r.interpolation() {
@@ -429,6 +483,7 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
                 times,
                 exact: true,
                 measured: None,
+                resampled: false,
             };
         }
         RotationInterpolation::CubicSpline if keys.iter().all(|k| k.tangents.is_some()) => {
@@ -445,6 +500,7 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
                 elements,
                 exact: true,
                 measured: None,
+                resampled: false,
             };
         }
         _ => {}
@@ -661,6 +717,22 @@ impl GltfExport {
                 (_, Some(r)) => rotation_keys(r, o),
                 _ => unreachable!("a channel is a track or a rotation"),
             };
+            let mut keys = keys;
+            // keys exact in f64 measured as written (f32): keys late in
+            // time (t = 10^4 at 30 fps) moved by 0.7% of the extent
+            if let (true, Some(t)) = (keys.exact, track) {
+                let m = written_error(&keys, width, &|x| t.eval(x));
+                if m > 1e-6 * t.extent().max(f64::MIN_POSITIVE) {
+                    if m > o.max_error {
+                        return Err(Error::Usage(format!(
+                            "channel '{name}': its keys as glTF holds them (f32 times and values) play up to {m:.2e} off, over --max-error {:e}; keys nearer time 0 keep more digits, or allow a larger error",
+                            o.max_error
+                        )));
+                    }
+                    keys.exact = false;
+                    keys.measured = Some(m);
+                }
+            }
             if let (None, Some(m)) = (o.rate, keys.measured) {
                 if m > o.max_error {
                     return Err(Error::Usage(format!(
@@ -766,6 +838,7 @@ impl GltfExport {
                 sampler: keys.sampler,
                 keys: keys.times.len(),
                 exact: keys.exact,
+                resampled: keys.resampled,
                 measured_error: keys.measured,
                 note,
             });
