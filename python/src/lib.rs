@@ -139,7 +139,11 @@ fn times_of(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {
         return Ok((vec![x], true));
     }
     let a: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(t)?.extract()?;
-    Ok((a.as_array().iter().copied().collect(), false))
+    let a = a.as_array();
+    // (fallible: a MemoryError where the copy does not fit, not an abort)
+    let mut v = inbetween::error::try_vec(a.len(), "times").map_err(py_err)?;
+    v.extend(a.iter().copied());
+    Ok((v, false))
 }
 
 /// A value channel: keys and an interpolant, compiled once.
@@ -316,13 +320,17 @@ fn evaluate(
     if let Some((i, x)) = ts.iter().enumerate().find(|(_, x)| !x.is_finite()) {
         return Err(value_error(format!("time {i} is {x}; times are finite")));
     }
-    let (v, d) = py.detach(|| {
-        let mut v = Vec::with_capacity(ts.len() * dim);
-        let mut d = Vec::with_capacity(if derivative { ts.len() * ddim } else { 0 });
+    // (fallible: a MemoryError where the results do not fit, not an abort)
+    let room = |w: usize, what: &str| {
+        let n = ts.len().saturating_mul(w);
+        inbetween::error::try_vec(n, what).map_err(py_err)
+    };
+    let mut v = room(dim, "values")?;
+    let mut d = room(if derivative { ddim } else { 0 }, "derivatives")?;
+    py.detach(|| {
         for &x in &ts {
             each(x, &mut v, &mut d);
         }
-        (v, d)
     });
     shaped(py, v, d, ts.len(), dim, ddim, scalar, derivative)
 }

@@ -379,6 +379,28 @@ def test_out_arrays_and_crowds_refuse_or_work_instead_of_panicking():
     assert not np.array_equal(c.frame(1.5)[0], here)
 
 
+def test_evaluations_that_do_not_fit_raise_memory_error():
+    # under an address-space limit a Track call on 1.5e8 times aborted the
+    # interpreter (SIGABRT) instead of raising MemoryError
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, numpy as np, inbetween\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))\n"
+        "tr = inbetween.Track([0.0, 1.0, 2.0], [[0, 0], [1, 1], [2, 0]], 'catmull-rom')\n"
+        "t = np.zeros(150_000_000)\n"
+        "try:\n"
+        "    tr(t, derivative=True)\n"
+        "    print('fitted')\n"
+        "except MemoryError as e:\n"
+        "    print('MemoryError', e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("MemoryError"), out.stdout + out.stderr
+
+
 def test_arguments_of_the_wrong_kind_are_refused():
     t = np.linspace(0, 2, 5)
     tr = inbetween.Track(t, RNG.uniform(-1, 1, (5, 2)), "catmull-rom")
