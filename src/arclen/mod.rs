@@ -279,6 +279,16 @@ fn adaptive_gl(
 /// sought: a curve that needs more (only ones with non-finite or extreme
 /// values) gets the best estimate within that work, never a hang.
 pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
+    length_within(path, a, b, accuracy, MAX_PANELS)
+}
+
+/// [`length_between`] with at most `pairs` Gauss-Legendre panel pairs (or
+/// eight per piece between breaks, if more) where the path is not made of
+/// cubic segments: for callers that integrate many times (Newton steps),
+/// so that a curve whose speed no finite work resolves (a wild global
+/// polynomial) costs a bounded time each call, with the best estimate
+/// within it.
+pub(crate) fn length_within(path: &impl Path, a: f64, b: f64, accuracy: f64, pairs: usize) -> f64 {
     if b <= a {
         return 0.0;
     }
@@ -296,7 +306,7 @@ pub fn length_between(path: &impl Path, a: f64, b: f64, accuracy: f64) -> f64 {
     knots.insert(0, a);
     knots.push(b);
     let span = b - a;
-    let mut budget = MAX_PANELS.max(8 * knots.len());
+    let mut budget = pairs.max(8 * knots.len());
     knots
         .windows(2)
         .map(|w| {

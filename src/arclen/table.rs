@@ -404,7 +404,8 @@ impl ArcTable {
     /// `s` a fraction `f` of the way through table interval `[t_i, t_{i+1}]`
     /// (by the table's lengths), the steps solve
     /// `∫_{t_i}^t |p'| = f ∫_{t_i}^{t_{i+1}} |p'|`, each integral by
-    /// adaptive quadrature to `10⁻¹⁴` of the table's length: inside the
+    /// adaptive quadrature to `10⁻¹⁴` of the table's length (at most 256
+    /// panel pairs an arc off cubic segments): inside the
     /// interval the distance follows the true curve and the table's
     /// entries stay fixed (s = 1 is the last key exactly). With a table of
     /// true lengths ([`ArcTable::arcs`]) that is the exact constant-speed
@@ -428,8 +429,10 @@ impl ArcTable {
     /// [`ArcTable::t_of_s`].
     pub fn t_of_s_newton(&self, path: &impl Path, s: f64, steps: usize) -> f64 {
         let acc = 1e-14 * self.length();
+        // (a bounded budget per arc: a fuzzed 256-key Lagrange track took
+        // over 10 s with the reference length's)
         self.refine(path, s, (steps, 0.0, true), |a, b| {
-            length_between(path, a, b, acc)
+            super::length_within(path, a, b, acc, 256)
         })
     }
 
