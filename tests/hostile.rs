@@ -1007,19 +1007,23 @@ fn colliding_column_names_are_told_apart_in_every_format() {
         header.contains(&"t") && header.contains(&"t#2") && header.contains(&"a.x#2"),
         "{header:?}"
     );
-    let out = dir.path().join("coll.npy");
-    let (code, _, err) = run(&[
-        "eval",
-        &file,
-        "--samples",
-        "2",
-        "--format",
-        "npy",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(0), "{err}");
-    let bytes = std::fs::read(&out).unwrap();
+    // `eval FILE --format npy` into a file of `dir`: its bytes
+    let npy_of = |file: &str, name: &str| {
+        let out = dir.path().join(name);
+        let (code, _, err) = run(&[
+            "eval",
+            file,
+            "--samples",
+            "2",
+            "--format",
+            "npy",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+        std::fs::read(&out).unwrap()
+    };
+    let bytes = npy_of(&file, "coll.npy");
     let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
     let npyz::DType::Record(fields) = npy.dtype() else {
         panic!("a structured array")
@@ -1029,19 +1033,7 @@ fn colliding_column_names_are_told_apart_in_every_format() {
     // a NUL in a name: written escaped, in a version 2.0 header
     let doc = format!(r#"{{"channels": {{"n\u0000ul": {}}}}}"#, lin("1"));
     let file = write(dir.path(), "nul.json", &doc);
-    let out = dir.path().join("nul.npy");
-    let (code, _, err) = run(&[
-        "eval",
-        &file,
-        "--samples",
-        "2",
-        "--format",
-        "npy",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(code, Some(0), "{err}");
-    let bytes = std::fs::read(&out).unwrap();
+    let bytes = npy_of(&file, "nul.npy");
     assert_eq!(bytes[6], 2, "version 2.0");
     let len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
     let text = std::str::from_utf8(&bytes[12..12 + len]).unwrap();

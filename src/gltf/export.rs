@@ -531,32 +531,27 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
     resampled(&src, a, b, &times, 4, o)
 }
 
+/// `keys` with every time (`time` of a key) `shift` later.
+fn later<K: Copy>(keys: &[K], shift: f64, time: fn(&mut K) -> &mut f64) -> Vec<K> {
+    keys.iter()
+        .map(|k| {
+            let mut k = *k;
+            *time(&mut k) += shift;
+            k
+        })
+        .collect()
+}
+
 /// `t` with every key `shift` later (tangents are per unit time, handles
 /// in value space: both unchanged).
 fn shift_track(t: &Track, shift: f64) -> Result<Track> {
-    let keys = t
-        .keys()
-        .iter()
-        .map(|k| {
-            let mut k = *k;
-            k.t += shift;
-            k
-        })
-        .collect();
+    let keys = later(t.keys(), shift, |k| &mut k.t);
     Ok(Track::new(t.name(), keys, t.interpolation())?.with_extrapolation(t.extrapolation()))
 }
 
 /// `r` with every key `shift` later.
 fn shift_rotation(r: &RotationTrack, shift: f64) -> Result<RotationTrack> {
-    let keys = r
-        .keys()
-        .iter()
-        .map(|k| {
-            let mut k = *k;
-            k.t += shift;
-            k
-        })
-        .collect();
+    let keys = later(r.keys(), shift, |k| &mut k.t);
     RotationTrack::normalized(r.name(), keys, r.interpolation())?
         .with_extrapolation(r.extrapolation())
 }
