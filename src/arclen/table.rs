@@ -150,11 +150,20 @@ impl ArcTable {
     /// is smooth across each piece and less so across a tight turn inside
     /// one ([`ArcTable::arcs`] is exact everywhere).
     pub fn gauss(path: &impl Path, k: usize) -> Self {
-        let t = even_params(path, k.max(1));
-        let mut s_len = vec![0.0];
+        Self::summed(even_params(path, k.max(1)), |a, b| {
+            gauss_legendre_pieces(path, a, b)
+        })
+    }
+
+    /// The table at parameters `t` whose entries are the running sum of
+    /// `arc` over the intervals between them.
+    fn summed(t: Vec<f64>, arc: impl Fn(f64, f64) -> f64) -> Self {
+        let mut s_len = Vec::with_capacity(t.len());
+        let mut acc = 0.0;
+        s_len.push(acc);
         for w in t.windows(2) {
-            let last = s_len[s_len.len() - 1];
-            s_len.push(last + gauss_legendre_pieces(path, w[0], w[1]));
+            acc += arc(w[0], w[1]);
+            s_len.push(acc);
         }
         Self { t, s_len }
     }
@@ -174,12 +183,7 @@ impl ArcTable {
         t.push(b);
         let rough = gauss_legendre_pieces(path, a, b);
         let per = 1e-13 * rough / t.len() as f64;
-        let mut s_len = vec![0.0];
-        for w in t.windows(2) {
-            let last = s_len[s_len.len() - 1];
-            s_len.push(last + length_between(path, w[0], w[1], per));
-        }
-        Self { t, s_len }
+        Self::summed(t, |a, b| length_between(path, a, b, per))
     }
 
     /// Cumulative chord lengths through the parameters `t`.
@@ -307,14 +311,8 @@ impl ArcTable {
     /// `accuracy` (absolute): the reference table.
     pub fn quadrature(path: &impl Path, k: usize, accuracy: f64) -> Self {
         let k = k.max(1);
-        let t = even_params(path, k);
-        let mut s_len = vec![0.0];
         let per = accuracy / k as f64;
-        for w in t.windows(2) {
-            let last = s_len[s_len.len() - 1];
-            s_len.push(last + length_between(path, w[0], w[1], per));
-        }
-        Self { t, s_len }
+        Self::summed(even_params(path, k), |a, b| length_between(path, a, b, per))
     }
 
     /// Total length `L` as the table sees it.
@@ -472,39 +470,30 @@ impl ArcTable {
         // the piece between the path's knots that holds it (|p'| may kink
         // at a knot, not inside a piece), and the arc before that piece
         let (mut a, mut before) = (start, 0.0);
-        let mut piece_end = (end, f64::NAN);
+        let mut ends_at = None;
         for k in path.knots().into_iter().filter(|&k| k > start && k < end) {
             let p = arc(a, k);
             if before + p >= goal_arc {
-                piece_end = (k, p);
+                ends_at = Some((k, p));
                 break;
             }
             before += p;
             a = k;
         }
-        let (b, piece) = match piece_end {
-            (b, p) if !p.is_nan() => (b, p),
-            _ => (end, (whole - before).max(0.0)),
-        };
+        let (b, piece) = ends_at.unwrap_or((end, (whole - before).max(0.0)));
         let goal = goal_arc - before;
         let pf = if piece > 0.0 {
             (goal / piece).clamp(0.0, 1.0)
         } else {
             0.0
         };
-        t = hermite_start(
-            path.velocity(a).length(),
-            path.velocity_before(b).length(),
-            (a, b),
-            piece,
-            pf,
-        );
-        // the bracket where f = arc(a, ·) − goal changes sign
-        let (mut lo, mut hi) = (a, b);
-        // with `bracketed`, the first step goes to the inverse of the cubic
-        // Hermite on the bracket it leaves (the arc and the speed at both
-        // of its ends), not along the tangent
         let (v0, v1) = (path.velocity(a).length(), path.velocity_before(b).length());
+        t = hermite_start(v0, v1, (a, b), piece, pf);
+        // the bracket where f = arc(a, ·) − goal changes sign; with
+        // `bracketed`, the first step goes to the inverse of the cubic
+        // Hermite on the bracket it leaves (f and the speed at both of its
+        // ends), not along the tangent
+        let (mut lo, mut hi) = (a, b);
         let (mut lo_at, mut hi_at) = ((-goal, v0), (piece - goal, v1));
         let mut last = f64::INFINITY;
         for step in 0..steps {
@@ -536,7 +525,7 @@ impl ArcTable {
             // Newton while it stays inside the bracket; from the fourth
             // step on also only while it halves the residual, since across
             // a corner in |p'| plain Newton can jump between two points for
-            // ever (the first three are the GPU sampler's rule)
+            // ever
             let newton_ok =
                 speed > 0.0 && newton >= lo && newton <= hi && (step < 3 || f.abs() <= 0.5 * last);
             last = f.abs();

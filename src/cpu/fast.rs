@@ -86,16 +86,23 @@ impl FastBatch {
         // SAFETY: `MaybeUninit<Vec4>` has the layout of `Vec4`, and `fill`
         // leaves every item initialised (it only ever writes whole values)
         let out = unsafe { &mut *(&mut out[..used] as *mut [Vec4] as *mut [MaybeUninit<Vec4>]) };
-        self.fill(samples, out, threads)
+        let steps = self.batch.grid_steps(samples)?;
+        self.fill(samples, &steps, out, threads);
+        Ok(())
     }
 
     /// The grid into `out` (whole rows of `samples`, as many as it holds),
     /// each row zeroed and then computed by the thread that computes it (so
     /// a new buffer's pages are first touched there, in parallel).
-    fn fill(&self, samples: usize, out: &mut [MaybeUninit<Vec4>], threads: Threads) -> Result<()> {
-        let steps = self.batch.grid_steps(samples)?;
+    fn fill(
+        &self,
+        samples: usize,
+        steps: &[[f32; 2]],
+        out: &mut [MaybeUninit<Vec4>],
+        threads: Threads,
+    ) {
         if samples == 0 {
-            return Ok(());
+            return;
         }
         let work = |(j, row): (usize, &mut [MaybeUninit<Vec4>])| {
             self.grid_track(j, &steps[j], crate::error::zeroed(row))
@@ -119,7 +126,6 @@ impl FastBatch {
                         .for_each(|(i, row)| work((first + i, row)));
                 }),
         }
-        Ok(())
     }
 
     /// [`FastBatch::grid_into`] into a new vector, allocated without a
@@ -128,16 +134,11 @@ impl FastBatch {
     /// Errors: as [`FastBatch::grid_into`], and [`crate::Error::HostMemory`]
     /// where the vector does not fit.
     pub fn grid(&self, samples: usize, threads: Threads) -> Result<Vec<Vec4>> {
-        self.batch.grid_steps(samples)?;
-        let n = self
-            .len()
-            .checked_mul(samples)
-            .ok_or(crate::Error::TooManySamples {
-                samples,
-                max: crate::packed::batch::MAX_GRID_SAMPLES,
-            })?;
+        let steps = self.batch.grid_steps(samples)?;
+        // (a product past usize is a room that no allocation has)
+        let n = self.len().saturating_mul(samples);
         let mut out: Vec<Vec4> = crate::error::try_vec(n, "grid values")?;
-        self.fill(samples, &mut out.spare_capacity_mut()[..n], threads)?;
+        self.fill(samples, &steps, &mut out.spare_capacity_mut()[..n], threads);
         // SAFETY: the capacity is at least `n`, and `fill` initialised every
         // item of the first `n` (whole rows of `samples` for every track;
         // with `samples = 0`, `n = 0`)

@@ -361,9 +361,9 @@ fn lanes(
         alone[l] |= beyond[l];
         done[l] = total[l].is_nan() || total[l] <= 0.0;
         let (s0, s1) = (tables[base[l] + lo[l]], tables[base[l] + lo[l] + 1]);
-        let goal_arc = frac[l] * (s1 - s0);
-        piece[l] = ((s1 - s0) - 0.0f32).max(0.0);
-        goal[l] = goal_arc - 0.0;
+        // (the piece is the interval: no arc before it)
+        piece[l] = (s1 - s0).max(0.0);
+        goal[l] = frac[l] * (s1 - s0);
     }
     // (`hermite_guess` across the lanes, its branches as selects)
     let start: [f32; LANES] = each(|l| {
@@ -372,7 +372,8 @@ fn lanes(
         } else {
             0.0
         };
-        0.0 + hermite_guess(v0[l], v1[l], b[l] - 0.0, piece[l], pf)
+        // (`a + …` with a = 0: +0 for a −0 guess, as `newton_in_interval`)
+        0.0 + hermite_guess(v0[l], v1[l], b[l], piece[l], pf)
     });
     for l in 0..LANES {
         d[l] = if done[l] { d[l] } else { start[l] };

@@ -74,7 +74,8 @@ pub fn gl5(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), a: f32, b: f32) 
 
 /// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]` (`d ≥ 0`), a panel per key
 /// segment, from segment `seg` (the one holding `t0`). The tables sum these
-/// over their intervals and the Newton steps use them inside one.
+/// over their intervals; the Newton steps use the same panels ([`gl5`])
+/// on one segment's piece.
 pub fn arc_length(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],

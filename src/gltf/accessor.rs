@@ -63,27 +63,9 @@ fn read_elements(
     what: &str,
     out: &mut [f64],
 ) -> Result<(), String> {
+    fits(bytes.len(), offset, stride, count, comps, t, what)?;
     let cs = component_size(t);
-    let elem = cs * comps;
-    let stride = stride.unwrap_or(elem);
-    if stride < elem {
-        return Err(format!(
-            "{what}: byteStride {stride} is less than its element of {elem} bytes"
-        ));
-    }
-    if count > 0 {
-        let last = stride
-            .checked_mul(count - 1)
-            .and_then(|x| x.checked_add(offset))
-            .and_then(|x| x.checked_add(elem))
-            .ok_or_else(|| format!("{what}: its byte range overflows"))?;
-        if last > bytes.len() {
-            return Err(format!(
-                "{what} reads {last} bytes from a {}-byte buffer view",
-                bytes.len()
-            ));
-        }
-    }
+    let stride = stride.unwrap_or(cs * comps);
     for (i, o) in out.chunks_exact_mut(comps).take(count).enumerate() {
         let at = offset + i * stride;
         for (c, slot) in o.iter_mut().enumerate() {
@@ -115,8 +97,9 @@ fn zeros(n: usize, what: &str) -> Result<Vec<f64>, String> {
 }
 
 /// Whether `count` elements of `comps` components of type `t` from byte
-/// `offset` with `stride` fit in a buffer view of `len` bytes (the
-/// check [`read_elements`] makes, before anything is allocated).
+/// `offset` with `stride` (the element's size without one) fit in a buffer
+/// view of `len` bytes: checked by [`read`] before anything is allocated,
+/// and by [`read_elements`].
 fn fits(
     len: usize,
     offset: usize,
@@ -128,8 +111,12 @@ fn fits(
 ) -> Result<(), String> {
     let elem = component_size(t) * comps;
     let stride = stride.unwrap_or(elem);
-    if count == 0 || stride < elem {
-        // (a stride below the element is read_elements' error to give)
+    if stride < elem {
+        return Err(format!(
+            "{what}: byteStride {stride} is less than its element of {elem} bytes"
+        ));
+    }
+    if count == 0 {
         return Ok(());
     }
     let last = stride
