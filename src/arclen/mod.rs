@@ -48,6 +48,24 @@ pub trait Path: Curve<Value = DVec4, Derivative = DVec4> {
     fn knots(&self) -> Vec<f64> {
         self.breaks()
     }
+    /// The knots strictly between `a` and `b`, increasing. Defaults to
+    /// filtering [`Path::knots`]; a track finds them by binary search, so
+    /// that a call costs the knots it returns, not all of the path's.
+    fn knots_within(&self, a: f64, b: f64) -> Vec<f64> {
+        self.knots()
+            .into_iter()
+            .filter(|&t| t > a && t < b)
+            .collect()
+    }
+    /// The breaks strictly between `a` and `b`, increasing. Defaults to
+    /// filtering [`Path::breaks`]; a track looks at the keys and segments
+    /// inside only.
+    fn breaks_within(&self, a: f64, b: f64) -> Vec<f64> {
+        self.breaks()
+            .into_iter()
+            .filter(|&t| t > a && t < b)
+            .collect()
+    }
     /// The cubic segments the path is made of, where it is (then lengths
     /// go through [`segment_length`]); `None` by default.
     fn cubic_segments(&self) -> Option<&[CubicSegment]> {
@@ -89,6 +107,30 @@ impl Path for Track {
     fn knots(&self) -> Vec<f64> {
         self.keys().iter().map(|k| k.t).collect()
     }
+    fn knots_within(&self, a: f64, b: f64) -> Vec<f64> {
+        let keys = self.keys();
+        let first = keys.partition_point(|k| k.t <= a);
+        keys[first..]
+            .iter()
+            .take_while(|k| k.t < b)
+            .map(|k| k.t)
+            .collect()
+    }
+    fn breaks_within(&self, a: f64, b: f64) -> Vec<f64> {
+        let mut out = self.knots_within(a, b);
+        let segs = self.segments();
+        let first = segs.partition_point(|s| s.t1() <= a);
+        for s in segs[first..].iter().take_while(|s| s.t0 < b) {
+            segment_turns(s, self.dim(), |t| {
+                if t > a && t < b {
+                    out.push(t);
+                }
+            });
+        }
+        out.sort_by(f64::total_cmp);
+        out.dedup();
+        out
+    }
     fn cubic_segments(&self) -> Option<&[CubicSegment]> {
         let i = self.interpolation();
         (i.is_piecewise() && i != crate::Interpolation::Step && !self.segments().is_empty())
@@ -97,20 +139,26 @@ impl Path for Track {
     fn breaks(&self) -> Vec<f64> {
         let mut b: Vec<f64> = self.keys().iter().map(|k| k.t).collect();
         for s in self.segments() {
-            let [pa, pb, pc, _] = s.power();
-            for c in 0..self.dim() {
-                // d/du: 3a u² + 2b u + c
-                let (roots, n) = quadratic_roots(3.0 * pa[c], 2.0 * pb[c], pc[c]);
-                for &u in &roots[..n] {
-                    if u > 0.0 && u < 1.0 {
-                        b.push(s.t0 + u * s.dt);
-                    }
-                }
-            }
+            segment_turns(s, self.dim(), |t| b.push(t));
         }
         b.sort_by(f64::total_cmp);
         b.dedup();
         b
+    }
+}
+
+/// The times inside segment `s` where one of its first `dim` components'
+/// derivative vanishes, given to `f`.
+fn segment_turns(s: &CubicSegment, dim: usize, mut f: impl FnMut(f64)) {
+    let [pa, pb, pc, _] = s.power();
+    for c in 0..dim {
+        // d/du: 3a u² + 2b u + c
+        let (roots, n) = quadratic_roots(3.0 * pa[c], 2.0 * pb[c], pc[c]);
+        for &u in &roots[..n] {
+            if u > 0.0 && u < 1.0 {
+                f(s.t0 + u * s.dt);
+            }
+        }
     }
 }
 
@@ -222,11 +270,7 @@ pub fn gauss_legendre_pieces(path: &impl Path, a: f64, b: f64) -> f64 {
     if b <= a {
         return 0.0;
     }
-    let mut knots: Vec<f64> = path
-        .knots()
-        .into_iter()
-        .filter(|&t| t > a && t < b)
-        .collect();
+    let mut knots = path.knots_within(a, b);
     knots.insert(0, a);
     knots.push(b);
     knots
@@ -298,11 +342,7 @@ pub(crate) fn length_within(path: &impl Path, a: f64, b: f64, accuracy: f64, pai
             return cubic_pieces(segs, a, b, accuracy);
         }
     }
-    let mut knots: Vec<f64> = path
-        .breaks()
-        .into_iter()
-        .filter(|&t| t > a && t < b)
-        .collect();
+    let mut knots = path.breaks_within(a, b);
     knots.insert(0, a);
     knots.push(b);
     let span = b - a;

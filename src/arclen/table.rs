@@ -471,7 +471,7 @@ impl ArcTable {
         // at a knot, not inside a piece), and the arc before that piece
         let (mut a, mut before) = (start, 0.0);
         let mut ends_at = None;
-        for k in path.knots().into_iter().filter(|&k| k > start && k < end) {
+        for k in path.knots_within(start, end) {
             let p = arc(a, k);
             if before + p >= goal_arc {
                 ends_at = Some((k, p));
