@@ -212,50 +212,66 @@ impl<'a> Baker<'a> {
             return Err(Error::NonFiniteQuery { query, value });
         }
         let nt = times.len();
-        let read = match &self.gpu {
-            Some((g, up)) => {
-                let queries = self.batch.every_track_at(times);
-                Some(g.read(&g.queries(up, &queries, derivative)?)?)
-            }
-            None => None,
-        };
         let mut out = Vec::with_capacity(self.channels.len());
-        for (c, slots) in self.channels.iter().zip(&self.slots) {
+        for c in &self.channels {
             let components: usize = c.parts.iter().map(Part::components).sum();
             let deriv_components: usize = c.parts.iter().map(Part::deriv_components).sum();
-            let mut values = crate::error::try_vec(nt * components, "baked values")?;
-            let mut derivs = if derivative {
-                crate::error::try_vec(nt * deriv_components, "baked derivatives")?
-            } else {
-                vec![]
-            };
-            for (k, &t) in times.iter().enumerate() {
-                for (p, slot) in c.parts.iter().zip(slots) {
-                    let (v, d) = match (&read, slot) {
-                        (Some(r), Some(j)) => (
-                            r.values[j * nt + k],
-                            r.derivs.get(j * nt + k).copied().unwrap_or_default(),
-                        ),
-                        _ => cpu_eval(p, t),
-                    };
-                    let (nv, nd) = (p.components(), p.deriv_components());
-                    push_checked(&mut values, &v[..nv], &c.name, t, "value")?;
-                    if derivative {
-                        push_checked(&mut derivs, &d[..nd], &c.name, t, "derivative")?;
-                    }
-                }
-            }
             out.push(BakedChannel {
                 name: c.name.clone(),
                 components,
                 deriv_components,
-                values,
-                derivs,
+                values: crate::error::try_vec(nt * components, "baked values")?,
+                derivs: if derivative {
+                    crate::error::try_vec(nt * deriv_components, "baked derivatives")?
+                } else {
+                    vec![]
+                },
             });
+        }
+        // the GPU's queries and results a bounded stretch of times at a
+        // time (all at once took 16 bytes a query and again the results:
+        // 2 × 10^8 times of two tracks aborted for 6.4 GB)
+        let tracks = self.batch.len().max(1);
+        let stretch = match &self.gpu {
+            Some(_) => (GPU_QUERIES / tracks).max(1),
+            None => nt.max(1),
+        };
+        for from in (0..nt).step_by(stretch) {
+            let ts = &times[from..nt.min(from + stretch)];
+            let read = match &self.gpu {
+                Some((g, up)) => {
+                    let queries = self.batch.every_track_at(ts);
+                    Some(g.read(&g.queries(up, &queries, derivative)?)?)
+                }
+                None => None,
+            };
+            let n = ts.len();
+            for ((c, slots), o) in self.channels.iter().zip(&self.slots).zip(&mut out) {
+                for (k, &t) in ts.iter().enumerate() {
+                    for (p, slot) in c.parts.iter().zip(slots) {
+                        let (v, d) = match (&read, slot) {
+                            (Some(r), Some(j)) => (
+                                r.values[j * n + k],
+                                r.derivs.get(j * n + k).copied().unwrap_or_default(),
+                            ),
+                            _ => cpu_eval(p, t),
+                        };
+                        let (nv, nd) = (p.components(), p.deriv_components());
+                        push_checked(&mut o.values, &v[..nv], &c.name, t, "value")?;
+                        if derivative {
+                            push_checked(&mut o.derivs, &d[..nd], &c.name, t, "derivative")?;
+                        }
+                    }
+                }
+            }
         }
         Ok(Baked { channels: out })
     }
 }
+
+/// Most GPU queries of one bake submitted at once (tracks × times; 16
+/// bytes each, and the results again).
+const GPU_QUERIES: usize = 1 << 22;
 
 /// A global-polynomial track's key values fit in f32.
 fn check_keys_f32(t: &Track) -> Result<()> {

@@ -183,9 +183,16 @@ impl Track {
     /// Errors: every validation error, [`Error::MissingTangent`] /
     /// [`Error::MissingHandle`] for Hermite / Bezier keys without what a
     /// segment needs, [`Error::SingularSystem`] for a Vandermonde system that
-    /// breaks down.
+    /// breaks down, [`Error::HostMemory`] where the segments do not fit in
+    /// memory.
     pub fn new(name: &str, keys: Vec<Key>, interpolation: Interpolation) -> Result<Self> {
         let dim = validate(name, &keys, interpolation)?;
+        // room for what the interpolants build (segments and per-key
+        // tangents), or Error::HostMemory: not an abort
+        let per_key = std::mem::size_of::<CubicSegment>() + 2 * std::mem::size_of::<DVec4>();
+        let mut probe: Vec<u8> = Vec::new();
+        crate::error::try_reserve(&mut probe, keys.len().saturating_mul(per_key), "segments")?;
+        drop(probe);
         let curve = match interpolation {
             Interpolation::Step => Curve::Segments(step::segments(&keys)),
             Interpolation::Linear => Curve::Segments(linear::segments(&keys)),

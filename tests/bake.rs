@@ -3,7 +3,7 @@
 
 mod common;
 use inbetween::bake::{BakeChannel, Baker, Device};
-use inbetween::{RotationInterpolation, RotationKey, RotationTrack, Track};
+use inbetween::{Interpolation, RotationInterpolation, RotationKey, RotationTrack, Track};
 
 fn tracks(seed: u64) -> Vec<Track> {
     let mut r = common::rng(seed);
@@ -91,4 +91,66 @@ fn one_bake_for_every_channel_on_either_device() {
     let moved = common::perturbed(&ts);
     let (pv, _) = worst(&g, &moved, &rot, &times);
     assert!(pv > 4e-6, "the comparison must see a moved key ({pv:e})");
+}
+
+/// A GPU bake of more queries than one submission holds (2²² tracks ×
+/// times) goes in stretches of times: every entry as the f64 reference
+/// has it, and those around the seam bit for bit as a bake of those times
+/// alone (2 × 10⁸ times once aborted for the 6.4 GB of queries at once).
+#[test]
+fn long_gpu_bakes_go_in_stretches_and_agree_across_the_seam() {
+    let Some(gpu) = common::gpu() else { return };
+    let ts: Vec<Track> = tracks(405)
+        .into_iter()
+        .filter(|t| t.interpolation().is_piecewise() && t.interpolation() != Interpolation::Step)
+        .take(3)
+        .collect();
+    let n = 1_500_000;
+    // (inside every track's keys, where no extrapolation holds it still)
+    let lo = ts.iter().map(|t| t.range().0).fold(f64::MIN, f64::max);
+    let hi = ts.iter().map(|t| t.range().1).fold(f64::MAX, f64::min);
+    assert!(hi > lo);
+    let times: Vec<f64> = (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+        .collect();
+    let baker = || {
+        Baker::new(
+            ts.iter().map(BakeChannel::track).collect(),
+            Device::Gpu(&gpu),
+        )
+        .unwrap()
+    };
+    let b = baker();
+    let all = b.bake(&times, false).unwrap();
+    let mut worst = 0.0f64;
+    for tr in &ts {
+        let c = all.channel(tr.name()).unwrap();
+        for (k, &t) in times.iter().enumerate().step_by(7) {
+            let want = tr.eval_full(t).value;
+            for (i, &x) in c.value(k).iter().enumerate() {
+                worst = worst.max((x as f64 - want[i]).abs() / tr.extent().max(1e-300));
+            }
+        }
+    }
+    assert!(worst < 4e-6, "{worst:e}");
+    let seam = (1 << 22) / ts.len();
+    let near = &times[seam - 40..seam + 40];
+    let alone = b.bake(near, false).unwrap();
+    let shifted: Vec<f64> = near.iter().map(|t| t + 1e-3 * (hi - lo)).collect();
+    let later = b.bake(&shifted, false).unwrap();
+    for tr in &ts {
+        let (c, a) = (
+            all.channel(tr.name()).unwrap(),
+            alone.channel(tr.name()).unwrap(),
+        );
+        for k in 0..near.len() {
+            assert_eq!(c.value(seam - 40 + k), a.value(k), "{} at {k}", tr.name());
+        }
+        // negative control: times a thousandth of the range later give
+        // other values
+        let moved = (0..near.len())
+            .filter(|&k| c.value(seam - 40 + k) != later.channel(tr.name()).unwrap().value(k))
+            .count();
+        assert!(moved > near.len() / 2, "{}: {moved}", tr.name());
+    }
 }

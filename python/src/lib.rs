@@ -182,8 +182,7 @@ impl Track {
         let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
         let times = times.as_array();
         let n = times.len();
-        let values = rows(values, n, "values")?;
-        let dim = values.first().map_or(1, Vec::len);
+        let (values, dim) = rows(values, n, "values")?;
         if !(1..=4).contains(&dim) {
             return Err(value_error(format!(
                 "values: {dim} components; a track has 1 to 4"
@@ -198,9 +197,10 @@ impl Track {
             a[..v.len()].copy_from_slice(v);
             DVec4::from_array(a)
         };
-        let mut keys: Vec<Key> = (0..n)
-            .map(|k| Key::from_dvec4(times[k], v4(&values[k]), dim))
-            .collect();
+        let mut keys: Vec<Key> = inbetween::error::try_vec(n, "keys").map_err(py_err)?;
+        keys.extend(
+            (0..n).map(|k| Key::from_dvec4(times[k], v4(&values[k * dim..(k + 1) * dim]), dim)),
+        );
         if let Some(tcb) = tcb {
             let tcb: PyArrayLike2<'_, f64, AllowTypeChange> = contiguous(tcb)?.extract()?;
             let tcb = tcb.as_array();
@@ -228,7 +228,8 @@ impl Track {
                     )));
                 }
             };
-            let flat: Vec<f64> = a.iter().copied().collect();
+            let mut flat = inbetween::error::try_vec(a.len(), "tangents").map_err(py_err)?;
+            flat.extend(a.iter().copied());
             for (k, key) in keys.iter_mut().enumerate() {
                 let (tin, tout) = if pair {
                     (
@@ -337,20 +338,22 @@ fn evaluate(
 
 /// Rows of `x` as vectors: `(n,)` gives 1-component rows, `(n, d)` rows of
 /// d; `what` names it in errors.
-fn rows(x: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Vec<Vec<f64>>> {
+fn rows(x: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<(Vec<f64>, usize)> {
     let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> = contiguous(x)?.extract()?;
     let a = a.as_array();
-    match a.shape() {
-        [m] if *m == n => Ok(a.iter().map(|&v| vec![v]).collect()),
-        [m, _] if *m == n => Ok(a
-            .rows()
-            .into_iter()
-            .map(|r| r.iter().copied().collect())
-            .collect()),
-        sh => Err(value_error(format!(
-            "{what}: shape {sh:?}, expected ({n},) or ({n}, dim) for {n} times"
-        ))),
-    }
+    let dim = match a.shape() {
+        [m] if *m == n => 1,
+        [m, d] if *m == n => *d,
+        sh => {
+            return Err(value_error(format!(
+                "{what}: shape {sh:?}, expected ({n},) or ({n}, dim) for {n} times"
+            )));
+        }
+    };
+    // (fallible: a MemoryError where the copy does not fit, not an abort)
+    let mut flat = inbetween::error::try_vec(a.len(), what).map_err(py_err)?;
+    flat.extend(a.iter().copied());
+    Ok((flat, dim))
 }
 
 /// `(values, derivs)` as arrays `(n, dim)` / `(n, ddim)` (or `(dim,)` for

@@ -379,19 +379,34 @@ def test_out_arrays_and_crowds_refuse_or_work_instead_of_panicking():
     assert not np.array_equal(c.frame(1.5)[0], here)
 
 
-def test_evaluations_that_do_not_fit_raise_memory_error():
+MEMORY_CASES = {
     # under an address-space limit a Track call on 1.5e8 times aborted the
     # interpreter (SIGABRT) instead of raising MemoryError
+    "call": "tr(np.zeros(150_000_000), derivative=True)",
+    # a GPU bake of 2e8 times of two tracks built all 4e8 queries at once
+    "bake": "inbetween.bake([tr, tr], np.zeros(200_000_000), device=dev)",
+    # a track of 3e7 keys: its keys and segments
+    "track": "n = 30_000_000\ninbetween.Track(np.arange(n, dtype=float), np.zeros((n, 3)), 'catmull-rom')",
+}
+
+
+@pytest.mark.parametrize("case", sorted(MEMORY_CASES))
+def test_what_does_not_fit_raises_memory_error(case):
     import subprocess
     import sys
 
+    body = MEMORY_CASES[case].replace("\n", "\n    ")
+    # (the GPU, where there is one, opened before the limit)
     code = (
         "import resource, numpy as np, inbetween\n"
-        "resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))\n"
         "tr = inbetween.Track([0.0, 1.0, 2.0], [[0, 0], [1, 1], [2, 0]], 'catmull-rom')\n"
-        "t = np.zeros(150_000_000)\n"
         "try:\n"
-        "    tr(t, derivative=True)\n"
+        "    dev = inbetween.Gpu()\n"
+        "except inbetween.GpuError:\n"
+        "    dev = 'cpu'\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))\n"
+        "try:\n"
+        f"    {body}\n"
         "    print('fitted')\n"
         "except MemoryError as e:\n"
         "    print('MemoryError', e)\n"

@@ -64,10 +64,13 @@ pub fn lu_solve(a: &mut [f64], n: usize, b: &mut [DVec4]) -> std::result::Result
 
 impl Polynomial {
     /// Builds the Vandermonde system `V a = y` with `V_ij = t_i^(n−j)` and
-    /// solves it. Errors: [`Error::SingularSystem`] when LU breaks down.
+    /// solves it. Errors: [`Error::SingularSystem`] when LU breaks down,
+    /// [`Error::HostMemory`] where the n² matrix does not fit in memory.
     pub fn new(channel: &str, keys: &[Key]) -> Result<Self> {
         let n = keys.len();
-        let mut v = vec![0.0; n * n];
+        // (n² numbers: fallible, an error where they do not fit)
+        let mut v = crate::error::try_vec(n.saturating_mul(n), "Vandermonde matrix")?;
+        v.resize(n * n, 0.0);
         for (i, k) in keys.iter().enumerate() {
             let mut p = 1.0;
             for j in (0..n).rev() {
