@@ -39,11 +39,32 @@ pub fn nice_ticks(lo: f64, hi: f64, target: usize) -> Vec<f64> {
         .collect()
 }
 
-/// A tick label: the shortest text of the round number.
-fn label(x: f64) -> String {
-    let s = format!("{:.6}", x);
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.into() }
+/// A tick label: the round number `x` of a tick `step` apart written with
+/// the digits the step needs; in scientific notation where it is tiny or
+/// huge (ticks 1e-7 apart were all "0", times near 1e30 ran to 37 digits).
+fn label(x: f64, step: f64) -> String {
+    if x == 0.0 || !x.is_finite() || step.is_nan() || step <= 0.0 {
+        return if x == 0.0 { "0".into() } else { format!("{x}") };
+    }
+    let step_exp = step.log10().floor() as i32;
+    let trim = |m: &str| -> String {
+        if m.contains('.') {
+            m.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            m.to_string()
+        }
+    };
+    if (1e-4..1e6).contains(&x.abs()) && step_exp >= -4 {
+        let decimals = (-step_exp).max(0) as usize;
+        let s = trim(&format!("{x:.decimals$}"));
+        return if s == "-0" { "0".into() } else { s };
+    }
+    let digits = (x.abs().log10().floor() as i32 - step_exp).max(0) as usize;
+    let s = format!("{x:.digits$e}");
+    match s.split_once('e') {
+        Some((m, e)) => format!("{}e{e}", trim(m)),
+        None => s,
+    }
 }
 
 /// Maps data bounds to a panel.
@@ -113,23 +134,27 @@ impl Frame {
             r - l,
             b - t
         );
-        for x in nice_ticks(self.x0, self.x1, 8) {
+        let xs = nice_ticks(self.x0, self.x1, 8);
+        let step = |t: &[f64]| if t.len() > 1 { t[1] - t[0] } else { 1.0 };
+        let (sx, ys) = (step(&xs), nice_ticks(self.y0, self.y1, 6));
+        let sy = step(&ys);
+        for x in xs {
             let px = self.px(x);
             let _ = writeln!(
                 s,
                 r##"<line class="grid-x" x1="{px:.2}" y1="{t}" x2="{px:.2}" y2="{b}" stroke="#e2e2ea"/><text class="tick-x" x="{px:.2}" y="{}" font-size="10" fill="#555" text-anchor="middle">{}</text>"##,
                 b + 13.0,
-                label(x)
+                label(x, sx)
             );
         }
-        for y in nice_ticks(self.y0, self.y1, 6) {
+        for y in ys {
             let py = self.py(y);
             let _ = writeln!(
                 s,
                 r##"<line class="grid-y" x1="{l}" y1="{py:.2}" x2="{r}" y2="{py:.2}" stroke="#e2e2ea"/><text class="tick-y" x="{}" y="{:.2}" font-size="10" fill="#555" text-anchor="end">{}</text>"##,
                 l - 5.0,
                 py + 3.5,
-                label(y)
+                label(y, sy)
             );
         }
         let _ = writeln!(
@@ -560,6 +585,9 @@ mod tests {
             (-1234.5, -1200.0),
             (0.0, 4.0),
             (99.0, 101.0),
+            (1e30, 3.3e30),
+            (-2e-9, 7e-9),
+            (1234567.0, 1234599.0),
         ] {
             let t = nice_ticks(lo, hi, 6);
             assert!((3..=15).contains(&t.len()), "{lo} {hi}: {t:?}");
@@ -574,16 +602,26 @@ mod tests {
             for w in t.windows(2) {
                 assert!(((w[1] - w[0]) - step).abs() < 1e-9 * step);
             }
-            // every tick a whole multiple of the step, written short
+            // every tick a whole multiple of the step, written short, and
+            // told apart from its neighbours
             for &x in &t {
                 assert!(((x / step) - (x / step).round()).abs() < 1e-6);
-                assert!(label(x).len() <= 12, "{}", label(x));
+                assert!(label(x, step).len() <= 12, "{}", label(x, step));
+            }
+            let labels: Vec<String> = t.iter().map(|&x| label(x, step)).collect();
+            for (w, x) in labels.windows(2).zip(&t) {
+                assert_ne!(w[0], w[1], "{lo} {hi}: {labels:?}");
+                // each label reads back as its tick
+                let back: f64 = w[0].parse().unwrap();
+                assert!((back - x).abs() <= 1e-6 * step, "{} for {x}", w[0]);
             }
         }
         assert!(nice_ticks(1.0, 1.0, 6).is_empty());
         assert!(nice_ticks(f64::NAN, 1.0, 6).is_empty());
-        assert_eq!(label(-0.0), "0");
-        assert_eq!(label(0.5), "0.5");
-        assert_eq!(label(2.0), "2");
+        assert_eq!(label(-0.0, 1.0), "0");
+        assert_eq!(label(0.5, 0.5), "0.5");
+        assert_eq!(label(2.0, 1.0), "2");
+        assert_eq!(label(3e-7, 1e-7), "3e-7");
+        assert_eq!(label(2.5e30, 5e29), "2.5e30");
     }
 }
