@@ -1090,4 +1090,110 @@ fn messages_say_what_applies() {
     let (code, text, _) = run(&["--version"]);
     assert_eq!(code, Some(0));
     assert!(text.starts_with("inbetween "), "{text}");
+    // a step channel's table said "length 2" beside "reference_length 0"
+    let args = |f, c| ["arclength", f, "--channel", c, "--intervals", "4"];
+    let (code, text, err) = run(&args("examples/step.json", "visible"));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        text.contains("# length 2\n# reference_length 0\n"),
+        "{text}"
+    );
+    assert!(
+        err.contains("step channel") && err.contains("counts the jumps"),
+        "{err}"
+    );
+    let (_, _, err) = run(&args("examples/linear.json", "path"));
+    assert!(!err.contains("step channel"), "negative control: {err}");
+}
+
+#[test]
+fn bake_profile_re_times_what_moves_in_time_linear_in_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.glb");
+    let out = out.to_str().unwrap();
+    // a step path jumps from key to key: it was re-timed and refused with
+    // "key times 1 and 1 are one time in f32 ... lower --rate"
+    let step = write(
+        dir.path(),
+        "step.json",
+        r#"{"channels": {"p": {"interpolation": "step", "keys": [{"t": 0, "v": [0, 0, 0]}, {"t": 1, "v": [1, 0, 0]}, {"t": 2, "v": [2, 0, 0]}]}}}"#,
+    );
+    let (code, text, err) = run(&["bake", &step, "--profile", "constant", "-o", out]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        text.contains("3 keys, STEP, exact; not re-timed by --profile: a step channel"),
+        "{text}"
+    );
+    let (code, text, err) = run(&["bake", &step, "-o", out]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!text.contains("re-timed"), "negative control: {text}");
+    // a 20,000-key spiral: each Newton step's arcs spanned five keys of a
+    // fixed 4,096-interval table, more the more keys (73 s here); the
+    // table now grows with the keys
+    let keys: Vec<String> = (0..20_000)
+        .map(|i| {
+            let (a, r) = (i as f64 * 0.05, 1.0 + 0.001 * i as f64);
+            format!(
+                r#"{{"t": {}, "v": [{}, {}, {}]}}"#,
+                i as f64 * 0.01,
+                r * a.cos(),
+                r * a.sin(),
+                0.002 * i as f64
+            )
+        })
+        .collect();
+    let spiral = write(
+        dir.path(),
+        "spiral.json",
+        &format!(
+            r#"{{"channels": {{"p": {{"interpolation": "catmull-rom", "keys": [{}]}}}}}}"#,
+            keys.join(",")
+        ),
+    );
+    let t = std::time::Instant::now();
+    let (code, text, err) = run(&[
+        "bake",
+        &spiral,
+        "--profile",
+        "constant",
+        "--max-error",
+        "1e-3",
+        "-o",
+        out,
+    ]);
+    let took = t.elapsed().as_secs_f64();
+    assert_eq!(code, Some(0), "{err}");
+    assert!(text.contains("resampled, max error"), "{text}");
+    assert!(took < 30.0, "{took} s (3 s here)");
+}
+
+#[test]
+fn rates_past_the_key_limit_are_refused_and_reports_come_before_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.glb");
+    let out = out.to_str().unwrap();
+    // --rate 1e9 was capped at 10^7 keys without a word, and ran 18 min
+    let t = std::time::Instant::now();
+    refused(
+        &["bake", "examples/turn.json", "--rate", "1e9", "-o", out],
+        &["channel '", "--rate 1000000000", "limit of 1000000 keys"],
+    );
+    assert!(t.elapsed().as_secs_f64() < 10.0);
+    assert!(!Path::new(out).exists());
+    let (code, _, err) = run(&["bake", "examples/turn.json", "--rate", "100", "-o", out]);
+    assert_eq!(code, Some(0), "negative control: {err}");
+    std::fs::remove_file(out).unwrap();
+    // a report that cannot be printed left the .glb behind
+    #[cfg(target_os = "linux")]
+    {
+        let full = std::fs::File::create("/dev/full").unwrap();
+        let s = std::process::Command::new(env!("CARGO_BIN_EXE_inbetween"))
+            .args(["bake", "examples/turn.json", "-o", out])
+            .stdout(full)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .unwrap();
+        assert_eq!(s.code(), Some(1));
+        assert!(!Path::new(out).exists(), "the .glb was left");
+    }
 }

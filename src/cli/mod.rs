@@ -284,7 +284,8 @@ struct BakeArgs {
     /// for rotations).
     #[arg(long, default_value_t = 1e-4)]
     max_error: f64,
-    /// Resample at this many keys per second instead of adaptively.
+    /// Resample at this many keys per second instead of adaptively (at most
+    /// 10^6 keys a channel; more is refused).
     #[arg(long)]
     rate: Option<f64>,
     /// Re-time every translation channel: constant, ease-sine or ease:A,B.
@@ -616,6 +617,12 @@ fn arclength(a: &ArclengthArgs) -> Result<()> {
         (table.t, table.s_len, l)
     };
     let reference = arclen::length(t, accuracy);
+    if t.interpolation() == inbetween::Interpolation::Step && length != reference {
+        eprintln!(
+            "inbetween: channel '{}' is a step channel: it jumps from key to key, so its table's length ({length}) counts the jumps, while the integral of its speed (reference_length) is {reference}",
+            t.name()
+        );
+    }
     let cols = ["t", "s", "S"].map(String::from);
     let meta = [
         ("length", length),
@@ -748,7 +755,8 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
     } else {
         export.to_gltf()?
     };
-    emit_bytes(Some(&a.output), &bytes)?;
+    // the report first: where it cannot be printed (a closed or full
+    // standard output) no file is left behind
     for r in &export.report {
         let how = match r.measured_error {
             _ if r.exact => "exact".to_owned(),
@@ -762,11 +770,12 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
             None => "resampled".to_owned(),
         };
         outln!(
-            "{} -> {}/{}: {} keys, {}, {how}{}",
+            "{} -> {}/{}: {} key{}, {}, {how}{}",
             r.channel,
             r.node,
             r.path.name(),
             r.keys,
+            if r.keys == 1 { "" } else { "s" },
             r.sampler,
             r.note
                 .as_deref()
@@ -774,8 +783,12 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
                 .unwrap_or_default()
         );
     }
-    outln!("wrote {}", a.output.display());
-    Ok(())
+    emit_bytes(Some(&a.output), &bytes)?;
+    let said = output::say(format_args!("wrote {}", a.output.display()));
+    if said.is_err() {
+        let _ = std::fs::remove_file(&a.output);
+    }
+    said
 }
 
 fn info() -> Result<()> {

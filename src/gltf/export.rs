@@ -198,17 +198,23 @@ fn cubic_keys(t: &Track, width: usize) -> Keys {
 
 /// Key times for resampling `[a, b]`: every `1/rate`, or adaptively from
 /// `start` (sorted, the ends included) by halving intervals where
-/// `bad(lo, hi)` says the interpolant is off.
+/// `bad(lo, hi)` says the interpolant is off. Err: the count a rate asks
+/// for, past [`MAX_RESAMPLED_KEYS`].
 fn resample_times(
     a: f64,
     b: f64,
     start: &[f64],
     rate: Option<f64>,
     bad: &dyn Fn(f64, f64) -> bool,
-) -> Vec<f64> {
+) -> std::result::Result<Vec<f64>, f64> {
     if let Some(r) = rate {
-        let n = (((b - a) * r).ceil() as usize).clamp(1, 10_000_000);
-        return (0..=n)
+        let wanted = ((b - a) * r).ceil();
+        // (also NaN: a range that overflows)
+        if wanted.is_nan() || wanted > MAX_RESAMPLED_KEYS as f64 {
+            return Err(wanted);
+        }
+        let n = (wanted as usize).max(1);
+        return Ok((0..=n)
             .map(|i| {
                 if i == n {
                     b
@@ -216,7 +222,7 @@ fn resample_times(
                     a + (b - a) * i as f64 / n as f64
                 }
             })
-            .collect();
+            .collect());
     }
     let mut out = vec![start[0]];
     let mut stack: Vec<(f64, f64, u32)> = start.windows(2).rev().map(|w| (w[0], w[1], 0)).collect();
@@ -232,10 +238,12 @@ fn resample_times(
             out.push(hi);
         }
     }
-    out
+    Ok(out)
 }
 
-/// The most keys an adaptive resampling writes for one channel.
+/// The most keys a resampling writes for one channel: adaptively (the
+/// error measured then says where the allowed one was not reached), or at
+/// a `--rate` (more is refused).
 pub const MAX_RESAMPLED_KEYS: usize = 1_000_000;
 
 /// `v` as the f32 a glTF accessor holds, back in f64.
@@ -301,7 +309,14 @@ impl Source<'_> {
 /// Resampled CUBICSPLINE keys of `src` over `[a, b]` (tangents its own
 /// d/dt), `width` components written; the measured error is that of the
 /// keys as written (f32 times, values and tangents).
-fn resampled(src: &Source, a: f64, b: f64, start: &[f64], width: usize, o: &ExportOptions) -> Keys {
+fn resampled(
+    src: &Source,
+    a: f64,
+    b: f64,
+    start: &[f64],
+    width: usize,
+    o: &ExportOptions,
+) -> Result<Keys> {
     let f = src.f;
     let err = |lo: f64, hi: f64| {
         let (k0, k1) = (f(lo), f(hi));
@@ -311,7 +326,14 @@ fn resampled(src: &Source, a: f64, b: f64, start: &[f64], width: usize, o: &Expo
     };
     let times = resample_times(a, b, start, o.rate, &|lo, hi| {
         err(lo, hi) > 0.5 * o.max_error
-    });
+    })
+    .map_err(|n| {
+        Error::Usage(format!(
+            "--rate {} asks for {n:e} keys over its {} s, past the limit of {MAX_RESAMPLED_KEYS} keys a channel; lower --rate",
+            o.rate.unwrap_or_default(),
+            b - a
+        ))
+    })?;
     let r32 = |(p, m): (DVec4, DVec4)| (f32_of(p), f32_of(m));
     let measured = times
         .windows(2)
@@ -337,14 +359,14 @@ fn resampled(src: &Source, a: f64, b: f64, start: &[f64], width: usize, o: &Expo
             [cut(m), cut(p), cut(m)]
         })
         .collect();
-    Keys {
+    Ok(Keys {
         sampler: "CUBICSPLINE",
         times,
         elements,
         exact: false,
         measured: Some(measured),
         resampled: true,
-    }
+    })
 }
 
 /// The largest distance between what a glTF client plays from `keys` as
@@ -393,14 +415,18 @@ fn written_error(keys: &Keys, width: usize, source: &dyn Fn(f64) -> DVec4) -> f6
     worst
 }
 
+/// Fewest intervals of the arc-length table a re-timed channel inverts
+/// (four per key where there are more keys).
+const RETIME_TABLE: usize = 4096;
+
 /// The keys of a value channel (`width` components written).
-fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys {
+fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Result<Keys> {
     let (a, b) = t.range();
     let key_times: Vec<f64> = t.keys().iter().map(|k| k.t).collect();
     let cut = |v: DVec4| v.to_array()[..width].to_vec();
     let i = t.interpolation();
     if !retime && (i == Interpolation::Step || i == Interpolation::Linear || key_times.len() == 1) {
-        return Keys {
+        return Ok(Keys {
             sampler: if i == Interpolation::Linear && key_times.len() > 1 {
                 "LINEAR"
             } else {
@@ -411,10 +437,10 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys 
             exact: true,
             measured: None,
             resampled: false,
-        };
+        });
     }
     if !retime && i.is_piecewise() && !t.segments().is_empty() {
-        return cubic_keys(t, width);
+        return Ok(cubic_keys(t, width));
     }
     let start: Vec<f64> = if i.is_piecewise() {
         key_times
@@ -424,7 +450,9 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys 
     };
     if retime {
         let profile = o.profile.clone().unwrap_or(Profile::Constant);
-        let table = crate::arclen::ArcTable::arcs(t, 4096);
+        // (sized to the path: with a fixed size each Newton step's arcs
+        // spanned more keys the more keys there were, quadratic time)
+        let table = crate::arclen::ArcTable::arcs(t, RETIME_TABLE.max(4 * t.keys().len()));
         let dur = b - a;
         let f = move |x: f64| {
             let tau = ((x - a) / dur).clamp(0.0, 1.0);
@@ -453,25 +481,25 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Keys 
 }
 
 /// The keys of a rotation channel.
-fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
+fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Result<Keys> {
     let keys = r.keys();
     let q4 = |q: DQuat| q.to_array().to_vec();
     let times: Vec<f64> = keys.iter().map(|k| k.t).collect();
     if keys.len() == 1 {
         // one key of any interpolation holds still: one STEP key (a
         // one-key CUBICSPLINE sampler is what glTF forbids)
-        return Keys {
+        return Ok(Keys {
             sampler: "STEP",
             elements: vec![q4(keys[0].q)],
             times,
             exact: true,
             measured: None,
             resampled: false,
-        };
+        });
     }
     match r.interpolation() {
         RotationInterpolation::Step | RotationInterpolation::Slerp => {
-            return Keys {
+            return Ok(Keys {
                 sampler: if r.interpolation() == RotationInterpolation::Slerp && keys.len() > 1 {
                     "LINEAR"
                 } else {
@@ -484,7 +512,7 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
                 exact: true,
                 measured: None,
                 resampled: false,
-            };
+            });
         }
         RotationInterpolation::CubicSpline if keys.iter().all(|k| k.tangents.is_some()) => {
             let elements = keys
@@ -494,14 +522,14 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Keys {
                     [a.to_array().to_vec(), q4(k.q), b.to_array().to_vec()]
                 })
                 .collect();
-            return Keys {
+            return Ok(Keys {
                 sampler: "CUBICSPLINE",
                 times,
                 elements,
                 exact: true,
                 measured: None,
                 resampled: false,
-            };
+            });
         }
         _ => {}
     }
@@ -703,15 +731,26 @@ impl GltfExport {
                     path.name()
                 )));
             }
-            // (a one-key path holds still: nothing to re-time)
-            let retime = o.profile.is_some()
-                && path == TargetPath::Translation
-                && track.is_some_and(|t| t.keys().len() > 1);
+            // a one-key path holds still and a step path jumps from key
+            // to key: neither moves along a path to re-time
+            let unmoved = match track {
+                Some(t) if t.keys().len() == 1 => Some("it has one key"),
+                Some(t) if t.interpolation() == Interpolation::Step => {
+                    Some("a step channel jumps from key to key")
+                }
+                _ => None,
+            };
+            let wants_retime = o.profile.is_some() && path == TargetPath::Translation;
+            let retime = wants_retime && track.is_some() && unmoved.is_none();
             let keys = match (track, rot) {
                 (Some(t), _) => track_keys(t, width, o, retime),
                 (_, Some(r)) => rotation_keys(r, o),
                 _ => unreachable!("a channel is a track or a rotation"),
-            };
+            }
+            .map_err(|e| match e {
+                Error::Usage(m) => Error::Usage(format!("channel '{name}': {m}")),
+                e => e,
+            })?;
             let mut keys = keys;
             // keys exact in f64 measured as written (f32): keys late in
             // time (t = 10^4 at 30 fps) moved by 0.7% of the extent
@@ -737,24 +776,24 @@ impl GltfExport {
                     )));
                 }
             }
-            let mut note = None;
             let extrapolates = match (track, rot) {
                 (Some(t), _) => t.extrapolation() != crate::Extrapolation::Clamp,
                 (_, Some(r)) => r.extrapolation() != crate::Extrapolation::Clamp,
                 _ => false,
             };
+            let mut notes = vec![];
             if extrapolates {
-                note = Some("its extrapolation past the keys is not kept (glTF clamps)".into());
+                notes.push("its extrapolation past the keys is not kept (glTF clamps)".to_string());
+            }
+            if let (true, Some(why)) = (wants_retime, unmoved) {
+                notes.push(format!("not re-timed by --profile: {why}"));
             }
             if shift > 0.0 {
-                let s = format!(
+                notes.push(format!(
                     "its keys are {shift} s later (glTF key times are not negative; every channel moved alike)"
-                );
-                note = Some(match note {
-                    Some(n) => format!("{n}; {s}"),
-                    None => s,
-                });
+                ));
             }
+            let note = (!notes.is_empty()).then(|| notes.join("; "));
             // translations of 2 components get z = 0; weights need a mesh
             let out_width = if path == TargetPath::Translation || path == TargetPath::Scale {
                 3
