@@ -101,7 +101,9 @@ impl Path for Track {
         }
         self.velocity(t)
     }
-    /// The key times.
+    /// The key times, and inside each cubic segment the times where a
+    /// component's derivative vanishes (a 1-D track turning back, or a
+    /// cusp), where `|p'|` has a kink that one quadrature panel would miss.
     fn knots(&self) -> Vec<f64> {
         self.keys().iter().map(|k| k.t).collect()
     }
@@ -115,10 +117,6 @@ impl Path for Track {
             .collect()
     }
     fn breaks_within(&self, a: f64, b: f64) -> Vec<f64> {
-        if !self.interpolation().is_piecewise() {
-            // (see `breaks`)
-            return vec![];
-        }
         let mut out = self.knots_within(a, b);
         let segs = self.segments();
         let first = segs.partition_point(|s| s.t1() <= a);
@@ -138,18 +136,7 @@ impl Path for Track {
         (i.is_piecewise() && i != crate::Interpolation::Step && !self.segments().is_empty())
             .then(|| self.segments())
     }
-    /// The key times, and inside each cubic segment the times where a
-    /// component's derivative vanishes (a 1-D track turning back, or a
-    /// cusp), where `|p'|` has a kink that one quadrature panel would miss.
-    /// A global interpolant (polynomial, Lagrange, barycentric) is smooth
-    /// at its keys: only the ends (split at each key, a fuzzed 256-key
-    /// Lagrange track spent eight panel pairs a key on every Newton arc,
-    /// whatever the budget).
     fn breaks(&self) -> Vec<f64> {
-        if !self.interpolation().is_piecewise() {
-            let (a, b) = self.range();
-            return if b > a { vec![a, b] } else { vec![a] };
-        }
         let mut b: Vec<f64> = self.keys().iter().map(|k| k.t).collect();
         for s in self.segments() {
             segment_turns(s, self.dim(), |t| b.push(t));
