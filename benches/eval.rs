@@ -247,6 +247,7 @@ fn constant_speed(c: &mut Criterion) {
                 profile: 0,
                 start: 0.0,
                 duration: r.random_range(2.0..8.0),
+                offset: 0.0,
                 loop_mode: inbetween::crowd::LoopMode::Loop,
             })
             .collect();

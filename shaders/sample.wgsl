@@ -39,21 +39,23 @@ struct Agent {
     track: u32,
     profile: u32,
     loop_mode: u32,
-    _pad0: u32,
+    side: u32,
     start_hi: f32,
     start_lo: f32,
     inv_duration: f32,
     duration_hi: f32,
     duration_lo: f32,
-    _pad1: f32,
+    offset: f32,
 }
 
-// The frame time of a crowd dispatch (a two-float).
+// The frame time of a crowd dispatch (a two-float) and the crowd's up
+// vector (for SIDE_UP offsets).
 struct Frame {
     time_hi: f32,
     time_lo: f32,
     _pad0: f32,
     _pad1: f32,
+    up: vec4<f32>,
 }
 
 const PARAM_NEWTON_SHIFT: u32 = 8u;
@@ -61,6 +63,9 @@ const PARAM_NEWTON_MASK: u32 = 255u;
 const LOOP_ONCE: u32 = 0u;
 const LOOP_REPEAT: u32 = 1u;
 const LOOP_PING_PONG: u32 = 2u;
+const SIDE_NONE: u32 = 0u;
+const SIDE_PLANE: u32 = 1u;
+const SIDE_UP: u32 = 2u;
 const PROFILE_CONSTANT: u32 = 0u;
 const PROFILE_SINE: u32 = 1u;
 const PROFILE_EASE: u32 = 2u;
@@ -311,5 +316,24 @@ fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     let a = agents[i];
     let tau = agent_tau(a);
     let m = reparam(a.track, a.profile, tau.x);
-    store(i, Sample(m.value, m.dir * tau.y));
+    let h = m.dir * tau.y;
+    store(i, Sample(sideways(m.value, h, a), h));
+}
+
+// `p` moved `a.offset` to the left of the heading `h` (a unit vector or
+// zero): in 2-D along (-h.y, h.x), in 3-D along up x h over its length
+// (not at all where h is along up or zero).
+fn sideways(p: vec4<f32>, h: vec4<f32>, a: Agent) -> vec4<f32> {
+    if a.side == SIDE_PLANE {
+        return p + a.offset * vec4<f32>(-h.y, h.x, 0.0, 0.0);
+    }
+    if a.side == SIDE_UP {
+        let u = frame.up;
+        let c = vec3<f32>(u.y * h.z - u.z * h.y, u.z * h.x - u.x * h.z, u.x * h.y - u.y * h.x);
+        let l = sqrt(c.x * c.x + c.y * c.y + c.z * c.z);
+        if l > 0.0 {
+            return p + vec4<f32>(c * (a.offset / l), 0.0);
+        }
+    }
+    return p;
 }

@@ -10,12 +10,12 @@ use crate::error::{Error, Result, try_vec, zeroed};
 use crate::packed::batch::{Batch, Samples};
 use crate::packed::layout::{
     LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, PackedAgent, PackedFrame, PackedProfile,
-    split, split_short,
+    SIDE_NONE, SIDE_PLANE, SIDE_UP, split, split_short,
 };
 use crate::packed::pack_profiles;
 use crate::track::Track;
 use crate::velocity::Profile;
-use glam::DVec4;
+use glam::{DVec3, DVec4};
 use rayon::prelude::*;
 use std::mem::MaybeUninit;
 
@@ -54,6 +54,28 @@ pub struct Agent {
     pub duration: f64,
     /// What it does after that.
     pub loop_mode: LoopMode,
+    /// How far it walks to the left of its path (length units; negative:
+    /// to the right): along the heading's left normal `(−h.y, h.x)` on a
+    /// 2-D path, along `up × h` (normalised, the crowd's [`Crowd::up`]) on
+    /// a 3-D path, not at all where the heading is zero or along `up`. The
+    /// heading stays the path's. On a ping-pong return leg the heading
+    /// turns round and so does its left: the agent keeps to its side of
+    /// travel. 0 on 1-D and 4-D paths.
+    pub offset: f64,
+}
+
+impl Default for Agent {
+    /// Path 0, profile 0, starting at 0, one unit of time, once, no offset.
+    fn default() -> Self {
+        Self {
+            path: 0,
+            profile: 0,
+            start: 0.0,
+            duration: 1.0,
+            loop_mode: LoopMode::Once,
+            offset: 0.0,
+        }
+    }
 }
 
 /// A crowd: paths (any piecewise track of 1 to 4 components), profiles and
@@ -65,7 +87,7 @@ pub struct Agent {
 /// use glam::DVec2;
 /// let lane = Track::from_pairs("lane", &[(0.0, DVec2::ZERO), (1.0, DVec2::new(3.0, 4.0))], Interpolation::Linear)?;
 /// let agents = (0..100)
-///     .map(|i| Agent { path: 0, profile: 0, start: -0.01 * i as f64, duration: 2.0, loop_mode: LoopMode::Once })
+///     .map(|i| Agent { path: 0, profile: 0, start: -0.01 * i as f64, duration: 2.0, loop_mode: LoopMode::Once, offset: 0.0 })
 ///     .collect();
 /// let crowd = Crowd::new(vec![lane], vec![Profile::Constant], agents)?;
 /// let frame = crowd.eval_cpu(1.0)?;           // or Gpu::crowd on the uploaded crowd
@@ -83,6 +105,7 @@ pub struct Crowd {
     batch: Batch,
     tables: Vec<f32>,
     packed_profiles: (Vec<PackedProfile>, Vec<[f32; 2]>),
+    up: DVec3,
 }
 
 impl Crowd {
@@ -145,6 +168,18 @@ impl Crowd {
                     Self::MIN_DURATION
                 ));
             }
+            if !(a.offset.is_finite() && (a.offset as f32).is_finite()) {
+                return bad(format!("offset {} is not a number f32 holds", a.offset));
+            }
+            let dim = paths[a.path as usize].dim();
+            if a.offset != 0.0 && !(dim == 2 || dim == 3) {
+                return bad(format!(
+                    "offset {} on path {}, which has {dim} component{}: offsets need a 2-D or 3-D path",
+                    a.offset,
+                    a.path,
+                    if dim == 1 { "" } else { "s" }
+                ));
+            }
         }
         let packed_profiles = pack_profiles(&profiles)?;
         let batch = Batch::from_tracks(&paths)?;
@@ -159,7 +194,34 @@ impl Crowd {
             batch,
             tables,
             packed_profiles,
+            up: DVec3::Y,
         })
+    }
+
+    /// The crowd with `up` (normalised) as the up vector of 3-D offsets
+    /// ([`Agent::offset`]); +Y by default.
+    /// Errors: [`Error::BadAgent`] for an up vector that is zero or not
+    /// finite.
+    pub fn with_up(mut self, up: DVec3) -> Result<Self> {
+        let n = up.normalize_or_zero();
+        if n == DVec3::ZERO || !n.is_finite() || !n.as_vec3().is_finite() {
+            return Err(Error::BadAgent {
+                agent: 0,
+                why: format!("up vector {up} is not a finite, non-zero vector"),
+            });
+        }
+        self.up = n;
+        Ok(self)
+    }
+
+    /// The up vector of 3-D offsets (unit).
+    pub fn up(&self) -> DVec3 {
+        self.up
+    }
+
+    /// The frame uniform at `time`: the time and the up vector.
+    pub(crate) fn frame(&self, time: f64) -> PackedFrame {
+        PackedFrame::new(time, self.up.as_vec3().extend(0.0).to_array())
     }
 
     /// The duration that makes an agent on `path` move at `speed` (length
@@ -212,17 +274,23 @@ impl Crowd {
             .map(|a| {
                 let (start_hi, start_lo) = split(a.start);
                 let (duration_hi, duration_lo) = split_short(a.duration);
+                let dim = self.paths[a.path as usize].dim();
                 PackedAgent {
                     track: a.path,
                     profile: a.profile,
                     loop_mode: a.loop_mode.gpu(),
-                    _pad0: 0,
+                    side: match dim {
+                        _ if a.offset == 0.0 => SIDE_NONE,
+                        2 => SIDE_PLANE,
+                        3 => SIDE_UP,
+                        _ => SIDE_NONE,
+                    },
                     start_hi,
                     start_lo,
                     inv_duration: (1.0 / a.duration) as f32,
                     duration_hi,
                     duration_lo,
-                    _pad1: 0.0,
+                    offset: a.offset as f32,
                 }
             })
             .collect()
@@ -268,7 +336,8 @@ impl Crowd {
     /// eased) point, `T(s)` by adaptive quadrature and safeguarded root
     /// finding to `10⁻¹²` of the path's length ([`ArcTable::exact`] and
     /// [`ArcTable::t_of_s_exact`]): no table of the crowd's size and none
-    /// of its Newton steps, so the f32 paths are checked against the truth.
+    /// of its Newton steps, so the f32 paths are checked against the truth;
+    /// the position moved sideways by the agent's offset.
     /// `table` may pass the path's [`ArcTable::exact`] to save building it
     /// (any other table of true lengths gives the same answer to within
     /// its accuracy).
@@ -288,8 +357,16 @@ impl Crowd {
         let t = table.t_of_s_exact(path, s, 1e-12 * table.length());
         let v = path.velocity(t);
         let len = v.length();
-        let dir = if len > 0.0 { v / len } else { DVec4::ZERO };
-        (path.point(t), dir * sign)
+        let h = if len > 0.0 { v / len } else { DVec4::ZERO } * sign;
+        let p = path.point(t);
+        // sideways by the offset (f64, its own arithmetic: see Agent::offset)
+        let side = match path.dim() {
+            _ if a.offset == 0.0 => DVec4::ZERO,
+            2 => DVec4::new(-h.y, h.x, 0.0, 0.0),
+            3 => self.up.cross(h.truncate()).normalize_or_zero().extend(0.0),
+            _ => DVec4::ZERO,
+        };
+        (p + a.offset * side, h)
     }
 
     /// Every agent at `time` on the CPU (f32, the mirror of the GPU's
@@ -324,7 +401,7 @@ impl Crowd {
         check_frame_time(time)?;
         let steps = self.batch.grid_steps(self.table_size + 1)?;
         let inp = self.sample_inputs(&steps);
-        let frame = PackedFrame::at(time);
+        let frame = self.frame(time);
         let agents = self.gpu_agents();
         let n = agents.len();
         let mut values: Vec<[f32; 4]> = try_vec(n, "crowd positions")?;

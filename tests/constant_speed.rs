@@ -268,6 +268,7 @@ fn crowd(paths: &[Track]) -> Crowd {
             profile: r.random_range(0..profiles().len() as u32),
             start: r.random_range(-5.0..5.0),
             duration: r.random_range(0.5..4.0),
+            offset: 0.0,
             loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][r.random_range(0..3)],
         })
         .collect();

@@ -38,6 +38,7 @@ fn crowd(seed: u64, agents: usize, paths: usize) -> Crowd {
             profile: r.random_range(0..3),
             start: r.random_range(-5.0..5.0),
             duration: r.random_range(0.5..4.0),
+            offset: 0.0,
             loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][r.random_range(0..3)],
         })
         .collect();
@@ -143,6 +144,7 @@ fn loop_modes_and_bad_agents() {
         profile: 0,
         start: 1.0,
         duration: 2.0,
+        offset: 0.0,
         loop_mode: m,
     };
     assert_eq!(Crowd::tau(&a(LoopMode::Once), 0.0), (0.0, 1.0));
@@ -190,4 +192,144 @@ fn loop_modes_and_bad_agents() {
     ));
     let d = Crowd::duration_for_speed(&[t], 0, 2.0).unwrap();
     assert!((d - 2f64.sqrt() / 2.0).abs() < 1e-9);
+}
+
+/// Frames of `c` on the CPU and, where there is one, the GPU.
+fn frames_on_devices(c: &Crowd, time: f64) -> Vec<(&'static str, inbetween::Samples)> {
+    let mut out = vec![("cpu", c.eval_cpu(time).unwrap())];
+    if let Some(gpu) = gpu() {
+        let up = gpu.upload_crowd(c).unwrap();
+        out.push((
+            "gpu",
+            gpu.read(&gpu.crowd(&up, time, true).unwrap()).unwrap(),
+        ));
+    }
+    out
+}
+
+/// Offsets: each agent is |offset| from where the same agent without one
+/// is (1e-6 relative, on the same device), to the left of its heading
+/// for a positive offset (the heading's left normal in 2-D, `up × h` in
+/// 3-D with up +Y or +Z), across its heading and `up`, and with the same
+/// heading; against the f64 reference it is where the truth is moved
+/// sideways (within the crowd tolerance). Negative control: the agents
+/// without offsets fail the distance check.
+#[test]
+fn offsets_move_agents_sideways_by_their_length_on_both_devices() {
+    let mut r = rng(2026);
+    for (dim, up) in [
+        (2, glam::DVec3::Y),
+        (3, glam::DVec3::Y),
+        (3, glam::DVec3::Z),
+    ] {
+        let paths: Vec<Track> = (0..6)
+            .map(|i| {
+                let keys = rkeys(&mut r, 5 + i, dim, 10.0, -1.0);
+                Track::new("path", keys, Interpolation::CatmullRom).unwrap()
+            })
+            .collect();
+        let agents: Vec<Agent> = (0..400)
+            .map(|i| Agent {
+                path: (i % 6) as u32,
+                profile: (i % 2) as u32,
+                start: r.random_range(-2.0..1.0),
+                duration: r.random_range(1.0..4.0),
+                loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][i % 3],
+                offset: r.random_range(-3.0..3.0),
+            })
+            .collect();
+        let profiles = vec![Profile::Constant, Profile::EaseInOutSine];
+        let with = Crowd::new(paths.clone(), profiles.clone(), agents.clone())
+            .unwrap()
+            .with_up(up)
+            .unwrap();
+        let plain: Vec<Agent> = agents.iter().map(|a| Agent { offset: 0.0, ..*a }).collect();
+        let without = Crowd::new(paths.clone(), profiles, plain).unwrap();
+        let tables: Vec<ArcTable> = paths.iter().map(ArcTable::exact).collect();
+        for time in [0.3, 1.7] {
+            let moved = frames_on_devices(&with, time);
+            let still = frames_on_devices(&without, time);
+            for ((dev, m), (_, s)) in moved.iter().zip(&still) {
+                let (mut worst_len, mut worst_truth, mut checked) = (0.0f64, 0.0f64, 0);
+                let mut control = 0.0f64;
+                for (i, a) in agents.iter().enumerate() {
+                    let p = glam::Vec4::from_array(m.values[i]).as_dvec4();
+                    let q = glam::Vec4::from_array(s.values[i]).as_dvec4();
+                    let h = glam::Vec4::from_array(s.derivs[i]).as_dvec4();
+                    assert_eq!(
+                        m.derivs[i], s.derivs[i],
+                        "{dev}: the heading stays the path's"
+                    );
+                    // the side in f64 from the f32 heading
+                    let left = match dim {
+                        2 => glam::DVec4::new(-h.y, h.x, 0.0, 0.0),
+                        _ => up.cross(h.truncate()).normalize_or_zero().extend(0.0),
+                    };
+                    if left.length() < 0.5 {
+                        continue; // heading along up or zero: no side
+                    }
+                    checked += 1;
+                    let d = p - q;
+                    // (relative to the offset or the position, whichever is
+                    // larger: f32 positions round to 6e-8 of themselves)
+                    let scale = a.offset.abs().max(q.length());
+                    worst_len = worst_len.max((d.length() - a.offset.abs()).abs() / scale);
+                    control = control.max(a.offset.abs() / scale);
+                    assert!(
+                        d.dot(left) * a.offset > 0.0,
+                        "{dev}: agent {i} on the wrong side"
+                    );
+                    assert!(
+                        d.dot(h).abs() <= 1e-6 * scale,
+                        "{dev}: not across the heading"
+                    );
+                    if dim == 3 {
+                        assert!(
+                            d.truncate().dot(up).abs() <= 1e-6 * scale,
+                            "{dev}: not across up"
+                        );
+                    }
+                    let (truth, _) = with.reference(i, time, Some(&tables[a.path as usize]));
+                    worst_truth =
+                        worst_truth.max(maxdiff(p, truth) / tables[a.path as usize].length());
+                }
+                println!(
+                    "{dim}-D up {up}, {dev}, t {time}: |d| off by {worst_len:.1e}, truth {worst_truth:.1e}"
+                );
+                assert!(checked > 300, "{checked}");
+                assert!(worst_len <= 1e-6, "{dev}: {worst_len:e}");
+                assert!(worst_truth <= CROWD_TOL, "{dev}: {worst_truth:e}");
+                assert!(control > 1e-6, "negative control");
+            }
+        }
+    }
+    // offsets on 1-D paths and past f32 are refused; up must be a direction
+    let line = Track::new("line", rkeys(&mut r, 3, 1, 1.0, 0.0), Interpolation::Linear).unwrap();
+    let one = |offset| {
+        Crowd::new(
+            vec![line.clone()],
+            vec![Profile::Constant],
+            vec![Agent {
+                offset,
+                ..Agent::default()
+            }],
+        )
+    };
+    assert!(matches!(one(1.0), Err(Error::BadAgent { agent: 0, .. })));
+    assert!(one(0.0).is_ok());
+    let flat = Track::new("flat", rkeys(&mut r, 3, 2, 1.0, 0.0), Interpolation::Linear).unwrap();
+    for bad in [f64::NAN, 1e39] {
+        let c = Crowd::new(
+            vec![flat.clone()],
+            vec![Profile::Constant],
+            vec![Agent {
+                offset: bad,
+                ..Agent::default()
+            }],
+        );
+        assert!(matches!(c, Err(Error::BadAgent { agent: 0, .. })), "{bad}");
+    }
+    let c = Crowd::new(vec![flat], vec![Profile::Constant], vec![Agent::default()]).unwrap();
+    assert!(c.clone().with_up(glam::DVec3::ZERO).is_err());
+    assert!(c.with_up(glam::DVec3::new(0.0, 0.0, 2.0)).unwrap().up() == glam::DVec3::Z);
 }

@@ -179,12 +179,25 @@ fn crowd() -> Crowd {
         paths.extend(gpu_tracks(&mut r, interp, 20, 10));
     }
     let agents = (0..5000)
-        .map(|_| Agent {
-            path: r.random_range(0..paths.len() as u32),
-            profile: r.random_range(0..2),
-            start: r.random_range(-3.0..3.0),
-            duration: r.random_range(0.5..3.0),
-            loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][r.random_range(0..3)],
+        .map(|_| {
+            let path = r.random_range(0..paths.len() as u32);
+            let dim = paths[path as usize].dim();
+            Agent {
+                path,
+                profile: r.random_range(0..2),
+                start: r.random_range(-3.0..3.0),
+                duration: r.random_range(0.5..3.0),
+                // sideways on the 2-D and 3-D paths, about up = +Z (small
+                // beside the path: the heading's error at a tight turn,
+                // up to 3e-3, moves the offset point by that much of it)
+                offset: if dim == 2 || dim == 3 {
+                    r.random_range(-3e-3..3e-3) * paths[path as usize].extent()
+                } else {
+                    0.0
+                },
+                loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong]
+                    [r.random_range(0..3)],
+            }
         })
         .collect();
     Crowd::new(
@@ -192,6 +205,8 @@ fn crowd() -> Crowd {
         vec![Profile::Constant, Profile::EaseInOutSine],
         agents,
     )
+    .unwrap()
+    .with_up(glam::DVec3::Z)
     .unwrap()
 }
 

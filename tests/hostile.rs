@@ -432,6 +432,7 @@ fn crowds_refuse_what_f32_cannot_follow_on_both_paths() {
         profile: 0,
         start: 0.0,
         duration: 2.0,
+        offset: 0.0,
         loop_mode: LoopMode::Loop,
     };
     for bad in [

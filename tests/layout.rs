@@ -117,20 +117,20 @@ fn rust_structs_match_their_wgsl_twins() {
             track,
             profile,
             loop_mode,
-            _pad0,
+            side,
             start_hi,
             start_lo,
             inv_duration,
             duration_hi,
             duration_lo,
-            _pad1
+            offset
         ]
     );
     same_layout!(
         &sample,
         "Frame",
         PackedFrame,
-        [time_hi, time_lo, _pad0, _pad1]
+        [time_hi, time_lo, _pad0, _pad1, up]
     );
     let bez = module(&shaders::bezier(), "bezier.wgsl");
     same_layout!(
@@ -182,6 +182,9 @@ fn shader_constants_match_rust() {
         ("LOOP_ONCE", LOOP_ONCE),
         ("LOOP_REPEAT", LOOP_REPEAT),
         ("LOOP_PING_PONG", LOOP_PING_PONG),
+        ("SIDE_NONE", inbetween::packed::layout::SIDE_NONE),
+        ("SIDE_PLANE", inbetween::packed::layout::SIDE_PLANE),
+        ("SIDE_UP", inbetween::packed::layout::SIDE_UP),
         (
             "PARAM_NEWTON_SHIFT",
             inbetween::packed::layout::PARAM_NEWTON_SHIFT,

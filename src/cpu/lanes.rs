@@ -13,7 +13,7 @@
 //! again by [`crowd_agent`].
 
 use super::eval::{Sample, grid_time, norm, segment_eval, time_diff};
-use super::sample::{GL_W, GL_X, SampleInputs, crowd_agent, hermite_guess, sigma};
+use super::sample::{GL_W, GL_X, SampleInputs, crowd_agent, hermite_guess, sideways, sigma};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PackedAgent, PackedFrame, PackedSegment, PackedTrack, ROT_MASK,
     ROT_SHIFT, TRACK_STEP,
@@ -56,7 +56,11 @@ pub fn crowd_agents(
                 alone += 1;
                 crowd_agent(inp, &group[l], frame)
             } else {
-                out[l]
+                let s = out[l];
+                Sample {
+                    value: sideways(s.value, s.deriv, &group[l], frame),
+                    deriv: s.deriv,
+                }
             };
             put(g * LANES + l, s);
         }
@@ -500,13 +504,23 @@ mod tests {
             Profile::Table(vec![(0.0, 0.0), (0.3, 0.1), (0.8, 0.9), (1.0, 1.0)]),
         ];
         let agents: Vec<Agent> = (0..3001)
-            .map(|_| Agent {
-                path: r.random_range(0..paths.len() as u32),
-                profile: r.random_range(0..profiles.len() as u32),
-                start: r.random_range(-3.0..3.0),
-                duration: r.random_range(0.5..8.0),
-                loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong]
-                    [r.random_range(0..3)],
+            .map(|_| {
+                let path = r.random_range(0..paths.len() as u32);
+                let dim = paths[path as usize].dim();
+                Agent {
+                    path,
+                    profile: r.random_range(0..profiles.len() as u32),
+                    start: r.random_range(-3.0..3.0),
+                    duration: r.random_range(0.5..8.0),
+                    // sideways on 2-D and 3-D paths
+                    offset: if dim == 2 || dim == 3 {
+                        r.random_range(-2.0..2.0)
+                    } else {
+                        0.0
+                    },
+                    loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong]
+                        [r.random_range(0..3)],
+                }
             })
             .collect();
         let (mut by_lanes, mut total) = (0, 0);
@@ -518,11 +532,13 @@ mod tests {
                 table,
                 newton,
             )
+            .unwrap()
+            .with_up(glam::DVec3::new(0.3, 0.2, 1.0))
             .unwrap();
             let steps = c.batch().grid_steps(table + 1).unwrap();
             let inp = c.sample_inputs(&steps);
             for time in [-4.0, 0.0, 0.37, 2.5, 7.9, 1e3 + 0.1] {
-                let frame = PackedFrame::at(time);
+                let frame = c.frame(time);
                 let n = agents.len();
                 let (mut v, mut d) = (vec![[0.0; 4]; n], vec![[0.0; 4]; n]);
                 let packed = c.gpu_agents();
@@ -534,7 +550,7 @@ mod tests {
                     assert_eq!(bits(v[i]), bits(s.value.to_array()), "agent {i} at {time}");
                     assert_eq!(bits(d[i]), bits(s.deriv.to_array()), "agent {i} at {time}");
                     // negative control: the next frame moves the agent
-                    let later = crowd_agent(&inp, a, &PackedFrame::at(time + 0.01));
+                    let later = crowd_agent(&inp, a, &c.frame(time + 0.01));
                     differ += (later.value != s.value) as usize;
                 }
                 assert!(differ > n / 2, "{differ} of {n} agents moved");

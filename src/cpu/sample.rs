@@ -5,9 +5,9 @@
 use super::eval::{Sample, eval_track, find_segment, grid_time, norm, segment_eval, time_diff};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE, PackedAgent,
-    PackedFrame, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack,
+    PackedFrame, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack, SIDE_PLANE, SIDE_UP,
 };
-use glam::Vec4;
+use glam::{Vec3, Vec4};
 use std::f32::consts::PI;
 
 /// WGSL `sigma`: (σ(τ), σ'(τ)).
@@ -317,10 +317,34 @@ pub fn agent_tau(a: &PackedAgent, frame: &PackedFrame) -> (f32, f32) {
 pub fn crowd_agent(inp: &SampleInputs, a: &PackedAgent, frame: &PackedFrame) -> Sample {
     let (tau, sign) = agent_tau(a, frame);
     let m = reparam(inp, a.track as usize, a.profile as usize, tau);
+    let h = m.dir * sign;
     Sample {
-        value: m.value,
-        deriv: m.dir * sign,
+        value: sideways(m.value, h, a, frame),
+        deriv: h,
     }
+}
+
+/// WGSL `sideways`: `p` moved `a.offset` to the left of the heading `h`
+/// (a unit vector or zero): for [`SIDE_PLANE`] along `(−h.y, h.x)`, for
+/// [`SIDE_UP`] along `up × h` over its length (not at all where `h` is
+/// along `up` or zero).
+pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame) -> Vec4 {
+    if a.side == SIDE_PLANE {
+        return p + a.offset * Vec4::new(-h.y, h.x, 0.0, 0.0);
+    }
+    if a.side == SIDE_UP {
+        let u = frame.up;
+        let c = Vec3::new(
+            u[1] * h.z - u[2] * h.y,
+            u[2] * h.x - u[0] * h.z,
+            u[0] * h.y - u[1] * h.x,
+        );
+        let l = (c.x * c.x + c.y * c.y + c.z * c.z).sqrt();
+        if l > 0.0 {
+            return p + (c * (a.offset / l)).extend(0.0);
+        }
+    }
+    p
 }
 
 /// The sample stage on the CPU for a whole batch: `tables` as built by

@@ -30,6 +30,8 @@ pub struct GpuCrowd {
     resident: Option<Resident>,
     agents: usize,
     newton: u32,
+    /// The crowd's up vector, as uploaded.
+    up: [f32; 4],
 }
 
 /// One dispatch of a resident frame: its pipeline, parameters, bind group
@@ -86,7 +88,7 @@ impl GpuCrowd {
 }
 
 impl Gpu {
-    /// Uploads a crowd, builds its tables on the GPU, compiles the frame
+    /// Uploads a crowd (its up vector with it), builds its tables on the GPU, compiles the frame
     /// pipeline and waits for all of it (so that the time this call takes
     /// is the set-up's, and frame 1 pays for nothing more).
     ///
@@ -121,7 +123,7 @@ impl Gpu {
         }
         let frame = self.buffer_init(
             "frame",
-            bytemuck::bytes_of(&PackedFrame::at(0.0)),
+            bytemuck::bytes_of(&crowd.frame(0.0)),
             wgpu::BufferUsages::UNIFORM,
         )?;
         // the frame pipelines are compiled here, not in frame 1
@@ -140,6 +142,7 @@ impl Gpu {
             resident: None,
             agents: crowd.agents().len(),
             newton: crowd.newton(),
+            up: crowd.up().as_vec3().extend(0.0).to_array(),
         })
     }
 
@@ -187,8 +190,11 @@ impl Gpu {
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64, heading: bool) -> Result<GpuOutput> {
         crate::crowd::check_frame_time(time)?;
         self.check_output(crowd.agents, heading)?;
-        self.queue
-            .write_buffer(&crowd.frame, 0, bytemuck::bytes_of(&PackedFrame::at(time)));
+        self.queue.write_buffer(
+            &crowd.frame,
+            0,
+            bytemuck::bytes_of(&PackedFrame::new(time, crowd.up)),
+        );
         let mut out = GpuOutput {
             chunks: vec![],
             len: crowd.agents,
@@ -305,8 +311,11 @@ impl Gpu {
             res.heading = heading;
             res.output.derivative = heading;
         }
-        self.queue
-            .write_buffer(&crowd.frame, 0, bytemuck::bytes_of(&PackedFrame::at(time)));
+        self.queue.write_buffer(
+            &crowd.frame,
+            0,
+            bytemuck::bytes_of(&PackedFrame::new(time, crowd.up)),
+        );
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.record_frame(&mut enc, res, None)?;
         Ok(enc)

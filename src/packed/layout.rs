@@ -239,8 +239,8 @@ pub struct PackedAgent {
     pub profile: u32,
     /// `LOOP_*`.
     pub loop_mode: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// `SIDE_*`: which way `offset` displaces the agent.
+    pub side: u32,
     /// Start time, high part.
     pub start_hi: f32,
     /// Start time, low part.
@@ -251,9 +251,18 @@ pub struct PackedAgent {
     pub duration_hi: f32,
     /// Duration, low part.
     pub duration_lo: f32,
-    /// Padding.
-    pub _pad1: f32,
+    /// Sideways displacement (length units, + to the left of the heading).
+    pub offset: f32,
 }
+
+/// WGSL `Agent.side`: no sideways offset.
+pub const SIDE_NONE: u32 = 0;
+/// WGSL `Agent.side`: a 2-D path, offset along the heading's left normal
+/// `(−h.y, h.x)`.
+pub const SIDE_PLANE: u32 = 1;
+/// WGSL `Agent.side`: a 3-D path, offset along `up × h / |up × h|` (none
+/// where the heading is along `up`).
+pub const SIDE_UP: u32 = 2;
 
 /// A crowd dispatch's frame time (WGSL `Frame`, a uniform).
 #[repr(C)]
@@ -267,17 +276,24 @@ pub struct PackedFrame {
     pub _pad0: f32,
     /// Padding.
     pub _pad1: f32,
+    /// The crowd's up vector (unit; `w` 0) for [`SIDE_UP`] offsets.
+    pub up: [f32; 4],
 }
 
 impl PackedFrame {
-    /// The frame at `time`, split into a two-float.
+    /// The frame at `time`, split into a two-float, with up +Y.
     pub fn at(time: f64) -> Self {
+        Self::new(time, [0.0, 1.0, 0.0, 0.0])
+    }
+    /// The frame at `time` with the crowd's `up`.
+    pub fn new(time: f64, up: [f32; 4]) -> Self {
         let (time_hi, time_lo) = split(time);
         Self {
             time_hi,
             time_lo,
             _pad0: 0.0,
             _pad1: 0.0,
+            up,
         }
     }
 }
