@@ -531,3 +531,46 @@ pub(crate) fn zeroed<T: Copy + Default>(s: &mut [std::mem::MaybeUninit<T>]) -> &
 
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Where the relative path `rel` (a glTF buffer URI, a crowd file's
+/// reference; `what` names it in messages, `whose` the folder) leads from
+/// `dir`, canonicalised. Unless `anywhere`: only a relative path without a
+/// scheme, and only to a place inside `dir` (symlinks followed first).
+pub(crate) fn resolve_inside(
+    dir: &std::path::Path,
+    rel: &str,
+    anywhere: bool,
+    what: &str,
+    whose: &str,
+) -> std::result::Result<std::path::PathBuf, String> {
+    let dir = if dir.as_os_str().is_empty() {
+        std::path::Path::new(".")
+    } else {
+        dir
+    };
+    let path = std::path::Path::new(rel);
+    let scheme = rel
+        .split_once(':')
+        .is_some_and(|(s, _)| !s.is_empty() && !s.contains(['/', '\\']));
+    if !anywhere && (scheme || path.has_root() || rel.starts_with(['/', '\\'])) {
+        return Err(format!(
+            "{what} '{rel}' is not a path relative to {whose} folder (absolute paths and schemes are refused)"
+        ));
+    }
+    let joined = dir.join(path);
+    let real = joined
+        .canonicalize()
+        .map_err(|e| format!("'{}': {e}", joined.display()))?;
+    if !anywhere {
+        let root = dir
+            .canonicalize()
+            .map_err(|e| format!("{whose} folder '{}': {e}", dir.display()))?;
+        if !real.starts_with(&root) {
+            return Err(format!(
+                "{what} '{rel}' leads out of {whose} folder (to '{}'); only files inside it are read",
+                real.display()
+            ));
+        }
+    }
+    Ok(real)
+}

@@ -47,7 +47,7 @@ pub struct Document {
 }
 
 /// Line and column (1-based) of a channel, and of each of its keys.
-type Place = ((usize, usize), Vec<(usize, usize)>);
+pub(crate) type Place = ((usize, usize), Vec<(usize, usize)>);
 
 /// The file name, and per channel name the byte-offset line and column of
 /// the channel and of each of its keys.
@@ -94,7 +94,7 @@ impl Document {
 
 /// A JSON object kept as (name, raw value) pairs in file order, so that
 /// duplicate names are caught and positions are known.
-struct Entries<'a>(Vec<(String, &'a RawValue)>);
+pub(crate) struct Entries<'a>(pub(crate) Vec<(String, &'a RawValue)>);
 
 impl<'de: 'a, 'a> Deserialize<'de> for Entries<'a> {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
@@ -275,7 +275,7 @@ fn line_col(src: &str, offset: usize) -> (usize, usize) {
 }
 
 /// Byte offset of `raw` inside `src` (it borrows from it).
-fn offset_of(src: &str, raw: &RawValue) -> usize {
+pub(crate) fn offset_of(src: &str, raw: &RawValue) -> usize {
     (raw.get().as_ptr() as usize).saturating_sub(src.as_ptr() as usize)
 }
 
@@ -309,7 +309,7 @@ pub fn extrapolation_from_name(name: &str) -> Option<Extrapolation> {
     })
 }
 
-struct Ctx<'s> {
+pub(crate) struct Ctx<'s> {
     file: &'s str,
     src: &'s str,
     /// (line, byte offset of that line's start, byte offset) of the last
@@ -317,8 +317,18 @@ struct Ctx<'s> {
     cursor: std::cell::Cell<(usize, usize, usize)>,
 }
 
-impl Ctx<'_> {
-    fn at(&self, offset: usize, message: String, inner: Option<Error>) -> Error {
+impl<'s> Ctx<'s> {
+    /// The context of `src` (without a byte-order mark: [`without_bom`]),
+    /// `file` naming it in errors.
+    pub(crate) fn new(file: &'s str, src: &'s str) -> Self {
+        Ctx {
+            file,
+            src,
+            cursor: std::cell::Cell::new((1, 0, 0)),
+        }
+    }
+
+    pub(crate) fn at(&self, offset: usize, message: String, inner: Option<Error>) -> Error {
         let (line, column) = line_col(self.src, offset);
         Error::File {
             file: self.file.to_owned(),
@@ -385,7 +395,7 @@ impl Ctx<'_> {
     }
 
     /// A serde error inside the raw value starting at `base`.
-    fn serde(&self, base: usize, e: serde_json::Error, what: &str) -> Error {
+    pub(crate) fn serde(&self, base: usize, e: serde_json::Error, what: &str) -> Error {
         let (l, c) = (e.line(), e.column());
         let (bl, bc) = line_col(self.src, base);
         let (line, column) = if l <= 1 {
@@ -405,6 +415,68 @@ impl Ctx<'_> {
     }
 }
 
+/// `src` with a UTF-8 byte-order mark (which JSON parsers may ignore)
+/// replaced by three spaces, keeping every byte offset.
+pub(crate) fn without_bom(src: &str) -> std::borrow::Cow<'_, str> {
+    match src.strip_prefix('\u{feff}') {
+        Some(rest) => format!("   {rest}").into(),
+        None => src.into(),
+    }
+}
+
+/// One channel of the keyframe format (`{"interpolation": …, "keys": […]}`)
+/// named `name` at `raw` in the text of `cx`, validated, with where it
+/// and its keys sit. Errors: [`Error::File`] at the channel or key.
+pub(crate) fn channel(cx: &Ctx, name: &str, raw: &RawValue) -> Result<(Track, Place)> {
+    let src = cx.src;
+    let base = offset_of(src, raw);
+    let ch: ChannelDef = serde_json::from_str(raw.get())
+        .map_err(|e| cx.serde(base, e, &format!("channel '{name}'")))?;
+    let interp = interpolation_from_name(&ch.interpolation, ch.tension).ok_or_else(|| {
+        cx.at(
+            base,
+            format!(
+                "channel '{name}': unknown interpolation '{}' (step, linear, hermite, catmull-rom, cardinal, kochanek-bartels, bezier, polynomial, lagrange, barycentric)",
+                ch.interpolation
+            ),
+            None,
+        )
+    })?;
+    let extrap = match &ch.extrapolation {
+        None => Extrapolation::Clamp,
+        Some(e) => extrapolation_from_name(e).ok_or_else(|| {
+            cx.at(base, format!("channel '{name}': unknown extrapolation '{e}' (clamp, linear, cycle, ping-pong)"), None)
+        })?,
+    };
+    let (defs, key_pos) = cx.keys::<KeyDef>(&ch.keys, &format!("channel '{name}'"))?;
+    let mut keys = Vec::with_capacity(defs.len());
+    for (i, (kd, &kbase)) in defs.iter().zip(&key_pos).enumerate() {
+        let value = |v: &ValueDef, what: &str| {
+            from_components(v.components()).map(|x| (x, v.components().len())).ok_or_else(|| {
+                cx.at(
+                    kbase,
+                    format!("channel '{name}', key {i}: {what} has {} components; 1 to 4 are supported", v.components().len()),
+                    None,
+                )
+            })
+        };
+        let (v, dim) = value(&kd.v, "v")?;
+        let mut k = Key::from_dvec4(kd.t, v, dim);
+        if let Some(x) = &kd.tin {
+            k.tin = Some(value(x, "in")?);
+        }
+        if let Some(x) = &kd.out {
+            k.tout = Some(value(x, "out")?);
+        }
+        k.tcb.tension = kd.tension.unwrap_or(0.0);
+        k.tcb.continuity = kd.continuity.unwrap_or(0.0);
+        k.tcb.bias = kd.bias.unwrap_or(0.0);
+        keys.push(k);
+    }
+    let track = Track::new(name, keys, interp).map_err(|e| cx.track(e, &key_pos, base))?;
+    Ok((track.with_extrapolation(extrap), cx.places(base, &key_pos)))
+}
+
 /// Loads a document from JSON text; `file` names it in errors.
 ///
 /// Errors: [`Error::File`] for everything: malformed JSON, unknown fields,
@@ -412,75 +484,18 @@ impl Ctx<'_> {
 /// or more than 4 components, and every validation error of
 /// [`Track::new`] (then `inner` holds it, naming the channel and key).
 pub fn parse(file: &str, src: &str) -> Result<Document> {
-    // a UTF-8 byte-order mark is accepted (JSON parsers may ignore it);
-    // three spaces in its place keep every byte offset
-    let unbom;
-    let src = match src.strip_prefix('\u{feff}') {
-        Some(rest) => {
-            unbom = format!("   {rest}");
-            unbom.as_str()
-        }
-        None => src,
-    };
-    let cx = Ctx {
-        file,
-        src,
-        cursor: std::cell::Cell::new((1, 0, 0)),
-    };
+    let src = without_bom(src);
+    let cx = Ctx::new(file, &src);
+    let src: &str = &src;
     let doc: DocDef = serde_json::from_str(src).map_err(|e| cx.serde(0, e, "document"))?;
     let mut out = Document::default();
     out.places.file = file.to_owned();
     for (name, raw) in doc.channels.map(|e| e.0).unwrap_or_default() {
         let base = offset_of(src, raw);
-        let ch: ChannelDef = serde_json::from_str(raw.get())
-            .map_err(|e| cx.serde(base, e, &format!("channel '{name}'")))?;
-        let interp = interpolation_from_name(&ch.interpolation, ch.tension).ok_or_else(|| {
-            cx.at(
-                base,
-                format!(
-                    "channel '{name}': unknown interpolation '{}' (step, linear, hermite, catmull-rom, cardinal, kochanek-bartels, bezier, polynomial, lagrange, barycentric)",
-                    ch.interpolation
-                ),
-                None,
-            )
-        })?;
-        let extrap = match &ch.extrapolation {
-            None => Extrapolation::Clamp,
-            Some(e) => extrapolation_from_name(e).ok_or_else(|| {
-                cx.at(base, format!("channel '{name}': unknown extrapolation '{e}' (clamp, linear, cycle, ping-pong)"), None)
-            })?,
-        };
-        let (defs, key_pos) = cx.keys::<KeyDef>(&ch.keys, &format!("channel '{name}'"))?;
-        let mut keys = Vec::with_capacity(defs.len());
-        for (i, (kd, &kbase)) in defs.iter().zip(&key_pos).enumerate() {
-            let value = |v: &ValueDef, what: &str| {
-                from_components(v.components()).map(|x| (x, v.components().len())).ok_or_else(|| {
-                    cx.at(
-                        kbase,
-                        format!("channel '{name}', key {i}: {what} has {} components; 1 to 4 are supported", v.components().len()),
-                        None,
-                    )
-                })
-            };
-            let (v, dim) = value(&kd.v, "v")?;
-            let mut k = Key::from_dvec4(kd.t, v, dim);
-            if let Some(x) = &kd.tin {
-                k.tin = Some(value(x, "in")?);
-            }
-            if let Some(x) = &kd.out {
-                k.tout = Some(value(x, "out")?);
-            }
-            k.tcb.tension = kd.tension.unwrap_or(0.0);
-            k.tcb.continuity = kd.continuity.unwrap_or(0.0);
-            k.tcb.bias = kd.bias.unwrap_or(0.0);
-            keys.push(k);
-        }
-        let track = Track::new(&name, keys, interp).map_err(|e| cx.track(e, &key_pos, base))?;
-        out.places
-            .channels
-            .insert(name.clone(), cx.places(base, &key_pos));
+        let (track, place) = channel(&cx, &name, raw)?;
+        out.places.channels.insert(name.clone(), place);
         out.clip
-            .insert(track.with_extrapolation(extrap))
+            .insert(track)
             .map_err(|e| cx.at(base, e.to_string(), Some(e)))?;
     }
     for (name, raw) in doc.rotations.map(|e| e.0).unwrap_or_default() {

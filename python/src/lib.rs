@@ -896,16 +896,19 @@ impl Crowd {
     /// `profiles`: names ("constant", "ease-sine", "ease:A,B") or `(τ, s)`
     /// tables; `agents`: a dict of arrays or a structured array with fields
     /// `path`, `profile` (indices), `start`, `duration` (seconds) and
-    /// optionally `loop` (0 once, 1 repeat, 2 ping-pong). The GPU
-    /// (`device`) gets the crowd uploaded once; frames reuse it.
+    /// optionally `loop` (0 once, 1 repeat, 2 ping-pong) and `offset`
+    /// (length units to the left of the heading: the left normal on 2-D
+    /// paths, `up × heading` on 3-D ones; `up` a 3-vector, +Y by default).
+    /// The GPU (`device`) gets the crowd uploaded once; frames reuse it.
     #[new]
-    #[pyo3(signature = (paths, profiles, agents, device = None))]
+    #[pyo3(signature = (paths, profiles, agents, device = None, up = None))]
     fn new(
         py: Python<'_>,
         paths: Vec<PyRef<'_, Track>>,
         profiles: &Bound<'_, PyAny>,
         agents: &Bound<'_, PyAny>,
         device: Option<&Bound<'_, PyAny>>,
+        up: Option<[f64; 3]>,
     ) -> PyResult<Self> {
         let paths: Vec<inbetween::Track> = paths.iter().map(|t| t.inner.clone()).collect();
         let dim = paths.iter().map(|t| t.dim()).max().unwrap_or(1);
@@ -933,11 +936,13 @@ impl Crowd {
         );
         let n = path.len();
         let lp = col("loop")?.unwrap_or_else(|| vec![0.0; n]);
+        let offset = col("offset")?.unwrap_or_else(|| vec![0.0; n]);
         for (name, c) in [
             ("profile", &profile),
             ("start", &start),
             ("duration", &duration),
             ("loop", &lp),
+            ("offset", &offset),
         ] {
             if c.len() != n {
                 return Err(value_error(format!(
@@ -962,6 +967,7 @@ impl Crowd {
                     profile: idx(profile[i], "profile")?,
                     start: start[i],
                     duration: duration[i],
+                    offset: offset[i],
                     loop_mode: match lp[i] {
                         0.0 => LoopMode::Once,
                         1.0 => LoopMode::Loop,
@@ -976,20 +982,40 @@ impl Crowd {
             })
             .collect::<PyResult<_>>()?;
         let crowd = py
-            .detach(|| inbetween::crowd::Crowd::new(paths, profs, agents))
+            .detach(|| {
+                let c = inbetween::crowd::Crowd::new(paths, profs, agents)?;
+                match up {
+                    Some(u) => c.with_up(glam::DVec3::from_array(u)),
+                    None => Ok(c),
+                }
+            })
             .map_err(py_err)?;
-        let gpu = match device {
-            Some(d) => pick_device(d)?,
-            None => None,
-        };
-        let gpu = match gpu {
-            Some(g) => {
-                let up = py.detach(|| g.upload_crowd(&crowd)).map_err(py_err)?;
-                Some((g, up))
-            }
-            None => None,
-        };
-        Ok(Self { crowd, gpu, dim })
+        Self::with_device(py, crowd, device, dim)
+    }
+
+    /// A crowd file (JSON, `"version": 1`: paths inline or referenced,
+    /// profiles, agents and seeded emitters; see the README's "Crowd
+    /// files"). References are read from the file's folder only unless
+    /// `allow_outside_folder`. Raises `ValueError` at the line and column
+    /// of what is wrong, `OSError` when a file cannot be read.
+    #[staticmethod]
+    #[pyo3(signature = (path, device = None, allow_outside_folder = false))]
+    fn from_file(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        device: Option<&Bound<'_, PyAny>>,
+        allow_outside_folder: bool,
+    ) -> PyResult<Self> {
+        let cf = py
+            .detach(|| inbetween::crowd_file::load(&path, allow_outside_folder))
+            .map_err(py_err)?;
+        let dim = cf.crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
+        Self::with_device(py, cf.crowd, device, dim)
+    }
+
+    /// Number of agents.
+    fn __len__(&self) -> usize {
+        self.crowd.agents().len()
     }
 
     /// Every agent at `time` (seconds): `(positions, headings)`, float32
@@ -1014,10 +1040,28 @@ impl Crowd {
         let d: Vec<f32> = s.derivs.iter().flat_map(|x| x[..dim].to_vec()).collect();
         shaped(py, v, d, n, dim, dim, false, true)
     }
+}
 
-    /// Number of agents.
-    fn __len__(&self) -> usize {
-        self.crowd.agents().len()
+impl Crowd {
+    /// The crowd, uploaded to the GPU where `device` says so.
+    fn with_device(
+        py: Python<'_>,
+        crowd: inbetween::crowd::Crowd,
+        device: Option<&Bound<'_, PyAny>>,
+        dim: usize,
+    ) -> PyResult<Self> {
+        let gpu = match device {
+            Some(d) => pick_device(d)?,
+            None => None,
+        };
+        let gpu = match gpu {
+            Some(g) => {
+                let up = py.detach(|| g.upload_crowd(&crowd)).map_err(py_err)?;
+                Some((g, up))
+            }
+            None => None,
+        };
+        Ok(Self { crowd, gpu, dim })
     }
 }
 

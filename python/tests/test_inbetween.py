@@ -229,6 +229,80 @@ def test_crowds_on_cpu_and_gpu():
         assert np.abs(gp - cp).max() < 1e-3
 
 
+def test_crowd_offsets_move_agents_to_the_left_of_their_heading():
+    paths = [inbetween.Track(*keys(n=5, dim=d), "catmull-rom") for d in (2, 3)]
+    n = 500
+    agents = {
+        "path": np.arange(n) % 2,
+        "profile": np.zeros(n, dtype=int),
+        "start": RNG.uniform(-2, 0, n),
+        "duration": RNG.uniform(2, 5, n),
+        "offset": RNG.uniform(0.5, 2.0, n),
+    }
+    plain = dict(agents, offset=np.zeros(n))
+    for up, u in (((0.0, 1.0, 0.0), np.array([0, 1, 0])), ((0.0, 0.0, 3.0), np.array([0, 0, 1]))):
+        moved, head = inbetween.Crowd(paths, ["constant"], agents, device="cpu", up=up).frame(1.0)
+        still, _ = inbetween.Crowd(paths, ["constant"], plain, device="cpu").frame(1.0)
+        d = (moved - still).astype(float)
+        # the left of the heading: (-h.y, h.x) in 2-D, up x h in 3-D
+        left = np.where(
+            (agents["path"] == 0)[:, None],
+            np.stack([-head[:, 1], head[:, 0], np.zeros(n)], axis=1),
+            np.cross(u, head),
+        )
+        left /= np.linalg.norm(left, axis=1)[:, None]
+        assert np.allclose(np.linalg.norm(d, axis=1), agents["offset"], rtol=0, atol=1e-5)
+        assert np.allclose(d, left * agents["offset"][:, None], atol=1e-5)
+        # negative control: the other up puts the 3-D agents elsewhere
+        wrong = np.cross(np.array([1, 0, 0]), head)
+        assert not np.allclose(d[1::2], wrong[1::2] * agents["offset"][1::2, None], atol=1e-3)
+    with pytest.raises(ValueError, match="offset"):
+        inbetween.Crowd([inbetween.Track([0.0, 1.0], [0.0, 1.0], "linear")], ["constant"],
+                        {"path": [0], "profile": [0], "start": [0.0], "duration": [1.0], "offset": [1.0]})
+
+
+def test_crowd_files_load_with_their_agents_and_errors_say_where(tmp_path):
+    c = inbetween.Crowd.from_file("examples/crowd.json", device="cpu")
+    assert len(c) == 221
+    pos, head = c.frame(2.0)
+    assert pos.shape == (221, 3)
+    assert np.allclose(np.linalg.norm(head, axis=1), 1, atol=1e-4)
+    # the same seeded agents every time; the GPU puts them alike
+    assert np.array_equal(inbetween.Crowd.from_file("examples/crowd.json", device="cpu").frame(2.0)[0], pos)
+    gpu = gpu_or_skip()
+    g, _ = inbetween.Crowd.from_file("examples/crowd.json", device=gpu).frame(2.0)
+    assert np.abs(g - pos).max() < 1e-3
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"version": 1, "paths": {},\n "agents": [{"path": "road", "duration": 1}]}')
+    with pytest.raises(ValueError, match=r"bad.json:2:\d+: agent 0: no path 'road'"):
+        inbetween.Crowd.from_file(str(bad))
+
+
+def test_the_crowd_schema_takes_the_example_and_what_the_reader_refuses_it_refuses(tmp_path):
+    import json
+
+    import jsonschema
+
+    schema = json.load(open("schemas/crowd.schema.json"))
+    jsonschema.Draft202012Validator.check_schema(schema)
+    example = json.load(open("examples/crowd.json"))
+    jsonschema.validate(example, schema)
+    for change in (
+        lambda d: d["agents"][0].update(pace=1),
+        lambda d: d["emitters"][1].pop("duration"),
+        lambda d: d["emitters"][0].update(rate=3),
+        lambda d: d.update(version=2),
+    ):
+        bad = json.loads(json.dumps(example))
+        change(bad)
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(bad, schema)
+        f = tmp_path / "bad.json"
+        f.write_text(json.dumps(bad))
+        with pytest.raises(ValueError):
+            inbetween.Crowd.from_file(str(f), allow_outside_folder=True)
+
+
 def test_errors_are_python_exceptions_with_their_places():
     with pytest.raises(ValueError, match="key 2"):
         inbetween.Track([0, 1, 1], [0, 1, 2], "linear")

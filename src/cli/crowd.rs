@@ -10,23 +10,45 @@ use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Arguments of the crowd demo.
+/// Arguments of `inbetween crowd`: a crowd file's agents as data, or the
+/// demo on random paths.
 #[derive(clap::Args, Debug)]
 pub struct CrowdArgs {
-    /// Number of agents (at most 10^7).
+    /// A crowd file (JSON, "version": 1; see the README's "Crowd files"):
+    /// its agents at every frame as a table (or trails, with -o x.png or
+    /// x.svg). Without it: the demo on random paths.
+    pub file: Option<PathBuf>,
+    /// Demo: number of agents (at most 10^7).
     #[arg(long, default_value_t = 100_000)]
     pub agents: usize,
-    /// Number of frames at 60 fps (at most 10^6).
+    /// Number of frames (at --fps; at most 10^6).
     #[arg(long, default_value_t = 60)]
     pub frames: usize,
-    /// Distinct random paths the agents share (at most one per agent).
+    /// Frames per second of --frames.
+    #[arg(long, default_value_t = 60.0)]
+    pub fps: f64,
+    /// Crowd file: times A, A+STEP, ... up to B, written A:B:STEP.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "at")]
+    pub times: Option<String>,
+    /// Crowd file: explicit times, comma separated.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub at: Option<Vec<f64>>,
+    /// Demo: distinct random paths the agents share (at most one per agent).
     #[arg(long, default_value_t = 1000)]
     pub paths: usize,
-    /// Where to evaluate: auto runs the GPU and the CPU side by side.
+    /// Where to evaluate: auto takes the GPU when there is one (the demo
+    /// runs the GPU and the CPU side by side); cpu the f32 mirror.
     #[arg(long, value_enum, default_value = "auto")]
     pub device: Device,
-    /// Write the trails of the first 100 agents (over twice the frames) as
-    /// a picture: SVG, or PNG when the name ends in .png.
+    /// Crowd file: output format of the table.
+    #[arg(long, value_enum, default_value = "csv")]
+    pub format: super::Format,
+    /// Crowd file: read referenced files wherever they are (trusted files
+    /// only; by default only inside the crowd file's folder).
+    #[arg(long)]
+    pub allow_outside_folder: bool,
+    /// Write the table here (crowd file), or the trails of the first 100
+    /// agents as a picture when the name ends in .svg or .png.
     #[arg(short, long, visible_alias = "plot")]
     pub output: Option<PathBuf>,
 }
@@ -34,10 +56,16 @@ pub struct CrowdArgs {
 impl Default for CrowdArgs {
     fn default() -> Self {
         Self {
+            file: None,
             agents: 100_000,
             frames: 60,
+            fps: 60.0,
+            times: None,
+            at: None,
             paths: 1000,
             device: Device::Auto,
+            format: super::Format::Csv,
+            allow_outside_folder: false,
             output: None,
         }
     }
@@ -97,6 +125,7 @@ pub fn demo_crowd(agents: usize, paths: usize) -> Result<Crowd> {
             profile: r.random_range(0..3),
             start: r.random_range(-2.0..1.0),
             duration: r.random_range(2.0..8.0),
+            offset: 0.0,
             loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][r.random_range(0..3)],
         })
         .collect();
@@ -138,8 +167,138 @@ pub const MAX_FRAMES: usize = 1_000_000;
 /// The most points of a trail in the `--plot` picture.
 const MAX_TRAIL: usize = 4096;
 
-/// Runs the demo.
+/// Whether `p` names a picture (.svg or .png).
+fn is_picture(p: &std::path::Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg") || e.eq_ignore_ascii_case("png"))
+}
+
+/// The frame times of `--frames`/`--fps`, `--times` or `--at`.
+fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
+    if a.frames > MAX_FRAMES {
+        return Err(Error::TooLarge {
+            what: "--frames".into(),
+            count: a.frames as f64,
+            limit: MAX_FRAMES as u64,
+            bytes: None,
+        });
+    }
+    if !(a.fps.is_finite() && a.fps > 0.0) {
+        return Err(Error::Usage(format!(
+            "--fps {}: expected a finite number > 0",
+            a.fps
+        )));
+    }
+    if a.times.is_some() || a.at.is_some() {
+        return super::table::Times::from_args(None, a.times.as_deref(), a.at.as_deref(), || {
+            (0.0, 0.0)
+        });
+    }
+    Ok(super::table::Times::Step {
+        a: 0.0,
+        step: 1.0 / a.fps,
+        n: a.frames.max(1),
+    })
+}
+
+/// `crowd FILE`: every agent at every frame, frame-major, one row per
+/// (frame, agent): `frame, t, agent, position.*, heading.*`; a frame is
+/// computed, written and dropped (memory: one frame of agents).
+fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
+    let cf = inbetween::crowd_file::load(file, a.allow_outside_folder)?;
+    let crowd = &cf.crowd;
+    let times = frame_times(a)?;
+    if let Some(p) = a.output.as_deref().filter(|p| is_picture(p)) {
+        return trails(crowd, &times, p);
+    }
+    let dim = crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
+    let n = crowd.agents().len();
+    let mut cols: Vec<String> = ["frame", "t", "agent"].map(String::from).to_vec();
+    for what in ["position", "heading"] {
+        cols.extend(
+            ["x", "y", "z", "w"][..dim]
+                .iter()
+                .map(|c| format!("{what}.{c}")),
+        );
+    }
+    let rows = super::table::check_rows("frames × agents", times.len() as f64 * n as f64)?;
+    let out = super::OutputArgs {
+        format: a.format,
+        output: a.output.clone(),
+    };
+    let shape = super::table::Shape {
+        rows,
+        f64_columns: 3,
+    };
+    let mut table = out.table(&[], &cols, shape)?;
+    let gpu = super::pick_gpu(a.device)?;
+    let mut up = match &gpu {
+        Some(g) => Some(g.upload_crowd(crowd)?),
+        None => None,
+    };
+    for f in 0..times.len() {
+        let t = times.at(f);
+        let frame = match (&gpu, &mut up) {
+            (Some(g), Some(u)) => g.read(&g.crowd(u, t, true)?)?,
+            _ => crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All)?,
+        };
+        for i in 0..n {
+            table.row(f as f64);
+            table.time(t);
+            table.number(t);
+            table.number(i as f64);
+            let name = &cf.paths[crowd.agents()[i].path as usize];
+            table.cells(name, "value", &frame.values[i][..dim])?;
+            table.cells(name, "heading", &frame.derivs[i][..dim])?;
+            table.end_row()?;
+        }
+    }
+    table.finish()
+}
+
+/// The trails of the first 100 agents of `crowd` over `times` (at most
+/// 4096 of them) as a picture.
+fn trails(crowd: &Crowd, times: &super::table::Times, p: &std::path::Path) -> Result<()> {
+    let show = crowd.agents().len().min(100);
+    let few = Crowd::new(
+        crowd.paths().to_vec(),
+        crowd.profiles().to_vec(),
+        crowd.agents()[..show].to_vec(),
+    )?
+    .with_up(crowd.up())?;
+    let mut trails = vec![vec![]; show];
+    let every = times.len().div_ceil(MAX_TRAIL).max(1);
+    for f in (0..times.len()).step_by(every) {
+        let out = few.eval_cpu(times.at(f))?;
+        for (i, tr) in trails.iter_mut().enumerate() {
+            tr.push((out.values[i][0] as f64, out.values[i][1] as f64));
+        }
+    }
+    super::emit(
+        Some(p),
+        &super::plot::trails(&format!("{show} agents, {} frames", times.len()), &trails),
+    )?;
+    outln!("plot: {}", p.display());
+    Ok(())
+}
+
+/// Runs `crowd FILE`, or the demo without a file.
 pub fn run(a: &CrowdArgs) -> Result<()> {
+    if let Some(f) = &a.file {
+        return run_file(a, f);
+    }
+    if a.times.is_some() || a.at.is_some() {
+        return Err(Error::Usage(
+            "--times and --at are for crowd files; the demo runs --frames at --fps".into(),
+        ));
+    }
+    if a.output.as_deref().is_some_and(|p| !is_picture(p)) {
+        return Err(Error::Usage(
+            "-o: the demo draws trails to an .svg or .png file; tables come from crowd files"
+                .into(),
+        ));
+    }
     // (flag, asked, limit, bytes each when memory is what limits it)
     for (flag, n, max, each) in [
         ("--agents", a.agents, MAX_AGENTS, Some(500.0)),
@@ -158,7 +317,8 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let t = Instant::now();
     let crowd = demo_crowd(a.agents, a.paths)?;
     let frames = a.frames.max(1);
-    let times = (0..frames).map(|f| f as f64 / 60.0);
+    let fps = frame_times(a).map(|_| a.fps)?;
+    let times = (0..frames).map(move |f| f as f64 / fps);
     outln!(
         "crowd: {} agents on {} paths, {} frames; tables of {} intervals, {} Newton step(s); set up in {:.2} s",
         a.agents,
@@ -244,7 +404,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     if let (Some(g), Some(c)) = (gpu_rate, cpu_rate) {
         outln!("gpu / cpu: {:.2}x (end to end)", g / c);
     }
-    let tm = (frames - 1) as f64 / 60.0;
+    let tm = (frames - 1) as f64 / fps;
     for (label, out) in [("gpu", &last_gpu), ("cpu", &last_cpu)] {
         if let Some(out) = out {
             let (wp, wh) = worst(&crowd, out, tm, 1000);
@@ -254,30 +414,12 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
         }
     }
     if let Some(p) = &a.output {
-        let show = a.agents.min(100);
-        let few = Crowd::new(
-            crowd.paths().to_vec(),
-            crowd.profiles().to_vec(),
-            crowd.agents()[..show].to_vec(),
-        )?;
-        let mut trails = vec![vec![]; show];
-        let span = frames.max(2) * 2;
-        let every = span.div_ceil(MAX_TRAIL);
-        for f in (0..span).step_by(every) {
-            let tm = f as f64 / 60.0;
-            let out = few.eval_cpu(tm)?;
-            for (i, tr) in trails.iter_mut().enumerate() {
-                tr.push((out.values[i][0] as f64, out.values[i][1] as f64));
-            }
-        }
-        super::emit(
-            Some(p),
-            &super::plot::trails(
-                &format!("{show} agents, {} frames", frames.max(2) * 2),
-                &trails,
-            ),
-        )?;
-        outln!("plot: {}", p.display());
+        let span = super::table::Times::Step {
+            a: 0.0,
+            step: 1.0 / fps,
+            n: frames.max(2) * 2,
+        };
+        trails(&crowd, &span, p)?;
     }
     Ok(())
 }

@@ -429,6 +429,12 @@ impl Table {
         self.raw(format_args!("{t}"));
     }
 
+    /// The time that errors of this row's cells name (where its first
+    /// cell is not the time).
+    pub fn time(&mut self, t: f64) {
+        self.time = t;
+    }
+
     fn raw(&mut self, x: std::fmt::Arguments) {
         if self.npy.is_some() {
             return;

@@ -89,38 +89,10 @@ pub(super) fn read_external(
     anywhere: bool,
 ) -> std::result::Result<Vec<u8>, String> {
     use std::io::Read;
-    let dir = if dir.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        dir
-    };
     let decoded = percent_encoding::percent_decode_str(uri)
         .decode_utf8()
         .map_err(|_| format!("URI '{uri}' does not decode to UTF-8"))?;
-    let rel = Path::new(decoded.as_ref());
-    let scheme = decoded
-        .split_once(':')
-        .is_some_and(|(s, _)| !s.is_empty() && !s.contains(['/', '\\']));
-    if !anywhere && (scheme || rel.has_root() || decoded.starts_with(['/', '\\'])) {
-        return Err(format!(
-            "URI '{uri}' is not a path relative to the model's folder (absolute paths and schemes are refused)"
-        ));
-    }
-    let joined = dir.join(rel);
-    let real = joined
-        .canonicalize()
-        .map_err(|e| format!("'{}': {e}", joined.display()))?;
-    if !anywhere {
-        let root = dir
-            .canonicalize()
-            .map_err(|e| format!("the model's folder '{}': {e}", dir.display()))?;
-        if !real.starts_with(&root) {
-            return Err(format!(
-                "URI '{uri}' leads out of the model's folder (to '{}'); only files inside it are read",
-                real.display()
-            ));
-        }
-    }
+    let real = crate::error::resolve_inside(dir, decoded.as_ref(), anywhere, "URI", "the model's")?;
     let meta = std::fs::metadata(&real).map_err(|e| format!("'{}': {e}", real.display()))?;
     if !meta.is_file() {
         return Err(format!(

@@ -252,7 +252,8 @@ pub fn table_error(tables: &[f32], tracks: &[Track], k: usize) -> f64 {
     w
 }
 
-/// The files under `examples/` whose extension is one of `exts`, sorted.
+/// The files under `examples/` whose extension is one of `exts`, sorted:
+/// keyframe and glTF files (the crowd file, `crowd.json`, apart).
 pub fn example_files(exts: &[&str]) -> Vec<std::path::PathBuf> {
     let mut v: Vec<std::path::PathBuf> = std::fs::read_dir("examples")
         .unwrap()
@@ -261,6 +262,7 @@ pub fn example_files(exts: &[&str]) -> Vec<std::path::PathBuf> {
             p.extension()
                 .and_then(|x| x.to_str())
                 .is_some_and(|x| exts.contains(&x))
+                && p.file_name().is_some_and(|n| n != "crowd.json")
         })
         .collect();
     v.sort();

@@ -1,0 +1,323 @@
+//! Crowd files: every field, every error at its line and column,
+//! references and their containment, deterministic emitters, positions
+//! against the exact constant-speed walk, and `inbetween crowd FILE`.
+
+mod common;
+use common::truth::Truth;
+use common::*;
+use inbetween::crowd::LoopMode;
+use inbetween::crowd_file::{self, CrowdFile};
+use inbetween::{Error, Profile};
+use std::path::Path;
+
+fn parse_in(dir: &Path, text: &str) -> inbetween::Result<CrowdFile> {
+    crowd_file::parse("crowd.json", text, dir, false)
+}
+
+fn parse(text: &str) -> inbetween::Result<CrowdFile> {
+    parse_in(Path::new("examples"), text)
+}
+
+/// The error's line, column and message.
+fn error_at(text: &str) -> (usize, usize, String) {
+    match parse(text) {
+        Err(Error::File {
+            line,
+            column,
+            message,
+            ..
+        }) => (line, column, message),
+        other => panic!("expected a file error, got {:?}", other.map(|c| c.paths)),
+    }
+}
+
+const LANE: &str = r#""lane": {"interpolation": "linear", "keys": [{"t": 0, "v": [0, 0]}, {"t": 1, "v": [10, 0]}]}"#;
+
+#[test]
+fn every_field_of_the_example_is_read() {
+    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    assert_eq!(cf.paths, ["avenue", "loop", "walk"]);
+    let c = &cf.crowd;
+    // one agent, 200 from the counted emitter, 20 at 2 a second over 10 s
+    assert_eq!(c.agents().len(), 221);
+    assert_eq!(c.up(), glam::DVec3::Z);
+    let walk = inbetween::json::load(Path::new("examples/walk.json")).unwrap();
+    assert_eq!(&c.paths()[2], walk.clip.channel("position").unwrap());
+    let first = c.agents()[0];
+    assert_eq!(
+        (first.path, first.duration, first.loop_mode),
+        (2, 6.0, LoopMode::PingPong)
+    );
+    assert_eq!(cf.profiles[first.profile as usize], "ease-sine");
+    // the rate emitter: starts 0, 0.5, ... 9.5, offset -3, duration 20
+    let rated = &c.agents()[201..];
+    for (k, a) in rated.iter().enumerate() {
+        assert_eq!(a.start, k as f64 * 0.5);
+        assert_eq!((a.offset, a.duration, a.path), (-3.0, 20.0, 0));
+    }
+    // the counted one: draws inside their ranges, every profile and both
+    // paths of the mixes used, speeds around 1.4 (duration = length / speed)
+    let counted = &c.agents()[1..201];
+    let lengths: Vec<f64> = c.paths().iter().map(|t| Truth::new(t).length()).collect();
+    let mut used = std::collections::HashSet::new();
+    let mut mean_speed = 0.0;
+    for a in counted {
+        assert!((-10.0..0.0).contains(&a.start) && (-2.0..2.0).contains(&a.offset));
+        assert!(a.path < 2 && a.loop_mode == LoopMode::Loop);
+        let speed = lengths[a.path as usize] / a.duration;
+        assert!(
+            (1.4 - 0.45 - 1e-9..=1.4 + 0.45 + 1e-9).contains(&speed),
+            "{speed}"
+        );
+        mean_speed += speed / 200.0;
+        used.insert((a.path, cf.profiles[a.profile as usize].clone()));
+    }
+    assert!((mean_speed - 1.4).abs() < 0.05, "{mean_speed}");
+    assert!(used.len() >= 6, "{used:?}");
+    let p = |name: &str| &c.profiles()[cf.profiles.iter().position(|n| n == name).unwrap()];
+    assert_eq!(
+        p("stroll"),
+        &Profile::Ease {
+            ease_in: 0.2,
+            ease_out: 0.8
+        }
+    );
+    assert!(matches!(p("hesitant"), Profile::Table(t) if t.len() == 4));
+}
+
+#[test]
+fn emitters_give_the_same_agents_on_every_run_and_another_seed_others() {
+    let text = |seed: u64| {
+        format!(
+            r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [{{"path": "lane", "seed": {seed}, "count": 1000,
+               "start": {{"normal": [0, 2]}}, "duration": {{"uniform": [1, 3]}}, "offset": {{"normal": [0, 0.5]}},
+               "profile": {{"constant": 1, "ease-sine": 1}}}}]}}"#
+        )
+    };
+    let a = parse(&text(1)).unwrap();
+    let b = parse(&text(1)).unwrap();
+    let bits = |c: &CrowdFile| -> Vec<[u64; 3]> {
+        c.crowd
+            .agents()
+            .iter()
+            .map(|a| [a.start.to_bits(), a.duration.to_bits(), a.offset.to_bits()])
+            .collect()
+    };
+    assert_eq!(bits(&a), bits(&b));
+    // the documented draws, made here from the seed: ChaCha8, then per
+    // agent start (normal: Marsaglia's polar method with libm's log,
+    // clamped to 3 sd), duration (uniform), offset (normal), profile (mix)
+    use rand::{Rng, SeedableRng};
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let normal = |r: &mut rand_chacha::ChaCha8Rng, m: f64, s: f64| loop {
+        let (u, v) = (2.0 * r.random::<f64>() - 1.0, 2.0 * r.random::<f64>() - 1.0);
+        let q = u * u + v * v;
+        if q > 0.0 && q < 1.0 {
+            break m + s * (u * (-2.0 * libm::log(q) / q).sqrt()).clamp(-3.0, 3.0);
+        }
+    };
+    let first = a.crowd.agents()[0];
+    let start = normal(&mut r, 0.0, 2.0);
+    let duration = 1.0 + 2.0 * r.random::<f64>();
+    let offset = normal(&mut r, 0.0, 0.5);
+    assert_eq!(
+        [first.start, first.duration, first.offset].map(f64::to_bits),
+        [start, duration, offset].map(f64::to_bits)
+    );
+    let c = parse(&text(2)).unwrap();
+    assert_ne!(bits(&a), bits(&c), "negative control: another seed");
+    // normal draws clamped to 3 sd, around their mean
+    let starts: Vec<f64> = a.crowd.agents().iter().map(|a| a.start).collect();
+    assert!(starts.iter().all(|s| s.abs() <= 6.0));
+    let mean = starts.iter().sum::<f64>() / 1000.0;
+    let sd = (starts.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / 999.0).sqrt();
+    assert!(mean.abs() < 0.2 && (sd - 2.0).abs() < 0.15, "{mean} {sd}");
+    // the same agents on the GPU as on the CPU (host-made), positions alike
+    if let Some(gpu) = gpu() {
+        let up = gpu.upload_crowd(&a.crowd).unwrap();
+        let g = gpu.read(&gpu.crowd(&up, 0.7, true).unwrap()).unwrap();
+        let cpu = a.crowd.eval_cpu(0.7).unwrap();
+        for (x, y) in g.values.iter().zip(&cpu.values) {
+            for c in 0..2 {
+                assert!((x[c] - y[c]).abs() <= 1e-4, "{x:?} {y:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn agents_walk_where_the_exact_constant_speed_walk_puts_them() {
+    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let c = &cf.crowd;
+    let truths: Vec<Truth> = c.paths().iter().map(Truth::new).collect();
+    let mut worst = 0.0f64;
+    for time in [0.0, 2.5, 7.25] {
+        let out = c.eval_cpu(time).unwrap();
+        for (i, a) in c.agents().iter().enumerate() {
+            // (constant-profile agents without offsets: the truth is the
+            // path's point at σ(τ) L along it)
+            if a.offset != 0.0 || c.profiles()[a.profile as usize] != Profile::Constant {
+                continue;
+            }
+            let (tau, _) = inbetween::crowd::Crowd::tau(a, time);
+            let tr = &truths[a.path as usize];
+            let want = tr.point(tau * tr.length());
+            let got = glam::Vec4::from_array(out.values[i]).as_dvec4();
+            worst = worst.max(maxdiff(got, want) / tr.length());
+        }
+    }
+    assert!(worst <= CROWD_TOL, "{worst:e}");
+}
+
+#[test]
+fn errors_say_where() {
+    let doc = |rest: &str| format!("{{\"version\": 1, \"paths\": {{{LANE}}}{rest}}}");
+    let cases: Vec<(String, &str)> = vec![
+        ("{\"version\": 2, \"paths\": {}}".into(), "version 2"),
+        (doc(", \"extra\": 1"), "unknown field `extra`"),
+        (doc(",\n \"agents\": [{\"path\": \"road\", \"duration\": 1}]"), "no path 'road'"),
+        (doc(",\n \"agents\": [{\"path\": \"lane\"}]"), "one of duration and speed"),
+        (doc(",\n \"agents\": [{\"path\": \"lane\", \"duration\": 1, \"speed\": 2}]"), "one of duration and speed"),
+        (doc(",\n \"agents\": [{\"path\": \"lane\", \"speed\": -1}]"), "speed -1"),
+        (doc(",\n \"agents\": [{\"path\": \"lane\", \"duration\": 1, \"profile\": \"brisk\"}]"), "profile 'brisk'"),
+        (doc(",\n \"agents\": [{\"path\": \"lane\", \"duration\": 1, \"loop\": \"twice\"}]"), "loop 'twice'"),
+        (doc(",\n \"agents\": [{\"path\": \"lane\", \"duration\": -1}]"), "duration -1"),
+        (doc(",\n \"emitters\": [{\"path\": \"lane\", \"seed\": 1, \"duration\": 1}]"), "one of count and rate"),
+        (doc(",\n \"emitters\": [{\"path\": \"lane\", \"seed\": 1, \"rate\": 2, \"duration\": 1}]"), "needs from and until"),
+        (doc(",\n \"emitters\": [{\"path\": \"lane\", \"seed\": 1, \"count\": 3, \"speed\": {\"normal\": [1, 0.5]}}]"), "speed can reach"),
+        (doc(",\n \"emitters\": [{\"path\": \"lane\", \"seed\": 1, \"count\": 3, \"duration\": {\"uniform\": [3, 1]}}]"), "low is above high"),
+        (doc(",\n \"emitters\": [{\"path\": \"lane\", \"seed\": 1, \"count\": 3, \"duration\": {\"gauss\": [3, 1]}}]"), "expected a number"),
+        (doc(",\n \"emitters\": [{\"path\": {\"lane\": 0}, \"seed\": 1, \"count\": 3, \"duration\": 1}]"), "every weight is 0"),
+        (doc(",\n \"emitters\": [{\"path\": \"lane\", \"seed\": 1, \"rate\": 1e30, \"from\": 0, \"until\": 1, \"duration\": 1}]"), "past the limit"),
+        (doc(",\n \"profiles\": {\"odd\": [[0, 0], [0.5, 0.7], [0.4, 1]]}"), "profile 'odd'"),
+        (doc(", \"up\": [0, 0, 0]"), "up"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"interpolation\": \"lagrange\", \"keys\": [{\"t\": 0, \"v\": [0, 0]}, {\"t\": 1, \"v\": [1, 1]}]}}}".into(), "piecewise"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"interpolation\": \"linear\",\n \"keys\": [{\"t\": 0, \"v\": [0, 0]}, {\"t\": 0, \"v\": [1, 1]}]}}}".into(), "key 1"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"file\": \"walk.json\", \"channel\": \"nose\"}}}".into(), "no channel 'nose'"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"file\": \"../Cargo.toml\", \"channel\": \"x\"}}}".into(), "leads out of the crowd file's folder"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"file\": \"/etc/passwd\", \"channel\": \"x\"}}}".into(), "not a path relative"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"gltf\": \"rig.glb\", \"animation\": \"walk\", \"node\": \"arm\"}}}".into(), "does not move the translation of node 'arm'"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"gltf\": \"rig.glb\", \"animation\": \"run\", \"node\": \"hip\"}}}".into(), "no animation 'run'"),
+        ("{\"version\": 1, \"paths\": {\"p\": {\"interpolation\": \"linear\", \"keys\": [{\"t\": 0, \"v\": 1}, {\"t\": 1, \"v\": 2}]}},\n \"agents\": [{\"path\": \"p\", \"duration\": 1, \"offset\": 1}]}".into(), "offsets need a 2-D or 3-D path"),
+    ];
+    for (text, needle) in &cases {
+        let (line, column, message) = error_at(text);
+        assert!(
+            message.contains(needle),
+            "{text}\n-> {line}:{column}: {message}"
+        );
+        // the place: on the line of what is wrong (agents and emitters sit
+        // on line 2 of the multi-line cases)
+        if text.contains(",\n \"agents\"") || text.contains(",\n \"emitters\"") {
+            assert_eq!(line, 2, "{text}: {message}");
+            assert!(column >= 13, "{text}: column {column}");
+        }
+    }
+    // references that hold: a keyframe file's channel and a glTF node's
+    // translation, each file read once however often it is named
+    let cf = parse(
+        r#"{"version": 1, "paths": {"a": {"file": "walk.json", "channel": "position"},
+            "b": {"file": "walk.json", "channel": "position"},
+            "hip": {"gltf": "rig.glb", "animation": "walk", "node": "hip"}},
+            "agents": [{"path": "hip", "duration": 2}]}"#,
+    )
+    .unwrap();
+    assert_eq!(cf.paths, ["a", "b", "hip"]);
+    assert_eq!(cf.crowd.paths()[0], cf.crowd.paths()[1]);
+    let rig = inbetween::gltf::load(Path::new("examples/rig.glb"), Default::default()).unwrap();
+    let hip = &rig.animation("walk").unwrap().channels[0];
+    match &hip.tracks {
+        inbetween::gltf::ChannelTracks::Vector(t) => assert_eq!(&cf.crowd.paths()[2], t),
+        _ => panic!("the hip's translation"),
+    }
+    // outside the folder with the permission
+    let dir = tempfile::tempdir().unwrap();
+    let outside = format!(
+        r#"{{"version": 1, "paths": {{"p": {{"file": "{}", "channel": "position"}}}}}}"#,
+        std::fs::canonicalize("examples/walk.json")
+            .unwrap()
+            .display()
+    );
+    assert!(parse_in(dir.path(), &outside).is_err());
+    assert!(crowd_file::parse("c.json", &outside, dir.path(), true).is_ok());
+}
+
+#[test]
+fn a_hundred_thousand_emitted_agents_parse_in_well_under_a_second() {
+    let text = format!(
+        r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [{{"path": "lane", "seed": 3, "count": 100000,
+           "start": {{"uniform": [0, 10]}}, "speed": {{"normal": [1.4, 0.2]}}, "offset": {{"uniform": [-1, 1]}}}}]}}"#
+    );
+    let t = std::time::Instant::now();
+    let cf = parse(&text).unwrap();
+    let took = t.elapsed().as_secs_f64();
+    assert_eq!(cf.crowd.agents().len(), 100_000);
+    println!("10^5 agents parsed in {took:.3} s");
+    assert!(took < 0.5, "{took} s");
+}
+
+#[test]
+fn the_command_writes_every_agent_at_every_frame() {
+    let rows = |args: &[&str]| -> Vec<Vec<f64>> {
+        let mut a = vec!["crowd", "examples/crowd.json", "--device", "cpu"];
+        a.extend_from_slice(args);
+        run_ok(&a)
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect()
+    };
+    let both = rows(&["--at", "0.5,1.25"]);
+    assert_eq!(both.len(), 2 * 221);
+    // frame-major: frame, t, agent, position, heading
+    assert_eq!(&both[221][..3], &[1.0, 1.25, 0.0]);
+    // frame by frame is the same as frames one at a time
+    let one = rows(&["--at", "1.25"]);
+    for (a, b) in both[221..].iter().zip(&one) {
+        assert_eq!(&a[1..], &b[1..]);
+    }
+    // and what the library computes
+    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let out = cf.crowd.eval_cpu(1.25).unwrap();
+    for (i, r) in one.iter().enumerate() {
+        for c in 0..3 {
+            assert_eq!(r[3 + c] as f32, out.values[i][c]);
+            assert_eq!(r[6 + c] as f32, out.derivs[i][c]);
+        }
+    }
+    // --frames at --fps
+    let f = rows(&["--frames", "3", "--fps", "4"]);
+    assert_eq!(f.len(), 3 * 221);
+    assert_eq!(f[2 * 221][1], 0.5);
+    // npy: one structured array of 3 x 221 rows
+    let dir = tempfile::tempdir().unwrap();
+    let npy = dir.path().join("c.npy");
+    run_ok(&[
+        "crowd",
+        "examples/crowd.json",
+        "--frames",
+        "3",
+        "--format",
+        "npy",
+        "-o",
+        npy.to_str().unwrap(),
+    ]);
+    let bytes = std::fs::read(&npy).unwrap();
+    let text = String::from_utf8_lossy(&bytes[..bytes.len().min(512)]);
+    assert!(
+        text.contains("'frame', '<f8'") && text.contains("'position.x', '<f4'"),
+        "{text}"
+    );
+    assert!(text.contains("'shape': (663, )"), "{text}");
+}
+
+#[test]
+fn the_readme_crowd_file_loads() {
+    let readme = std::fs::read_to_string("README.md").unwrap();
+    let part = &readme[readme.find("### Crowd files").unwrap()..];
+    let start = part.find("```json\n").unwrap() + 8;
+    let end = start + part[start..].find("```").unwrap();
+    let cf = parse(&part[start..end]).unwrap();
+    assert_eq!(cf.paths, ["avenue", "walk", "hip"]);
+    assert_eq!(cf.crowd.agents().len(), 221);
+}
