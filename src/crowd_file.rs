@@ -38,8 +38,10 @@ use std::path::{Path, PathBuf};
 /// The most agents one crowd file may make (explicit and emitted).
 pub const MAX_AGENTS: usize = 1 << 27;
 
-/// A loaded crowd file: the crowd, and the names of its paths and profiles
-/// by index (as the agents' `path` and `profile` refer to them).
+/// A loaded crowd file: the crowd, the names of its paths and profiles by
+/// index (as the agents' `path` and `profile` refer to them), and its
+/// particles: which agents live only for their duration, and the
+/// attributes they carry over their age.
 #[derive(Debug, Clone)]
 pub struct CrowdFile {
     /// The crowd (tables built, agents validated).
@@ -48,6 +50,81 @@ pub struct CrowdFile {
     pub paths: Vec<String>,
     /// Profile names, in order of first use.
     pub profiles: Vec<String>,
+    /// Every attribute any particle emitter names (`size`, `color`, …),
+    /// with its components, in order of first appearance.
+    pub attributes: Vec<Attribute>,
+    /// Per agent: the particle emitter it comes from (an index into
+    /// `groups`), or `None` for a walker (alive at every time).
+    pub group: Vec<Option<u32>>,
+    /// Per particle emitter: its track over age for each of `attributes`
+    /// (`None` where it has none: NaN in the output).
+    pub groups: Vec<Vec<Option<Track>>>,
+}
+
+/// A particle attribute: a name and its components (1 to 4).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Attribute {
+    /// Its name (the output's column, or columns `name.x …`).
+    pub name: String,
+    /// Components.
+    pub dim: usize,
+}
+
+/// The particles of a frame: who is alive and their attributes.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Particles {
+    /// Per agent: alive at the frame time (walkers always are).
+    pub alive: Vec<bool>,
+    /// Per agent, every attribute's components in `attributes` order
+    /// (`width` numbers an agent; NaN where dead or without it).
+    pub values: Vec<f32>,
+    /// Numbers an agent in `values`.
+    pub width: usize,
+}
+
+impl CrowdFile {
+    /// Whether any agent is a particle.
+    pub fn has_particles(&self) -> bool {
+        !self.groups.is_empty()
+    }
+
+    /// Who is alive at `time` and their attributes: a particle lives on
+    /// `[start, start + duration)` (alive at its start, gone at its end),
+    /// its age `a = (time − start) / duration` in `[0, 1)`, and each
+    /// attribute is its track at `a` (the f64 track rounded to f32). In
+    /// f64 on the host, for the CPU and GPU frames alike.
+    pub fn particles_at(&self, time: f64) -> Particles {
+        let width: usize = self.attributes.iter().map(|a| a.dim).sum();
+        let n = self.crowd.agents().len();
+        let mut out = Particles {
+            alive: Vec::with_capacity(n),
+            values: vec![f32::NAN; n * width],
+            width,
+        };
+        for (i, (a, g)) in self.crowd.agents().iter().zip(&self.group).enumerate() {
+            let Some(g) = g else {
+                out.alive.push(true);
+                continue;
+            };
+            let alive = time >= a.start && time < a.start + a.duration;
+            out.alive.push(alive);
+            if !alive {
+                continue;
+            }
+            let age = (time - a.start) / a.duration;
+            let mut at = i * width;
+            for (attr, track) in self.attributes.iter().zip(&self.groups[*g as usize]) {
+                if let Some(t) = track {
+                    let v = t.eval(age);
+                    for c in 0..attr.dim {
+                        out.values[at + c] = v[c] as f32;
+                    }
+                }
+                at += attr.dim;
+            }
+        }
+        out
+    }
 }
 
 #[derive(Deserialize)]
@@ -242,7 +319,7 @@ impl Mix {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct EmitterDef {
+struct EmitterDef<'a> {
     path: Mix,
     seed: u64,
     count: Option<usize>,
@@ -256,6 +333,10 @@ struct EmitterDef {
     profile: Option<Mix>,
     #[serde(rename = "loop")]
     loop_mode: Option<String>,
+    #[serde(default)]
+    particles: bool,
+    #[serde(borrow, default)]
+    attributes: Option<Entries<'a>>,
 }
 
 fn loop_of(name: Option<&str>) -> std::result::Result<LoopMode, String> {
@@ -329,7 +410,10 @@ pub fn load(path: &Path, anywhere: bool) -> Result<CrowdFile> {
 /// draws, in this order, its path (a name or a weighted mix), start,
 /// duration or speed, offset and profile (a name or a mix). Numbers may be
 /// `{"uniform": [low, high]}` or `{"normal": [mean, sd]}` (clamped to 3
-/// sd; a speed or duration must stay above 0 over that range).
+/// sd; a speed or duration must stay above 0 over that range). An emitter
+/// with `"particles": true` makes particles (see
+/// [`CrowdFile::particles_at`]; no loop) with `attributes`: channels of
+/// the keyframe format over the particle's age in `[0, 1]`.
 ///
 /// Errors: [`Error::File`] at the line and column of the path, profile,
 /// agent or emitter at fault (a reference that cannot be read or leads out
@@ -488,11 +572,61 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         });
         made_at.push(base);
     }
+    let mut attributes: Vec<Attribute> = vec![];
+    let mut groups: Vec<Vec<Option<Track>>> = vec![];
+    let mut group: Vec<Option<u32>> = vec![None; agents.len()];
     for (i, raw) in doc.emitters.iter().enumerate() {
         let base = offset_of(src, raw);
         let here = |m: String| cx.at(base, format!("emitter {i}: {m}"), None);
         let e: EmitterDef = serde_json::from_str(raw.get())
             .map_err(|e| cx.serde(base, e, &format!("emitter {i}")))?;
+        let attrs = e
+            .attributes
+            .as_ref()
+            .map(|a| a.0.as_slice())
+            .unwrap_or_default();
+        if !attrs.is_empty() && !e.particles {
+            return Err(here(
+                "attributes are for particles (\"particles\": true)".into(),
+            ));
+        }
+        if e.particles && e.loop_mode.as_deref().is_some_and(|l| l != "once") {
+            return Err(here("particles live once: no loop".into()));
+        }
+        let mut tracks: Vec<Option<Track>> = vec![None; attributes.len()];
+        for (name, raw) in attrs {
+            let (t, _) = json::channel(&cx, name, raw)?;
+            let k = match attributes.iter().position(|a| &a.name == name) {
+                Some(k) if attributes[k].dim != t.dim() => {
+                    return Err(cx.at(
+                        offset_of(src, raw),
+                        format!(
+                            "attribute '{name}': {} components, {} in an earlier emitter",
+                            t.dim(),
+                            attributes[k].dim
+                        ),
+                        None,
+                    ));
+                }
+                Some(k) => k,
+                None => {
+                    attributes.push(Attribute {
+                        name: name.clone(),
+                        dim: t.dim(),
+                    });
+                    for g in &mut groups {
+                        g.push(None);
+                    }
+                    tracks.push(None);
+                    attributes.len() - 1
+                }
+            };
+            tracks[k] = Some(t);
+        }
+        let this_group = e.particles.then(|| {
+            groups.push(tracks);
+            (groups.len() - 1) as u32
+        });
         let mut r = ChaCha8Rng::seed_from_u64(e.seed);
         let count = match (e.count, e.rate) {
             (Some(n), None) => n,
@@ -555,6 +689,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
             .unwrap_or(Mix(vec![("constant".into(), 1.0)]));
         crate::error::try_reserve(&mut agents, count, "crowd agents")?;
         crate::error::try_reserve(&mut made_at, count, "crowd agents")?;
+        crate::error::try_reserve(&mut group, count, "crowd agents")?;
         for k in 0..count {
             let path = path_index(e.path.draw(&mut r)).map_err(&here)?;
             let start = match start {
@@ -578,6 +713,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
                 offset,
             });
             made_at.push(base);
+            group.push(this_group);
         }
     }
     let up = doc.up.map(DVec3::from_array).unwrap_or(DVec3::Y);
@@ -611,5 +747,8 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         crowd,
         paths: paths.names,
         profiles: profiles.names,
+        attributes,
+        group,
+        groups,
     })
 }

@@ -38,8 +38,17 @@ fn every_field_of_the_example_is_read() {
     let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
     assert_eq!(cf.paths, ["avenue", "loop", "walk"]);
     let c = &cf.crowd;
-    // one agent, 200 from the counted emitter, 20 at 2 a second over 10 s
-    assert_eq!(c.agents().len(), 221);
+    // one agent, 200 from the counted emitter, 20 at 2 a second over 10 s,
+    // 200 particles at 20 a second
+    assert_eq!(c.agents().len(), 421);
+    assert_eq!(cf.group.iter().filter(|g| g.is_some()).count(), 200);
+    assert_eq!(
+        cf.attributes,
+        [("size", 1), ("color", 4)].map(|(n, d)| crowd_file::Attribute {
+            name: n.into(),
+            dim: d
+        })
+    );
     assert_eq!(c.up(), glam::DVec3::Z);
     let walk = inbetween::json::load(Path::new("examples/walk.json")).unwrap();
     assert_eq!(&c.paths()[2], walk.clip.channel("position").unwrap());
@@ -50,7 +59,7 @@ fn every_field_of_the_example_is_read() {
     );
     assert_eq!(cf.profiles[first.profile as usize], "ease-sine");
     // the rate emitter: starts 0, 0.5, ... 9.5, offset -3, duration 20
-    let rated = &c.agents()[201..];
+    let rated = &c.agents()[201..221];
     for (k, a) in rated.iter().enumerate() {
         assert_eq!(a.start, k as f64 * 0.5);
         assert_eq!((a.offset, a.duration, a.path), (-3.0, 20.0, 0));
@@ -267,29 +276,45 @@ fn the_command_writes_every_agent_at_every_frame() {
             .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
             .collect()
     };
+    const N: usize = 421;
     let both = rows(&["--at", "0.5,1.25"]);
-    assert_eq!(both.len(), 2 * 221);
-    // frame-major: frame, t, agent, position, heading
-    assert_eq!(&both[221][..3], &[1.0, 1.25, 0.0]);
-    // frame by frame is the same as frames one at a time
+    assert_eq!(both.len(), 2 * N);
+    // frame-major: frame, t, agent, position, heading, size, color, alive
+    assert_eq!(&both[N][..3], &[1.0, 1.25, 0.0]);
+    assert!(both.iter().all(|r| r.len() == 15));
+    // frame by frame is the same as frames one at a time (NaN as NaN)
     let one = rows(&["--at", "1.25"]);
-    for (a, b) in both[221..].iter().zip(&one) {
-        assert_eq!(&a[1..], &b[1..]);
+    let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+    for (a, b) in both[N..].iter().zip(&one) {
+        assert!(
+            a[1..].iter().zip(&b[1..]).all(|(x, y)| same(*x, *y)),
+            "{a:?} {b:?}"
+        );
     }
     // and what the library computes
     let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
     let out = cf.crowd.eval_cpu(1.25).unwrap();
+    let life = cf.particles_at(1.25);
     for (i, r) in one.iter().enumerate() {
+        assert_eq!(r[14], if life.alive[i] { 1.0 } else { 0.0 });
         for c in 0..3 {
-            assert_eq!(r[3 + c] as f32, out.values[i][c]);
-            assert_eq!(r[6 + c] as f32, out.derivs[i][c]);
+            if life.alive[i] {
+                assert_eq!(r[3 + c] as f32, out.values[i][c]);
+                assert_eq!(r[6 + c] as f32, out.derivs[i][c]);
+            } else {
+                assert!(r[3 + c].is_nan() && r[6 + c].is_nan());
+            }
         }
     }
+    assert!(
+        life.alive.iter().filter(|a| !**a).count() > 100,
+        "particles yet unborn or gone"
+    );
     // --frames at --fps
     let f = rows(&["--frames", "3", "--fps", "4"]);
-    assert_eq!(f.len(), 3 * 221);
-    assert_eq!(f[2 * 221][1], 0.5);
-    // npy: one structured array of 3 x 221 rows
+    assert_eq!(f.len(), 3 * N);
+    assert_eq!(f[2 * N][1], 0.5);
+    // npy: one structured array of 3 x 421 rows
     let dir = tempfile::tempdir().unwrap();
     let npy = dir.path().join("c.npy");
     run_ok(&[
@@ -308,7 +333,7 @@ fn the_command_writes_every_agent_at_every_frame() {
         text.contains("'frame', '<f8'") && text.contains("'position.x', '<f4'"),
         "{text}"
     );
-    assert!(text.contains("'shape': (663, )"), "{text}");
+    assert!(text.contains("'shape': (1263, )"), "{text}");
 }
 
 #[test]
@@ -319,5 +344,72 @@ fn the_readme_crowd_file_loads() {
     let end = start + part[start..].find("```").unwrap();
     let cf = parse(&part[start..end]).unwrap();
     assert_eq!(cf.paths, ["avenue", "walk", "hip"]);
-    assert_eq!(cf.crowd.agents().len(), 221);
+    assert_eq!(cf.crowd.agents().len(), 421);
+    assert_eq!(cf.attributes.len(), 1);
+}
+
+/// Particles live on [start, start + duration): alive at the start, gone
+/// at the end; their attributes are the tracks at the age (time − start) /
+/// duration, here linear tracks checked against their closed form (to f32
+/// rounding of the extent), with a negative control (the age in seconds).
+#[test]
+fn particles_live_their_duration_and_carry_their_attributes() {
+    let text = format!(
+        r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [
+           {{"path": "lane", "seed": 5, "count": 300, "particles": true, "start": {{"uniform": [0, 4]}},
+             "duration": {{"uniform": [0.5, 2]}},
+             "attributes": {{"size": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 2}}, {{"t": 1, "v": 6}}]}},
+                            "color": {{"interpolation": "linear", "keys": [{{"t": 0, "v": [1, 0, 0]}}, {{"t": 1, "v": [0, 0, 1]}}]}}}}}},
+           {{"path": "lane", "seed": 6, "count": 5, "duration": 3}}]}}"#
+    );
+    let cf = parse(&text).unwrap();
+    let agents = cf.crowd.agents();
+    let (mut checked, mut control) = (0, 0.0f64);
+    for a in &agents[..300] {
+        let at = |t: f64| cf.particles_at(t);
+        let i = agents.iter().position(|b| b == a).unwrap();
+        assert!(at(a.start).alive[i], "alive at its start");
+        assert!(!at(a.start + a.duration).alive[i], "gone at its end");
+        assert!(!at(a.start - 1e-9).alive[i], "not yet born");
+        assert!(at(a.start + a.duration * (1.0 - 1e-9)).alive[i]);
+        let t = a.start + 0.37 * a.duration;
+        let p = at(t);
+        let age = (t - a.start) / a.duration;
+        let row = &p.values[i * 4..i * 4 + 4];
+        let want = [2.0 + 4.0 * age, 1.0 - age, 0.0, age];
+        for (g, w) in row.iter().zip(want) {
+            assert!((*g as f64 - w).abs() <= 1e-6 * 4.0, "{g} {w}");
+        }
+        control = control.max((row[0] as f64 - (2.0 + 4.0 * (t - a.start))).abs());
+        checked += 1;
+        // dead: no attributes
+        assert!(
+            at(a.start + a.duration + 0.1).values[i * 4..i * 4 + 4]
+                .iter()
+                .all(|x| x.is_nan())
+        );
+    }
+    assert_eq!(checked, 300);
+    assert!(
+        control > 1e-3,
+        "negative control: the age in seconds is another size"
+    );
+    // walkers are always alive and have no attributes
+    let p = cf.particles_at(100.0);
+    assert!(p.alive[300..].iter().all(|a| *a));
+    assert!(p.values[300 * 4..].iter().all(|x| x.is_nan()));
+    // what particles refuse
+    for (bad, needle) in [
+        (r#""particles": true, "loop": "loop""#, "no loop"),
+        (
+            r#""attributes": {"size": {"interpolation": "linear", "keys": [{"t": 0, "v": 1}]}}"#,
+            "are for particles",
+        ),
+    ] {
+        let t = format!(
+            r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [{{"path": "lane", "seed": 1, "count": 2, "duration": 1, {bad}}}]}}"#
+        );
+        let (_, _, m) = error_at(&t);
+        assert!(m.contains(needle), "{m}");
+    }
 }

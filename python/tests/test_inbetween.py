@@ -263,9 +263,9 @@ def test_crowd_offsets_move_agents_to_the_left_of_their_heading():
 
 def test_crowd_files_load_with_their_agents_and_errors_say_where(tmp_path):
     c = inbetween.Crowd.from_file("examples/crowd.json", device="cpu")
-    assert len(c) == 221
+    assert len(c) == 421
     pos, head = c.frame(2.0)
-    assert pos.shape == (221, 3)
+    assert pos.shape == (421, 3)
     assert np.allclose(np.linalg.norm(head, axis=1), 1, atol=1e-4)
     # the same seeded agents every time; the GPU puts them alike
     assert np.array_equal(inbetween.Crowd.from_file("examples/crowd.json", device="cpu").frame(2.0)[0], pos)

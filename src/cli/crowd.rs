@@ -222,6 +222,21 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
                 .map(|c| format!("{what}.{c}")),
         );
     }
+    for at in &cf.attributes {
+        if at.dim == 1 {
+            cols.push(at.name.clone());
+        } else {
+            cols.extend(
+                ["x", "y", "z", "w"][..at.dim]
+                    .iter()
+                    .map(|c| format!("{}.{c}", at.name)),
+            );
+        }
+    }
+    let particles = cf.has_particles();
+    if particles {
+        cols.push("alive".into());
+    }
     let rows = super::table::check_rows("frames × agents", times.len() as f64 * n as f64)?;
     let out = super::OutputArgs {
         format: a.format,
@@ -243,14 +258,31 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
             (Some(g), Some(u)) => g.read(&g.crowd(u, t, true)?)?,
             _ => crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All)?,
         };
+        let life = particles.then(|| cf.particles_at(t));
         for i in 0..n {
             table.row(f as f64);
             table.time(t);
             table.number(t);
             table.number(i as f64);
             let name = &cf.paths[crowd.agents()[i].path as usize];
-            table.cells(name, "value", &frame.values[i][..dim])?;
-            table.cells(name, "heading", &frame.derivs[i][..dim])?;
+            let alive = life.as_ref().is_none_or(|p| p.alive[i]);
+            if alive {
+                table.cells(name, "value", &frame.values[i][..dim])?;
+                table.cells(name, "heading", &frame.derivs[i][..dim])?;
+            } else {
+                // a particle not (or no longer) alive has no values
+                table.missing(2 * dim);
+            }
+            if let Some(p) = &life {
+                for &x in &p.values[i * p.width..(i + 1) * p.width] {
+                    if x.is_nan() {
+                        table.missing(1);
+                    } else {
+                        table.cells(name, "attribute", &[x])?;
+                    }
+                }
+                table.number(if alive { 1.0 } else { 0.0 });
+            }
             table.end_row()?;
         }
     }

@@ -457,6 +457,19 @@ impl Table {
         self.raw(format_args!("{x}"));
     }
 
+    /// `k` cells without a value: NaN in CSV and npy, null in JSON.
+    pub fn missing(&mut self, k: usize) {
+        for _ in 0..k {
+            if let Some(n) = &mut self.npy {
+                n.row.0.push(f64::NAN);
+            }
+            match self.format {
+                Format::Json => self.raw(format_args!("null")),
+                _ => self.raw(format_args!("NaN")),
+            }
+        }
+    }
+
     /// The cells `xs` of `channel` ("value" or "derivative" says which for
     /// the error).
     pub fn cells(&mut self, channel: &str, what: &'static str, xs: &[f32]) -> Result<()> {
