@@ -519,3 +519,52 @@ def test_the_readme_example_runs_as_written(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
     assert (tmp_path / "path.png").stat().st_size > 10_000
+
+
+def test_crowd_usd_is_a_valid_point_instancer_with_the_baked_motion(tmp_path):
+    import subprocess
+
+    from pxr import Gf, Usd, UsdGeom, UsdValidation
+
+    exe = os.path.join("target", "release", "inbetween")
+    assert os.path.exists(exe), "the command is built by cargo test --release"
+    usda, npy = tmp_path / "crowd.usda", tmp_path / "crowd.npy"
+    common = ["crowd", "examples/crowd.json", "--frames", "30", "--fps", "30", "--device", "cpu"]
+    subprocess.run([exe, *common, "-o", str(usda)], check=True, capture_output=True)
+    subprocess.run([exe, *common, "--format", "npy", "-o", str(npy)], check=True, capture_output=True)
+    table = np.load(npy)
+    stage = Usd.Stage.Open(str(usda))
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    errors = UsdValidation.ValidationContext(validators).Validate(stage)
+    assert errors == [], [(e.GetName(), e.GetMessage()) for e in errors]
+    # negative control: the validator sees a layer without its units
+    bad = tmp_path / "bad.usda"
+    bad.write_text(usda.read_text().replace("    metersPerUnit = 1\n", ""))
+    assert UsdValidation.ValidationContext(validators).Validate(Usd.Stage.Open(str(bad)))
+    assert stage.GetTimeCodesPerSecond() == 30 and stage.GetEndTimeCode() == 29
+    inst = UsdGeom.PointInstancer(stage.GetPrimAtPath("/Crowd/Agents"))
+    n = len(inst.GetIdsAttr().Get())
+    assert n == 421 and len(table) == 30 * n
+    color = UsdGeom.PrimvarsAPI(inst.GetPrim()).GetPrimvar("color")
+    assert color.GetInterpolation() == "vertex"
+    for code in (0, 13, 29):
+        rows = table[table["frame"] == code]
+        alive = rows["alive"] == 1
+        pos = np.array(inst.GetPositionsAttr().Get(code))
+        want = np.stack([rows["position.x"], rows["position.y"], rows["position.z"]], axis=1)
+        assert np.abs(pos[alive] - want[alive]).max() <= 1e-6 * np.abs(want[alive]).max()
+        assert sorted(inst.GetInvisibleIdsAttr().Get(code)) == list(np.nonzero(~alive)[0])
+        # each cone's axis (+X) turned to the heading (half-precision quaternions)
+        head = np.stack([rows["heading.x"], rows["heading.y"], rows["heading.z"]], axis=1)
+        quats = inst.GetOrientationsAttr().Get(code)
+        for i in np.nonzero(alive)[0][::7]:
+            qh = quats[int(i)]
+            q = Gf.Quatd(float(qh.GetReal()), Gf.Vec3d(qh.GetImaginary()))
+            x = Gf.Rotation(q).TransformDir(Gf.Vec3d(1, 0, 0))
+            assert np.abs(np.array(x) - head[i]).max() < 5e-3, (i, x, head[i])
+        sizes = np.array(inst.GetScalesAttr().Get(code))[:, 0]
+        assert np.allclose(sizes[alive & ~np.isnan(rows["size"])], rows["size"][alive & ~np.isnan(rows["size"])], atol=1e-6)
+        colors = np.array(color.Get(code))
+        live = alive & ~np.isnan(rows["color.x"])
+        assert live.sum() > 0 or code == 0
+        assert np.allclose(colors[live, 0], rows["color.x"][live], atol=1e-6)

@@ -174,6 +174,14 @@ fn is_picture(p: &std::path::Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("svg") || e.eq_ignore_ascii_case("png"))
 }
 
+/// Whether `p` names a USD layer (.usda; .usd is written as USDA text,
+/// which USD reads under either name).
+fn is_usd(p: &std::path::Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("usda") || e.eq_ignore_ascii_case("usd"))
+}
+
 /// The frame times of `--frames`/`--fps`, `--times` or `--at`.
 fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
     if a.frames > MAX_FRAMES {
@@ -212,6 +220,29 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
     if let Some(p) = a.output.as_deref().filter(|p| is_picture(p)) {
         return trails(crowd, &times, p);
     }
+    let gpu = super::pick_gpu(a.device)?;
+    let mut up = match &gpu {
+        Some(g) => Some(g.upload_crowd(crowd)?),
+        None => None,
+    };
+    let mut frame = |t: f64| match (&gpu, &mut up) {
+        (Some(g), Some(u)) => g.read(&g.crowd(u, t, true)?),
+        _ => crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All),
+    };
+    if let Some(p) = a.output.as_deref().filter(|p| is_usd(p)) {
+        if crowd.paths().iter().any(|t| t.dim() > 3) {
+            return Err(Error::Usage(format!(
+                "-o {}: USD points have 3 components; a path has 4",
+                p.display()
+            )));
+        }
+        let fps = match (&a.times, &a.at) {
+            (None, None) => a.fps,
+            _ => 1.0,
+        };
+        let out = super::output::Output::open(Some(p))?;
+        return super::usd::write(&cf, &times, fps, out, &mut frame);
+    }
     let dim = crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
     let n = crowd.agents().len();
     let mut cols: Vec<String> = ["frame", "t", "agent"].map(String::from).to_vec();
@@ -247,17 +278,9 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
         f64_columns: 3,
     };
     let mut table = out.table(&[], &cols, shape)?;
-    let gpu = super::pick_gpu(a.device)?;
-    let mut up = match &gpu {
-        Some(g) => Some(g.upload_crowd(crowd)?),
-        None => None,
-    };
     for f in 0..times.len() {
         let t = times.at(f);
-        let frame = match (&gpu, &mut up) {
-            (Some(g), Some(u)) => g.read(&g.crowd(u, t, true)?)?,
-            _ => crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All)?,
-        };
+        let frame = frame(t)?;
         let life = particles.then(|| cf.particles_at(t));
         for i in 0..n {
             table.row(f as f64);

@@ -7,6 +7,7 @@ mod output;
 mod plot;
 mod progress;
 mod table;
+mod usd;
 
 use output::Output;
 pub use output::partials::on_signals;

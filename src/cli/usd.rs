@@ -1,0 +1,255 @@
+//! `crowd FILE -o crowd.usda`: the crowd as a `UsdGeomPointInstancer`
+//! (USDA, Pixar's text format) with time-sampled positions, orientations,
+//! scales (from a `size` attribute), `invisibleIds` (particles not alive)
+//! and per-instance primvars for the other attributes, one cone as its
+//! prototype. Each attribute's time samples gather in a temporary file
+//! while the frames are computed once each, then the layer is written:
+//! memory is one frame, whatever the number of frames.
+
+use super::output::Output;
+use glam::{DQuat, DVec3};
+use inbetween::crowd_file::CrowdFile;
+use inbetween::{Error, Result, Samples};
+use std::io::{BufWriter, Read, Seek, Write};
+
+/// One time-sampled attribute: its declaration and its samples so far.
+struct Samples1 {
+    decl: String,
+    file: BufWriter<std::fs::File>,
+}
+
+fn temp_error(e: std::io::Error) -> Error {
+    Error::Output(format!(".usda: a temporary file: {e}"))
+}
+
+impl Samples1 {
+    fn new(decl: String) -> Result<Self> {
+        Ok(Self {
+            decl,
+            file: BufWriter::new(tempfile::tempfile().map_err(temp_error)?),
+        })
+    }
+
+    /// The samples at time code `code`: `items` written by `f` each.
+    fn frame(&mut self, code: usize, items: impl Iterator<Item = String>) -> Result<()> {
+        let w = &mut self.file;
+        write!(w, "            {code}: [").map_err(temp_error)?;
+        for (k, s) in items.enumerate() {
+            if k > 0 {
+                w.write_all(b", ").map_err(temp_error)?;
+            }
+            w.write_all(s.as_bytes()).map_err(temp_error)?;
+        }
+        w.write_all(b"],\n").map_err(temp_error)
+    }
+
+    /// The attribute with its samples into `out`.
+    fn finish(self, out: &mut Output) -> Result<()> {
+        let mut f = self
+            .file
+            .into_inner()
+            .map_err(|e| temp_error(e.into_error()))?;
+        f.rewind().map_err(temp_error)?;
+        out.write(format!("        {}.timeSamples = {{\n", self.decl).as_bytes())?;
+        let mut buf = vec![0u8; 1 << 20];
+        loop {
+            let n = f.read(&mut buf).map_err(temp_error)?;
+            if n == 0 {
+                break;
+            }
+            out.write(&buf[..n])?;
+        }
+        out.write(b"        }\n")
+    }
+}
+
+/// The rotation taking the cone's axis (+X) to `heading` and its +Y to
+/// `up` made perpendicular to the heading (identity for a zero heading;
+/// any perpendicular where the heading is along `up`).
+fn orientation(heading: DVec3, up: DVec3) -> DQuat {
+    let f = heading.normalize_or_zero();
+    if f == DVec3::ZERO {
+        return DQuat::IDENTITY;
+    }
+    let u = up - up.dot(f) * f;
+    let u = if u.length() < 1e-9 {
+        f.any_orthonormal_vector()
+    } else {
+        u.normalize()
+    };
+    DQuat::from_mat3(&glam::DMat3::from_cols(f, u, f.cross(u))).normalize()
+}
+
+/// `x` in USDA (the shortest text that reads back as the same f32).
+fn num(x: f32) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        "0".into()
+    }
+}
+
+/// Writes the crowd of `cf` at `times` (time codes 0, 1, …, at `fps` a
+/// second) to `out`, each frame from `frame`.
+pub fn write(
+    cf: &CrowdFile,
+    times: &super::table::Times,
+    fps: f64,
+    mut out: Output,
+    mut frame: impl FnMut(f64) -> Result<Samples>,
+) -> Result<()> {
+    let crowd = &cf.crowd;
+    let n = crowd.agents().len();
+    let up = crowd.up();
+    let z_up = up.z.abs() >= up.y.abs();
+    // 2-D paths lie in the XY plane: their up is +Z
+    let flat: Vec<bool> = crowd.paths().iter().map(|t| t.dim() < 3).collect();
+    let size = cf
+        .attributes
+        .iter()
+        .position(|a| a.name == "size" && a.dim == 1);
+    let mut positions = Samples1::new("point3f[] positions".into())?;
+    let mut orientations = Samples1::new("quath[] orientations".into())?;
+    let mut scales = match size {
+        Some(_) => Some(Samples1::new("float3[] scales".into())?),
+        None => None,
+    };
+    let mut invisible = match cf.has_particles() {
+        true => Some(Samples1::new("int64[] invisibleIds".into())?),
+        false => None,
+    };
+    let types = ["float", "float2", "float3", "float4"];
+    let mut primvars: Vec<(usize, usize, Samples1)> = vec![];
+    let mut at = 0;
+    for (k, a) in cf.attributes.iter().enumerate() {
+        if Some(k) != size {
+            let name: String = a
+                .name
+                .chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                .collect();
+            let decl = format!("{}[] primvars:{name}", types[a.dim - 1]);
+            primvars.push((at, a.dim, Samples1::new(decl)?));
+        }
+        at += a.dim;
+    }
+    for f in 0..times.len() {
+        let t = times.at(f);
+        let s = frame(t)?;
+        let life = cf.particles_at(t);
+        let alive = |i: usize| life.alive[i];
+        positions.frame(
+            f,
+            (0..n).map(|i| {
+                let v = s.values[i];
+                format!("({}, {}, {})", num(v[0]), num(v[1]), num(v[2]))
+            }),
+        )?;
+        orientations.frame(
+            f,
+            (0..n).map(|i| {
+                let d = s.derivs[i];
+                let h = DVec3::new(d[0] as f64, d[1] as f64, d[2] as f64);
+                let u = if flat[crowd.agents()[i].path as usize] {
+                    DVec3::Z
+                } else {
+                    up
+                };
+                let q = orientation(h, u);
+                format!(
+                    "({}, {}, {}, {})",
+                    q.w as f32, q.x as f32, q.y as f32, q.z as f32
+                )
+            }),
+        )?;
+        if let (Some(sc), Some(k)) = (&mut scales, size) {
+            let off: usize = cf.attributes[..k].iter().map(|a| a.dim).sum();
+            sc.frame(
+                f,
+                (0..n).map(|i| {
+                    let v = life.values[i * life.width + off];
+                    let v = if v.is_nan() { 1.0 } else { v };
+                    format!("({0}, {0}, {0})", num(v))
+                }),
+            )?;
+        }
+        if let Some(inv) = &mut invisible {
+            inv.frame(f, (0..n).filter(|&i| !alive(i)).map(|i| i.to_string()))?;
+        }
+        for (off, dim, pv) in &mut primvars {
+            pv.frame(
+                f,
+                (0..n).map(|i| {
+                    let v = &life.values[i * life.width + *off..i * life.width + *off + *dim];
+                    let c: Vec<String> = v.iter().map(|&x| num(x)).collect();
+                    if *dim == 1 {
+                        c[0].clone()
+                    } else {
+                        format!("({})", c.join(", "))
+                    }
+                }),
+            )?;
+        }
+    }
+    let last = times.len().saturating_sub(1);
+    let head = format!(
+        r#"#usda 1.0
+(
+    defaultPrim = "Crowd"
+    doc = "inbetween {version}: {n} agents, {frames} frames"
+    endTimeCode = {last}
+    framesPerSecond = {fps}
+    metersPerUnit = 1
+    startTimeCode = 0
+    timeCodesPerSecond = {fps}
+    upAxis = "{axis}"
+)
+
+def Xform "Crowd"
+{{
+    def PointInstancer "Agents"
+    {{
+        int64[] ids = [{ids}]
+        int[] protoIndices = [{protos}]
+        rel prototypes = </Crowd/Agents/Prototypes/Arrow>
+"#,
+        version = env!("CARGO_PKG_VERSION"),
+        frames = times.len(),
+        axis = if z_up { "Z" } else { "Y" },
+        ids = (0..n).map(|i| i.to_string()).collect::<Vec<_>>().join(", "),
+        protos = vec!["0"; n].join(", "),
+    );
+    out.write(head.as_bytes())?;
+    positions.finish(&mut out)?;
+    orientations.finish(&mut out)?;
+    if let Some(s) = scales {
+        s.finish(&mut out)?;
+    }
+    if let Some(s) = invisible {
+        s.finish(&mut out)?;
+    }
+    for (_, _, pv) in primvars {
+        let decl = pv.decl.clone();
+        out.write(
+            format!("        {decl} (\n            interpolation = \"vertex\"\n        )\n")
+                .as_bytes(),
+        )?;
+        pv.finish(&mut out)?;
+    }
+    out.write(
+        br#"
+        def Scope "Prototypes"
+        {
+            def Cone "Arrow"
+            {
+                uniform token axis = "X"
+                double height = 1
+                double radius = 0.25
+            }
+        }
+    }
+}
+"#,
+    )?;
+    out.commit()
+}
