@@ -885,7 +885,7 @@ fn sample<'py>(
 /// at once on one crowd get a RuntimeError from the borrow check)
 #[pyclass(module = "inbetween")]
 struct Crowd {
-    crowd: inbetween::crowd::Crowd,
+    cf: inbetween::crowd_file::CrowdFile,
     gpu: Option<(Arc<CoreGpu>, inbetween::gpu::GpuCrowd)>,
     dim: usize,
 }
@@ -990,7 +990,20 @@ impl Crowd {
                 }
             })
             .map_err(py_err)?;
-        Self::with_device(py, crowd, device, dim)
+        let n = crowd.agents().len();
+        let cf = inbetween::crowd_file::CrowdFile {
+            paths: (0..crowd.paths().len())
+                .map(|i| format!("path{i}"))
+                .collect(),
+            profiles: (0..crowd.profiles().len())
+                .map(|i| format!("profile{i}"))
+                .collect(),
+            attributes: vec![],
+            group: vec![None; n],
+            groups: vec![],
+            crowd,
+        };
+        Self::with_device(py, cf, device, dim)
     }
 
     /// A crowd file (JSON, `"version": 1`: paths inline or referenced,
@@ -1010,58 +1023,145 @@ impl Crowd {
             .detach(|| inbetween::crowd_file::load(&path, allow_outside_folder))
             .map_err(py_err)?;
         let dim = cf.crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
-        Self::with_device(py, cf.crowd, device, dim)
+        Self::with_device(py, cf, device, dim)
     }
 
     /// Number of agents.
     fn __len__(&self) -> usize {
-        self.crowd.agents().len()
+        self.cf.crowd.agents().len()
     }
 
     /// Every agent at `time` (seconds): `(positions, headings)`, float32
     /// arrays `(n_agents, dim)`, headings unit tangents (zero where the
     /// path has none), on the GPU when the crowd was made with one.
     fn frame<'py>(&mut self, py: Python<'py>, time: f64) -> PyResult<Py<PyAny>> {
-        let s = match &mut self.gpu {
-            Some((g, up)) => {
-                let (g, up) = (g.clone(), up);
-                g.crowd_frame_readback(up, time, true).map_err(py_err)?;
-                g.read_frame(up).map_err(py_err)?
-            }
-            None => {
-                let c = &self.crowd;
-                py.detach(|| c.eval_cpu_threads(time, inbetween::cpu::fast::Threads::All))
-                    .map_err(py_err)?
-            }
-        };
+        let s = self.sample(py, time)?;
         let dim = self.dim;
         let n = s.values.len();
         let v: Vec<f32> = s.values.iter().flat_map(|x| x[..dim].to_vec()).collect();
         let d: Vec<f32> = s.derivs.iter().flat_map(|x| x[..dim].to_vec()).collect();
         shaped(py, v, d, n, dim, dim, false, true)
     }
+
+    /// Every agent at every one of `times`, as the structured array that
+    /// `inbetween crowd FILE --format npy` writes: one row per (frame,
+    /// agent), frame-major, fields `frame`, `t`, `agent` (float64), then
+    /// `position.x …`, `heading.x …`, each particle attribute (`size`,
+    /// `color.x …`) and, with particles, `alive` (float32; NaN where a
+    /// particle is not alive). All rows in memory: `len(times) × len(self)`.
+    fn frames<'py>(&mut self, py: Python<'py>, times: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
+        let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
+        let times = times.as_array().to_vec();
+        let n = self.cf.crowd.agents().len();
+        let rows = times
+            .len()
+            .checked_mul(n)
+            .ok_or_else(|| value_error("too many rows"))?;
+        let dim = self.dim;
+        let xyzw = ["x", "y", "z", "w"];
+        let mut names: Vec<String> = ["frame", "t", "agent"].map(String::from).to_vec();
+        for what in ["position", "heading"] {
+            names.extend(xyzw[..dim].iter().map(|c| format!("{what}.{c}")));
+        }
+        for a in &self.cf.attributes {
+            if a.dim == 1 {
+                names.push(a.name.clone());
+            } else {
+                names.extend(xyzw[..a.dim].iter().map(|c| format!("{}.{c}", a.name)));
+            }
+        }
+        let particles = self.cf.has_particles();
+        if particles {
+            names.push("alive".into());
+        }
+        let try_col = |what: &str| inbetween::error::try_vec::<f32>(rows, what).map_err(py_err);
+        let mut wide: Vec<Vec<f64>> = vec![];
+        for what in ["frame", "t", "agent"] {
+            wide.push(inbetween::error::try_vec(rows, what).map_err(py_err)?);
+        }
+        let mut narrow: Vec<Vec<f32>> = vec![];
+        for name in &names[3..] {
+            narrow.push(try_col(name)?);
+        }
+        for (f, &t) in times.iter().enumerate() {
+            let s = self.sample(py, t)?;
+            let life = self.cf.particles_at(t);
+            for i in 0..n {
+                wide[0].push(f as f64);
+                wide[1].push(t);
+                wide[2].push(i as f64);
+                let alive = life.alive[i];
+                let nan = |x: f32| if alive { x } else { f32::NAN };
+                let mut k = 0;
+                for c in 0..dim {
+                    narrow[k].push(nan(s.values[i][c]));
+                    narrow[k + dim].push(nan(s.derivs[i][c]));
+                    k += 1;
+                }
+                k += dim;
+                for &x in &life.values[i * life.width..(i + 1) * life.width] {
+                    narrow[k].push(x);
+                    k += 1;
+                }
+                if particles {
+                    narrow[k].push(if alive { 1.0 } else { 0.0 });
+                }
+            }
+        }
+        let np = py.import("numpy")?;
+        let dtype: Vec<(String, &str)> = names
+            .iter()
+            .enumerate()
+            .map(|(j, n)| (n.clone(), if j < 3 { "<f8" } else { "<f4" }))
+            .collect();
+        let out = np.call_method1("empty", (rows, dtype))?;
+        for (name, col) in names.iter().zip(wide) {
+            out.set_item(name, numpy::PyArray1::from_vec(py, col))?;
+        }
+        for (name, col) in names[3..].iter().zip(narrow) {
+            out.set_item(name, numpy::PyArray1::from_vec(py, col))?;
+        }
+        Ok(out.unbind())
+    }
 }
 
 impl Crowd {
+    /// Every agent at `time`, on the GPU when the crowd has one.
+    fn sample(&mut self, py: Python<'_>, time: f64) -> PyResult<inbetween::Samples> {
+        match &mut self.gpu {
+            Some((g, up)) => {
+                let (g, up) = (g.clone(), up);
+                g.crowd_frame_readback(up, time, true).map_err(py_err)?;
+                g.read_frame(up).map_err(py_err)
+            }
+            None => {
+                let c = &self.cf.crowd;
+                py.detach(|| c.eval_cpu_threads(time, inbetween::cpu::fast::Threads::All))
+                    .map_err(py_err)
+            }
+        }
+    }
+
     /// The crowd, uploaded to the GPU where `device` says so.
     fn with_device(
         py: Python<'_>,
-        crowd: inbetween::crowd::Crowd,
+        cf: inbetween::crowd_file::CrowdFile,
         device: Option<&Bound<'_, PyAny>>,
         dim: usize,
     ) -> PyResult<Self> {
+        let crowd = &cf.crowd;
         let gpu = match device {
             Some(d) => pick_device(d)?,
             None => None,
         };
         let gpu = match gpu {
             Some(g) => {
-                let up = py.detach(|| g.upload_crowd(&crowd)).map_err(py_err)?;
+                let up = py.detach(|| g.upload_crowd(crowd)).map_err(py_err)?;
                 Some((g, up))
             }
             None => None,
         };
-        Ok(Self { crowd, gpu, dim })
+        Ok(Self { cf, gpu, dim })
     }
 }
 

@@ -568,3 +568,24 @@ def test_crowd_usd_is_a_valid_point_instancer_with_the_baked_motion(tmp_path):
         live = alive & ~np.isnan(rows["color.x"])
         assert live.sum() > 0 or code == 0
         assert np.allclose(colors[live, 0], rows["color.x"][live], atol=1e-6)
+
+
+def test_crowd_frames_are_the_npy_table_of_the_command(tmp_path):
+    import subprocess
+
+    exe = os.path.join("target", "release", "inbetween")
+    npy = tmp_path / "c.npy"
+    subprocess.run([exe, "crowd", "examples/crowd.json", "--at", "0,0.5,3", "--device", "cpu",
+                    "--format", "npy", "-o", str(npy)], check=True, capture_output=True)
+    want = np.load(npy)
+    got = inbetween.Crowd.from_file("examples/crowd.json", device="cpu").frames([0, 0.5, 3])
+    assert got.dtype == want.dtype and got.shape == want.shape
+    for name in want.dtype.names:
+        assert np.array_equal(got[name], want[name], equal_nan=True), name
+    # negative control: another time is another table
+    other = inbetween.Crowd.from_file("examples/crowd.json", device="cpu").frames([0, 0.5, 3.1])
+    assert not np.array_equal(other["position.x"], want["position.x"], equal_nan=True)
+    # a crowd made in Python has no particles: no alive field
+    plain = inbetween.Crowd([inbetween.Track([0.0, 1.0], [[0.0, 0.0], [1.0, 0.0]], "linear")], ["constant"],
+                            {"path": [0], "profile": [0], "start": [0.0], "duration": [1.0]})
+    assert plain.frames([0.5]).dtype.names == ("frame", "t", "agent", "position.x", "position.y", "heading.x", "heading.y")
