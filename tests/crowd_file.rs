@@ -334,6 +334,19 @@ fn the_command_writes_every_agent_at_every_frame() {
         "{text}"
     );
     assert!(text.contains("'shape': (1263, )"), "{text}");
+    // trails: a .png is a PNG (it was the SVG text), a .svg an SVG
+    for (name, magic) in [("t.png", &b"\x89PNG"[..]), ("t.svg", &b"<svg"[..])] {
+        let p = dir.path().join(name);
+        run_ok(&[
+            "crowd",
+            "examples/crowd.json",
+            "--frames",
+            "30",
+            "-o",
+            p.to_str().unwrap(),
+        ]);
+        assert!(std::fs::read(&p).unwrap().starts_with(magic), "{name}");
+    }
 }
 
 #[test]

@@ -330,10 +330,13 @@ fn trails(crowd: &Crowd, times: &super::table::Times, p: &std::path::Path) -> Re
             tr.push((out.values[i][0] as f64, out.values[i][1] as f64));
         }
     }
-    super::emit(
-        Some(p),
-        &super::plot::trails(&format!("{show} agents, {} frames", times.len()), &trails),
-    )?;
+    let picture = super::plot::trails(&format!("{show} agents, {} frames", times.len()), &trails);
+    // (a .png name got the SVG text)
+    if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
+        super::output::emit_bytes(Some(p), &super::plot::png(&picture)?)?;
+    } else {
+        super::emit(Some(p), &picture)?;
+    }
     outln!("plot: {}", p.display());
     Ok(())
 }
