@@ -78,6 +78,7 @@ class Crowd:
         agents: object,
         device: Device | None = None,
         up: tuple[float, float, float] | None = None,
+        particles: Sequence[dict[str, Track]] | None = None,
     ) -> None: ...
     @staticmethod
     def from_file(path: str, device: Device | None = None, allow_outside_folder: bool = False) -> Crowd: ...

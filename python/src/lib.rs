@@ -898,10 +898,14 @@ impl Crowd {
     /// `path`, `profile` (indices), `start`, `duration` (seconds) and
     /// optionally `loop` (0 once, 1 repeat, 2 ping-pong) and `offset`
     /// (length units to the left of the heading: the left normal on 2-D
-    /// paths, `up × heading` on 3-D ones; `up` a 3-vector, +Y by default).
+    /// paths, `up × heading` on 3-D ones; `up` a 3-vector, +Y by default)
+    /// and `particle` (an index into `particles`, -1 for a walker: a
+    /// particle lives on `[start, start + duration)`, loop 0). `particles`:
+    /// a list of groups, each a dict of attribute name to `Track` over the
+    /// particle's age in `[0, 1]` (what `frames` returns with `alive`).
     /// The GPU (`device`) gets the crowd uploaded once; frames reuse it.
     #[new]
-    #[pyo3(signature = (paths, profiles, agents, device = None, up = None))]
+    #[pyo3(signature = (paths, profiles, agents, device = None, up = None, particles = None))]
     fn new(
         py: Python<'_>,
         paths: Vec<PyRef<'_, Track>>,
@@ -909,6 +913,7 @@ impl Crowd {
         agents: &Bound<'_, PyAny>,
         device: Option<&Bound<'_, PyAny>>,
         up: Option<[f64; 3]>,
+        particles: Option<Vec<std::collections::HashMap<String, PyRef<'_, Track>>>>,
     ) -> PyResult<Self> {
         let paths: Vec<inbetween::Track> = paths.iter().map(|t| t.inner.clone()).collect();
         let dim = paths.iter().map(|t| t.dim()).max().unwrap_or(1);
@@ -937,12 +942,14 @@ impl Crowd {
         let n = path.len();
         let lp = col("loop")?.unwrap_or_else(|| vec![0.0; n]);
         let offset = col("offset")?.unwrap_or_else(|| vec![0.0; n]);
+        let kind = col("particle")?.unwrap_or_else(|| vec![-1.0; n]);
         for (name, c) in [
             ("profile", &profile),
             ("start", &start),
             ("duration", &duration),
             ("loop", &lp),
             ("offset", &offset),
+            ("particle", &kind),
         ] {
             if c.len() != n {
                 return Err(value_error(format!(
@@ -990,7 +997,57 @@ impl Crowd {
                 }
             })
             .map_err(py_err)?;
-        let n = crowd.agents().len();
+        // particle groups: attributes by name (one size a name), each
+        // agent's group from its `particle` field (-1: a walker)
+        let groups_in = particles.unwrap_or_default();
+        let mut attributes: Vec<inbetween::crowd_file::Attribute> = vec![];
+        for g in &groups_in {
+            let mut names: Vec<&String> = g.keys().collect();
+            names.sort();
+            for name in names {
+                let d = g[name].inner.dim();
+                match attributes.iter().find(|a| &a.name == name) {
+                    Some(a) if a.dim != d => {
+                        return Err(value_error(format!(
+                            "particles: attribute '{name}' has {d} components in one group, {} in another",
+                            a.dim
+                        )));
+                    }
+                    Some(_) => {}
+                    None => attributes.push(inbetween::crowd_file::Attribute {
+                        name: name.clone(),
+                        dim: d,
+                    }),
+                }
+            }
+        }
+        let groups: Vec<Vec<Option<inbetween::Track>>> = groups_in
+            .iter()
+            .map(|g| {
+                attributes
+                    .iter()
+                    .map(|a| g.get(&a.name).map(|t| t.inner.clone()))
+                    .collect()
+            })
+            .collect();
+        let mut group = vec![None; kind.len()];
+        for (i, &k) in kind.iter().enumerate() {
+            if k == -1.0 {
+                continue;
+            }
+            if !(k >= 0.0 && k.fract() == 0.0 && (k as usize) < groups.len()) {
+                return Err(value_error(format!(
+                    "agent {i}: particle {k} is not -1 (a walker) or a group of the {} in particles",
+                    groups.len()
+                )));
+            }
+            if lp[i] != 0.0 {
+                return Err(value_error(format!(
+                    "agent {i}: particles live once: loop must be 0"
+                )));
+            }
+            group[i] = Some(k as u32);
+        }
         let cf = inbetween::crowd_file::CrowdFile {
             paths: (0..crowd.paths().len())
                 .map(|i| format!("path{i}"))
@@ -998,9 +1055,9 @@ impl Crowd {
             profiles: (0..crowd.profiles().len())
                 .map(|i| format!("profile{i}"))
                 .collect(),
-            attributes: vec![],
-            group: vec![None; n],
-            groups: vec![],
+            attributes,
+            group,
+            groups,
             crowd,
         };
         Self::with_device(py, cf, device, dim)

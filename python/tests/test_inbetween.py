@@ -589,3 +589,33 @@ def test_crowd_frames_are_the_npy_table_of_the_command(tmp_path):
     plain = inbetween.Crowd([inbetween.Track([0.0, 1.0], [[0.0, 0.0], [1.0, 0.0]], "linear")], ["constant"],
                             {"path": [0], "profile": [0], "start": [0.0], "duration": [1.0]})
     assert plain.frames([0.5]).dtype.names == ("frame", "t", "agent", "position.x", "position.y", "heading.x", "heading.y")
+
+
+def test_particles_made_in_python_live_their_duration_with_their_attributes():
+    lane = inbetween.Track([0.0, 1.0], [[0.0, 0.0], [10.0, 0.0]], "linear")
+    size = inbetween.Track([0.0, 1.0], [2.0, 6.0], "linear")
+    n = 50
+    agents = {
+        "path": np.zeros(n, dtype=int),
+        "profile": np.zeros(n, dtype=int),
+        "start": RNG.uniform(0, 2, n),
+        "duration": RNG.uniform(0.5, 1.5, n),
+        "particle": np.where(np.arange(n) % 2 == 0, 0, -1),
+    }
+    c = inbetween.Crowd([lane], ["constant"], agents, device="cpu", particles=[{"size": size}])
+    t = 1.3
+    table = c.frames([t])
+    age = (t - agents["start"]) / agents["duration"]
+    particle = agents["particle"] == 0
+    alive = ~particle | ((age >= 0) & (age < 1))
+    assert np.array_equal(table["alive"] == 1, alive)
+    live = particle & alive
+    assert np.allclose(table["size"][live], 2 + 4 * age[live], atol=1e-5)
+    assert np.isnan(table["size"][~live]).all()
+    assert np.isnan(table["position.x"][~alive]).all()
+    # negative control: the age in seconds gives other sizes
+    assert not np.allclose(table["size"][live], 2 + 4 * (t - agents["start"][live]), atol=1e-3)
+    with pytest.raises(ValueError, match="particle 3"):
+        inbetween.Crowd([lane], ["constant"], dict(agents, particle=np.full(n, 3)), particles=[{"size": size}])
+    with pytest.raises(ValueError, match="loop must be 0"):
+        inbetween.Crowd([lane], ["constant"], dict(agents, loop=np.ones(n)), particles=[{"size": size}])
