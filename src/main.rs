@@ -16,6 +16,19 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
+    // headless (no X or Wayland display): Mesa's device-selection layer,
+    // which orders GPUs by the display's, would probe for a Wayland display
+    // because wgpu enables the surface extensions, and libwayland prints
+    // "error: XDG_RUNTIME_DIR is invalid or not set" three times; without
+    // a display it has nothing to select by, so it is left out (the
+    // loader's own switch; a value the user set stays)
+    let unset = |k: &str| std::env::var_os(k).is_none_or(|v| v.is_empty());
+    if unset("DISPLAY") && unset("WAYLAND_DISPLAY") && std::env::var_os("NODEVICE_SELECT").is_none()
+    {
+        // SAFETY: no other thread exists yet (nothing reads the
+        // environment concurrently)
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
     // --help and --version: printed here so that a failed write (a full
     // disk, /dev/full) is an error, not exit 0
     let args = match cli::Cli::try_parse() {

@@ -1198,3 +1198,45 @@ fn rates_past_the_key_limit_are_refused_and_reports_come_before_files() {
         assert!(!Path::new(out).exists(), "the .glb was left");
     }
 }
+
+#[test]
+fn headless_runs_print_no_window_system_noise() {
+    // Mesa's device-selection layer probed for a Wayland display and
+    // libwayland printed "error: XDG_RUNTIME_DIR is invalid or not set"
+    // three times on every headless run
+    let run_env = |wayland: Option<&str>| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_inbetween"));
+        c.arg("info");
+        for k in [
+            "XDG_RUNTIME_DIR",
+            "DISPLAY",
+            "WAYLAND_DISPLAY",
+            "NODEVICE_SELECT",
+        ] {
+            c.env_remove(k);
+        }
+        if let Some(w) = wayland {
+            c.env("WAYLAND_DISPLAY", w);
+        }
+        let out = c.output().unwrap();
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    let err = run_env(None);
+    assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
+    // negative control (where the layer is installed): with a display
+    // named, the layer runs and probes as before
+    let layer = std::path::Path::new("/usr/share/vulkan/implicit_layer.d")
+        .read_dir()
+        .map(|d| {
+            d.flatten()
+                .any(|e| e.file_name().to_string_lossy().contains("device_select"))
+        })
+        .unwrap_or(false);
+    if layer {
+        let err = run_env(Some("wayland-absent"));
+        assert!(
+            err.contains("XDG_RUNTIME_DIR"),
+            "the layer did not run: {err}"
+        );
+    }
+}
