@@ -293,3 +293,62 @@ fn the_store_only_ceiling_is_measured() {
     let secs = t.kernel_s.unwrap_or(t.wall_s);
     assert!(secs > 0.0 && secs.is_finite(), "{t:?}");
 }
+
+/// An application's own instance, adapter, device and queue; the crowd's
+/// frame recorded into the application's encoder, a pass of its own that
+/// reads the frame's outputs after it, one submission: what it reads is
+/// the frame, bit for bit as `Gpu::crowd` computes it; the same read
+/// recorded before the frame sees the previous one (negative control).
+#[test]
+fn frames_record_into_the_applications_encoder_on_its_device() {
+    if gpu().is_none() {
+        return;
+    }
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapter = pollster::block_on(instance.request_adapter(&Default::default())).unwrap();
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        required_limits: adapter.limits(),
+        ..Default::default()
+    }))
+    .unwrap();
+    let g = inbetween::gpu::Gpu::from_device(&device, &queue).unwrap();
+    let c = crowd();
+    let mut up = g.upload_crowd(&c).unwrap();
+    let n = c.agents().len();
+    let bytes = (n * 16) as u64;
+    let readback = |label| {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    };
+    let read = |b: &wgpu::Buffer| -> Vec<[f32; 4]> {
+        b.slice(..).map_async(wgpu::MapMode::Read, |r| r.unwrap());
+        device.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+        let v = bytemuck::cast_slice(&b.slice(..).get_mapped_range().unwrap()).to_vec();
+        b.unmap();
+        v
+    };
+    let (before, after) = (readback("before"), readback("after"));
+    // frame 1 at t = 0.5, then frame 2 at t = 1.5 with reads around it
+    let mut enc = device.create_command_encoder(&Default::default());
+    g.encode_frame(&mut up, &mut enc, 0.5, true).unwrap();
+    queue.submit([enc.finish()]);
+    let mut enc = device.create_command_encoder(&Default::default());
+    let out = up.frame_output().unwrap();
+    assert_eq!(out.chunks.len(), 1, "one pass for this crowd");
+    enc.copy_buffer_to_buffer(&out.chunks[0].values, 0, &before, 0, bytes);
+    g.encode_frame(&mut up, &mut enc, 1.5, true).unwrap();
+    let out = up.frame_output().unwrap();
+    enc.copy_buffer_to_buffer(&out.chunks[0].values, 0, &after, 0, bytes);
+    queue.submit([enc.finish()]);
+    let (was, is) = (read(&before), read(&after));
+    let want = g.read(&g.crowd(&up, 1.5, true).unwrap()).unwrap();
+    let old = g.read(&g.crowd(&up, 0.5, true).unwrap()).unwrap();
+    assert!(is == want.values, "the frame, bit for bit");
+    assert!(was == old.values, "read before the frame: the previous one");
+    assert!(was != is, "negative control: the two frames differ");
+}

@@ -226,7 +226,8 @@ impl Gpu {
     ///
     /// Errors: as [`Gpu::crowd`].
     pub fn crowd_frame(&self, crowd: &mut GpuCrowd, time: f64, heading: bool) -> Result<()> {
-        let enc = self.encode_frame(crowd, time, heading)?;
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        self.encode_frame(crowd, &mut enc, time, heading)?;
         self.submit(enc)
     }
 
@@ -254,7 +255,8 @@ impl Gpu {
                 "two crowd frames already wait to be read: call read_frame first".into(),
             ));
         }
-        let mut enc = self.encode_frame(crowd, time, heading)?;
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        self.encode_frame(crowd, &mut enc, time, heading)?;
         let Some(res) = crowd.resident.as_mut() else {
             return Ok(());
         };
@@ -278,15 +280,27 @@ impl Gpu {
         Ok(())
     }
 
-    /// The frame's command encoder: resident resources built on the first
-    /// call, parameters rewritten when `heading` changes, the frame time
-    /// written, the passes recorded.
-    fn encode_frame(
+    /// Records every agent at `time` into `encoder`, the application's
+    /// own, without submitting it: the compute passes that write the
+    /// crowd's outputs ([`GpuCrowd::frame_output`]), so that the
+    /// application's render pass that reads them can follow in the same
+    /// encoder and submission (passes in one encoder run in order). The
+    /// resident resources are built on the first call; the frame time
+    /// (and, when `heading` changes, the parameters) go in with
+    /// `queue.write_buffer`, which takes effect at the start of the next
+    /// `queue.submit`: record one frame per submission (a second frame in
+    /// the same encoder would see the second time). On a device of the
+    /// application's ([`Gpu::from_device`]) the encoder is one of that
+    /// device's. [`Gpu::crowd_frame`] is this and a submit.
+    ///
+    /// Errors: as [`Gpu::crowd`].
+    pub fn encode_frame(
         &self,
         crowd: &mut GpuCrowd,
+        encoder: &mut wgpu::CommandEncoder,
         time: f64,
         heading: bool,
-    ) -> Result<wgpu::CommandEncoder> {
+    ) -> Result<()> {
         crate::crowd::check_frame_time(time)?;
         if crowd.resident.is_none() {
             crowd.resident = Some(self.resident(crowd, heading)?);
@@ -316,9 +330,7 @@ impl Gpu {
             0,
             bytemuck::bytes_of(&PackedFrame::new(time, crowd.up)),
         );
-        let mut enc = self.device.create_command_encoder(&Default::default());
-        self.record_frame(&mut enc, res, None)?;
-        Ok(enc)
+        self.record_frame(encoder, res, None)
     }
 
     /// Records the dispatches of a resident frame; with `timestamps`, the
