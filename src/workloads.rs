@@ -52,6 +52,7 @@ pub fn x_tracks(tracks: &[Track]) -> Vec<Track> {
         .collect()
 }
 
+#[cfg(feature = "bench-peers")]
 /// 1-D tracks as `splines` splines of f32 (its `clamped_sample` is the
 /// peer of a grid), each key with the interpolation `interp` gives it.
 pub fn splines_of(
@@ -71,11 +72,13 @@ pub fn splines_of(
         .collect()
 }
 
+#[cfg(feature = "bench-peers")]
 /// [`splines_of`] with Catmull-Rom keys.
 pub fn splines_catmull_rom(tracks: &[Track]) -> Vec<splines::Spline<f32, f32>> {
     splines_of(tracks, |_| splines::Interpolation::CatmullRom)
 }
 
+#[cfg(feature = "bench-peers")]
 /// Every grid time of `tracks` (`samples` evenly over each one's keys) at
 /// its `splines` twin, summed so the work cannot be skipped.
 pub fn splines_grid(
@@ -123,6 +126,7 @@ pub fn cubic_tracks(cubics: &[[DVec2; 4]]) -> Vec<Track> {
         .collect()
 }
 
+#[cfg(feature = "bench-peers")]
 /// Each cubic as kurbo's `CubicBez`.
 pub fn kurbo_cubics(cubics: &[[DVec2; 4]]) -> Vec<kurbo::CubicBez> {
     cubics
