@@ -654,7 +654,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
             }
             _ => return Err(here("give one of count and rate".into())),
         };
-        if agents.len() + count > MAX_AGENTS {
+        if agents.len().saturating_add(count) > MAX_AGENTS {
             return Err(here(format!(
                 "{count} agents, past the limit of {MAX_AGENTS} a crowd file"
             )));

@@ -426,3 +426,43 @@ fn particles_live_their_duration_and_carry_their_attributes() {
         assert!(m.contains(needle), "{m}");
     }
 }
+
+#[test]
+fn usd_primvar_names_are_identifiers_and_distinct() {
+    let dir = tempfile::tempdir().unwrap();
+    let attr = |v: &str| {
+        format!(
+            r#"{{"interpolation": "linear", "keys": [{{"t": 0, "v": {v}}}, {{"t": 1, "v": {v}}}]}}"#
+        )
+    };
+    let text = format!(
+        r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [{{"path": "lane", "seed": 1, "count": 3, "duration": 1,
+            "particles": true, "attributes": {{"a.b": {}, "a_b": {}, "2x": {}}}}}]}}"#,
+        attr("1"),
+        attr("[1, 2]"),
+        attr("3")
+    );
+    let file = dir.path().join("c.json");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.path().join("c.usda");
+    run_ok(&[
+        "crowd",
+        file.to_str().unwrap(),
+        "--frames",
+        "2",
+        "--device",
+        "cpu",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let usda = std::fs::read_to_string(&out).unwrap();
+    for decl in [
+        "float[] primvars:a_b (",
+        "float2[] primvars:a_b_2 (",
+        "float[] primvars:_2x (",
+    ] {
+        assert!(usda.contains(decl), "{decl}");
+    }
+    // two frames of three particles: alive at t = 0 only where started
+    assert!(usda.contains("int64[] invisibleIds.timeSamples"));
+}

@@ -121,13 +121,25 @@ pub fn write(
     let types = ["float", "float2", "float3", "float4"];
     let mut primvars: Vec<(usize, usize, Samples1)> = vec![];
     let mut at = 0;
+    let mut taken = std::collections::HashSet::new();
     for (k, a) in cf.attributes.iter().enumerate() {
         if Some(k) != size {
-            let name: String = a
+            // a USD identifier (letters, digits, _; not a digit first),
+            // distinct from the others'
+            let mut name: String = a
                 .name
                 .chars()
                 .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
                 .collect();
+            if name.is_empty() || name.starts_with(|c: char| c.is_ascii_digit()) {
+                name.insert(0, '_');
+            }
+            let base = name.clone();
+            let mut i = 2;
+            while !taken.insert(name.clone()) {
+                name = format!("{base}_{i}");
+                i += 1;
+            }
             let decl = format!("{}[] primvars:{name}", types[a.dim - 1]);
             primvars.push((at, a.dim, Samples1::new(decl)?));
         }
