@@ -463,6 +463,27 @@ fn usd_primvar_names_are_identifiers_and_distinct() {
     ] {
         assert!(usda.contains(decl), "{decl}");
     }
-    // two frames of three particles: alive at t = 0 only where started
     assert!(usda.contains("int64[] invisibleIds.timeSamples"));
+    // --times: its step is the time codes' rate; --at has no even spacing
+    let o = out.to_str().unwrap();
+    let f = file.to_str().unwrap();
+    run_ok(&[
+        "crowd", f, "--times", "1:2:0.25", "--device", "cpu", "-o", o,
+    ]);
+    let usda = std::fs::read_to_string(&out).unwrap();
+    assert!(usda.contains("timeCodesPerSecond = 4\n") && usda.contains("endTimeCode = 4\n"));
+    assert!(usda.contains("frames from t = 1 s"));
+    let (code, _, err) = {
+        let r = bin()
+            .args(["crowd", f, "--at", "0,1", "-o", o])
+            .output()
+            .unwrap();
+        (
+            r.status.code(),
+            (),
+            String::from_utf8_lossy(&r.stderr).into_owned(),
+        )
+    };
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("evenly spaced"), "{err}");
 }

@@ -236,9 +236,16 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
                 p.display()
             )));
         }
-        let fps = match (&a.times, &a.at) {
-            (None, None) => a.fps,
-            _ => 1.0,
+        // USD time codes are evenly spaced: frame k at k / fps after the
+        // first time (the stage's time 0)
+        let fps = match &times {
+            super::table::Times::Step { step, .. } => 1.0 / step,
+            _ => {
+                return Err(Error::Usage(format!(
+                    "-o {}: USD time codes are evenly spaced; give --frames and --fps or --times A:B:STEP, not --at",
+                    p.display()
+                )));
+            }
         };
         let out = super::output::Output::open(Some(p))?;
         return super::usd::write(&cf, &times, fps, out, &mut frame);

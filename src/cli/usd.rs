@@ -208,7 +208,7 @@ pub fn write(
         r#"#usda 1.0
 (
     defaultPrim = "Crowd"
-    doc = "inbetween {version}: {n} agents, {frames} frames"
+    doc = "inbetween {version}: {n} agents, {frames} frames from t = {t0} s"
     endTimeCode = {last}
     framesPerSecond = {fps}
     metersPerUnit = 1
@@ -226,6 +226,7 @@ def Xform "Crowd"
         rel prototypes = </Crowd/Agents/Prototypes/Arrow>
 "#,
         version = env!("CARGO_PKG_VERSION"),
+        t0 = if times.len() > 0 { times.at(0) } else { 0.0 },
         frames = times.len(),
         axis = if z_up { "Z" } else { "Y" },
         ids = (0..n).map(|i| i.to_string()).collect::<Vec<_>>().join(", "),
