@@ -126,8 +126,9 @@ impl Crowd {
     /// Validates and packs. Errors: [`Error::BadAgent`] (path or profile
     /// index out of range, a start that is not finite or past
     /// [`MAX_TIME`], a duration outside [`Crowd::MIN_DURATION`] ..=
-    /// [`MAX_TIME`]),
-    /// [`Error::BadProfile`], and those of [`Batch::push`].
+    /// [`MAX_TIME`], an offset past f32 or on a path of 1 or 4
+    /// components), [`Error::BadProfile`], and those of [`Batch::push`].
+    /// The up vector is +Y ([`Crowd::with_up`]).
     pub fn new(paths: Vec<Track>, profiles: Vec<Profile>, agents: Vec<Agent>) -> Result<Self> {
         Self::with_options(
             paths,
