@@ -464,6 +464,8 @@ fn usd_primvar_names_are_identifiers_and_distinct() {
         assert!(usda.contains(decl), "{decl}");
     }
     assert!(usda.contains("int64[] invisibleIds.timeSamples"));
+    // every path 2-D (in the XY plane): the stage is Z-up, whatever `up`
+    assert!(usda.contains("upAxis = \"Z\""), "the lane is 2-D");
     // --times: its step is the time codes' rate; --at has no even spacing
     let o = out.to_str().unwrap();
     let f = file.to_str().unwrap();

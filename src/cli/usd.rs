@@ -101,9 +101,10 @@ pub fn write(
     let crowd = &cf.crowd;
     let n = crowd.agents().len();
     let up = crowd.up();
-    let z_up = up.z.abs() >= up.y.abs();
-    // 2-D paths lie in the XY plane: their up is +Z
+    // 2-D paths lie in the XY plane: their up is +Z (and the stage's,
+    // when every path is)
     let flat: Vec<bool> = crowd.paths().iter().map(|t| t.dim() < 3).collect();
+    let z_up = flat.iter().all(|&f| f) || up.z.abs() >= up.y.abs();
     let size = cf
         .attributes
         .iter()
