@@ -338,12 +338,7 @@ fn trails(crowd: &Crowd, times: &super::table::Times, p: &std::path::Path) -> Re
         }
     }
     let picture = super::plot::trails(&format!("{show} agents, {} frames", times.len()), &trails);
-    // (a .png name got the SVG text)
-    if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")) {
-        super::output::emit_bytes(Some(p), &super::plot::png(&picture)?)?;
-    } else {
-        super::emit(Some(p), &picture)?;
-    }
+    super::plot::emit_picture(p, &picture)?;
     outln!("plot: {}", p.display());
     Ok(())
 }

@@ -493,14 +493,19 @@ pub fn run(file: &Path, out: &Path, channels: &[String]) -> Result<()> {
             bytes: None,
         });
     }
-    let picture = svg(&tracks);
+    emit_picture(out, &svg(&tracks))
+}
+
+/// Writes the SVG document `picture` to `out`: as PNG when the name ends
+/// in .png, else as it is.
+pub fn emit_picture(out: &Path, picture: &str) -> Result<()> {
     if out
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"))
     {
-        super::emit_bytes(Some(out), &png(&picture)?)
+        super::emit_bytes(Some(out), &png(picture)?)
     } else {
-        super::emit(Some(out), &picture)
+        super::emit(Some(out), picture)
     }
 }
 
