@@ -489,3 +489,42 @@ fn usd_primvar_names_are_identifiers_and_distinct() {
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("evenly spaced"), "{err}");
 }
+
+/// On the GPU the command writes, frame after frame, what `Gpu::crowd`
+/// computes for each time (the crowd's outputs reused between frames).
+#[test]
+fn the_command_on_the_gpu_writes_each_frame_the_gpu_computes() {
+    let Some(gpu) = gpu() else { return };
+    let text = run_ok(&[
+        "crowd",
+        "examples/crowd.json",
+        "--device",
+        "gpu",
+        "--at",
+        "0.5,1.25,3",
+    ]);
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let up = gpu.upload_crowd(&cf.crowd).unwrap();
+    let n = cf.crowd.agents().len();
+    let mut compared = 0;
+    for (f, t) in [0.5, 1.25, 3.0].into_iter().enumerate() {
+        let want = gpu.read(&gpu.crowd(&up, t, true).unwrap()).unwrap();
+        let life = cf.particles_at(t);
+        for i in (0..n).filter(|&i| life.alive[i]) {
+            let r = &rows[f * n + i];
+            for c in 0..3 {
+                assert_eq!(r[3 + c] as f32, want.values[i][c], "frame {f} agent {i}");
+                assert_eq!(r[6 + c] as f32, want.derivs[i][c], "frame {f} agent {i}");
+            }
+            compared += 1;
+        }
+    }
+    assert!(compared > 500, "{compared}");
+    // negative control: the frames differ from one another
+    assert_ne!(rows[3][3], rows[n + 3][3]);
+}

@@ -225,8 +225,12 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
         Some(g) => Some(g.upload_crowd(crowd)?),
         None => None,
     };
+    // (on the GPU into the crowd's own outputs, reused frame after frame)
     let mut frame = |t: f64| match (&gpu, &mut up) {
-        (Some(g), Some(u)) => g.read(&g.crowd(u, t, true)?),
+        (Some(g), Some(u)) => {
+            g.crowd_frame(u, t, true)?;
+            g.read_frame(u)
+        }
         _ => crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All),
     };
     if let Some(p) = a.output.as_deref().filter(|p| is_usd(p)) {
@@ -261,15 +265,7 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
         );
     }
     for at in &cf.attributes {
-        if at.dim == 1 {
-            cols.push(at.name.clone());
-        } else {
-            cols.extend(
-                ["x", "y", "z", "w"][..at.dim]
-                    .iter()
-                    .map(|c| format!("{}.{c}", at.name)),
-            );
-        }
+        super::channel_columns(&mut cols, &at.name, at.dim, false);
     }
     let particles = cf.has_particles();
     if particles {

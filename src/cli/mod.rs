@@ -375,7 +375,7 @@ pub fn pick_gpu(device: Device) -> Result<Option<Gpu>> {
 /// The value (and derivative) columns of one channel called `n` with
 /// `dim` components: `n` and `n.d` for one component, else `n.x ...` and
 /// `n.dx ...`.
-fn channel_columns(cols: &mut Vec<String>, n: &str, dim: usize, derivative: bool) {
+pub(crate) fn channel_columns(cols: &mut Vec<String>, n: &str, dim: usize, derivative: bool) {
     if dim == 1 {
         cols.push(n.to_owned());
     } else {
