@@ -227,7 +227,8 @@ impl Crowd {
 
     /// The duration that makes an agent on `path` move at `speed` (length
     /// units per unit time) under the constant profile: length / speed.
-    /// A zero-length path gets [`Crowd::MIN_DURATION`].
+    /// A zero-length path gets [`Crowd::MIN_DURATION`] (crowd files apply
+    /// the same rule, measuring each path once).
     /// Errors: [`Error::BadAgent`] for a path out of range or a speed not > 0.
     pub fn duration_for_speed(paths: &[Track], path: usize, speed: f64) -> Result<f64> {
         let t = paths.get(path).ok_or_else(|| Error::BadAgent {

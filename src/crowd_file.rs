@@ -540,10 +540,12 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
             .ok_or_else(|| format!("no path '{name}' in \"paths\""))
     };
     let mut lengths: HashMap<u32, f64> = HashMap::new();
-    let mut length = |path: u32| -> f64 {
-        *lengths
+    // Crowd::duration_for_speed's rule, each path measured once
+    let mut for_speed = |path: u32, speed: f64| -> f64 {
+        let len = *lengths
             .entry(path)
-            .or_insert_with(|| crate::arclen::length(&paths.items[path as usize], 1e-9))
+            .or_insert_with(|| crate::arclen::length(&paths.items[path as usize], 1e-9));
+        (len / speed).max(Crowd::MIN_DURATION)
     };
     // agents, then emitters; `made_at` the byte offset each agent comes from
     let mut agents: Vec<Agent> = vec![];
@@ -556,9 +558,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         let path = path_index(&a.path).map_err(&here)?;
         let duration = match (a.duration, a.speed) {
             (Some(d), None) => d,
-            (None, Some(s)) if s.is_finite() && s > 0.0 => {
-                (length(path) / s).max(Crowd::MIN_DURATION)
-            }
+            (None, Some(s)) if s.is_finite() && s > 0.0 => for_speed(path, s),
             (None, Some(s)) => return Err(here(format!("speed {s} is not a number > 0"))),
             _ => return Err(here("give one of duration and speed".into())),
         };
@@ -697,11 +697,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
                 None => spaced.1 + k as f64 / spaced.0,
             };
             let x = timing.0.draw(&mut r);
-            let duration = if timing.1 {
-                (length(path) / x).max(Crowd::MIN_DURATION)
-            } else {
-                x
-            };
+            let duration = if timing.1 { for_speed(path, x) } else { x };
             let offset = e.offset.map_or(0.0, |d| d.draw(&mut r));
             let profile = profile(prof.draw(&mut r)).map_err(&here)?;
             agents.push(Agent {

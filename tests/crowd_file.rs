@@ -430,17 +430,12 @@ fn particles_live_their_duration_and_carry_their_attributes() {
 #[test]
 fn usd_primvar_names_are_identifiers_and_distinct() {
     let dir = tempfile::tempdir().unwrap();
-    let attr = |v: &str| {
-        format!(
-            r#"{{"interpolation": "linear", "keys": [{{"t": 0, "v": {v}}}, {{"t": 1, "v": {v}}}]}}"#
-        )
-    };
     let text = format!(
         r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [{{"path": "lane", "seed": 1, "count": 3, "duration": 1,
             "particles": true, "attributes": {{"a.b": {}, "a_b": {}, "2x": {}}}}}]}}"#,
-        attr("1"),
-        attr("[1, 2]"),
-        attr("3")
+        still_channel("1"),
+        still_channel("[1, 2]"),
+        still_channel("3")
     );
     let file = dir.path().join("c.json");
     std::fs::write(&file, text).unwrap();

@@ -5,7 +5,7 @@
 //! belongs; nothing aborts or panics.
 
 mod common;
-use common::bin;
+use common::{bin, still_channel};
 use inbetween::arclen::{self, Adaptive, ArcTable};
 use inbetween::crowd::{Agent, Crowd, LoopMode};
 use inbetween::{Batch, Error, Extrapolation, Interpolation, Key, Profile, Query, Track, json};
@@ -987,16 +987,11 @@ fn colliding_column_names_are_told_apart_in_every_format() {
     // (a channel `t`, or `a.x` beside a 3-D `a`, gave two columns of one
     // name: np.load refused the file; a NUL in a name broke the header)
     let dir = tempfile::tempdir().unwrap();
-    let lin = |v: &str| {
-        format!(
-            r#"{{"interpolation": "linear", "keys": [{{"t": 0, "v": {v}}}, {{"t": 1, "v": {v}}}]}}"#
-        )
-    };
     let doc = format!(
         r#"{{"channels": {{"t": {}, "a": {}, "a.x": {}}}}}"#,
-        lin("5"),
-        lin("[1, 2, 3]"),
-        lin("7")
+        still_channel("5"),
+        still_channel("[1, 2, 3]"),
+        still_channel("7")
     );
     let file = write(dir.path(), "coll.json", &doc);
     let (code, csv, err) = run(&["eval", &file, "--samples", "2"]);
@@ -1032,7 +1027,7 @@ fn colliding_column_names_are_told_apart_in_every_format() {
     let names: Vec<String> = fields.iter().map(|f| f.name.clone()).collect();
     assert_eq!(names, header, "the npy fields are the CSV columns");
     // a NUL in a name: written escaped, in a version 2.0 header
-    let doc = format!(r#"{{"channels": {{"n\u0000ul": {}}}}}"#, lin("1"));
+    let doc = format!(r#"{{"channels": {{"n\u0000ul": {}}}}}"#, still_channel("1"));
     let file = write(dir.path(), "nul.json", &doc);
     let bytes = npy_of(&file, "nul.npy");
     assert_eq!(bytes[6], 2, "version 2.0");

@@ -295,3 +295,11 @@ pub fn gauss_motion(
 /// the crowd's defaults (256 table intervals, one Newton step), a fraction
 /// of max(L, extent): the random tracks' tight turns inside one interval.
 pub const CROWD_TOL: f64 = 2e-5;
+
+/// A channel of the keyframe format holding `v` (a number or an array's
+/// JSON) from t = 0 to 1 with linear keys.
+pub fn still_channel(v: &str) -> String {
+    format!(
+        r#"{{"interpolation": "linear", "keys": [{{"t": 0, "v": {v}}}, {{"t": 1, "v": {v}}}]}}"#
+    )
+}
