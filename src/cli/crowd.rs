@@ -182,6 +182,17 @@ fn is_usd(p: &std::path::Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("usda") || e.eq_ignore_ascii_case("usd"))
 }
 
+/// `--fps`, checked.
+fn checked_fps(a: &CrowdArgs) -> Result<f64> {
+    if !(a.fps.is_finite() && a.fps > 0.0) {
+        return Err(Error::Usage(format!(
+            "--fps {}: expected a finite number > 0",
+            a.fps
+        )));
+    }
+    Ok(a.fps)
+}
+
 /// The frame times of `--frames`/`--fps`, `--times` or `--at`.
 fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
     if a.frames > MAX_FRAMES {
@@ -192,12 +203,7 @@ fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
             bytes: None,
         });
     }
-    if !(a.fps.is_finite() && a.fps > 0.0) {
-        return Err(Error::Usage(format!(
-            "--fps {}: expected a finite number > 0",
-            a.fps
-        )));
-    }
+    checked_fps(a)?;
     if a.times.is_some() || a.at.is_some() {
         return super::table::Times::from_args(None, a.times.as_deref(), a.at.as_deref(), || {
             (0.0, 0.0)
@@ -373,7 +379,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let t = Instant::now();
     let crowd = demo_crowd(a.agents, a.paths)?;
     let frames = a.frames.max(1);
-    let fps = frame_times(a).map(|_| a.fps)?;
+    let fps = checked_fps(a)?;
     let times = (0..frames).map(move |f| f as f64 / fps);
     outln!(
         "crowd: {} agents on {} paths, {} frames; tables of {} intervals, {} Newton step(s); set up in {:.2} s",
