@@ -68,8 +68,12 @@ enum Command {
         after_help = "Examples:\n  inbetween plot examples/walk.json -o walk.svg\n  inbetween plot examples/walk.json --channel position -o walk.png"
     )]
     Plot(PlotArgs),
-    /// The crowd demo: many agents on random paths, GPU and CPU side by side.
-    #[command(after_help = "Example:\n  inbetween crowd --agents 10000 --frames 30 -o trails.png")]
+    /// A crowd file's agents at every frame as a table, a USD point
+    /// instancer or trails; without a file, the demo: many agents on random
+    /// paths, GPU and CPU side by side.
+    #[command(
+        after_help = "Examples:\n  inbetween crowd examples/crowd.json --frames 600 --format npy -o crowd.npy\n  inbetween crowd examples/crowd.json --frames 240 --fps 24 -o crowd.usda\n  inbetween crowd --agents 10000 --frames 30 -o trails.png"
+    )]
     Crowd(crowd::CrowdArgs),
     /// The GPU adapter, backend and limits wgpu reports (or why there is
     /// none); with a glTF file, its animations and channels.

@@ -13,7 +13,7 @@
 //! | [`PackedProfile`] | `Profile` | 32 | 4 |
 //! | [`PackedSampleQuery`] | `SampleQuery` | 16 | 4 |
 //! | [`PackedAgent`] | `Agent` | 40 | 4 |
-//! | [`PackedFrame`] | `Frame` (uniform) | 16 | 4 |
+//! | [`PackedFrame`] | `Frame` (uniform) | 32 | 16 |
 //!
 //! Values travel as `[f32; 4]` (WGSL `vec4<f32>`, 16-byte aligned); no
 //! `glam::Vec3` ever crosses (WGSL `vec3<f32>` is 16-byte aligned, glam's is not).
