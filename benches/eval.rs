@@ -260,7 +260,7 @@ fn constant_speed(c: &mut Criterion) {
         if let Some(gpu) = &gpu {
             let up = gpu.upload_crowd(&crowd).unwrap();
             g.bench_function(BenchmarkId::new("gpu-end-to-end", n), |b| {
-                b.iter(|| black_box(gpu.read(&gpu.crowd(&up, 1.5, true).unwrap()).unwrap()))
+                b.iter(|| black_box(gpu.read_instances(&gpu.crowd(&up, 1.5).unwrap()).unwrap()))
             });
         }
     }

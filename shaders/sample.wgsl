@@ -34,7 +34,8 @@ struct SampleQuery {
 
 // One agent of a crowd: its path, profile, loop mode, start time (a
 // two-float), 1 / duration, and the duration as a two-float whose high
-// part has 8 significant bits (n * duration_hi is exact for n < 2^16).
+// part has 8 significant bits (n * duration_hi is exact for n < 2^16);
+// slot: its index in the crowd, where the frame writes it.
 struct Agent {
     track: u32,
     profile: u32,
@@ -46,6 +47,7 @@ struct Agent {
     duration_hi: f32,
     duration_lo: f32,
     offset: f32,
+    slot: u32,
 }
 
 // The frame time of a crowd dispatch (a two-float) and the crowd's up
@@ -305,8 +307,10 @@ fn agent_tau(a: Agent) -> vec2<f32> {
     return vec2<f32>(x, 1.0);
 }
 
-// Every agent of the crowd at the frame time: position, and heading (the
-// unit tangent in the direction of travel).
+// Every agent of the crowd at the frame time into the instance buffer (bound
+// at binding 4, two vec4s an agent at its slot: src/packed/layout.rs
+// CrowdInstance): position, and heading (the unit tangent in the direction
+// of travel).
 @compute @workgroup_size(64)
 fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = flat_index(gid, groups);
@@ -317,7 +321,8 @@ fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     let tau = agent_tau(a);
     let m = reparam(a.track, a.profile, tau.x);
     let h = m.dir * tau.y;
-    store(i, Sample(sideways(m.value, h, a), h));
+    out_value[2u * a.slot] = sideways(m.value, h, a);
+    out_value[2u * a.slot + 1u] = h;
 }
 
 // `p` moved `a.offset` to the left of the heading `h` (a unit vector or

@@ -273,7 +273,8 @@ impl Crowd {
     pub fn gpu_agents(&self) -> Vec<PackedAgent> {
         self.agents
             .iter()
-            .map(|a| {
+            .enumerate()
+            .map(|(slot, a)| {
                 let (start_hi, start_lo) = split(a.start);
                 let (duration_hi, duration_lo) = split_short(a.duration);
                 let dim = self.paths[a.path as usize].dim();
@@ -293,6 +294,7 @@ impl Crowd {
                     duration_hi,
                     duration_lo,
                     offset: a.offset as f32,
+                    slot: slot as u32,
                 }
             })
             .collect()

@@ -310,7 +310,7 @@ fn crowd_agents_walk_at_the_exact_constant_speed() {
         println!("crowd at {time}: cpu mirror {wc:.2e} of L from the truth");
         assert!(wc <= 1e-5, "cpu {wc:e}");
         if let (Some(g), Some(up)) = (&gpu, &up) {
-            let out = g.read(&g.crowd(up, time, false).unwrap()).unwrap();
+            let out = g.read_instances(&g.crowd(up, time).unwrap()).unwrap();
             let wg = crowd_error(&c, &truths, &out.values, time);
             println!("crowd at {time}: gpu {wg:.2e} of L from the truth");
             assert!(wg <= 1e-5, "gpu {wg:e}");

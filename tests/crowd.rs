@@ -107,7 +107,7 @@ fn crowd_on_cpu_and_gpu_matches_the_reference() {
             );
             gpu.update_agents(&up, &c).unwrap();
         }
-        let out = gpu.read(&gpu.crowd(&up, time, true).unwrap()).unwrap();
+        let out = gpu.read_instances(&gpu.crowd(&up, time).unwrap()).unwrap();
         let (wp, wh) = errors(&c, c.paths(), &out, time);
         println!("crowd at t = {time}: gpu position {wp:.2e}, heading {wh:.2e}");
         assert!(wp <= CROWD_TOL && wh <= HEADING_TOL, "gpu: {wp:e} {wh:e}");
@@ -120,21 +120,39 @@ fn crowd_on_cpu_and_gpu_matches_the_reference() {
 fn crowd_chunks_give_the_same_frame() {
     let Some(mut gpu) = gpu() else { return };
     let c = crowd(61, 2000, 30);
-    let whole = gpu
-        .read(
-            &gpu.crowd(&gpu.upload_crowd(&c).unwrap(), 2.5, true)
-                .unwrap(),
-        )
-        .unwrap();
+    let one = gpu.upload_crowd(&c).unwrap();
+    assert_eq!(one.dispatches(), 1);
+    let whole = gpu.read_instances(&gpu.crowd(&one, 2.5).unwrap()).unwrap();
     gpu.set_chunk_limits(ChunkLimits {
         max_queries: 65 * 3,
         max_segments: c.batch().segments.len() / 4,
         ..gpu.chunk_limits()
     });
     let up = gpu.upload_crowd(&c).unwrap();
-    let out = gpu.crowd(&up, 2.5, true).unwrap();
-    assert!(out.chunks.len() >= 10, "{} chunks", out.chunks.len());
-    assert_eq!(gpu.read(&out).unwrap(), whole);
+    assert!(up.dispatches() >= 10, "{} dispatches", up.dispatches());
+    let out = gpu.crowd(&up, 2.5).unwrap();
+    assert_eq!(gpu.read_instances(&out).unwrap(), whole);
+    // an instance buffer past the limit is refused, naming it; one agent
+    // fewer than the limit allows is not (negative control)
+    gpu.set_chunk_limits(ChunkLimits {
+        max_output_bytes: 32 * 1999,
+        ..gpu.chunk_limits()
+    });
+    let up = gpu.upload_crowd(&c).unwrap();
+    match gpu.crowd(&up, 2.5) {
+        Err(inbetween::Error::OutOfMemory(m)) => {
+            assert!(m.contains("2000 agents") && m.contains("1999 each"), "{m}")
+        }
+        other => panic!("{:?}", other.map(|i| i.len())),
+    }
+    gpu.set_chunk_limits(ChunkLimits {
+        max_output_bytes: 32 * 2000,
+        ..gpu.chunk_limits()
+    });
+    assert_eq!(
+        gpu.read_instances(&gpu.crowd(&up, 2.5).unwrap()).unwrap(),
+        whole
+    );
 }
 
 #[test]
@@ -201,7 +219,7 @@ fn frames_on_devices(c: &Crowd, time: f64) -> Vec<(&'static str, inbetween::Samp
         let up = gpu.upload_crowd(c).unwrap();
         out.push((
             "gpu",
-            gpu.read(&gpu.crowd(&up, time, true).unwrap()).unwrap(),
+            gpu.read_instances(&gpu.crowd(&up, time).unwrap()).unwrap(),
         ));
     }
     out

@@ -144,7 +144,7 @@ fn emitters_give_the_same_agents_on_every_run_and_another_seed_others() {
     // the same agents on the GPU as on the CPU (host-made), positions alike
     if let Some(gpu) = gpu() {
         let up = gpu.upload_crowd(&a.crowd).unwrap();
-        let g = gpu.read(&gpu.crowd(&up, 0.7, true).unwrap()).unwrap();
+        let g = gpu.read_instances(&gpu.crowd(&up, 0.7).unwrap()).unwrap();
         let cpu = a.crowd.eval_cpu(0.7).unwrap();
         for (x, y) in g.values.iter().zip(&cpu.values) {
             for c in 0..2 {
@@ -508,7 +508,7 @@ fn the_command_on_the_gpu_writes_each_frame_the_gpu_computes() {
     let n = cf.crowd.agents().len();
     let mut compared = 0;
     for (f, t) in [0.5, 1.25, 3.0].into_iter().enumerate() {
-        let want = gpu.read(&gpu.crowd(&up, t, true).unwrap()).unwrap();
+        let want = gpu.read_instances(&gpu.crowd(&up, t).unwrap()).unwrap();
         let life = cf.particles_at(t);
         for i in (0..n).filter(|&i| life.alive[i]) {
             let r = &rows[f * n + i];

@@ -216,17 +216,16 @@ fn resident_crowd_frames_match_new_buffers_and_the_reference() {
     let Some(gpu) = gpu() else { return };
     let mut up = gpu.upload_crowd(&c).unwrap();
     let tables: Vec<ArcTable> = c.paths().iter().map(ArcTable::exact).collect();
-    assert!(up.frame_output().is_none());
+    assert!(up.instances().is_none());
     assert!(gpu.read_frame(&mut up).is_err(), "nothing to read yet");
     // (within a few loops of the starts: far out, lavapipe folds away the
     // two-float error term of the loop phase, old kernel and new alike)
-    for (i, time) in [0.0, 1.25, 2.5, 1.25].into_iter().enumerate() {
-        let heading = i != 1;
-        gpu.crowd_frame(&mut up, time, heading).unwrap();
+    for time in [0.0, 1.25, 2.5, 1.25] {
+        gpu.crowd_frame(&mut up, time).unwrap();
         let resident = gpu.read_frame(&mut up).unwrap();
-        let fresh = gpu.read(&gpu.crowd(&up, time, heading).unwrap()).unwrap();
+        let fresh = gpu.read_instances(&gpu.crowd(&up, time).unwrap()).unwrap();
         assert!(resident == fresh, "t = {time}: the same frame, bit for bit");
-        assert_eq!(resident.derivs.is_empty(), !heading);
+        assert_eq!(resident.derivs.len(), c.agents().len(), "headings");
         let cpu = c.eval_cpu(time).unwrap();
         // positions against the f64 reference
         let mut worst_p = 0.0f64;
@@ -261,28 +260,27 @@ fn resident_crowd_frames_match_new_buffers_and_the_reference() {
             "cpu mirror t = {time}: {worst_cpu:e}"
         );
     }
-    assert!(up.frame_output().is_some());
+    assert!(up.instances().is_some_and(|i| i.len() == c.agents().len()));
     // readback one frame behind: the same frames, oldest first
     let times = [0.5, 0.75, 1.0];
     let fresh: Vec<_> = times
         .iter()
-        .map(|&t| gpu.read(&gpu.crowd(&up, t, true).unwrap()).unwrap())
+        .map(|&t| gpu.read_instances(&gpu.crowd(&up, t).unwrap()).unwrap())
         .collect();
-    gpu.crowd_frame_readback(&mut up, times[0], true).unwrap();
-    gpu.crowd_frame_readback(&mut up, times[1], true).unwrap();
+    gpu.crowd_frame_readback(&mut up, times[0]).unwrap();
+    gpu.crowd_frame_readback(&mut up, times[1]).unwrap();
     assert!(
         matches!(
-            gpu.crowd_frame_readback(&mut up, times[2], true),
+            gpu.crowd_frame_readback(&mut up, times[2]),
             Err(inbetween::Error::Usage(_))
         ),
         "a third frame waiting is refused"
     );
     assert!(gpu.read_frame(&mut up).unwrap() == fresh[0]);
-    gpu.crowd_frame_readback(&mut up, times[2], false).unwrap();
+    gpu.crowd_frame_readback(&mut up, times[2]).unwrap();
     assert!(gpu.read_frame(&mut up).unwrap() == fresh[1]);
-    let last = gpu.read_frame(&mut up).unwrap();
-    assert!(last.values == fresh[2].values && last.derivs.is_empty());
-    let t = gpu.time_crowd(&mut up, 2.0, true, 2).unwrap();
+    assert!(gpu.read_frame(&mut up).unwrap() == fresh[2]);
+    let t = gpu.time_crowd(&mut up, 2.0, 2).unwrap();
     assert!(t.wall_s > 0.0 && t.kernel_s.is_none_or(|k| k > 0.0));
 }
 
@@ -296,7 +294,7 @@ fn the_store_only_ceiling_is_measured() {
 
 /// An application's own instance, adapter, device and queue; the crowd's
 /// frame recorded into the application's encoder, a pass of its own that
-/// reads the frame's outputs after it, one submission: what it reads is
+/// reads the frame's instance buffer after it, one submission: what it reads is
 /// the frame, bit for bit as `Gpu::crowd` computes it; the same read
 /// recorded before the frame sees the previous one (negative control).
 #[test]
@@ -316,7 +314,7 @@ fn frames_record_into_the_applications_encoder_on_its_device() {
     let c = crowd();
     let mut up = g.upload_crowd(&c).unwrap();
     let n = c.agents().len();
-    let bytes = (n * 16) as u64;
+    let bytes = (n * std::mem::size_of::<inbetween::packed::layout::CrowdInstance>()) as u64;
     let readback = |label| {
         device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
@@ -335,20 +333,28 @@ fn frames_record_into_the_applications_encoder_on_its_device() {
     let (before, after) = (readback("before"), readback("after"));
     // frame 1 at t = 0.5, then frame 2 at t = 1.5 with reads around it
     let mut enc = device.create_command_encoder(&Default::default());
-    g.encode_frame(&mut up, &mut enc, 0.5, true).unwrap();
+    g.encode_frame(&mut up, &mut enc, 0.5).unwrap();
     queue.submit([enc.finish()]);
     let mut enc = device.create_command_encoder(&Default::default());
-    let out = up.frame_output().unwrap();
-    assert_eq!(out.chunks.len(), 1, "one pass for this crowd");
-    enc.copy_buffer_to_buffer(&out.chunks[0].values, 0, &before, 0, bytes);
-    g.encode_frame(&mut up, &mut enc, 1.5, true).unwrap();
-    let out = up.frame_output().unwrap();
-    enc.copy_buffer_to_buffer(&out.chunks[0].values, 0, &after, 0, bytes);
+    let out = up.instances().unwrap();
+    assert_eq!(out.bytes(), bytes);
+    enc.copy_buffer_to_buffer(out.buffer(), 0, &before, 0, bytes);
+    g.encode_frame(&mut up, &mut enc, 1.5).unwrap();
+    let out = up.instances().unwrap();
+    enc.copy_buffer_to_buffer(out.buffer(), 0, &after, 0, bytes);
     queue.submit([enc.finish()]);
     let (was, is) = (read(&before), read(&after));
-    let want = g.read(&g.crowd(&up, 1.5, true).unwrap()).unwrap();
-    let old = g.read(&g.crowd(&up, 0.5, true).unwrap()).unwrap();
-    assert!(is == want.values, "the frame, bit for bit");
-    assert!(was == old.values, "read before the frame: the previous one");
+    // the instance layout: position, heading, agent after agent
+    let interleaved = |s: inbetween::Samples| -> Vec<[f32; 4]> {
+        s.values
+            .iter()
+            .zip(&s.derivs)
+            .flat_map(|(p, h)| [*p, *h])
+            .collect()
+    };
+    let want = interleaved(g.read_instances(&g.crowd(&up, 1.5).unwrap()).unwrap());
+    let old = interleaved(g.read_instances(&g.crowd(&up, 0.5).unwrap()).unwrap());
+    assert!(is == want, "the frame, bit for bit");
+    assert!(was == old, "read before the frame: the previous one");
     assert!(was != is, "negative control: the two frames differ");
 }

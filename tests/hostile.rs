@@ -459,9 +459,9 @@ fn crowds_refuse_what_f32_cannot_follow_on_both_paths() {
     if let Some(g) = common::gpu() {
         let up = g.upload_crowd(&c).unwrap();
         for t in [f64::NAN, 1e39] {
-            assert!(g.crowd(&up, t, false).is_err(), "{t}");
+            assert!(g.crowd(&up, t).is_err(), "{t}");
         }
-        let s = g.read(&g.crowd(&up, 0.5, false).unwrap()).unwrap();
+        let s = g.read_instances(&g.crowd(&up, 0.5).unwrap()).unwrap();
         assert!((s.values[0][0] - 0.75).abs() < 1e-6);
     }
     assert!(Crowd::duration_for_speed(c.paths(), 0, 1e300).unwrap() >= Crowd::MIN_DURATION);

@@ -123,7 +123,8 @@ fn rust_structs_match_their_wgsl_twins() {
             inv_duration,
             duration_hi,
             duration_lo,
-            offset
+            offset,
+            slot
         ]
     );
     same_layout!(

@@ -1188,7 +1188,7 @@ impl Crowd {
         match &mut self.gpu {
             Some((g, up)) => {
                 let (g, up) = (g.clone(), up);
-                g.crowd_frame_readback(up, time, true).map_err(py_err)?;
+                g.crowd_frame_readback(up, time).map_err(py_err)?;
                 g.read_frame(up).map_err(py_err)
             }
             None => {

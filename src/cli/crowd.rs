@@ -234,7 +234,7 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
     // (on the GPU into the crowd's own outputs, reused frame after frame)
     let mut frame = |t: f64| match (&gpu, &mut up) {
         (Some(g), Some(u)) => {
-            g.crowd_frame(u, t, true)?;
+            g.crowd_frame(u, t)?;
             g.read_frame(u)
         }
         _ => crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All),
@@ -418,7 +418,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
         // frame i + 1 is submitted (with its readback) before frame i is
         // read, so the GPU computes while the host copies
         for (i, tm) in times.clone().enumerate() {
-            gpu.crowd_frame_readback(&mut up, tm, true)?;
+            gpu.crowd_frame_readback(&mut up, tm)?;
             if i > 0 {
                 // (each frame is read; the last is kept for the check below)
                 std::hint::black_box(gpu.read_frame(&mut up)?);
@@ -429,7 +429,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
         last_gpu = Some(gpu.read_frame(&mut up)?);
         let s = t.elapsed().as_secs_f64();
         gpu_rate = Some(evals / s);
-        let timing = gpu.time_crowd(&mut up, 1.0, true, 3)?;
+        let timing = gpu.time_crowd(&mut up, 1.0, 3)?;
         let kernel = match timing.kernel_s {
             Some(k) => format!(
                 "{:.3e} agent evaluations/s (timestamps)",

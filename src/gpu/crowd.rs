@@ -3,19 +3,19 @@
 //! `shaders/sample.wgsl`).
 
 use super::{
-    ChunkIndices, Gpu, GpuBatch, GpuOutput, GpuProfiles, GpuTables, Kernel, OutputChunk, Stage,
-    partition, pieces, workgroups,
+    ChunkIndices, Gpu, GpuBatch, GpuProfiles, GpuTables, Kernel, Stage, partition, pieces,
+    workgroups,
 };
 use crate::crowd::Crowd;
 use crate::error::Result;
 use crate::packed::batch::Samples;
-use crate::packed::layout::{PackedAgent, PackedFrame, PackedParams, param_flags};
+use crate::packed::layout::{CrowdInstance, PackedAgent, PackedFrame, PackedParams, param_flags};
 use std::sync::{Arc, Mutex};
 
 /// A crowd kept on the GPU ([`Gpu::upload_crowd`]): paths, tables,
-/// profiles and agents, and (after the first [`Gpu::crowd_frame`]) the
-/// frame's outputs, parameters, bind groups and staging buffers, which
-/// every later frame reuses.
+/// profiles and agents, and (after the first [`Gpu::crowd_frame`] or
+/// [`Gpu::encode_frame`]) the frame's instance buffer, parameters, bind
+/// groups and staging buffers, which every later frame reuses.
 pub struct GpuCrowd {
     /// The paths.
     pub batch: GpuBatch,
@@ -23,7 +23,7 @@ pub struct GpuCrowd {
     pub tables: GpuTables,
     profiles: GpuProfiles,
     /// One per dispatch: the table chunk, the agents' buffer (each pass has
-    /// its own), and where their results go.
+    /// its own), and which agents they are.
     passes: Vec<CrowdPass>,
     /// The frame time, rewritten for each frame.
     frame: wgpu::Buffer,
@@ -34,11 +34,10 @@ pub struct GpuCrowd {
     up: [f32; 4],
 }
 
-/// One dispatch of a resident frame: its pipeline, parameters, bind group
-/// and workgroup grid.
-struct ResidentPass {
+/// One dispatch of a frame: its pipeline, parameters, bind group and
+/// workgroup grid.
+struct FramePass {
     kernel: Kernel,
-    params: wgpu::Buffer,
     bind: wgpu::BindGroup,
     groups: [u32; 2],
 }
@@ -51,11 +50,12 @@ struct CrowdPass {
 
 /// What [`Gpu::crowd_frame`] keeps from frame to frame.
 struct Resident {
-    heading: bool,
-    output: GpuOutput,
-    passes: Vec<ResidentPass>,
-    /// Two sets of staging buffers, so that one frame can be read while
-    /// the next is computed and copied.
+    instances: GpuInstances,
+    passes: Vec<FramePass>,
+    /// The passes' parameter buffers (kept alive with their bind groups).
+    _params: Vec<wgpu::Buffer>,
+    /// Two staging buffers, so that one frame can be read while the next
+    /// is computed and copied.
     staging: [Vec<wgpu::Buffer>; 2],
     /// Frames submitted with their readback, oldest first (at most two).
     pending: std::collections::VecDeque<Pending>,
@@ -64,11 +64,64 @@ struct Resident {
 /// A frame whose results are being copied to staging set `slot`.
 struct Pending {
     slot: usize,
-    heading: bool,
-    lens: Vec<u64>,
     status: Arc<Mutex<Vec<String>>>,
     index: wgpu::SubmissionIndex,
 }
+
+/// A crowd frame on the GPU: one buffer of [`CrowdInstance`]s, instance
+/// `i` being agent `i`, created with `STORAGE | VERTEX | COPY_SRC` usage.
+/// Bind [`GpuInstances::slice`] as a vertex buffer with
+/// [`INSTANCE_LAYOUT`] (`step_mode: Instance`) or the buffer as a storage
+/// buffer of `CrowdInstance`s to draw the crowd without reading it back.
+pub struct GpuInstances {
+    buffer: wgpu::Buffer,
+    len: usize,
+}
+
+impl GpuInstances {
+    /// The buffer (at least one instance long: an empty crowd's holds one
+    /// unused instance).
+    pub fn buffer(&self) -> &wgpu::Buffer {
+        &self.buffer
+    }
+    /// Number of instances (the crowd's agents).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// Bytes of the instances: `len() × 32`.
+    pub fn bytes(&self) -> u64 {
+        (self.len * std::mem::size_of::<CrowdInstance>()) as u64
+    }
+    /// The instances as a slice to bind with `set_vertex_buffer` (the
+    /// whole buffer for an empty crowd: wgpu has no empty slices; draw 0
+    /// instances).
+    pub fn slice(&self) -> wgpu::BufferSlice<'_> {
+        if self.len == 0 {
+            self.buffer.slice(..)
+        } else {
+            self.buffer.slice(..self.bytes())
+        }
+    }
+}
+
+/// The vertex attributes of [`CrowdInstance`]: the position at shader
+/// location 0, the heading at 1, both `Float32x4`.
+pub const INSTANCE_ATTRIBUTES: [wgpu::VertexAttribute; 2] =
+    wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4];
+
+/// The vertex buffer layout of an instance buffer ([`GpuInstances`]):
+/// 32 bytes an instance, stepped per instance, [`INSTANCE_ATTRIBUTES`].
+/// A pipeline that wants other locations builds its own from the same
+/// offsets (0 and 16).
+pub const INSTANCE_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+    array_stride: std::mem::size_of::<CrowdInstance>() as u64,
+    step_mode: wgpu::VertexStepMode::Instance,
+    attributes: &INSTANCE_ATTRIBUTES,
+};
 
 impl GpuCrowd {
     /// Number of agents.
@@ -79,11 +132,17 @@ impl GpuCrowd {
     pub fn is_empty(&self) -> bool {
         self.agents == 0
     }
-    /// The outputs of the last [`Gpu::crowd_frame`] (positions; headings as
-    /// the derivatives when asked), on the GPU: bind them as vertex or
-    /// storage buffers to draw without a readback. `None` before the first.
-    pub fn frame_output(&self) -> Option<&GpuOutput> {
-        self.resident.as_ref().map(|r| &r.output)
+    /// Dispatches a frame takes: one per table chunk and per
+    /// [`super::ChunkLimits::max_queries`] agents of it (each writes its
+    /// agents into the one instance buffer).
+    pub fn dispatches(&self) -> usize {
+        self.passes.len()
+    }
+    /// The instance buffer the frames write ([`Gpu::crowd_frame`],
+    /// [`Gpu::encode_frame`]), on the GPU: bind it as a vertex or storage
+    /// buffer to draw without a readback. `None` before the first frame.
+    pub fn instances(&self) -> Option<&GpuInstances> {
+        self.resident.as_ref().map(|r| &r.instances)
     }
 }
 
@@ -179,73 +238,53 @@ impl Gpu {
         self.take_error()
     }
 
-    /// Every agent at `time` into new output buffers: positions, and
-    /// headings as the derivatives (unit tangents in the direction of
-    /// travel). Results stay on the GPU. For frame after frame,
-    /// [`Gpu::crowd_frame`] reuses its buffers and bind groups instead.
+    /// Every agent at `time` into a new instance buffer: positions and
+    /// headings (unit tangents in the direction of travel). Results stay on
+    /// the GPU ([`Gpu::read_instances`] reads them). For frame after frame,
+    /// [`Gpu::crowd_frame`] reuses one buffer and its bind groups instead.
     ///
     /// Errors: a time that is not finite or past
     /// [`crate::packed::layout::MAX_TIME`] (as [`Crowd::eval_cpu`] answers),
-    /// [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
-    pub fn crowd(&self, crowd: &GpuCrowd, time: f64, heading: bool) -> Result<GpuOutput> {
+    /// [`crate::Error::OutOfMemory`] (also for an instance buffer past the
+    /// device's largest storage binding), [`crate::Error::Gpu`].
+    pub fn crowd(&self, crowd: &GpuCrowd, time: f64) -> Result<GpuInstances> {
         crate::crowd::check_frame_time(time)?;
-        self.check_output(crowd.agents, heading)?;
+        let instances = self.instance_buffer(crowd.agents)?;
+        let (passes, _params) = self.frame_passes(crowd, &instances.buffer)?;
         self.queue.write_buffer(
             &crowd.frame,
             0,
             bytemuck::bytes_of(&PackedFrame::new(time, crowd.up)),
         );
-        let mut out = GpuOutput {
-            chunks: vec![],
-            len: crowd.agents,
-            derivative: heading,
-        };
         let mut enc = self.device.create_command_encoder(&Default::default());
-        for p in &crowd.passes {
-            let tc = &crowd.tables.chunks[p.table_chunk];
-            let chunk = &crowd.batch.chunks[tc.batch_chunk];
-            out.chunks.push(self.sample_stage(
-                &mut enc,
-                Stage::Crowd,
-                (chunk, tc, crowd.tables.entries, &crowd.profiles),
-                (&p.agents, Some(&crowd.frame)),
-                (heading, crowd.newton),
-                p.indices.clone(),
-            )?);
-        }
+        self.record_frame(&mut enc, &passes, None)?;
         self.submit(enc)?;
-        Ok(out)
+        Ok(instances)
     }
 
-    /// Every agent at `time` into the crowd's own outputs
-    /// ([`GpuCrowd::frame_output`]), built on the first call and reused:
-    /// the frame time and (when `heading` changes) the parameters are
-    /// written with `queue.write_buffer`, and the frame is one submission of
-    /// one dispatch per pass. Nothing is read back ([`Gpu::read_frame`]);
-    /// the call returns once the work is submitted.
+    /// Every agent at `time` into the crowd's own instance buffer
+    /// ([`GpuCrowd::instances`]), built on the first call and reused: the
+    /// frame time is written with `queue.write_buffer`, and the frame is
+    /// one submission of one dispatch per pass. Nothing is read back
+    /// ([`Gpu::read_frame`]); the call returns once the work is submitted.
     ///
     /// Errors: as [`Gpu::crowd`].
-    pub fn crowd_frame(&self, crowd: &mut GpuCrowd, time: f64, heading: bool) -> Result<()> {
+    pub fn crowd_frame(&self, crowd: &mut GpuCrowd, time: f64) -> Result<()> {
         let mut enc = self.device.create_command_encoder(&Default::default());
-        self.encode_frame(crowd, &mut enc, time, heading)?;
+        self.encode_frame(crowd, &mut enc, time)?;
         self.submit(enc)
     }
 
     /// [`Gpu::crowd_frame`] with the frame's readback in the same
-    /// submission: the results are copied to one of two staging sets and
-    /// mapped when the GPU is done, and [`Gpu::read_frame`] returns them
+    /// submission: the instances are copied to one of two staging buffers
+    /// and mapped when the GPU is done, and [`Gpu::read_frame`] returns them
     /// (oldest first). So a loop that submits frame n + 1 before reading
     /// frame n keeps the GPU busy while the host copies. At most two frames
     /// may wait to be read.
     ///
     /// Errors: as [`Gpu::crowd_frame`]; [`crate::Error::Usage`] when two
     /// frames already wait.
-    pub fn crowd_frame_readback(
-        &self,
-        crowd: &mut GpuCrowd,
-        time: f64,
-        heading: bool,
-    ) -> Result<()> {
+    pub fn crowd_frame_readback(&self, crowd: &mut GpuCrowd, time: f64) -> Result<()> {
         if crowd
             .resident
             .as_ref()
@@ -256,7 +295,7 @@ impl Gpu {
             ));
         }
         let mut enc = self.device.create_command_encoder(&Default::default());
-        self.encode_frame(crowd, &mut enc, time, heading)?;
+        self.encode_frame(crowd, &mut enc, time)?;
         let Some(res) = crowd.resident.as_mut() else {
             return Ok(());
         };
@@ -264,16 +303,17 @@ impl Gpu {
             Some(p) => 1 - p.slot,
             None => 0,
         };
-        let bufs = super::buffers::output_buffers(&res.output, heading);
-        let lens: Vec<u64> = bufs.iter().map(|b| b.1).collect();
-        self.stage_copies(&mut enc, &bufs, &mut res.staging[slot])?;
+        let bytes = res.instances.bytes();
+        self.stage_copies(
+            &mut enc,
+            &[(&res.instances.buffer, bytes)],
+            &mut res.staging[slot],
+        )?;
         let index = self.queue.submit([enc.finish()]);
         self.take_error()?;
-        let status = super::buffers::start_maps(&res.staging[slot], &lens);
+        let status = super::buffers::start_maps(&res.staging[slot], &[bytes]);
         res.pending.push_back(Pending {
             slot,
-            heading,
-            lens,
             status,
             index,
         });
@@ -282,16 +322,17 @@ impl Gpu {
 
     /// Records every agent at `time` into `encoder`, the application's
     /// own, without submitting it: the compute passes that write the
-    /// crowd's outputs ([`GpuCrowd::frame_output`]), so that the
-    /// application's render pass that reads them can follow in the same
+    /// crowd's instance buffer ([`GpuCrowd::instances`]), so that the
+    /// application's render pass that reads it can follow in the same
     /// encoder and submission (passes in one encoder run in order). The
-    /// resident resources are built on the first call; the frame time
-    /// (and, when `heading` changes, the parameters) go in with
-    /// `queue.write_buffer`, which takes effect at the start of the next
-    /// `queue.submit`: record one frame per submission (a second frame in
-    /// the same encoder would see the second time). On a device of the
+    /// resident resources are built on the first call; the frame time goes
+    /// in with `queue.write_buffer`, which takes effect at the start of the
+    /// next `queue.submit`: record one frame per submission (a second frame
+    /// in the same encoder would see the second time). On a device of the
     /// application's ([`Gpu::from_device`]) the encoder is one of that
-    /// device's. [`Gpu::crowd_frame`] is this and a submit.
+    /// device's. [`Gpu::crowd_frame`] is this and a submit. The host's
+    /// work does not grow with the agents: one buffer write and one
+    /// dispatch per pass.
     ///
     /// Errors: as [`Gpu::crowd`].
     pub fn encode_frame(
@@ -299,51 +340,33 @@ impl Gpu {
         crowd: &mut GpuCrowd,
         encoder: &mut wgpu::CommandEncoder,
         time: f64,
-        heading: bool,
     ) -> Result<()> {
         crate::crowd::check_frame_time(time)?;
         if crowd.resident.is_none() {
-            crowd.resident = Some(self.resident(crowd, heading)?);
+            crowd.resident = Some(self.resident(crowd)?);
         }
-        let newton = crowd.newton;
-        let Some(res) = crowd.resident.as_mut() else {
+        let Some(res) = crowd.resident.as_ref() else {
             return Err(crate::Error::Gpu("no frame resources".into()));
         };
-        if res.heading != heading {
-            for (rp, p) in res.passes.iter().zip(&crowd.passes) {
-                let tc = &crowd.tables.chunks[p.table_chunk];
-                let params = crowd_params(
-                    p.indices.len(),
-                    &crowd.tables,
-                    tc.local_first,
-                    heading,
-                    newton,
-                );
-                self.queue
-                    .write_buffer(&rp.params, 0, bytemuck::bytes_of(&params));
-            }
-            res.heading = heading;
-            res.output.derivative = heading;
-        }
         self.queue.write_buffer(
             &crowd.frame,
             0,
             bytemuck::bytes_of(&PackedFrame::new(time, crowd.up)),
         );
-        self.record_frame(encoder, res, None)
+        self.record_frame(encoder, &res.passes, None)
     }
 
-    /// Records the dispatches of a resident frame; with `timestamps`, the
-    /// first pass's start and the last one's end are written to query 0
-    /// and 1 of the set.
+    /// Records the dispatches of a frame; with `timestamps`, the first
+    /// pass's start and the last one's end are written to query 0 and 1 of
+    /// the set.
     fn record_frame(
         &self,
         enc: &mut wgpu::CommandEncoder,
-        res: &Resident,
+        passes: &[FramePass],
         timestamps: Option<&wgpu::QuerySet>,
     ) -> Result<()> {
-        let n = res.passes.len();
-        for (i, rp) in res.passes.iter().enumerate() {
+        let n = passes.len();
+        for (i, rp) in passes.iter().enumerate() {
             let ts = timestamps.map(|q| wgpu::ComputePassTimestampWrites {
                 query_set: q,
                 beginning_of_pass_write_index: (i == 0).then_some(0),
@@ -363,20 +386,20 @@ impl Gpu {
         &self,
         crowd: &mut GpuCrowd,
         time: f64,
-        heading: bool,
         repeats: usize,
     ) -> Result<super::GpuTiming> {
-        self.crowd_frame(crowd, time, heading)?;
+        self.crowd_frame(crowd, time)?;
         self.wait()?;
         let Some(res) = crowd.resident.as_ref() else {
             return Err(crate::Error::Gpu("no frame resources".into()));
         };
-        self.time_recorded(repeats, |enc, q| self.record_frame(enc, res, q))
+        self.time_recorded(repeats, |enc, q| self.record_frame(enc, &res.passes, q))
     }
 
     /// The oldest frame submitted with [`Gpu::crowd_frame_readback`] and not
     /// yet read; when there is none, the last [`Gpu::crowd_frame`], copied
-    /// back now. Staging buffers are kept in the crowd (allocated on the
+    /// back now: positions as the values, headings as the derivatives, in
+    /// agent order. Staging buffers are kept in the crowd (allocated on the
     /// first read, reused after).
     ///
     /// Errors: [`crate::Error::Gpu`] (also when no frame was computed),
@@ -387,72 +410,109 @@ impl Gpu {
                 "read_frame before any crowd_frame".into(),
             ));
         };
-        if let Some(p) = res.pending.pop_front() {
-            let bytes =
-                self.finish_maps(&res.staging[p.slot], &p.lens, &p.status, Some(p.index))?;
-            return super::buffers::assemble(&res.output, p.heading, &bytes);
-        }
-        self.read_with(&res.output, &mut res.staging[0])
+        let n = res.instances.len;
+        let lens = [res.instances.bytes()];
+        let bytes = if let Some(p) = res.pending.pop_front() {
+            self.finish_maps(&res.staging[p.slot], &lens, &p.status, Some(p.index))?
+        } else {
+            self.read_buffers_with(&[(&res.instances.buffer, lens[0])], &mut res.staging[0])?
+        };
+        split_instances(&bytes[0], n)
     }
 
-    /// The frame resources of `crowd`: outputs (with room for headings),
-    /// parameters and one bind group per pass.
-    fn resident(&self, crowd: &GpuCrowd, heading: bool) -> Result<Resident> {
-        self.check_output(crowd.agents, true)?;
-        let mut output = GpuOutput {
-            chunks: vec![],
-            len: crowd.agents,
-            derivative: heading,
-        };
+    /// Reads an instance buffer back: positions as the values, headings as
+    /// the derivatives, in agent order.
+    ///
+    /// Errors: [`crate::Error::Gpu`], [`crate::Error::HostMemory`].
+    pub fn read_instances(&self, instances: &GpuInstances) -> Result<Samples> {
+        let bytes = self.read_buffers(&[(&instances.buffer, instances.bytes())])?;
+        split_instances(&bytes[0], instances.len)
+    }
+
+    /// A new instance buffer for `agents`, or the error that names the
+    /// device's limit it would pass.
+    fn instance_buffer(&self, agents: usize) -> Result<GpuInstances> {
+        let size = std::mem::size_of::<CrowdInstance>() as u64;
+        let bytes = agents as u64 * size;
+        let l = self.device.limits();
+        let max = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
+        if bytes > max || bytes > self.limits.max_output_bytes {
+            return Err(crate::Error::OutOfMemory(format!(
+                "a frame of {agents} agents needs {bytes} bytes of instances ({size} an agent); \
+                 this device binds at most {max} bytes in one storage buffer and the output \
+                 limit is {} (ChunkLimits::max_output_bytes): split the agents into crowds of \
+                 at most {} each",
+                self.limits.max_output_bytes,
+                max.min(self.limits.max_output_bytes) / size
+            )));
+        }
+        let usage =
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_SRC;
+        Ok(GpuInstances {
+            buffer: self.buffer("crowd instances", bytes.max(size), usage)?,
+            len: agents,
+        })
+    }
+
+    /// One dispatch per pass of `crowd`, writing into `instances`, and the
+    /// parameter buffers their bind groups hold.
+    fn frame_passes(
+        &self,
+        crowd: &GpuCrowd,
+        instances: &wgpu::Buffer,
+    ) -> Result<(Vec<FramePass>, Vec<wgpu::Buffer>)> {
         let mut passes = vec![];
+        let mut params = vec![];
         for p in &crowd.passes {
             let tc = &crowd.tables.chunks[p.table_chunk];
             let chunk = &crowd.batch.chunks[tc.batch_chunk];
             let n = p.indices.len();
-            let (values, derivs) = self.out_buffers(n, true)?;
-            let params = crowd_params(n, &crowd.tables, tc.local_first, heading, crowd.newton);
-            let pbuf = self.params_buffer(params)?;
+            let pbuf = self.params_buffer(PackedParams {
+                count: n as u32,
+                first: tc.local_first as u32,
+                samples: crowd.tables.entries as u32,
+                flags: param_flags(false, crowd.newton),
+            })?;
             let bufs = self.sample_bindings(
                 (chunk, tc, &crowd.profiles),
                 (&p.agents, Some(&crowd.frame)),
-                (&values, derivs.as_ref()),
+                (instances, None),
             );
-            let bind = self.bind(&self.sample_layout, &pbuf, &bufs);
-            passes.push(ResidentPass {
+            passes.push(FramePass {
                 kernel: Kernel::new(Stage::Crowd, chunk.rotations),
-                params: pbuf,
-                bind,
+                bind: self.bind(&self.sample_layout, &pbuf, &bufs),
                 groups: workgroups(n, false),
             });
-            output.chunks.push(OutputChunk {
-                values,
-                derivs,
-                indices: p.indices.clone(),
-            });
+            params.push(pbuf);
         }
         self.take_error()?;
+        Ok((passes, params))
+    }
+
+    /// The frame resources of `crowd`: its instance buffer and one bind
+    /// group per pass.
+    fn resident(&self, crowd: &GpuCrowd) -> Result<Resident> {
+        let instances = self.instance_buffer(crowd.agents)?;
+        let (passes, params) = self.frame_passes(crowd, &instances.buffer)?;
         Ok(Resident {
-            heading,
-            output,
+            instances,
             passes,
+            _params: params,
             staging: [vec![], vec![]],
             pending: Default::default(),
         })
     }
 }
 
-/// The parameters of a crowd dispatch of `n` agents.
-fn crowd_params(
-    n: usize,
-    tables: &GpuTables,
-    first: usize,
-    heading: bool,
-    newton: u32,
-) -> PackedParams {
-    PackedParams {
-        count: n as u32,
-        first: first as u32,
-        samples: tables.entries as u32,
-        flags: param_flags(heading, newton),
+/// Positions and headings out of the bytes of `n` [`CrowdInstance`]s.
+fn split_instances(bytes: &[u8], n: usize) -> Result<Samples> {
+    let size = std::mem::size_of::<CrowdInstance>();
+    let mut values = crate::error::try_vec(n, "crowd positions")?;
+    let mut derivs = crate::error::try_vec(n, "crowd headings")?;
+    for c in bytes[..n * size].chunks_exact(size) {
+        let i: CrowdInstance = bytemuck::pod_read_unaligned(c);
+        values.push(i.position);
+        derivs.push(i.heading);
     }
+    Ok(Samples { values, derivs })
 }

@@ -30,7 +30,7 @@ pub use sample::TrackSampler;
 pub mod shaders;
 mod timing;
 
-pub use crowd::GpuCrowd;
+pub use crowd::{GpuCrowd, GpuInstances, INSTANCE_ATTRIBUTES, INSTANCE_LAYOUT};
 use dispatch::{partition, pieces, run_start, runs_per_track, workgroups};
 
 use crate::error::{Error, Result};

@@ -12,8 +12,9 @@
 //! | [`PackedCurveQuery`] | `CurveQuery` | 8 | 4 |
 //! | [`PackedProfile`] | `Profile` | 32 | 4 |
 //! | [`PackedSampleQuery`] | `SampleQuery` | 16 | 4 |
-//! | [`PackedAgent`] | `Agent` | 40 | 4 |
+//! | [`PackedAgent`] | `Agent` | 44 | 4 |
 //! | [`PackedFrame`] | `Frame` (uniform) | 32 | 16 |
+//! | [`CrowdInstance`] | two `vec4<f32>` (the crowd frame's output) | 32 | 4 |
 //!
 //! Values travel as `[f32; 4]` (WGSL `vec4<f32>`, 16-byte aligned); no
 //! `glam::Vec3` ever crosses (WGSL `vec3<f32>` is 16-byte aligned, glam's is not).
@@ -253,6 +254,27 @@ pub struct PackedAgent {
     pub duration_lo: f32,
     /// Sideways displacement (length units, + to the left of the heading).
     pub offset: f32,
+    /// The agent's index in its crowd: the frame kernel writes it to
+    /// instance `slot` of the instance buffer (a [`CrowdInstance`] each).
+    pub slot: u32,
+}
+
+/// One agent of a crowd frame as the GPU writes it: the instance buffer
+/// ([`crate::gpu::GpuInstances`]) holds one per agent, in agent order
+/// (instance `i` is agent `i`), 32 bytes, no padding between them. A
+/// render pipeline binds that buffer as a vertex buffer with
+/// `step_mode: Instance` and `crate::gpu::INSTANCE_LAYOUT` (positions at
+/// shader location 0, headings at 1), or as a storage buffer of this
+/// struct (WGSL `struct { position: vec4<f32>, heading: vec4<f32> }`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct CrowdInstance {
+    /// The position (with its sideways offset); components past the path's
+    /// dimension are 0.
+    pub position: [f32; 4],
+    /// The heading: the unit tangent in the direction of travel (zero where
+    /// the path stands still).
+    pub heading: [f32; 4],
 }
 
 /// WGSL `Agent.side`: no sideways offset.

@@ -137,7 +137,7 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
     if let Ok(g) = &gpu {
         let crowd = crate::cli::crowd::demo_crowd(1000, 100)?;
         let mut up = g.upload_crowd(&crowd)?;
-        g.crowd_frame(&mut up, 0.0, true)?;
+        g.crowd_frame(&mut up, 0.0)?;
         g.wait()?;
         let frames = 200;
         let mut host = 0.0;
@@ -145,7 +145,7 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
         // submit); the GPU's work is waited for outside it
         for f in 0..frames {
             let t = Instant::now();
-            g.crowd_frame(&mut up, f as f64 / 60.0, true)?;
+            g.crowd_frame(&mut up, f as f64 / 60.0)?;
             host += t.elapsed().as_secs_f64();
             g.wait()?;
         }
@@ -214,17 +214,17 @@ pub(super) fn crowd_rows(
         let mut up = g.upload_crowd(crowd)?;
         let s = best(2, || {
             black_box(
-                g.read(&g.crowd(&up, 1.0, true).expect("crowd"))
+                g.read_instances(&g.crowd(&up, 1.0).expect("crowd"))
                     .expect("read"),
             );
         });
         rows.push(
             Row::new(group, "gpu new buffers (dispatch, readback)", ne, s, 32.0).note(note.clone()),
         );
-        g.crowd_frame(&mut up, 1.0, true)?;
+        g.crowd_frame(&mut up, 1.0)?;
         g.read_frame(&mut up)?;
         let s = best(3, || {
-            g.crowd_frame(&mut up, 1.0, true).expect("crowd");
+            g.crowd_frame(&mut up, 1.0).expect("crowd");
             black_box(g.read_frame(&mut up).expect("read"));
         });
         rows.push(
@@ -241,7 +241,7 @@ pub(super) fn crowd_rows(
         // before it is read
         let s = best(3, || {
             for f in 0..4 {
-                g.crowd_frame_readback(&mut up, 1.0 + f as f64 / 60.0, true)
+                g.crowd_frame_readback(&mut up, 1.0 + f as f64 / 60.0)
                     .expect("crowd");
                 if f > 0 {
                     black_box(g.read_frame(&mut up).expect("read"));
@@ -259,7 +259,7 @@ pub(super) fn crowd_rows(
             )
             .note(note.clone()),
         );
-        let t = g.time_crowd(&mut up, 1.0, true, 3)?;
+        let t = g.time_crowd(&mut up, 1.0, 3)?;
         rows.push(
             Row::new(
                 group,
