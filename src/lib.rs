@@ -48,6 +48,7 @@ pub mod interp;
 pub mod json;
 pub mod keys;
 pub mod packed;
+pub mod render;
 pub mod rotation;
 pub mod segment;
 pub mod track;

@@ -51,6 +51,14 @@ pub struct CrowdArgs {
     /// agents as a picture when the name ends in .svg or .png.
     #[arg(short, long, visible_alias = "plot")]
     pub output: Option<PathBuf>,
+    /// Draw the crowd on the GPU, straight from its instance buffer: an
+    /// animated .gif or .apng of --frames at --fps (GIF delays are whole
+    /// hundredths of a second, at least 2), or the first frame as .png.
+    #[arg(long, conflicts_with = "output")]
+    pub render: Option<PathBuf>,
+    /// Image size of --render, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x360")]
+    pub size: String,
 }
 
 impl Default for CrowdArgs {
@@ -67,6 +75,8 @@ impl Default for CrowdArgs {
             format: super::Format::Csv,
             allow_outside_folder: false,
             output: None,
+            render: None,
+            size: "640x360".into(),
         }
     }
 }
@@ -107,7 +117,8 @@ pub fn random_paths(count: usize, seed: u64) -> Vec<Track> {
         .collect()
 }
 
-/// The demo crowd: `agents` agents on `paths` paths (fixed seed).
+/// The demo crowd: `agents` agents on `paths` paths (fixed seed), up +Z
+/// (the paths wander in the XY plane).
 pub fn demo_crowd(agents: usize, paths: usize) -> Result<Crowd> {
     let paths = random_paths(paths.clamp(1, agents.max(1)), 2026);
     let mut r = ChaCha8Rng::seed_from_u64(7);
@@ -129,7 +140,7 @@ pub fn demo_crowd(agents: usize, paths: usize) -> Result<Crowd> {
             loop_mode: [LoopMode::Once, LoopMode::Loop, LoopMode::PingPong][r.random_range(0..3)],
         })
         .collect();
-    Crowd::new(paths, profiles, agents)
+    Crowd::new(paths, profiles, agents)?.with_up(DVec3::Z)
 }
 
 /// Worst position error (relative to max(L, extent)) and heading error of
@@ -223,6 +234,13 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
     let cf = inbetween::crowd_file::load(file, a.allow_outside_folder)?;
     let crowd = &cf.crowd;
     let times = frame_times(a)?;
+    if let Some(p) = &a.render {
+        let gpu = render_gpu(a)?;
+        let all: Vec<f64> = (0..times.len()).map(|f| times.at(f)).collect();
+        let alive = |t: f64| cf.has_particles().then(|| cf.particles_at(t).alive);
+        let size = super::render::size(&a.size)?;
+        return super::render::render(&gpu, crowd, p, size, &all, checked_fps(a)?, &alive);
+    }
     if let Some(p) = a.output.as_deref().filter(|p| is_picture(p)) {
         return trails(crowd, &times, p);
     }
@@ -345,6 +363,19 @@ fn trails(crowd: &Crowd, times: &super::table::Times, p: &std::path::Path) -> Re
     Ok(())
 }
 
+/// The GPU `--render` draws on: `--device cpu` is refused (the picture is
+/// drawn from the GPU's buffer), and so is a machine without one.
+fn render_gpu(a: &CrowdArgs) -> Result<inbetween::gpu::Gpu> {
+    if a.device == Device::Cpu {
+        return Err(Error::Usage(
+            "--render draws from the GPU's instance buffer: not with --device cpu".into(),
+        ));
+    }
+    super::render::kind(a.render.as_deref().unwrap_or(std::path::Path::new("")))?;
+    super::render::size(&a.size)?;
+    inbetween::gpu::Gpu::new()
+}
+
 /// Runs `crowd FILE`, or the demo without a file.
 pub fn run(a: &CrowdArgs) -> Result<()> {
     if let Some(f) = &a.file {
@@ -376,10 +407,19 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             });
         }
     }
+    let render = match &a.render {
+        Some(_) => Some(render_gpu(a)?),
+        None => None,
+    };
     let t = Instant::now();
     let crowd = demo_crowd(a.agents, a.paths)?;
     let frames = a.frames.max(1);
     let fps = checked_fps(a)?;
+    if let (Some(gpu), Some(p)) = (&render, &a.render) {
+        let times: Vec<f64> = (0..frames).map(|f| f as f64 / fps).collect();
+        let size = super::render::size(&a.size)?;
+        return super::render::render(gpu, &crowd, p, size, &times, fps, &|_| None);
+    }
     let times = (0..frames).map(move |f| f as f64 / fps);
     outln!(
         "crowd: {} agents on {} paths, {} frames; tables of {} intervals, {} Newton step(s); set up in {:.2} s",

@@ -6,6 +6,7 @@ mod gltf;
 mod output;
 mod plot;
 mod progress;
+mod render;
 mod table;
 mod usd;
 
