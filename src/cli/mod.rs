@@ -70,10 +70,11 @@ enum Command {
     )]
     Plot(PlotArgs),
     /// A crowd file's agents at every frame as a table, a USD point
-    /// instancer or trails; without a file, the demo: many agents on random
-    /// paths, GPU and CPU side by side.
+    /// instancer, trails or an animation drawn on the GPU (--render);
+    /// without a file, the demo: many agents on random paths, GPU and CPU
+    /// side by side.
     #[command(
-        after_help = "Examples:\n  inbetween crowd examples/crowd.json --frames 600 --format npy -o crowd.npy\n  inbetween crowd examples/crowd.json --frames 240 --fps 24 -o crowd.usda\n  inbetween crowd --agents 10000 --frames 30 -o trails.png"
+        after_help = "Examples:\n  inbetween crowd examples/crowd.json --frames 600 --format npy -o crowd.npy\n  inbetween crowd examples/crowd.json --frames 240 --fps 24 -o crowd.usda\n  inbetween crowd examples/crowd.json --render crowd.gif --frames 96 --fps 24 --size 480x270\n  inbetween crowd --agents 10000 --frames 30 -o trails.png"
     )]
     Crowd(crowd::CrowdArgs),
     /// The GPU adapter, backend and limits wgpu reports (or why there is
