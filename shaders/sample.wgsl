@@ -308,8 +308,8 @@ fn agent_tau(a: Agent) -> vec2<f32> {
 }
 
 // Every agent of the crowd at the frame time into the instance buffer (bound
-// at binding 4, two vec4s an agent at its slot: src/packed/layout.rs
-// CrowdInstance): position, and heading (the unit tangent in the direction
+// at binding 4, two vec4s an agent at its slot, params.base + i or the
+// agent's own with PARAM_SLOTS: src/packed/layout.rs CrowdInstance): position, and heading (the unit tangent in the direction
 // of travel).
 @compute @workgroup_size(64)
 fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
@@ -321,8 +321,15 @@ fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     let tau = agent_tau(a);
     let m = reparam(a.track, a.profile, tau.x);
     let h = m.dir * tau.y;
-    out_value[2u * a.slot] = sideways(m.value, h, a);
-    out_value[2u * a.slot + 1u] = h;
+    // (consecutive agents write consecutive instances: a store the
+    // compiler sees is contiguous, a tenth faster on lavapipe than at
+    // a.slot)
+    var slot = params.base + i;
+    if (params.flags & PARAM_SLOTS) != 0u {
+        slot = a.slot;
+    }
+    out_value[2u * slot] = sideways(m.value, h, a);
+    out_value[2u * slot + 1u] = h;
 }
 
 // `p` moved `a.offset` to the left of the heading `h` (a unit vector or

@@ -85,7 +85,7 @@ fn rust_structs_match_their_wgsl_twins() {
         &eval,
         "Params",
         PackedParams,
-        [count, first, samples, flags]
+        [count, first, samples, flags, base, _pad0, _pad1, _pad2]
     );
     let sample = module(&shaders::sample(), "sample.wgsl");
     same_layout!(
@@ -152,6 +152,7 @@ fn shader_constants_match_rust() {
         ("TRACK_STEP", TRACK_STEP),
         ("QUERY_REVERSED", QUERY_REVERSED),
         ("PARAM_DERIVATIVE", PARAM_DERIVATIVE),
+        ("PARAM_SLOTS", PARAM_SLOTS),
     ] {
         assert!(
             src.contains(&format!("const {name}: u32 = {value}u;")),

@@ -55,8 +55,13 @@ struct Params {
     first: u32,
     // grid: samples per track
     samples: u32,
-    // PARAM_DERIVATIVE: also write d/dt
+    // PARAM_DERIVATIVE: also write d/dt; crowd: PARAM_SLOTS
     flags: u32,
+    // crowd: the instance of this dispatch's first agent (without PARAM_SLOTS)
+    base: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // A value and its time derivative.
@@ -70,6 +75,7 @@ const EXTRAP_LINEAR: u32 = 1u;
 const TRACK_STEP: u32 = 1u;
 const QUERY_REVERSED: u32 = 1u;
 const PARAM_DERIVATIVE: u32 = 1u;
+const PARAM_SLOTS: u32 = 2u;
 
 // q - r for two-floats, rounded to one f32. The hi parts are subtracted
 // first: for nearby times that difference is exact (Sterbenz), so the

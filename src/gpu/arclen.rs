@@ -46,6 +46,7 @@ impl Gpu {
                     first: first as u32,
                     samples: entries as u32,
                     flags: 0,
+                    ..Default::default()
                 };
                 let bufs = [
                     Some(&chunk.track_buf),

@@ -9,7 +9,9 @@ use super::{
 use crate::crowd::Crowd;
 use crate::error::Result;
 use crate::packed::batch::Samples;
-use crate::packed::layout::{CrowdInstance, PackedAgent, PackedFrame, PackedParams, param_flags};
+use crate::packed::layout::{
+    CrowdInstance, PARAM_SLOTS, PackedAgent, PackedFrame, PackedParams, param_flags,
+};
 use std::sync::{Arc, Mutex};
 
 /// A crowd kept on the GPU ([`Gpu::upload_crowd`]): paths, tables,
@@ -467,11 +469,19 @@ impl Gpu {
             let tc = &crowd.tables.chunks[p.table_chunk];
             let chunk = &crowd.batch.chunks[tc.batch_chunk];
             let n = p.indices.len();
+            // a dispatch over consecutive agents writes at base + i; one
+            // over agents picked out of several table chunks at their slots
+            let (base, slots) = match &p.indices {
+                ChunkIndices::Range(r) => (r.start as u32, 0),
+                ChunkIndices::List(_) => (0, PARAM_SLOTS),
+            };
             let pbuf = self.params_buffer(PackedParams {
                 count: n as u32,
                 first: tc.local_first as u32,
                 samples: crowd.tables.entries as u32,
-                flags: param_flags(false, crowd.newton),
+                flags: param_flags(false, crowd.newton) | slots,
+                base,
+                ..Default::default()
             })?;
             let bufs = self.sample_bindings(
                 (chunk, tc, &crowd.profiles),

@@ -72,6 +72,7 @@ impl Gpu {
                         first: first as u32,
                         samples: samples as u32,
                         flags: if derivative { PARAM_DERIVATIVE } else { 0 },
+                        ..Default::default()
                     },
                     outputs: base + o0..base + o1,
                 });

@@ -86,6 +86,7 @@ impl Gpu {
             first: tc.local_first as u32,
             samples: entries as u32,
             flags: param_flags(derivative, newton),
+            ..Default::default()
         };
         let bufs = self.sample_bindings((chunk, tc, profiles), input, (&values, derivs.as_ref()));
         self.dispatch(

@@ -120,6 +120,7 @@ impl Gpu {
                 first: first as u32,
                 samples: samples as u32,
                 flags: 0,
+                ..Default::default()
             })?;
             let bufs = [None, None, None, Some(&values), None];
             let bind = self.bind(&self.layout, &pbuf, &bufs);

@@ -7,7 +7,7 @@
 //! | [`PackedSegment`] | `Segment` | 80 | 16 |
 //! | [`PackedTrack`] | `Track` | 96 | 16 |
 //! | [`PackedQuery`] | `Query` | 16 | 4 |
-//! | [`PackedParams`] | `Params` | 16 | 4 |
+//! | [`PackedParams`] | `Params` | 32 | 4 |
 //! | [`PackedCurve`] | `Curve` | 16 | 4 |
 //! | [`PackedCurveQuery`] | `CurveQuery` | 8 | 4 |
 //! | [`PackedProfile`] | `Profile` | 32 | 4 |
@@ -46,6 +46,12 @@ pub const ROT_CUBIC: u32 = 4;
 pub const QUERY_REVERSED: u32 = 1;
 /// WGSL `Params.flags`: write derivatives too.
 pub const PARAM_DERIVATIVE: u32 = 1;
+/// WGSL `Params.flags`, crowd frames: each agent writes the instance of its
+/// own [`PackedAgent::slot`] (a dispatch over agents that are not
+/// consecutive: the crowd's paths span several table chunks); without it
+/// agent `i` of the dispatch writes instance `base + i`, a store the
+/// compiler sees is contiguous.
+pub const PARAM_SLOTS: u32 = 2;
 /// `PackedParams::flags`: the sample and crowd stages' Newton steps sit at
 /// this bit ...
 pub const PARAM_NEWTON_SHIFT: u32 = 8;
@@ -128,7 +134,7 @@ pub struct PackedQuery {
 
 /// Per-dispatch parameters (a uniform).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Pod, Zeroable)]
 pub struct PackedParams {
     /// Invocations that do work.
     pub count: u32,
@@ -137,8 +143,18 @@ pub struct PackedParams {
     /// Grid samples per track.
     pub samples: u32,
     /// [`param_flags`]: [`PARAM_DERIVATIVE`], and Newton steps above
-    /// [`PARAM_NEWTON_SHIFT`].
+    /// [`PARAM_NEWTON_SHIFT`]; [`PARAM_SLOTS`].
     pub flags: u32,
+    /// Crowd frames: the instance this dispatch's first agent writes (agent
+    /// `i` of the dispatch writes instance `base + i`), unless
+    /// [`PARAM_SLOTS`].
+    pub base: u32,
+    /// Padding.
+    pub _pad0: u32,
+    /// Padding.
+    pub _pad1: u32,
+    /// Padding.
+    pub _pad2: u32,
 }
 
 impl PackedParams {
@@ -150,6 +166,7 @@ impl PackedParams {
             first: 0,
             samples: 0,
             flags: param_flags(derivative, 0),
+            ..Default::default()
         }
     }
 }
