@@ -46,7 +46,8 @@ fn agent_color(i: u32) -> vec4<f32> {
     return vec4<f32>(c[k], 1.0);
 }
 
-// Corner `k` of agent `ii`'s arrowhead: the tip `glyph` pixels ahead along
+// Corner `k` of agent `ii`'s arrowhead (a crowd without particles: its
+// instances are position, heading): the tip `glyph` pixels ahead along
 // the heading (as seen by the camera; +x where it is zero), the two back
 // corners 0.6 glyph behind and 0.55 glyph to either side. An agent whose
 // `visible` is 0 collapses to a point off screen.
@@ -58,6 +59,24 @@ fn agent_vs(
     @location(1) heading: vec4<f32>,
     @location(2) visible: f32,
 ) -> Out {
+    return arrowhead(k, ii, position, heading, visible);
+}
+
+// The same for a crowd with particles: `alive` is the instance's life.y,
+// written by the frame's dispatch.
+@vertex
+fn particle_vs(
+    @builtin(vertex_index) k: u32,
+    @builtin(instance_index) ii: u32,
+    @location(0) position: vec4<f32>,
+    @location(1) heading: vec4<f32>,
+    @location(2) visible: f32,
+    @location(3) alive: f32,
+) -> Out {
+    return arrowhead(k, ii, position, heading, visible * alive);
+}
+
+fn arrowhead(k: u32, ii: u32, position: vec4<f32>, heading: vec4<f32>, visible: f32) -> Out {
     var out: Out;
     out.color = agent_color(ii);
     if visible == 0.0 {

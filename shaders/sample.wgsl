@@ -48,6 +48,9 @@ struct Agent {
     duration_lo: f32,
     offset: f32,
     slot: u32,
+    // a particle's first attribute track and which attributes it has
+    attr_first: u32,
+    attr_mask: u32,
 }
 
 // The frame time of a crowd dispatch (a two-float) and the crowd's up
@@ -55,8 +58,9 @@ struct Agent {
 struct Frame {
     time_hi: f32,
     time_lo: f32,
-    _pad0: f32,
-    _pad1: f32,
+    // vec4s an instance (2, or 3 + attributes with particles)
+    stride: u32,
+    attributes: u32,
     up: vec4<f32>,
 }
 
@@ -65,6 +69,7 @@ const PARAM_NEWTON_MASK: u32 = 255u;
 const LOOP_ONCE: u32 = 0u;
 const LOOP_REPEAT: u32 = 1u;
 const LOOP_PING_PONG: u32 = 2u;
+const LOOP_LIFE: u32 = 3u;
 const SIDE_NONE: u32 = 0u;
 const SIDE_PLANE: u32 = 1u;
 const SIDE_UP: u32 = 2u;
@@ -293,7 +298,7 @@ fn agent_tau(a: Agent) -> vec2<f32> {
     let bb = s - frame.time_hi;
     let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
     let lo = err + (frame.time_lo - a.start_lo);
-    if a.loop_mode == LOOP_ONCE {
+    if a.loop_mode == LOOP_ONCE || a.loop_mode == LOOP_LIFE {
         return vec2<f32>(clamp((s + lo) * a.inv_duration, 0.0, 1.0), 1.0);
     }
     let n = floor((s + lo) * a.inv_duration);
@@ -328,8 +333,47 @@ fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     if (params.flags & PARAM_SLOTS) != 0u {
         slot = a.slot;
     }
-    out_value[2u * slot] = sideways(m.value, h, a);
-    out_value[2u * slot + 1u] = h;
+    let p = sideways(m.value, h, a);
+    if frame.stride == 2u {
+        out_value[2u * slot] = p;
+        out_value[2u * slot + 1u] = h;
+        return;
+    }
+    particle(frame.stride * slot, p, h, a, tau.x);
+}
+
+// A crowd with particles: at instance word `o`, the position, the heading,
+// life = (age or tau, alive: 1 or 0, 0, 0) and each attribute at the age
+// (NaN where the particle lacks it or is not alive; walkers have none and
+// are alive). A particle lives on [start, start + duration): its age is
+// (time - start) / duration, from the exact two-float difference.
+fn particle(o: u32, p: vec4<f32>, h: vec4<f32>, a: Agent, tau: f32) {
+    out_value[o] = p;
+    out_value[o + 1u] = h;
+    var age = tau;
+    var alive = true;
+    if a.loop_mode == LOOP_LIFE {
+        let s = frame.time_hi - a.start_hi;
+        let bb = s - frame.time_hi;
+        let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
+        let d = s + (err + (frame.time_lo - a.start_lo));
+        let dur = a.duration_hi + a.duration_lo;
+        alive = d >= 0.0 && d < dur;
+        age = clamp(d * a.inv_duration, 0.0, 1.0);
+    }
+    out_value[o + 2u] = vec4<f32>(age, select(0.0, 1.0, alive), 0.0, 0.0);
+    let nan = vec4<f32>(bitcast<f32>(0x7fc00000u));
+    var k = 0u;
+    for (var j = 0u; j < frame.attributes; j++) {
+        var v = nan;
+        if ((a.attr_mask >> j) & 1u) != 0u {
+            if alive {
+                v = eval_track(a.attr_first + k, age, 0.0).value;
+            }
+            k += 1u;
+        }
+        out_value[o + 3u + j] = v;
+    }
 }
 
 // `p` moved `a.offset` to the left of the heading `h` (a unit vector or

@@ -295,6 +295,8 @@ impl Crowd {
                     duration_lo,
                     offset: a.offset as f32,
                     slot: slot as u32,
+                    attr_first: 0,
+                    attr_mask: 0,
                 }
             })
             .collect()

@@ -92,7 +92,8 @@ impl CrowdFile {
     /// `[start, start + duration)` (alive at its start, gone at its end),
     /// its age `a = (time − start) / duration` in `[0, 1)`, and each
     /// attribute is its track at `a` (the f64 track rounded to f32). In
-    /// f64 on the host, for the CPU and GPU frames alike.
+    /// f64 on the host; the GPU computes the same in a frame's own dispatch
+    /// ([`crate::gpu::Gpu::upload_crowd_file`]).
     pub fn particles_at(&self, time: f64) -> Particles {
         let width: usize = self.attributes.iter().map(|a| a.dim).sum();
         let n = self.crowd.agents().len();

@@ -523,3 +523,83 @@ fn the_command_on_the_gpu_writes_each_frame_the_gpu_computes() {
     // negative control: the frames differ from one another
     assert_ne!(rows[3][3], rows[n + 3][3]);
 }
+
+/// Particles on the GPU: life and attributes come out of the frame's own
+/// dispatch (`Gpu::upload_crowd_file`, `read_frame_particles`), against the
+/// closed form of linear tracks over the age; two emitters with different
+/// attributes (each NaN where its particles lack it), walkers alive without
+/// attributes; positions bit for bit those of the crowd without particles.
+#[test]
+fn particles_live_and_carry_their_attributes_on_the_gpu() {
+    let Some(gpu) = gpu() else { return };
+    let text = format!(
+        r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [
+           {{"path": "lane", "seed": 5, "count": 300, "particles": true, "start": {{"uniform": [0, 4]}},
+             "duration": {{"uniform": [0.5, 2]}},
+             "attributes": {{"size": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 2}}, {{"t": 1, "v": 6}}]}}}}}},
+           {{"path": "lane", "seed": 7, "count": 200, "particles": true, "start": {{"uniform": [0, 4]}},
+             "duration": {{"uniform": [1, 3]}},
+             "attributes": {{"color": {{"interpolation": "linear", "keys": [{{"t": 0, "v": [1, 0, 0]}}, {{"t": 1, "v": [0, 0, 1]}}]}}}}}},
+           {{"path": "lane", "seed": 6, "count": 5, "duration": 3}}]}}"#
+    );
+    let cf = parse(&text).unwrap();
+    assert_eq!(cf.attributes.len(), 2);
+    let agents = cf.crowd.agents().to_vec();
+    let mut up = gpu.upload_crowd_file(&cf).unwrap();
+    let mut plain = gpu.upload_crowd(&cf.crowd).unwrap();
+    assert!(
+        gpu.update_agents(&up, &cf.crowd).is_err(),
+        "re-upload the file instead"
+    );
+    let (mut checked, mut near, mut worst, mut control) = (0, 0, 0.0f64, 0.0f64);
+    for f in 0..60 {
+        let t = -0.5 + f as f64 * 0.1037;
+        gpu.crowd_frame(&mut up, t).unwrap();
+        let (s, p) = gpu.read_frame_particles(&mut up).unwrap();
+        let p = p.expect("particles");
+        gpu.crowd_frame(&mut plain, t).unwrap();
+        let (s0, none) = gpu.read_frame_particles(&mut plain).unwrap();
+        assert!(none.is_none());
+        assert!(s == s0, "t = {t}: positions and headings bit for bit");
+        assert_eq!(p.width, 4);
+        for (i, a) in agents.iter().enumerate() {
+            let row = &p.values[i * 4..i * 4 + 4];
+            if i >= 500 {
+                assert!(p.alive[i] && row.iter().all(|x| x.is_nan()), "walker {i}");
+                continue;
+            }
+            let d = t - a.start;
+            if d.abs() < 1e-5 || (d - a.duration).abs() < 1e-5 {
+                near += 1;
+                continue;
+            }
+            let alive = d >= 0.0 && d < a.duration;
+            assert_eq!(p.alive[i], alive, "agent {i} at {t}");
+            if !alive {
+                assert!(row.iter().all(|x| x.is_nan()), "dead {i}: {row:?}");
+                continue;
+            }
+            let age = d / a.duration;
+            let (want, lacks): (Vec<f64>, &[f32]) = if i < 300 {
+                (vec![2.0 + 4.0 * age], &row[1..])
+            } else {
+                (vec![1.0 - age, 0.0, age], &row[..1])
+            };
+            let got = if i < 300 { &row[..1] } else { &row[1..] };
+            for (g, w) in got.iter().zip(&want) {
+                worst = worst.max((*g as f64 - w).abs());
+            }
+            assert!(lacks.iter().all(|x| x.is_nan()), "agent {i}: {row:?}");
+            if i < 300 {
+                control = control.max((row[0] as f64 - (2.0 + 4.0 * d)).abs());
+            }
+            checked += 1;
+        }
+    }
+    println!(
+        "{checked} live particles checked, {near} skipped within 1e-5 s of birth or death; worst attribute error {worst:.2e}"
+    );
+    assert!(checked > 5000, "{checked}");
+    assert!(worst <= 6.0 * 4e-7, "{worst:e}");
+    assert!(control > 1e-3, "negative control: the age in seconds");
+}

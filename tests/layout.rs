@@ -124,14 +124,16 @@ fn rust_structs_match_their_wgsl_twins() {
             duration_hi,
             duration_lo,
             offset,
-            slot
+            slot,
+            attr_first,
+            attr_mask
         ]
     );
     same_layout!(
         &sample,
         "Frame",
         PackedFrame,
-        [time_hi, time_lo, _pad0, _pad1, up]
+        [time_hi, time_lo, stride, attributes, up]
     );
     let bez = module(&shaders::bezier(), "bezier.wgsl");
     same_layout!(
@@ -184,6 +186,7 @@ fn shader_constants_match_rust() {
         ("LOOP_ONCE", LOOP_ONCE),
         ("LOOP_REPEAT", LOOP_REPEAT),
         ("LOOP_PING_PONG", LOOP_PING_PONG),
+        ("LOOP_LIFE", LOOP_LIFE),
         ("SIDE_NONE", inbetween::packed::layout::SIDE_NONE),
         ("SIDE_PLANE", inbetween::packed::layout::SIDE_PLANE),
         ("SIDE_UP", inbetween::packed::layout::SIDE_UP),

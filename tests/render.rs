@@ -476,3 +476,39 @@ fn a_hundred_thousand_agents_render() {
     }
     assert_eq!(n, 60);
 }
+
+/// A crowd file's particles are hidden by their own life flag, written in
+/// the frame's dispatch: at a time when every particle of
+/// `examples/crowd.json` is dead (t = 15: the last is born at 10 and lives
+/// at most 4 s) the image is the one where they are hidden by hand, and
+/// drawing them (the crowd without particles) is not.
+#[test]
+fn dead_particles_are_not_drawn() {
+    let Some(g) = gpu() else { return };
+    let cf =
+        inbetween::crowd_file::load(std::path::Path::new("examples/crowd.json"), false).unwrap();
+    let life = cf.particles_at(15.0);
+    assert!(
+        life.alive.iter().filter(|a| !**a).count() == 200,
+        "200 particles, all dead"
+    );
+    let mut with = g.upload_crowd_file(&cf).unwrap();
+    let mut plain = g.upload_crowd(&cf.crowd).unwrap();
+    let r = Renderer::new(&g, &cf.crowd, View::new(W, H)).unwrap();
+    let hidden_by_gpu = frame(&g, &mut with, &r, 15.0);
+    let drawn = frame(&g, &mut plain, &r, 15.0);
+    r.set_visible(&g, &life.alive).unwrap();
+    let hidden_by_hand = frame(&g, &mut plain, &r, 15.0);
+    assert!(hidden_by_gpu == hidden_by_hand);
+    assert!(
+        drawn != hidden_by_hand,
+        "negative control: the particles drawn"
+    );
+    // while some live (t = 5), the live ones are drawn and the others not
+    let life = cf.particles_at(5.0);
+    assert!(life.alive.iter().filter(|a| !**a).count() < 200);
+    r.set_visible(&g, &life.alive).unwrap();
+    let by_hand = frame(&g, &mut plain, &r, 5.0);
+    r.set_visible(&g, &vec![true; life.alive.len()]).unwrap();
+    assert!(frame(&g, &mut with, &r, 5.0) == by_hand);
+}

@@ -1141,8 +1141,7 @@ impl Crowd {
             narrow.push(try_col(name)?);
         }
         for (f, &t) in times.iter().enumerate() {
-            let s = self.sample(py, t)?;
-            let life = self.cf.particles_at(t);
+            let (s, life) = self.sample_particles(py, t)?;
             for i in 0..n {
                 wide[0].push(f as f64);
                 wide[1].push(t);
@@ -1183,6 +1182,24 @@ impl Crowd {
 }
 
 impl Crowd {
+    /// Every agent at `time` and the particles: on the GPU, in the same
+    /// dispatch, when the crowd has one; else the f32 mirror and the
+    /// particles on the host in f64.
+    fn sample_particles(
+        &mut self,
+        py: Python<'_>,
+        time: f64,
+    ) -> PyResult<(inbetween::Samples, inbetween::crowd_file::Particles)> {
+        if let Some((g, up)) = &mut self.gpu {
+            let g = g.clone();
+            g.crowd_frame_readback(up, time).map_err(py_err)?;
+            let (s, p) = g.read_frame_particles(up).map_err(py_err)?;
+            return Ok((s, p.unwrap_or_else(|| self.cf.particles_at(time))));
+        }
+        let s = self.sample(py, time)?;
+        Ok((s, self.cf.particles_at(time)))
+    }
+
     /// Every agent at `time`, on the GPU when the crowd has one.
     fn sample(&mut self, py: Python<'_>, time: f64) -> PyResult<inbetween::Samples> {
         match &mut self.gpu {
@@ -1206,14 +1223,13 @@ impl Crowd {
         device: Option<&Bound<'_, PyAny>>,
         dim: usize,
     ) -> PyResult<Self> {
-        let crowd = &cf.crowd;
         let gpu = match device {
             Some(d) => pick_device(d)?,
             None => None,
         };
         let gpu = match gpu {
             Some(g) => {
-                let up = py.detach(|| g.upload_crowd(crowd)).map_err(py_err)?;
+                let up = py.detach(|| g.upload_crowd_file(&cf)).map_err(py_err)?;
                 Some((g, up))
             }
             None => None,

@@ -4,6 +4,7 @@ use super::{Device, outln, pick_gpu};
 use glam::DVec3;
 use inbetween::arclen::ArcTable;
 use inbetween::crowd::{Agent, Crowd, LoopMode};
+use inbetween::crowd_file::Particles;
 use inbetween::{Error, Interpolation, Key, Profile, Result, Samples, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -237,25 +238,33 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
     if let Some(p) = &a.render {
         let gpu = render_gpu(a)?;
         let all: Vec<f64> = (0..times.len()).map(|f| times.at(f)).collect();
-        let alive = |t: f64| cf.has_particles().then(|| cf.particles_at(t).alive);
         let size = super::render::size(&a.size)?;
-        return super::render::render(&gpu, crowd, p, size, &all, checked_fps(a)?, &alive);
+        let up = gpu.upload_crowd_file(&cf)?;
+        return super::render::render(&gpu, crowd, up, p, size, &all, checked_fps(a)?);
     }
     if let Some(p) = a.output.as_deref().filter(|p| is_picture(p)) {
         return trails(crowd, &times, p);
     }
     let gpu = super::pick_gpu(a.device)?;
     let mut up = match &gpu {
-        Some(g) => Some(g.upload_crowd(crowd)?),
+        Some(g) => Some(g.upload_crowd_file(&cf)?),
         None => None,
     };
-    // (on the GPU into the crowd's own outputs, reused frame after frame)
-    let mut frame = |t: f64| match (&gpu, &mut up) {
-        (Some(g), Some(u)) => {
-            g.crowd_frame(u, t)?;
-            g.read_frame(u)
+    // (on the GPU into the crowd's own instance buffer, reused frame after
+    // frame, particles' life and attributes in the same dispatch; on the
+    // CPU the f32 mirror, and the particles on the host in f64)
+    let mut frame = |t: f64| -> Result<(Samples, Particles)> {
+        match (&gpu, &mut up) {
+            (Some(g), Some(u)) => {
+                g.crowd_frame(u, t)?;
+                let (s, p) = g.read_frame_particles(u)?;
+                Ok((s, p.unwrap_or_else(|| cf.particles_at(t))))
+            }
+            _ => Ok((
+                crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All)?,
+                cf.particles_at(t),
+            )),
         }
-        _ => crowd.eval_cpu_threads(t, inbetween::cpu::fast::Threads::All),
     };
     if let Some(p) = a.output.as_deref().filter(|p| is_usd(p)) {
         if crowd.paths().iter().any(|t| t.dim() > 3) {
@@ -307,8 +316,8 @@ fn run_file(a: &CrowdArgs, file: &std::path::Path) -> Result<()> {
     let mut table = out.table(&[], &cols, shape)?;
     for f in 0..times.len() {
         let t = times.at(f);
-        let frame = frame(t)?;
-        let life = particles.then(|| cf.particles_at(t));
+        let (frame, life) = frame(t)?;
+        let life = particles.then_some(life);
         for i in 0..n {
             table.row(f as f64);
             table.time(t);
@@ -418,7 +427,8 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     if let (Some(gpu), Some(p)) = (&render, &a.render) {
         let times: Vec<f64> = (0..frames).map(|f| f as f64 / fps).collect();
         let size = super::render::size(&a.size)?;
-        return super::render::render(gpu, &crowd, p, size, &times, fps, &|_| None);
+        let up = gpu.upload_crowd(&crowd)?;
+        return super::render::render(gpu, &crowd, up, p, size, &times, fps);
     }
     let times = (0..frames).map(move |f| f as f64 / fps);
     outln!(

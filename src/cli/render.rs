@@ -5,7 +5,7 @@
 use super::outln;
 use super::output::Output;
 use inbetween::crowd::Crowd;
-use inbetween::gpu::Gpu;
+use inbetween::gpu::{Gpu, GpuCrowd};
 use inbetween::render::{Renderer, View};
 use inbetween::{Error, Result};
 use std::path::Path;
@@ -182,23 +182,22 @@ fn gif_frame(w: u16, h: u16, rgba: &mut [u8]) -> gif::Frame<'static> {
     gif::Frame::from_palette_pixels(w, h, pixels, palette.concat(), None)
 }
 
-/// Draws `frames` frames of `crowd` at `times` into `path`, hiding the
-/// agents `hidden(t)` says are not alive (particles); prints what it took.
+/// Draws `crowd` (uploaded as `up`; particles not alive are hidden by the
+/// frame's own flags) at `times` into `path`; prints what it took.
 pub fn render(
     gpu: &Gpu,
     crowd: &Crowd,
+    mut up: GpuCrowd,
     path: &Path,
     (w, h): (u32, u32),
     times: &[f64],
     fps: f64,
-    alive: &dyn Fn(f64) -> Option<Vec<bool>>,
 ) -> Result<()> {
     let kind = kind(path)?;
     if kind == Kind::Gif && (w > 65535 || h > 65535) {
         return Err(Error::Usage("--size: GIF sides are at most 65535".into()));
     }
     let t0 = Instant::now();
-    let mut up = gpu.upload_crowd(crowd)?;
     let r = Renderer::new(gpu, crowd, View::new(w, h))?;
     let setup = t0.elapsed().as_secs_f64();
     let frames = if kind == Kind::Png { 1 } else { times.len() };
@@ -208,9 +207,6 @@ pub fn render(
     let (mut gpu_s, mut encode_s) = (0.0, 0.0);
     for &t in &times[..frames] {
         let t1 = Instant::now();
-        if let Some(v) = alive(t) {
-            r.set_visible(gpu, &v)?;
-        }
         let mut e = gpu.device().create_command_encoder(&Default::default());
         gpu.encode_frame(&mut up, &mut e, t)?;
         let instances = up
@@ -229,7 +225,7 @@ pub fn render(
     enc.finish()?;
     out.commit()?;
     outln!(
-        "render: {} ({frames} frame(s), {w}x{h}, {} agents); set-up {setup:.2} s, {:.1} ms a frame to compute, draw and copy out, {:.1} ms a frame to encode",
+        "render: {} ({frames} frame(s), {w}x{h}, {} agents); renderer set-up {setup:.2} s, {:.1} ms a frame to compute, draw and copy out, {:.1} ms a frame to encode",
         path.display(),
         crowd.agents().len(),
         1e3 * gpu_s / frames as f64,

@@ -8,7 +8,7 @@
 
 use super::output::Output;
 use glam::{DQuat, DVec3};
-use inbetween::crowd_file::CrowdFile;
+use inbetween::crowd_file::{CrowdFile, Particles};
 use inbetween::{Error, Result, Samples};
 use std::io::{BufWriter, Read, Seek, Write};
 
@@ -96,7 +96,7 @@ pub fn write(
     times: &super::table::Times,
     fps: f64,
     mut out: Output,
-    mut frame: impl FnMut(f64) -> Result<Samples>,
+    mut frame: impl FnMut(f64) -> Result<(Samples, Particles)>,
 ) -> Result<()> {
     let crowd = &cf.crowd;
     let n = crowd.agents().len();
@@ -148,8 +148,7 @@ pub fn write(
     }
     for f in 0..times.len() {
         let t = times.at(f);
-        let s = frame(t)?;
-        let life = cf.particles_at(t);
+        let (s, life) = frame(t)?;
         let alive = |i: usize| life.alive[i];
         positions.frame(
             f,

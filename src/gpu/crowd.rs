@@ -7,6 +7,7 @@ use super::{
     workgroups,
 };
 use crate::crowd::Crowd;
+use crate::crowd_file::{CrowdFile, Particles};
 use crate::error::Result;
 use crate::packed::batch::Samples;
 use crate::packed::layout::{
@@ -34,6 +35,8 @@ pub struct GpuCrowd {
     newton: u32,
     /// The crowd's up vector, as uploaded.
     up: [f32; 4],
+    /// With particles: the components of each attribute.
+    attributes: Option<Vec<usize>>,
 }
 
 /// One dispatch of a frame: its pipeline, parameters, bind group and
@@ -71,13 +74,17 @@ struct Pending {
 }
 
 /// A crowd frame on the GPU: one buffer of [`CrowdInstance`]s, instance
-/// `i` being agent `i`, created with `STORAGE | VERTEX | COPY_SRC` usage.
+/// `i` being agent `i`, created with `STORAGE | VERTEX | COPY_SRC` usage
+/// (with particles, longer instances that start with one:
+/// [`GpuInstances::stride`]).
 /// Bind [`GpuInstances::slice`] as a vertex buffer with
 /// [`INSTANCE_LAYOUT`] (`step_mode: Instance`) or the buffer as a storage
 /// buffer of `CrowdInstance`s to draw the crowd without reading it back.
 pub struct GpuInstances {
     buffer: wgpu::Buffer,
     len: usize,
+    stride: usize,
+    attributes: Vec<wgpu::VertexAttribute>,
 }
 
 impl GpuInstances {
@@ -94,9 +101,27 @@ impl GpuInstances {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
-    /// Bytes of the instances: `len() × 32`.
+    /// Bytes of the instances: `len() × stride()`.
     pub fn bytes(&self) -> u64 {
-        (self.len * std::mem::size_of::<CrowdInstance>()) as u64
+        (self.len * self.stride()) as u64
+    }
+    /// Bytes an instance: 32 ([`CrowdInstance`]), or for a crowd uploaded
+    /// with particles ([`Gpu::upload_crowd_file`]) `48 + 16 k` for its `k`
+    /// attributes: position, heading, life `(age, alive, 0, 0)`, then each
+    /// attribute (a `vec4<f32>`, components past its own 0; NaN where the
+    /// particle lacks it or is not alive).
+    pub fn stride(&self) -> usize {
+        16 * self.stride
+    }
+    /// The vertex buffer layout of these instances, stepped per instance:
+    /// every `vec4<f32>` of an instance at locations 0, 1, 2, … in order
+    /// ([`INSTANCE_LAYOUT`] for a crowd without particles).
+    pub fn layout(&self) -> wgpu::VertexBufferLayout<'_> {
+        wgpu::VertexBufferLayout {
+            array_stride: self.stride() as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &self.attributes,
+        }
     }
     /// The instances as a slice to bind with `set_vertex_buffer` (the
     /// whole buffer for an empty crowd: wgpu has no empty slices; draw 0
@@ -134,6 +159,15 @@ impl GpuCrowd {
     pub fn is_empty(&self) -> bool {
         self.agents == 0
     }
+    /// The frame uniform at `time`.
+    fn packed_frame(&self, time: f64) -> PackedFrame {
+        let k = self.attributes.as_ref().map(|d| d.len() as u32);
+        PackedFrame::with_attributes(time, self.up, k)
+    }
+    /// `vec4<f32>`s an instance: 2, or 3 + attributes with particles.
+    fn stride(&self) -> usize {
+        self.attributes.as_ref().map_or(2, |d| 3 + d.len())
+    }
     /// Dispatches a frame takes: one per table chunk and per
     /// [`super::ChunkLimits::max_queries`] agents of it (each writes its
     /// agents into the one instance buffer).
@@ -155,14 +189,85 @@ impl Gpu {
     ///
     /// Errors: [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
     pub fn upload_crowd(&self, crowd: &Crowd) -> Result<GpuCrowd> {
-        let batch = self.upload(crowd.batch())?;
+        self.upload_agents(crowd, crowd.batch(), crowd.gpu_agents(), None)
+    }
+
+    /// Uploads a crowd file's crowd with its particles: each frame's
+    /// instances then carry, after the position and heading, `life` (age or
+    /// progress, alive 1 or 0) and every attribute of
+    /// [`CrowdFile::attributes`] at the particle's age, evaluated in the
+    /// same dispatch from attribute tracks packed with the paths
+    /// ([`GpuInstances`]); [`Gpu::read_frame_particles`] reads them as
+    /// [`CrowdFile::particles_at`] gives them on the host. Without
+    /// particles, [`Gpu::upload_crowd`].
+    ///
+    /// Errors: as [`Gpu::upload_crowd`]; [`crate::Error::Usage`] for more
+    /// than 32 attributes, or where the paths and attribute tracks do not
+    /// fit one segment chunk of the device (more than
+    /// [`super::ChunkLimits::max_segments`] segments).
+    pub fn upload_crowd_file(&self, cf: &CrowdFile) -> Result<GpuCrowd> {
+        if !cf.has_particles() {
+            return self.upload_crowd(&cf.crowd);
+        }
+        let crowd = &cf.crowd;
+        let k = cf.attributes.len();
+        if k > 32 {
+            return Err(crate::Error::Usage(format!(
+                "{k} particle attributes: the GPU carries at most 32"
+            )));
+        }
+        // the paths, then each emitter's attribute tracks in order
+        let mut tracks: Vec<&crate::Track> = crowd.paths().iter().collect();
+        let mut first = vec![];
+        let mut mask = vec![];
+        for g in &cf.groups {
+            first.push(tracks.len() as u32);
+            let mut m = 0u32;
+            for (j, t) in g.iter().enumerate() {
+                if let Some(t) = t {
+                    tracks.push(t);
+                    m |= 1 << j;
+                }
+            }
+            mask.push(m);
+        }
+        let batch = crate::packed::batch::Batch::from_tracks(tracks)?;
+        if batch.segment_chunks(self.limits.max_segments).len() > 1 {
+            return Err(crate::Error::Usage(format!(
+                "the crowd's paths and particle attributes have {} segments, more than one chunk of this device ({}): particle attributes need them in one",
+                batch.segments.len(),
+                self.limits.max_segments
+            )));
+        }
+        let mut agents = crowd.gpu_agents();
+        for (a, g) in agents.iter_mut().zip(&cf.group) {
+            if let Some(g) = g {
+                a.loop_mode = crate::packed::layout::LOOP_LIFE;
+                a.attr_first = first[*g as usize];
+                a.attr_mask = mask[*g as usize];
+            }
+        }
+        let dims = cf.attributes.iter().map(|a| a.dim).collect();
+        self.upload_agents(crowd, &batch, agents, Some(dims))
+    }
+
+    /// [`Gpu::upload_crowd`] of `agents` over `batch` (the crowd's paths
+    /// first), with particle attributes of these dimensions when `Some`.
+    fn upload_agents(
+        &self,
+        crowd: &Crowd,
+        batch: &crate::packed::batch::Batch,
+        agents: Vec<PackedAgent>,
+        attributes: Option<Vec<usize>>,
+    ) -> Result<GpuCrowd> {
+        let batch = self.upload(batch)?;
         let tables = self.build_tables(&batch, crowd.table_size())?;
         let profiles = self.upload_profiles(crowd.profiles())?;
         let ranges: Vec<std::ops::Range<usize>> =
             tables.chunks.iter().map(|c| c.tracks.clone()).collect();
         let parts = partition(
             &ranges,
-            crowd.gpu_agents(),
+            agents,
             |_, _| {},
             |a: &PackedAgent| a.track as usize,
         );
@@ -171,6 +276,7 @@ impl Gpu {
             let base = batch.chunks[tables.chunks[g].batch_chunk].tracks.start as u32;
             for a in local.iter_mut() {
                 a.track -= base;
+                a.attr_first = a.attr_first.saturating_sub(base);
             }
             let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
             for (first, n) in pieces(local.len(), self.limits.max_queries) {
@@ -182,9 +288,11 @@ impl Gpu {
                 });
             }
         }
+        let up = crowd.up().as_vec3().extend(0.0).to_array();
+        let k = attributes.as_ref().map(|d| d.len() as u32);
         let frame = self.buffer_init(
             "frame",
-            bytemuck::bytes_of(&crowd.frame(0.0)),
+            bytemuck::bytes_of(&PackedFrame::with_attributes(0.0, up, k)),
             wgpu::BufferUsages::UNIFORM,
         )?;
         // the frame pipelines are compiled here, not in frame 1
@@ -203,7 +311,8 @@ impl Gpu {
             resident: None,
             agents: crowd.agents().len(),
             newton: crowd.newton(),
-            up: crowd.up().as_vec3().extend(0.0).to_array(),
+            up,
+            attributes,
         })
     }
 
@@ -211,8 +320,14 @@ impl Gpu {
     /// changes to starts, durations, profiles or loop modes; the paths must
     /// be the ones uploaded).
     ///
-    /// Errors: [`crate::Error::BadAgent`] when the agent count changed.
+    /// Errors: [`crate::Error::BadAgent`] when the agent count changed,
+    /// [`crate::Error::Usage`] for a crowd with particles.
     pub fn update_agents(&self, gc: &GpuCrowd, crowd: &Crowd) -> Result<()> {
+        if gc.attributes.is_some() {
+            return Err(crate::Error::Usage(
+                "a crowd with particles is uploaded again with upload_crowd_file".into(),
+            ));
+        }
         if crowd.agents().len() != gc.agents {
             return Err(crate::Error::BadAgent {
                 agent: crowd.agents().len(),
@@ -251,12 +366,12 @@ impl Gpu {
     /// device's largest storage binding), [`crate::Error::Gpu`].
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64) -> Result<GpuInstances> {
         crate::crowd::check_frame_time(time)?;
-        let instances = self.instance_buffer(crowd.agents)?;
+        let instances = self.instance_buffer(crowd.agents, crowd.stride())?;
         let (passes, _params) = self.frame_passes(crowd, &instances.buffer)?;
         self.queue.write_buffer(
             &crowd.frame,
             0,
-            bytemuck::bytes_of(&PackedFrame::new(time, crowd.up)),
+            bytemuck::bytes_of(&crowd.packed_frame(time)),
         );
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.record_frame(&mut enc, &passes, None)?;
@@ -353,7 +468,7 @@ impl Gpu {
         self.queue.write_buffer(
             &crowd.frame,
             0,
-            bytemuck::bytes_of(&PackedFrame::new(time, crowd.up)),
+            bytemuck::bytes_of(&crowd.packed_frame(time)),
         );
         self.record_frame(encoder, &res.passes, None)
     }
@@ -404,22 +519,44 @@ impl Gpu {
     /// agent order. Staging buffers are kept in the crowd (allocated on the
     /// first read, reused after).
     ///
+    /// For a crowd uploaded with particles ([`Gpu::upload_crowd_file`]),
+    /// also who is alive and their attributes, as
+    /// [`CrowdFile::particles_at`] lays them out (computed on the GPU in
+    /// f32: ages to about 1e-7, alive where `0 ≤ time − start < duration`
+    /// in f32, which can differ from the f64 rule within about 1e-7 of a
+    /// particle's birth or death).
+    ///
     /// Errors: [`crate::Error::Gpu`] (also when no frame was computed),
     /// [`crate::Error::HostMemory`].
-    pub fn read_frame(&self, crowd: &mut GpuCrowd) -> Result<Samples> {
+    pub fn read_frame_particles(
+        &self,
+        crowd: &mut GpuCrowd,
+    ) -> Result<(Samples, Option<Particles>)> {
         let Some(res) = crowd.resident.as_mut() else {
             return Err(crate::Error::Gpu(
                 "read_frame before any crowd_frame".into(),
             ));
         };
-        let n = res.instances.len;
+        let (n, stride) = (res.instances.len, res.instances.stride);
         let lens = [res.instances.bytes()];
         let bytes = if let Some(p) = res.pending.pop_front() {
             self.finish_maps(&res.staging[p.slot], &lens, &p.status, Some(p.index))?
         } else {
             self.read_buffers_with(&[(&res.instances.buffer, lens[0])], &mut res.staging[0])?
         };
-        split_instances(&bytes[0], n)
+        let out = split_instances(&bytes[0], n, stride)?;
+        let particles = crowd
+            .attributes
+            .as_ref()
+            .map(|d| particles_of(&bytes[0], n, d));
+        Ok((out, particles))
+    }
+
+    /// [`Gpu::read_frame_particles`] without the particles.
+    ///
+    /// Errors: as [`Gpu::read_frame_particles`].
+    pub fn read_frame(&self, crowd: &mut GpuCrowd) -> Result<Samples> {
+        self.read_frame_particles(crowd).map(|f| f.0)
     }
 
     /// Reads an instance buffer back: positions as the values, headings as
@@ -428,13 +565,13 @@ impl Gpu {
     /// Errors: [`crate::Error::Gpu`], [`crate::Error::HostMemory`].
     pub fn read_instances(&self, instances: &GpuInstances) -> Result<Samples> {
         let bytes = self.read_buffers(&[(&instances.buffer, instances.bytes())])?;
-        split_instances(&bytes[0], instances.len)
+        split_instances(&bytes[0], instances.len, instances.stride)
     }
 
-    /// A new instance buffer for `agents`, or the error that names the
-    /// device's limit it would pass.
-    fn instance_buffer(&self, agents: usize) -> Result<GpuInstances> {
-        let size = std::mem::size_of::<CrowdInstance>() as u64;
+    /// A new instance buffer for `agents` of `stride` vec4s each, or the
+    /// error that names the device's limit it would pass.
+    fn instance_buffer(&self, agents: usize, stride: usize) -> Result<GpuInstances> {
+        let size = 16 * stride as u64;
         let bytes = agents as u64 * size;
         let l = self.device.limits();
         let max = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
@@ -453,6 +590,14 @@ impl Gpu {
         Ok(GpuInstances {
             buffer: self.buffer("crowd instances", bytes.max(size), usage)?,
             len: agents,
+            stride,
+            attributes: (0..stride as u32)
+                .map(|k| wgpu::VertexAttribute {
+                    format: wgpu::VertexFormat::Float32x4,
+                    offset: 16 * k as u64,
+                    shader_location: k,
+                })
+                .collect(),
         })
     }
 
@@ -502,7 +647,7 @@ impl Gpu {
     /// The frame resources of `crowd`: its instance buffer and one bind
     /// group per pass.
     fn resident(&self, crowd: &GpuCrowd) -> Result<Resident> {
-        let instances = self.instance_buffer(crowd.agents)?;
+        let instances = self.instance_buffer(crowd.agents, crowd.stride())?;
         let (passes, params) = self.frame_passes(crowd, &instances.buffer)?;
         Ok(Resident {
             instances,
@@ -514,15 +659,35 @@ impl Gpu {
     }
 }
 
-/// Positions and headings out of the bytes of `n` [`CrowdInstance`]s.
-fn split_instances(bytes: &[u8], n: usize) -> Result<Samples> {
-    let size = std::mem::size_of::<CrowdInstance>();
+/// Positions and headings out of the bytes of `n` instances of `stride`
+/// vec4s (each starting with a [`CrowdInstance`]).
+fn split_instances(bytes: &[u8], n: usize, stride: usize) -> Result<Samples> {
+    let size = 16 * stride;
     let mut values = crate::error::try_vec(n, "crowd positions")?;
     let mut derivs = crate::error::try_vec(n, "crowd headings")?;
     for c in bytes[..n * size].chunks_exact(size) {
-        let i: CrowdInstance = bytemuck::pod_read_unaligned(c);
+        let i: CrowdInstance = bytemuck::pod_read_unaligned(&c[..32]);
         values.push(i.position);
         derivs.push(i.heading);
     }
     Ok(Samples { values, derivs })
+}
+
+/// The particles of `n` instances with attributes of `dims` components.
+fn particles_of(bytes: &[u8], n: usize, dims: &[usize]) -> Particles {
+    let size = 16 * (3 + dims.len());
+    let width = dims.iter().sum();
+    let mut out = Particles {
+        alive: Vec::with_capacity(n),
+        values: Vec::with_capacity(n * width),
+        width,
+    };
+    for c in bytes[..n * size].chunks_exact(size) {
+        let f: Vec<f32> = bytemuck::pod_collect_to_vec(c);
+        out.alive.push(f[9] != 0.0);
+        for (j, &d) in dims.iter().enumerate() {
+            out.values.extend_from_slice(&f[12 + 4 * j..12 + 4 * j + d]);
+        }
+    }
+    out
 }

@@ -12,7 +12,7 @@
 //! | [`PackedCurveQuery`] | `CurveQuery` | 8 | 4 |
 //! | [`PackedProfile`] | `Profile` | 32 | 4 |
 //! | [`PackedSampleQuery`] | `SampleQuery` | 16 | 4 |
-//! | [`PackedAgent`] | `Agent` | 44 | 4 |
+//! | [`PackedAgent`] | `Agent` | 52 | 4 |
 //! | [`PackedFrame`] | `Frame` (uniform) | 32 | 16 |
 //! | [`CrowdInstance`] | two `vec4<f32>` (the crowd frame's output) | 32 | 4 |
 //!
@@ -246,6 +246,9 @@ pub const LOOP_ONCE: u32 = 0;
 pub const LOOP_REPEAT: u32 = 1;
 /// WGSL `Agent.loop_mode`: forwards, then backwards.
 pub const LOOP_PING_PONG: u32 = 2;
+/// WGSL `Agent.loop_mode`: a particle: once, and alive only on
+/// `[start, start + duration)`.
+pub const LOOP_LIFE: u32 = 3;
 
 /// One crowd agent (WGSL `Agent`).
 #[repr(C)]
@@ -274,6 +277,12 @@ pub struct PackedAgent {
     /// The agent's index in its crowd: the frame kernel writes it to
     /// instance `slot` of the instance buffer (a [`CrowdInstance`] each).
     pub slot: u32,
+    /// A particle's first attribute track (within its chunk, like
+    /// `track`): the attributes it has follow in order.
+    pub attr_first: u32,
+    /// Which of the crowd's attributes the particle has (bit `j`: attribute
+    /// `j`; 0 for a walker).
+    pub attr_mask: u32,
 }
 
 /// One agent of a crowd frame as the GPU writes it: the instance buffer
@@ -311,10 +320,11 @@ pub struct PackedFrame {
     pub time_hi: f32,
     /// Frame time, low part.
     pub time_lo: f32,
-    /// Padding.
-    pub _pad0: f32,
-    /// Padding.
-    pub _pad1: f32,
+    /// `vec4<f32>`s an instance: 2 ([`CrowdInstance`]), or with particles
+    /// 3 + `attributes` ([`crate::gpu::GpuInstances`]).
+    pub stride: u32,
+    /// Particle attributes an instance carries.
+    pub attributes: u32,
     /// The crowd's up vector (unit; `w` 0) for [`SIDE_UP`] offsets.
     pub up: [f32; 4],
 }
@@ -324,14 +334,19 @@ impl PackedFrame {
     pub fn at(time: f64) -> Self {
         Self::new(time, [0.0, 1.0, 0.0, 0.0])
     }
-    /// The frame at `time` with the crowd's `up`.
+    /// The frame at `time` with the crowd's `up`, instances of 2 vec4s.
     pub fn new(time: f64, up: [f32; 4]) -> Self {
+        Self::with_attributes(time, up, None)
+    }
+    /// The frame at `time` with the crowd's `up`; with `Some(k)`, particle
+    /// instances of `3 + k` vec4s.
+    pub fn with_attributes(time: f64, up: [f32; 4], attributes: Option<u32>) -> Self {
         let (time_hi, time_lo) = split(time);
         Self {
             time_hi,
             time_lo,
-            _pad0: 0.0,
-            _pad1: 0.0,
+            stride: attributes.map_or(2, |k| 3 + k),
+            attributes: attributes.unwrap_or(0),
             up,
         }
     }

@@ -174,6 +174,12 @@ struct PackedView {
 /// frame from an instance buffer into the application's encoder.
 pub struct Renderer {
     agents_pipeline: wgpu::RenderPipeline,
+    /// Pipelines for instances with particles, by instance stride (built on
+    /// first use).
+    particle_pipelines: std::sync::Mutex<Vec<(u64, wgpu::RenderPipeline)>>,
+    module: wgpu::ShaderModule,
+    pipeline_layout: wgpu::PipelineLayout,
+    device: wgpu::Device,
     lines_pipeline: wgpu::RenderPipeline,
     bind: wgpu::BindGroup,
     _uniform: wgpu::Buffer,
@@ -309,50 +315,25 @@ impl Renderer {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let visible_layout = wgpu::VertexBufferLayout {
-            array_stride: 4,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &wgpu::vertex_attr_array![2 => Float32],
-        };
         let line_layout = wgpu::VertexBufferLayout {
             array_stride: 16,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x4],
         };
         let pipeline = |label, entry, buffers: &[Option<wgpu::VertexBufferLayout>], topology| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&pipeline_layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology,
-                    ..Default::default()
-                },
-                depth_stencil: None,
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: FORMAT,
-                        blend: Some(wgpu::BlendState::ALPHA_BLENDING),
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
+            render_pipeline(
+                device,
+                &pipeline_layout,
+                &module,
+                (label, entry),
+                buffers,
+                topology,
+            )
         };
         let agents_pipeline = pipeline(
             "crowd agents",
             "agent_vs",
-            &[Some(INSTANCE_LAYOUT), Some(visible_layout)],
+            &[Some(INSTANCE_LAYOUT), Some(VISIBLE_LAYOUT)],
             wgpu::PrimitiveTopology::TriangleList,
         );
         let lines_pipeline = pipeline(
@@ -369,6 +350,10 @@ impl Renderer {
         }
         Ok(Renderer {
             agents_pipeline,
+            particle_pipelines: Default::default(),
+            module: module.clone(),
+            pipeline_layout: pipeline_layout.clone(),
+            device: device.clone(),
             lines_pipeline,
             bind,
             _uniform: uniform,
@@ -398,7 +383,7 @@ impl Renderer {
     }
 
     /// Which agents are drawn from the next submission on (one flag each,
-    /// agent order; particles not alive at a frame are hidden this way):
+    /// agent order; a particle is drawn where it is flagged and alive):
     /// 4 bytes an agent written with `queue.write_buffer`.
     ///
     /// Errors: [`Error::Usage`] when `visible` has not one flag per agent.
@@ -421,14 +406,21 @@ impl Renderer {
 
     /// Records one frame into `encoder`: clear to [`BACKGROUND`], the
     /// paths, then every instance of `instances` (one arrowhead each,
-    /// instance `i` with the colour and visibility of agent `i`). Nothing
+    /// instance `i` with the colour and visibility of agent `i`; with
+    /// particles, [`Gpu::upload_crowd_file`], those not alive at the frame
+    /// are not drawn: the frame's dispatch says so in the instance). Nothing
     /// is read back and nothing is allocated: the instance buffer is bound
     /// as a vertex buffer as the compute pass left it, so a frame recorded
     /// after [`Gpu::encode_frame`] in the same encoder draws that frame.
     /// An instance buffer longer than the crowd this renderer was made for
     /// draws only the crowd's count.
     pub fn draw(&self, encoder: &mut wgpu::CommandEncoder, instances: &GpuInstances) {
-        self.draw_slice(encoder, instances.slice(), instances.len());
+        self.draw_strided(
+            encoder,
+            instances.slice(),
+            instances.len(),
+            instances.stride() as u64,
+        );
     }
 
     /// [`Renderer::draw`] from any vertex buffer slice of `count`
@@ -440,6 +432,65 @@ impl Renderer {
         instances: wgpu::BufferSlice<'_>,
         count: usize,
     ) {
+        self.draw_strided(encoder, instances, count, 32);
+    }
+
+    /// The agents' pipeline for instances of `stride` bytes: 32, or a
+    /// crowd with particles (its life.y hides the dead, built on first use).
+    fn agents_pipeline(&self, stride: u64) -> wgpu::RenderPipeline {
+        if stride == 32 {
+            return self.agents_pipeline.clone();
+        }
+        let mut cache = self
+            .particle_pipelines
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        if let Some((_, p)) = cache.iter().find(|(s, _)| *s == stride) {
+            return p.clone();
+        }
+        let attributes = [
+            wgpu::VertexAttribute {
+                format: wgpu::VertexFormat::Float32x4,
+                offset: 0,
+                shader_location: 0,
+            },
+            wgpu::VertexAttribute {
+                format: wgpu::VertexFormat::Float32x4,
+                offset: 16,
+                shader_location: 1,
+            },
+            // life = (age, alive, 0, 0)
+            wgpu::VertexAttribute {
+                format: wgpu::VertexFormat::Float32,
+                offset: 36,
+                shader_location: 3,
+            },
+        ];
+        let layout = wgpu::VertexBufferLayout {
+            array_stride: stride,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &attributes,
+        };
+        let p = render_pipeline(
+            &self.device,
+            &self.pipeline_layout,
+            &self.module,
+            ("crowd particles", "particle_vs"),
+            &[Some(layout), Some(VISIBLE_LAYOUT)],
+            wgpu::PrimitiveTopology::TriangleList,
+        );
+        cache.push((stride, p.clone()));
+        p
+    }
+
+    fn draw_strided(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        instances: wgpu::BufferSlice<'_>,
+        count: usize,
+        stride: u64,
+    ) {
+        let agents = self.agents_pipeline(stride);
         let [r, g, b, a] = BACKGROUND.map(|c| c as f64 / 255.0);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("crowd"),
@@ -465,7 +516,7 @@ impl Renderer {
         }
         let count = count.min(self.agents) as u32;
         if count > 0 {
-            pass.set_pipeline(&self.agents_pipeline);
+            pass.set_pipeline(&agents);
             pass.set_vertex_buffer(0, instances);
             pass.set_vertex_buffer(1, self.visible.slice(..));
             pass.draw(0..3, 0..count);
@@ -532,6 +583,57 @@ impl Renderer {
         Ok(out)
     }
 }
+
+/// A render pipeline of `module`'s vertex `entry` and fragment `fs`,
+/// alpha-blended into [`FORMAT`].
+fn render_pipeline(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    (label, entry): (&str, &str),
+    buffers: &[Option<wgpu::VertexBufferLayout>],
+    topology: wgpu::PrimitiveTopology,
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout: Some(layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            buffers,
+        },
+        primitive: wgpu::PrimitiveState {
+            topology,
+            ..Default::default()
+        },
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some("fs"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: FORMAT,
+                blend: Some(wgpu::BlendState::ALPHA_BLENDING),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// The per-instance visibility flags' layout (vertex buffer slot 1).
+const VISIBLE_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
+    array_stride: 4,
+    step_mode: wgpu::VertexStepMode::Instance,
+    attributes: &[wgpu::VertexAttribute {
+        format: wgpu::VertexFormat::Float32,
+        offset: 0,
+        shader_location: 2,
+    }],
+};
 
 /// The render stage's WGSL.
 pub const SHADER: &str = include_str!("../../shaders/render.wgsl");
