@@ -314,8 +314,8 @@ fn agent_tau(a: Agent) -> vec2<f32> {
 
 // Every agent of the crowd at the frame time into the instance buffer (bound
 // at binding 4, two vec4s an agent at its slot, params.base + i or the
-// agent's own with PARAM_SLOTS: src/packed/layout.rs CrowdInstance): position, and heading (the unit tangent in the direction
-// of travel).
+// agent's own with PARAM_SLOTS: src/packed/layout.rs CrowdInstance):
+// position, and heading (the unit tangent in the direction of travel).
 @compute @workgroup_size(64)
 fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = flat_index(gid, groups);
@@ -329,17 +329,32 @@ fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     // (consecutive agents write consecutive instances: a store the
     // compiler sees is contiguous, a tenth faster on lavapipe than at
     // a.slot)
-    var slot = params.base + i;
-    if (params.flags & PARAM_SLOTS) != 0u {
-        slot = a.slot;
-    }
-    let p = sideways(m.value, h, a);
-    if frame.stride == 2u {
-        out_value[2u * slot] = p;
-        out_value[2u * slot + 1u] = h;
+    let slot = agent_slot(i, a);
+    out_value[2u * slot] = sideways(m.value, h, a);
+    out_value[2u * slot + 1u] = h;
+}
+
+// The same for a crowd with particles: instances of frame.stride vec4s
+// (`particle`).
+@compute @workgroup_size(64)
+fn crowd_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = flat_index(gid, groups);
+    if i >= params.count {
         return;
     }
-    particle(frame.stride * slot, p, h, a, tau.x);
+    let a = agents[i];
+    let tau = agent_tau(a);
+    let m = reparam(a.track, a.profile, tau.x);
+    let h = m.dir * tau.y;
+    particle(frame.stride * agent_slot(i, a), sideways(m.value, h, a), h, a, tau.x);
+}
+
+// The instance dispatch entry `i` (agent `a`) writes.
+fn agent_slot(i: u32, a: Agent) -> u32 {
+    if (params.flags & PARAM_SLOTS) != 0u {
+        return a.slot;
+    }
+    return params.base + i;
 }
 
 // A crowd with particles: at instance word `o`, the position, the heading,

@@ -193,7 +193,7 @@ impl Gpu {
             }
             Stage::Curves => (&m.bezier, &m.stage_layout),
             Stage::Tables | Stage::TablesSerial => (&m.arclen, &m.stage_layout),
-            Stage::Sample | Stage::Crowd => (&m.sample, &m.sample_layout),
+            Stage::Sample | Stage::Crowd | Stage::CrowdParticles => (&m.sample, &m.sample_layout),
         };
         let constants: &[(&str, f64)] = if kernel.rotations || !kernel.stage.has_tracks() {
             &[]

@@ -298,7 +298,7 @@ impl Gpu {
         // the frame pipelines are compiled here, not in frame 1
         for rotations in [false, true] {
             if batch.chunks.iter().any(|c| c.rotations == rotations) {
-                self.pipeline(Kernel::new(Stage::Crowd, rotations))?;
+                self.pipeline(Kernel::new(crowd_stage(attributes.is_some()), rotations))?;
             }
         }
         self.wait()?;
@@ -634,7 +634,7 @@ impl Gpu {
                 (instances, None),
             );
             passes.push(FramePass {
-                kernel: Kernel::new(Stage::Crowd, chunk.rotations),
+                kernel: Kernel::new(crowd_stage(crowd.attributes.is_some()), chunk.rotations),
                 bind: self.bind(&self.sample_layout, &pbuf, &bufs),
                 groups: workgroups(n, false),
             });
@@ -656,6 +656,16 @@ impl Gpu {
             staging: [vec![], vec![]],
             pending: Default::default(),
         })
+    }
+}
+
+/// The frame's entry point: with particles or without (whose code it does
+/// not carry).
+fn crowd_stage(particles: bool) -> Stage {
+    if particles {
+        Stage::CrowdParticles
+    } else {
+        Stage::Crowd
     }
 }
 

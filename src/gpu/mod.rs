@@ -74,10 +74,13 @@ pub(crate) enum Stage {
     TablesSerial,
     Sample,
     Crowd,
+    /// A crowd with particles (life and attributes after each instance's
+    /// position and heading).
+    CrowdParticles,
 }
 
 impl Stage {
-    const ALL: [Stage; 9] = [
+    const ALL: [Stage; 10] = [
         Stage::Grid,
         Stage::GridLanes,
         Stage::StoreOnly,
@@ -87,6 +90,7 @@ impl Stage {
         Stage::TablesSerial,
         Stage::Sample,
         Stage::Crowd,
+        Stage::CrowdParticles,
     ];
 
     fn entry(self) -> &'static str {
@@ -100,6 +104,7 @@ impl Stage {
             Stage::TablesSerial => "build_tables_serial",
             Stage::Sample => "sample",
             Stage::Crowd => "crowd",
+            Stage::CrowdParticles => "crowd_particles",
         }
     }
 
