@@ -586,8 +586,10 @@ fn particles_live_and_carry_their_attributes_on_the_gpu() {
                 (vec![1.0 - age, 0.0, age], &row[..1])
             };
             let got = if i < 300 { &row[..1] } else { &row[1..] };
+            // as a fraction of the attribute's extent (size 2..6, colour 0..1)
+            let extent = if i < 300 { 4.0 } else { 1.0 };
             for (g, w) in got.iter().zip(&want) {
-                worst = worst.max((*g as f64 - w).abs());
+                worst = worst.max((*g as f64 - w).abs() / extent);
             }
             assert!(lacks.iter().all(|x| x.is_nan()), "agent {i}: {row:?}");
             if i < 300 {
