@@ -250,6 +250,42 @@ impl Track {
         })
     }
 
+    /// Pickles by the keys (times, values, tangents, TCB; about 150 bytes
+    /// a key), not by the compiled segments: `pickle.loads` builds the
+    /// same track again, which evaluates bit for bit as this one.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let t = &self.inner;
+        let mut rows = Vec::with_capacity(t.keys().len() * TRACK_STATE);
+        for k in t.keys() {
+            rows.push(k.t);
+            rows.extend(k.v.to_array());
+            rows.push(k.dim as f64);
+            for side in [k.tin, k.tout] {
+                let (v, d) = side.unwrap_or((DVec4::ZERO, 0));
+                rows.push(d as f64);
+                rows.extend(v.to_array());
+            }
+            rows.extend([k.tcb.tension, k.tcb.continuity, k.tcb.bias]);
+        }
+        let keys = Array2::from_shape_vec((t.keys().len(), TRACK_STATE), rows)
+            .map_err(|e| value_error(e.to_string()))?
+            .into_pyarray(py);
+        let interp = t.interpolation();
+        let tension = match interp {
+            inbetween::Interpolation::Cardinal { tension } => tension,
+            _ => 0.0,
+        };
+        let f = py.import("inbetween")?.getattr("_track_from_state")?;
+        let args = (
+            t.name().to_owned(),
+            interp.name(),
+            tension,
+            t.extrapolation().name(),
+            keys,
+        );
+        (f, args).into_pyobject(py).map(|o| o.into_any())
+    }
+
     /// The track at `t` (a float or an array of times): shape `(dim,)` for
     /// a float, `(len(t), dim)` otherwise, float64 (the f64 reference).
     /// With `derivative=True`, `(values, d/dt)`.
@@ -474,6 +510,34 @@ impl Rotation {
     /// The rotation at `t`: `(4,)` or `(len(t), 4)` float64 quaternions;
     /// with `derivative=True`, also the world-frame angular velocity
     /// `(len(t), 3)`.
+    /// Pickles by the keys (as compiled: normalised and aligned, tangents,
+    /// TCB), not by the segments: `pickle.loads` builds the same rotation,
+    /// which evaluates bit for bit as this one.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let r = &self.inner;
+        let mut rows = Vec::with_capacity(r.keys().len() * ROTATION_STATE);
+        for k in r.keys() {
+            rows.push(k.t);
+            rows.extend([k.q.x, k.q.y, k.q.z, k.q.w]);
+            let (tin, tout) = k.tangents.unwrap_or((DVec4::ZERO, DVec4::ZERO));
+            rows.push(k.tangents.is_some() as u8 as f64);
+            rows.extend(tin.to_array());
+            rows.extend(tout.to_array());
+            rows.extend([k.tcb.tension, k.tcb.continuity, k.tcb.bias]);
+        }
+        let keys = Array2::from_shape_vec((r.keys().len(), ROTATION_STATE), rows)
+            .map_err(|e| value_error(e.to_string()))?
+            .into_pyarray(py);
+        let f = py.import("inbetween")?.getattr("_rotation_from_state")?;
+        let args = (
+            r.name().to_owned(),
+            r.interpolation().name(),
+            r.extrapolation().name(),
+            keys,
+        );
+        (f, args).into_pyobject(py).map(|o| o.into_any())
+    }
+
     #[pyo3(signature = (t, derivative = false))]
     fn __call__<'py>(
         &self,
@@ -1318,8 +1382,107 @@ fn load_gltf<'py>(
 }
 
 /// NumPy arrays in and out for keyframe interpolation on the CPU and the GPU.
+/// Numbers a key of a pickled track: t, value (4), dim, in-tangent
+/// components and value (1 + 4), out-tangent (1 + 4), tension, continuity,
+/// bias.
+const TRACK_STATE: usize = 19;
+/// Numbers a key of a pickled rotation: t, quaternion (xyzw), whether it
+/// has tangents, in and out tangents (4 + 4), tension, continuity, bias.
+const ROTATION_STATE: usize = 17;
+
+/// The state of a pickled track's key row `r` as a key.
+fn track_key(r: &[f64]) -> PyResult<Key> {
+    let dim_of = |x: f64| -> PyResult<usize> {
+        if x.fract() == 0.0 && (0.0..=4.0).contains(&x) {
+            Ok(x as usize)
+        } else {
+            Err(value_error(format!("a pickled key's dimension {x}")))
+        }
+    };
+    let v4 = |s: &[f64]| DVec4::new(s[0], s[1], s[2], s[3]);
+    let side = |d: usize, s: &[f64]| (d > 0).then(|| (v4(s), d));
+    let mut k = Key::from_dvec4(r[0], v4(&r[1..5]), dim_of(r[5])?);
+    k.tin = side(dim_of(r[6])?, &r[7..11]);
+    k.tout = side(dim_of(r[11])?, &r[12..16]);
+    Ok(k.with_tcb(r[16], r[17], r[18]))
+}
+
+/// Rebuilds a track pickled by `Track.__reduce__` (not API).
+#[pyfunction]
+fn _track_from_state(
+    py: Python<'_>,
+    name: &str,
+    interpolation: &str,
+    tension: f64,
+    extrapolation: &str,
+    keys: PyArrayLike2<'_, f64, AllowTypeChange>,
+) -> PyResult<Track> {
+    let a = keys.as_array();
+    if a.ncols() != TRACK_STATE {
+        return Err(value_error(format!(
+            "a pickled track has {} numbers a key, not {}",
+            a.ncols(),
+            TRACK_STATE
+        )));
+    }
+    let rows: Vec<f64> = a.iter().copied().collect();
+    let keys = rows
+        .chunks(TRACK_STATE)
+        .map(track_key)
+        .collect::<PyResult<Vec<Key>>>()?;
+    let interp = inbetween::json::interpolation_from_name(interpolation, Some(tension))
+        .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
+    let extr = inbetween::json::extrapolation_from_name(extrapolation)
+        .ok_or_else(|| value_error(format!("extrapolation '{extrapolation}' is not known")))?;
+    let t = py
+        .detach(|| inbetween::Track::new(name, keys, interp))
+        .map_err(py_err)?;
+    Ok(Track {
+        inner: t.with_extrapolation(extr),
+    })
+}
+
+/// Rebuilds a rotation pickled by `Rotation.__reduce__` (not API).
+#[pyfunction]
+fn _rotation_from_state(
+    name: &str,
+    interpolation: &str,
+    extrapolation: &str,
+    keys: PyArrayLike2<'_, f64, AllowTypeChange>,
+) -> PyResult<Rotation> {
+    let a = keys.as_array();
+    if a.ncols() != ROTATION_STATE {
+        return Err(value_error(format!(
+            "a pickled rotation has {} numbers a key, not {}",
+            a.ncols(),
+            ROTATION_STATE
+        )));
+    }
+    let rows: Vec<f64> = a.iter().copied().collect();
+    let keys: Vec<RotationKey> = rows
+        .chunks(ROTATION_STATE)
+        .map(|r| {
+            let k = RotationKey::new(r[0], DQuat::from_xyzw(r[1], r[2], r[3], r[4]))
+                .with_tcb(r[14], r[15], r[16]);
+            if r[5] != 0.0 {
+                k.with_tangents(DVec4::from_slice(&r[6..10]), DVec4::from_slice(&r[10..14]))
+            } else {
+                k
+            }
+        })
+        .collect();
+    let interp = inbetween::json::rotation_from_name(interpolation)
+        .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
+    let extr = inbetween::json::extrapolation_from_name(extrapolation)
+        .ok_or_else(|| value_error(format!("extrapolation '{extrapolation}' is not known")))?;
+    let r = RotationTrack::from_compiled_keys(name, keys, interp)
+        .and_then(|r| r.with_extrapolation(extr))
+        .map_err(py_err)?;
+    Ok(Rotation { inner: r })
+}
+
 #[pymodule]
-#[pyo3(name = "inbetween")]
+#[pyo3(name = "_inbetween")]
 fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Track>()?;
     m.add_class::<Rotation>()?;
@@ -1333,6 +1496,8 @@ fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample, m)?)?;
     m.add_function(wrap_pyfunction!(load_json, m)?)?;
     m.add_function(wrap_pyfunction!(load_gltf, m)?)?;
+    m.add_function(wrap_pyfunction!(_track_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(_rotation_from_state, m)?)?;
     m.add("GpuError", m.py().get_type::<GpuError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

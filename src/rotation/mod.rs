@@ -85,6 +85,17 @@ impl RotationInterpolation {
     }
 }
 
+/// What [`RotationTrack`]'s builder does with a key's norm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Norm {
+    /// Refuse one past [`UNIT_TOLERANCE`]; divide the others by it.
+    Check,
+    /// Divide every non-zero one by it.
+    Normalize,
+    /// Refuse one past [`UNIT_TOLERANCE`]; leave the others as they are.
+    AsGiven,
+}
+
 /// One key of a rotation track.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RotationKey {
@@ -184,7 +195,21 @@ impl RotationTrack {
         keys: Vec<RotationKey>,
         interpolation: RotationInterpolation,
     ) -> Result<Self> {
-        Self::build(name, keys, interpolation, false)
+        Self::build(name, keys, interpolation, Norm::Check)
+    }
+
+    /// Rebuilds a track from the keys another one's [`RotationTrack::keys`]
+    /// returned (already normalised and aligned): the same checks as
+    /// [`RotationTrack::new`], but no key is divided by its norm again (a
+    /// norm within rounding of 1 would move the last bits), so the result
+    /// evaluates bit for bit as the track the keys came from. For
+    /// serialising tracks (Python's pickling).
+    pub fn from_compiled_keys(
+        name: &str,
+        keys: Vec<RotationKey>,
+        interpolation: RotationInterpolation,
+    ) -> Result<Self> {
+        Self::build(name, keys, interpolation, Norm::AsGiven)
     }
 
     /// Like [`RotationTrack::new`], but keys of any non-zero finite length
@@ -195,15 +220,16 @@ impl RotationTrack {
         keys: Vec<RotationKey>,
         interpolation: RotationInterpolation,
     ) -> Result<Self> {
-        Self::build(name, keys, interpolation, true)
+        Self::build(name, keys, interpolation, Norm::Normalize)
     }
 
     fn build(
         name: &str,
         mut keys: Vec<RotationKey>,
         interpolation: RotationInterpolation,
-        normalize: bool,
+        norm_rule: Norm,
     ) -> Result<Self> {
+        let normalize = norm_rule == Norm::Normalize;
         if keys.is_empty() {
             return Err(Error::TooFewKeys {
                 at: At::channel(name),
@@ -256,7 +282,9 @@ impl RotationTrack {
             }
             // CUBICSPLINE interpolates the components as written (the
             // result is normalised); the other kinds start from unit keys
-            if normalize || interpolation != RotationInterpolation::CubicSpline {
+            if norm_rule != Norm::AsGiven
+                && (normalize || interpolation != RotationInterpolation::CubicSpline)
+            {
                 k.q = DQuat::from_vec4(DVec4::from(k.q) / norm);
                 if let Some((a, b)) = &mut k.tangents {
                     *a /= norm;

@@ -1,0 +1,181 @@
+"""Bakes beyond one machine: ``inbetween.grid`` and ``inbetween.bake`` as
+Dask arrays, computed by the Rust engines in chunks of tracks × times on
+whatever Dask runs on (threads, processes, a ``distributed`` cluster of
+many machines), and written to Zarr.
+
+Needs the ``dask`` extra (``pip install "inbetween[dask]"``: ``dask[array]``,
+``distributed``, ``zarr``); ``import inbetween`` works without it.
+
+The tracks enter the task graph once, as one key (``dask.delayed(tracks,
+pure=True)``): a distributed worker receives them once, as their pickled
+keys (``Track`` and ``Rotation`` pickle by their keys, not by their
+compiled segments), and keeps them in memory while its tasks need them.
+Each task then runs one call of the engine on its chunk (``threads="one"``
+by default, as Dask runs a task per core), releasing the GIL; results equal
+the one-process call's bit for bit on the CPU, whatever the chunking (each
+track and each time is computed alone).
+"""
+
+from __future__ import annotations
+
+import dask
+import dask.array as da
+import numpy as np
+from dask.base import tokenize
+from dask.highlevelgraph import HighLevelGraph
+
+import inbetween
+
+__all__ = ["grid", "bake", "bake_to_zarr"]
+
+
+def _ranges(n, chunk):
+    chunk = max(1, int(chunk))
+    return [(a, min(n, a + chunk)) for a in range(0, n, chunk)]
+
+
+def _grid_block(tracks, a, b, samples, threads):
+    return inbetween.grid(tracks[a:b], samples, threads=threads)
+
+
+def grid(tracks, samples, track_chunk=1024, threads="one"):
+    """``inbetween.grid(tracks, samples)`` as a Dask array of shape
+    ``(len(tracks), samples, 4)``, float32, in chunks of ``track_chunk``
+    tracks (each chunk ``track_chunk × samples × 16`` bytes).
+
+    ``threads``: the engine's threads in a task (``"one"``: Dask runs a task
+    per core; ``"all"`` for a worker with one thread and many cores).
+    Raises ``ValueError`` for a ``samples`` below 1 or an empty list.
+    """
+    tracks = list(tracks)
+    if not tracks:
+        raise ValueError("tracks: at least one Track")
+    if int(samples) < 1:
+        raise ValueError(f"samples {samples}: at least 1")
+    samples = int(samples)
+    shared = dask.delayed(tracks, pure=True, traverse=False)
+    block = dask.delayed(_grid_block, pure=True)
+    parts = [
+        da.from_delayed(
+            block(shared, a, b, samples, threads),
+            shape=(b - a, samples, 4),
+            dtype=np.float32,
+        )
+        for a, b in _ranges(len(tracks), track_chunk)
+    ]
+    return da.concatenate(parts, axis=0)
+
+
+def _bake_block(tracks, a, b, times, derivative, device):
+    out = inbetween.bake(tracks[a:b], np.asarray(times, dtype=np.float64), derivative, device)
+    return out
+
+
+def _components(t, derivative):
+    if isinstance(t, inbetween.Rotation):
+        return 3 if derivative else 4
+    if isinstance(t, inbetween.Track):
+        return t.dim
+    raise ValueError("tracks: expected inbetween.Track and inbetween.Rotation objects")
+
+
+def bake(tracks, times, derivative=False, device="cpu", time_chunk=65536, track_chunk=64):
+    """``inbetween.bake(tracks, times, derivative, device)`` as Dask arrays:
+    a list with one float32 array ``(len(times), dim)`` per channel in the
+    order given (rotations ``(…, 4)``); with ``derivative=True``,
+    ``(values, derivatives)`` (angular velocity ``(…, 3)`` for rotations).
+
+    ``times``: a NumPy array (cut into chunks of ``time_chunk``) or a 1-D
+    Dask array (its own chunks; their sizes must be known). A task bakes
+    ``track_chunk`` channels at one chunk of times. ``device``: ``"cpu"``
+    (the default: the f64 reference rounded to f32, the same on every
+    worker), ``"auto"`` (a worker's GPU when it has one, else its CPU),
+    ``"gpu"``.
+    Raises ``ValueError`` for an empty list, an object that is not a
+    channel, or times that are not 1-D.
+    """
+    tracks = list(tracks)
+    if not tracks:
+        raise ValueError("tracks: at least one Track or Rotation")
+    dims = [_components(t, False) for t in tracks]
+    ddims = [_components(t, True) for t in tracks]
+    if isinstance(times, da.Array):
+        if times.ndim != 1 or any(np.isnan(c) for c in times.chunks[0]):
+            raise ValueError("times: a 1-D Dask array with known chunk sizes")
+        lengths = [int(c) for c in times.chunks[0]]
+        time_parts = list(times.astype(np.float64).to_delayed())
+    else:
+        times = np.asarray(times, dtype=np.float64)
+        if times.ndim != 1:
+            raise ValueError(f"times: shape {times.shape}, expected one dimension")
+        rs = _ranges(len(times), time_chunk) or [(0, 0)]
+        lengths = [b - a for a, b in rs]
+        time_parts = [times[a:b] for a, b in rs]
+    shared = dask.delayed(tracks, pure=True, traverse=False)
+    block = dask.delayed(_bake_block, pure=True)
+    chunks = _ranges(len(tracks), track_chunk)
+    # blocks[j][c]: time chunk j, track chunk c (one task each)
+    blocks = [[block(shared, a, b, tp, derivative, device) for a, b in chunks] for tp in time_parts]
+    flat = [blk for row in blocks for blk in row]
+
+    def channel(k, which, dim):
+        c, a = next((c, a) for c, (a, b) in enumerate(chunks) if a <= k < b)
+        name = "inbetween-bake-" + tokenize(blocks[0][c].key, len(blocks), k, which)
+        layer = {(name, j, 0): (_pick, blocks[j][c].key, which, k - a) for j in range(len(blocks))}
+        graph = HighLevelGraph.from_collections(name, layer, dependencies=flat)
+        return da.Array(graph, name, chunks=(tuple(lengths), (dim,)), dtype=np.float32)
+
+    if derivative:
+        return (
+            [channel(k, 0, dims[k]) for k in range(len(tracks))],
+            [channel(k, 1, ddims[k]) for k in range(len(tracks))],
+        )
+    return [channel(k, None, dims[k]) for k in range(len(tracks))]
+
+
+def _pick(out, which, k):
+    return out[k] if which is None else out[which][k]
+
+
+def bake_to_zarr(path, tracks, times, derivative=False, device="cpu", time_chunk=65536, track_chunk=64):
+    """Bakes ``tracks`` at ``times`` (as :func:`bake`) straight into a Zarr
+    group at ``path``: one array per channel, named by the channel (a
+    repeated name gets ``#2``, ``#3`` …), chunked as the bake's time chunks,
+    its attributes ``{"channel", "components", "times": "times"}``; with
+    ``derivative``, ``<name>.d`` beside it; and the times as the array
+    ``times``, whose attributes hold the first, last and count. Each chunk
+    is written by the task that computed it (nothing gathers on the client).
+    Returns the group.
+    """
+    import zarr
+
+    tracks = list(tracks)
+    times_np = times.compute() if isinstance(times, da.Array) else np.asarray(times, dtype=np.float64)
+    if isinstance(times, da.Array):
+        chunk = int(times.chunks[0][0]) if times.chunks[0] else 1
+    else:
+        chunk = max(1, min(int(time_chunk), len(times_np) or 1))
+    baked = bake(tracks, times, derivative, device, time_chunk=chunk, track_chunk=track_chunk)
+    values, derivs = baked if derivative else (baked, [None] * len(tracks))
+    group = zarr.open_group(str(path), mode="w")
+    tz = group.create_array("times", shape=times_np.shape, dtype=np.float64, chunks=(chunk,))
+    tz[:] = times_np
+    tz.attrs.update(
+        {"count": int(len(times_np)), "first": float(times_np[0]) if len(times_np) else None,
+         "last": float(times_np[-1]) if len(times_np) else None}
+    )
+    seen = {}
+    stores = []
+    for t, v, d in zip(tracks, values, derivs):
+        name = t.name
+        seen[name] = seen.get(name, 0) + 1
+        if seen[name] > 1:
+            name = f"{name}#{seen[name]}"
+        for arr, label in [(v, name), (d, f"{name}.d")]:
+            if arr is None:
+                continue
+            z = group.create_array(label, shape=arr.shape, dtype=np.float32, chunks=(chunk, arr.shape[1]))
+            z.attrs.update({"channel": t.name, "components": int(arr.shape[1]), "times": "times"})
+            stores.append(da.store(arr.rechunk((chunk, arr.shape[1])), z, lock=False, compute=False))
+    dask.compute(*stores)
+    return group
