@@ -8,6 +8,7 @@ Dask cluster; ``import inbetween`` needs none of it.
 from ._inbetween import *  # noqa: F401,F403
 from ._inbetween import (  # noqa: F401  (not API: pickling, benchmarks)
     __version__,
+    _crowd_from_state,
     _rotation_from_state,
     _time_grid,
     _track_from_state,

@@ -18,6 +18,8 @@ track and each time is computed alone).
 
 from __future__ import annotations
 
+import operator
+
 import dask
 import dask.array as da
 import numpy as np
@@ -26,7 +28,10 @@ from dask.highlevelgraph import HighLevelGraph
 
 import inbetween
 
-__all__ = ["grid", "bake", "bake_to_zarr"]
+__all__ = ["grid", "bake", "bake_to_zarr", "crowd"]
+
+# per worker process: sub-crowds already built, by (crowd token, agents, device)
+_SUBS = {}
 
 
 def _ranges(n, chunk):
@@ -135,6 +140,79 @@ def bake(tracks, times, derivative=False, device="cpu", time_chunk=65536, track_
 
 def _pick(out, which, k):
     return out[k] if which is None else out[which][k]
+
+
+def _fields(names):
+    """The outputs of a crowd's ``frames`` fields: (name, [fields])."""
+    out = []
+    for f in names[3:]:
+        base = f.split(".")[0]
+        if out and out[-1][0] == base:
+            out[-1][1].append(f)
+        else:
+            out.append((base, [f]))
+    return out
+
+
+def _crowd_block(crowd, token, a, b, times, device):
+    key = (token, a, b, device)
+    sub = _SUBS.get(key)
+    if sub is None:
+        sub = crowd._agents(a, b, device)
+        _SUBS.clear()  # one sub-crowd a process at a time: bounded memory
+        _SUBS[key] = sub
+    times = np.asarray(times, dtype=np.float64)
+    rec = sub.frames(times)
+    f, n = len(times), b - a
+    out = {}
+    for name, fields in _fields(rec.dtype.names):
+        cols = np.stack([rec[c] for c in fields], axis=-1).reshape(f, n, len(fields))
+        out[name] = cols if name in ("position", "heading") or len(fields) > 1 else cols[:, :, 0]
+    return out
+
+
+def crowd(crowd, times, agent_chunk=65536, frame_chunk=64, device="cpu"):
+    """Every agent of ``crowd`` (an ``inbetween.Crowd``) at every time, as
+    Dask arrays in chunks of ``frame_chunk`` frames × ``agent_chunk``
+    agents: a dict with ``"position"`` and ``"heading"`` ``(frames, agents,
+    dim)`` float32, and for a crowd with particles each attribute
+    ``(frames, agents[, components])`` and ``"alive"`` ``(frames, agents)``
+    (1 or 0; a dead particle's values are NaN), the same numbers as
+    ``crowd.frames(times)`` holds, bit for bit on the CPU.
+
+    The crowd enters the graph once (it pickles by its description); a
+    worker builds each chunk's agents as a crowd of their own once and
+    reuses it for every chunk of frames. ``device``: ``"cpu"`` (the f32
+    mirror), ``"auto"`` or ``"gpu"`` (a worker's GPU).
+    """
+    times = np.asarray(times, dtype=np.float64)
+    if times.ndim != 1:
+        raise ValueError(f"times: shape {times.shape}, expected one dimension")
+    n = len(crowd)
+    names = crowd.frames(np.zeros(0)).dtype.names
+    fields = _fields(names)
+    token = tokenize(crowd)
+    shared = dask.delayed(crowd, pure=True, traverse=False)
+    block = dask.delayed(_crowd_block, pure=True)
+    frs = _ranges(len(times), frame_chunk) or [(0, 0)]
+    ags = _ranges(n, agent_chunk) or [(0, 0)]
+    blocks = [[block(shared, token, a, b, times[f0:f1], device) for a, b in ags] for f0, f1 in frs]
+    flat = [blk for row in blocks for blk in row]
+    out = {}
+    for name, cols in fields:
+        vec = name in ("position", "heading") or len(cols) > 1
+        aname = "inbetween-crowd-" + tokenize(token, name, frs, ags, device)
+        layer = {}
+        for i in range(len(frs)):
+            for j in range(len(ags)):
+                k = (aname, i, j, 0) if vec else (aname, i, j)
+                layer[k] = (operator.getitem, blocks[i][j].key, name)
+        graph = HighLevelGraph.from_collections(aname, layer, dependencies=flat)
+        chunks = (tuple(b - a for a, b in frs), tuple(b - a for a, b in ags))
+        if vec:
+            chunks = chunks + ((len(cols),),)
+        out[name] = da.Array(graph, aname, chunks=chunks, dtype=np.float32)
+    return out
 
 
 def bake_to_zarr(path, tracks, times, derivative=False, device="cpu", time_chunk=65536, track_chunk=64):

@@ -1152,6 +1152,108 @@ impl Crowd {
         self.cf.crowd.agents().len()
     }
 
+    /// Pickles by the crowd's description (paths by their keys, profiles,
+    /// agents, up, table size, Newton steps, particle attributes), not by
+    /// its tables or GPU buffers: `pickle.loads` builds the same crowd on
+    /// the CPU, whose frames equal this one's CPU frames bit for bit.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let cf = &self.cf;
+        let c = &cf.crowd;
+        let paths: Vec<Track> = c
+            .paths()
+            .iter()
+            .map(|t| Track { inner: t.clone() })
+            .collect();
+        let profiles: Vec<(u8, Vec<f64>)> = c
+            .profiles()
+            .iter()
+            .map(|p| match p {
+                Profile::Constant => (0, vec![]),
+                Profile::EaseInOutSine => (1, vec![]),
+                Profile::Ease { ease_in, ease_out } => (2, vec![*ease_in, *ease_out]),
+                Profile::Table(pts) => (3, pts.iter().flat_map(|&(a, b)| [a, b]).collect()),
+            })
+            .collect();
+        let mut rows = Vec::with_capacity(c.agents().len() * 7);
+        for (a, g) in c.agents().iter().zip(&cf.group) {
+            rows.extend([
+                a.path as f64,
+                a.profile as f64,
+                a.start,
+                a.duration,
+                match a.loop_mode {
+                    LoopMode::Once => 0.0,
+                    LoopMode::Loop => 1.0,
+                    LoopMode::PingPong => 2.0,
+                },
+                a.offset,
+                g.map_or(-1.0, |g| g as f64),
+            ]);
+        }
+        let agents = Array2::from_shape_vec((c.agents().len(), 7), rows)
+            .map_err(|e| value_error(e.to_string()))?
+            .into_pyarray(py);
+        let attributes: Vec<(String, usize)> = cf
+            .attributes
+            .iter()
+            .map(|a| (a.name.clone(), a.dim))
+            .collect();
+        let groups: Vec<Vec<Option<Track>>> = cf
+            .groups
+            .iter()
+            .map(|g| {
+                g.iter()
+                    .map(|t| t.as_ref().map(|t| Track { inner: t.clone() }))
+                    .collect()
+            })
+            .collect();
+        let names = (cf.paths.clone(), cf.profiles.clone());
+        let f = py.import("inbetween")?.getattr("_crowd_from_state")?;
+        let options = (c.up().to_array(), c.table_size(), c.newton());
+        let args = (paths, profiles, agents, options, attributes, groups, names);
+        (f, args).into_pyobject(py).map(|o| o.into_any())
+    }
+
+    /// Agents `start .. stop` as a crowd of their own (the same paths,
+    /// profiles and particle attributes; uploaded to `device` as the
+    /// constructor's), for evaluating a crowd in chunks of agents.
+    #[pyo3(signature = (start, stop, device = None))]
+    fn _agents(
+        &self,
+        py: Python<'_>,
+        start: usize,
+        stop: usize,
+        device: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let cf = &self.cf;
+        let n = cf.crowd.agents().len();
+        if start > stop || stop > n {
+            return Err(value_error(format!("agents {start}..{stop} of {n}")));
+        }
+        let c = &cf.crowd;
+        let crowd = py
+            .detach(|| {
+                inbetween::crowd::Crowd::with_options(
+                    c.paths().to_vec(),
+                    c.profiles().to_vec(),
+                    c.agents()[start..stop].to_vec(),
+                    c.table_size(),
+                    c.newton(),
+                )?
+                .with_up(c.up())
+            })
+            .map_err(py_err)?;
+        let sub = inbetween::crowd_file::CrowdFile {
+            crowd,
+            paths: cf.paths.clone(),
+            profiles: cf.profiles.clone(),
+            attributes: cf.attributes.clone(),
+            group: cf.group[start..stop].to_vec(),
+            groups: cf.groups.clone(),
+        };
+        Self::with_device(py, sub, device, self.dim)
+    }
+
     /// Every agent at `time` (seconds): `(positions, headings)`, float32
     /// arrays `(n_agents, dim)`, headings unit tangents (zero where the
     /// path has none), on the GPU when the crowd was made with one.
@@ -1442,6 +1544,95 @@ fn _track_from_state(
     })
 }
 
+/// Rebuilds a crowd pickled by `Crowd.__reduce__` (not API), on the CPU:
+/// paths, profiles as (kind, numbers), agents `(n, 7)` (path, profile,
+/// start, duration, loop, offset, particle group or -1), (up, table size,
+/// Newton steps), attributes (name, dim), each particle group's tracks,
+/// (path names, profile names).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn _crowd_from_state(
+    py: Python<'_>,
+    paths: Vec<PyRef<'_, Track>>,
+    profiles: Vec<(u8, Vec<f64>)>,
+    agents: PyArrayLike2<'_, f64, AllowTypeChange>,
+    options: ([f64; 3], usize, u32),
+    attributes: Vec<(String, usize)>,
+    groups: Vec<Vec<Option<PyRef<'_, Track>>>>,
+    names: (Vec<String>, Vec<String>),
+) -> PyResult<Crowd> {
+    let paths: Vec<inbetween::Track> = paths.iter().map(|t| t.inner.clone()).collect();
+    let dim = paths.iter().map(|t| t.dim()).max().unwrap_or(1);
+    let profiles: Vec<Profile> = profiles
+        .into_iter()
+        .map(|(kind, v)| match (kind, v.as_slice()) {
+            (0, []) => Ok(Profile::Constant),
+            (1, []) => Ok(Profile::EaseInOutSine),
+            (2, [a, b]) => Ok(Profile::Ease {
+                ease_in: *a,
+                ease_out: *b,
+            }),
+            (3, pts) if pts.len() % 2 == 0 => Ok(Profile::Table(
+                pts.chunks(2).map(|p| (p[0], p[1])).collect(),
+            )),
+            _ => Err(value_error(format!("a pickled profile of kind {kind}"))),
+        })
+        .collect::<PyResult<_>>()?;
+    let a = agents.as_array();
+    if a.ncols() != 7 {
+        return Err(value_error(format!(
+            "a pickled crowd has {} numbers an agent, not 7",
+            a.ncols()
+        )));
+    }
+    let mut list = vec![];
+    let mut group = vec![];
+    for r in a.rows() {
+        let idx = |x: f64| -> PyResult<u32> {
+            if x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64 {
+                Ok(x as u32)
+            } else {
+                Err(value_error(format!("a pickled agent's index {x}")))
+            }
+        };
+        list.push(Agent {
+            path: idx(r[0])?,
+            profile: idx(r[1])?,
+            start: r[2],
+            duration: r[3],
+            loop_mode: match r[4] {
+                0.0 => LoopMode::Once,
+                1.0 => LoopMode::Loop,
+                _ => LoopMode::PingPong,
+            },
+            offset: r[5],
+        });
+        group.push(if r[6] < 0.0 { None } else { Some(idx(r[6])?) });
+    }
+    let (up, table, newton) = options;
+    let crowd = py
+        .detach(|| {
+            inbetween::crowd::Crowd::with_options(paths, profiles, list, table, newton)?
+                .with_up(glam::DVec3::from_array(up))
+        })
+        .map_err(py_err)?;
+    let cf = inbetween::crowd_file::CrowdFile {
+        crowd,
+        paths: names.0,
+        profiles: names.1,
+        attributes: attributes
+            .into_iter()
+            .map(|(name, dim)| inbetween::crowd_file::Attribute { name, dim })
+            .collect(),
+        group,
+        groups: groups
+            .into_iter()
+            .map(|g| g.into_iter().map(|t| t.map(|t| t.inner.clone())).collect())
+            .collect(),
+    };
+    Ok(Crowd { cf, gpu: None, dim })
+}
+
 /// Rebuilds a rotation pickled by `Rotation.__reduce__` (not API).
 #[pyfunction]
 fn _rotation_from_state(
@@ -1498,6 +1689,7 @@ fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_gltf, m)?)?;
     m.add_function(wrap_pyfunction!(_track_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_rotation_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(_crowd_from_state, m)?)?;
     m.add("GpuError", m.py().get_type::<GpuError>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

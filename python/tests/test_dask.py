@@ -205,8 +205,76 @@ def test_the_readme_dask_example_runs_as_written(tmp_path, monkeypatch):
         g = zarr.open_group(str(tmp_path / "walk.zarr"), mode="r")
         assert np.array_equal(g[scope["tracks"][0].name][:], scope["first"])
         assert scope["grid"].shape == (len(scope["tracks"]), 10_000, 4)
+        assert scope["motion"]["position"].shape == (240, 421, 3)
     finally:
         if "client" in scope:
             cluster = scope["client"].cluster
             scope["client"].close()
             cluster.close()
+
+
+def walkers(n, seed=12):
+    rng = np.random.default_rng(seed)
+    paths = [
+        inbetween.Track(np.arange(6.0), rng.uniform(-20, 20, (6, 2 + i % 2)), "catmull-rom", name=f"p{i}")
+        for i in range(40)
+    ]
+    agents = {
+        "path": rng.integers(0, 40, n),
+        "profile": rng.integers(0, 3, n),
+        "start": rng.uniform(-3, 1, n),
+        "duration": rng.uniform(2, 8, n),
+        "loop": rng.integers(0, 3, n),
+        "offset": rng.uniform(-1, 1, n),
+    }
+    return inbetween.Crowd(paths, ["constant", "ease-sine", "ease:0.2,0.7"], agents, up=[0, 0, 1])
+
+
+def test_crowds_pickle_by_their_description():
+    root = os.path.join(os.path.dirname(__file__), "..", "..")
+    for c in [walkers(3000), inbetween.Crowd.from_file(os.path.join(root, "examples", "crowd.json"))]:
+        blob = pickle.dumps(c)
+        d = pickle.loads(blob)
+        assert len(d) == len(c)
+        times = np.linspace(-1.0, 12.0, 17)
+        a, b = c.frames(times), d.frames(times)
+        assert a.dtype == b.dtype
+        for f in a.dtype.names:
+            assert np.array_equal(a[f], b[f], equal_nan=True), f
+        # of the order of the description (7 float64 an agent, the paths'
+        # keys), not of the tables (256 intervals a path)
+        assert len(blob) < 80 * len(c) + 20_000, len(blob)
+    # a part of a crowd is those agents alone
+    c = walkers(100)
+    part = c._agents(10, 30)
+    assert len(part) == 20
+    p, h = c.frame(2.5)
+    q, k = part.frame(2.5)
+    assert np.array_equal(p[10:30], q) and np.array_equal(h[10:30], k)
+
+
+def test_crowds_on_a_cluster_equal_one_process(client):
+    root = os.path.join(os.path.dirname(__file__), "..", "..")
+    c = walkers(20_000)
+    times = np.arange(60) / 24.0  # 1.2e6 agent-frames
+    out = idask.crowd(c, times, agent_chunk=3000, frame_chunk=16)
+    assert out["position"].shape == (60, 20_000, 3) and out["position"].numblocks == (4, 7, 1)
+    got = dask.compute(out)[0]
+    want = c.frames(times)
+    for name, fields in [("position", ["position.x", "position.y", "position.z"]), ("heading", ["heading.x", "heading.y", "heading.z"])]:
+        w = np.stack([want[f] for f in fields], axis=-1).reshape(60, 20_000, 3)
+        assert np.array_equal(got[name], w, equal_nan=True), name
+    # particles: life and attributes too
+    cf = inbetween.Crowd.from_file(os.path.join(root, "examples", "crowd.json"))
+    times = np.linspace(0.0, 12.0, 40)
+    out = dask.compute(idask.crowd(cf, times, agent_chunk=100, frame_chunk=7))[0]
+    want = cf.frames(times)
+    n = len(cf)
+    assert set(out) == {"position", "heading", "size", "color", "alive"}
+    assert np.array_equal(out["alive"], want["alive"].reshape(40, n))
+    assert np.array_equal(out["size"], want["size"].reshape(40, n), equal_nan=True)
+    col = np.stack([want[f"color.{c}"] for c in "xyzw"], axis=-1).reshape(40, n, 4)
+    assert np.array_equal(out["color"], col, equal_nan=True)
+    # negative control: another time is another frame
+    other = idask.crowd(cf, times + 0.01, agent_chunk=100)["position"].compute()
+    assert not np.array_equal(other, out["position"], equal_nan=True)
