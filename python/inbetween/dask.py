@@ -84,7 +84,7 @@ def _components(t, derivative):
     raise ValueError("tracks: expected inbetween.Track and inbetween.Rotation objects")
 
 
-def bake(tracks, times, derivative=False, device="cpu", time_chunk=65536, track_chunk=64):
+def bake(tracks, times, derivative=False, device="auto", time_chunk=65536, track_chunk=64):
     """``inbetween.bake(tracks, times, derivative, device)`` as Dask arrays:
     a list with one float32 array ``(len(times), dim)`` per channel in the
     order given (rotations ``(…, 4)``); with ``derivative=True``,
@@ -92,10 +92,12 @@ def bake(tracks, times, derivative=False, device="cpu", time_chunk=65536, track_
 
     ``times``: a NumPy array (cut into chunks of ``time_chunk``) or a 1-D
     Dask array (its own chunks; their sizes must be known). A task bakes
-    ``track_chunk`` channels at one chunk of times. ``device``: ``"cpu"``
-    (the default: the f64 reference rounded to f32, the same on every
-    worker), ``"auto"`` (a worker's GPU when it has one, else its CPU),
-    ``"gpu"``.
+    ``track_chunk`` channels at one chunk of times (packing them is part
+    of each task: about 0.1 ms for 64 channels, against 290 ms for their
+    65,536 times on a 2-core machine). ``device``: ``"auto"`` (the
+    default: a worker's GPU when it has one, else its CPU), ``"cpu"`` (the
+    f64 reference rounded to f32, the same on every worker: the one to
+    compare bit for bit), ``"gpu"``.
     Raises ``ValueError`` for an empty list, an object that is not a
     channel, or times that are not 1-D.
     """
@@ -171,7 +173,7 @@ def _crowd_block(crowd, token, a, b, times, device):
     return out
 
 
-def crowd(crowd, times, agent_chunk=65536, frame_chunk=64, device="cpu"):
+def crowd(crowd, times, agent_chunk=65536, frame_chunk=64, device="auto"):
     """Every agent of ``crowd`` (an ``inbetween.Crowd``) at every time, as
     Dask arrays in chunks of ``frame_chunk`` frames × ``agent_chunk``
     agents: a dict with ``"position"`` and ``"heading"`` ``(frames, agents,
@@ -182,8 +184,9 @@ def crowd(crowd, times, agent_chunk=65536, frame_chunk=64, device="cpu"):
 
     The crowd enters the graph once (it pickles by its description); a
     worker builds each chunk's agents as a crowd of their own once and
-    reuses it for every chunk of frames. ``device``: ``"cpu"`` (the f32
-    mirror), ``"auto"`` or ``"gpu"`` (a worker's GPU).
+    reuses it for every chunk of frames (a per-process cache). ``device``:
+    ``"auto"`` (a worker's GPU when it has one), ``"cpu"`` (the f32 mirror,
+    the one to compare bit for bit), ``"gpu"``.
     """
     times = np.asarray(times, dtype=np.float64)
     if times.ndim != 1:
@@ -215,7 +218,7 @@ def crowd(crowd, times, agent_chunk=65536, frame_chunk=64, device="cpu"):
     return out
 
 
-def bake_to_zarr(path, tracks, times, derivative=False, device="cpu", time_chunk=65536, track_chunk=64):
+def bake_to_zarr(path, tracks, times, derivative=False, device="auto", time_chunk=65536, track_chunk=64):
     """Bakes ``tracks`` at ``times`` (as :func:`bake`) straight into a Zarr
     group at ``path``: one array per channel, named by the channel (a
     repeated name gets ``#2``, ``#3`` …), chunked as the bake's time chunks,

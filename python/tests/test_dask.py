@@ -165,7 +165,9 @@ def test_bake_to_zarr_writes_each_channel_with_its_times(tmp_path, client):
     chans.append(tracks(1, seed=6)[0])  # a second "t0"
     times = np.linspace(0.0, 4.0, 10_001)
     vals, ders = inbetween.bake(chans, times, derivative=True, device="cpu")
-    g = idask.bake_to_zarr(tmp_path / "bake.zarr", chans, times, derivative=True, time_chunk=1000, track_chunk=3)
+    g = idask.bake_to_zarr(
+        tmp_path / "bake.zarr", chans, times, derivative=True, device="cpu", time_chunk=1000, track_chunk=3
+    )
     g = zarr.open_group(str(tmp_path / "bake.zarr"), mode="r")
     assert np.array_equal(g["times"][:], times)
     assert g["times"].attrs["count"] == 10_001
@@ -257,7 +259,7 @@ def test_crowds_on_a_cluster_equal_one_process(client):
     root = os.path.join(os.path.dirname(__file__), "..", "..")
     c = walkers(20_000)
     times = np.arange(60) / 24.0  # 1.2e6 agent-frames
-    out = idask.crowd(c, times, agent_chunk=3000, frame_chunk=16)
+    out = idask.crowd(c, times, agent_chunk=3000, frame_chunk=16, device="cpu")
     assert out["position"].shape == (60, 20_000, 3) and out["position"].numblocks == (4, 7, 1)
     got = dask.compute(out)[0]
     want = c.frames(times)
@@ -267,7 +269,7 @@ def test_crowds_on_a_cluster_equal_one_process(client):
     # particles: life and attributes too
     cf = inbetween.Crowd.from_file(os.path.join(root, "examples", "crowd.json"))
     times = np.linspace(0.0, 12.0, 40)
-    out = dask.compute(idask.crowd(cf, times, agent_chunk=100, frame_chunk=7))[0]
+    out = dask.compute(idask.crowd(cf, times, agent_chunk=100, frame_chunk=7, device="cpu"))[0]
     want = cf.frames(times)
     n = len(cf)
     assert set(out) == {"position", "heading", "size", "color", "alive"}
@@ -276,5 +278,5 @@ def test_crowds_on_a_cluster_equal_one_process(client):
     col = np.stack([want[f"color.{c}"] for c in "xyzw"], axis=-1).reshape(40, n, 4)
     assert np.array_equal(out["color"], col, equal_nan=True)
     # negative control: another time is another frame
-    other = idask.crowd(cf, times + 0.01, agent_chunk=100)["position"].compute()
+    other = idask.crowd(cf, times + 0.01, agent_chunk=100, device="cpu")["position"].compute()
     assert not np.array_equal(other, out["position"], equal_nan=True)
