@@ -500,6 +500,69 @@ fn transform_clip_gives_trs_matrices() {
     assert!(m[1].1.abs_diff_eq(want, 1e-12));
 }
 
+/// Float rotation keys a little off unit length, as exporters write them
+/// (the Khronos AnimatedTriangle's 0.99984): within the quantised tolerance
+/// they are normalised with a notice (refused by `strict`), within
+/// `UNIT_TOLERANCE` they load as they are (no notice), past the quantised
+/// tolerance they are an error that names `--normalize`.
+#[test]
+fn float_quaternions_near_unit_are_normalised_with_a_notice() {
+    let d = data(5);
+    let (mut b, anims) = scene(&d);
+    let with = |b: &mut Builder, scale: f64| {
+        let mut q = d.lin_rot.clone();
+        q[1] = q[1].map(|x| (x as f64 * scale) as f32);
+        let acc = b.floats(&q.concat(), "VEC4");
+        let mut a = anims.clone();
+        a[0]["samplers"][4]["output"] = json!(acc);
+        b.embedded(a)
+    };
+    let load = |bytes: &[u8], strict: bool| {
+        gltf::from_slice(
+            bytes,
+            None,
+            "q.gltf",
+            GltfOptions {
+                strict,
+                ..Default::default()
+            },
+        )
+    };
+    // 1.5e-4 off: normalised, with a notice naming the channel and key
+    let near = with(&mut b, 1.0 - 1.5e-4);
+    let f = load(&near, false).unwrap();
+    let n: Vec<&String> = f
+        .notices
+        .iter()
+        .filter(|n| n.contains("normalised"))
+        .collect();
+    assert_eq!(n.len(), 1, "{:?}", f.notices);
+    assert!(
+        n[0].contains("arm/rotation") && n[0].contains("key 1"),
+        "{}",
+        n[0]
+    );
+    let q = DQuat::from_slice(&f.animations[0].channels[4].eval(d.times[1] as f64).0);
+    assert!((q.length() - 1.0).abs() < 1e-14);
+    match load(&near, true) {
+        Err(e) => assert!(e.to_string().contains("refused by --strict"), "{e}"),
+        Ok(_) => panic!("strict takes it"),
+    }
+    // 5e-5 off: within UNIT_TOLERANCE, as it is (negative control)
+    let f = load(&with(&mut b, 1.0 - 5e-5), true).unwrap();
+    assert!(
+        f.notices.iter().all(|n| !n.contains("normalised")),
+        "{:?}",
+        f.notices
+    );
+    // 1e-2 off: an error that names --normalize and the key
+    let e = load(&with(&mut b, 1.01), false).unwrap_err();
+    assert!(
+        e.to_string().contains("--normalize") && e.to_string().contains("key 1"),
+        "{e}"
+    );
+}
+
 #[test]
 fn bad_files_are_errors_that_name_the_place() {
     let d = data(5);

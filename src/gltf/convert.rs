@@ -33,7 +33,10 @@ pub(super) struct Decoding {
 }
 
 /// The tracks of one channel from its key `times` and output elements;
-/// returns the sampler's name, the key count and the tracks. `here` names
+/// returns the sampler's name, the key count, the tracks and a notice when
+/// float rotation keys off unit length by more than
+/// [`crate::rotation::UNIT_TOLERANCE`] (but within
+/// [`super::QUANTISED_UNIT_TOLERANCE`]) were normalised. `here` names
 /// the channel in errors (the output count, a track's validation error).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn channel_tracks(
@@ -45,7 +48,7 @@ pub(super) fn channel_tracks(
     here: &str,
     label: &str,
     decoding: Decoding,
-) -> Result<(&'static str, usize, ChannelTracks)> {
+) -> Result<(&'static str, usize, ChannelTracks, Option<String>)> {
     let normalize = decoding.normalize;
     let (kind, per_key) = match interpolation {
         GInterp::Step => ("STEP", 1),
@@ -112,6 +115,7 @@ pub(super) fn channel_tracks(
     };
     let tname = format!("{node_name}/{}", path.name());
     let wrap = |e: Error| gltf_error(label, format!("{here}: {e}"), Some(e));
+    let mut notice = None;
     let tracks = if path == TargetPath::Rotation {
         let interp = match interpolation {
             GInterp::Step => RotationInterpolation::Step,
@@ -134,6 +138,40 @@ pub(super) fn channel_tracks(
                 }
             }
         }
+        // float keys as exporters write them (AnimatedTriangle's 0.99984)
+        // are taken within the quantised tolerance, with a notice
+        let mut worst: Option<(usize, f64)> = None;
+        if !decoding.quantised && !normalize {
+            for k in 0..n {
+                let len = DVec4::from_slice(value(k)).length();
+                let off = (len - 1.0).abs();
+                if off > super::QUANTISED_UNIT_TOLERANCE || !len.is_finite() {
+                    let e = Error::NotUnit {
+                        at: crate::error::At::key(&tname, k),
+                        norm: len,
+                    };
+                    return Err(gltf_error(
+                        label,
+                        format!(
+                            "{here}: {e} (more than {} off: --normalize takes any length)",
+                            super::QUANTISED_UNIT_TOLERANCE
+                        ),
+                        Some(e),
+                    ));
+                }
+                if off > crate::rotation::UNIT_TOLERANCE
+                    && worst.is_none_or(|(_, l)| off > (l - 1.0).abs())
+                {
+                    worst = Some((k, len));
+                }
+            }
+        }
+        notice = worst.map(|(k, len)| {
+            format!(
+                "{here}: float quaternions off unit length by more than {} were normalised (the farthest, key {k}, has length {len})",
+                crate::rotation::UNIT_TOLERANCE
+            )
+        });
         let keys = (0..n)
             .map(|k| {
                 let v = value(k);
@@ -147,7 +185,7 @@ pub(super) fn channel_tracks(
                 key
             })
             .collect();
-        let r = if normalize || decoding.quantised {
+        let r = if normalize || decoding.quantised || notice.is_some() {
             RotationTrack::normalized(&tname, keys, interp)
         } else {
             RotationTrack::new(&tname, keys, interp)
@@ -196,5 +234,5 @@ pub(super) fn channel_tracks(
             ChannelTracks::Vector(chunk(0, 3, &tname).map_err(wrap)?)
         }
     };
-    Ok((kind, n, tracks))
+    Ok((kind, n, tracks, notice))
 }

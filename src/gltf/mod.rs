@@ -27,7 +27,11 @@
 //! Accessors are read as the specification defines them (`accessor.rs`):
 //! sparse substitutions over a buffer view or zeros, normalised integers
 //! decoded by its formulas; quantised rotation keys within
-//! [`QUANTISED_UNIT_TOLERANCE`] of unit length are normalised.
+//! [`QUANTISED_UNIT_TOLERANCE`] of unit length are normalised, and so are
+//! float keys off by more than [`crate::rotation::UNIT_TOLERANCE`] but
+//! within it (exporters write such keys: a notice, an error with
+//! [`GltfOptions::strict`]); past it a key is an error that names
+//! `--normalize` ([`GltfOptions::normalize_rotations`]).
 //!
 //! What the specification forbids but players accept is loaded and listed
 //! in [`GltfFile::notices`], or refused with [`GltfOptions::strict`].
@@ -621,7 +625,7 @@ pub fn from_slice(
             } else {
                 None
             };
-            let (kind, n, tracks) = convert::channel_tracks(
+            let (kind, n, tracks, notice) = convert::channel_tracks(
                 sampler.interpolation(),
                 path,
                 &times,
@@ -635,6 +639,9 @@ pub fn from_slice(
                     morphs: targets,
                 },
             )?;
+            if let Some(what) = notice {
+                tolerate(what)?;
+            }
             channels.push(GltfChannel {
                 node: node.index(),
                 node_name,
