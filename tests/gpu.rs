@@ -341,3 +341,58 @@ fn gpu_agrees_with_the_cpu_f32_mirror() {
         }
     }
 }
+
+/// A STEP track's value on the GPU, and in the f32 mirror, is its key's
+/// value bit for bit (the constant cubic's Bernstein weights need not sum
+/// to 1 in f32: the test shows such a sum for these very keys), with zero
+/// derivative.
+#[test]
+fn step_tracks_give_their_keys_bit_for_bit() {
+    let Some(gpu) = gpu() else { return };
+    let mut r = rng(2804);
+    let mut tracks = gpu_tracks(&mut r, Interpolation::Step, 60, 8);
+    tracks.retain(|t| t.keys().len() > 1);
+    let batch = inbetween::Batch::from_tracks(&tracks).unwrap();
+    let up = gpu.upload(&batch).unwrap();
+    let mut queries = vec![];
+    let mut want = vec![];
+    for (i, t) in tracks.iter().enumerate() {
+        for w in t.keys().windows(2) {
+            for f in [0.1, 0.37, 0.5, 0.83, 0.99] {
+                queries.push(inbetween::Query {
+                    track: i as u32,
+                    t: w[0].t + f * (w[1].t - w[0].t),
+                });
+                want.push(w[0].v.as_vec4().to_array());
+            }
+        }
+    }
+    let got = gpu
+        .read(&gpu.queries(&up, &queries, true).unwrap())
+        .unwrap();
+    let mirror = inbetween::cpu::eval::queries(&batch, &queries, true).unwrap();
+    for (k, w) in want.iter().enumerate() {
+        assert_eq!(got.values[k], *w, "query {k}");
+        assert_eq!(got.derivs[k], [0.0; 4], "query {k}");
+        assert_eq!(mirror.values[k], *w, "mirror, query {k}");
+    }
+    // the rule is needed: the Bernstein form of a constant misses some of them
+    let missed = queries
+        .iter()
+        .zip(&want)
+        .filter(|(q, w)| {
+            let t = &tracks[q.track as usize];
+            let k = t.keys().partition_point(|k| k.t <= q.t) - 1;
+            let u = ((q.t - t.keys()[k].t) / (t.keys()[k + 1].t - t.keys()[k].t)) as f32;
+            let v = 1.0 - u;
+            let b = [v * v * v, 3.0 * v * v * u, 3.0 * v * u * u, u * u * u];
+            w.iter()
+                .any(|&x| x * b[0] + x * b[1] + x * b[2] + x * b[3] != x)
+        })
+        .count();
+    println!(
+        "{} step queries; the Bernstein form misses {missed}",
+        queries.len()
+    );
+    assert!(missed > 0, "negative control");
+}

@@ -76,8 +76,12 @@ fn eval_track(ti: u32, q_hi: f32, q_lo: f32) -> Sample {
 
 // Segment s of track tr at u in [0, 1], derivatives per unit of time. With
 // ROTATIONS overridden to false (the position pipelines) the quaternion
-// code is folded away.
+// code is folded away. A step track's segment is its key's value bit for
+// bit (the Bernstein weights of a constant cubic need not sum to 1 in f32).
 fn segment_eval(tr: Track, s: Segment, u: f32) -> Sample {
+    if (tr.flags & TRACK_STEP) != 0u {
+        return Sample(s.x0, vec4<f32>(0.0));
+    }
     let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
     var r: Sample;
     if ROTATIONS && kind != 0u {

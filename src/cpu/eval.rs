@@ -222,9 +222,16 @@ pub fn eval_track(
 }
 
 /// WGSL `segment_eval`: segment `s` of track `tr` at `u` in [0, 1],
-/// derivatives per unit of time.
+/// derivatives per unit of time; a step track's segment is its key's value
+/// bit for bit, derivative zero.
 #[inline]
 pub fn segment_eval(tr: &PackedTrack, s: &PackedSegment, u: f32) -> Sample {
+    if tr.flags & TRACK_STEP != 0 {
+        return Sample {
+            value: Vec4::from_array(s.x0),
+            deriv: Vec4::ZERO,
+        };
+    }
     let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
     let r = if kind != 0 {
         rotation_eval(s, u, kind)
