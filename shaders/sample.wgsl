@@ -383,7 +383,9 @@ fn particle(o: u32, p: vec4<f32>, h: vec4<f32>, a: Agent, tau: f32) {
         var v = nan;
         if ((a.attr_mask >> j) & 1u) != 0u {
             if alive {
-                v = eval_track(a.attr_first + k, age, 0.0).value;
+                // the track's own time after its first key
+                let tr = tracks[a.attr_first + k];
+                v = eval_track(a.attr_first + k, age - tr.t0_hi, -tr.t0_lo).value;
             }
             k += 1u;
         }

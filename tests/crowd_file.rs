@@ -526,8 +526,9 @@ fn the_command_on_the_gpu_writes_each_frame_the_gpu_computes() {
 
 /// Particles on the GPU: life and attributes come out of the frame's own
 /// dispatch (`Gpu::upload_crowd_file`, `read_frame_particles`), against the
-/// closed form of linear tracks over the age; two emitters with different
-/// attributes (each NaN where its particles lack it), walkers alive without
+/// closed form of linear tracks over the age (one starting at age 0.25);
+/// two emitters with different attributes (each NaN where its particles
+/// lack it), walkers alive without
 /// attributes; positions bit for bit those of the crowd without particles.
 #[test]
 fn particles_live_and_carry_their_attributes_on_the_gpu() {
@@ -539,7 +540,7 @@ fn particles_live_and_carry_their_attributes_on_the_gpu() {
              "attributes": {{"size": {{"interpolation": "linear", "keys": [{{"t": 0, "v": 2}}, {{"t": 1, "v": 6}}]}}}}}},
            {{"path": "lane", "seed": 7, "count": 200, "particles": true, "start": {{"uniform": [0, 4]}},
              "duration": {{"uniform": [1, 3]}},
-             "attributes": {{"color": {{"interpolation": "linear", "keys": [{{"t": 0, "v": [1, 0, 0]}}, {{"t": 1, "v": [0, 0, 1]}}]}}}}}},
+             "attributes": {{"color": {{"interpolation": "linear", "keys": [{{"t": 0.25, "v": [1, 0, 0]}}, {{"t": 1, "v": [0, 0, 1]}}]}}}}}},
            {{"path": "lane", "seed": 6, "count": 5, "duration": 3}}]}}"#
     );
     let cf = parse(&text).unwrap();
@@ -583,7 +584,9 @@ fn particles_live_and_carry_their_attributes_on_the_gpu() {
             let (want, lacks): (Vec<f64>, &[f32]) = if i < 300 {
                 (vec![2.0 + 4.0 * age], &row[1..])
             } else {
-                (vec![1.0 - age, 0.0, age], &row[..1])
+                // (its keys start at age 0.25: held before)
+                let f = ((age - 0.25) / 0.75).max(0.0);
+                (vec![1.0 - f, 0.0, f], &row[..1])
             };
             let got = if i < 300 { &row[..1] } else { &row[1..] };
             // as a fraction of the attribute's extent (size 2..6, colour 0..1)

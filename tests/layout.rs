@@ -76,8 +76,8 @@ fn rust_structs_match_their_wgsl_twins() {
             flags,
             duration_hi,
             duration_lo,
-            _pad0,
-            _pad1
+            t0_hi,
+            t0_lo
         ]
     );
     same_layout!(&eval, "Query", PackedQuery, [track, flags, t_hi, t_lo]);

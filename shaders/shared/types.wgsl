@@ -33,8 +33,10 @@ struct Track {
     // t_n - t_0 as a two-float
     duration_hi: f32,
     duration_lo: f32,
-    _pad0: f32,
-    _pad1: f32,
+    // t_0, the first key's time, as a two-float (for times that are not
+    // relative to it: a crowd particle's age)
+    t0_hi: f32,
+    t0_lo: f32,
 }
 
 // One (track, time) query; the time is relative to the track's first key,

@@ -204,6 +204,7 @@ impl Batch {
         info: TrackInfo,
     ) -> u32 {
         let (duration_hi, duration_lo) = split(info.tn - info.t0);
+        let (t0_hi, t0_lo) = split(info.t0);
         self.tracks.push(PackedTrack {
             start_value: ends[0],
             start_slope: ends[1],
@@ -215,8 +216,8 @@ impl Batch {
             flags,
             duration_hi,
             duration_lo,
-            _pad0: 0.0,
-            _pad1: 0.0,
+            t0_hi,
+            t0_lo,
         });
         self.info.push(info);
         (self.tracks.len() - 1) as u32

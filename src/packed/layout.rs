@@ -112,10 +112,11 @@ pub struct PackedTrack {
     pub duration_hi: f32,
     /// `t_n − t_0`, low part.
     pub duration_lo: f32,
-    /// Padding.
-    pub _pad0: f32,
-    /// Padding.
-    pub _pad1: f32,
+    /// `t_0`, the first key's time, high part (for times that are not
+    /// relative to it: a crowd particle's age).
+    pub t0_hi: f32,
+    /// `t_0`, low part.
+    pub t0_lo: f32,
 }
 
 /// One (track, time) query.
