@@ -287,17 +287,24 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     store(i, Sample(m.value, m.dir * m.speed));
 }
 
-// τ of an agent at the frame time: (time - start) / duration, then its loop
-// mode; returns (τ, direction sign: -1 on a ping-pong backward leg).
-// time - start is formed exactly as a two-float (TwoSum on the high parts;
-// it needs IEEE addition, which WGSL keeps), and whole periods are taken
-// off in two-float before dividing, so an agent looping for hours keeps
-// its phase to about 1e-6 of a period.
-fn agent_tau(a: Agent) -> vec2<f32> {
+// time - start of an agent at the frame time, exactly, as a two-float
+// (TwoSum on the high parts; it needs IEEE addition, which WGSL keeps).
+fn since_start(a: Agent) -> vec2<f32> {
     let s = frame.time_hi - a.start_hi;
     let bb = s - frame.time_hi;
     let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
-    let lo = err + (frame.time_lo - a.start_lo);
+    return vec2<f32>(s, err + (frame.time_lo - a.start_lo));
+}
+
+// τ of an agent at the frame time: (time - start) / duration, then its loop
+// mode; returns (τ, direction sign: -1 on a ping-pong backward leg).
+// time - start is formed exactly as a two-float (since_start), and whole
+// periods are taken off in two-float before dividing, so an agent looping
+// for hours keeps its phase to about 1e-6 of a period.
+fn agent_tau(a: Agent) -> vec2<f32> {
+    let since = since_start(a);
+    let s = since.x;
+    let lo = since.y;
     if a.loop_mode == LOOP_ONCE || a.loop_mode == LOOP_LIFE {
         return vec2<f32>(clamp((s + lo) * a.inv_duration, 0.0, 1.0), 1.0);
     }
@@ -312,10 +319,26 @@ fn agent_tau(a: Agent) -> vec2<f32> {
     return vec2<f32>(x, 1.0);
 }
 
+// An agent's motion at the frame time: its tau (and direction sign), and
+// its position (moved sideways) and heading (the unit tangent in the
+// direction of travel).
+struct AgentMotion {
+    tau: vec2<f32>,
+    position: vec4<f32>,
+    heading: vec4<f32>,
+}
+
+fn agent_motion(a: Agent) -> AgentMotion {
+    let tau = agent_tau(a);
+    let m = reparam(a.track, a.profile, tau.x);
+    let h = m.dir * tau.y;
+    return AgentMotion(tau, sideways(m.value, h, a), h);
+}
+
 // Every agent of the crowd at the frame time into the instance buffer (bound
 // at binding 4, two vec4s an agent at its slot, params.base + i or the
 // agent's own with PARAM_SLOTS: src/packed/layout.rs CrowdInstance):
-// position, and heading (the unit tangent in the direction of travel).
+// position and heading.
 @compute @workgroup_size(64)
 fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
     let i = flat_index(gid, groups);
@@ -323,15 +346,13 @@ fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
         return;
     }
     let a = agents[i];
-    let tau = agent_tau(a);
-    let m = reparam(a.track, a.profile, tau.x);
-    let h = m.dir * tau.y;
+    let m = agent_motion(a);
     // (consecutive agents write consecutive instances: a store the
     // compiler sees is contiguous, a tenth faster on lavapipe than at
     // a.slot)
     let slot = agent_slot(i, a);
-    out_value[2u * slot] = sideways(m.value, h, a);
-    out_value[2u * slot + 1u] = h;
+    out_value[2u * slot] = m.position;
+    out_value[2u * slot + 1u] = m.heading;
 }
 
 // The same for a crowd with particles: instances of frame.stride vec4s
@@ -343,10 +364,8 @@ fn crowd_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
         return;
     }
     let a = agents[i];
-    let tau = agent_tau(a);
-    let m = reparam(a.track, a.profile, tau.x);
-    let h = m.dir * tau.y;
-    particle(frame.stride * agent_slot(i, a), sideways(m.value, h, a), h, a, tau.x);
+    let m = agent_motion(a);
+    particle(frame.stride * agent_slot(i, a), m.position, m.heading, a, m.tau.x);
 }
 
 // The instance dispatch entry `i` (agent `a`) writes.
@@ -360,21 +379,17 @@ fn agent_slot(i: u32, a: Agent) -> u32 {
 // A crowd with particles: at instance word `o`, the position, the heading,
 // life = (age or tau, alive: 1 or 0, 0, 0) and each attribute at the age
 // (NaN where the particle lacks it or is not alive; walkers have none and
-// are alive). A particle lives on [start, start + duration): its age is
-// (time - start) / duration, from the exact two-float difference.
+// are alive). A particle lives on [start, start + duration) of the exact
+// time - start; its age is its tau (a particle's loop mode is once).
 fn particle(o: u32, p: vec4<f32>, h: vec4<f32>, a: Agent, tau: f32) {
     out_value[o] = p;
     out_value[o + 1u] = h;
-    var age = tau;
+    let age = tau;
     var alive = true;
     if a.loop_mode == LOOP_LIFE {
-        let s = frame.time_hi - a.start_hi;
-        let bb = s - frame.time_hi;
-        let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
-        let d = s + (err + (frame.time_lo - a.start_lo));
-        let dur = a.duration_hi + a.duration_lo;
-        alive = d >= 0.0 && d < dur;
-        age = clamp(d * a.inv_duration, 0.0, 1.0);
+        let since = since_start(a);
+        let d = since.x + since.y;
+        alive = d >= 0.0 && d < a.duration_hi + a.duration_lo;
     }
     out_value[o + 2u] = vec4<f32>(age, select(0.0, 1.0, alive), 0.0, 0.0);
     let nan = vec4<f32>(bitcast<f32>(0x7fc00000u));
