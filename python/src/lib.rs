@@ -147,6 +147,29 @@ fn times_of(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {
 }
 
 /// A value channel: keys and an interpolant, compiled once.
+/// `interpolation` by name (with cardinal's `tension`), or the ValueError.
+fn interpolation_of(name: &str, tension: Option<f64>) -> PyResult<inbetween::Interpolation> {
+    inbetween::json::interpolation_from_name(name, tension)
+        .ok_or_else(|| value_error(format!("interpolation '{name}' is not known")))
+}
+
+/// A rotation interpolation by name, or the ValueError.
+fn rotation_interpolation_of(name: &str) -> PyResult<inbetween::RotationInterpolation> {
+    inbetween::json::rotation_from_name(name)
+        .ok_or_else(|| value_error(format!("interpolation '{name}' is not known")))
+}
+
+/// An extrapolation by name, or the ValueError.
+fn extrapolation_of(name: &str) -> PyResult<inbetween::Extrapolation> {
+    inbetween::json::extrapolation_from_name(name)
+        .ok_or_else(|| value_error(format!("extrapolation '{name}' is not known")))
+}
+
+/// `x` as an index (a whole number in `0..u32::MAX`), or `None`.
+fn index_of(x: f64) -> Option<u32> {
+    (x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64).then_some(x as u32)
+}
+
 #[pyclass(module = "inbetween", frozen)]
 #[derive(Clone)]
 struct Track {
@@ -188,10 +211,8 @@ impl Track {
                 "values: {dim} components; a track has 1 to 4"
             )));
         }
-        let interp = inbetween::json::interpolation_from_name(interpolation, tension)
-            .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
-        let extr = inbetween::json::extrapolation_from_name(extrapolation)
-            .ok_or_else(|| value_error(format!("extrapolation '{extrapolation}' is not known")))?;
+        let interp = interpolation_of(interpolation, tension)?;
+        let extr = extrapolation_of(extrapolation)?;
         let v4 = |v: &[f64]| {
             let mut a = [0.0; 4];
             a[..v.len()].copy_from_slice(v);
@@ -459,8 +480,7 @@ impl Rotation {
                 q.shape()
             )));
         }
-        let interp = inbetween::json::rotation_from_name(interpolation)
-            .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
+        let interp = rotation_interpolation_of(interpolation)?;
         // (they were ignored silently for every other interpolation)
         if tangents.is_some() && interp != inbetween::RotationInterpolation::CubicSpline {
             return Err(value_error(format!(
@@ -1025,13 +1045,9 @@ impl Crowd {
         let agents: Vec<Agent> = (0..n)
             .map(|i| {
                 let idx = |x: f64, what: &str| {
-                    if x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64 {
-                        Ok(x as u32)
-                    } else {
-                        Err(value_error(format!(
-                            "agent {i}: {what} {x} is not an index"
-                        )))
-                    }
+                    index_of(x).ok_or_else(|| {
+                        value_error(format!("agent {i}: {what} {x} is not an index"))
+                    })
                 };
                 Ok(Agent {
                     path: idx(path[i], "path")?,
@@ -1492,6 +1508,24 @@ const TRACK_STATE: usize = 19;
 /// has tangents, in and out tangents (4 + 4), tension, continuity, bias.
 const ROTATION_STATE: usize = 17;
 
+/// A pickled state's rows of `width` numbers each, flattened, or the
+/// ValueError that names what they should be.
+fn state_rows(
+    a: &PyArrayLike2<'_, f64, AllowTypeChange>,
+    width: usize,
+    what: &str,
+    each: &str,
+) -> PyResult<Vec<f64>> {
+    let a = a.as_array();
+    if a.ncols() != width {
+        return Err(value_error(format!(
+            "a pickled {what} has {} numbers {each}, not {width}",
+            a.ncols()
+        )));
+    }
+    Ok(a.iter().copied().collect())
+}
+
 /// The state of a pickled track's key row `r` as a key.
 fn track_key(r: &[f64]) -> PyResult<Key> {
     let dim_of = |x: f64| -> PyResult<usize> {
@@ -1519,23 +1553,13 @@ fn _track_from_state(
     extrapolation: &str,
     keys: PyArrayLike2<'_, f64, AllowTypeChange>,
 ) -> PyResult<Track> {
-    let a = keys.as_array();
-    if a.ncols() != TRACK_STATE {
-        return Err(value_error(format!(
-            "a pickled track has {} numbers a key, not {}",
-            a.ncols(),
-            TRACK_STATE
-        )));
-    }
-    let rows: Vec<f64> = a.iter().copied().collect();
+    let rows = state_rows(&keys, TRACK_STATE, "track", "a key")?;
     let keys = rows
         .chunks(TRACK_STATE)
         .map(track_key)
         .collect::<PyResult<Vec<Key>>>()?;
-    let interp = inbetween::json::interpolation_from_name(interpolation, Some(tension))
-        .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
-    let extr = inbetween::json::extrapolation_from_name(extrapolation)
-        .ok_or_else(|| value_error(format!("extrapolation '{extrapolation}' is not known")))?;
+    let interp = interpolation_of(interpolation, Some(tension))?;
+    let extr = extrapolation_of(extrapolation)?;
     let t = py
         .detach(|| inbetween::Track::new(name, keys, interp))
         .map_err(py_err)?;
@@ -1578,22 +1602,12 @@ fn _crowd_from_state(
             _ => Err(value_error(format!("a pickled profile of kind {kind}"))),
         })
         .collect::<PyResult<_>>()?;
-    let a = agents.as_array();
-    if a.ncols() != 7 {
-        return Err(value_error(format!(
-            "a pickled crowd has {} numbers an agent, not 7",
-            a.ncols()
-        )));
-    }
+    let rows = state_rows(&agents, 7, "crowd", "an agent")?;
     let mut list = vec![];
     let mut group = vec![];
-    for r in a.rows() {
+    for r in rows.chunks(7) {
         let idx = |x: f64| -> PyResult<u32> {
-            if x >= 0.0 && x.fract() == 0.0 && x < u32::MAX as f64 {
-                Ok(x as u32)
-            } else {
-                Err(value_error(format!("a pickled agent's index {x}")))
-            }
+            index_of(x).ok_or_else(|| value_error(format!("a pickled agent's index {x}")))
         };
         list.push(Agent {
             path: idx(r[0])?,
@@ -1641,15 +1655,7 @@ fn _rotation_from_state(
     extrapolation: &str,
     keys: PyArrayLike2<'_, f64, AllowTypeChange>,
 ) -> PyResult<Rotation> {
-    let a = keys.as_array();
-    if a.ncols() != ROTATION_STATE {
-        return Err(value_error(format!(
-            "a pickled rotation has {} numbers a key, not {}",
-            a.ncols(),
-            ROTATION_STATE
-        )));
-    }
-    let rows: Vec<f64> = a.iter().copied().collect();
+    let rows = state_rows(&keys, ROTATION_STATE, "rotation", "a key")?;
     let keys: Vec<RotationKey> = rows
         .chunks(ROTATION_STATE)
         .map(|r| {
@@ -1662,10 +1668,8 @@ fn _rotation_from_state(
             }
         })
         .collect();
-    let interp = inbetween::json::rotation_from_name(interpolation)
-        .ok_or_else(|| value_error(format!("interpolation '{interpolation}' is not known")))?;
-    let extr = inbetween::json::extrapolation_from_name(extrapolation)
-        .ok_or_else(|| value_error(format!("extrapolation '{extrapolation}' is not known")))?;
+    let interp = rotation_interpolation_of(interpolation)?;
+    let extr = extrapolation_of(extrapolation)?;
     let r = RotationTrack::from_compiled_keys(name, keys, interp)
         .and_then(|r| r.with_extrapolation(extr))
         .map_err(py_err)?;
