@@ -1,4 +1,5 @@
-//! Cubic arc length against kurbo's `arclen` at equal accuracy: the same
+//! Cubic arc length (`segment_length` one curve at a time, and the batch
+//! `lengths`) against kurbo's `arclen` at equal accuracy: the same
 //! random 2-D cubics (control points uniform in [-10, 10]²), one thread,
 //! best of five, at 1e-3, 1e-6 and 1e-9.
 //! `cargo run --release --example arclen_vs_kurbo`
@@ -33,14 +34,21 @@ fn main() {
                     .sum::<f64>(),
             );
         });
+        let mut out = vec![0.0; n];
+        let batch = best(|| {
+            arclen::lengths(&segs, acc, &mut out);
+            black_box(&out);
+        });
         let theirs = best(|| {
             black_box(kb.iter().map(|c| c.arclen(acc)).sum::<f64>());
         });
         println!(
-            "accuracy {acc:e}: inbetween {:.3e} curves/s, kurbo {:.3e} curves/s, ratio {:.2}",
+            "accuracy {acc:e}: inbetween {:.3e} curves/s ({:.2}× kurbo), lengths {:.3e} curves/s ({:.2}× kurbo), kurbo {:.3e} curves/s",
             n as f64 / ours,
+            theirs / ours,
+            n as f64 / batch,
+            theirs / batch,
             n as f64 / theirs,
-            theirs / ours
         );
     }
 }

@@ -201,14 +201,30 @@ fn cubic_arc_length_is_within_its_accuracy_on_20000_cubics() {
     // circle's well-known cubic (length 1.5707..., to the cubic's own error)
     let line = [v2(0.0, 0.0), v2(1.0, 0.0), v2(2.0, 0.0), v2(3.0, 0.0)];
     assert!((reference.length(&line) - 3.0).abs() < 1e-14);
+    let mut batch = vec![0.0; segs.len()];
     for acc in [1e-3, 1e-5, 1e-7, 1e-9, 1e-11] {
         let mut worst = (0.0f64, 0usize);
+        // the batch entry: the same contract, and within the accuracy of
+        // the single-curve length curve by curve
+        arclen::lengths(&segs, acc, &mut batch);
+        let (mut worst_batch, mut apart) = (0.0f64, 0.0f64);
         for (i, s) in segs.iter().enumerate() {
-            let e = (arclen::segment_length(s, 0.0, 1.0, acc) - exact[i]).abs();
+            let one = arclen::segment_length(s, 0.0, 1.0, acc);
+            let e = (one - exact[i]).abs();
             if e > worst.0 {
                 worst = (e, i);
             }
+            worst_batch = worst_batch.max((batch[i] - exact[i]).abs());
+            apart = apart.max((batch[i] - one).abs());
         }
+        println!(
+            "lengths at {acc:e}: worst error {worst_batch:.2e}, {apart:.2e} from segment_length"
+        );
+        assert!(worst_batch <= acc, "lengths at {acc:e}: {worst_batch:e}");
+        assert!(
+            apart <= acc,
+            "lengths at {acc:e}: {apart:e} from segment_length"
+        );
         println!(
             "accuracy {acc:e}: worst error {:.2e} (curve {})",
             worst.0, worst.1
@@ -228,6 +244,17 @@ fn cubic_arc_length_is_within_its_accuracy_on_20000_cubics() {
         .map(|(s, &l)| (arclen::gauss_legendre(s, 0.0, 1.0) - l).abs())
         .fold(0.0, f64::max);
     assert!(crude > 1e-3, "the reference can tell: {crude:e}");
+    // and for the batch: a coarser accuracy asked is coarser somewhere
+    arclen::lengths(&segs, 1e-2, &mut batch);
+    let coarse = batch
+        .iter()
+        .zip(&exact)
+        .map(|(b, l)| (b - l).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        coarse > 1e-9,
+        "the reference can tell the batch too: {coarse:e}"
+    );
     // the general adaptive quadrature (any-degree curves and other paths),
     // on the same cubics as degree-3 Bezier curves: the same contract
     let general: Vec<inbetween::BezierCurve> = curves

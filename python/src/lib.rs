@@ -12,6 +12,7 @@ use inbetween::bake::{BakeChannel, Baker};
 use inbetween::crowd::{Agent, LoopMode};
 use inbetween::gpu::Gpu as CoreGpu;
 use inbetween::rotation::{RotationKey, RotationTrack};
+use inbetween::segment::CubicSegment;
 use inbetween::{Error, ErrorKind, Key, Profile};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{
@@ -863,6 +864,54 @@ fn arc_length(
     Ok(py.detach(|| inbetween::arclen::length_between(&t, a, b, accuracy)))
 }
 
+/// The arc length of each cubic Bezier curve of `points` (shape `(n, 4,
+/// d)`, `d` from 1 to 4: each curve's four control points), to within
+/// `accuracy` (absolute) each, as `(n,)` float64: many curves four to a
+/// register (`arclen::lengths`).
+#[pyfunction]
+#[pyo3(signature = (points, accuracy = 1e-9))]
+fn cubic_lengths<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    accuracy: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    if !(accuracy.is_finite() && accuracy > 0.0) {
+        return Err(value_error(format!(
+            "accuracy {accuracy}: expected a finite number > 0"
+        )));
+    }
+    let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> = contiguous(points)?.extract()?;
+    let a = a.as_array();
+    let (n, d) = match a.shape() {
+        [n, 4, d] if (1..=4).contains(d) => (*n, *d),
+        sh => {
+            return Err(value_error(format!(
+                "points: shape {sh:?}, expected (n, 4, d) with d from 1 to 4"
+            )));
+        }
+    };
+    let mut segs =
+        inbetween::error::try_vec::<CubicSegment>(n, "cubic_lengths points").map_err(py_err)?;
+    for c in 0..n {
+        let p = |k: usize| {
+            let mut v = [0.0; 4];
+            for (j, x) in v.iter_mut().enumerate().take(d) {
+                *x = a[[c, k, j]];
+            }
+            glam::DVec4::from_array(v)
+        };
+        segs.push(CubicSegment::from_bezier(
+            0.0,
+            1.0,
+            [p(0), p(1), p(2), p(3)],
+        ));
+    }
+    let mut out = inbetween::error::try_vec::<f64>(n, "cubic_lengths").map_err(py_err)?;
+    out.resize(n, 0.0);
+    py.detach(|| inbetween::arclen::lengths(&segs, accuracy, &mut out));
+    Ok(out.into_pyarray(py))
+}
+
 /// A velocity profile from a name (constant, ease-sine, ease:A,B) or a
 /// sequence of `(τ, s)` points.
 fn profile_of(p: &Bound<'_, PyAny>) -> PyResult<Profile> {
@@ -1688,6 +1737,7 @@ fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(grid, m)?)?;
     m.add_function(wrap_pyfunction!(_time_grid, m)?)?;
     m.add_function(wrap_pyfunction!(arc_length, m)?)?;
+    m.add_function(wrap_pyfunction!(cubic_lengths, m)?)?;
     m.add_function(wrap_pyfunction!(sample, m)?)?;
     m.add_function(wrap_pyfunction!(load_json, m)?)?;
     m.add_function(wrap_pyfunction!(load_gltf, m)?)?;

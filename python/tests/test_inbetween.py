@@ -156,6 +156,48 @@ def test_arc_length_matches_scipy_quad():
     assert np.sum(np.linalg.norm(np.diff(v, axis=0), axis=1)) < ref - 1e-3
 
 
+def test_cubic_lengths_match_scipy_quad():
+    rng = np.random.default_rng(23)
+    pts = rng.uniform(-10, 10, size=(200, 4, 2))
+    pts[:20, :, 1] = 0.0  # some on a line
+    tall = rng.uniform(-10, 10, size=(20, 4, 3))
+
+    def length(p):
+        def speed(u):
+            d = 3 * ((1 - u) ** 2 * (p[1] - p[0]) + 2 * u * (1 - u) * (p[2] - p[1]) + u * u * (p[3] - p[2]))
+            return np.linalg.norm(d)
+
+        # break at the zeros of each component's velocity (a curve on a
+        # line has a kink in its speed there, which quad alone misjudges)
+        breaks = set()
+        for k in range(p.shape[1]):
+            a = p[:, k]
+            c = [3 * (a[3] - 3 * a[2] + 3 * a[1] - a[0]), 6 * (a[2] - 2 * a[1] + a[0]), 3 * (a[1] - a[0])]
+            breaks |= {r.real for r in np.roots(c) if abs(r.imag) < 1e-12 and 0 < r.real < 1}
+        return scipy.integrate.quad(speed, 0, 1, epsabs=1e-13, epsrel=1e-13, limit=500, points=sorted(breaks) or None)[0]
+
+    for acc in (1e-6, 1e-9):
+        got = inbetween.cubic_lengths(pts, acc)
+        assert got.shape == (200,) and got.dtype == np.float64
+        want = np.array([length(p) for p in pts])
+        assert np.abs(got - want).max() <= acc
+        got3 = inbetween.cubic_lengths(tall, acc)
+        assert np.abs(got3 - np.array([length(p) for p in tall])).max() <= acc
+    # negative control: a coarse accuracy is coarser somewhere
+    assert np.abs(inbetween.cubic_lengths(pts, 1e-1) - want).max() > 1e-9
+    # chords are shorter
+    assert (np.linalg.norm(pts[:, 3] - pts[:, 0], axis=1) <= got + 1e-12).all()
+    for bad, what in [(np.zeros((3, 3, 2)), "shape"), (np.zeros((3, 4, 5)), "shape"), (np.zeros(4), "shape")]:
+        with pytest.raises(ValueError, match=what):
+            inbetween.cubic_lengths(bad)
+    with pytest.raises(ValueError, match="accuracy"):
+        inbetween.cubic_lengths(pts, 0.0)
+    assert inbetween.cubic_lengths(np.zeros((0, 4, 2))).shape == (0,)
+    nan = pts[:2].copy()
+    nan[1, 2, 0] = np.nan
+    assert np.isnan(inbetween.cubic_lengths(nan)[1]) and np.isfinite(inbetween.cubic_lengths(nan)[0])
+
+
 def test_constant_speed_sampling_moves_at_constant_speed():
     t, v = keys(n=6, dim=2)
     tr = inbetween.Track(t, v, "catmull-rom")

@@ -8,7 +8,8 @@
 //! Files: this one (the `Path` trait, the general quadrature and
 //! `length`), `cubic.rs` (cubic segments: split at the speed's extrema,
 //! Gauss-Kronrod), `planar.rs` (planar cubics: Gauss-Legendre orders from
-//! the speed's singularities), `table.rs` (`ArcTable` and its inverse).
+//! the speed's singularities), `batch.rs` (many cubics at once, four to a
+//! register), `table.rs` (`ArcTable` and its inverse).
 
 use crate::curve::Curve;
 use crate::interp::bezier_curve::BezierCurve;
@@ -16,9 +17,11 @@ use crate::segment::CubicSegment;
 use crate::track::Track;
 use glam::DVec4;
 
+mod batch;
 mod cubic;
 mod planar;
 mod table;
+pub use batch::lengths;
 pub use cubic::{MAX_PIECES, segment_length};
 pub use table::{Adaptive, AdaptiveReport, ArcTable, MAX_TABLE};
 

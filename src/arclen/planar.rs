@@ -32,25 +32,29 @@ use std::sync::LazyLock;
 /// The highest Gauss-Legendre order used on one piece.
 pub const MAX_ORDER: usize = 48;
 /// Pieces needing more points than this are split.
-const SPLIT_ABOVE: usize = 48;
+pub(super) const SPLIT_ABOVE: usize = 48;
 /// Most splits of one segment (a guard; a cubic with finite values needs a
 /// few dozen at 1e-11).
-const MAX_SPLITS: usize = 4096;
+pub(super) const MAX_SPLITS: usize = 4096;
+/// A root within this fraction of a piece's length from the real axis is
+/// weighed as a kink ([`Planar::plan`]).
+pub(super) const NEAR_REAL: f64 = 1e-3;
 
 /// One n-point rule on [-1, 1]: the nodes x > 0 with their weights (each
 /// used at ±x), the weight of the node at 0 (odd n; else 0), and
 /// `Σ wᵢ / (1 − xᵢ)` over all nodes (the sum bounding how much a kink's
 /// rounding at an end changes the rule's value).
-struct Rule {
+pub(super) struct Rule {
     /// the nodes x > 0, padded with zero weights to a multiple of 4
-    xs: Vec<f64>,
+    pub(super) xs: Vec<f64>,
     /// their weights
-    ws: Vec<f64>,
-    centre: f64,
+    pub(super) ws: Vec<f64>,
+    pub(super) centre: f64,
     near_end: f64,
 }
 
-static RULES: LazyLock<Vec<Rule>> = LazyLock::new(|| (0..=MAX_ORDER).map(rule).collect());
+pub(super) static RULES: LazyLock<Vec<Rule>> =
+    LazyLock::new(|| (0..=MAX_ORDER).map(rule).collect());
 
 /// The n-point Gauss-Legendre rule, nodes by Newton's method on `P_n`.
 fn rule(n: usize) -> Rule {
@@ -108,14 +112,15 @@ fn rule(n: usize) -> Rule {
 }
 
 /// A planar cubic's velocity, its complex form and the roots of that.
-struct Planar {
-    a: DVec2,
-    b: DVec2,
-    c: DVec2,
+#[derive(Debug)]
+pub(super) struct Planar {
+    pub(super) a: DVec2,
+    pub(super) b: DVec2,
+    pub(super) c: DVec2,
     /// `|α|`, or `|β|` when α = 0 (F linear), or `|γ|` (F constant).
-    lead: f64,
-    roots: [Complex64; 2],
-    n_roots: usize,
+    pub(super) lead: f64,
+    pub(super) roots: [Complex64; 2],
+    pub(super) n_roots: usize,
 }
 
 /// The principal square root, algebraically (no trigonometry).
@@ -143,7 +148,7 @@ fn semi_major(z: Complex64, m: f64, h: f64) -> f64 {
 }
 
 impl Planar {
-    fn new(a: DVec2, b: DVec2, c: DVec2) -> Planar {
+    pub(super) fn new(a: DVec2, b: DVec2, c: DVec2) -> Planar {
         let al = Complex64::new(a.x, a.y);
         let be = Complex64::new(b.x, b.y);
         let ga = Complex64::new(c.x, c.y);
@@ -180,7 +185,7 @@ impl Planar {
     }
 
     #[inline(always)]
-    fn speed(&self, u: f64) -> f64 {
+    pub(super) fn speed(&self, u: f64) -> f64 {
         ((self.a * u + self.b) * u + self.c).length()
     }
 
@@ -194,15 +199,21 @@ impl Planar {
             .fold(self.lead, |acc, z| acc * (dist(*z, m) + h * a))
     }
 
+    /// Whether a root lies within [`NEAR_REAL`] of `len` (a piece's length) from
+    /// the real axis: then [`Planar::plan`] weighs taking it as a kink.
+    /// A root that is not near real for a piece is not for any part of it.
+    #[inline(always)]
+    fn near_real(&self, len: f64) -> bool {
+        self.roots[..self.n_roots]
+            .iter()
+            .any(|z| z.im.abs() <= NEAR_REAL * len)
+    }
+
     /// What to do with the piece `[lo, hi]` and its share `tol`: the rule
     /// of the smallest order whose bound meets `tol`, or a split.
     #[inline(always)]
     fn plan(&self, lo: f64, hi: f64, tol: f64) -> Step {
-        let len = hi - lo;
-        if self.roots[..self.n_roots]
-            .iter()
-            .any(|z| z.im.abs() <= 1e-3 * len)
-        {
+        if self.near_real(hi - lo) {
             return self.plan_near_real(lo, hi, tol);
         }
         self.plan_ellipse(lo, hi, tol, [false; 2])
@@ -212,7 +223,7 @@ impl Planar {
     /// not taken as real (`as_real`: those are kinks at their real parts),
     /// or a split where more than [`SPLIT_ABOVE`] points would be needed.
     #[inline(always)]
-    fn plan_ellipse(&self, lo: f64, hi: f64, tol: f64, as_real: [bool; 2]) -> Step {
+    pub(super) fn plan_ellipse(&self, lo: f64, hi: f64, tol: f64, as_real: [bool; 2]) -> Step {
         let (h, m) = (0.5 * (hi - lo), 0.5 * (hi + lo));
         let mut a = f64::INFINITY;
         let mut nearest = m;
@@ -236,7 +247,7 @@ impl Planar {
         split_at(lo, hi, nearest, tol, n)
     }
 
-    /// [`Planar::plan`] where a root lies within 1e-3 of the piece's
+    /// [`Planar::plan`] where a root lies within [`NEAR_REAL`] of the piece's
     /// length from the real axis: taken as real (a kink, split at) where
     /// what that changes fits in a quarter of `tol`.
     #[inline(never)]
@@ -248,7 +259,7 @@ impl Planar {
         let len = hi - lo;
         for (k, z) in roots.iter().enumerate() {
             let d = z.im.abs();
-            if d > 1e-3 * len {
+            if d > NEAR_REAL * len {
                 continue;
             }
             // the other factors' bound on the piece (real u)
@@ -276,8 +287,8 @@ impl Planar {
 }
 
 /// What [`Planar::plan`] decides for a piece.
-#[derive(Clone, Copy)]
-enum Step {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Step {
     /// the rule with this many points
     Rule(usize),
     /// split at this parameter, the left part's share of the tolerance,
@@ -289,7 +300,7 @@ enum Step {
 /// Split `[lo, hi]` at `at` (the real part of the root limiting its
 /// ellipse) where that lies well inside, else in half.
 #[inline(always)]
-fn split_at(lo: f64, hi: f64, at: f64, tol: f64, n: usize) -> Step {
+pub(super) fn split_at(lo: f64, hi: f64, at: f64, tol: f64, n: usize) -> Step {
     let len = hi - lo;
     let c = if at > lo + 0.05 * len && at < hi - 0.05 * len {
         at
@@ -307,7 +318,7 @@ fn split_at(lo: f64, hi: f64, at: f64, tol: f64, n: usize) -> Step {
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
-fn integrate(p: &Planar, u0: f64, u1: f64, tol: f64) -> f64 {
+pub(super) fn integrate(p: &Planar, u0: f64, u1: f64, tol: f64) -> f64 {
     // the x86-64 clones evaluate four nodes per register with AVX2 code
     let avx2 = multiversion::target::match_target! {
         "x86_64+avx512f+avx512vl+fma" => true,

@@ -7,6 +7,7 @@ use glam::Vec4;
 use inbetween::arclen;
 use inbetween::cpu::fast::{FastBatch, Threads, simd_variant};
 use inbetween::gpu::Mapping;
+use inbetween::segment::CubicSegment;
 use inbetween::workloads;
 use inbetween::{Batch, Interpolation, Key, Result, Track};
 use kurbo::{ParamCurve, ParamCurveArclen};
@@ -256,31 +257,49 @@ pub(super) fn cubics_2d(b: &mut Bench) -> Result<()> {
         16.0,
     ));
 
-    // arc length at equal accuracy
-    let acc = 1e-6;
-    let curves = &cubic_tracks[..(peer_tracks / 4).max(1)];
+    // arc length at equal accuracy: one curve at a time, the batch entry,
+    // and kurbo, on the same cubics, 20,000 of them (on a few hundred
+    // curves measured again and again the branch predictor learns each
+    // curve's path through kurbo's recursion)
+    let cubics = workloads::cubics((2 * n_tracks).clamp(1, 20_000), 3);
+    let curves = &workloads::cubic_tracks(&cubics);
+    let kb = workloads::kurbo_cubics(&cubics);
     let ncurves = curves.len() as f64;
-    let s = best(3, || {
-        black_box(curves.iter().map(|c| arclen::length(c, acc)).sum::<f64>());
-    });
-    rows.push(
-        Row::new(
-            "arc length 1e-6",
-            "inbetween arclen::length (1 thread)",
-            ncurves,
-            s,
-            8.0,
-        )
-        .note("curves/s"),
-    );
-    let s = best(3, || {
-        black_box(
-            kb[..curves.len()]
-                .iter()
-                .map(|c| c.arclen(acc))
-                .sum::<f64>(),
+    let segs: Vec<CubicSegment> = cubics
+        .iter()
+        .map(|c| CubicSegment::from_bezier(0.0, 1.0, c.map(|p| p.extend(0.0).extend(0.0))))
+        .collect();
+    let mut lengths = vec![0.0; segs.len()];
+    for (acc, name) in [(1e-6, "arc length 1e-6"), (1e-9, "arc length 1e-9")] {
+        let s = best(3, || {
+            black_box(curves.iter().map(|c| arclen::length(c, acc)).sum::<f64>());
+        });
+        rows.push(
+            Row::new(name, "inbetween arclen::length (1 thread)", ncurves, s, 8.0).note("curves/s"),
         );
-    });
-    rows.push(Row::new("arc length 1e-6", "kurbo 0.13 arclen", ncurves, s, 8.0).note("curves/s"));
+        let s = best(3, || {
+            arclen::lengths(&segs, acc, &mut lengths);
+            black_box(&lengths);
+        });
+        rows.push(
+            Row::new(
+                name,
+                "inbetween arclen::lengths, batch (1 thread)",
+                ncurves,
+                s,
+                8.0,
+            )
+            .note("curves/s"),
+        );
+        let s = best(3, || {
+            black_box(
+                kb[..curves.len()]
+                    .iter()
+                    .map(|c| c.arclen(acc))
+                    .sum::<f64>(),
+            );
+        });
+        rows.push(Row::new(name, "kurbo 0.13 arclen", ncurves, s, 8.0).note("curves/s"));
+    }
     Ok(())
 }
