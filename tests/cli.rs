@@ -953,3 +953,49 @@ fn bench_writes_json_to_the_file_of_dash_o() {
     }));
     fails_with(&["bench", "--format", "yaml"], 2, "yaml");
 }
+
+/// `--device auto` takes the CPU on a CPU-type adapter (lavapipe here),
+/// saying why: its output is the CPU's bit for bit, the GPU's (`--device
+/// gpu`, still run there) differs in f32's last digits. On a hardware
+/// adapter `auto` is the GPU's.
+#[test]
+fn auto_takes_the_cpu_on_a_software_adapter() {
+    let Some(g) = common::gpu() else {
+        return;
+    };
+    let path = examples()
+        .into_iter()
+        .find(|p| p.ends_with("walk.json"))
+        .expect("examples/walk.json");
+    let path = path.to_str().unwrap();
+    let eval = |device: &str| {
+        let out = bin()
+            .args(["eval", path, "--samples", "200", "--device", device])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        (
+            out.stdout,
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (auto, notice) = eval("auto");
+    let (cpu, _) = eval("cpu");
+    let (gpu, _) = eval("gpu");
+    assert_ne!(cpu, gpu, "the GPU's f32 output differs from the CPU's");
+    if g.is_cpu_adapter() {
+        assert_eq!(
+            auto,
+            cpu,
+            "auto is the CPU's output on {:?}",
+            g.adapter_info()
+        );
+        assert!(
+            notice.contains("CPU-type adapter") && notice.contains("--device gpu"),
+            "{notice}"
+        );
+    } else {
+        assert_eq!(auto, gpu, "auto is the GPU's output on a hardware adapter");
+        assert!(!notice.contains("CPU-type adapter"), "{notice}");
+    }
+}

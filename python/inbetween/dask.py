@@ -95,7 +95,7 @@ def bake(tracks, times, derivative=False, device="auto", time_chunk=65536, track
     ``track_chunk`` channels at one chunk of times (packing them is part
     of each task: about 0.1 ms for 64 channels, against 290 ms for their
     65,536 times on a 2-core machine). ``device``: ``"auto"`` (the
-    default: a worker's GPU when it has one, else its CPU), ``"cpu"`` (the
+    default: a worker's GPU when it has a hardware one, else its CPU), ``"cpu"`` (the
     f64 reference rounded to f32, the same on every worker: the one to
     compare bit for bit), ``"gpu"``.
     Raises ``ValueError`` for an empty list, an object that is not a
@@ -185,7 +185,7 @@ def crowd(crowd, times, agent_chunk=65536, frame_chunk=64, device="auto"):
     The crowd enters the graph once (it pickles by its description); a
     worker builds each chunk's agents as a crowd of their own once and
     reuses it for every chunk of frames (a per-process cache). ``device``:
-    ``"auto"`` (a worker's GPU when it has one), ``"cpu"`` (the f32 mirror,
+    ``"auto"`` (a worker's GPU when it has a hardware one), ``"cpu"`` (the f32 mirror,
     the one to compare bit for bit), ``"gpu"``.
     """
     times = np.asarray(times, dtype=np.float64)

@@ -93,6 +93,13 @@ impl Gpu {
             .map(|i| format!("{:?}", i.backend))
             .unwrap_or_default()
     }
+    /// Whether the adapter is a CPU-type one (lavapipe, SwiftShader,
+    /// WARP): its kernels run on the cores the CPU path uses, so
+    /// `device="auto"` takes the CPU.
+    #[getter]
+    fn is_cpu_adapter(&self) -> bool {
+        self.inner.is_cpu_adapter()
+    }
     fn __repr__(&self) -> String {
         format!("Gpu({:?}, {})", self.name(), self.backend())
     }
@@ -109,7 +116,26 @@ fn pick_device(device: &Bound<'_, PyAny>) -> PyResult<Option<Arc<CoreGpu>>> {
     match name.as_str() {
         "cpu" => Ok(None),
         "gpu" => shared_gpu().map(Some).map_err(py_err),
-        "auto" => Ok(shared_gpu().ok()),
+        "auto" => match shared_gpu().ok() {
+            // a CPU-type adapter (lavapipe, SwiftShader, WARP) runs on the
+            // cores the CPU path uses, and slower: the CPU, with a warning
+            Some(g) if g.is_cpu_adapter() => {
+                let name = g.adapter_info().map(|i| i.name.clone()).unwrap_or_default();
+                let msg = std::ffi::CString::new(format!(
+                    "device='auto': the GPU adapter '{name}' is a CPU-type adapter (software, on this machine's cores), slower than the CPU path: using the CPU (device='gpu' runs on it)"
+                ))
+                .unwrap_or_default();
+                let py = device.py();
+                PyErr::warn(
+                    py,
+                    &py.get_type::<pyo3::exceptions::PyUserWarning>(),
+                    &msg,
+                    1,
+                )?;
+                Ok(None)
+            }
+            g => Ok(g),
+        },
         other => Err(value_error(format!(
             "device '{other}': expected 'auto', 'cpu', 'gpu' or an inbetween.Gpu"
         ))),
@@ -621,8 +647,11 @@ fn channels_of(tracks: &Bound<'_, PyAny>) -> PyResult<Vec<Channel>> {
 /// Every channel of `tracks` at `times`, in one batch: a list of float32
 /// arrays `(len(times), dim)` in the order given (rotations `(…, 4)`);
 /// with `derivative=True`, `(values, derivatives)` (angular velocity
-/// `(…, 3)` for rotations). `device`: "auto" (the GPU when there is one),
-/// "cpu" (the f64 reference rounded to f32), "gpu", or an `inbetween.Gpu`.
+/// `(…, 3)` for rotations). `device`: "auto" (the GPU when there is a
+/// hardware one; a CPU-type adapter such as lavapipe is slower than the CPU
+/// path, so "auto" takes the CPU there, with a `UserWarning`), "cpu" (the
+/// f64 reference rounded to f32), "gpu" (any adapter), or an
+/// `inbetween.Gpu`.
 #[pyfunction]
 #[pyo3(signature = (tracks, times, derivative = false, device = None))]
 fn bake<'py>(

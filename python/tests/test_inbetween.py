@@ -661,3 +661,22 @@ def test_particles_made_in_python_live_their_duration_with_their_attributes():
         inbetween.Crowd([lane], ["constant"], dict(agents, particle=np.full(n, 3)), particles=[{"size": size}])
     with pytest.raises(ValueError, match="loop must be 0"):
         inbetween.Crowd([lane], ["constant"], dict(agents, loop=np.ones(n)), particles=[{"size": size}])
+
+
+def test_auto_takes_the_cpu_on_a_software_adapter():
+    try:
+        gpu = inbetween.Gpu()
+    except Exception:
+        pytest.skip("no GPU adapter")
+    t, v = keys(n=6, dim=3)
+    tr = inbetween.Track(t, v, "catmull-rom")
+    times = np.linspace(t[0], t[-1], 1001)
+    cpu = inbetween.bake([tr], times, device="cpu")[0]
+    on_gpu = inbetween.bake([tr], times, device="gpu")[0]
+    assert not np.array_equal(cpu, on_gpu)  # the GPU's f32 differs
+    if gpu.is_cpu_adapter:
+        with pytest.warns(UserWarning, match="CPU-type adapter"):
+            auto = inbetween.bake([tr], times, device="auto")[0]
+        assert np.array_equal(auto, cpu)
+    else:
+        assert np.array_equal(inbetween.bake([tr], times, device="auto")[0], on_gpu)

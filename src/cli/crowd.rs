@@ -1,6 +1,6 @@
 //! `inbetween crowd`: the crowd demo on built-in random paths.
 
-use super::{Device, outln, pick_gpu};
+use super::{Device, outln};
 use glam::DVec3;
 use inbetween::arclen::ArcTable;
 use inbetween::crowd::{Agent, Crowd, LoopMode};
@@ -443,7 +443,8 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let evals = (a.agents * frames) as f64;
     let mut last_gpu = None;
     let mut gpu_rate = None;
-    if let Some(gpu) = pick_gpu(if a.device == Device::Cpu {
+    // (the demo times both side by side, a software adapter too)
+    if let Some(gpu) = super::pick_any_gpu(if a.device == Device::Cpu {
         Device::Cpu
     } else {
         a.device

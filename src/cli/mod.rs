@@ -138,8 +138,10 @@ impl OutputArgs {
 /// `--device`, the same in every subcommand that computes.
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct DeviceArgs {
-    /// Where to compute: auto takes the GPU when there is one (else the CPU,
-    /// with a notice), cpu the f64 reference, gpu the GPU or an error.
+    /// Where to compute: auto takes the GPU when there is a hardware one
+    /// (else the CPU, with a notice: no adapter, or only a software one such
+    /// as lavapipe, slower than the CPU path), cpu the f64 reference, gpu the
+    /// GPU (software adapters too) or an error.
     #[arg(long, value_enum, default_value = "auto")]
     pub device: Device,
 }
@@ -147,7 +149,9 @@ pub struct DeviceArgs {
 /// Where to evaluate.
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Device {
-    /// The GPU when an adapter exists, else the CPU (with a notice).
+    /// The GPU when a hardware adapter exists, else the CPU (with a
+    /// notice; a CPU-type adapter such as lavapipe is slower than the CPU
+    /// path).
     Auto,
     /// The CPU (f64 reference).
     Cpu,
@@ -362,9 +366,27 @@ pub fn emit_bytes(path: Option<&Path>, bytes: &[u8]) -> Result<()> {
     output::emit_bytes(path, bytes)
 }
 
-/// The GPU for `device`: `None` for the CPU; with `auto` and no adapter, a
-/// one-line notice on stderr and `None`.
+/// The GPU for `device`: `None` for the CPU. With `auto`, `None` and a
+/// one-line notice on stderr where there is no adapter, or where the only
+/// one is a CPU-type adapter (lavapipe, SwiftShader, WARP: its kernels run
+/// on the cores the CPU path uses, 2–4× slower than it, and in f32 where
+/// the CPU path is f64); `gpu` runs on whatever adapter there is.
 pub fn pick_gpu(device: Device) -> Result<Option<Gpu>> {
+    match pick_any_gpu(device)? {
+        Some(g) if device == Device::Auto && g.is_cpu_adapter() => {
+            let name = g.adapter_info().map(|i| i.name.clone()).unwrap_or_default();
+            eprintln!(
+                "inbetween: the GPU adapter '{name}' is a CPU-type adapter (software, on this machine's cores), slower than the CPU path: using the CPU (--device gpu runs on it)"
+            );
+            Ok(None)
+        }
+        g => Ok(g),
+    }
+}
+
+/// [`pick_gpu`], but `auto` takes a CPU-type adapter too: for what only the
+/// GPU does (the crowd demo's side-by-side timing, drawing).
+pub fn pick_any_gpu(device: Device) -> Result<Option<Gpu>> {
     match device {
         Device::Cpu => Ok(None),
         Device::Gpu => Gpu::new().map(Some),
