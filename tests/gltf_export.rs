@@ -193,3 +193,61 @@ fn a_fixed_rate_gives_that_many_keys_and_bad_options_are_refused() {
         assert!(GltfExport::from_document(&doc, &o).is_err());
     }
 }
+
+/// A corner at a key (turn.json's hand: Kochanek-Bartels continuity -0.4
+/// at t = 1.5) is kept by the key's own in- and out-tangents, not chased by
+/// halving: the file plays the source's jump of angular velocity there,
+/// its keys are no closer than 1 ms, and fewer than the 21, 32 and 50 that
+/// equal tangents needed at 1e-4, 1e-5 and 1e-6.
+#[test]
+fn corner_keys_get_their_own_in_and_out_tangents() {
+    let f = common::example_files(&["json"])
+        .into_iter()
+        .find(|p| p.ends_with("turn.json"))
+        .expect("examples/turn.json");
+    let doc = json::load(&f).unwrap();
+    let hand = doc.rotations.iter().find(|r| r.name() == "hand").unwrap();
+    let jump = (hand.angular_velocity(1.5) - hand.angular_velocity_before(1.5)).length();
+    assert!(jump > 0.1, "the source has a corner at 1.5: {jump}");
+    for (max_error, before) in [(1e-4, 21), (1e-5, 32), (1e-6, 50)] {
+        let o = ExportOptions {
+            max_error,
+            ..Default::default()
+        };
+        let export = GltfExport::from_document(&doc, &o).unwrap();
+        let rep = export.report.iter().find(|r| r.channel == "hand").unwrap();
+        let bytes = export.to_glb().unwrap();
+        let file = gltf::from_slice(&bytes, None, "export", GltfOptions::default()).unwrap();
+        let c = file.animations[0]
+            .channels
+            .iter()
+            .find(|c| c.node_name == "hand")
+            .unwrap();
+        let ChannelTracks::Rotation(r) = &c.tracks else {
+            panic!("hand: not a rotation")
+        };
+        let times: Vec<f64> = r.keys().iter().map(|k| k.t).collect();
+        let closest = times
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        println!(
+            "max error {max_error:e}: {} keys (equal tangents: {before}), closest {closest:.2e} s",
+            rep.keys
+        );
+        assert!(rep.keys < before, "{} keys", rep.keys);
+        assert!(closest > 1e-3, "keys {closest:e} s apart");
+        assert!(
+            times.iter().any(|&t| (t - 1.5).abs() < 1e-6),
+            "a key at the corner"
+        );
+        // what a client plays on either side of the corner: the source's
+        // jump (equal tangents would play none)
+        let w = |t: f64| glam::DVec3::from_slice(&c.eval(t).1);
+        let played = (w(1.5 + 1e-7) - w(1.5 - 1e-7)).length();
+        assert!(
+            (played - jump).abs() < 0.05 * jump,
+            "played jump {played} against the source's {jump}"
+        );
+    }
+}

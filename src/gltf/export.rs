@@ -279,7 +279,11 @@ fn hermite(t0: f64, p0: DVec4, m0: DVec4, t1: f64, p1: DVec4, m1: DVec4, t: f64)
 /// A curve to resample: its value and d/dt at a time (as vec4s), and the
 /// error of a candidate value against it at that time.
 struct Source<'a> {
+    /// the value and its d/dt (from the right at a key)
     f: &'a dyn Fn(f64) -> (DVec4, DVec4),
+    /// d/dt from the left, where it may differ (a corner at a key): the
+    /// key's in-tangent; `None`: the same as `f`'s
+    before: Option<&'a dyn Fn(f64) -> DVec4>,
     error: &'a dyn Fn(DVec4, f64) -> f64,
     /// Quaternions: each key in the hemisphere of the one before (q and
     /// −q are one rotation), and the Hermite normalised as glTF does.
@@ -307,8 +311,10 @@ impl Source<'_> {
 }
 
 /// Resampled CUBICSPLINE keys of `src` over `[a, b]` (tangents its own
-/// d/dt), `width` components written; the measured error is that of the
-/// keys as written (f32 times, values and tangents).
+/// d/dt: the out-tangent from the right, the in-tangent from the left, so
+/// that a corner at a key is kept, not chased by halving), `width`
+/// components written; the measured error is that of the keys as written
+/// (f32 times, values and tangents).
 fn resampled(
     src: &Source,
     a: f64,
@@ -318,8 +324,13 @@ fn resampled(
     o: &ExportOptions,
 ) -> Result<Keys> {
     let f = src.f;
+    // the key at t as the interval ending there sees it
+    let key_in = |t: f64| {
+        let (p, m) = f(t);
+        (p, src.before.map_or(m, |b| b(t)))
+    };
     let err = |lo: f64, hi: f64| {
-        let (k0, k1) = (f(lo), f(hi));
+        let (k0, k1) = (f(lo), key_in(hi));
         checks(lo, hi)
             .map(|t| (src.error)(src.cubic(lo, k0, hi, k1, t), t))
             .fold(0.0, f64::max)
@@ -338,7 +349,7 @@ fn resampled(
     let measured = times
         .windows(2)
         .map(|w| {
-            let (k0, k1) = (r32(f(w[0])), r32(f(w[1])));
+            let (k0, k1) = (r32(f(w[0])), r32(key_in(w[1])));
             let (a, b) = (t32(w[0]), t32(w[1]));
             (1..64)
                 .map(|i| a + (b - a) * i as f64 / 64.0)
@@ -352,11 +363,12 @@ fn resampled(
         .iter()
         .flat_map(|&t| {
             let (mut p, mut m) = f(t);
+            let mut m_in = key_in(t).1;
             if src.rotation && prev.is_some_and(|q| q.dot(p) < 0.0) {
-                (p, m) = (-p, -m);
+                (p, m, m_in) = (-p, -m, -m_in);
             }
             prev = Some(p);
-            [cut(m), cut(p), cut(m)]
+            [cut(m_in), cut(p), cut(m)]
         })
         .collect();
     Ok(Keys {
@@ -462,6 +474,7 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Resul
         let error = |v: DVec4, x: f64| (v - f(x).0).length();
         let src = Source {
             f: &f,
+            before: None,
             error: &error,
             rotation: false,
         };
@@ -474,6 +487,7 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Resul
     let error = |v: DVec4, x: f64| (v - t.eval(x)).length();
     let src = Source {
         f: &f,
+        before: None,
         error: &error,
         rotation: false,
     };
@@ -551,8 +565,16 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Result<Keys> {
         let d = DQuat::from_vec4(v).conjugate() * r.eval(t);
         2.0 * d.xyz().length().atan2(d.w.abs())
     };
+    // from the left: the in-tangent, where continuity or a key's own
+    // tangents make a corner
+    let before = |t: f64| {
+        let w = r.angular_velocity_before(t);
+        let d = DQuat::from_xyzw(w.x, w.y, w.z, 0.0) * r.eval(t) * 0.5;
+        DVec4::from_array(d.to_array())
+    };
     let src = Source {
         f: &f,
+        before: Some(&before),
         error: &error,
         rotation: true,
     };

@@ -410,6 +410,29 @@ impl RotationTrack {
         }
     }
 
+    /// The angular velocity just before `t`: at a key inside the key range
+    /// where the velocity jumps (Kochanek-Bartels continuity ≠ 0, a
+    /// CUBICSPLINE key's own in- and out-tangents), the incoming one, from
+    /// the segment that ends there; elsewhere (between keys, at the first
+    /// key, outside the key range, step tracks) as
+    /// [`RotationTrack::angular_velocity`].
+    pub fn angular_velocity_before(&self, t: f64) -> DVec3 {
+        let (t0, tn) = self.range();
+        if !(t > t0 && t <= tn) || self.interpolation == RotationInterpolation::Step {
+            return self.angular_velocity(t);
+        }
+        // the segment whose span (t_i, t_{i+1}] holds t
+        let i = self
+            .segments
+            .partition_point(|s| s.t0 < t)
+            .clamp(1, self.segments.len())
+            - 1;
+        let s = &self.segments[i];
+        let h = ((t - s.t0) / s.dt).clamp(0.0, 1.0);
+        let (q, dq) = eval_segment(self.interpolation, s, h);
+        angular_velocity(q, dq) / s.dt
+    }
+
     /// The orientation at `t` (see [`RotationTrack::eval_full`]).
     pub fn eval(&self, t: f64) -> DQuat {
         self.eval_full(t).q
