@@ -1764,3 +1764,117 @@ fn exact_channels_are_measured_on_their_f32_keys() {
         "{text}"
     );
 }
+
+/// A channel whose target an extension defines (KHR_animation_pointer: no
+/// `node`, path "pointer", as in Khronos' AnimatedColorsCube) is listed as
+/// not imported, with the extension and its pointer; the rest of the file
+/// loads (.gltf and .glb alike) and evaluates as the file without it;
+/// messages keep the file's channel numbers. A target with neither node
+/// nor extension is an error naming the animation and channel.
+#[test]
+fn channels_an_extension_defines_are_listed_and_the_rest_loads() {
+    let d = data(9);
+    let (b, anims) = scene(&d);
+    let pointer = json!({
+        "sampler": 4,
+        "target": {
+            "path": "pointer",
+            "extensions": {"KHR_animation_pointer": {"pointer": "/materials/0/pbrMetallicRoughness/baseColorFactor"}}
+        }
+    });
+    let mut with = anims.clone();
+    let channels = with[0]["channels"].as_array_mut().unwrap();
+    channels.insert(1, pointer.clone());
+    // an animation of pointer channels only
+    with.as_array_mut().unwrap().push(json!({
+        "name": "colours",
+        "samplers": [sampler(1, 4, "LINEAR")],
+        "channels": [pointer.clone()]
+    }));
+    let plain = import(&b.embedded(anims.clone()));
+    for bytes in [b.embedded(with.clone()), b.glb(with.clone())] {
+        let f = import(&bytes);
+        assert_eq!(f.unsupported.len(), 2, "{:?}", f.unsupported);
+        assert!(
+            f.unsupported[0].contains("animation 'walk' channel 1")
+                && f.unsupported[0].contains("KHR_animation_pointer")
+                && f.unsupported[0].contains("/materials/0/pbrMetallicRoughness/baseColorFactor"),
+            "{}",
+            f.unsupported[0]
+        );
+        assert!(f.unsupported[1].contains("animation 'colours' channel 0"));
+        assert!(f.notices.is_empty(), "{:?}", f.notices);
+        assert_eq!(f.animations.len(), 3);
+        assert!(f.animations[2].channels.is_empty());
+        // the rest as the file without the pointer channel, channel for channel
+        assert_eq!(
+            f.animations[0].channels.len(),
+            plain.animations[0].channels.len()
+        );
+        for (c, p) in f.animations[0]
+            .channels
+            .iter()
+            .zip(&plain.animations[0].channels)
+        {
+            assert_eq!((&c.node_name, c.path), (&p.node_name, p.path));
+            for k in 0..50 {
+                let t = k as f64 * 0.06;
+                assert_eq!(c.eval(t), p.eval(t));
+            }
+        }
+    }
+    // the file's channel numbers in messages: walk's channel 3 (after the
+    // pointer channel at 1) targets a node that does not exist
+    let mut bad = with.clone();
+    bad[0]["channels"][3]["target"]["node"] = json!(9);
+    let e = gltf::from_slice(&b.embedded(bad), None, "p.gltf", GltfOptions::default()).unwrap_err();
+    assert!(
+        e.to_string().contains("animation 'walk' channel 3: node 9"),
+        "{e}"
+    );
+    // what the parser would report by position only names the channel
+    for (field, value, needle) in [
+        (
+            "sampler",
+            json!("a"),
+            "its sampler is missing or not an index",
+        ),
+        ("target", json!(3), "its target is missing or not an object"),
+    ] {
+        let mut bad = with.clone();
+        bad[0]["channels"][2][field] = value;
+        let e =
+            gltf::from_slice(&b.embedded(bad), None, "p.gltf", GltfOptions::default()).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains(&format!("animation 'walk' channel 2: {needle}")),
+            "{e}"
+        );
+    }
+    let mut bad = with.clone();
+    bad[0]["channels"][2]["target"]["node"] = json!(-1);
+    let e = gltf::from_slice(&b.embedded(bad), None, "p.gltf", GltfOptions::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("channel 2: its target's node is not an index"),
+        "{e}"
+    );
+    // a position the parser gives is given once
+    let mut text = b.embedded(with.clone());
+    text.truncate(text.len() - 3);
+    let e = gltf::from_slice(&text, None, "p.gltf", GltfOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert_eq!(e.matches("line").count(), 0, "{e}");
+    assert!(e.contains(':'), "{e}");
+    // negative control: no node and no extension is an error, not a skip
+    let mut bad = with.clone();
+    bad[0]["channels"][1]["target"] = json!({"path": "pointer"});
+    let e = gltf::from_slice(&b.embedded(bad), None, "p.gltf", GltfOptions::default()).unwrap_err();
+    assert!(
+        e.to_string().contains(
+            "animation 'walk' channel 1: the target has no node and no extension defines it"
+        ),
+        "{e}"
+    );
+}

@@ -192,3 +192,150 @@ pub(super) fn check_types(
     }
     Ok(())
 }
+
+/// The file without the animation channels whose target an extension
+/// defines (no `node`: `KHR_animation_pointer`'s, which animate materials,
+/// cameras, lights …), which the `gltf` crate cannot read (its channel
+/// target requires `node`).
+pub(super) struct ExtensionChannels {
+    /// the file without them (`.gltf` JSON or `.glb` with its JSON chunk
+    /// replaced); `None` where there are none (the bytes as they were)
+    pub bytes: Option<Vec<u8>>,
+    /// one line each: animation, channel and extension, for "not imported"
+    pub dropped: Vec<String>,
+    /// per animation, the file's index of each channel kept
+    pub index: Vec<Vec<usize>>,
+    /// per animation, whether channels were taken out
+    pub emptied: Vec<bool>,
+}
+
+/// Finds the channels whose target has no `node` and an extension
+/// (named in `target.extensions`), takes them out and numbers the others as
+/// the file does. A target with neither `node` nor an extension is an
+/// error naming the animation and channel. JSON the parser cannot read is
+/// left to the `gltf` crate (which gives its position).
+pub(super) fn extension_channels(bytes: &[u8], label: &str) -> Result<ExtensionChannels> {
+    let unchanged = ExtensionChannels {
+        bytes: None,
+        dropped: vec![],
+        index: vec![],
+        emptied: vec![],
+    };
+    let glb = if bytes.starts_with(b"glTF") {
+        match ::gltf::binary::Glb::from_slice(bytes) {
+            Ok(glb) => Some(glb),
+            Err(_) => return Ok(unchanged), // the parser reports it
+        }
+    } else {
+        None
+    };
+    let json: &[u8] = glb.as_ref().map_or(bytes, |g| &g.json);
+    // (a quick look first: most files have no channel without a node)
+    let text = String::from_utf8_lossy(json);
+    let Ok(mut v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Ok(unchanged);
+    };
+    let Some(animations) = v.get_mut("animations").and_then(|a| a.as_array_mut()) else {
+        return Ok(unchanged);
+    };
+    let mut out = ExtensionChannels {
+        index: vec![],
+        emptied: vec![],
+        ..unchanged
+    };
+    for (ai, a) in animations.iter_mut().enumerate() {
+        let name = a
+            .get("name")
+            .and_then(|n| n.as_str())
+            .map_or_else(|| format!("animation{ai}"), str::to_owned);
+        let mut kept = vec![];
+        if let Some(channels) = a.get_mut("channels").and_then(|c| c.as_array_mut()) {
+            let mut keep = vec![];
+            for (ci, c) in channels.iter().enumerate() {
+                // what the parser would report by position only, by
+                // animation and channel
+                let wrong = |what: &str| {
+                    Err(gltf_error(
+                        label,
+                        format!("animation '{name}' channel {ci}: {what}"),
+                        None,
+                    ))
+                };
+                let target = &c["target"];
+                if !c.is_object() {
+                    return wrong("not an object");
+                }
+                if !c["sampler"].is_u64() {
+                    return wrong("its sampler is missing or not an index");
+                }
+                if !target.is_object() {
+                    return wrong("its target is missing or not an object");
+                }
+                if !target["path"].is_string() {
+                    return wrong("its target has no path");
+                }
+                if let Some(node) = target.get("node") {
+                    if !node.is_u64() {
+                        return wrong("its target's node is not an index");
+                    }
+                    keep.push(true);
+                    kept.push(ci);
+                    continue;
+                }
+                let Some(ext) = target
+                    .get("extensions")
+                    .and_then(|e| e.as_object())
+                    .filter(|e| !e.is_empty())
+                else {
+                    return Err(gltf_error(
+                        label,
+                        format!(
+                            "animation '{name}' channel {ci}: the target has no node and no extension defines it"
+                        ),
+                        None,
+                    ));
+                };
+                let names: Vec<&str> = ext.keys().map(String::as_str).collect();
+                let pointer = ext
+                    .get("KHR_animation_pointer")
+                    .and_then(|p| p.get("pointer"))
+                    .and_then(|p| p.as_str())
+                    .map(|p| format!(" (pointer {p})"))
+                    .unwrap_or_default();
+                out.dropped.push(format!(
+                    "animation '{name}' channel {ci}: its target is defined by {}{pointer}; only node translation, rotation, scale and weights are read",
+                    names.join(", ")
+                ));
+                keep.push(false);
+            }
+            let before = channels.len();
+            let mut k = keep.iter();
+            channels.retain(|_| *k.next().unwrap_or(&true));
+            out.emptied.push(channels.len() < before);
+        } else {
+            out.emptied.push(false);
+        }
+        out.index.push(kept);
+    }
+    if out.dropped.is_empty() {
+        return Ok(ExtensionChannels {
+            bytes: None,
+            dropped: vec![],
+            index: vec![],
+            emptied: vec![],
+        });
+    }
+    let json = serde_json::to_vec(&v)
+        .map_err(|e| gltf_error(label, format!("rewriting the JSON: {e}"), None))?;
+    out.bytes = Some(match glb {
+        Some(g) => ::gltf::binary::Glb {
+            header: g.header,
+            json: json.into(),
+            bin: g.bin,
+        }
+        .to_vec()
+        .map_err(|e| gltf_error(label, format!("rewriting the GLB: {e}"), None))?,
+        None => json,
+    });
+    Ok(out)
+}

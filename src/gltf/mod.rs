@@ -40,7 +40,10 @@
 //! requires an extension is an error naming it (the `gltf` crate's
 //! validation); a node targeted by an animation that has a `matrix`
 //! instead of TRS is listed in [`GltfFile::unsupported`] (the channel still
-//! applies, over the matrix's decomposition); other extensions, and
+//! applies, over the matrix's decomposition), and so is a channel whose
+//! target an extension defines (no `node`: `KHR_animation_pointer`), with
+//! the extension's name, the rest of the file loading as it is (channels
+//! keep the file's numbering in messages); other extensions, and
 //! everything that is not animation (meshes, materials, cameras), are not
 //! read. A channel the loader
 //! cannot read (a target path it does not know, an accessor outside its
@@ -425,6 +428,17 @@ pub fn from_slice(
     options: GltfOptions,
 ) -> Result<GltfFile> {
     precheck(bytes, label)?;
+    // channels whose target an extension defines are listed, not read
+    let ext = checks::extension_channels(bytes, label)?;
+    let bytes: &[u8] = ext.bytes.as_deref().unwrap_or(bytes);
+    // the channel's index in the file
+    let file_index = |a: usize, ci: usize| {
+        ext.index
+            .get(a)
+            .and_then(|v| v.get(ci))
+            .copied()
+            .unwrap_or(ci)
+    };
     // the safety net for a panic inside the gltf crate's validation
     let parsed = std::panic::catch_unwind(|| ::gltf::Gltf::from_slice(bytes)).map_err(|_| {
         gltf_error(
@@ -435,12 +449,16 @@ pub fn from_slice(
     })?;
     let g = parsed.map_err(|e| match &e {
         ::gltf::Error::Deserialize(j) => {
-            gltf_error(label, format!("{}:{}: {j}", j.line(), j.column()), None)
+            // the position once: serde_json's message ends with it too
+            let text = j.to_string();
+            let at = format!(" at line {} column {}", j.line(), j.column());
+            let what = text.strip_suffix(&at).unwrap_or(&text);
+            gltf_error(label, format!("{}:{}: {what}", j.line(), j.column()), None)
         }
         _ => gltf_error(label, e.to_string(), None),
     })?;
     let doc = &g.document;
-    let mut unsupported: Vec<String> = vec![];
+    let mut unsupported: Vec<String> = ext.dropped.clone();
     let mut notices: Vec<String> = vec![];
     // a forbidden-but-tolerated case: a notice, or with `strict` an error
     let mut tolerate = |what: String| -> Result<()> {
@@ -500,13 +518,15 @@ pub fn from_slice(
             .name()
             .map_or_else(|| format!("animation{}", a.index()), str::to_owned);
         let mut channels: Vec<GltfChannel> = vec![];
-        if a.channels().next().is_none() {
+        let emptied = ext.emptied.get(a.index()).copied().unwrap_or(false);
+        if a.channels().next().is_none() && !emptied {
             tolerate(format!("animation '{aname}' has no channels"))?;
         }
-        for (ci, c) in a.channels().enumerate() {
+        for (i, c) in a.channels().enumerate() {
+            let ci = file_index(a.index(), i);
             // the gltf crate's validation leaves channel targets unchecked,
             // and its accessors unwrap them: check the raw JSON first
-            let raw = &doc.as_json().animations[a.index()].channels[ci].target;
+            let raw = &doc.as_json().animations[a.index()].channels[i].target;
             if raw.node.value() >= nodes.len() {
                 return Err(gltf_error(
                     label,
