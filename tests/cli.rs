@@ -999,3 +999,53 @@ fn auto_takes_the_cpu_on_a_software_adapter() {
         assert!(!notice.contains("CPU-type adapter"), "{notice}");
     }
 }
+
+/// `bake --target blender` writes LINEAR keys only; a generic bake with
+/// CUBICSPLINE keys says on stderr that Blender drops their tangents and
+/// names the flag (a bake of LINEAR keys only does not).
+#[test]
+fn bake_says_which_target_blender_needs() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("t.glb");
+    let bake = |file: &str, target: &str| {
+        let out = bin()
+            .args(["bake", file, "-o", o.to_str().unwrap(), "--target", target])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (report, notice) = bake("examples/turn.json", "generic");
+    assert!(report.contains("CUBICSPLINE"), "{report}");
+    assert!(
+        notice.contains("Blender") && notice.contains("--target blender"),
+        "{notice}"
+    );
+    let (report, notice) = bake("examples/turn.json", "blender");
+    assert!(
+        !report.contains("CUBICSPLINE") && report.contains("LINEAR"),
+        "{report}"
+    );
+    assert!(!notice.contains("--target blender"), "{notice}");
+    let (_, notice) = bake("examples/linear.json", "generic");
+    assert!(!notice.contains("--target blender"), "{notice}");
+    fails_with(
+        &[
+            "bake",
+            "examples/turn.json",
+            "-o",
+            o.to_str().unwrap(),
+            "--target",
+            "maya",
+        ],
+        2,
+        "generic",
+    );
+}

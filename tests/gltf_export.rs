@@ -251,3 +251,133 @@ fn corner_keys_get_their_own_in_and_out_tangents() {
         );
     }
 }
+
+/// Keys `(t, value)` of a channel read back, and whether it is a rotation.
+fn linear_keys(c: &gltf::GltfChannel) -> (Vec<(f64, glam::DVec4)>, bool) {
+    match &c.tracks {
+        ChannelTracks::Vector(t) => (t.keys().iter().map(|k| (k.t, k.v)).collect(), false),
+        ChannelTracks::Rotation(r) => (
+            r.keys()
+                .iter()
+                .map(|k| (k.t, glam::DVec4::from_array(k.q.to_array())))
+                .collect(),
+            true,
+        ),
+        ChannelTracks::Weights { tracks, .. } => {
+            (tracks[0].keys().iter().map(|k| (k.t, k.v)).collect(), false)
+        }
+    }
+}
+
+/// What an importer that interpolates keys component-wise plays (Blender):
+/// straight lines between key values (STEP: the key before), quaternions
+/// normalised after, the next key in the hemisphere of the one before;
+/// clamped at the ends.
+fn component_wise(keys: &[(f64, glam::DVec4)], rotation: bool, step: bool, t: f64) -> glam::DVec4 {
+    let k = keys
+        .partition_point(|k| k.0 <= t)
+        .clamp(1, keys.len().max(2) - 1);
+    if keys.len() == 1 || t <= keys[0].0 {
+        return keys[0].1;
+    }
+    if t >= keys[keys.len() - 1].0 {
+        return keys[keys.len() - 1].1;
+    }
+    let ((t0, p0), (t1, p1)) = (keys[k - 1], keys[k]);
+    if step {
+        return p0;
+    }
+    let p1 = if rotation && p0.dot(p1) < 0.0 {
+        -p1
+    } else {
+        p1
+    };
+    let v = p0.lerp(p1, (t - t0) / (t1 - t0));
+    if rotation { v.normalize() } else { v }
+}
+
+/// `--target blender`: only LINEAR and STEP samplers, and what an importer
+/// that interpolates them component-wise plays (the rule written out here)
+/// is within --max-error of the source at 2,000 random times a channel;
+/// weights past [0, 1] are noted. Negative control: the generic bake's
+/// CUBICSPLINE values played the same way are far off.
+#[test]
+fn blender_bakes_play_component_wise_within_the_bound() {
+    let mut r = ChaCha8Rng::seed_from_u64(31);
+    let (mut checked, mut generic_worst, mut noted) = (0, 0.0f64, 0);
+    for f in common::example_files(&["json"]) {
+        let doc = json::load(&f).unwrap();
+        for target in [gltf::ExportTarget::Blender, gltf::ExportTarget::Generic] {
+            let o = ExportOptions {
+                target,
+                ..Default::default()
+            };
+            let export = GltfExport::from_document(&doc, &o).unwrap();
+            let file = gltf::from_slice(
+                &export.to_glb().unwrap(),
+                None,
+                "b.glb",
+                GltfOptions::default(),
+            )
+            .unwrap();
+            for rep in &export.report {
+                let c = file.animations[0]
+                    .channels
+                    .iter()
+                    .find(|c| c.node_name == rep.node && c.path == rep.path)
+                    .unwrap();
+                let (keys, rotation) = linear_keys(c);
+                let (a, b) = (keys[0].0, keys[keys.len() - 1].0);
+                let mut worst = 0.0f64;
+                for _ in 0..2000 {
+                    let x = r.random_range(a..=b);
+                    let got = component_wise(&keys, rotation, rep.sampler == "STEP", x);
+                    let e = if let Some(t) = doc.clip.channel(&rep.channel) {
+                        let want = t.eval(x);
+                        (0..t.dim().min(3))
+                            .map(|k| (got[k] - want[k]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    } else {
+                        let rt = doc
+                            .rotations
+                            .iter()
+                            .find(|x| x.name() == rep.channel)
+                            .unwrap();
+                        let d = DQuat::from_vec4(got).conjugate() * rt.eval(x);
+                        2.0 * d.xyz().length().atan2(d.w.abs())
+                    };
+                    worst = worst.max(e);
+                }
+                if target == gltf::ExportTarget::Blender {
+                    assert!(
+                        matches!(rep.sampler, "LINEAR" | "STEP"),
+                        "{}: {}",
+                        rep.channel,
+                        rep.sampler
+                    );
+                    assert!(
+                        worst <= o.max_error,
+                        "{}: {}: {worst:e}",
+                        f.display(),
+                        rep.channel
+                    );
+                    checked += 1;
+                    noted += rep
+                        .note
+                        .as_deref()
+                        .is_some_and(|n| n.contains("outside [0, 1]"))
+                        as usize;
+                } else if rep.sampler == "CUBICSPLINE" {
+                    generic_worst = generic_worst.max(worst);
+                }
+            }
+        }
+    }
+    assert!(checked >= 14, "{checked}");
+    assert!(
+        noted >= 3,
+        "the polynomial, Lagrange and barycentric weights: {noted}"
+    );
+    assert!(generic_worst > 1e-2, "{generic_worst:e}");
+}

@@ -22,7 +22,7 @@ use numpy::{
 use pyo3::create_exception;
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use std::sync::{Arc, Mutex};
 
 create_exception!(
@@ -1512,6 +1512,89 @@ fn load_json<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
     Ok(d)
 }
 
+/// Bakes a JSON keyframe file into a glTF animation at `output` (`.glb`
+/// or `.gltf`), as `inbetween bake` does, and returns its report: one dict
+/// per channel (`channel`, `node`, `path`, `sampler`, `keys`, `exact`,
+/// `resampled`, `measured_error`, `note`). `target`: "generic" (CUBICSPLINE
+/// keys, as the specification plays them) or "blender" (LINEAR keys placed
+/// so that Blender's importer, which drops CUBICSPLINE tangents and
+/// interpolates quaternions component-wise, plays them within
+/// `max_error`). `profile`: a name or `(τ, s)` points re-timing the
+/// translations.
+#[pyfunction]
+#[pyo3(signature = (path, output, max_error = 1e-4, rate = None, profile = None, name = "animation", target = "generic"))]
+#[allow(clippy::too_many_arguments)]
+fn bake_gltf<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    output: std::path::PathBuf,
+    max_error: f64,
+    rate: Option<f64>,
+    profile: Option<Bound<'py, PyAny>>,
+    name: &str,
+    target: &str,
+) -> PyResult<Bound<'py, PyList>> {
+    use inbetween::gltf::{ExportOptions, ExportTarget, GltfExport};
+    let target = match target {
+        "generic" => ExportTarget::Generic,
+        "blender" => ExportTarget::Blender,
+        other => {
+            return Err(value_error(format!(
+                "target '{other}': expected 'generic' or 'blender'"
+            )));
+        }
+    };
+    let glb = match output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+    {
+        Some(e) if e == "glb" => true,
+        Some(e) if e == "gltf" => false,
+        _ => {
+            return Err(value_error(format!(
+                "output {}: a .glb or .gltf file",
+                output.display()
+            )));
+        }
+    };
+    let options = ExportOptions {
+        max_error,
+        rate,
+        profile: profile.as_ref().map(profile_of).transpose()?,
+        name: name.to_owned(),
+        target,
+    };
+    let export = py
+        .detach(|| {
+            let doc = inbetween::json::load(&path)?;
+            let export = GltfExport::from_document(&doc, &options)?;
+            let bytes = if glb {
+                export.to_glb()?
+            } else {
+                export.to_gltf()?
+            };
+            std::fs::write(&output, bytes).map_err(|e| inbetween::Error::io(&output, e))?;
+            Ok::<_, inbetween::Error>(export)
+        })
+        .map_err(py_err)?;
+    let list = PyList::empty(py);
+    for r in &export.report {
+        let d = PyDict::new(py);
+        d.set_item("channel", &r.channel)?;
+        d.set_item("node", &r.node)?;
+        d.set_item("path", r.path.name())?;
+        d.set_item("sampler", r.sampler)?;
+        d.set_item("keys", r.keys)?;
+        d.set_item("exact", r.exact)?;
+        d.set_item("resampled", r.resampled)?;
+        d.set_item("measured_error", r.measured_error)?;
+        d.set_item("note", r.note.as_deref())?;
+        list.append(d)?;
+    }
+    Ok(list)
+}
+
 /// The channels of one animation of a glTF file (`.gltf`, `.glb`), by
 /// name: `node/translation` and `node/scale` as `Track`s, `node/rotation`
 /// as `Rotation`s, `node/weights` as a list of `Track`s of up to four
@@ -1770,6 +1853,7 @@ fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sample, m)?)?;
     m.add_function(wrap_pyfunction!(load_json, m)?)?;
     m.add_function(wrap_pyfunction!(load_gltf, m)?)?;
+    m.add_function(wrap_pyfunction!(bake_gltf, m)?)?;
     m.add_function(wrap_pyfunction!(_track_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_rotation_from_state, m)?)?;
     m.add_function(wrap_pyfunction!(_crowd_from_state, m)?)?;

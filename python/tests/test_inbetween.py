@@ -680,3 +680,26 @@ def test_auto_takes_the_cpu_on_a_software_adapter():
         assert np.array_equal(auto, cpu)
     else:
         assert np.array_equal(inbetween.bake([tr], times, device="auto")[0], on_gpu)
+
+
+def test_bake_gltf_for_blender_writes_linear_keys_within_the_bound(tmp_path):
+    out = tmp_path / "turn.glb"
+    rep = inbetween.bake_gltf("examples/turn.json", str(out), target="blender")
+    assert out.stat().st_size > 1000
+    assert {r["sampler"] for r in rep} == {"LINEAR"}
+    assert all(r["measured_error"] <= 1e-4 for r in rep)
+    generic = inbetween.bake_gltf("examples/turn.json", str(tmp_path / "g.gltf"))
+    assert "CUBICSPLINE" in {r["sampler"] for r in generic}
+    # LINEAR keys need more of them than CUBICSPLINE ones
+    assert sum(r["keys"] for r in rep) > 2 * sum(r["keys"] for r in generic)
+    # read back: the positions' keys as written, against the source
+    back = inbetween.load_gltf(str(out))
+    src = inbetween.load_json("examples/turn.json")
+    t = np.linspace(0, 2.5, 101)
+    assert np.abs(back["position/translation"](t) - src["position"](t)).max() <= 1e-4
+    notes = inbetween.bake_gltf("examples/polynomial.json", str(tmp_path / "p.glb"), target="blender")
+    assert "outside [0, 1]" in notes[0]["note"]
+    with pytest.raises(ValueError, match="target"):
+        inbetween.bake_gltf("examples/turn.json", str(out), target="maya")
+    with pytest.raises(ValueError, match="glb"):
+        inbetween.bake_gltf("examples/turn.json", str(tmp_path / "x.obj"))

@@ -305,6 +305,22 @@ struct BakeArgs {
     /// The animation's name in the file.
     #[arg(long, default_value = "animation")]
     name: String,
+    /// The client the file is for: generic (CUBICSPLINE keys, as the glTF
+    /// specification plays them) or blender (LINEAR keys placed so that
+    /// Blender's importer, which drops CUBICSPLINE tangents and
+    /// interpolates quaternions component-wise, plays them within
+    /// --max-error).
+    #[arg(long, value_enum, default_value = "generic")]
+    target: BakeTarget,
+}
+
+/// `bake --target`.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum BakeTarget {
+    /// Any glTF client that follows the specification.
+    Generic,
+    /// Blender's glTF importer (and others that drop CUBICSPLINE tangents).
+    Blender,
 }
 
 #[derive(clap::Args, Debug)]
@@ -741,7 +757,7 @@ fn sample(a: &SampleArgs) -> Result<()> {
 }
 
 fn bake_gltf(a: &BakeArgs) -> Result<()> {
-    use inbetween::gltf::{ExportOptions, GltfExport};
+    use inbetween::gltf::{ExportOptions, ExportTarget, GltfExport};
     let ext = a
         .output
         .extension()
@@ -774,6 +790,10 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
         rate: a.rate,
         profile: a.profile.as_deref().map(Profile::parse).transpose()?,
         name: a.name.clone(),
+        target: match a.target {
+            BakeTarget::Generic => ExportTarget::Generic,
+            BakeTarget::Blender => ExportTarget::Blender,
+        },
     };
     let export = GltfExport::from_document(&doc, &options)?;
     for c in GltfExport::skipped(&doc) {
@@ -810,6 +830,11 @@ fn bake_gltf(a: &BakeArgs) -> Result<()> {
                 .as_deref()
                 .map(|n| format!("; {n}"))
                 .unwrap_or_default()
+        );
+    }
+    if a.target == BakeTarget::Generic && export.report.iter().any(|r| r.sampler == "CUBICSPLINE") {
+        eprintln!(
+            "inbetween: note: Blender's glTF importer drops CUBICSPLINE tangents (it plays such channels with automatic handles, far from these keys); for Blender bake with --target blender"
         );
     }
     emit_bytes(Some(&a.output), &bytes)?;

@@ -52,6 +52,8 @@ pub struct ExportOptions {
     pub profile: Option<Profile>,
     /// The animation's name.
     pub name: String,
+    /// The client the keys are for.
+    pub target: ExportTarget,
 }
 
 impl Default for ExportOptions {
@@ -61,8 +63,31 @@ impl Default for ExportOptions {
             rate: None,
             profile: None,
             name: "animation".into(),
+            target: ExportTarget::Generic,
         }
     }
+}
+
+/// The glTF client an export is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ExportTarget {
+    /// Any client that plays glTF as the specification says: cubic
+    /// channels as CUBICSPLINE keys (their own, or resampled), slerp
+    /// rotations as LINEAR.
+    #[default]
+    Generic,
+    /// Importers that drop CUBICSPLINE tangents and interpolate rotation
+    /// keys component-wise (Blender's: Bezier keys with automatic handles,
+    /// quaternion F-curves normalised after interpolation): every channel
+    /// that is not already STEP or LINEAR in value space becomes LINEAR
+    /// keys placed adaptively (or at `rate`) so that what such a client
+    /// plays — straight lines between keys, for rotations the normalised
+    /// component-wise line `normalize((1 − s) q₀ + s q₁)` — is within
+    /// `max_error` (distance; the rotation's angle in radians) on 63 points
+    /// in each interval, measured on the f32 keys as written. STEP stays
+    /// STEP. The report notes morph weights outside [0, 1], which Blender
+    /// clamps.
+    Blender,
 }
 
 /// What became of one channel.
@@ -310,6 +335,99 @@ impl Source<'_> {
     }
 }
 
+/// Resampled keys of `src` for the export's target: CUBICSPLINE
+/// ([`resampled`]) or LINEAR ([`linear_resampled`], for Blender).
+fn fit(
+    src: &Source,
+    a: f64,
+    b: f64,
+    start: &[f64],
+    width: usize,
+    o: &ExportOptions,
+) -> Result<Keys> {
+    match o.target {
+        ExportTarget::Generic => resampled(src, a, b, start, width, o),
+        ExportTarget::Blender => linear_resampled(src, a, b, start, width, o),
+    }
+}
+
+/// What a client plays between LINEAR keys `(t0, p0)` and `(t1, p1)` at
+/// `t`: the straight line, for rotations component-wise then normalised
+/// (Blender's quaternion F-curves), `p1` taken in `p0`'s hemisphere.
+fn linear_played(rotation: bool, t0: f64, p0: DVec4, t1: f64, p1: DVec4, t: f64) -> DVec4 {
+    let p1 = if rotation && p0.dot(p1) < 0.0 {
+        -p1
+    } else {
+        p1
+    };
+    let v = p0.lerp(p1, (t - t0) / (t1 - t0));
+    if rotation { v.normalize() } else { v }
+}
+
+/// Resampled LINEAR keys of `src` over `[a, b]` (values only), placed by
+/// halving from `start` until the line between keys is within half of
+/// `max_error` at 15 interior points (or at `rate`); the measured error is
+/// that of the keys as written (f32 times and values), on 63 points an
+/// interval.
+fn linear_resampled(
+    src: &Source,
+    a: f64,
+    b: f64,
+    start: &[f64],
+    width: usize,
+    o: &ExportOptions,
+) -> Result<Keys> {
+    let value = |t: f64| (src.f)(t).0;
+    let err = |lo: f64, hi: f64| {
+        let (p0, p1) = (value(lo), value(hi));
+        checks(lo, hi)
+            .map(|t| (src.error)(linear_played(src.rotation, lo, p0, hi, p1, t), t))
+            .fold(0.0, f64::max)
+    };
+    let times = resample_times(a, b, start, o.rate, &|lo, hi| {
+        err(lo, hi) > 0.5 * o.max_error
+    })
+    .map_err(|n| {
+        Error::Usage(format!(
+            "--rate {} asks for {n:e} keys over its {} s, past the limit of {MAX_RESAMPLED_KEYS} keys a channel; lower --rate",
+            o.rate.unwrap_or_default(),
+            b - a
+        ))
+    })?;
+    let measured = times
+        .windows(2)
+        .map(|w| {
+            let (p0, p1) = (f32_of(value(w[0])), f32_of(value(w[1])));
+            let (a, b) = (t32(w[0]), t32(w[1]));
+            (1..64)
+                .map(|i| a + (b - a) * i as f64 / 64.0)
+                .map(|t| (src.error)(linear_played(src.rotation, a, p0, b, p1, t), t))
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max);
+    let cut = |v: DVec4| v.to_array()[..width].to_vec();
+    let mut prev: Option<DVec4> = None;
+    let elements = times
+        .iter()
+        .map(|&t| {
+            let mut p = value(t);
+            if src.rotation && prev.is_some_and(|q| q.dot(p) < 0.0) {
+                p = -p;
+            }
+            prev = Some(p);
+            cut(p)
+        })
+        .collect();
+    Ok(Keys {
+        sampler: "LINEAR",
+        times,
+        elements,
+        exact: false,
+        measured: Some(measured),
+        resampled: true,
+    })
+}
+
 /// Resampled CUBICSPLINE keys of `src` over `[a, b]` (tangents its own
 /// d/dt: the out-tangent from the right, the in-tangent from the left, so
 /// that a corner at a key is kept, not chased by halving), `width`
@@ -451,7 +569,8 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Resul
             resampled: false,
         });
     }
-    if !retime && i.is_piecewise() && !t.segments().is_empty() {
+    if !retime && i.is_piecewise() && !t.segments().is_empty() && o.target == ExportTarget::Generic
+    {
         return Ok(cubic_keys(t, width));
     }
     let start: Vec<f64> = if i.is_piecewise() {
@@ -478,7 +597,7 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Resul
             error: &error,
             rotation: false,
         };
-        return resampled(&src, a, b, &start, width, o);
+        return fit(&src, a, b, &start, width, o);
     }
     let f = |x: f64| {
         let e = t.eval_full(x);
@@ -491,7 +610,7 @@ fn track_keys(t: &Track, width: usize, o: &ExportOptions, retime: bool) -> Resul
         error: &error,
         rotation: false,
     };
-    resampled(&src, a, b, &start, width, o)
+    fit(&src, a, b, &start, width, o)
 }
 
 /// The keys of a rotation channel.
@@ -511,7 +630,9 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Result<Keys> {
             resampled: false,
         });
     }
+    let generic = o.target == ExportTarget::Generic;
     match r.interpolation() {
+        RotationInterpolation::Slerp if !generic => {}
         RotationInterpolation::Step | RotationInterpolation::Slerp => {
             return Ok(Keys {
                 sampler: if r.interpolation() == RotationInterpolation::Slerp && keys.len() > 1 {
@@ -528,7 +649,9 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Result<Keys> {
                 resampled: false,
             });
         }
-        RotationInterpolation::CubicSpline if keys.iter().all(|k| k.tangents.is_some()) => {
+        RotationInterpolation::CubicSpline
+            if generic && keys.iter().all(|k| k.tangents.is_some()) =>
+        {
             let elements = keys
                 .iter()
                 .flat_map(|k| {
@@ -578,7 +701,7 @@ fn rotation_keys(r: &RotationTrack, o: &ExportOptions) -> Result<Keys> {
         error: &error,
         rotation: true,
     };
-    resampled(&src, a, b, &times, 4, o)
+    fit(&src, a, b, &times, 4, o)
 }
 
 /// `keys` with every time (`time` of a key) `shift` later.
@@ -806,6 +929,20 @@ impl GltfExport {
             let mut notes = vec![];
             if extrapolates {
                 notes.push("its extrapolation past the keys is not kept (glTF clamps)".to_string());
+            }
+            if o.target == ExportTarget::Blender && path == TargetPath::Weights {
+                let (lo, hi) = keys
+                    .elements
+                    .iter()
+                    .flatten()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                        (lo.min(x), hi.max(x))
+                    });
+                if lo < 0.0 || hi > 1.0 {
+                    notes.push(format!(
+                        "its weights run from {lo:.4} to {hi:.4}, outside [0, 1]: Blender clamps shape-key values to their slider range, which its importer sets to [0, 1] unless the first key is outside"
+                    ));
+                }
             }
             if let (true, Some(why)) = (wants_retime, unmoved) {
                 notes.push(format!("not re-timed by --profile: {why}"));

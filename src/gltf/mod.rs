@@ -65,7 +65,7 @@ mod checks;
 mod convert;
 mod export;
 use checks::{check_types, precheck};
-pub use export::{ChannelReport, ExportOptions, GltfExport};
+pub use export::{ChannelReport, ExportOptions, ExportTarget, GltfExport};
 
 /// Import options.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
