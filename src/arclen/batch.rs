@@ -643,36 +643,18 @@ mod tests {
     #[test]
     fn edges_as_segment_length() {
         let v = |x: f64, y: f64, z: f64| DVec4::new(x, y, z, 0.0);
-        let flat = CubicSegment::from_bezier(
-            0.0,
-            1.0,
-            [
-                v(0.0, 0.0, 0.0),
-                v(1.0, 2.0, 0.0),
-                v(3.0, -1.0, 0.0),
-                v(4.0, 0.5, 0.0),
-            ],
-        );
-        let tall = CubicSegment::from_bezier(
-            0.0,
-            1.0,
-            [
-                v(0.0, 0.0, 0.0),
-                v(1.0, 2.0, 3.0),
-                v(3.0, -1.0, 0.0),
-                v(4.0, 0.5, 1.0),
-            ],
-        );
-        let bad = CubicSegment::from_bezier(
-            0.0,
-            1.0,
-            [
-                v(0.0, 0.0, 0.0),
-                v(f64::NAN, 2.0, 0.0),
-                v(3.0, -1.0, 0.0),
-                v(4.0, 0.5, 0.0),
-            ],
-        );
+        // the first and third control points shared; the second and the
+        // last one's z vary
+        let seg = |p1: DVec4, z3: f64| {
+            CubicSegment::from_bezier(
+                0.0,
+                1.0,
+                [v(0.0, 0.0, 0.0), p1, v(3.0, -1.0, 0.0), v(4.0, 0.5, z3)],
+            )
+        };
+        let flat = seg(v(1.0, 2.0, 0.0), 0.0);
+        let tall = seg(v(1.0, 2.0, 3.0), 1.0);
+        let bad = seg(v(f64::NAN, 2.0, 0.0), 0.0);
         let segs = [flat, tall, bad, flat, tall];
         let mut out = [-1.0; 7];
         lengths(&segs, 1e-9, &mut out);

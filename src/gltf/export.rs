@@ -335,8 +335,8 @@ impl Source<'_> {
     }
 }
 
-/// Resampled keys of `src` for the export's target: CUBICSPLINE
-/// ([`resampled`]) or LINEAR ([`linear_resampled`], for Blender).
+/// Resampled keys of `src` for the export's target: CUBICSPLINE, or
+/// LINEAR for Blender.
 fn fit(
     src: &Source,
     a: f64,
@@ -345,10 +345,15 @@ fn fit(
     width: usize,
     o: &ExportOptions,
 ) -> Result<Keys> {
-    match o.target {
-        ExportTarget::Generic => resampled(src, a, b, start, width, o),
-        ExportTarget::Blender => linear_resampled(src, a, b, start, width, o),
-    }
+    resampled(
+        src,
+        a,
+        b,
+        start,
+        width,
+        o,
+        o.target == ExportTarget::Blender,
+    )
 }
 
 /// What a client plays between LINEAR keys `(t0, p0)` and `(t1, p1)` at
@@ -364,75 +369,14 @@ fn linear_played(rotation: bool, t0: f64, p0: DVec4, t1: f64, p1: DVec4, t: f64)
     if rotation { v.normalize() } else { v }
 }
 
-/// Resampled LINEAR keys of `src` over `[a, b]` (values only), placed by
-/// halving from `start` until the line between keys is within half of
-/// `max_error` at 15 interior points (or at `rate`); the measured error is
-/// that of the keys as written (f32 times and values), on 63 points an
-/// interval.
-fn linear_resampled(
-    src: &Source,
-    a: f64,
-    b: f64,
-    start: &[f64],
-    width: usize,
-    o: &ExportOptions,
-) -> Result<Keys> {
-    let value = |t: f64| (src.f)(t).0;
-    let err = |lo: f64, hi: f64| {
-        let (p0, p1) = (value(lo), value(hi));
-        checks(lo, hi)
-            .map(|t| (src.error)(linear_played(src.rotation, lo, p0, hi, p1, t), t))
-            .fold(0.0, f64::max)
-    };
-    let times = resample_times(a, b, start, o.rate, &|lo, hi| {
-        err(lo, hi) > 0.5 * o.max_error
-    })
-    .map_err(|n| {
-        Error::Usage(format!(
-            "--rate {} asks for {n:e} keys over its {} s, past the limit of {MAX_RESAMPLED_KEYS} keys a channel; lower --rate",
-            o.rate.unwrap_or_default(),
-            b - a
-        ))
-    })?;
-    let measured = times
-        .windows(2)
-        .map(|w| {
-            let (p0, p1) = (f32_of(value(w[0])), f32_of(value(w[1])));
-            let (a, b) = (t32(w[0]), t32(w[1]));
-            (1..64)
-                .map(|i| a + (b - a) * i as f64 / 64.0)
-                .map(|t| (src.error)(linear_played(src.rotation, a, p0, b, p1, t), t))
-                .fold(0.0, f64::max)
-        })
-        .fold(0.0, f64::max);
-    let cut = |v: DVec4| v.to_array()[..width].to_vec();
-    let mut prev: Option<DVec4> = None;
-    let elements = times
-        .iter()
-        .map(|&t| {
-            let mut p = value(t);
-            if src.rotation && prev.is_some_and(|q| q.dot(p) < 0.0) {
-                p = -p;
-            }
-            prev = Some(p);
-            cut(p)
-        })
-        .collect();
-    Ok(Keys {
-        sampler: "LINEAR",
-        times,
-        elements,
-        exact: false,
-        measured: Some(measured),
-        resampled: true,
-    })
-}
-
-/// Resampled CUBICSPLINE keys of `src` over `[a, b]` (tangents its own
-/// d/dt: the out-tangent from the right, the in-tangent from the left, so
-/// that a corner at a key is kept, not chased by halving), `width`
-/// components written; the measured error is that of the keys as written
-/// (f32 times, values and tangents).
+/// Resampled keys of `src` over `[a, b]`, `width` components written,
+/// placed by halving from `start` until what a client plays between them
+/// is within half of `max_error` at 15 interior points (or at `rate`); the
+/// measured error is that of the keys as written (f32 times, values and
+/// tangents), on 63 points an interval. CUBICSPLINE keys have `src`'s own
+/// d/dt as tangents: the out-tangent from the right, the in-tangent from
+/// the left, so that a corner at a key is kept, not chased by halving.
+/// `linear`: LINEAR keys (values only), played as [`linear_played`].
 fn resampled(
     src: &Source,
     a: f64,
@@ -440,6 +384,7 @@ fn resampled(
     start: &[f64],
     width: usize,
     o: &ExportOptions,
+    linear: bool,
 ) -> Result<Keys> {
     let f = src.f;
     // the key at t as the interval ending there sees it
@@ -447,10 +392,18 @@ fn resampled(
         let (p, m) = f(t);
         (p, src.before.map_or(m, |b| b(t)))
     };
+    // what the client plays between keys (t0, k0) and (t1, k1) at t
+    let played = |t0: f64, k0: (DVec4, DVec4), t1: f64, k1: (DVec4, DVec4), t: f64| {
+        if linear {
+            linear_played(src.rotation, t0, k0.0, t1, k1.0, t)
+        } else {
+            src.cubic(t0, k0, t1, k1, t)
+        }
+    };
     let err = |lo: f64, hi: f64| {
         let (k0, k1) = (f(lo), key_in(hi));
         checks(lo, hi)
-            .map(|t| (src.error)(src.cubic(lo, k0, hi, k1, t), t))
+            .map(|t| (src.error)(played(lo, k0, hi, k1, t), t))
             .fold(0.0, f64::max)
     };
     let times = resample_times(a, b, start, o.rate, &|lo, hi| {
@@ -471,26 +424,28 @@ fn resampled(
             let (a, b) = (t32(w[0]), t32(w[1]));
             (1..64)
                 .map(|i| a + (b - a) * i as f64 / 64.0)
-                .map(|t| (src.error)(src.cubic(a, k0, b, k1, t), t))
+                .map(|t| (src.error)(played(a, k0, b, k1, t), t))
                 .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max);
     let cut = |v: DVec4| v.to_array()[..width].to_vec();
     let mut prev: Option<DVec4> = None;
-    let elements = times
-        .iter()
-        .flat_map(|&t| {
-            let (mut p, mut m) = f(t);
-            let mut m_in = key_in(t).1;
-            if src.rotation && prev.is_some_and(|q| q.dot(p) < 0.0) {
-                (p, m, m_in) = (-p, -m, -m_in);
-            }
-            prev = Some(p);
-            [cut(m_in), cut(p), cut(m)]
-        })
-        .collect();
+    let mut elements = Vec::with_capacity(times.len() * if linear { 1 } else { 3 });
+    for &t in &times {
+        let (mut p, mut m) = f(t);
+        let mut m_in = key_in(t).1;
+        if src.rotation && prev.is_some_and(|q| q.dot(p) < 0.0) {
+            (p, m, m_in) = (-p, -m, -m_in);
+        }
+        prev = Some(p);
+        if linear {
+            elements.push(cut(p));
+        } else {
+            elements.extend([cut(m_in), cut(p), cut(m)]);
+        }
+    }
     Ok(Keys {
-        sampler: "CUBICSPLINE",
+        sampler: if linear { "LINEAR" } else { "CUBICSPLINE" },
         times,
         elements,
         exact: false,
