@@ -108,24 +108,35 @@ pub(super) fn read_external(
     Ok(data)
 }
 
+/// What is checked on the file's JSON before the `gltf` crate reads it,
+/// parsed once here: what the crate's validation indexes without checking
+/// ([`positions`]), and the channels it cannot read
+/// ([`extension_channels`]). JSON (or a GLB) the parser cannot read is
+/// left to the `gltf` crate, which gives its position.
+pub(super) fn precheck(bytes: &[u8], label: &str) -> Result<ExtensionChannels> {
+    let glb = if bytes.starts_with(b"glTF") {
+        match ::gltf::binary::Glb::from_slice(bytes) {
+            Ok(glb) => Some(glb),
+            Err(_) => return Ok(ExtensionChannels::default()),
+        }
+    } else {
+        None
+    };
+    let json: &[u8] = glb.as_ref().map_or(bytes, |g| &g.json);
+    // lossy: the gltf parser skips unknown fields without checking their
+    // UTF-8, so a stray byte there must not hide the rest from these checks
+    let text = String::from_utf8_lossy(json);
+    let Ok(mut v) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return Ok(ExtensionChannels::default());
+    };
+    positions(&v, label)?;
+    extension_channels(&mut v, glb, label)
+}
+
 /// What the `gltf` crate's validation indexes without checking (1.4.1:
 /// a mesh primitive's POSITION accessor), checked first so that it is an
 /// error, not a panic.
-pub(super) fn precheck(bytes: &[u8], label: &str) -> Result<()> {
-    let json: std::borrow::Cow<[u8]> = if bytes.starts_with(b"glTF") {
-        match ::gltf::binary::Glb::from_slice(bytes) {
-            Ok(glb) => glb.json,
-            Err(_) => return Ok(()), // the parser reports it
-        }
-    } else {
-        bytes.into()
-    };
-    // lossy: the gltf parser skips unknown fields without checking their
-    // UTF-8, so a stray byte there must not hide the rest from this check
-    let text = String::from_utf8_lossy(&json);
-    let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else {
-        return Ok(()); // the parser reports it, with its position
-    };
+fn positions(v: &serde_json::Value, label: &str) -> Result<()> {
     let accessors = v["accessors"].as_array().map_or(0, Vec::len);
     for (i, m) in v["meshes"].as_array().into_iter().flatten().enumerate() {
         for (j, p) in m["primitives"].as_array().into_iter().flatten().enumerate() {
@@ -197,6 +208,7 @@ pub(super) fn check_types(
 /// defines (no `node`: `KHR_animation_pointer`'s, which animate materials,
 /// cameras, lights …), which the `gltf` crate cannot read (its channel
 /// target requires `node`).
+#[derive(Default)]
 pub(super) struct ExtensionChannels {
     /// the file without them (`.gltf` JSON or `.glb` with its JSON chunk
     /// replaced); `None` where there are none (the bytes as they were)
@@ -210,39 +222,20 @@ pub(super) struct ExtensionChannels {
 }
 
 /// Finds the channels whose target has no `node` and an extension
-/// (named in `target.extensions`), takes them out and numbers the others as
-/// the file does. A target with neither `node` nor an extension is an
-/// error naming the animation and channel. JSON the parser cannot read is
-/// left to the `gltf` crate (which gives its position).
-pub(super) fn extension_channels(bytes: &[u8], label: &str) -> Result<ExtensionChannels> {
-    let unchanged = ExtensionChannels {
-        bytes: None,
-        dropped: vec![],
-        index: vec![],
-        emptied: vec![],
-    };
-    let glb = if bytes.starts_with(b"glTF") {
-        match ::gltf::binary::Glb::from_slice(bytes) {
-            Ok(glb) => Some(glb),
-            Err(_) => return Ok(unchanged), // the parser reports it
-        }
-    } else {
-        None
-    };
-    let json: &[u8] = glb.as_ref().map_or(bytes, |g| &g.json);
-    // (a quick look first: most files have no channel without a node)
-    let text = String::from_utf8_lossy(json);
-    let Ok(mut v) = serde_json::from_str::<serde_json::Value>(&text) else {
-        return Ok(unchanged);
-    };
+/// (named in `target.extensions`) in the file's JSON `v` (of `glb`, where it
+/// is one), takes them out and numbers the others as the file does. A
+/// target with neither `node` nor an extension, and a channel whose
+/// sampler, target, path or node the parser would refuse by position only,
+/// are errors naming the animation and channel.
+fn extension_channels(
+    v: &mut serde_json::Value,
+    glb: Option<::gltf::binary::Glb>,
+    label: &str,
+) -> Result<ExtensionChannels> {
     let Some(animations) = v.get_mut("animations").and_then(|a| a.as_array_mut()) else {
-        return Ok(unchanged);
+        return Ok(ExtensionChannels::default());
     };
-    let mut out = ExtensionChannels {
-        index: vec![],
-        emptied: vec![],
-        ..unchanged
-    };
+    let mut out = ExtensionChannels::default();
     for (ai, a) in animations.iter_mut().enumerate() {
         let name = a
             .get("name")
@@ -318,14 +311,9 @@ pub(super) fn extension_channels(bytes: &[u8], label: &str) -> Result<ExtensionC
         out.index.push(kept);
     }
     if out.dropped.is_empty() {
-        return Ok(ExtensionChannels {
-            bytes: None,
-            dropped: vec![],
-            index: vec![],
-            emptied: vec![],
-        });
+        return Ok(ExtensionChannels::default());
     }
-    let json = serde_json::to_vec(&v)
+    let json = serde_json::to_vec(&*v)
         .map_err(|e| gltf_error(label, format!("rewriting the JSON: {e}"), None))?;
     out.bytes = Some(match glb {
         Some(g) => ::gltf::binary::Glb {

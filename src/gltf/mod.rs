@@ -427,9 +427,8 @@ pub fn from_slice(
     label: &str,
     options: GltfOptions,
 ) -> Result<GltfFile> {
-    precheck(bytes, label)?;
-    // channels whose target an extension defines are listed, not read
-    let ext = checks::extension_channels(bytes, label)?;
+    // (and channels whose target an extension defines: listed, not read)
+    let ext = precheck(bytes, label)?;
     let bytes: &[u8] = ext.bytes.as_deref().unwrap_or(bytes);
     // the channel's index in the file
     let file_index = |a: usize, ci: usize| {
