@@ -37,7 +37,6 @@ pub mod bake;
 pub mod clip;
 pub mod cpu;
 pub mod crowd;
-pub mod crowd_file;
 pub mod curve;
 pub mod error;
 #[cfg(feature = "fuzzing")]

@@ -6,12 +6,12 @@ mod common;
 use common::truth::Truth;
 use common::*;
 use inbetween::crowd::LoopMode;
-use inbetween::crowd_file::{self, CrowdFile};
+use inbetween::crowd::{self, CrowdFile};
 use inbetween::{Error, Profile};
 use std::path::Path;
 
 fn parse_in(dir: &Path, text: &str) -> inbetween::Result<CrowdFile> {
-    crowd_file::parse("crowd.json", text, dir, false)
+    crowd::file::parse("crowd.json", text, dir, false)
 }
 
 fn parse(text: &str) -> inbetween::Result<CrowdFile> {
@@ -35,7 +35,7 @@ const LANE: &str = r#""lane": {"interpolation": "linear", "keys": [{"t": 0, "v":
 
 #[test]
 fn every_field_of_the_example_is_read() {
-    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let cf = crowd::file::load(Path::new("examples/crowd.json"), false).unwrap();
     assert_eq!(cf.paths, ["avenue", "loop", "walk"]);
     let c = &cf.crowd;
     // one agent, 200 from the counted emitter, 20 at 2 a second over 10 s,
@@ -44,7 +44,7 @@ fn every_field_of_the_example_is_read() {
     assert_eq!(cf.group.iter().filter(|g| g.is_some()).count(), 200);
     assert_eq!(
         cf.attributes,
-        [("size", 1), ("color", 4)].map(|(n, d)| crowd_file::Attribute {
+        [("size", 1), ("color", 4)].map(|(n, d)| crowd::Attribute {
             name: n.into(),
             dim: d
         })
@@ -156,7 +156,7 @@ fn emitters_give_the_same_agents_on_every_run_and_another_seed_others() {
 
 #[test]
 fn agents_walk_where_the_exact_constant_speed_walk_puts_them() {
-    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let cf = crowd::file::load(Path::new("examples/crowd.json"), false).unwrap();
     let c = &cf.crowd;
     let truths: Vec<Truth> = c.paths().iter().map(Truth::new).collect();
     let mut worst = 0.0f64;
@@ -248,7 +248,7 @@ fn errors_say_where() {
             .display()
     );
     assert!(parse_in(dir.path(), &outside).is_err());
-    assert!(crowd_file::parse("c.json", &outside, dir.path(), true).is_ok());
+    assert!(crowd::file::parse("c.json", &outside, dir.path(), true).is_ok());
 }
 
 #[test]
@@ -263,6 +263,112 @@ fn a_hundred_thousand_emitted_agents_parse_in_well_under_a_second() {
     assert_eq!(cf.crowd.agents().len(), 100_000);
     println!("10^5 agents parsed in {took:.3} s");
     assert!(took < 0.5, "{took} s");
+}
+
+/// The library's frame stream (`CrowdFile::frames`) gives the rows the
+/// command writes, on the CPU and (where there is one) the GPU: positions,
+/// headings, attributes and alive flags, frame by frame; a stream one
+/// frame late differs (negative control).
+#[test]
+fn the_frame_stream_gives_the_commands_rows() {
+    use inbetween::bake::Device;
+    let cf = crowd::file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let n = cf.crowd.agents().len();
+    let gpu = gpu();
+    let mut devices = vec![("cpu", Device::Cpu)];
+    if let Some(g) = &gpu {
+        devices.push(("gpu", Device::Gpu(g)));
+    }
+    for (name, device) in devices {
+        let out = run_ok(&[
+            "crowd",
+            "examples/crowd.json",
+            "--times",
+            "0:3:0.25",
+            "--device",
+            name,
+        ]);
+        let rows: Vec<Vec<f64>> = out
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), 13 * n, "{name}");
+        let times: Vec<f64> = rows.iter().step_by(n).map(|r| r[1]).collect();
+        let same = |a: f64, b: f32| (a.is_nan() && b.is_nan()) || a as f32 == b;
+        let matches = |frames: Vec<inbetween::crowd::Frame>| -> usize {
+            let mut equal = 0;
+            for (f, frame) in frames.iter().enumerate() {
+                let life = frame.particles.as_ref().expect("the file has particles");
+                for i in 0..n {
+                    let r = &rows[f * n + i];
+                    let alive = life.alive[i];
+                    let mut cells: Vec<f32> = vec![];
+                    for c in 0..3 {
+                        let nan = f32::NAN;
+                        cells.push(if alive {
+                            frame.samples.values[i][c]
+                        } else {
+                            nan
+                        });
+                    }
+                    for c in 0..3 {
+                        let nan = f32::NAN;
+                        cells.push(if alive {
+                            frame.samples.derivs[i][c]
+                        } else {
+                            nan
+                        });
+                    }
+                    cells.extend_from_slice(&life.values[i * life.width..(i + 1) * life.width]);
+                    cells.push(if alive { 1.0 } else { 0.0 });
+                    let ok = r[0] == f as f64
+                        && r[1] == frame.time
+                        && r[2] == i as f64
+                        && r[3..].iter().zip(&cells).all(|(a, b)| same(*a, *b));
+                    equal += ok as usize;
+                }
+            }
+            equal
+        };
+        let stream: Vec<_> = cf
+            .frames(times.iter().copied(), device)
+            .unwrap()
+            .collect::<inbetween::Result<_>>()
+            .unwrap();
+        assert_eq!(stream.len(), 13);
+        assert_eq!(matches(stream), 13 * n, "{name}: every row");
+        // negative control: each frame a quarter second late
+        let late: Vec<_> = cf
+            .frames(times.iter().map(|t| t + 0.25), device)
+            .unwrap()
+            .collect::<inbetween::Result<_>>()
+            .unwrap();
+        let equal = matches(late);
+        assert!(
+            equal < 13 * n / 2,
+            "{name}: {equal} rows equal a frame late"
+        );
+    }
+    // a CPU stream has no dispatch to record, nor an instance buffer
+    if let Some(g) = &gpu {
+        let mut frames = cf.frames([0.5], Device::Cpu).unwrap();
+        let mut e = g.device().create_command_encoder(&Default::default());
+        assert!(matches!(
+            frames.encode_next(&mut e),
+            Some(Err(Error::Usage(_)))
+        ));
+        assert!(frames.instances().is_none() && frames.gpu().is_none());
+        assert!(
+            frames.encode_next(&mut e).is_none(),
+            "one time: the stream has ended"
+        );
+    }
+    // a bad time is that frame's error; the stream goes on
+    let mut frames = cf.frames([f64::NAN, 1.0], Device::Cpu).unwrap();
+    assert!(frames.next().unwrap().is_err());
+    assert_eq!(frames.next().unwrap().unwrap().index, 1);
+    assert!(frames.next().is_none());
 }
 
 #[test]
@@ -292,7 +398,7 @@ fn the_command_writes_every_agent_at_every_frame() {
         );
     }
     // and what the library computes
-    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let cf = crowd::file::load(Path::new("examples/crowd.json"), false).unwrap();
     let out = cf.crowd.eval_cpu(1.25).unwrap();
     let life = cf.particles_at(1.25);
     for (i, r) in one.iter().enumerate() {
@@ -503,7 +609,7 @@ fn the_command_on_the_gpu_writes_each_frame_the_gpu_computes() {
         .skip(1)
         .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
         .collect();
-    let cf = crowd_file::load(Path::new("examples/crowd.json"), false).unwrap();
+    let cf = crowd::file::load(Path::new("examples/crowd.json"), false).unwrap();
     let up = gpu.upload_crowd(&cf.crowd).unwrap();
     let n = cf.crowd.agents().len();
     let mut compared = 0;

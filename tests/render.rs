@@ -486,7 +486,7 @@ fn a_hundred_thousand_agents_render() {
 fn dead_particles_are_not_drawn() {
     let Some(g) = gpu() else { return };
     let cf =
-        inbetween::crowd_file::load(std::path::Path::new("examples/crowd.json"), false).unwrap();
+        inbetween::crowd::file::load(std::path::Path::new("examples/crowd.json"), false).unwrap();
     let life = cf.particles_at(15.0);
     assert!(
         life.alive.iter().filter(|a| !**a).count() == 200,

@@ -2,6 +2,7 @@
 
 mod bench;
 mod crowd;
+mod demo;
 mod gltf;
 mod output;
 mod plot;

@@ -4,8 +4,7 @@
 
 use super::outln;
 use super::output::Output;
-use inbetween::crowd::Crowd;
-use inbetween::gpu::{Gpu, GpuCrowd};
+use inbetween::crowd::Frames;
 use inbetween::render::{Renderer, View};
 use inbetween::{Error, Result};
 use std::path::Path;
@@ -182,17 +181,21 @@ fn gif_frame(w: u16, h: u16, rgba: &mut [u8]) -> gif::Frame<'static> {
     gif::Frame::from_palette_pixels(w, h, pixels, palette.concat(), None)
 }
 
-/// Draws `crowd` (uploaded as `up`; particles not alive are hidden by the
-/// frame's own flags) at `times` into `path`; prints what it took.
-pub fn render(
-    gpu: &Gpu,
-    crowd: &Crowd,
-    mut up: GpuCrowd,
+/// Draws the first `count` frames of `frames` (a GPU stream; particles
+/// not alive are hidden by the frame's own flags) into `path`, each
+/// computed and drawn in one submission from the crowd's instance buffer;
+/// prints what it took.
+pub fn render<I: Iterator<Item = f64>>(
+    mut frames: Frames<'_, I>,
     path: &Path,
     (w, h): (u32, u32),
-    times: &[f64],
+    count: usize,
     fps: f64,
 ) -> Result<()> {
+    let gpu = frames
+        .gpu()
+        .ok_or_else(|| Error::Usage("--render draws on the GPU".into()))?;
+    let crowd = frames.crowd();
     let kind = kind(path)?;
     if kind == Kind::Gif && (w > 65535 || h > 65535) {
         return Err(Error::Usage("--size: GIF sides are at most 65535".into()));
@@ -200,16 +203,19 @@ pub fn render(
     let t0 = Instant::now();
     let r = Renderer::new(gpu, crowd, View::new(w, h))?;
     let setup = t0.elapsed().as_secs_f64();
-    let frames = if kind == Kind::Png { 1 } else { times.len() };
+    let count = if kind == Kind::Png { 1 } else { count };
     let mut out = Output::open(Some(path))?;
-    let mut enc = Encoder::new(kind, &mut out, (w, h), frames, fps)?;
-    let bar = super::progress::bar(frames as u64, "render", "frames");
+    let mut enc = Encoder::new(kind, &mut out, (w, h), count, fps)?;
+    let bar = super::progress::bar(count as u64, "render", "frames");
     let (mut gpu_s, mut encode_s) = (0.0, 0.0);
-    for &t in &times[..frames] {
+    for _ in 0..count {
         let t1 = Instant::now();
         let mut e = gpu.device().create_command_encoder(&Default::default());
-        gpu.encode_frame(&mut up, &mut e, t)?;
-        let instances = up
+        match frames.encode_next(&mut e) {
+            Some(r) => r?,
+            None => break,
+        };
+        let instances = frames
             .instances()
             .ok_or_else(|| Error::Gpu("no instance buffer after a frame".into()))?;
         r.draw(&mut e, instances);
@@ -225,11 +231,11 @@ pub fn render(
     enc.finish()?;
     out.commit()?;
     outln!(
-        "render: {} ({frames} frame(s), {w}x{h}, {} agents); renderer set-up {setup:.2} s, {:.1} ms a frame to compute, draw and copy out, {:.1} ms a frame to encode",
+        "render: {} ({count} frame(s), {w}x{h}, {} agents); renderer set-up {setup:.2} s, {:.1} ms a frame to compute, draw and copy out, {:.1} ms a frame to encode",
         path.display(),
         crowd.agents().len(),
-        1e3 * gpu_s / frames as f64,
-        1e3 * encode_s / frames as f64
+        1e3 * gpu_s / count as f64,
+        1e3 * encode_s / count as f64
     );
     Ok(())
 }

@@ -94,6 +94,11 @@ impl Times {
         }
     }
 
+    /// Every time, in order.
+    pub fn iter(&self) -> impl Iterator<Item = f64> + Clone + '_ {
+        (0..self.len()).map(|i| self.at(i))
+    }
+
     /// Times `r`.
     pub fn chunk(&self, r: Range<usize>) -> Vec<f64> {
         r.map(|i| self.at(i)).collect()

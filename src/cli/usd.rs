@@ -8,8 +8,8 @@
 
 use super::output::Output;
 use glam::{DQuat, DVec3};
-use inbetween::crowd_file::{CrowdFile, Particles};
-use inbetween::{Error, Result, Samples};
+use inbetween::crowd::{CrowdFile, Frames};
+use inbetween::{Error, Result};
 use std::io::{BufWriter, Read, Seek, Write};
 
 /// One time-sampled attribute: its declaration and its samples so far.
@@ -89,14 +89,13 @@ fn num(x: f32) -> String {
     }
 }
 
-/// Writes the crowd of `cf` at `times` (time codes 0, 1, …, at `fps` a
-/// second) to `out`, each frame from `frame`.
-pub fn write(
+/// Writes the crowd of `cf`, each frame of `frames` (time codes 0, 1, …,
+/// at `fps` a second), to `out`.
+pub fn write<I: Iterator<Item = f64>>(
     cf: &CrowdFile,
-    times: &super::table::Times,
     fps: f64,
     mut out: Output,
-    mut frame: impl FnMut(f64) -> Result<(Samples, Particles)>,
+    frames: Frames<'_, I>,
 ) -> Result<()> {
     let crowd = &cf.crowd;
     let n = crowd.agents().len();
@@ -146,9 +145,16 @@ pub fn write(
         }
         at += a.dim;
     }
-    for f in 0..times.len() {
-        let t = times.at(f);
-        let (s, life) = frame(t)?;
+    // (how many frames, and the first one's time)
+    let (mut count, mut t0) = (0usize, 0.0);
+    for frame in frames {
+        let frame = frame?;
+        let f = frame.index;
+        if f == 0 {
+            t0 = frame.time;
+        }
+        count += 1;
+        let (s, life) = (frame.samples, frame.particles.unwrap_or_default());
         let alive = |i: usize| life.alive[i];
         positions.frame(
             f,
@@ -203,7 +209,7 @@ pub fn write(
             )?;
         }
     }
-    let last = times.len().saturating_sub(1);
+    let last = count.saturating_sub(1);
     let head = format!(
         r#"#usda 1.0
 (
@@ -226,8 +232,7 @@ def Xform "Crowd"
         rel prototypes = </Crowd/Agents/Prototypes/Arrow>
 "#,
         version = env!("CARGO_PKG_VERSION"),
-        t0 = if times.len() > 0 { times.at(0) } else { 0.0 },
-        frames = times.len(),
+        frames = count,
         axis = if z_up { "Z" } else { "Y" },
         ids = (0..n).map(|i| i.to_string()).collect::<Vec<_>>().join(", "),
         protos = vec!["0"; n].join(", "),

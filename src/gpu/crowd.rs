@@ -7,7 +7,7 @@ use super::{
     workgroups,
 };
 use crate::crowd::Crowd;
-use crate::crowd_file::{CrowdFile, Particles};
+use crate::crowd::{CrowdFile, Particles};
 use crate::error::Result;
 use crate::packed::batch::Samples;
 use crate::packed::layout::{

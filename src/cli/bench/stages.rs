@@ -131,7 +131,7 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
     }
     // the bench's crowd and the demo's (`inbetween crowd` defaults) side by side
     for (agents, label) in [(nq / 4, "bench"), (100_000, "demo")] {
-        let crowd = crate::cli::crowd::demo_crowd(agents, 1000)?;
+        let crowd = crate::cli::demo::demo_crowd(agents, 1000)?;
         crowd_rows(&crowd, label, threads, gpu, rows)?;
     }
     // per-frame host cost of a crowd frame that stays on the GPU: the
@@ -144,7 +144,7 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
             &[(1000, 200), (100_000, 40), (1_000_000, 8)]
         };
         for &(agents, frames) in sizes {
-            let crowd = crate::cli::crowd::demo_crowd(agents, 100)?;
+            let crowd = crate::cli::demo::demo_crowd(agents, 100)?;
             let mut up = g.upload_crowd(&crowd)?;
             g.crowd_frame(&mut up, 0.0)?;
             g.wait()?;
@@ -179,7 +179,7 @@ pub(super) fn velocity(b: &mut Bench) -> Result<()> {
         }
         // a frame drawn (inbetween::render, 640 x 360, from the instance
         // buffer) against the frame alone, each waited for
-        let crowd = crate::cli::crowd::demo_crowd(100_000, 1000)?;
+        let crowd = crate::cli::demo::demo_crowd(100_000, 1000)?;
         let mut up = g.upload_crowd(&crowd)?;
         let r =
             inbetween::render::Renderer::new(g, &crowd, inbetween::render::View::new(640, 360))?;

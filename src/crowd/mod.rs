@@ -2,6 +2,15 @@
 //! its own start, duration, velocity profile and loop mode, evaluated
 //! together at a frame time on the GPU or the CPU.
 
+mod emit;
+pub mod file;
+mod frames;
+mod particles;
+
+pub use file::CrowdFile;
+pub use frames::{Frame, Frames};
+pub use particles::{Attribute, Particles};
+
 use crate::arclen::{self, ArcTable, Path};
 use crate::cpu::fast::Threads;
 use crate::cpu::lanes::crowd_agents;

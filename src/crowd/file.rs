@@ -1,0 +1,672 @@
+//! Crowd files: a crowd's paths, profiles, agents and emitters in JSON
+//! (`"version": 1`; the schema is `schemas/crowd.schema.json`).
+//!
+//! ```json
+//! {
+//!   "version": 1,
+//!   "up": [0, 1, 0],
+//!   "paths": {
+//!     "lane": { "interpolation": "catmull-rom", "keys": [ {"t": 0, "v": [0, 0, 0]}, {"t": 4, "v": [20, 0, 5]} ] },
+//!     "walk": { "file": "walk.json", "channel": "position" },
+//!     "root": { "gltf": "rig.glb", "animation": "walk", "node": "root" }
+//!   },
+//!   "profiles": { "stroll": "ease:0.2,0.8", "hesitant": [[0, 0], [0.5, 0.3], [1, 1]] },
+//!   "agents": [ { "path": "lane", "start": 0, "speed": 1.4, "profile": "stroll", "offset": 0.5 } ],
+//!   "emitters": [ { "path": "walk", "seed": 7, "count": 100, "start": {"uniform": [0, 5]},
+//!                   "speed": {"normal": [1.4, 0.1]}, "offset": {"uniform": [-1, 1]},
+//!                   "profile": {"constant": 3, "stroll": 1}, "loop": "loop" } ]
+//! }
+//! ```
+//!
+//! Errors are [`Error::File`] at the line and column of what is wrong (the
+//! path, agent or emitter; the key for an inline path's key), like
+//! keyframe files.
+
+use super::emit::{Dist, Draws, Mix};
+use super::{Agent, Attribute, Crowd, LoopMode};
+use crate::error::{Error, Result};
+use crate::json::{self, Ctx, Entries, offset_of};
+use crate::track::Track;
+use crate::velocity::Profile;
+use glam::DVec3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+use serde_json::value::RawValue;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// The most agents one crowd file may make (explicit and emitted).
+pub const MAX_AGENTS: usize = 1 << 27;
+
+/// A loaded crowd file: the crowd, the names of its paths and profiles by
+/// index (as the agents' `path` and `profile` refer to them), and its
+/// particles: which agents live only for their duration, and the
+/// attributes they carry over their age.
+#[derive(Debug, Clone)]
+pub struct CrowdFile {
+    /// The crowd (tables built, agents validated).
+    pub crowd: Crowd,
+    /// Path names, in file order.
+    pub paths: Vec<String>,
+    /// Profile names, in order of first use.
+    pub profiles: Vec<String>,
+    /// Every attribute any particle emitter names (`size`, `color`, …),
+    /// with its components, in order of first appearance.
+    pub attributes: Vec<Attribute>,
+    /// Per agent: the particle emitter it comes from (an index into
+    /// `groups`), or `None` for a walker (alive at every time).
+    pub group: Vec<Option<u32>>,
+    /// Per particle emitter: its track over age for each of `attributes`
+    /// (`None` where it has none: NaN in the output).
+    pub groups: Vec<Vec<Option<Track>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileDef<'a> {
+    version: u32,
+    #[serde(default)]
+    up: Option<[f64; 3]>,
+    #[serde(default)]
+    table: Option<usize>,
+    #[serde(default)]
+    newton: Option<u32>,
+    #[serde(borrow)]
+    paths: Entries<'a>,
+    #[serde(borrow, default)]
+    profiles: Option<Entries<'a>>,
+    #[serde(borrow, default)]
+    agents: Vec<&'a RawValue>,
+    #[serde(borrow, default)]
+    emitters: Vec<&'a RawValue>,
+}
+
+/// Which kind of path entry: a reference has `file` or `gltf`.
+#[derive(Deserialize)]
+struct PathProbe {
+    file: Option<serde::de::IgnoredAny>,
+    gltf: Option<serde::de::IgnoredAny>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileRef {
+    file: String,
+    channel: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GltfRef {
+    gltf: String,
+    animation: String,
+    node: String,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ProfileDef {
+    Name(String),
+    Points(Vec<[f64; 2]>),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AgentDef {
+    path: String,
+    #[serde(default)]
+    start: f64,
+    duration: Option<f64>,
+    speed: Option<f64>,
+    profile: Option<String>,
+    #[serde(rename = "loop")]
+    loop_mode: Option<String>,
+    #[serde(default)]
+    offset: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EmitterDef<'a> {
+    path: Mix,
+    seed: u64,
+    count: Option<usize>,
+    rate: Option<f64>,
+    from: Option<f64>,
+    until: Option<f64>,
+    start: Option<Dist>,
+    duration: Option<Dist>,
+    speed: Option<Dist>,
+    offset: Option<Dist>,
+    profile: Option<Mix>,
+    #[serde(rename = "loop")]
+    loop_mode: Option<String>,
+    #[serde(default)]
+    particles: bool,
+    #[serde(borrow, default)]
+    attributes: Option<Entries<'a>>,
+}
+
+fn loop_of(name: Option<&str>) -> std::result::Result<LoopMode, String> {
+    match name.unwrap_or("once") {
+        "once" => Ok(LoopMode::Once),
+        "loop" => Ok(LoopMode::Loop),
+        "ping-pong" => Ok(LoopMode::PingPong),
+        other => Err(format!("loop '{other}': expected once, loop or ping-pong")),
+    }
+}
+
+/// Names to indices, in order of first use.
+struct Names<T> {
+    index: HashMap<String, u32>,
+    names: Vec<String>,
+    items: Vec<T>,
+}
+
+impl<T> Default for Names<T> {
+    fn default() -> Self {
+        Self {
+            index: HashMap::new(),
+            names: vec![],
+            items: vec![],
+        }
+    }
+}
+
+impl<T> Names<T> {
+    fn add(&mut self, name: &str, item: T) -> u32 {
+        let i = self.items.len() as u32;
+        self.index.insert(name.to_owned(), i);
+        self.names.push(name.to_owned());
+        self.items.push(item);
+        i
+    }
+}
+
+/// Reads and parses a crowd file; references resolve against its folder
+/// (`anywhere`: also outside it, for files you trust).
+/// Errors: [`Error::Io`] when it cannot be read, else those of [`parse`].
+pub fn load(path: &Path, anywhere: bool) -> Result<CrowdFile> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let src = std::str::from_utf8(&bytes).map_err(|e| Error::File {
+        file: path.display().to_string(),
+        line: 1,
+        column: e.valid_up_to() + 1,
+        message: "the file is not UTF-8 text".into(),
+        inner: None,
+    })?;
+    parse(
+        &path.display().to_string(),
+        src,
+        path.parent().unwrap_or(Path::new(".")),
+        anywhere,
+    )
+}
+
+/// Parses a crowd file's text; `file` names it in errors, `dir` is where
+/// `file` and `gltf` references are looked up (only inside it unless
+/// `anywhere`; each referenced file is read once).
+///
+/// Agents: `duration` (seconds for the whole path) or `speed` (units per
+/// second under the constant profile: length / speed), `start` (0),
+/// `profile` (a name from `profiles` or `constant`, `ease-sine`,
+/// `ease:A,B`; `constant` by default), `loop` (`once`, `loop`,
+/// `ping-pong`), `offset` (see [`Agent::offset`]). Emitters make agents
+/// from their `seed` (ChaCha8; the same agents on every machine): `count`
+/// agents with `start` drawn (or uniform over `[from, until]`, or `from`),
+/// or one every `1/rate` seconds from `from` while before `until`; each
+/// draws, in this order, its path (a name or a weighted mix), start,
+/// duration or speed, offset and profile (a name or a mix). Numbers may be
+/// `{"uniform": [low, high]}` or `{"normal": [mean, sd]}` (clamped to 3
+/// sd; a speed or duration must stay above 0 over that range). An emitter
+/// with `"particles": true` makes particles (see
+/// [`CrowdFile::particles_at`]; no loop) with `attributes`: channels of
+/// the keyframe format over the particle's age in `[0, 1]`.
+///
+/// Errors: [`Error::File`] at the line and column of the path, profile,
+/// agent or emitter at fault (a reference that cannot be read or leads out
+/// of `dir`, an unknown name, a duration and a speed both or neither,
+/// more than [`MAX_AGENTS`], and every error of [`Crowd::new`]).
+pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdFile> {
+    let src = json::without_bom(src);
+    let cx = Ctx::new(file, &src);
+    let src: &str = &src;
+    let doc: FileDef = serde_json::from_str(src).map_err(|e| cx.serde(0, e, "crowd file"))?;
+    if doc.version != 1 {
+        return Err(cx.at(
+            0,
+            format!("version {}: this build reads version 1", doc.version),
+            None,
+        ));
+    }
+    let mut p = Parser {
+        cx: &cx,
+        src,
+        dir,
+        anywhere,
+        paths: Names::default(),
+        path_at: vec![],
+        docs: HashMap::new(),
+        models: HashMap::new(),
+        profiles: Names::default(),
+        declared: HashMap::new(),
+        lengths: HashMap::new(),
+        agents: vec![],
+        made_at: vec![],
+        attributes: vec![],
+        groups: vec![],
+        group: vec![],
+    };
+    for (name, raw) in &doc.paths.0 {
+        p.path(name, raw)?;
+    }
+    p.declare_profiles(doc.profiles.as_ref())?;
+    for (i, raw) in doc.agents.iter().enumerate() {
+        p.agent(i, raw)?;
+    }
+    p.group = vec![None; p.agents.len()];
+    for (i, raw) in doc.emitters.iter().enumerate() {
+        p.emitter(i, raw)?;
+    }
+    p.finish(doc.up, doc.table, doc.newton)
+}
+
+/// A crowd file on its way in: each section adds to what the ones before
+/// it made.
+struct Parser<'a> {
+    cx: &'a Ctx<'a>,
+    src: &'a str,
+    dir: &'a Path,
+    anywhere: bool,
+    paths: Names<Track>,
+    /// Per path, the byte offset of its entry.
+    path_at: Vec<usize>,
+    /// Each referenced keyframe file and glTF file, read once.
+    docs: HashMap<PathBuf, json::Document>,
+    models: HashMap<PathBuf, crate::gltf::GltfFile>,
+    /// The file's profiles, then built-in names as they are used.
+    profiles: Names<Profile>,
+    declared: HashMap<String, (Profile, usize)>,
+    /// Each path's length, measured once for the speeds that use it.
+    lengths: HashMap<u32, f64>,
+    agents: Vec<Agent>,
+    /// The byte offset each agent comes from (its entry or its emitter).
+    made_at: Vec<usize>,
+    attributes: Vec<Attribute>,
+    groups: Vec<Vec<Option<Track>>>,
+    group: Vec<Option<u32>>,
+}
+
+impl Parser<'_> {
+    /// `"paths"`: one entry, inline keys or a reference.
+    fn path(&mut self, name: &str, raw: &RawValue) -> Result<()> {
+        let (cx, base) = (self.cx, offset_of(self.src, raw));
+        let here = |m: String| cx.at(base, format!("path '{name}': {m}"), None);
+        let probe: PathProbe = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("path '{name}'")))?;
+        let track = if probe.file.is_some() {
+            let r: FileRef = serde_json::from_str(raw.get())
+                .map_err(|e| cx.serde(base, e, &format!("path '{name}'")))?;
+            self.file_path(&r).map_err(here)?
+        } else if probe.gltf.is_some() {
+            let r: GltfRef = serde_json::from_str(raw.get())
+                .map_err(|e| cx.serde(base, e, &format!("path '{name}'")))?;
+            self.gltf_path(&r).map_err(here)?
+        } else {
+            json::channel(cx, name, raw)?.0
+        };
+        if !track.interpolation().is_piecewise() {
+            return Err(here(format!(
+                "a {} channel; crowd paths are piecewise (step, linear, hermite, catmull-rom, cardinal, kochanek-bartels, bezier)",
+                track.interpolation().name()
+            )));
+        }
+        self.path_at.push(base);
+        self.paths.add(name, track);
+        Ok(())
+    }
+
+    /// A reference inside the crowd file's folder (or anywhere, when
+    /// allowed), or the message why not.
+    fn resolve(&self, rel: &str) -> std::result::Result<PathBuf, String> {
+        crate::error::resolve_inside(
+            self.dir,
+            rel,
+            self.anywhere,
+            "reference",
+            "the crowd file's",
+        )
+    }
+
+    /// A path from a keyframe file's channel.
+    fn file_path(&mut self, r: &FileRef) -> std::result::Result<Track, String> {
+        let p = self.resolve(&r.file)?;
+        if !self.docs.contains_key(&p) {
+            let d = json::load(&p).map_err(|e| e.to_string())?;
+            self.docs.insert(p.clone(), d);
+        }
+        self.docs[&p]
+            .clip
+            .channel(&r.channel)
+            .cloned()
+            .ok_or_else(|| format!("'{}' has no channel '{}'", r.file, r.channel))
+    }
+
+    /// A path from the translation of a glTF animation's node.
+    fn gltf_path(&mut self, r: &GltfRef) -> std::result::Result<Track, String> {
+        let p = self.resolve(&r.gltf)?;
+        if !self.models.contains_key(&p) {
+            let options = crate::gltf::GltfOptions {
+                allow_outside_folder: self.anywhere,
+                ..Default::default()
+            };
+            let m = crate::gltf::load(&p, options).map_err(|e| e.to_string())?;
+            self.models.insert(p.clone(), m);
+        }
+        let a = self.models[&p]
+            .animation(&r.animation)
+            .ok_or_else(|| format!("'{}' has no animation '{}'", r.gltf, r.animation))?;
+        a.channels
+            .iter()
+            .find(|c| c.node_name == r.node && c.path == crate::gltf::TargetPath::Translation)
+            .and_then(|c| match &c.tracks {
+                crate::gltf::ChannelTracks::Vector(t) => Some(t.clone()),
+                _ => None,
+            })
+            .ok_or_else(|| {
+                format!(
+                    "animation '{}' of '{}' does not move the translation of node '{}'",
+                    r.animation, r.gltf, r.node
+                )
+            })
+    }
+
+    /// `"profiles"`: named profiles, registered when an agent first uses
+    /// them.
+    fn declare_profiles(&mut self, entries: Option<&Entries>) -> Result<()> {
+        let cx = self.cx;
+        for (name, raw) in entries.map(|e| e.0.as_slice()).unwrap_or_default() {
+            let base = offset_of(self.src, raw);
+            let def: ProfileDef = serde_json::from_str(raw.get())
+                .map_err(|e| cx.serde(base, e, &format!("profile '{name}'")))?;
+            let p = match def {
+                ProfileDef::Name(s) => Profile::parse(&s),
+                ProfileDef::Points(pts) => {
+                    let p = Profile::Table(pts.iter().map(|p| (p[0], p[1])).collect());
+                    p.validate().map(|()| p)
+                }
+            }
+            .map_err(|e| cx.at(base, format!("profile '{name}': {e}"), None))?;
+            self.declared.insert(name.clone(), (p, base));
+        }
+        Ok(())
+    }
+
+    /// A profile's index by name: the file's, or a built-in one.
+    fn profile(&mut self, name: &str) -> std::result::Result<u32, String> {
+        if let Some(&i) = self.profiles.index.get(name) {
+            return Ok(i);
+        }
+        let p = match self.declared.get(name) {
+            Some((p, _)) => p.clone(),
+            None => Profile::parse(name).map_err(|_| {
+                format!("profile '{name}' is neither in \"profiles\" nor constant, ease-sine or ease:A,B")
+            })?,
+        };
+        Ok(self.profiles.add(name, p))
+    }
+
+    /// A path's index by name.
+    fn path_index(&self, name: &str) -> std::result::Result<u32, String> {
+        self.paths
+            .index
+            .get(name)
+            .copied()
+            .ok_or_else(|| format!("no path '{name}' in \"paths\""))
+    }
+
+    /// [`Crowd::duration_for_speed`]'s rule, each path measured once.
+    fn for_speed(&mut self, path: u32, speed: f64) -> f64 {
+        let paths = &self.paths.items;
+        let len = *self
+            .lengths
+            .entry(path)
+            .or_insert_with(|| crate::arclen::length(&paths[path as usize], 1e-9));
+        (len / speed).max(Crowd::MIN_DURATION)
+    }
+
+    /// `"agents"`: one agent.
+    fn agent(&mut self, i: usize, raw: &RawValue) -> Result<()> {
+        let (cx, base) = (self.cx, offset_of(self.src, raw));
+        let here = |m: String| cx.at(base, format!("agent {i}: {m}"), None);
+        let a: AgentDef = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("agent {i}")))?;
+        let path = self.path_index(&a.path).map_err(here)?;
+        let duration = match (a.duration, a.speed) {
+            (Some(d), None) => d,
+            (None, Some(s)) if s.is_finite() && s > 0.0 => self.for_speed(path, s),
+            (None, Some(s)) => return Err(here(format!("speed {s} is not a number > 0"))),
+            _ => return Err(here("give one of duration and speed".into())),
+        };
+        let agent = Agent {
+            path,
+            profile: self
+                .profile(a.profile.as_deref().unwrap_or("constant"))
+                .map_err(here)?,
+            start: a.start,
+            duration,
+            loop_mode: loop_of(a.loop_mode.as_deref()).map_err(here)?,
+            offset: a.offset,
+        };
+        self.agents.push(agent);
+        self.made_at.push(base);
+        Ok(())
+    }
+
+    /// `"emitters"`: one emitter's agents (or particles), drawn from its
+    /// seed.
+    fn emitter(&mut self, i: usize, raw: &RawValue) -> Result<()> {
+        let (cx, base) = (self.cx, offset_of(self.src, raw));
+        let here = |m: String| cx.at(base, format!("emitter {i}: {m}"), None);
+        let e: EmitterDef = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("emitter {i}")))?;
+        let attrs = e
+            .attributes
+            .as_ref()
+            .map(|a| a.0.as_slice())
+            .unwrap_or_default();
+        if !attrs.is_empty() && !e.particles {
+            return Err(here(
+                "attributes are for particles (\"particles\": true)".into(),
+            ));
+        }
+        if e.particles && e.loop_mode.as_deref().is_some_and(|l| l != "once") {
+            return Err(here("particles live once: no loop".into()));
+        }
+        let tracks = self.particle_attributes(attrs)?;
+        let this_group = e.particles.then(|| {
+            self.groups.push(tracks);
+            (self.groups.len() - 1) as u32
+        });
+        let count = emitter_count(&e).map_err(here)?;
+        if self.agents.len().saturating_add(count) > MAX_AGENTS {
+            return Err(here(format!(
+                "{count} agents, past the limit of {MAX_AGENTS} a crowd file"
+            )));
+        }
+        let draws = emitter_draws(e).map_err(here)?;
+        let loop_mode = draws.loop_mode;
+        crate::error::try_reserve(&mut self.agents, count, "crowd agents")?;
+        crate::error::try_reserve(&mut self.made_at, count, "crowd agents")?;
+        crate::error::try_reserve(&mut self.group, count, "crowd agents")?;
+        let mut r = ChaCha8Rng::seed_from_u64(draws.seed);
+        for k in 0..count {
+            let d = draws.draw(k, &mut r);
+            let path = self.path_index(d.path).map_err(here)?;
+            let duration = if draws.by_speed {
+                self.for_speed(path, d.timing)
+            } else {
+                d.timing
+            };
+            let profile = self.profile(d.profile).map_err(here)?;
+            self.agents.push(Agent {
+                path,
+                profile,
+                start: d.start,
+                duration,
+                loop_mode,
+                offset: d.offset,
+            });
+            self.made_at.push(base);
+            self.group.push(this_group);
+        }
+        Ok(())
+    }
+
+    /// A particle emitter's attribute tracks, in the order of the file's
+    /// attributes (new names added to it, `None` where it has none).
+    fn particle_attributes(&mut self, attrs: &[(String, &RawValue)]) -> Result<Vec<Option<Track>>> {
+        let mut tracks: Vec<Option<Track>> = vec![None; self.attributes.len()];
+        for (name, raw) in attrs {
+            let (t, _) = json::channel(self.cx, name, raw)?;
+            let k = match self.attributes.iter().position(|a| &a.name == name) {
+                Some(k) if self.attributes[k].dim != t.dim() => {
+                    return Err(self.cx.at(
+                        offset_of(self.src, raw),
+                        format!(
+                            "attribute '{name}': {} components, {} in an earlier emitter",
+                            t.dim(),
+                            self.attributes[k].dim
+                        ),
+                        None,
+                    ));
+                }
+                Some(k) => k,
+                None => {
+                    self.attributes.push(Attribute {
+                        name: name.clone(),
+                        dim: t.dim(),
+                    });
+                    for g in &mut self.groups {
+                        g.push(None);
+                    }
+                    tracks.push(None);
+                    self.attributes.len() - 1
+                }
+            };
+            tracks[k] = Some(t);
+        }
+        Ok(tracks)
+    }
+
+    /// The crowd: `up`, tables and Newton steps, every agent validated
+    /// (an agent's error at the agent or its emitter, a path's at the
+    /// path).
+    fn finish(
+        self,
+        up: Option<[f64; 3]>,
+        table: Option<usize>,
+        newton: Option<u32>,
+    ) -> Result<CrowdFile> {
+        let cx = self.cx;
+        let up = up.map(DVec3::from_array).unwrap_or(DVec3::Y);
+        if !(up.is_finite() && up.length() > 0.0 && up.normalize().as_vec3().is_finite()) {
+            return Err(cx.at(
+                0,
+                format!("up {up}: expected a finite, non-zero vector"),
+                None,
+            ));
+        }
+        let (made_at, path_at, index) = (&self.made_at, &self.path_at, &self.paths.index);
+        let crowd = Crowd::with_options(
+            self.paths.items,
+            self.profiles.items,
+            self.agents,
+            table.unwrap_or(Crowd::DEFAULT_TABLE),
+            newton.unwrap_or(Crowd::DEFAULT_NEWTON),
+        )
+        .and_then(|c| c.with_up(up))
+        .map_err(|e| {
+            let at = match &e {
+                Error::BadAgent { agent, .. } => made_at.get(*agent).copied(),
+                _ => e
+                    .at()
+                    .and_then(|a| index.get(&a.channel))
+                    .map(|&i| path_at[i as usize]),
+            };
+            cx.at(at.unwrap_or(0), e.to_string(), Some(e))
+        })?;
+        Ok(CrowdFile {
+            crowd,
+            paths: self.paths.names,
+            profiles: self.profiles.names,
+            attributes: self.attributes,
+            group: self.group,
+            groups: self.groups,
+        })
+    }
+}
+
+/// How many agents an emitter makes: `count`, or one every `1/rate`
+/// seconds over `[from, until)`.
+fn emitter_count(e: &EmitterDef) -> std::result::Result<usize, String> {
+    match (e.count, e.rate) {
+        (Some(n), None) => Ok(n),
+        (None, Some(rate)) => {
+            let (Some(from), Some(until)) = (e.from, e.until) else {
+                return Err("a rate needs from and until".into());
+            };
+            if e.start.is_some() {
+                return Err("a rate spaces the starts itself: no start with it".into());
+            }
+            if !(rate.is_finite() && rate > 0.0 && from.is_finite() && until.is_finite()) {
+                return Err(format!(
+                    "rate {rate} over [{from}, {until}]: expected finite numbers, the rate > 0"
+                ));
+            }
+            let n = ((until - from) * rate).ceil().max(0.0);
+            if n > MAX_AGENTS as f64 {
+                return Err(format!(
+                    "rate {rate} over [{from}, {until}] makes {n:e} agents, past the limit of {MAX_AGENTS}"
+                ));
+            }
+            Ok(n as usize)
+        }
+        _ => Err("give one of count and rate".into()),
+    }
+}
+
+/// What an emitter draws for each agent, checked.
+fn emitter_draws(e: EmitterDef) -> std::result::Result<Draws, String> {
+    let start = match (e.start, e.from, e.until, e.rate) {
+        (Some(d), _, _, _) => Some(d),
+        (None, Some(a), Some(b), None) if a <= b => Some(Dist::Uniform(a, b)),
+        (None, Some(a), Some(b), None) => return Err(format!("from {a} is after until {b}")),
+        (None, from, _, None) => Some(Dist::Fixed(from.unwrap_or(0.0))),
+        _ => None,
+    };
+    let (timing, by_speed) = match (e.duration, e.speed) {
+        (Some(d), None) => (d, false),
+        (None, Some(s)) => (s, true),
+        _ => return Err("give one of duration and speed".into()),
+    };
+    let (lo, _) = timing.bounds();
+    if lo.is_nan() || lo <= 0.0 {
+        return Err(format!(
+            "{} can reach {lo}: it must stay above 0",
+            if by_speed { "speed" } else { "duration" }
+        ));
+    }
+    Ok(Draws {
+        seed: e.seed,
+        path: e.path,
+        start,
+        spaced: (e.rate.unwrap_or(1.0), e.from.unwrap_or(0.0)),
+        timing,
+        by_speed,
+        offset: e.offset,
+        profile: e.profile.unwrap_or_else(|| Mix::one("constant")),
+        loop_mode: loop_of(e.loop_mode.as_deref())?,
+    })
+}
