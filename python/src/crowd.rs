@@ -1,0 +1,495 @@
+//! Crowds: agents on paths, frames of positions, headings and particles.
+
+use crate::arclen::profile_of;
+use crate::convert::{contiguous, index_of, py_err, shaped, value_error};
+use crate::gpu::pick_device;
+use crate::tracks::Track;
+use inbetween::Profile;
+use inbetween::crowd::{Agent, LoopMode};
+use inbetween::gpu::Gpu as CoreGpu;
+use numpy::ndarray::Array2;
+use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1};
+use pyo3::prelude::*;
+use std::sync::Arc;
+
+/// Agents on paths: each moves along its path at a velocity profile,
+/// starting at its time, taking its duration, then stopping, repeating or
+/// going back and forth.
+/// (`Send`: a crowd made on one thread may be used from another; two calls
+/// at once on one crowd get a RuntimeError from the borrow check)
+#[pyclass(module = "inbetween")]
+pub(crate) struct Crowd {
+    pub(crate) cf: inbetween::crowd::CrowdFile,
+    pub(crate) gpu: Option<(Arc<CoreGpu>, inbetween::gpu::GpuCrowd)>,
+    pub(crate) dim: usize,
+}
+
+#[pymethods]
+impl Crowd {
+    /// `paths`: a list of `Track`s (piecewise, 1 to 4 components);
+    /// `profiles`: names ("constant", "ease-sine", "ease:A,B") or `(τ, s)`
+    /// tables; `agents`: a dict of arrays or a structured array with fields
+    /// `path`, `profile` (indices), `start`, `duration` (seconds) and
+    /// optionally `loop` (0 once, 1 repeat, 2 ping-pong) and `offset`
+    /// (length units to the left of the heading: the left normal on 2-D
+    /// paths, `up × heading` on 3-D ones; `up` a 3-vector, +Y by default)
+    /// and `particle` (an index into `particles`, -1 for a walker: a
+    /// particle lives on `[start, start + duration)`, loop 0). `particles`:
+    /// a list of groups, each a dict of attribute name to `Track` over the
+    /// particle's age in `[0, 1]` (what `frames` returns with `alive`).
+    /// The GPU (`device`) gets the crowd uploaded once; frames reuse it.
+    #[new]
+    #[pyo3(signature = (paths, profiles, agents, device = None, up = None, particles = None))]
+    fn new(
+        py: Python<'_>,
+        paths: Vec<PyRef<'_, Track>>,
+        profiles: &Bound<'_, PyAny>,
+        agents: &Bound<'_, PyAny>,
+        device: Option<&Bound<'_, PyAny>>,
+        up: Option<[f64; 3]>,
+        particles: Option<Vec<std::collections::HashMap<String, PyRef<'_, Track>>>>,
+    ) -> PyResult<Self> {
+        let paths: Vec<inbetween::Track> = paths.iter().map(|t| t.inner.clone()).collect();
+        let dim = paths.iter().map(|t| t.dim()).max().unwrap_or(1);
+        let profs: Vec<Profile> = profiles
+            .try_iter()?
+            .map(|p| profile_of(&p?))
+            .collect::<PyResult<_>>()?;
+        let (agents, kind) = agents_of(agents)?;
+        let loops: Vec<LoopMode> = agents.iter().map(|a| a.loop_mode).collect();
+        let crowd = py
+            .detach(|| {
+                let c = inbetween::crowd::Crowd::new(paths, profs, agents)?;
+                match up {
+                    Some(u) => c.with_up(glam::DVec3::from_array(u)),
+                    None => Ok(c),
+                }
+            })
+            .map_err(py_err)?;
+        let (attributes, groups, group) =
+            particle_groups(particles.unwrap_or_default(), &loops, &kind)?;
+        let cf = inbetween::crowd::CrowdFile {
+            paths: (0..crowd.paths().len())
+                .map(|i| format!("path{i}"))
+                .collect(),
+            profiles: (0..crowd.profiles().len())
+                .map(|i| format!("profile{i}"))
+                .collect(),
+            attributes,
+            group,
+            groups,
+            crowd,
+        };
+        Self::with_device(py, cf, device, dim)
+    }
+
+    /// A crowd file (JSON, `"version": 1`: paths inline or referenced,
+    /// profiles, agents and seeded emitters; see the README's "Crowd
+    /// files"). References are read from the file's folder only unless
+    /// `allow_outside_folder`. Raises `ValueError` at the line and column
+    /// of what is wrong, `OSError` when a file cannot be read.
+    #[staticmethod]
+    #[pyo3(signature = (path, device = None, allow_outside_folder = false))]
+    fn from_file(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        device: Option<&Bound<'_, PyAny>>,
+        allow_outside_folder: bool,
+    ) -> PyResult<Self> {
+        let cf = py
+            .detach(|| inbetween::crowd::file::load(&path, allow_outside_folder))
+            .map_err(py_err)?;
+        let dim = cf.crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
+        Self::with_device(py, cf, device, dim)
+    }
+
+    /// Number of agents.
+    fn __len__(&self) -> usize {
+        self.cf.crowd.agents().len()
+    }
+
+    /// Pickles by the crowd's description (paths by their keys, profiles,
+    /// agents, up, table size, Newton steps, particle attributes), not by
+    /// its tables or GPU buffers: `pickle.loads` builds the same crowd on
+    /// the CPU, whose frames equal this one's CPU frames bit for bit.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let cf = &self.cf;
+        let c = &cf.crowd;
+        let paths: Vec<Track> = c
+            .paths()
+            .iter()
+            .map(|t| Track { inner: t.clone() })
+            .collect();
+        let profiles: Vec<(u8, Vec<f64>)> = c
+            .profiles()
+            .iter()
+            .map(|p| match p {
+                Profile::Constant => (0, vec![]),
+                Profile::EaseInOutSine => (1, vec![]),
+                Profile::Ease { ease_in, ease_out } => (2, vec![*ease_in, *ease_out]),
+                Profile::Table(pts) => (3, pts.iter().flat_map(|&(a, b)| [a, b]).collect()),
+            })
+            .collect();
+        let mut rows = Vec::with_capacity(c.agents().len() * 7);
+        for (a, g) in c.agents().iter().zip(&cf.group) {
+            rows.extend([
+                a.path as f64,
+                a.profile as f64,
+                a.start,
+                a.duration,
+                match a.loop_mode {
+                    LoopMode::Once => 0.0,
+                    LoopMode::Loop => 1.0,
+                    LoopMode::PingPong => 2.0,
+                },
+                a.offset,
+                g.map_or(-1.0, |g| g as f64),
+            ]);
+        }
+        let agents = Array2::from_shape_vec((c.agents().len(), 7), rows)
+            .map_err(|e| value_error(e.to_string()))?
+            .into_pyarray(py);
+        let attributes: Vec<(String, usize)> = cf
+            .attributes
+            .iter()
+            .map(|a| (a.name.clone(), a.dim))
+            .collect();
+        let groups: Vec<Vec<Option<Track>>> = cf
+            .groups
+            .iter()
+            .map(|g| {
+                g.iter()
+                    .map(|t| t.as_ref().map(|t| Track { inner: t.clone() }))
+                    .collect()
+            })
+            .collect();
+        let names = (cf.paths.clone(), cf.profiles.clone());
+        let f = py.import("inbetween")?.getattr("_crowd_from_state")?;
+        let options = (c.up().to_array(), c.table_size(), c.newton());
+        let args = (paths, profiles, agents, options, attributes, groups, names);
+        (f, args).into_pyobject(py).map(|o| o.into_any())
+    }
+
+    /// Agents `start .. stop` as a crowd of their own (the same paths,
+    /// profiles and particle attributes; uploaded to `device` as the
+    /// constructor's), for evaluating a crowd in chunks of agents.
+    #[pyo3(signature = (start, stop, device = None))]
+    fn _agents(
+        &self,
+        py: Python<'_>,
+        start: usize,
+        stop: usize,
+        device: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let cf = &self.cf;
+        let n = cf.crowd.agents().len();
+        if start > stop || stop > n {
+            return Err(value_error(format!("agents {start}..{stop} of {n}")));
+        }
+        let c = &cf.crowd;
+        let crowd = py
+            .detach(|| {
+                inbetween::crowd::Crowd::with_options(
+                    c.paths().to_vec(),
+                    c.profiles().to_vec(),
+                    c.agents()[start..stop].to_vec(),
+                    c.table_size(),
+                    c.newton(),
+                )?
+                .with_up(c.up())
+            })
+            .map_err(py_err)?;
+        let sub = inbetween::crowd::CrowdFile {
+            crowd,
+            paths: cf.paths.clone(),
+            profiles: cf.profiles.clone(),
+            attributes: cf.attributes.clone(),
+            group: cf.group[start..stop].to_vec(),
+            groups: cf.groups.clone(),
+        };
+        Self::with_device(py, sub, device, self.dim)
+    }
+
+    /// Every agent at `time` (seconds): `(positions, headings)`, float32
+    /// arrays `(n_agents, dim)`, headings unit tangents (zero where the
+    /// path has none), on the GPU when the crowd was made with one.
+    fn frame<'py>(&mut self, py: Python<'py>, time: f64) -> PyResult<Py<PyAny>> {
+        let s = self.sample(py, time)?;
+        let dim = self.dim;
+        let n = s.values.len();
+        let v: Vec<f32> = s.values.iter().flat_map(|x| x[..dim].to_vec()).collect();
+        let d: Vec<f32> = s.derivs.iter().flat_map(|x| x[..dim].to_vec()).collect();
+        shaped(py, v, d, n, dim, dim, false, true)
+    }
+
+    /// Every agent at every one of `times`, as the structured array that
+    /// `inbetween crowd FILE --format npy` writes: one row per (frame,
+    /// agent), frame-major, fields `frame`, `t`, `agent` (float64), then
+    /// `position.x …`, `heading.x …`, each particle attribute (`size`,
+    /// `color.x …`) and, with particles, `alive` (float32; NaN where a
+    /// particle is not alive). All rows in memory: `len(times) × len(self)`.
+    fn frames<'py>(&mut self, py: Python<'py>, times: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
+        let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
+        let times = times.as_array().to_vec();
+        let n = self.cf.crowd.agents().len();
+        let rows = times
+            .len()
+            .checked_mul(n)
+            .ok_or_else(|| value_error("too many rows"))?;
+        let dim = self.dim;
+        let xyzw = ["x", "y", "z", "w"];
+        let mut names: Vec<String> = ["frame", "t", "agent"].map(String::from).to_vec();
+        for what in ["position", "heading"] {
+            names.extend(xyzw[..dim].iter().map(|c| format!("{what}.{c}")));
+        }
+        for a in &self.cf.attributes {
+            if a.dim == 1 {
+                names.push(a.name.clone());
+            } else {
+                names.extend(xyzw[..a.dim].iter().map(|c| format!("{}.{c}", a.name)));
+            }
+        }
+        let particles = self.cf.has_particles();
+        if particles {
+            names.push("alive".into());
+        }
+        let try_col = |what: &str| inbetween::error::try_vec::<f32>(rows, what).map_err(py_err);
+        let mut wide: Vec<Vec<f64>> = vec![];
+        for what in ["frame", "t", "agent"] {
+            wide.push(inbetween::error::try_vec(rows, what).map_err(py_err)?);
+        }
+        let mut narrow: Vec<Vec<f32>> = vec![];
+        for name in &names[3..] {
+            narrow.push(try_col(name)?);
+        }
+        for (f, &t) in times.iter().enumerate() {
+            let (s, life) = self.sample_particles(py, t)?;
+            for i in 0..n {
+                wide[0].push(f as f64);
+                wide[1].push(t);
+                wide[2].push(i as f64);
+                let alive = life.alive[i];
+                let nan = |x: f32| if alive { x } else { f32::NAN };
+                let mut k = 0;
+                for c in 0..dim {
+                    narrow[k].push(nan(s.values[i][c]));
+                    narrow[k + dim].push(nan(s.derivs[i][c]));
+                    k += 1;
+                }
+                k += dim;
+                for &x in &life.values[i * life.width..(i + 1) * life.width] {
+                    narrow[k].push(x);
+                    k += 1;
+                }
+                if particles {
+                    narrow[k].push(if alive { 1.0 } else { 0.0 });
+                }
+            }
+        }
+        let np = py.import("numpy")?;
+        let dtype: Vec<(String, &str)> = names
+            .iter()
+            .enumerate()
+            .map(|(j, n)| (n.clone(), if j < 3 { "<f8" } else { "<f4" }))
+            .collect();
+        let out = np.call_method1("empty", (rows, dtype))?;
+        for (name, col) in names.iter().zip(wide) {
+            out.set_item(name, numpy::PyArray1::from_vec(py, col))?;
+        }
+        for (name, col) in names[3..].iter().zip(narrow) {
+            out.set_item(name, numpy::PyArray1::from_vec(py, col))?;
+        }
+        Ok(out.unbind())
+    }
+}
+
+impl Crowd {
+    /// Every agent at `time` and the particles: on the GPU, in the same
+    /// dispatch, when the crowd has one; else the f32 mirror and the
+    /// particles on the host in f64.
+    fn sample_particles(
+        &mut self,
+        py: Python<'_>,
+        time: f64,
+    ) -> PyResult<(inbetween::Samples, inbetween::crowd::Particles)> {
+        if let Some((g, up)) = &mut self.gpu {
+            let g = g.clone();
+            g.crowd_frame_readback(up, time).map_err(py_err)?;
+            let (s, p) = g.read_frame_particles(up).map_err(py_err)?;
+            return Ok((s, p.unwrap_or_else(|| self.cf.particles_at(time))));
+        }
+        let s = self.sample(py, time)?;
+        Ok((s, self.cf.particles_at(time)))
+    }
+
+    /// Every agent at `time`, on the GPU when the crowd has one.
+    fn sample(&mut self, py: Python<'_>, time: f64) -> PyResult<inbetween::Samples> {
+        match &mut self.gpu {
+            Some((g, up)) => {
+                let (g, up) = (g.clone(), up);
+                g.crowd_frame_readback(up, time).map_err(py_err)?;
+                g.read_frame(up).map_err(py_err)
+            }
+            None => {
+                let c = &self.cf.crowd;
+                py.detach(|| c.eval_cpu_threads(time, inbetween::cpu::fast::Threads::All))
+                    .map_err(py_err)
+            }
+        }
+    }
+
+    /// The crowd, uploaded to the GPU where `device` says so.
+    fn with_device(
+        py: Python<'_>,
+        cf: inbetween::crowd::CrowdFile,
+        device: Option<&Bound<'_, PyAny>>,
+        dim: usize,
+    ) -> PyResult<Self> {
+        let gpu = match device {
+            Some(d) => pick_device(d)?,
+            None => None,
+        };
+        let gpu = match gpu {
+            Some(g) => {
+                let up = py.detach(|| g.upload_crowd_file(&cf)).map_err(py_err)?;
+                Some((g, up))
+            }
+            None => None,
+        };
+        Ok(Self { cf, gpu, dim })
+    }
+}
+
+/// The agents of `Crowd(...)`'s `agents` (a dict of arrays or a structured
+/// array), and each one's `particle` field (-1 for a walker).
+fn agents_of(agents: &Bound<'_, PyAny>) -> PyResult<(Vec<Agent>, Vec<f64>)> {
+    let col = |name: &str| -> PyResult<Option<Vec<f64>>> {
+        match agents.get_item(name) {
+            Ok(v) => {
+                let a: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(&v)?.extract()?;
+                Ok(Some(a.as_array().to_vec()))
+            }
+            Err(_) => Ok(None),
+        }
+    };
+    let need = |name: &str| -> PyResult<Vec<f64>> {
+        col(name)?.ok_or_else(|| value_error(format!("agents: no '{name}' field")))
+    };
+    let (path, profile, start, duration) = (
+        need("path")?,
+        need("profile")?,
+        need("start")?,
+        need("duration")?,
+    );
+    let n = path.len();
+    let lp = col("loop")?.unwrap_or_else(|| vec![0.0; n]);
+    let offset = col("offset")?.unwrap_or_else(|| vec![0.0; n]);
+    let kind = col("particle")?.unwrap_or_else(|| vec![-1.0; n]);
+    for (name, c) in [
+        ("profile", &profile),
+        ("start", &start),
+        ("duration", &duration),
+        ("loop", &lp),
+        ("offset", &offset),
+        ("particle", &kind),
+    ] {
+        if c.len() != n {
+            return Err(value_error(format!(
+                "agents: '{name}' has {} entries, 'path' {n}",
+                c.len()
+            )));
+        }
+    }
+    let agents: Vec<Agent> = (0..n)
+        .map(|i| {
+            let idx = |x: f64, what: &str| {
+                index_of(x)
+                    .ok_or_else(|| value_error(format!("agent {i}: {what} {x} is not an index")))
+            };
+            Ok(Agent {
+                path: idx(path[i], "path")?,
+                profile: idx(profile[i], "profile")?,
+                start: start[i],
+                duration: duration[i],
+                offset: offset[i],
+                loop_mode: match lp[i] {
+                    0.0 => LoopMode::Once,
+                    1.0 => LoopMode::Loop,
+                    2.0 => LoopMode::PingPong,
+                    x => {
+                        return Err(value_error(format!(
+                            "agent {i}: loop {x} is not 0 (once), 1 (repeat) or 2 (ping-pong)"
+                        )));
+                    }
+                },
+            })
+        })
+        .collect::<PyResult<_>>()?;
+    Ok((agents, kind))
+}
+
+/// The attributes (by name, one size a name) of `Crowd(...)`'s particle
+/// groups, each group's track per attribute, and each agent's group from
+/// its `particle` field (-1: a walker).
+#[allow(clippy::type_complexity)]
+fn particle_groups(
+    groups_in: Vec<std::collections::HashMap<String, PyRef<'_, Track>>>,
+    loops: &[LoopMode],
+    kind: &[f64],
+) -> PyResult<(
+    Vec<inbetween::crowd::Attribute>,
+    Vec<Vec<Option<inbetween::Track>>>,
+    Vec<Option<u32>>,
+)> {
+    // particle groups: attributes by name (one size a name), each
+    // agent's group from its `particle` field (-1: a walker)
+    let mut attributes: Vec<inbetween::crowd::Attribute> = vec![];
+    for g in &groups_in {
+        let mut names: Vec<&String> = g.keys().collect();
+        names.sort();
+        for name in names {
+            let d = g[name].inner.dim();
+            match attributes.iter().find(|a| &a.name == name) {
+                Some(a) if a.dim != d => {
+                    return Err(value_error(format!(
+                        "particles: attribute '{name}' has {d} components in one group, {} in another",
+                        a.dim
+                    )));
+                }
+                Some(_) => {}
+                None => attributes.push(inbetween::crowd::Attribute {
+                    name: name.clone(),
+                    dim: d,
+                }),
+            }
+        }
+    }
+    let groups: Vec<Vec<Option<inbetween::Track>>> = groups_in
+        .iter()
+        .map(|g| {
+            attributes
+                .iter()
+                .map(|a| g.get(&a.name).map(|t| t.inner.clone()))
+                .collect()
+        })
+        .collect();
+    let mut group = vec![None; kind.len()];
+    for (i, &k) in kind.iter().enumerate() {
+        if k == -1.0 {
+            continue;
+        }
+        if !(k >= 0.0 && k.fract() == 0.0 && (k as usize) < groups.len()) {
+            return Err(value_error(format!(
+                "agent {i}: particle {k} is not -1 (a walker) or a group of the {} in particles",
+                groups.len()
+            )));
+        }
+        if loops[i] != LoopMode::Once {
+            return Err(value_error(format!(
+                "agent {i}: particles live once: loop must be 0"
+            )));
+        }
+        group[i] = Some(k as u32);
+    }
+    Ok((attributes, groups, group))
+}
