@@ -61,7 +61,7 @@ fn pick<'f>(f: &'f GltfFile, path: &Path, name: Option<&str>) -> Result<&'f Gltf
 /// Every channel of one animation at the times of `a`: columns
 /// `node/path.x ...` (weights `node/weights.0 ...`), derivatives `.dx ...`
 /// (angular velocity `.wx .wy .wz` for rotations), streamed chunk by chunk.
-pub fn eval(a: &super::EvalArgs) -> Result<()> {
+pub fn eval(a: &super::eval::EvalArgs) -> Result<()> {
     let f = load(&a.file, a.gltf_options())?;
     let anim = pick(&f, &a.file, a.animation.as_deref())?;
     let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
@@ -93,7 +93,7 @@ pub fn eval(a: &super::EvalArgs) -> Result<()> {
     };
     let table = a.out.table(&[], &cols, shape)?;
     let width: usize = anim.channels.iter().map(|c| c.components()).sum();
-    super::stream(table, &times, width, derivative, &baker)
+    super::eval::stream(table, &times, width, derivative, &baker)
 }
 
 /// Lists animations, channels, key counts, interpolation and time ranges.

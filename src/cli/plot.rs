@@ -5,6 +5,21 @@ use inbetween::{Error, Result, Track, json};
 use std::fmt::Write as _;
 use std::path::Path;
 
+use std::path::PathBuf;
+
+/// Arguments of `inbetween plot`.
+#[derive(clap::Args, Debug)]
+pub(super) struct PlotArgs {
+    /// JSON keyframe file.
+    pub(super) file: PathBuf,
+    /// Output file: SVG, or PNG when it ends in .png.
+    #[arg(short, long)]
+    pub(super) output: PathBuf,
+    /// A channel to draw (repeatable; default: all, at most 8).
+    #[arg(long)]
+    pub(super) channel: Vec<String>,
+}
+
 const W: f64 = 820.0;
 /// Height of a value or path panel.
 const H: f64 = 420.0;

@@ -8,7 +8,7 @@
 
 use super::output::Output;
 use glam::{DQuat, DVec3};
-use inbetween::crowd::{CrowdFile, Frames};
+use inbetween::crowd::{CrowdFile, Frames, Particles};
 use inbetween::{Error, Result};
 use std::io::{BufWriter, Read, Seek, Write};
 
@@ -118,33 +118,9 @@ pub fn write<I: Iterator<Item = f64>>(
         true => Some(Samples1::new("int64[] invisibleIds".into())?),
         false => None,
     };
-    let types = ["float", "float2", "float3", "float4"];
-    let mut primvars: Vec<(usize, usize, Samples1)> = vec![];
-    let mut at = 0;
-    let mut taken = std::collections::HashSet::new();
-    for (k, a) in cf.attributes.iter().enumerate() {
-        if Some(k) != size {
-            // a USD identifier (letters, digits, _; not a digit first),
-            // distinct from the others'
-            let mut name: String = a
-                .name
-                .chars()
-                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-                .collect();
-            if name.is_empty() || name.starts_with(|c: char| c.is_ascii_digit()) {
-                name.insert(0, '_');
-            }
-            let base = name.clone();
-            let mut i = 2;
-            while !taken.insert(name.clone()) {
-                name = format!("{base}_{i}");
-                i += 1;
-            }
-            let decl = format!("{}[] primvars:{name}", types[a.dim - 1]);
-            primvars.push((at, a.dim, Samples1::new(decl)?));
-        }
-        at += a.dim;
-    }
+    let mut primvars = primvars(cf, size)?;
+    // (where `size` is among a particle's attribute numbers)
+    let size_at: Option<usize> = size.map(|k| cf.attributes[..k].iter().map(|a| a.dim).sum());
     // (how many frames, and the first one's time)
     let (mut count, mut t0) = (0usize, 0.0);
     for frame in frames {
@@ -155,7 +131,6 @@ pub fn write<I: Iterator<Item = f64>>(
         }
         count += 1;
         let (s, life) = (frame.samples, frame.particles.unwrap_or_default());
-        let alive = |i: usize| life.alive[i];
         positions.frame(
             f,
             (0..n).map(|i| {
@@ -180,63 +155,15 @@ pub fn write<I: Iterator<Item = f64>>(
                 )
             }),
         )?;
-        if let (Some(sc), Some(k)) = (&mut scales, size) {
-            let off: usize = cf.attributes[..k].iter().map(|a| a.dim).sum();
-            sc.frame(
-                f,
-                (0..n).map(|i| {
-                    let v = life.values[i * life.width + off];
-                    let v = if v.is_nan() { 1.0 } else { v };
-                    format!("({0}, {0}, {0})", num(v))
-                }),
-            )?;
-        }
-        if let Some(inv) = &mut invisible {
-            inv.frame(f, (0..n).filter(|&i| !alive(i)).map(|i| i.to_string()))?;
-        }
-        for (off, dim, pv) in &mut primvars {
-            pv.frame(
-                f,
-                (0..n).map(|i| {
-                    let v = &life.values[i * life.width + *off..i * life.width + *off + *dim];
-                    let c: Vec<String> = v.iter().map(|&x| num(x)).collect();
-                    if *dim == 1 {
-                        c[0].clone()
-                    } else {
-                        format!("({})", c.join(", "))
-                    }
-                }),
-            )?;
-        }
+        particle_frame(
+            f,
+            &life,
+            (&mut scales, size_at),
+            &mut invisible,
+            &mut primvars,
+        )?;
     }
-    let last = count.saturating_sub(1);
-    let head = format!(
-        r#"#usda 1.0
-(
-    defaultPrim = "Crowd"
-    doc = "inbetween {version}: {n} agents, {frames} frames from t = {t0} s"
-    endTimeCode = {last}
-    framesPerSecond = {fps}
-    metersPerUnit = 1
-    startTimeCode = 0
-    timeCodesPerSecond = {fps}
-    upAxis = "{axis}"
-)
-
-def Xform "Crowd"
-{{
-    def PointInstancer "Agents"
-    {{
-        int64[] ids = [{ids}]
-        int[] protoIndices = [{protos}]
-        rel prototypes = </Crowd/Agents/Prototypes/Arrow>
-"#,
-        version = env!("CARGO_PKG_VERSION"),
-        frames = count,
-        axis = if z_up { "Z" } else { "Y" },
-        ids = (0..n).map(|i| i.to_string()).collect::<Vec<_>>().join(", "),
-        protos = vec!["0"; n].join(", "),
-    );
+    let head = stage_head(n, count, t0, fps, z_up);
     out.write(head.as_bytes())?;
     positions.finish(&mut out)?;
     orientations.finish(&mut out)?;
@@ -270,4 +197,111 @@ def Xform "Crowd"
 "#,
     )?;
     out.commit()
+}
+
+/// One primvar per attribute but `size` (the instancer's scales): its
+/// offset in a particle's attributes, its components and its samples,
+/// named as a USD identifier (letters, digits, _; not a digit first),
+/// distinct from the others'.
+fn primvars(cf: &CrowdFile, size: Option<usize>) -> Result<Vec<(usize, usize, Samples1)>> {
+    let types = ["float", "float2", "float3", "float4"];
+    let mut primvars: Vec<(usize, usize, Samples1)> = vec![];
+    let mut at = 0;
+    let mut taken = std::collections::HashSet::new();
+    for (k, a) in cf.attributes.iter().enumerate() {
+        if Some(k) != size {
+            let mut name: String = a
+                .name
+                .chars()
+                .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+                .collect();
+            if name.is_empty() || name.starts_with(|c: char| c.is_ascii_digit()) {
+                name.insert(0, '_');
+            }
+            let base = name.clone();
+            let mut i = 2;
+            while !taken.insert(name.clone()) {
+                name = format!("{base}_{i}");
+                i += 1;
+            }
+            let decl = format!("{}[] primvars:{name}", types[a.dim - 1]);
+            primvars.push((at, a.dim, Samples1::new(decl)?));
+        }
+        at += a.dim;
+    }
+    Ok(primvars)
+}
+
+/// The layer's metadata and the point instancer's opening: `n` agents,
+/// `count` frames from `t0` at `fps`, up +Z or +Y.
+fn stage_head(n: usize, count: usize, t0: f64, fps: f64, z_up: bool) -> String {
+    let last = count.saturating_sub(1);
+    format!(
+        r#"#usda 1.0
+(
+    defaultPrim = "Crowd"
+    doc = "inbetween {version}: {n} agents, {frames} frames from t = {t0} s"
+    endTimeCode = {last}
+    framesPerSecond = {fps}
+    metersPerUnit = 1
+    startTimeCode = 0
+    timeCodesPerSecond = {fps}
+    upAxis = "{axis}"
+)
+
+def Xform "Crowd"
+{{
+    def PointInstancer "Agents"
+    {{
+        int64[] ids = [{ids}]
+        int[] protoIndices = [{protos}]
+        rel prototypes = </Crowd/Agents/Prototypes/Arrow>
+"#,
+        version = env!("CARGO_PKG_VERSION"),
+        frames = count,
+        axis = if z_up { "Z" } else { "Y" },
+        ids = (0..n).map(|i| i.to_string()).collect::<Vec<_>>().join(", "),
+        protos = vec!["0"; n].join(", "),
+    )
+}
+
+/// Frame `f`'s particle layers: scales from `size` (at `.1` among a
+/// particle's attribute numbers; 1 where dead), the ids not alive, and
+/// every other attribute's primvar.
+fn particle_frame(
+    f: usize,
+    life: &Particles,
+    scales: (&mut Option<Samples1>, Option<usize>),
+    invisible: &mut Option<Samples1>,
+    primvars: &mut [(usize, usize, Samples1)],
+) -> Result<()> {
+    let n = life.alive.len();
+    if let (Some(sc), Some(off)) = scales {
+        sc.frame(
+            f,
+            (0..n).map(|i| {
+                let v = life.values[i * life.width + off];
+                let v = if v.is_nan() { 1.0 } else { v };
+                format!("({0}, {0}, {0})", num(v))
+            }),
+        )?;
+    }
+    if let Some(inv) = invisible {
+        inv.frame(f, (0..n).filter(|&i| !life.alive[i]).map(|i| i.to_string()))?;
+    }
+    for (off, dim, pv) in primvars.iter_mut() {
+        pv.frame(
+            f,
+            (0..n).map(|i| {
+                let v = &life.values[i * life.width + *off..i * life.width + *off + *dim];
+                let c: Vec<String> = v.iter().map(|&x| num(x)).collect();
+                if *dim == 1 {
+                    c[0].clone()
+                } else {
+                    format!("({})", c.join(", "))
+                }
+            }),
+        )?;
+    }
+    Ok(())
 }

@@ -1,0 +1,152 @@
+//! `inbetween eval`: every channel of a keyframe or glTF file at a list
+//! of times, streamed as a table.
+
+use super::table::{Table, Times};
+use super::{DeviceArgs, OutputArgs, channel_columns, device, pick_gpu, progress, table};
+use inbetween::bake::{BakeChannel, Baker};
+use inbetween::json;
+use inbetween::{Error, Result, Track};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+#[command(group(clap::ArgGroup::new("when").required(true).args(["samples", "times", "at"])))]
+pub(super) struct EvalArgs {
+    /// JSON keyframe file, or a glTF 2.0 file (.gltf, .glb).
+    pub(super) file: PathBuf,
+    /// glTF: the animation to evaluate, by name or index (needed when the
+    /// file has several).
+    #[arg(long)]
+    pub(super) animation: Option<String>,
+    /// glTF: normalise rotation keys that are not unit length instead of failing.
+    #[arg(long)]
+    pub(super) normalize: bool,
+    /// glTF: read buffer files wherever their URIs point (only for files you
+    /// trust; by default only regular files inside the model's folder).
+    #[arg(long)]
+    pub(super) allow_outside_folder: bool,
+    /// glTF: refuse what the specification forbids but players accept
+    /// (without it: a notice on stderr).
+    #[arg(long)]
+    pub(super) strict: bool,
+    /// N evenly spaced times over the file's key range (the last on the last
+    /// key); at most 10^9, written as they are computed.
+    #[arg(long)]
+    pub(super) samples: Option<usize>,
+    /// Times A, A+STEP, ... up to B, written A:B:STEP (A and B may be negative).
+    #[arg(long, allow_hyphen_values = true)]
+    pub(super) times: Option<String>,
+    /// Explicit times, comma separated.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub(super) at: Option<Vec<f64>>,
+    /// Also print d/dt of every channel.
+    #[arg(long)]
+    pub(super) derivative: bool,
+    #[command(flatten)]
+    pub(super) out: OutputArgs,
+    #[command(flatten)]
+    pub(super) dev: DeviceArgs,
+}
+
+impl EvalArgs {
+    pub(super) fn gltf_options(&self) -> inbetween::gltf::GltfOptions {
+        inbetween::gltf::GltfOptions {
+            normalize_rotations: self.normalize,
+            allow_outside_folder: self.allow_outside_folder,
+            strict: self.strict,
+        }
+    }
+}
+
+pub(super) fn run(a: &EvalArgs) -> Result<()> {
+    if super::gltf::is_gltf(&a.file) {
+        return super::gltf::eval(a);
+    }
+    if a.animation.is_some() {
+        return Err(Error::Usage(format!(
+            "{}: --animation is for glTF files (.gltf, .glb)",
+            a.file.display()
+        )));
+    }
+    let doc = json::load(&a.file)?;
+    let tracks: Vec<&Track> = doc.clip.channels().collect();
+    let rots = &doc.rotations;
+    if tracks.is_empty() && rots.is_empty() {
+        return Err(Error::Usage(format!(
+            "{}: the file has no channels",
+            a.file.display()
+        )));
+    }
+    let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
+        doc.clip
+            .range()
+            .into_iter()
+            .chain(rots.iter().map(|r| r.range()))
+            .reduce(|x, y| (x.0.min(y.0), x.1.max(y.1)))
+            .unwrap_or((0.0, 0.0))
+    })?;
+    let gpu = pick_gpu(a.dev.device)?;
+    let mut channels: Vec<BakeChannel> = tracks.iter().map(|t| BakeChannel::track(t)).collect();
+    channels.extend(rots.iter().map(BakeChannel::rotation));
+    let baker = Baker::new(channels, device(gpu.as_ref())).map_err(|e| doc.locate(e))?;
+    for name in baker.cpu_only() {
+        eprintln!("inbetween: channel '{name}' is a global polynomial; evaluated on the CPU");
+    }
+    let names = table::unique_names(
+        tracks
+            .iter()
+            .map(|t| t.name())
+            .chain(rots.iter().map(|r| r.name())),
+    );
+    let mut cols = vec!["t".to_owned()];
+    for (t, n) in tracks.iter().zip(&names) {
+        channel_columns(&mut cols, n, t.dim(), a.derivative);
+    }
+    for n in &names[tracks.len()..] {
+        cols.extend(["x", "y", "z", "w"].map(|c| format!("{n}.{c}")));
+        if a.derivative {
+            cols.extend(["wx", "wy", "wz"].map(|c| format!("{n}.{c}")));
+        }
+    }
+    let shape = table::Shape {
+        rows: times.len(),
+        f64_columns: 1,
+    };
+    let table = a.out.table(&[], &cols, shape)?;
+    let width = tracks.iter().map(|t| t.dim()).sum::<usize>() + 4 * rots.len();
+    stream(table, &times, width, a.derivative, &baker)
+}
+
+/// Bakes `times` chunk by chunk (about [`table::CHUNK_EVALUATIONS`]
+/// components at a time, `width` per time) and writes every channel's
+/// values (and derivatives) as a row per time.
+pub fn stream(
+    mut table: Table,
+    times: &Times,
+    width: usize,
+    derivative: bool,
+    baker: &Baker,
+) -> Result<()> {
+    // a bar for bakes of a second or more (about 10⁶ rows)
+    let bar = if times.len() >= 1_000_000 {
+        progress::bar(times.len() as u64, "bake", "rows")
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    for range in times.chunks(table::CHUNK_EVALUATIONS / width.max(1)) {
+        bar.inc(range.len() as u64);
+        let ts = times.chunk(range);
+        let baked = baker.bake(&ts, derivative)?;
+        for (k, &t) in ts.iter().enumerate() {
+            table.row(t);
+            for c in &baked.channels {
+                table.cells(&c.name, "value", c.value(k))?;
+                if derivative {
+                    table.cells(&c.name, "derivative", c.derivative(k))?;
+                }
+            }
+            table.end_row()?;
+        }
+    }
+    bar.finish_and_clear();
+    table.finish()
+}
