@@ -85,13 +85,6 @@ pub const MAX_FRAMES: usize = 1_000_000;
 /// The most points of a trail in the `--plot` picture.
 const MAX_TRAIL: usize = 4096;
 
-/// Whether `p` names a picture (.svg or .png).
-pub(super) fn is_picture(p: &Path) -> bool {
-    p.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg") || e.eq_ignore_ascii_case("png"))
-}
-
 /// Whether `p` names a USD layer (.usda; .usd is written as USDA text,
 /// which USD reads under either name).
 fn is_usd(p: &Path) -> bool {
@@ -101,7 +94,7 @@ fn is_usd(p: &Path) -> bool {
 }
 
 /// `--fps`, checked.
-pub(super) fn checked_fps(a: &CrowdArgs) -> Result<f64> {
+fn checked_fps(a: &CrowdArgs) -> Result<f64> {
     if !(a.fps.is_finite() && a.fps > 0.0) {
         return Err(Error::Usage(format!(
             "--fps {}: expected a finite number > 0",
@@ -150,7 +143,7 @@ impl<'a> Sink<'a> {
     fn of(a: &'a CrowdArgs) -> Self {
         match (&a.render, a.output.as_deref()) {
             (Some(p), _) => Sink::Render(p),
-            (None, Some(p)) if is_picture(p) => Sink::Trails(p),
+            (None, Some(p)) if super::plot::is_picture(p) => Sink::Trails(p),
             (None, Some(p)) if is_usd(p) => Sink::Usd(p),
             _ => Sink::Table,
         }
@@ -160,13 +153,13 @@ impl<'a> Sink<'a> {
 /// Runs `crowd FILE`, or the demo without a file.
 pub fn run(a: &CrowdArgs) -> Result<()> {
     let Some(file) = &a.file else {
-        return super::demo::run(a);
+        return super::demo::run(a, checked_fps(a)?);
     };
     let cf = inbetween::crowd::file::load(file, a.allow_outside_folder)?;
     let times = frame_times(a)?;
     match Sink::of(a) {
         Sink::Render(p) => {
-            let gpu = render_gpu(a)?;
+            let gpu = super::render::gpu(a.device, p, &a.size)?;
             let size = super::render::size(&a.size)?;
             let frames = cf.frames(times.iter(), On::Gpu(&gpu))?;
             super::render::render(frames, p, size, times.len(), checked_fps(a)?)
@@ -299,16 +292,4 @@ pub(super) fn trails(crowd: &Crowd, times: &super::table::Times, p: &Path) -> Re
     super::plot::emit_picture(p, &picture)?;
     outln!("plot: {}", p.display());
     Ok(())
-}
-/// The GPU `--render` draws on: `--device cpu` is refused (the picture is
-/// drawn from the GPU's buffer), and so is a machine without one.
-pub(super) fn render_gpu(a: &CrowdArgs) -> Result<inbetween::gpu::Gpu> {
-    if a.device == Device::Cpu {
-        return Err(Error::Usage(
-            "--render draws from the GPU's instance buffer: not with --device cpu".into(),
-        ));
-    }
-    super::render::kind(a.render.as_deref().unwrap_or(std::path::Path::new("")))?;
-    super::render::size(&a.size)?;
-    inbetween::gpu::Gpu::new()
 }

@@ -1,7 +1,8 @@
 //! The crowd demo: agents on built-in random paths, timed on the GPU and
 //! the CPU side by side and checked against the exact positions.
 
-use super::crowd::{CrowdArgs, MAX_FRAMES, checked_fps, is_picture, render_gpu, trails};
+use super::crowd::{CrowdArgs, MAX_FRAMES, trails};
+use super::plot::is_picture;
 use super::{Device, outln};
 use glam::DVec3;
 use inbetween::arclen::ArcTable;
@@ -103,8 +104,8 @@ fn worst(c: &Crowd, out: &Samples, time: f64, probe: usize) -> (f64, f64) {
 /// peak measured at a million on lavapipe), so 10 million take about 5 GB.
 pub const MAX_AGENTS: usize = 10_000_000;
 
-/// Runs the demo (`crowd` without a file).
-pub fn run(a: &CrowdArgs) -> Result<()> {
+/// Runs the demo (`crowd` without a file) at `fps`, checked.
+pub fn run(a: &CrowdArgs, fps: f64) -> Result<()> {
     if a.times.is_some() || a.at.is_some() {
         return Err(Error::Usage(
             "--times and --at are for crowd files; the demo runs --frames at --fps".into(),
@@ -132,13 +133,12 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
         }
     }
     let render = match &a.render {
-        Some(_) => Some(render_gpu(a)?),
+        Some(p) => Some(super::render::gpu(a.device, p, &a.size)?),
         None => None,
     };
     let t = Instant::now();
     let crowd = demo_crowd(a.agents, a.paths)?;
     let frames = a.frames.max(1);
-    let fps = checked_fps(a)?;
     let times = (0..frames).map(move |f| f as f64 / fps);
     if let (Some(gpu), Some(p)) = (&render, &a.render) {
         let size = super::render::size(&a.size)?;

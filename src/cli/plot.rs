@@ -592,6 +592,13 @@ pub fn trails(title: &str, trails: &[Vec<(f64, f64)>]) -> String {
     document(H, &body)
 }
 
+/// Whether `p` names a picture (.svg or .png).
+pub(super) fn is_picture(p: &std::path::Path) -> bool {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg") || e.eq_ignore_ascii_case("png"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,8 +2,8 @@
 //! from its instance buffer (`inbetween::render`), each frame copied out
 //! only to be encoded: an animated GIF or APNG, or the first frame as PNG.
 
-use super::outln;
 use super::output::Output;
+use super::{Device, outln};
 use inbetween::crowd::Frames;
 use inbetween::render::{Renderer, View};
 use inbetween::{Error, Result};
@@ -238,4 +238,17 @@ pub fn render<I: Iterator<Item = f64>>(
         1e3 * encode_s / count as f64
     );
     Ok(())
+}
+
+/// The GPU `--render` draws on: `--device cpu` is refused (the picture is
+/// drawn from the GPU's buffer), and so is a machine without one.
+pub(super) fn gpu(device: Device, path: &Path, size: &str) -> Result<inbetween::gpu::Gpu> {
+    if device == Device::Cpu {
+        return Err(Error::Usage(
+            "--render draws from the GPU's instance buffer: not with --device cpu".into(),
+        ));
+    }
+    kind(path)?;
+    self::size(size)?;
+    inbetween::gpu::Gpu::new()
 }
