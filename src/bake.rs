@@ -201,7 +201,7 @@ impl<'a> Baker<'a> {
     /// (angular velocity for rotations). Outside a track's keys its
     /// extrapolation applies. Accuracy: the CPU rounds the f64 reference to
     /// f32 (half an ulp); the GPU is within 4e-6 of the track's extent
-    /// (1e-6 rad for rotations), see the README's precision section.
+    /// (1e-6 rad for rotations), see docs/precision.md.
     ///
     /// Errors: [`Error::NonFiniteQuery`] for a NaN or infinite time, the
     /// packing errors of [`Batch::pack_queries`] on the GPU,

@@ -14,7 +14,8 @@
 //!   and fast path; the wgpu evaluator); neither imports the other.
 //! - [`bake`]: one device-aware bake of many channels at many times;
 //!   [`arclen`], [`velocity`], [`crowd`]: arc length, velocity control,
-//!   crowds.
+//!   crowds ([`crowd::Frames`]: a crowd's frames as a stream).
+//! - [`guide`]: the guide's chapters (the `docs/` folder).
 //!
 //! ```
 //! use inbetween::{Interpolation, Track};
@@ -59,6 +60,31 @@ pub mod workloads;
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 pub struct ReadmeDoctests;
+
+/// The guide: the chapters of `docs/`, one page each; their Rust examples
+/// are compiled and run as doctests.
+pub mod guide {
+    #[doc = include_str!("../docs/command.md")]
+    pub mod command {}
+    #[doc = include_str!("../docs/keyframes.md")]
+    pub mod keyframes {}
+    #[doc = include_str!("../docs/crowds.md")]
+    pub mod crowds {}
+    #[doc = include_str!("../docs/gpu.md")]
+    pub mod gpu {}
+    #[doc = include_str!("../docs/velocity.md")]
+    pub mod velocity {}
+    #[doc = include_str!("../docs/gltf.md")]
+    pub mod gltf {}
+    #[doc = include_str!("../docs/python.md")]
+    pub mod python {}
+    #[doc = include_str!("../docs/precision.md")]
+    pub mod precision {}
+    #[doc = include_str!("../docs/errors.md")]
+    pub mod errors {}
+    #[doc = include_str!("../docs/layout.md")]
+    pub mod layout {}
+}
 
 pub use arclen::{Adaptive, AdaptiveReport, ArcTable, Path};
 pub use clip::{Clip, NodeTracks, Transform, TransformClip};

@@ -456,9 +456,9 @@ fn the_command_writes_every_agent_at_every_frame() {
 }
 
 #[test]
-fn the_readme_crowd_file_loads() {
-    let readme = std::fs::read_to_string("README.md").unwrap();
-    let part = &readme[readme.find("### Crowd files").unwrap()..];
+fn the_guides_crowd_file_loads() {
+    let guide = std::fs::read_to_string("docs/crowds.md").unwrap();
+    let part = &guide[guide.find("## Crowd files").unwrap()..];
     let start = part.find("```json\n").unwrap() + 8;
     let end = start + part[start..].find("```").unwrap();
     let cf = parse(&part[start..end]).unwrap();

@@ -193,16 +193,16 @@ def test_the_module_needs_no_dask_to_import_inbetween():
     assert out.returncode != 0 and "dask" in out.stderr
 
 
-def test_the_readme_dask_example_runs_as_written(tmp_path, monkeypatch):
+def test_the_guides_dask_example_runs_as_written(tmp_path, monkeypatch):
     root = os.path.join(os.path.dirname(__file__), "..", "..")
-    readme = open(os.path.join(root, "README.md")).read()
+    readme = open(os.path.join(root, "docs", "python.md")).read()
     start = readme.index("```python\nimport numpy as np, inbetween, inbetween.dask")
     code = readme[start + len("```python\n") : readme.index("```", start + 10)]
     code = code.replace('"examples/', '"' + os.path.abspath(os.path.join(root, "examples")) + "/")
     monkeypatch.chdir(tmp_path)
     scope = {}
     try:
-        exec(compile(code, "README.md", "exec"), scope)
+        exec(compile(code, "docs/python.md", "exec"), scope)
         assert (tmp_path / "walk.zarr").is_dir()
         g = zarr.open_group(str(tmp_path / "walk.zarr"), mode="r")
         assert np.array_equal(g[scope["tracks"][0].name][:], scope["first"])

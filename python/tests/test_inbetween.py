@@ -3,6 +3,7 @@ formulas written out here where it does not, GPU against CPU, errors, and
 the cost of a big bake."""
 
 import os
+import re
 import resource
 
 import numpy as np
@@ -553,13 +554,29 @@ def test_arguments_of_the_wrong_kind_are_refused():
     inbetween.Rotation([0.0, 1.0, 2.0], q, "cubic-spline", tangents=np.zeros((3, 2, 4)))
 
 
+def python_blocks(name):
+    """The ```python blocks of README.md or a chapter of docs/, in order."""
+    root = os.path.join(os.path.dirname(__file__), "..", "..")
+    text = open(os.path.join(root, name)).read()
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    examples = os.path.abspath(os.path.join(root, "examples"))
+    return [b.replace('"examples/', '"' + examples + "/") for b in blocks]
+
+
 def test_the_readme_example_runs_as_written(tmp_path, monkeypatch):
-    readme = open(os.path.join(os.path.dirname(__file__), "..", "..", "README.md")).read()
-    start = readme.index("```python\nimport inbetween")
-    code = readme[start + len("```python\n") : readme.index("```", start + 10)]
+    (code,) = python_blocks("README.md")
+    monkeypatch.chdir(tmp_path)
+    scope = {}
+    exec(compile(code, "README.md", "exec"), scope)
+    assert scope["positions"].shape == (100, 2) and len(scope["even"]) == 25
+
+
+def test_the_guides_example_runs_as_written(tmp_path, monkeypatch):
+    code = python_blocks("docs/python.md")[0]
+    assert code.startswith("import inbetween")
     pytest.importorskip("matplotlib")
     monkeypatch.chdir(tmp_path)
-    exec(compile(code, "README.md", "exec"), {})
+    exec(compile(code, "docs/python.md", "exec"), {})
     assert (tmp_path / "path.png").stat().st_size > 10_000
 
 

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 /// demo on random paths.
 #[derive(clap::Args, Debug)]
 pub struct CrowdArgs {
-    /// A crowd file (JSON, "version": 1; see the README's "Crowd files"):
+    /// A crowd file (JSON, "version": 1; see docs/crowds.md):
     /// its agents at every frame as a table (or trails, with -o x.png or
     /// x.svg). Without it: the demo on random paths.
     pub file: Option<PathBuf>,

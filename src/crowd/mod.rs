@@ -122,7 +122,7 @@ impl Crowd {
     /// step agents are within about 5e-6 of the path's length of the exact
     /// constant-speed position on random paths with tight turns (64
     /// intervals: about 1e-3 where a turn fits inside one interval; see
-    /// README "Velocity control"). 1 KiB of table per path.
+    /// docs/velocity.md). 1 KiB of table per path.
     pub const DEFAULT_TABLE: usize = 256;
     /// Newton steps per sample by default.
     pub const DEFAULT_NEWTON: u32 = 1;

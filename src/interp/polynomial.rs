@@ -4,7 +4,7 @@
 //! Accuracy: the Vandermonde matrix of equispaced or widely spread times is
 //! ill-conditioned (its condition number grows exponentially with the key
 //! count), so this route loses about `log10(cond)` digits: see the test
-//! `vandermonde_degrades` and the README for measured errors. Use
+//! `vandermonde_degrades` and docs/keyframes.md for measured errors. Use
 //! [`super::barycentric`] for the same polynomial evaluated stably.
 
 use crate::error::{At, Error, Result};
