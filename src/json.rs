@@ -328,6 +328,11 @@ impl<'s> Ctx<'s> {
         }
     }
 
+    /// The file's name, as errors give it.
+    pub(crate) fn file(&self) -> &str {
+        self.file
+    }
+
     pub(crate) fn at(&self, offset: usize, message: String, inner: Option<Error>) -> Error {
         let (line, column) = line_col(self.src, offset);
         Error::File {

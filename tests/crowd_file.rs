@@ -400,7 +400,7 @@ fn the_command_writes_every_agent_at_every_frame() {
     // and what the library computes
     let cf = crowd::file::load(Path::new("examples/crowd.json"), false).unwrap();
     let out = cf.crowd.eval_cpu(1.25).unwrap();
-    let life = cf.particles_at(1.25);
+    let life = cf.particles_at(1.25).unwrap();
     for (i, r) in one.iter().enumerate() {
         assert_eq!(r[14], if life.alive[i] { 1.0 } else { 0.0 });
         for c in 0..3 {
@@ -485,7 +485,7 @@ fn particles_live_their_duration_and_carry_their_attributes() {
     let agents = cf.crowd.agents();
     let (mut checked, mut control) = (0, 0.0f64);
     for a in &agents[..300] {
-        let at = |t: f64| cf.particles_at(t);
+        let at = |t: f64| cf.particles_at(t).unwrap();
         let i = agents.iter().position(|b| b == a).unwrap();
         assert!(at(a.start).alive[i], "alive at its start");
         assert!(!at(a.start + a.duration).alive[i], "gone at its end");
@@ -514,7 +514,7 @@ fn particles_live_their_duration_and_carry_their_attributes() {
         "negative control: the age in seconds is another size"
     );
     // walkers are always alive and have no attributes
-    let p = cf.particles_at(100.0);
+    let p = cf.particles_at(100.0).unwrap();
     assert!(p.alive[300..].iter().all(|a| *a));
     assert!(p.values[300 * 4..].iter().all(|x| x.is_nan()));
     // what particles refuse
@@ -615,7 +615,7 @@ fn the_command_on_the_gpu_writes_each_frame_the_gpu_computes() {
     let mut compared = 0;
     for (f, t) in [0.5, 1.25, 3.0].into_iter().enumerate() {
         let want = gpu.read_instances(&gpu.crowd(&up, t).unwrap()).unwrap();
-        let life = cf.particles_at(t);
+        let life = cf.particles_at(t).unwrap();
         for i in (0..n).filter(|&i| life.alive[i]) {
             let r = &rows[f * n + i];
             for c in 0..3 {

@@ -464,7 +464,12 @@ fn crowds_refuse_what_f32_cannot_follow_on_both_paths() {
         let s = g.read_instances(&g.crowd(&up, 0.5).unwrap()).unwrap();
         assert!((s.values[0][0] - 0.75).abs() < 1e-6);
     }
-    assert!(Crowd::duration_for_speed(c.paths(), 0, 1e300).unwrap() >= Crowd::MIN_DURATION);
+    // a speed too fast for the shortest duration is refused, not clamped to it
+    assert!(matches!(
+        Crowd::duration_for_speed(c.paths(), 0, 1e300),
+        Err(Error::BadAgent { .. })
+    ));
+    assert_eq!(Crowd::duration_for_speed(c.paths(), 0, 5e6).unwrap(), 1e-6);
 }
 
 #[test]

@@ -487,7 +487,7 @@ fn dead_particles_are_not_drawn() {
     let Some(g) = gpu() else { return };
     let cf =
         inbetween::crowd::file::load(std::path::Path::new("examples/crowd.json"), false).unwrap();
-    let life = cf.particles_at(15.0);
+    let life = cf.particles_at(15.0).unwrap();
     assert!(
         life.alive.iter().filter(|a| !**a).count() == 200,
         "200 particles, all dead"
@@ -505,7 +505,7 @@ fn dead_particles_are_not_drawn() {
         "negative control: the particles drawn"
     );
     // while some live (t = 5), the live ones are drawn and the others not
-    let life = cf.particles_at(5.0);
+    let life = cf.particles_at(5.0).unwrap();
     assert!(life.alive.iter().filter(|a| !**a).count() < 200);
     r.set_visible(&g, &life.alive).unwrap();
     let by_hand = frame(&g, &mut plain, &r, 5.0);

@@ -87,7 +87,9 @@ pub(super) fn run(a: &BakeArgs) -> Result<()> {
     };
     let export = GltfExport::from_document(&doc, &options)?;
     for c in GltfExport::skipped(&doc) {
-        eprintln!("inbetween: curve '{c}' has no time and is not exported");
+        if !super::progress::quiet() {
+            eprintln!("inbetween: curve '{c}' has no time and is not exported");
+        }
     }
     let bytes = if ext.as_deref() == Some("glb") {
         export.to_glb()?
@@ -122,7 +124,23 @@ pub(super) fn run(a: &BakeArgs) -> Result<()> {
                 .unwrap_or_default()
         );
     }
-    if a.target == BakeTarget::Generic && export.report.iter().any(|r| r.sampler == "CUBICSPLINE") {
+    // keys at a fixed --rate are what they are: where they play further
+    // from the source than --max-error, that is said (the file is still
+    // written, as asked)
+    if let Some(rate) = a.rate {
+        for r in &export.report {
+            if let Some(e) = r.measured_error.filter(|&e| e > a.max_error) {
+                eprintln!(
+                    "inbetween: warning: channel '{}': at --rate {rate} its keys play up to {e:.2e} off, over --max-error {:e} (leave out --rate to place keys until they hold it)",
+                    r.channel, a.max_error
+                );
+            }
+        }
+    }
+    if !super::progress::quiet()
+        && a.target == BakeTarget::Generic
+        && export.report.iter().any(|r| r.sampler == "CUBICSPLINE")
+    {
         eprintln!(
             "inbetween: note: Blender's glTF importer drops CUBICSPLINE tangents (it plays such channels with automatic handles, far from these keys); for Blender bake with --target blender"
         );

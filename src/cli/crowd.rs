@@ -39,9 +39,11 @@ pub struct CrowdArgs {
     /// runs the GPU and the CPU side by side); cpu the f32 mirror.
     #[arg(long, value_enum, default_value = "auto")]
     pub device: Device,
-    /// Crowd file: output format of the table.
-    #[arg(long, value_enum, default_value = "csv")]
-    pub format: super::Format,
+    /// Crowd file: output format of the table (by default the -o name's
+    /// .csv, .json or .npy, else csv); not with USD, pictures or --render,
+    /// whose names say what they are.
+    #[arg(long, value_enum)]
+    pub format: Option<super::Format>,
     /// Crowd file: read referenced files wherever they are (trusted files
     /// only; by default only inside the crowd file's folder).
     #[arg(long)]
@@ -71,7 +73,7 @@ impl Default for CrowdArgs {
             at: None,
             paths: 1000,
             device: Device::Auto,
-            format: super::Format::Csv,
+            format: None,
             allow_outside_folder: false,
             output: None,
             render: None,
@@ -106,6 +108,7 @@ fn checked_fps(a: &CrowdArgs) -> Result<f64> {
 
 /// The frame times of `--frames`/`--fps`, `--times` or `--at`.
 fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
+    check_frames(a.frames)?;
     if a.frames > MAX_FRAMES {
         return Err(Error::TooLarge {
             what: "--frames".into(),
@@ -127,6 +130,23 @@ fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
     })
 }
 
+/// `--frames` is at least 1.
+pub(super) fn check_frames(frames: usize) -> Result<()> {
+    if frames == 0 {
+        return Err(Error::Usage(
+            "--frames 0: expected at least one frame".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The lower-case extension of `p`, if any.
+fn extension(p: &Path) -> Option<String> {
+    p.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+}
+
 /// What `crowd FILE` writes, chosen from its flags and the output's name.
 enum Sink<'a> {
     /// `--render`: drawn on the GPU.
@@ -135,18 +155,58 @@ enum Sink<'a> {
     Trails(&'a Path),
     /// `-o x.usda|x.usd`: a USD point instancer.
     Usd(&'a Path),
-    /// A table in `--format` to `-o` or standard output.
-    Table,
+    /// A table in this format to `-o` or standard output.
+    Table(super::Format),
 }
 
 impl<'a> Sink<'a> {
-    fn of(a: &'a CrowdArgs) -> Self {
-        match (&a.render, a.output.as_deref()) {
+    /// The sink, or the usage error where the flags and the output's name
+    /// disagree: `--format` beside a USD layer, a picture or `--render`;
+    /// a `--format` that a table's name (.csv, .json, .npy) contradicts;
+    /// a USD name this build cannot write (.usdc, .usdz: binary and zip).
+    fn of(a: &'a CrowdArgs) -> Result<Self> {
+        use super::Format;
+        let sink = match (&a.render, a.output.as_deref()) {
             (Some(p), _) => Sink::Render(p),
             (None, Some(p)) if super::plot::is_picture(p) => Sink::Trails(p),
             (None, Some(p)) if is_usd(p) => Sink::Usd(p),
-            _ => Sink::Table,
+            (None, Some(p)) if matches!(extension(p).as_deref(), Some("usdc" | "usdz")) => {
+                return Err(Error::Usage(format!(
+                    "-o {}: USD is written as text here (.usda, or .usd); crate-binary and zipped layers are not",
+                    p.display()
+                )));
+            }
+            (None, out) => {
+                let named = match out.and_then(extension).as_deref() {
+                    Some("csv") => Some(Format::Csv),
+                    Some("json") => Some(Format::Json),
+                    Some("npy") => Some(Format::Npy),
+                    _ => None,
+                };
+                match (a.format, named) {
+                    (Some(f), Some(n)) if f != n => {
+                        return Err(Error::Usage(format!(
+                            "--format {}: -o {} names another format",
+                            format!("{f:?}").to_lowercase(),
+                            out.map(|p| p.display().to_string()).unwrap_or_default()
+                        )));
+                    }
+                    (f, n) => Sink::Table(f.or(n).unwrap_or(Format::Csv)),
+                }
+            }
+        };
+        if let (Some(f), false) = (a.format, matches!(sink, Sink::Table(_))) {
+            let what = match (&a.render, a.output.as_deref()) {
+                (Some(p), _) => format!("--render {}", p.display()),
+                (None, Some(p)) => format!("-o {}", p.display()),
+                _ => String::new(),
+            };
+            return Err(Error::Usage(format!(
+                "--format {} is for tables: {what} writes what its name says",
+                format!("{f:?}").to_lowercase()
+            )));
         }
+        Ok(sink)
     }
 }
 
@@ -155,9 +215,10 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let Some(file) = &a.file else {
         return super::demo::run(a, checked_fps(a)?);
     };
-    let cf = inbetween::crowd::file::load(file, a.allow_outside_folder)?;
+    let sink = Sink::of(a)?;
     let times = frame_times(a)?;
-    match Sink::of(a) {
+    let cf = inbetween::crowd::file::load(file, a.allow_outside_folder)?;
+    match sink {
         Sink::Render(p) => {
             let gpu = super::render::gpu(a.device, p, &a.size)?;
             let size = super::render::size(&a.size)?;
@@ -169,12 +230,11 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             let fps = usd_fps(&cf, &times, p)?;
             let gpu = super::pick_gpu(a.device)?;
             let frames = cf.frames(times.iter(), super::device(gpu.as_ref()))?;
-            let out = super::output::Output::open(Some(p))?;
-            super::usd::write(&cf, fps, out, frames)
+            super::usd::write(&cf, fps, p, frames)
         }
-        Sink::Table => {
+        Sink::Table(format) => {
             let out = super::OutputArgs {
-                format: a.format,
+                format,
                 output: a.output.clone(),
             };
             let gpu = super::pick_gpu(a.device)?;

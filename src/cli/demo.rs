@@ -117,6 +117,13 @@ pub fn run(a: &CrowdArgs, fps: f64) -> Result<()> {
                 .into(),
         ));
     }
+    super::crowd::check_frames(a.frames)?;
+    if let Some(f) = a.format {
+        return Err(Error::Usage(format!(
+            "--format {}: the demo writes no table (tables come from crowd files)",
+            format!("{f:?}").to_lowercase()
+        )));
+    }
     // (flag, asked, limit, bytes each when memory is what limits it)
     for (flag, n, max, each) in [
         ("--agents", a.agents, MAX_AGENTS, Some(500.0)),

@@ -43,7 +43,8 @@ pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
     /// No progress bars (they are drawn on standard error only when it is a
-    /// terminal).
+    /// terminal) and no notices (such as which adapter runs); errors are
+    /// still printed.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     quiet: u8,
 }
@@ -202,9 +203,11 @@ pub fn pick_gpu(device: Device) -> Result<Option<Gpu>> {
     match pick_any_gpu(device)? {
         Some(g) if device == Device::Auto && g.is_cpu_adapter() => {
             let name = g.adapter_info().map(|i| i.name.clone()).unwrap_or_default();
-            eprintln!(
-                "inbetween: the GPU adapter '{name}' is a CPU-type adapter (software, on this machine's cores), slower than the CPU path: using the CPU (--device gpu runs on it)"
-            );
+            if !progress::quiet() {
+                eprintln!(
+                    "inbetween: the GPU adapter '{name}' is a CPU-type adapter (software, on this machine's cores), slower than the CPU path: using the CPU (--device gpu runs on it)"
+                );
+            }
             Ok(None)
         }
         g => Ok(g),

@@ -106,13 +106,18 @@ impl Frame {
             y0 = y0.min(y);
             y1 = y1.max(y);
         }
-        // a flat or empty extent (or a NaN) gets a unit box
-        if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
-            (x0, x1) = (x0 - 1.0, x0 + 1.0);
-        }
-        if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
-            (y0, y1) = (y0 - 1.0, y0 + 1.0);
-        }
+        // a flat or empty extent (or a NaN) gets a unit box, wider far from
+        // 0 (at 1e16 a unit is below the spacing of f64s there)
+        let flat = |a: f64, b: f64| -> (f64, f64) {
+            if b.partial_cmp(&a) == Some(std::cmp::Ordering::Greater) {
+                return (a, b);
+            }
+            let a = if a.is_finite() { a } else { 0.0 };
+            let w = 1f64.max(a.abs() * 1e-9);
+            (a - w, a + w)
+        };
+        (x0, x1) = flat(x0, x1);
+        (y0, y1) = flat(y0, y1);
         let (mx, my) = (0.04 * (x1 - x0), 0.04 * (y1 - y0));
         (x0, x1, y0, y1) = (x0 - mx, x1 + mx, y0 - my, y1 + my);
         if equal {

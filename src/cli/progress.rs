@@ -14,6 +14,11 @@ pub fn set_quiet(quiet: bool) {
     QUIET.store(quiet, Ordering::Relaxed);
 }
 
+/// Whether `--quiet` was given: no progress and no notices.
+pub fn quiet() -> bool {
+    QUIET.load(Ordering::Relaxed)
+}
+
 /// Whether progress is drawn: standard error is a terminal and `--quiet`
 /// was not given.
 pub fn shown() -> bool {

@@ -19,14 +19,41 @@ struct Samples1 {
 }
 
 fn temp_error(e: std::io::Error) -> Error {
-    Error::Output(format!(".usda: a temporary file: {e}"))
+    Error::Output(format!(
+        "a USD layer: its time samples (a temporary file beside it): {e}"
+    ))
+}
+
+/// Where the samples gather: unnamed temporary files in the folder of the
+/// layer being written (like every output's partial file), not in
+/// `$TMPDIR`.
+struct Spill<'a> {
+    target: &'a std::path::Path,
+}
+
+impl Spill<'_> {
+    fn folder(&self) -> &std::path::Path {
+        match self.target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => std::path::Path::new("."),
+        }
+    }
+
+    fn error(&self, e: std::io::Error) -> Error {
+        Error::Output(format!(
+            "{}: a temporary file for its time samples in '{}': {e}",
+            self.target.display(),
+            self.folder().display()
+        ))
+    }
 }
 
 impl Samples1 {
-    fn new(decl: String) -> Result<Self> {
+    fn new(decl: String, spill: &Spill) -> Result<Self> {
+        let file = tempfile::tempfile_in(spill.folder()).map_err(|e| spill.error(e))?;
         Ok(Self {
             decl,
-            file: BufWriter::new(tempfile::tempfile().map_err(temp_error)?),
+            file: BufWriter::new(file),
         })
     }
 
@@ -94,9 +121,11 @@ fn num(x: f32) -> String {
 pub fn write<I: Iterator<Item = f64>>(
     cf: &CrowdFile,
     fps: f64,
-    mut out: Output,
+    target: &std::path::Path,
     frames: Frames<'_, I>,
 ) -> Result<()> {
+    let spill = Spill { target };
+    let mut out = Output::open(Some(target))?;
     let crowd = &cf.crowd;
     let n = crowd.agents().len();
     let up = crowd.up();
@@ -108,17 +137,17 @@ pub fn write<I: Iterator<Item = f64>>(
         .attributes
         .iter()
         .position(|a| a.name == "size" && a.dim == 1);
-    let mut positions = Samples1::new("point3f[] positions".into())?;
-    let mut orientations = Samples1::new("quath[] orientations".into())?;
+    let mut positions = Samples1::new("point3f[] positions".into(), &spill)?;
+    let mut orientations = Samples1::new("quath[] orientations".into(), &spill)?;
     let mut scales = match size {
-        Some(_) => Some(Samples1::new("float3[] scales".into())?),
+        Some(_) => Some(Samples1::new("float3[] scales".into(), &spill)?),
         None => None,
     };
     let mut invisible = match cf.has_particles() {
-        true => Some(Samples1::new("int64[] invisibleIds".into())?),
+        true => Some(Samples1::new("int64[] invisibleIds".into(), &spill)?),
         false => None,
     };
-    let mut primvars = primvars(cf, size)?;
+    let mut primvars = primvars(cf, size, &spill)?;
     // (where `size` is among a particle's attribute numbers)
     let size_at: Option<usize> = size.map(|k| cf.attributes[..k].iter().map(|a| a.dim).sum());
     // (how many frames, and the first one's time)
@@ -203,7 +232,11 @@ pub fn write<I: Iterator<Item = f64>>(
 /// offset in a particle's attributes, its components and its samples,
 /// named as a USD identifier (letters, digits, _; not a digit first),
 /// distinct from the others'.
-fn primvars(cf: &CrowdFile, size: Option<usize>) -> Result<Vec<(usize, usize, Samples1)>> {
+fn primvars(
+    cf: &CrowdFile,
+    size: Option<usize>,
+    spill: &Spill,
+) -> Result<Vec<(usize, usize, Samples1)>> {
     let types = ["float", "float2", "float3", "float4"];
     let mut primvars: Vec<(usize, usize, Samples1)> = vec![];
     let mut at = 0;
@@ -225,7 +258,7 @@ fn primvars(cf: &CrowdFile, size: Option<usize>) -> Result<Vec<(usize, usize, Sa
                 i += 1;
             }
             let decl = format!("{}[] primvars:{name}", types[a.dim - 1]);
-            primvars.push((at, a.dim, Samples1::new(decl)?));
+            primvars.push((at, a.dim, Samples1::new(decl, spill)?));
         }
         at += a.dim;
     }

@@ -541,7 +541,7 @@ mod tests {
                 let frame = c.frame(time);
                 let n = agents.len();
                 let (mut v, mut d) = (vec![[0.0; 4]; n], vec![[0.0; 4]; n]);
-                let packed = c.gpu_agents();
+                let packed = c.gpu_agents().unwrap();
                 let alone = crowd_agents(&inp, &packed, &frame, &mut v, &mut d);
                 let mut differ = 0;
                 for (i, a) in packed.iter().enumerate() {

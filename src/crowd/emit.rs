@@ -5,10 +5,68 @@ use super::LoopMode;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
+use serde::de::{self, MapAccess, SeqAccess, Visitor};
+
+/// A number, a name or an object, as a draw is written: an object's
+/// entries by name (sorted, as they were drawn in), a name twice refused
+/// like every other duplicate of a crowd file.
+enum Node {
+    Number(f64),
+    Name(String),
+    Object(Vec<(String, serde_json::Value)>),
+    /// Anything else (an array, a boolean, null).
+    Other,
+}
+
+impl<'de> Deserialize<'de> for Node {
+    fn deserialize<D: de::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Node;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number, a name or an object")
+            }
+            fn visit_f64<E>(self, x: f64) -> std::result::Result<Node, E> {
+                Ok(Node::Number(x))
+            }
+            fn visit_i64<E>(self, x: i64) -> std::result::Result<Node, E> {
+                Ok(Node::Number(x as f64))
+            }
+            fn visit_u64<E>(self, x: u64) -> std::result::Result<Node, E> {
+                Ok(Node::Number(x as f64))
+            }
+            fn visit_str<E>(self, s: &str) -> std::result::Result<Node, E> {
+                Ok(Node::Name(s.to_owned()))
+            }
+            fn visit_bool<E>(self, _: bool) -> std::result::Result<Node, E> {
+                Ok(Node::Other)
+            }
+            fn visit_unit<E>(self) -> std::result::Result<Node, E> {
+                Ok(Node::Other)
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> std::result::Result<Node, A::Error> {
+                while a.next_element::<de::IgnoredAny>()?.is_some() {}
+                Ok(Node::Other)
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut a: A) -> std::result::Result<Node, A::Error> {
+                let mut out: Vec<(String, serde_json::Value)> = vec![];
+                while let Some(k) = a.next_key::<String>()? {
+                    if out.iter().any(|(n, _)| *n == k) {
+                        return Err(de::Error::custom(format!("'{k}' appears twice")));
+                    }
+                    out.push((k, a.next_value()?));
+                }
+                out.sort_by(|x, y| x.0.cmp(&y.0));
+                Ok(Node::Object(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
 
 /// A number, or a distribution to draw it from.
 #[derive(Deserialize, Clone, Copy)]
-#[serde(try_from = "serde_json::Value")]
+#[serde(try_from = "Node")]
 pub(super) enum Dist {
     Fixed(f64),
     Uniform(f64, f64),
@@ -16,9 +74,9 @@ pub(super) enum Dist {
     Normal(f64, f64),
 }
 
-impl TryFrom<serde_json::Value> for Dist {
+impl TryFrom<Node> for Dist {
     type Error = String;
-    fn try_from(v: serde_json::Value) -> std::result::Result<Self, String> {
+    fn try_from(v: Node) -> std::result::Result<Self, String> {
         let bad = || {
             r#"expected a number, {"uniform": [low, high]} or {"normal": [mean, sd]}"#.to_string()
         };
@@ -29,11 +87,12 @@ impl TryFrom<serde_json::Value> for Dist {
                 _ => None,
             }
         };
-        if let Some(x) = v.as_f64() {
-            return Ok(Dist::Fixed(x));
-        }
-        let o = v.as_object().filter(|o| o.len() == 1).ok_or_else(bad)?;
-        let (k, p) = o.iter().next().ok_or_else(bad)?;
+        let o = match v {
+            Node::Number(x) => return Ok(Dist::Fixed(x)),
+            Node::Object(o) if o.len() == 1 => o,
+            _ => return Err(bad()),
+        };
+        let (k, p) = o.first().ok_or_else(bad)?;
         let (a, b) = pair(p).ok_or_else(bad)?;
         if !(a.is_finite() && b.is_finite()) {
             return Err(bad());
@@ -82,27 +141,36 @@ impl Dist {
 
 /// A name, or names with weights (drawn in proportion).
 #[derive(Deserialize, Clone)]
-#[serde(try_from = "serde_json::Value")]
+#[serde(try_from = "Node")]
 pub(super) struct Mix(Vec<(String, f64)>);
 
-impl TryFrom<serde_json::Value> for Mix {
+impl TryFrom<Node> for Mix {
     type Error = String;
-    fn try_from(v: serde_json::Value) -> std::result::Result<Self, String> {
+    fn try_from(v: Node) -> std::result::Result<Self, String> {
         let bad = || r#"expected a name or {"name": weight, ...}"#.to_string();
-        if let Some(s) = v.as_str() {
-            return Ok(Mix(vec![(s.to_owned(), 1.0)]));
-        }
-        let o = v.as_object().filter(|o| !o.is_empty()).ok_or_else(bad)?;
+        let o = match v {
+            Node::Name(s) => return Ok(Mix(vec![(s, 1.0)])),
+            Node::Object(o) if !o.is_empty() => o,
+            _ => return Err(bad()),
+        };
         let mut out = vec![];
         for (k, w) in o {
             let w = w.as_f64().ok_or_else(bad)?;
             if !(w.is_finite() && w >= 0.0) {
                 return Err(format!("weight {w} of '{k}' is not a number >= 0"));
             }
-            out.push((k.clone(), w));
+            out.push((k, w));
         }
         if out.iter().all(|(_, w)| *w == 0.0) {
             return Err("every weight is 0".into());
+        }
+        // (drawn as a fraction of the sum: a sum past f64 would put every
+        // draw on the last name)
+        let total: f64 = out.iter().map(|(_, w)| w).sum();
+        if !total.is_finite() {
+            return Err(format!(
+                "the weights sum to {total}, past what f64 holds: scale them down"
+            ));
         }
         Ok(Mix(out))
     }

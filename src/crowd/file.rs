@@ -69,9 +69,10 @@ struct FileDef<'a> {
     #[serde(default)]
     up: Option<[f64; 3]>,
     #[serde(default)]
-    table: Option<usize>,
-    #[serde(default)]
-    newton: Option<u32>,
+    #[serde(borrow)]
+    table: Option<&'a RawValue>,
+    #[serde(borrow)]
+    newton: Option<&'a RawValue>,
     #[serde(borrow)]
     paths: Entries<'a>,
     #[serde(borrow, default)]
@@ -232,6 +233,15 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
     let src = json::without_bom(src);
     let cx = Ctx::new(file, &src);
     let src: &str = &src;
+    // (serde would take an array as the fields in order)
+    let first = src.trim_start().chars().next();
+    if first.is_some_and(|c| c != '{') {
+        return Err(cx.at(
+            src.len() - src.trim_start().len(),
+            "a crowd file is a JSON object ({\"version\": 1, \"paths\": ...})".into(),
+            None,
+        ));
+    }
     let doc: FileDef = serde_json::from_str(src).map_err(|e| cx.serde(0, e, "crowd file"))?;
     if doc.version != 1 {
         return Err(cx.at(
@@ -240,6 +250,19 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
             None,
         ));
     }
+    // (the bounds of the schema, at their place in the file)
+    let bounded = |raw: Option<&RawValue>, name: &str, lo: u64, hi: u64| -> Result<Option<u64>> {
+        let Some(raw) = raw else { return Ok(None) };
+        let at = offset_of(src, raw);
+        let n: u64 = serde_json::from_str(raw.get()).map_err(|e| cx.serde(at, e, name))?;
+        if !(lo..=hi).contains(&n) {
+            return Err(cx.at(at, format!("{name} {n}: expected {lo} to {hi}"), None));
+        }
+        Ok(Some(n))
+    };
+    let table = bounded(doc.table, "table", 1, u32::MAX as u64 - 1)?.map(|n| n as usize);
+    let newton = bounded(doc.newton, "newton", 0, 255)?.map(|n| n as u32);
+    emitted_total(&cx, src, doc.agents.len(), &doc.emitters)?;
     let mut p = Parser {
         cx: &cx,
         src,
@@ -269,7 +292,86 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
     for (i, raw) in doc.emitters.iter().enumerate() {
         p.emitter(i, raw)?;
     }
-    p.finish(doc.up, doc.table, doc.newton)
+    p.finish(doc.up, table, newton)
+}
+
+/// The agents a file makes, counted before any is made: the explicit ones
+/// and each emitter's, at most [`MAX_AGENTS`] together.
+///
+/// Errors: [`Error::File`] at the emitter whose agents pass the limit (and
+/// at an emitter that does not parse, or whose count cannot be told).
+fn emitted_total(cx: &Ctx, src: &str, explicit: usize, emitters: &[&RawValue]) -> Result<()> {
+    let mut total = explicit;
+    for (i, raw) in emitters.iter().enumerate() {
+        let base = offset_of(src, raw);
+        let e: EmitterDef = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("emitter {i}")))?;
+        let count =
+            emitter_count(&e).map_err(|m| cx.at(base, format!("emitter {i}: {m}"), None))?;
+        total = total.saturating_add(count);
+        if total > MAX_AGENTS {
+            return Err(cx.at(
+                base,
+                format!(
+                    "emitter {i}: {count} agents make {total} with those before, past the limit of {MAX_AGENTS} a crowd file"
+                ),
+                None,
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The most bytes of a file that a crowd file references (a keyframe file
+/// or a glTF file).
+pub const MAX_REFERENCE_BYTES: u64 = 1 << 30;
+
+/// The bytes of the referenced file `p`: a regular file (a FIFO, a device
+/// or a folder is refused without being read, with or without
+/// `--allow-outside-folder`) of at most [`MAX_REFERENCE_BYTES`].
+fn read_reference(p: &Path) -> std::result::Result<Vec<u8>, String> {
+    use std::io::Read;
+    let at = |e: std::io::Error| format!("'{}': {e}", p.display());
+    let mut open = std::fs::OpenOptions::new();
+    open.read(true);
+    // (a FIFO opened for reading blocks until a writer comes: opened
+    // without blocking, then refused by its type)
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut open, libc::O_NONBLOCK);
+    let f = open.open(p).map_err(at)?;
+    let meta = f.metadata().map_err(at)?;
+    if !meta.is_file() {
+        return Err(format!(
+            "'{}' is not a regular file; references are read from regular files only",
+            p.display()
+        ));
+    }
+    if meta.len() > MAX_REFERENCE_BYTES {
+        return Err(format!(
+            "'{}' has {} bytes, past the limit of {MAX_REFERENCE_BYTES} for a referenced file",
+            p.display(),
+            meta.len()
+        ));
+    }
+    let mut data = vec![];
+    data.try_reserve_exact(meta.len() as usize).map_err(|_| {
+        format!(
+            "'{}': out of memory for its {} bytes",
+            p.display(),
+            meta.len()
+        )
+    })?;
+    // (a file that grew since: still no more than the limit)
+    f.take(MAX_REFERENCE_BYTES + 1)
+        .read_to_end(&mut data)
+        .map_err(at)?;
+    if data.len() as u64 > MAX_REFERENCE_BYTES {
+        return Err(format!(
+            "'{}' grew past the limit of {MAX_REFERENCE_BYTES} bytes for a referenced file",
+            p.display()
+        ));
+    }
+    Ok(data)
 }
 
 /// A crowd file on its way in: each section adds to what the ones before
@@ -343,7 +445,9 @@ impl Parser<'_> {
     fn file_path(&mut self, r: &FileRef) -> std::result::Result<Track, String> {
         let p = self.resolve(&r.file)?;
         if !self.docs.contains_key(&p) {
-            let d = json::load(&p).map_err(|e| e.to_string())?;
+            let bytes = read_reference(&p)?;
+            let d =
+                json::parse_bytes(&p.display().to_string(), &bytes).map_err(|e| e.to_string())?;
             self.docs.insert(p.clone(), d);
         }
         self.docs[&p]
@@ -361,7 +465,10 @@ impl Parser<'_> {
                 allow_outside_folder: self.anywhere,
                 ..Default::default()
             };
-            let m = crate::gltf::load(&p, options).map_err(|e| e.to_string())?;
+            let bytes = read_reference(&p)?;
+            let label = p.display().to_string();
+            let m = crate::gltf::from_slice(&bytes, p.parent(), &label, options)
+                .map_err(|e| e.to_string())?;
             self.models.insert(p.clone(), m);
         }
         let a = self.models[&p]
@@ -426,14 +533,18 @@ impl Parser<'_> {
             .ok_or_else(|| format!("no path '{name}' in \"paths\""))
     }
 
-    /// [`Crowd::duration_for_speed`]'s rule, each path measured once.
-    fn for_speed(&mut self, path: u32, speed: f64) -> f64 {
+    /// [`Crowd::duration_for_speed`]'s rule, each path measured once: the
+    /// path's length over `speed`, refused (the message) where that is
+    /// shorter than [`Crowd::MIN_DURATION`] (a zero-length path, which stays
+    /// at its point at any duration, gets that).
+    fn for_speed(&mut self, path: u32, speed: f64) -> std::result::Result<f64, String> {
         let paths = &self.paths.items;
         let len = *self
             .lengths
             .entry(path)
             .or_insert_with(|| crate::arclen::length(&paths[path as usize], 1e-9));
-        (len / speed).max(Crowd::MIN_DURATION)
+        Crowd::duration_of(len, speed)
+            .map_err(|e| format!("path '{}': {e}", self.paths.names[path as usize]))
     }
 
     /// `"agents"`: one agent.
@@ -445,7 +556,7 @@ impl Parser<'_> {
         let path = self.path_index(&a.path).map_err(here)?;
         let duration = match (a.duration, a.speed) {
             (Some(d), None) => d,
-            (None, Some(s)) if s.is_finite() && s > 0.0 => self.for_speed(path, s),
+            (None, Some(s)) if s.is_finite() && s > 0.0 => self.for_speed(path, s).map_err(here)?,
             (None, Some(s)) => return Err(here(format!("speed {s} is not a number > 0"))),
             _ => return Err(here("give one of duration and speed".into())),
         };
@@ -505,7 +616,7 @@ impl Parser<'_> {
             let d = draws.draw(k, &mut r);
             let path = self.path_index(d.path).map_err(here)?;
             let duration = if draws.by_speed {
-                self.for_speed(path, d.timing)
+                self.for_speed(path, d.timing).map_err(here)?
             } else {
                 d.timing
             };
@@ -529,7 +640,37 @@ impl Parser<'_> {
     fn particle_attributes(&mut self, attrs: &[(String, &RawValue)]) -> Result<Vec<Option<Track>>> {
         let mut tracks: Vec<Option<Track>> = vec![None; self.attributes.len()];
         for (name, raw) in attrs {
-            let (t, _) = json::channel(self.cx, name, raw)?;
+            let reserved = ["frame", "t", "agent", "alive"].contains(&name.as_str())
+                || ["position", "heading"]
+                    .iter()
+                    .any(|c| name == c || name.starts_with(&format!("{c}.")));
+            if reserved {
+                return Err(self.cx.at(
+                    offset_of(self.src, raw),
+                    format!(
+                        "attribute '{name}': a name of the crowd table's own columns (frame, t, agent, position, heading, alive)"
+                    ),
+                    None,
+                ));
+            }
+            let (t, place) = json::channel(self.cx, name, raw)?;
+            // what the f32 engines (the GPU's dispatch, the table) hold:
+            // refused at the key, naming the attribute
+            let packs = crate::bake::Baker::new(
+                vec![crate::bake::BakeChannel::track(&t)],
+                crate::bake::Device::Cpu,
+            );
+            if let Err(e) = packs {
+                let key = e.at().and_then(|a| a.key);
+                let (line, column) = key.and_then(|k| place.1.get(k).copied()).unwrap_or(place.0);
+                return Err(Error::File {
+                    file: self.cx.file().to_owned(),
+                    line,
+                    column,
+                    message: format!("attribute '{name}': {e}"),
+                    inner: Some(Box::new(e)),
+                });
+            }
             let k = match self.attributes.iter().position(|a| &a.name == name) {
                 Some(k) if self.attributes[k].dim != t.dim() => {
                     return Err(self.cx.at(

@@ -144,9 +144,11 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
             }
             Engine::Cpu => (self.crowd.eval_cpu_threads(time, Threads::All)?, None),
         };
-        let particles = self
-            .file
-            .map(|f| particles.unwrap_or_else(|| f.particles_at(time)));
+        let particles = match (self.file, particles) {
+            (Some(_), Some(p)) => Some(p),
+            (Some(f), None) => Some(f.particles_at(time)?),
+            (None, _) => None,
+        };
         Ok(Frame {
             index,
             time,

@@ -149,7 +149,12 @@ impl Crowd {
     }
 
     /// As [`Crowd::new`] with `table_size` intervals per arc-length table
-    /// (at least 1) and `newton` Newton steps per sample (at most 255).
+    /// (1 to `u32::MAX − 1`) and `newton` Newton steps per sample (0 to
+    /// 255).
+    ///
+    /// Errors: those of [`Crowd::new`], and [`Error::Usage`] for a table
+    /// size or a number of Newton steps outside those ranges (never
+    /// clamped into them).
     pub fn with_options(
         paths: Vec<Track>,
         profiles: Vec<Profile>,
@@ -157,6 +162,17 @@ impl Crowd {
         table_size: usize,
         newton: u32,
     ) -> Result<Self> {
+        if !(1..u32::MAX as usize).contains(&table_size) {
+            return Err(Error::Usage(format!(
+                "table size {table_size}: expected 1 to {} intervals",
+                u32::MAX - 1
+            )));
+        }
+        if newton > 255 {
+            return Err(Error::Usage(format!(
+                "{newton} Newton steps: expected 0 to 255"
+            )));
+        }
         for (i, a) in agents.iter().enumerate() {
             let bad = |why: String| Err(Error::BadAgent { agent: i, why });
             if a.path as usize >= paths.len() {
@@ -193,14 +209,13 @@ impl Crowd {
         }
         let packed_profiles = pack_profiles(&profiles)?;
         let batch = Batch::from_tracks(&paths)?;
-        let table_size = table_size.max(1);
         let tables = crate::cpu::arclen::tables_threads(&batch, table_size, Threads::All)?;
         Ok(Self {
             paths,
             profiles,
             agents,
             table_size,
-            newton: newton.min(255),
+            newton,
             batch,
             tables,
             packed_profiles,
@@ -238,7 +253,9 @@ impl Crowd {
     /// units per unit time) under the constant profile: length / speed.
     /// A zero-length path gets [`Crowd::MIN_DURATION`] (crowd files apply
     /// the same rule, measuring each path once).
-    /// Errors: [`Error::BadAgent`] for a path out of range or a speed not > 0.
+    /// Errors: [`Error::BadAgent`] for a path out of range, a speed not > 0,
+    /// and a duration that would be shorter than [`Crowd::MIN_DURATION`]
+    /// (never rounded up to it).
     pub fn duration_for_speed(paths: &[Track], path: usize, speed: f64) -> Result<f64> {
         let t = paths.get(path).ok_or_else(|| Error::BadAgent {
             agent: 0,
@@ -250,7 +267,24 @@ impl Crowd {
                 why: format!("speed {speed} is not a positive number"),
             });
         }
-        Ok((arclen::length(t, 1e-9) / speed).max(Self::MIN_DURATION))
+        Self::duration_of(arclen::length(t, 1e-9), speed)
+            .map_err(|why| Error::BadAgent { agent: 0, why })
+    }
+
+    /// `length / speed`, or why not: shorter than [`Crowd::MIN_DURATION`]
+    /// (a zero length gets that: the agent stays at its point).
+    pub(crate) fn duration_of(length: f64, speed: f64) -> std::result::Result<f64, String> {
+        if length == 0.0 {
+            return Ok(Self::MIN_DURATION);
+        }
+        let d = length / speed;
+        if d.is_nan() || d < Self::MIN_DURATION {
+            return Err(format!(
+                "speed {speed} over a length of {length} takes {d:e} s, shorter than the shortest duration {:e} s",
+                Self::MIN_DURATION
+            ));
+        }
+        Ok(d)
     }
 
     /// The paths.
@@ -279,36 +313,37 @@ impl Crowd {
     }
 
     /// The agents in GPU form (track indices as in the batch).
-    pub fn gpu_agents(&self) -> Vec<PackedAgent> {
-        self.agents
-            .iter()
-            .enumerate()
-            .map(|(slot, a)| {
-                let (start_hi, start_lo) = split(a.start);
-                let (duration_hi, duration_lo) = split_short(a.duration);
-                let dim = self.paths[a.path as usize].dim();
-                PackedAgent {
-                    track: a.path,
-                    profile: a.profile,
-                    loop_mode: a.loop_mode.gpu(),
-                    side: match dim {
-                        _ if a.offset == 0.0 => SIDE_NONE,
-                        2 => SIDE_PLANE,
-                        3 => SIDE_UP,
-                        _ => SIDE_NONE,
-                    },
-                    start_hi,
-                    start_lo,
-                    inv_duration: (1.0 / a.duration) as f32,
-                    duration_hi,
-                    duration_lo,
-                    offset: a.offset as f32,
-                    slot: slot as u32,
-                    attr_first: 0,
-                    attr_mask: 0,
-                }
-            })
-            .collect()
+    ///
+    /// Errors: [`Error::HostMemory`] where they do not fit (52 bytes an
+    /// agent): never an abort.
+    pub fn gpu_agents(&self) -> Result<Vec<PackedAgent>> {
+        let mut out = try_vec(self.agents.len(), "crowd agents (packed)")?;
+        out.extend(self.agents.iter().enumerate().map(|(slot, a)| {
+            let (start_hi, start_lo) = split(a.start);
+            let (duration_hi, duration_lo) = split_short(a.duration);
+            let dim = self.paths[a.path as usize].dim();
+            PackedAgent {
+                track: a.path,
+                profile: a.profile,
+                loop_mode: a.loop_mode.gpu(),
+                side: match dim {
+                    _ if a.offset == 0.0 => SIDE_NONE,
+                    2 => SIDE_PLANE,
+                    3 => SIDE_UP,
+                    _ => SIDE_NONE,
+                },
+                start_hi,
+                start_lo,
+                inv_duration: (1.0 / a.duration) as f32,
+                duration_hi,
+                duration_lo,
+                offset: a.offset as f32,
+                slot: slot as u32,
+                attr_first: 0,
+                attr_mask: 0,
+            }
+        }));
+        Ok(out)
     }
 
     /// Moves every looping agent's start by whole periods (an even number
@@ -417,7 +452,7 @@ impl Crowd {
         let steps = self.batch.grid_steps(self.table_size + 1)?;
         let inp = self.sample_inputs(&steps);
         let frame = self.frame(time);
-        let agents = self.gpu_agents();
+        let agents = self.gpu_agents()?;
         let n = agents.len();
         let mut values: Vec<[f32; 4]> = try_vec(n, "crowd positions")?;
         let mut derivs: Vec<[f32; 4]> = try_vec(n, "crowd headings")?;

@@ -189,7 +189,7 @@ impl Gpu {
     ///
     /// Errors: [`crate::Error::OutOfMemory`], [`crate::Error::Gpu`].
     pub fn upload_crowd(&self, crowd: &Crowd) -> Result<GpuCrowd> {
-        self.upload_agents(crowd, crowd.batch(), crowd.gpu_agents(), None)
+        self.upload_agents(crowd, crowd.batch(), crowd.gpu_agents()?, None)
     }
 
     /// Uploads a crowd file's crowd with its particles: each frame's
@@ -239,7 +239,7 @@ impl Gpu {
                 self.limits.max_segments
             )));
         }
-        let mut agents = crowd.gpu_agents();
+        let mut agents = crowd.gpu_agents()?;
         for (a, g) in agents.iter_mut().zip(&cf.group) {
             if let Some(g) = g {
                 a.loop_mode = crate::packed::layout::LOOP_LIFE;
@@ -334,7 +334,7 @@ impl Gpu {
                 why: format!("the uploaded crowd has {} agents", gc.agents),
             });
         }
-        let all = crowd.gpu_agents();
+        let all = crowd.gpu_agents()?;
         for p in &gc.passes {
             let base = gc.batch.chunks[gc.tables.chunks[p.table_chunk].batch_chunk]
                 .tracks
