@@ -18,7 +18,9 @@ track and each time is computed alone).
 
 from __future__ import annotations
 
+import numbers
 import operator
+import os
 
 import dask
 import dask.array as da
@@ -34,8 +36,27 @@ __all__ = ["grid", "bake", "bake_to_zarr", "crowd"]
 _SUBS = {}
 
 
+def _chunk(name, value):
+    """``value`` as a chunk size: a whole number of at least 1 (not a
+    bool, NaN or a fraction), or the ValueError naming ``name``."""
+    ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    if not ok and isinstance(value, numbers.Real) and not isinstance(value, bool):
+        ok = float(value).is_integer()
+    if not ok or int(value) < 1:
+        raise ValueError(f"{name} {value!r}: expected a whole number of at least 1")
+    return int(value)
+
+
+def _real(name, a):
+    """``a`` checked to hold real numbers, as ``inbetween.bake`` takes them:
+    complex (its imaginary part would be dropped), bool, datetime and
+    object arrays are a TypeError naming ``name``."""
+    if a.dtype.kind not in "fiu":
+        raise TypeError(f"{name}: expected real numbers (a float or integer array), got dtype {a.dtype}")
+    return a
+
+
 def _ranges(n, chunk):
-    chunk = max(1, int(chunk))
     return [(a, min(n, a + chunk)) for a in range(0, n, chunk)]
 
 
@@ -55,9 +76,8 @@ def grid(tracks, samples, track_chunk=1024, threads="one"):
     tracks = list(tracks)
     if not tracks:
         raise ValueError("tracks: at least one Track")
-    if int(samples) < 1:
-        raise ValueError(f"samples {samples}: at least 1")
-    samples = int(samples)
+    samples = _chunk("samples", samples)
+    track_chunk = _chunk("track_chunk", track_chunk)
     shared = dask.delayed(tracks, pure=True, traverse=False)
     block = dask.delayed(_grid_block, pure=True)
     parts = [
@@ -104,15 +124,18 @@ def bake(tracks, times, derivative=False, device="auto", time_chunk=65536, track
     tracks = list(tracks)
     if not tracks:
         raise ValueError("tracks: at least one Track or Rotation")
+    time_chunk = _chunk("time_chunk", time_chunk)
+    track_chunk = _chunk("track_chunk", track_chunk)
     dims = [_components(t, False) for t in tracks]
     ddims = [_components(t, True) for t in tracks]
     if isinstance(times, da.Array):
         if times.ndim != 1 or any(np.isnan(c) for c in times.chunks[0]):
             raise ValueError("times: a 1-D Dask array with known chunk sizes")
+        _real("times", times)
         lengths = [int(c) for c in times.chunks[0]]
         time_parts = list(times.astype(np.float64).to_delayed())
     else:
-        times = np.asarray(times, dtype=np.float64)
+        times = _real("times", np.asarray(times)).astype(np.float64)
         if times.ndim != 1:
             raise ValueError(f"times: shape {times.shape}, expected one dimension")
         rs = _ranges(len(times), time_chunk) or [(0, 0)]
@@ -188,9 +211,11 @@ def crowd(crowd, times, agent_chunk=65536, frame_chunk=64, device="auto"):
     ``"auto"`` (a worker's GPU when it has a hardware one), ``"cpu"`` (the f32 mirror,
     the one to compare bit for bit), ``"gpu"``.
     """
-    times = np.asarray(times, dtype=np.float64)
+    times = _real("times", np.asarray(times)).astype(np.float64)
     if times.ndim != 1:
         raise ValueError(f"times: shape {times.shape}, expected one dimension")
+    agent_chunk = _chunk("agent_chunk", agent_chunk)
+    frame_chunk = _chunk("frame_chunk", frame_chunk)
     n = len(crowd)
     names = crowd.frames(np.zeros(0)).dtype.names
     fields = _fields(names)
@@ -227,32 +252,38 @@ def bake_to_zarr(path, tracks, times, derivative=False, device="auto", time_chun
     ``times``, whose attributes hold the first, last and count. Each chunk
     is written by the task that computed it (nothing gathers on the client).
     Returns the group.
+
+    Nothing that was there is removed or replaced: ``path`` is a new
+    store, an empty folder, or a Zarr group that has none of the arrays
+    to be written; an empty path, a file, a folder that is not a Zarr
+    group and a name the bake would write twice (a channel named
+    ``times``, ``a`` beside ``a.d`` with derivatives) are a ValueError
+    raised before anything is written.
     """
     import zarr
 
     tracks = list(tracks)
+    time_chunk = _chunk("time_chunk", time_chunk)
+    names = _zarr_names(tracks, derivative)
+    group = _new_arrays_at(zarr, path, ["times"] + [n for pair in names for n in pair if n])
     times_np = times.compute() if isinstance(times, da.Array) else np.asarray(times, dtype=np.float64)
     if isinstance(times, da.Array):
         chunk = int(times.chunks[0][0]) if times.chunks[0] else 1
     else:
-        chunk = max(1, min(int(time_chunk), len(times_np) or 1))
+        chunk = max(1, min(time_chunk, len(times_np) or 1))
     baked = bake(tracks, times, derivative, device, time_chunk=chunk, track_chunk=track_chunk)
     values, derivs = baked if derivative else (baked, [None] * len(tracks))
-    group = zarr.open_group(str(path), mode="w")
+    if group is None:
+        group = zarr.open_group(os.fspath(path), mode="w-")
     tz = group.create_array("times", shape=times_np.shape, dtype=np.float64, chunks=(chunk,))
     tz[:] = times_np
     tz.attrs.update(
         {"count": int(len(times_np)), "first": float(times_np[0]) if len(times_np) else None,
          "last": float(times_np[-1]) if len(times_np) else None}
     )
-    seen = {}
     stores = []
-    for t, v, d in zip(tracks, values, derivs):
-        name = t.name
-        seen[name] = seen.get(name, 0) + 1
-        if seen[name] > 1:
-            name = f"{name}#{seen[name]}"
-        for arr, label in [(v, name), (d, f"{name}.d")]:
+    for t, v, d, (name, dname) in zip(tracks, values, derivs, names):
+        for arr, label in [(v, name), (d, dname)]:
             if arr is None:
                 continue
             z = group.create_array(label, shape=arr.shape, dtype=np.float32, chunks=(chunk, arr.shape[1]))
@@ -260,3 +291,53 @@ def bake_to_zarr(path, tracks, times, derivative=False, device="auto", time_chun
             stores.append(da.store(arr.rechunk((chunk, arr.shape[1])), z, lock=False, compute=False))
     dask.compute(*stores)
     return group
+
+
+def _zarr_names(tracks, derivative):
+    """Each channel's array name (a repeated name gets ``#2``, ``#3`` …)
+    and, with ``derivative``, its derivative's (``<name>.d``; else None)."""
+    seen = {}
+    out = []
+    for t in tracks:
+        if not isinstance(t, (inbetween.Track, inbetween.Rotation)):
+            raise ValueError("tracks: expected inbetween.Track and inbetween.Rotation objects")
+        name = t.name
+        seen[name] = seen.get(name, 0) + 1
+        if seen[name] > 1:
+            name = f"{name}#{seen[name]}"
+        out.append((name, f"{name}.d" if derivative else None))
+    return out
+
+
+def _new_arrays_at(zarr, path, names):
+    """The group at ``path`` to add the arrays ``names`` to (None: a new
+    store, made once the bake is set up), or the ValueError that says why
+    nothing may be written there."""
+    where = os.fspath(path) if not isinstance(path, str) else path
+    if not str(where).strip():
+        raise ValueError("path: empty (it would be the current folder); name the Zarr store to write")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"the array name {twice[0]!r} would be written twice (a channel's name, or its '.d' derivative, is another's); rename a channel")
+    if not os.path.exists(where):
+        return None
+    if not os.path.isdir(where):
+        raise ValueError(f"{where}: a file, not a Zarr store; nothing was written")
+    if not os.listdir(where):
+        return None
+    try:
+        group = zarr.open_group(where, mode="r+")
+    except Exception as e:
+        raise ValueError(f"{where}: a folder that is not a Zarr group ({type(e).__name__}); nothing in it was touched") from None
+    there = [n for n in names if _has(group, n)]
+    if there:
+        raise ValueError(f"{where}: the group holds {there[0]!r} already; nothing was written (write to a new store or remove it yourself)")
+    return group
+
+
+def _has(group, name):
+    try:
+        group[name]
+        return True
+    except KeyError:
+        return False

@@ -35,7 +35,15 @@ pub(crate) fn arc_length(
             "start {a}, end {b}: expected finite times with start <= end"
         )));
     }
-    Ok(py.detach(|| inbetween::arclen::length_between(&t, a, b, accuracy)))
+    let length = py.detach(|| inbetween::arclen::length_between(&t, a, b, accuracy));
+    if !length.is_finite() {
+        return Err(value_error(format!(
+            "track '{}': its length is not finite in f64 ({length}): its values (extent {:e}) square past f64; scale the track down",
+            t.name(),
+            t.extent()
+        )));
+    }
+    Ok(length)
 }
 
 /// The arc length of each cubic Bezier curve of `points` (shape `(n, 4,
@@ -54,8 +62,16 @@ pub(crate) fn cubic_lengths<'py>(
             "accuracy {accuracy}: expected a finite number > 0"
         )));
     }
-    let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> = contiguous(points)?.extract()?;
+    let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> =
+        contiguous(points, "points", Some(3))?.extract()?;
     let a = a.as_array();
+    // the speed's square of points past 1e150 overflows f64, and NaN
+    // points have no length: said, not returned as NaN
+    if let Some((k, x)) = a.iter().enumerate().find(|(_, x)| !(x.abs() <= 1e150)) {
+        return Err(value_error(format!(
+            "points: number {k} is {x}; control points are finite and at most 1e150 in magnitude (their speed squared must fit f64)"
+        )));
+    }
     let (n, d) = match a.shape() {
         [n, 4, d] if (1..=4).contains(d) => (*n, *d),
         sh => {

@@ -1,7 +1,7 @@
 //! Batches and grids: many channels at many times in one call.
 
 use crate::convert::{contiguous, py_err, value_error};
-use crate::gpu::{pick_device, shared_gpu};
+use crate::gpu::pick_device;
 use crate::tracks::{Rotation, Track};
 use inbetween::bake::{BakeChannel, Baker};
 use inbetween::rotation::RotationTrack;
@@ -58,7 +58,7 @@ pub(crate) fn bake<'py>(
             .into_any()
             .extract()?
     } else {
-        contiguous(times)?.extract()?
+        contiguous(times, "times", Some(1))?.extract()?
     };
     let view = arr.as_array();
     let owned: Vec<f64>;
@@ -69,9 +69,11 @@ pub(crate) fn bake<'py>(
             &owned
         }
     };
+    // (no device: "auto", as documented: a CPU-type adapter is passed
+    // over for the CPU, with its warning)
     let gpu = match device {
         Some(d) => pick_device(d)?,
-        None => shared_gpu().ok(),
+        None => pick_device(pyo3::types::PyString::new(py, "auto").as_any())?,
     };
     let baked = py
         .detach(|| {
@@ -153,12 +155,29 @@ impl Batch {
         py: Python<'py>,
         samples: usize,
         threads: &str,
-        out: Option<Bound<'py, PyArray3<f32>>>,
+        out: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let th = threads_of(threads)?;
         let n = self.fast.len();
         let out = match out {
             Some(o) => {
+                let o = o.cast_into::<PyArray3<f32>>().map_err(|e| {
+                    let o = e.into_inner();
+                    let what = o
+                        .getattr("dtype")
+                        .and_then(|d| {
+                            d.str().map(|s| {
+                                format!(
+                                    "a {s} array with {} dimensions",
+                                    o.getattr("ndim").map(|n| n.to_string()).unwrap_or_default()
+                                )
+                            })
+                        })
+                        .unwrap_or_else(|_| o.get_type().to_string());
+                    value_error(format!(
+                        "out: {what}; expected a C-contiguous float32 array ({n}, {samples}, 4)"
+                    ))
+                })?;
                 if o.shape() != [n, samples, 4] || !o.is_c_contiguous() {
                     return Err(value_error(format!(
                         "out: shape {:?}, expected a C-contiguous float32 array ({n}, {samples}, 4)",

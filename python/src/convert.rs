@@ -35,8 +35,26 @@ pub(crate) fn value_error(msg: impl Into<String>) -> PyErr {
 /// `x` as a C-contiguous float64 array (`numpy.ascontiguousarray`: no copy
 /// when it is one already; fields of structured arrays, other dtypes and
 /// orders are converted once).
-pub(crate) fn contiguous<'py>(x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+///
+/// `name` names the argument in errors; `ndim`, where given, is the number
+/// of dimensions it must have (a `ValueError` naming the argument
+/// otherwise). A masked array with anything masked is a `TypeError`: its
+/// mask would be dropped.
+pub(crate) fn contiguous<'py>(
+    x: &Bound<'py, PyAny>,
+    name: &str,
+    ndim: Option<usize>,
+) -> PyResult<Bound<'py, PyAny>> {
     let np = x.py().import("numpy")?;
+    if np
+        .getattr("ma")?
+        .call_method1("is_masked", (x,))?
+        .is_truthy()?
+    {
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "{name}: a masked array with masked entries (the mask would be ignored); fill or compress it first"
+        )));
+    }
     // numbers only: complex values lost their imaginary part with a
     // warning, datetime64 became days, None became NaN
     let a = np.call_method1("asarray", (x,))?;
@@ -44,7 +62,15 @@ pub(crate) fn contiguous<'py>(x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAn
     if !matches!(kind.as_str(), "f" | "i" | "u") {
         let dtype = a.getattr("dtype")?.str()?.to_string();
         return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-            "expected real numbers (a float or integer array), got dtype {dtype}"
+            "{name}: expected real numbers (a float or integer array), got dtype {dtype}"
+        )));
+    }
+    let dims: usize = a.getattr("ndim")?.extract()?;
+    if let Some(want) = ndim.filter(|&w| w != dims) {
+        let shape = a.getattr("shape")?.str()?.to_string();
+        return Err(value_error(format!(
+            "{name}: {dims} dimension{} (shape {shape}), expected {want}",
+            if dims == 1 { "" } else { "s" }
         )));
     }
     np.call_method1("ascontiguousarray", (a, "float64"))
@@ -55,7 +81,7 @@ pub(crate) fn times_of(t: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, bool)> {
     if let Ok(x) = t.extract::<f64>() {
         return Ok((vec![x], true));
     }
-    let a: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(t)?.extract()?;
+    let a: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(t, "times", Some(1))?.extract()?;
     let a = a.as_array();
     // (fallible: a MemoryError where the copy does not fit, not an abort)
     let mut v = inbetween::error::try_vec(a.len(), "times").map_err(py_err)?;
@@ -71,7 +97,8 @@ pub(crate) fn index_of(x: f64) -> Option<u32> {
 /// Rows of `x` as vectors: `(n,)` gives 1-component rows, `(n, d)` rows of
 /// d; `what` names it in errors.
 pub(crate) fn rows(x: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<(Vec<f64>, usize)> {
-    let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> = contiguous(x)?.extract()?;
+    let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> =
+        contiguous(x, what, None)?.extract()?;
     let a = a.as_array();
     let dim = match a.shape() {
         [m] if *m == n => 1,

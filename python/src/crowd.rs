@@ -10,17 +10,18 @@ use inbetween::gpu::Gpu as CoreGpu;
 use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArrayLike1};
 use pyo3::prelude::*;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 /// Agents on paths: each moves along its path at a velocity profile,
 /// starting at its time, taking its duration, then stopping, repeating or
 /// going back and forth.
-/// (`Send`: a crowd made on one thread may be used from another; two calls
-/// at once on one crowd get a RuntimeError from the borrow check)
-#[pyclass(module = "inbetween")]
+/// (Safe from any number of threads at once: the CPU path shares the
+/// crowd, and the GPU's frames of one crowd take their turn on its
+/// upload.)
+#[pyclass(module = "inbetween", frozen)]
 pub(crate) struct Crowd {
     pub(crate) cf: inbetween::crowd::CrowdFile,
-    pub(crate) gpu: Option<(Arc<CoreGpu>, inbetween::gpu::GpuCrowd)>,
+    pub(crate) gpu: Option<(Arc<CoreGpu>, Mutex<inbetween::gpu::GpuCrowd>)>,
     pub(crate) dim: usize,
 }
 
@@ -80,6 +81,7 @@ impl Crowd {
             groups,
             crowd,
         };
+        cf.check().map_err(py_err)?;
         Self::with_device(py, cf, device, dim)
     }
 
@@ -213,7 +215,7 @@ impl Crowd {
     /// Every agent at `time` (seconds): `(positions, headings)`, float32
     /// arrays `(n_agents, dim)`, headings unit tangents (zero where the
     /// path has none), on the GPU when the crowd was made with one.
-    fn frame<'py>(&mut self, py: Python<'py>, time: f64) -> PyResult<Py<PyAny>> {
+    fn frame<'py>(&self, py: Python<'py>, time: f64) -> PyResult<Py<PyAny>> {
         let s = self.sample(py, time)?;
         let dim = self.dim;
         let n = s.values.len();
@@ -228,9 +230,22 @@ impl Crowd {
     /// `position.x …`, `heading.x …`, each particle attribute (`size`,
     /// `color.x …`) and, with particles, `alive` (float32; NaN where a
     /// particle is not alive). All rows in memory: `len(times) × len(self)`.
-    fn frames<'py>(&mut self, py: Python<'py>, times: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
-        let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
+    fn frames<'py>(&self, py: Python<'py>, times: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
+        let times: PyArrayLike1<'_, f64, AllowTypeChange> =
+            contiguous(times, "times", Some(1))?.extract()?;
         let times = times.as_array().to_vec();
+        // every time checked before any frame is computed (the error named
+        // the first frame, query 0, whichever time it was)
+        let bad = times
+            .iter()
+            .enumerate()
+            .find(|(_, t)| inbetween::crowd::check_frame_time(**t).is_err());
+        if let Some((i, t)) = bad {
+            return Err(value_error(format!(
+                "times[{i}] is {t}: frame times are finite and at most {:e} in magnitude",
+                inbetween::packed::layout::MAX_TIME
+            )));
+        }
         let n = self.cf.crowd.agents().len();
         let rows = times
             .len()
@@ -253,6 +268,15 @@ impl Crowd {
         if particles {
             names.push("alive".into());
         }
+        // the output first: where it does not fit, NumPy's MemoryError
+        // comes before any work
+        let np = py.import("numpy")?;
+        let dtype: Vec<(String, &str)> = names
+            .iter()
+            .enumerate()
+            .map(|(j, n)| (n.clone(), if j < 3 { "<f8" } else { "<f4" }))
+            .collect();
+        let out = np.call_method1("empty", (rows, dtype))?;
         let try_col = |what: &str| inbetween::error::try_vec::<f32>(rows, what).map_err(py_err);
         let mut wide: Vec<Vec<f64>> = vec![];
         for what in ["frame", "t", "agent"] {
@@ -286,13 +310,6 @@ impl Crowd {
                 }
             }
         }
-        let np = py.import("numpy")?;
-        let dtype: Vec<(String, &str)> = names
-            .iter()
-            .enumerate()
-            .map(|(j, n)| (n.clone(), if j < 3 { "<f8" } else { "<f4" }))
-            .collect();
-        let out = np.call_method1("empty", (rows, dtype))?;
         for (name, col) in names.iter().zip(wide) {
             out.set_item(name, numpy::PyArray1::from_vec(py, col))?;
         }
@@ -308,34 +325,54 @@ impl Crowd {
     /// dispatch, when the crowd has one; else the f32 mirror and the
     /// particles on the host in f64.
     fn sample_particles(
-        &mut self,
+        &self,
         py: Python<'_>,
         time: f64,
     ) -> PyResult<(inbetween::Samples, inbetween::crowd::Particles)> {
-        if let Some((g, up)) = &mut self.gpu {
-            let g = g.clone();
-            g.crowd_frame_readback(up, time).map_err(py_err)?;
-            let (s, p) = g.read_frame_particles(up).map_err(py_err)?;
-            return Ok((s, p.unwrap_or_else(|| self.cf.particles_at(time))));
-        }
-        let s = self.sample(py, time)?;
-        Ok((s, self.cf.particles_at(time)))
+        let (s, p) = self.gpu_frame(py, time)?;
+        let s = match s {
+            Some(s) => s,
+            None => self.sample(py, time)?,
+        };
+        let p = match p {
+            Some(p) => p,
+            None => py.detach(|| self.cf.particles_at(time)).map_err(py_err)?,
+        };
+        Ok((s, p))
+    }
+
+    /// The GPU's frame at `time` and its particles (where uploaded with
+    /// them); `(None, None)` for a crowd on the CPU. The upload is locked
+    /// while its frame is computed and read, without the GIL.
+    #[allow(clippy::type_complexity)]
+    fn gpu_frame(
+        &self,
+        py: Python<'_>,
+        time: f64,
+    ) -> PyResult<(
+        Option<inbetween::Samples>,
+        Option<inbetween::crowd::Particles>,
+    )> {
+        let Some((g, up)) = &self.gpu else {
+            return Ok((None, None));
+        };
+        py.detach(|| {
+            let mut up = up.lock().unwrap_or_else(|p| p.into_inner());
+            g.crowd_frame(&mut up, time)?;
+            g.read_frame_particles(&mut up)
+        })
+        .map(|(s, p)| (Some(s), p))
+        .map_err(py_err)
     }
 
     /// Every agent at `time`, on the GPU when the crowd has one.
-    fn sample(&mut self, py: Python<'_>, time: f64) -> PyResult<inbetween::Samples> {
-        match &mut self.gpu {
-            Some((g, up)) => {
-                let (g, up) = (g.clone(), up);
-                g.crowd_frame_readback(up, time).map_err(py_err)?;
-                g.read_frame(up).map_err(py_err)
-            }
-            None => {
-                let c = &self.cf.crowd;
-                py.detach(|| c.eval_cpu_threads(time, inbetween::cpu::fast::Threads::All))
-                    .map_err(py_err)
-            }
+    fn sample(&self, py: Python<'_>, time: f64) -> PyResult<inbetween::Samples> {
+        if let (Some(s), _) = self.gpu_frame(py, time)? {
+            return Ok(s);
         }
+        let c = &self.cf.crowd;
+        py.detach(|| c.eval_cpu_threads(time, inbetween::cpu::fast::Threads::All))
+            .map_err(py_err)
     }
 
     /// The crowd, uploaded to the GPU where `device` says so.
@@ -352,7 +389,7 @@ impl Crowd {
         let gpu = match gpu {
             Some(g) => {
                 let up = py.detach(|| g.upload_crowd_file(&cf)).map_err(py_err)?;
-                Some((g, up))
+                Some((g, Mutex::new(up)))
             }
             None => None,
         };
@@ -366,7 +403,8 @@ fn agents_of(agents: &Bound<'_, PyAny>) -> PyResult<(Vec<Agent>, Vec<f64>)> {
     let col = |name: &str| -> PyResult<Option<Vec<f64>>> {
         match agents.get_item(name) {
             Ok(v) => {
-                let a: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(&v)?.extract()?;
+                let a: PyArrayLike1<'_, f64, AllowTypeChange> =
+                    contiguous(&v, &format!("agents[{name:?}]"), Some(1))?.extract()?;
                 Ok(Some(a.as_array().to_vec()))
             }
             Err(_) => Ok(None),

@@ -130,7 +130,8 @@ pub(crate) fn _crowd_from_state(
             loop_mode: match r[4] {
                 0.0 => LoopMode::Once,
                 1.0 => LoopMode::Loop,
-                _ => LoopMode::PingPong,
+                2.0 => LoopMode::PingPong,
+                x => return Err(value_error(format!("a pickled agent's loop mode {x}"))),
             },
             offset: r[5],
         });
@@ -157,6 +158,7 @@ pub(crate) fn _crowd_from_state(
             .map(|g| g.into_iter().map(|t| t.map(|t| t.inner.clone())).collect())
             .collect(),
     };
+    cf.check().map_err(py_err)?;
     Ok(Crowd { cf, gpu: None, dim })
 }
 

@@ -64,7 +64,8 @@ impl Track {
         tension: Option<f64>,
         name: &str,
     ) -> PyResult<Self> {
-        let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
+        let times: PyArrayLike1<'_, f64, AllowTypeChange> =
+            contiguous(times, "times", Some(1))?.extract()?;
         let times = times.as_array();
         let n = times.len();
         let (values, dim) = rows(values, n, "values")?;
@@ -85,7 +86,8 @@ impl Track {
             (0..n).map(|k| Key::from_dvec4(times[k], v4(&values[k * dim..(k + 1) * dim]), dim)),
         );
         if let Some(tcb) = tcb {
-            let tcb: PyArrayLike2<'_, f64, AllowTypeChange> = contiguous(tcb)?.extract()?;
+            let tcb: PyArrayLike2<'_, f64, AllowTypeChange> =
+                contiguous(tcb, "tcb", Some(2))?.extract()?;
             let tcb = tcb.as_array();
             if tcb.shape() != [n, 3] {
                 return Err(value_error(format!(
@@ -98,7 +100,8 @@ impl Track {
             }
         }
         if let Some(tg) = tangents {
-            let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> = contiguous(tg)?.extract()?;
+            let a: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> =
+                contiguous(tg, "tangents", None)?.extract()?;
             let a = a.as_array();
             let sh = a.shape().to_vec();
             let pair = match sh.as_slice() {
@@ -252,6 +255,15 @@ pub(crate) fn evaluate(
             each(x, &mut v, &mut d);
         }
     });
+    // a value past f64 (a global polynomial of many keys overflows between
+    // them; a linear extrapolation far out) is said, not returned as NaN
+    if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+        let i = k / dim.max(1);
+        return Err(value_error(format!(
+            "at time {i} ({}) the value is not finite in f64 ({}); a global polynomial of many keys is not representable there: barycentric interpolation evaluates it stably, piecewise interpolants are bounded",
+            ts[i], v[k]
+        )));
+    }
     shaped(py, v, d, ts.len(), dim, ddim, scalar, derivative)
 }
 
@@ -279,9 +291,11 @@ impl Rotation {
         normalize: bool,
         name: &str,
     ) -> PyResult<Self> {
-        let times: PyArrayLike1<'_, f64, AllowTypeChange> = contiguous(times)?.extract()?;
+        let times: PyArrayLike1<'_, f64, AllowTypeChange> =
+            contiguous(times, "times", Some(1))?.extract()?;
         let times = times.as_array();
-        let q: PyArrayLike2<'_, f64, AllowTypeChange> = contiguous(quaternions)?.extract()?;
+        let q: PyArrayLike2<'_, f64, AllowTypeChange> =
+            contiguous(quaternions, "quaternions", Some(2))?.extract()?;
         let q = q.as_array();
         let n = times.len();
         if q.shape() != [n, 4] {
@@ -300,7 +314,7 @@ impl Rotation {
         let tg: Option<Vec<f64>> = match tangents {
             Some(t) => {
                 let t: numpy::PyArrayLikeDyn<'_, f64, AllowTypeChange> =
-                    contiguous(t)?.extract()?;
+                    contiguous(t, "tangents", Some(3))?.extract()?;
                 let t = t.as_array();
                 if t.shape() != [n, 2, 4] {
                     return Err(value_error(format!(

@@ -196,7 +196,9 @@ def test_cubic_lengths_match_scipy_quad():
     assert inbetween.cubic_lengths(np.zeros((0, 4, 2))).shape == (0,)
     nan = pts[:2].copy()
     nan[1, 2, 0] = np.nan
-    assert np.isnan(inbetween.cubic_lengths(nan)[1]) and np.isfinite(inbetween.cubic_lengths(nan)[0])
+    # a NaN point has no length: refused, naming it (it came back as NaN)
+    with pytest.raises(ValueError, match="points: number 12 is NaN"):
+        inbetween.cubic_lengths(nan)
 
 
 def test_constant_speed_sampling_moves_at_constant_speed():

@@ -25,10 +25,14 @@ impl Lagrange {
     }
 
     /// p, p', p'' at `x` by the product formula (derivatives by forward-mode
-    /// differentiation of the same products). Exact at the keys up to rounding.
+    /// differentiation of the same products). Exactly the key's value at a key time.
     pub fn eval(&self, x: f64) -> Eval {
         let xv = Jet::var(x);
         let mut e = Eval::default();
+        // at a key the value is that key's, whatever the products of the
+        // other basis polynomials do on their way to 0 (past a few hundred
+        // keys they overflow first, and ∞ · 0 is NaN)
+        let at_key = self.t.iter().position(|&t| t == x);
         for (i, (&ti, &yi)) in self.t.iter().zip(&self.v).enumerate() {
             let mut l = Jet::constant(1.0);
             for (j, &tj) in self.t.iter().enumerate() {
@@ -39,6 +43,9 @@ impl Lagrange {
             e.value += yi * l.v;
             e.d1 += yi * l.d;
             e.d2 += yi * l.dd;
+        }
+        if let Some(k) = at_key {
+            e.value = self.v[k];
         }
         e
     }
