@@ -67,7 +67,11 @@ pub(crate) fn cubic_lengths<'py>(
     let a = a.as_array();
     // the speed's square of points past 1e150 overflows f64, and NaN
     // points have no length: said, not returned as NaN
-    if let Some((k, x)) = a.iter().enumerate().find(|(_, x)| !(x.abs() <= 1e150)) {
+    if let Some((k, x)) = a
+        .iter()
+        .enumerate()
+        .find(|(_, x)| x.is_nan() || x.abs() > 1e150)
+    {
         return Err(value_error(format!(
             "points: number {k} is {x}; control points are finite and at most 1e150 in magnitude (their speed squared must fit f64)"
         )));
