@@ -268,3 +268,61 @@ pub fn exercise_gltf(data: &[u8]) {
         }
     }
 }
+
+/// The most agents, table intervals and Newton steps an input may ask for
+/// before [`exercise_crowd`] skips it (valid input that only takes long:
+/// 2^27 agents parse in minutes and gigabytes).
+const CROWD_BUDGET: f64 = 4096.0;
+
+/// Whether a crowd file's JSON asks for more work than [`CROWD_BUDGET`]:
+/// an emitter's `count`, or `rate × (until − from)`, or the `table`.
+fn crowd_too_big(v: &serde_json::Value) -> bool {
+    let num = |v: &serde_json::Value, k: &str| v.get(k).and_then(|x| x.as_f64());
+    if num(v, "table").is_some_and(|t| t > CROWD_BUDGET) {
+        return true;
+    }
+    let emitters = v.get("emitters").and_then(|e| e.as_array());
+    emitters.into_iter().flatten().any(|e| {
+        let count = num(e, "count").unwrap_or(0.0);
+        let span = num(e, "until").unwrap_or(0.0) - num(e, "from").unwrap_or(0.0);
+        let rated = num(e, "rate").unwrap_or(0.0) * span;
+        !(count <= CROWD_BUDGET && rated.abs() <= CROWD_BUDGET)
+    })
+}
+
+/// Parses arbitrary bytes as a crowd file (references resolved inside
+/// `examples/`); whatever loads is checked ([`crate::crowd::CrowdFile::check`]),
+/// evaluated at several frame times on the f32 mirror (one thread and
+/// all), its particles computed, its first agents placed by the f64
+/// reference, and streamed as frames.
+pub fn exercise_crowd(data: &[u8]) {
+    let text = String::from_utf8_lossy(data);
+    if serde_json::from_str::<serde_json::Value>(&text).is_ok_and(|v| crowd_too_big(&v)) {
+        return;
+    }
+    let dir = std::path::Path::new("examples");
+    let Ok(cf) = crate::crowd::file::parse("fuzz.json", &text, dir, false) else {
+        return;
+    };
+    assert!(cf.check().is_ok(), "a parsed crowd file is consistent");
+    let c = &cf.crowd;
+    let times = [0.0, 0.5, -3.25, 17.0, 1e6, f64::NAN, 1e31];
+    for &t in &times {
+        let one = c.eval_cpu(t);
+        let all = c.eval_cpu_threads(t, Threads::All);
+        match (&one, &all) {
+            (Ok(a), Ok(b)) => assert_eq!(a, b, "one thread and all agree"),
+            (Err(_), Err(_)) => {}
+            _ => panic!("one thread and all disagree on whether time {t} evaluates"),
+        }
+        let _ = std::hint::black_box(cf.particles_at(t));
+    }
+    for i in 0..c.agents().len().min(8) {
+        std::hint::black_box(c.reference(i, 0.5, None));
+    }
+    if let Ok(frames) = cf.frames(times[..5].iter().copied(), crate::bake::Device::Cpu) {
+        for f in frames {
+            let _ = std::hint::black_box(f);
+        }
+    }
+}

@@ -47,3 +47,17 @@ fn gltf_corpus_replays_without_panics() {
     assert!(n >= 5, "the corpus is there: {n} inputs");
     assert_eq!(PANICS.load(Ordering::SeqCst), 0, "a panic, caught or not");
 }
+
+#[test]
+fn crowd_corpus_replays_without_panics() {
+    // (references resolve inside examples/, as the fuzz target's do)
+    let n = replay("tests/data/fuzz/crowd", inbetween::fuzzing::exercise_crowd);
+    assert!(n >= 5, "the corpus is there: {n} inputs");
+    // the seeds load: the exercise is not rejecting everything
+    for seed in ["seed-example", "seed-particles", "seed-agents"] {
+        let text = std::fs::read_to_string(format!("tests/data/fuzz/crowd/{seed}")).unwrap();
+        let parsed =
+            inbetween::crowd::file::parse(seed, &text, std::path::Path::new("examples"), false);
+        assert!(parsed.is_ok(), "{seed}: {:?}", parsed.err());
+    }
+}
