@@ -1,7 +1,7 @@
 //! Arc length and velocity control: lengths of tracks and cubics, samples
 //! at constant speed or a profile.
 
-use crate::convert::{contiguous, py_err, shaped, value_error};
+use crate::convert::{Count, contiguous, py_err, shaped, value_error};
 use crate::gpu::pick_device;
 use crate::tracks::Track;
 use inbetween::segment::CubicSegment;
@@ -123,18 +123,19 @@ pub(crate) fn profile_of(p: &Bound<'_, PyAny>) -> PyResult<Profile> {
 /// float32 from the GPU (`device="gpu"` or a `Gpu`); with
 /// `derivative=True`, also the velocity per unit of τ.
 #[pyfunction]
-#[pyo3(signature = (track, frames, profile = None, table = 1024, newton = 1, derivative = false, device = None))]
+#[pyo3(signature = (track, frames, profile = None, table = Count(1024), newton = 1, derivative = false, device = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn sample<'py>(
     py: Python<'py>,
     track: PyRef<'py, Track>,
-    frames: usize,
+    frames: Count,
     profile: Option<&Bound<'py, PyAny>>,
-    table: usize,
+    table: Count,
     newton: u32,
     derivative: bool,
     device: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Py<PyAny>> {
+    let (frames, table) = (frames.0, table.0);
     let prof = match profile {
         Some(p) => profile_of(p)?,
         None => Profile::Constant,
@@ -159,6 +160,13 @@ pub(crate) fn sample<'py>(
     };
     if frames as u64 > 1_000_000_000 {
         return Err(value_error(format!("frames {frames}: at most 10^9")));
+    }
+    // (the GPU's tables are a grid of table + 1 samples of the track)
+    let most = inbetween::packed::batch::MAX_GRID_SAMPLES - 1;
+    if gpu.is_some() && table > most {
+        return Err(value_error(format!(
+            "table {table}: the GPU's tables hold at most {most} intervals; use fewer, or device='cpu'"
+        )));
     }
     if let Some(g) = gpu {
         // in chunks, so that the queries and readbacks stay bounded

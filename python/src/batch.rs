@@ -1,6 +1,6 @@
 //! Batches and grids: many channels at many times in one call.
 
-use crate::convert::{contiguous, py_err, value_error};
+use crate::convert::{Count, contiguous, py_err, value_error};
 use crate::gpu::pick_device;
 use crate::tracks::{Rotation, Track};
 use inbetween::bake::{BakeChannel, Baker};
@@ -153,10 +153,11 @@ impl Batch {
     fn grid<'py>(
         &self,
         py: Python<'py>,
-        samples: usize,
+        samples: Count,
         threads: &str,
         out: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let samples = samples.0;
         let th = threads_of(threads)?;
         let n = self.fast.len();
         let out = match out {
@@ -232,7 +233,7 @@ impl Batch {
 pub(crate) fn grid<'py>(
     py: Python<'py>,
     tracks: Vec<PyRef<'py, Track>>,
-    samples: usize,
+    samples: Count,
     threads: &str,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
     Batch::new(py, tracks)?.grid(py, samples, threads, None)

@@ -146,3 +146,28 @@ pub(crate) fn shaped<T: numpy::Element>(
     let derivs = arr(d, ddim)?;
     Ok((values, derivs).into_pyobject(py)?.into_any().unbind())
 }
+
+/// A count or size taken as an argument: a whole number from 0 to
+/// `usize::MAX`. Anything else (a negative number, a float, a bool) is a
+/// `TypeError` that PyO3 prefixes with the argument's name (a negative
+/// int was an `OverflowError` naming nothing).
+#[derive(Clone, Copy)]
+pub(crate) struct Count(pub(crate) usize);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Count {
+    type Error = PyErr;
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let bad = || {
+            let shown = obj.repr().map(|r| r.to_string()).unwrap_or_default();
+            pyo3::exceptions::PyTypeError::new_err(format!(
+                "expected a whole number from 0 to {}, got {shown}",
+                usize::MAX
+            ))
+        };
+        if obj.is_instance_of::<pyo3::types::PyBool>() {
+            return Err(bad());
+        }
+        let n: i128 = obj.extract().map_err(|_| bad())?;
+        usize::try_from(n).map(Count).map_err(|_| bad())
+    }
+}

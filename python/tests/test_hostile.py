@@ -269,3 +269,25 @@ def test_messages_name_the_argument():
 def test_pickles_still_round_trip():
     tr = line()
     assert np.array_equal(pickle.loads(pickle.dumps(tr))(np.linspace(0, 2, 7)), tr(np.linspace(0, 2, 7)))
+
+
+def test_a_gpu_table_past_its_limit_names_table():
+    try:
+        gpu = inbetween.Gpu()
+    except inbetween.GpuError:
+        pytest.skip("no GPU adapter")
+    with pytest.raises(ValueError, match="table 10000000: the GPU"):
+        inbetween.sample(line(), 5, table=10**7, device=gpu)
+    assert inbetween.sample(line(), 5, table=1024, device=gpu).shape == (5, 2)
+
+
+def test_negative_counts_name_their_argument():
+    with pytest.raises(TypeError, match=r"(?s)whole number.*'samples'|'samples'.*whole number"):
+        inbetween.grid([line()], -1)
+    with pytest.raises(TypeError, match=r"(?s)whole number.*'samples'|'samples'.*whole number"):
+        inbetween.Batch([line()]).grid(-5)
+    with pytest.raises(TypeError, match=r"(?s)whole number.*'frames'|'frames'.*whole number"):
+        inbetween.sample(line(), -3)
+    with pytest.raises(TypeError, match=r"(?s)whole number.*'table'|'table'.*whole number"):
+        inbetween.sample(line(), 3, table=True)
+    assert inbetween.sample(line(), 3, table=64).shape == (3, 2)
