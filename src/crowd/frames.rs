@@ -63,17 +63,7 @@ impl Crowd {
         times: I,
         device: Device<'a>,
     ) -> Result<Frames<'a, I::IntoIter>> {
-        let engine = match device {
-            Device::Cpu => Engine::Cpu,
-            Device::Gpu(g) => Engine::Gpu(g, Box::new(g.upload_crowd(self)?)),
-        };
-        Ok(Frames {
-            crowd: self,
-            file: None,
-            times: times.into_iter(),
-            next: 0,
-            engine,
-        })
+        Frames::new(self, None, times.into_iter(), device)
     }
 }
 
@@ -100,21 +90,33 @@ impl CrowdFile {
         times: I,
         device: Device<'a>,
     ) -> Result<Frames<'a, I::IntoIter>> {
-        let engine = match device {
-            Device::Cpu => Engine::Cpu,
-            Device::Gpu(g) => Engine::Gpu(g, Box::new(g.upload_crowd_file(self)?)),
-        };
-        Ok(Frames {
-            crowd: &self.crowd,
-            file: Some(self).filter(|f| f.has_particles()),
-            times: times.into_iter(),
-            next: 0,
-            engine,
-        })
+        Frames::new(&self.crowd, Some(self), times.into_iter(), device)
     }
 }
 
 impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
+    /// The stream of `crowd` (of `file`, whose particles it computes too)
+    /// at `times`, uploaded once where `device` is a GPU.
+    fn new(
+        crowd: &'a Crowd,
+        file: Option<&'a CrowdFile>,
+        times: I,
+        device: Device<'a>,
+    ) -> Result<Self> {
+        let engine = match (device, file) {
+            (Device::Cpu, _) => Engine::Cpu,
+            (Device::Gpu(g), Some(f)) => Engine::Gpu(g, Box::new(g.upload_crowd_file(f)?)),
+            (Device::Gpu(g), None) => Engine::Gpu(g, Box::new(g.upload_crowd(crowd)?)),
+        };
+        Ok(Frames {
+            crowd,
+            file: file.filter(|f| f.has_particles()),
+            times,
+            next: 0,
+            engine,
+        })
+    }
+
     /// The crowd the frames are of.
     pub fn crowd(&self) -> &'a Crowd {
         self.crowd
