@@ -583,3 +583,28 @@ fn quiet_quiets_the_adapter_notice() {
     let (_, _, err) = run_in(dir.path(), &["crowd", c, "--at", "0"]);
     assert!(err.contains("CPU-type adapter"), "{err}");
 }
+
+/// A global-polynomial attribute runs on the CPU; the GPU's refusal is at
+/// the attribute's line and column (it named neither).
+#[test]
+fn a_polynomial_attribute_on_the_gpu_is_refused_at_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!(
+        r#"{{"version":1,"paths":{{"a":{P}}},"emitters":[{{"path":"a","seed":1,"count":3,"duration":1,"particles":true,
+           "attributes":{{"size":{{"interpolation":"polynomial","keys":[{{"t":0,"v":1}},{{"t":0.5,"v":3}},{{"t":1,"v":1}}]}}}}}}]}}"#
+    );
+    std::fs::write(dir.path().join("p.json"), &text).unwrap();
+    let (code, out, err) = run_in(
+        dir.path(),
+        &["crowd", "p.json", "--at", "0.25", "--device", "cpu"],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.lines().count() == 4, "{out}");
+    if common::gpu().is_some() {
+        refused_in(
+            dir.path(),
+            &["crowd", "p.json", "--at", "0.25", "--device", "gpu"],
+            &["p.json:2:", "emitter 0", "attribute 'size'", "--device cpu"],
+        );
+    }
+}

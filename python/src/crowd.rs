@@ -80,6 +80,7 @@ impl Crowd {
             group,
             groups,
             crowd,
+            source: None,
         };
         cf.check().map_err(py_err)?;
         Self::with_device(py, cf, device, dim)
@@ -208,6 +209,7 @@ impl Crowd {
             attributes: cf.attributes.clone(),
             group: cf.group[start..stop].to_vec(),
             groups: cf.groups.clone(),
+            source: cf.source.clone(),
         };
         Self::with_device(py, sub, device, self.dim)
     }

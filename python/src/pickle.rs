@@ -157,6 +157,7 @@ pub(crate) fn _crowd_from_state(
             .into_iter()
             .map(|g| g.into_iter().map(|t| t.map(|t| t.inner.clone())).collect())
             .collect(),
+        source: None,
     };
     cf.check().map_err(py_err)?;
     Ok(Crowd { cf, gpu: None, dim })

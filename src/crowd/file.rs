@@ -60,6 +60,42 @@ pub struct CrowdFile {
     /// Per particle emitter: its track over age for each of `attributes`
     /// (`None` where it has none: NaN in the output).
     pub groups: Vec<Vec<Option<Track>>>,
+    /// Where the parts came from, for errors that only a later stage finds
+    /// (the GPU refuses a global-polynomial attribute): `None` for a
+    /// crowd file built by hand.
+    pub source: Option<Source>,
+}
+
+/// Where a parsed crowd file's parts are in its text.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Source {
+    /// The file's name, as errors give it.
+    pub file: String,
+    /// Per particle group (as [`CrowdFile::groups`]), the emitter it comes
+    /// from and, per attribute, the line and column of its track (`None`
+    /// where the group has none).
+    pub groups: Vec<(usize, Vec<Option<LineColumn>>)>,
+}
+
+/// A line and a column (1-based) in a file.
+pub type LineColumn = (usize, usize);
+
+/// A particle group's track per attribute, and where each is in the file.
+type GroupTracks = (Vec<Option<Track>>, Vec<Option<LineColumn>>);
+
+impl Source {
+    /// `e` placed at group `g`'s track of attribute `k`, where known.
+    pub fn at(&self, g: usize, k: usize, message: String) -> Option<Error> {
+        let (emitter, places) = self.groups.get(g)?;
+        let (line, column) = (*places.get(k)?)?;
+        Some(Error::File {
+            file: self.file.clone(),
+            line,
+            column,
+            message: format!("emitter {emitter}: {message}"),
+            inner: None,
+        })
+    }
 }
 
 #[derive(Deserialize)]
@@ -280,6 +316,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         attributes: vec![],
         groups: vec![],
         group: vec![],
+        places: vec![],
     };
     for (name, raw) in &doc.paths.0 {
         p.path(name, raw)?;
@@ -398,6 +435,8 @@ struct Parser<'a> {
     attributes: Vec<Attribute>,
     groups: Vec<Vec<Option<Track>>>,
     group: Vec<Option<u32>>,
+    /// Per group, its emitter and each attribute track's place.
+    places: Vec<(usize, Vec<Option<LineColumn>>)>,
 }
 
 impl Parser<'_> {
@@ -595,8 +634,9 @@ impl Parser<'_> {
         if e.particles && e.loop_mode.as_deref().is_some_and(|l| l != "once") {
             return Err(here("particles live once: no loop".into()));
         }
-        let tracks = self.particle_attributes(attrs)?;
+        let (tracks, places) = self.particle_attributes(attrs)?;
         let this_group = e.particles.then(|| {
+            self.places.push((i, places));
             self.groups.push(tracks);
             (self.groups.len() - 1) as u32
         });
@@ -637,8 +677,9 @@ impl Parser<'_> {
 
     /// A particle emitter's attribute tracks, in the order of the file's
     /// attributes (new names added to it, `None` where it has none).
-    fn particle_attributes(&mut self, attrs: &[(String, &RawValue)]) -> Result<Vec<Option<Track>>> {
+    fn particle_attributes(&mut self, attrs: &[(String, &RawValue)]) -> Result<GroupTracks> {
         let mut tracks: Vec<Option<Track>> = vec![None; self.attributes.len()];
+        let mut places: Vec<Option<LineColumn>> = vec![None; self.attributes.len()];
         for (name, raw) in attrs {
             let reserved = ["frame", "t", "agent", "alive"].contains(&name.as_str())
                 || ["position", "heading"]
@@ -692,13 +733,18 @@ impl Parser<'_> {
                     for g in &mut self.groups {
                         g.push(None);
                     }
+                    for (_, p) in &mut self.places {
+                        p.push(None);
+                    }
                     tracks.push(None);
+                    places.push(None);
                     self.attributes.len() - 1
                 }
             };
             tracks[k] = Some(t);
+            places[k] = Some(place.0);
         }
-        Ok(tracks)
+        Ok((tracks, places))
     }
 
     /// The crowd: `up`, tables and Newton steps, every agent validated
@@ -745,6 +791,10 @@ impl Parser<'_> {
             attributes: self.attributes,
             group: self.group,
             groups: self.groups,
+            source: Some(Source {
+                file: cx.file().to_owned(),
+                groups: self.places,
+            }),
         })
     }
 }

@@ -7,7 +7,7 @@ pub mod file;
 mod frames;
 mod particles;
 
-pub use file::CrowdFile;
+pub use file::{CrowdFile, Source};
 pub use frames::{Frame, Frames};
 pub use particles::{Attribute, Particles};
 

@@ -216,6 +216,25 @@ impl Gpu {
                 "{k} particle attributes: the GPU carries at most 32"
             )));
         }
+        // a global polynomial is not cubic segments: refused at its place
+        // in the file where the file is known
+        for (g, group) in cf.groups.iter().enumerate() {
+            for (j, t) in group.iter().enumerate() {
+                let Some(t) = t.as_ref().filter(|t| !t.interpolation().is_piecewise()) else {
+                    continue;
+                };
+                let m = format!(
+                    "attribute '{}': {} interpolation is a global polynomial, not cubic segments; the GPU's frames take piecewise attributes (or run on the CPU: --device cpu)",
+                    cf.attributes[j].name,
+                    t.interpolation().name()
+                );
+                return Err(cf
+                    .source
+                    .as_ref()
+                    .and_then(|s| s.at(g, j, m.clone()))
+                    .unwrap_or(crate::Error::Usage(m)));
+            }
+        }
         // the paths, then each emitter's attribute tracks in order
         let mut tracks: Vec<&crate::Track> = crowd.paths().iter().collect();
         let mut first = vec![];
