@@ -9,6 +9,7 @@
 
 use pyo3::prelude::*;
 
+mod agents;
 mod arclen;
 mod batch;
 mod convert;

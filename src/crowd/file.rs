@@ -22,8 +22,11 @@
 //! path, agent or emitter; the key for an inline path's key), like
 //! keyframe files.
 
-use super::emit::{Dist, Draws, Mix};
-use super::{Agent, Attribute, Crowd, LoopMode};
+use super::defs::{
+    AgentDef, EmitterDef, FileDef, FileRef, GltfRef, Names, PathProbe, ProfileDef, loop_of,
+};
+use super::emit::{emitter_count, emitter_draws};
+use super::{Agent, Attribute, Crowd};
 use crate::error::{Error, Result};
 use crate::json::{self, Ctx, Entries, offset_of};
 use crate::track::Track;
@@ -31,7 +34,6 @@ use crate::velocity::Profile;
 use glam::DVec3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Deserialize;
 use serde_json::value::RawValue;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -95,129 +97,6 @@ impl Source {
             message: format!("emitter {emitter}: {message}"),
             inner: None,
         })
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileDef<'a> {
-    version: u32,
-    #[serde(default)]
-    up: Option<[f64; 3]>,
-    #[serde(default)]
-    #[serde(borrow)]
-    table: Option<&'a RawValue>,
-    #[serde(borrow)]
-    newton: Option<&'a RawValue>,
-    #[serde(borrow)]
-    paths: Entries<'a>,
-    #[serde(borrow, default)]
-    profiles: Option<Entries<'a>>,
-    #[serde(borrow, default)]
-    agents: Vec<&'a RawValue>,
-    #[serde(borrow, default)]
-    emitters: Vec<&'a RawValue>,
-}
-
-/// Which kind of path entry: a reference has `file` or `gltf`.
-#[derive(Deserialize)]
-struct PathProbe {
-    file: Option<serde::de::IgnoredAny>,
-    gltf: Option<serde::de::IgnoredAny>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileRef {
-    file: String,
-    channel: String,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GltfRef {
-    gltf: String,
-    animation: String,
-    node: String,
-}
-
-#[derive(Deserialize)]
-#[serde(untagged)]
-enum ProfileDef {
-    Name(String),
-    Points(Vec<[f64; 2]>),
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct AgentDef {
-    path: String,
-    #[serde(default)]
-    start: f64,
-    duration: Option<f64>,
-    speed: Option<f64>,
-    profile: Option<String>,
-    #[serde(rename = "loop")]
-    loop_mode: Option<String>,
-    #[serde(default)]
-    offset: f64,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct EmitterDef<'a> {
-    path: Mix,
-    seed: u64,
-    count: Option<usize>,
-    rate: Option<f64>,
-    from: Option<f64>,
-    until: Option<f64>,
-    start: Option<Dist>,
-    duration: Option<Dist>,
-    speed: Option<Dist>,
-    offset: Option<Dist>,
-    profile: Option<Mix>,
-    #[serde(rename = "loop")]
-    loop_mode: Option<String>,
-    #[serde(default)]
-    particles: bool,
-    #[serde(borrow, default)]
-    attributes: Option<Entries<'a>>,
-}
-
-fn loop_of(name: Option<&str>) -> std::result::Result<LoopMode, String> {
-    match name.unwrap_or("once") {
-        "once" => Ok(LoopMode::Once),
-        "loop" => Ok(LoopMode::Loop),
-        "ping-pong" => Ok(LoopMode::PingPong),
-        other => Err(format!("loop '{other}': expected once, loop or ping-pong")),
-    }
-}
-
-/// Names to indices, in order of first use.
-struct Names<T> {
-    index: HashMap<String, u32>,
-    names: Vec<String>,
-    items: Vec<T>,
-}
-
-impl<T> Default for Names<T> {
-    fn default() -> Self {
-        Self {
-            index: HashMap::new(),
-            names: vec![],
-            items: vec![],
-        }
-    }
-}
-
-impl<T> Names<T> {
-    fn add(&mut self, name: &str, item: T) -> u32 {
-        let i = self.items.len() as u32;
-        self.index.insert(name.to_owned(), i);
-        self.names.push(name.to_owned());
-        self.items.push(item);
-        i
     }
 }
 
@@ -797,67 +676,4 @@ impl Parser<'_> {
             }),
         })
     }
-}
-
-/// How many agents an emitter makes: `count`, or one every `1/rate`
-/// seconds over `[from, until)`.
-fn emitter_count(e: &EmitterDef) -> std::result::Result<usize, String> {
-    match (e.count, e.rate) {
-        (Some(n), None) => Ok(n),
-        (None, Some(rate)) => {
-            let (Some(from), Some(until)) = (e.from, e.until) else {
-                return Err("a rate needs from and until".into());
-            };
-            if e.start.is_some() {
-                return Err("a rate spaces the starts itself: no start with it".into());
-            }
-            if !(rate.is_finite() && rate > 0.0 && from.is_finite() && until.is_finite()) {
-                return Err(format!(
-                    "rate {rate} over [{from}, {until}]: expected finite numbers, the rate > 0"
-                ));
-            }
-            let n = ((until - from) * rate).ceil().max(0.0);
-            if n > MAX_AGENTS as f64 {
-                return Err(format!(
-                    "rate {rate} over [{from}, {until}] makes {n:e} agents, past the limit of {MAX_AGENTS}"
-                ));
-            }
-            Ok(n as usize)
-        }
-        _ => Err("give one of count and rate".into()),
-    }
-}
-
-/// What an emitter draws for each agent, checked.
-fn emitter_draws(e: EmitterDef) -> std::result::Result<Draws, String> {
-    let start = match (e.start, e.from, e.until, e.rate) {
-        (Some(d), _, _, _) => Some(d),
-        (None, Some(a), Some(b), None) if a <= b => Some(Dist::Uniform(a, b)),
-        (None, Some(a), Some(b), None) => return Err(format!("from {a} is after until {b}")),
-        (None, from, _, None) => Some(Dist::Fixed(from.unwrap_or(0.0))),
-        _ => None,
-    };
-    let (timing, by_speed) = match (e.duration, e.speed) {
-        (Some(d), None) => (d, false),
-        (None, Some(s)) => (s, true),
-        _ => return Err("give one of duration and speed".into()),
-    };
-    let (lo, _) = timing.bounds();
-    if lo.is_nan() || lo <= 0.0 {
-        return Err(format!(
-            "{} can reach {lo}: it must stay above 0",
-            if by_speed { "speed" } else { "duration" }
-        ));
-    }
-    Ok(Draws {
-        seed: e.seed,
-        path: e.path,
-        start,
-        spaced: (e.rate.unwrap_or(1.0), e.from.unwrap_or(0.0)),
-        timing,
-        by_speed,
-        offset: e.offset,
-        profile: e.profile.unwrap_or_else(|| Mix::one("constant")),
-        loop_mode: loop_of(e.loop_mode.as_deref())?,
-    })
 }
