@@ -566,6 +566,27 @@ fn a_rate_over_the_allowed_error_is_said() {
     }
 }
 
+/// `-q` quiets the notices (what was chosen for the user), not the
+/// warnings about the output: bake's Blender note goes, the `--rate`
+/// warning stays; without `-q` both are printed.
+#[test]
+fn quiet_quiets_notices_not_warnings() {
+    let dir = tempfile::tempdir().unwrap();
+    let turn = std::fs::canonicalize("examples/turn.json").unwrap();
+    let t = turn.to_str().unwrap();
+    let (code, _, err) = run_in(dir.path(), &["-q", "bake", t, "--rate", "2", "-o", "a.glb"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("warning") && !err.contains("note: Blender"),
+        "{err}"
+    );
+    let (_, _, err) = run_in(dir.path(), &["bake", t, "--rate", "2", "-o", "b.glb"]);
+    assert!(
+        err.contains("warning") && err.contains("note: Blender"),
+        "{err}"
+    );
+}
+
 /// `-q` quiets the notice that a CPU-type adapter is passed over for the
 /// CPU (printed by every command on lavapipe); without it, it is printed.
 #[test]

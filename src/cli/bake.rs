@@ -87,9 +87,7 @@ pub(super) fn run(a: &BakeArgs) -> Result<()> {
     };
     let export = GltfExport::from_document(&doc, &options)?;
     for c in GltfExport::skipped(&doc) {
-        if !super::progress::quiet() {
-            eprintln!("inbetween: curve '{c}' has no time and is not exported");
-        }
+        super::progress::notice(format_args!("curve '{c}' has no time and is not exported"));
     }
     let bytes = if ext.as_deref() == Some("glb") {
         export.to_glb()?
@@ -137,13 +135,10 @@ pub(super) fn run(a: &BakeArgs) -> Result<()> {
             }
         }
     }
-    if !super::progress::quiet()
-        && a.target == BakeTarget::Generic
-        && export.report.iter().any(|r| r.sampler == "CUBICSPLINE")
-    {
-        eprintln!(
-            "inbetween: note: Blender's glTF importer drops CUBICSPLINE tangents (it plays such channels with automatic handles, far from these keys); for Blender bake with --target blender"
-        );
+    if a.target == BakeTarget::Generic && export.report.iter().any(|r| r.sampler == "CUBICSPLINE") {
+        super::progress::notice(format_args!(
+            "note: Blender's glTF importer drops CUBICSPLINE tangents (it plays such channels with automatic handles, far from these keys); for Blender bake with --target blender"
+        ));
     }
     emit_bytes(Some(&a.output), &bytes)?;
     let said = output::say(format_args!("wrote {}", a.output.display()));

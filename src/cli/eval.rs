@@ -89,7 +89,9 @@ pub(super) fn run(a: &EvalArgs) -> Result<()> {
     channels.extend(rots.iter().map(BakeChannel::rotation));
     let baker = Baker::new(channels, device(gpu.as_ref())).map_err(|e| doc.locate(e))?;
     for name in baker.cpu_only() {
-        eprintln!("inbetween: channel '{name}' is a global polynomial; evaluated on the CPU");
+        progress::notice(format_args!(
+            "channel '{name}' is a global polynomial; evaluated on the CPU"
+        ));
     }
     let names = table::unique_names(
         tracks

@@ -203,11 +203,9 @@ pub fn pick_gpu(device: Device) -> Result<Option<Gpu>> {
     match pick_any_gpu(device)? {
         Some(g) if device == Device::Auto && g.is_cpu_adapter() => {
             let name = g.adapter_info().map(|i| i.name.clone()).unwrap_or_default();
-            if !progress::quiet() {
-                eprintln!(
-                    "inbetween: the GPU adapter '{name}' is a CPU-type adapter (software, on this machine's cores), slower than the CPU path: using the CPU (--device gpu runs on it)"
-                );
-            }
+            progress::notice(format_args!(
+                "the GPU adapter '{name}' is a CPU-type adapter (software, on this machine's cores), slower than the CPU path: using the CPU (--device gpu runs on it)"
+            ));
             Ok(None)
         }
         g => Ok(g),
@@ -223,7 +221,7 @@ pub fn pick_any_gpu(device: Device) -> Result<Option<Gpu>> {
         Device::Auto => match Gpu::new() {
             Ok(g) => Ok(Some(g)),
             Err(e) => {
-                eprintln!("inbetween: no GPU ({e}); using the CPU");
+                progress::notice(format_args!("no GPU ({e}); using the CPU"));
                 Ok(None)
             }
         },

@@ -480,14 +480,14 @@ pub fn run(file: &Path, out: &Path, channels: &[String]) -> Result<()> {
     }
     if channels.is_empty() {
         if !rotations.is_empty() {
-            eprintln!(
-                "inbetween: rotation channels {rotations:?} are not drawn (plot draws value channels)"
-            );
+            super::progress::notice(format_args!(
+                "rotation channels {rotations:?} are not drawn (plot draws value channels)"
+            ));
         }
         tracks = doc.clip.channels().collect();
         if tracks.len() > MAX_DRAWN {
-            eprintln!(
-                "inbetween: {}: {} channels; drawing the first {MAX_DRAWN} ({}); name the ones to draw with --channel NAME (repeatable)",
+            super::progress::notice(format_args!(
+                "{}: {} channels; drawing the first {MAX_DRAWN} ({}); name the ones to draw with --channel NAME (repeatable)",
                 file.display(),
                 tracks.len(),
                 tracks[..MAX_DRAWN]
@@ -495,7 +495,7 @@ pub fn run(file: &Path, out: &Path, channels: &[String]) -> Result<()> {
                     .map(|t| t.name())
                     .collect::<Vec<_>>()
                     .join(", ")
-            );
+            ));
             tracks.truncate(MAX_DRAWN);
         }
     }

@@ -19,6 +19,16 @@ pub fn quiet() -> bool {
     QUIET.load(Ordering::Relaxed)
 }
 
+/// Prints `inbetween: <notice>` on standard error unless `--quiet`: what
+/// was chosen for the user (the adapter, the CPU for a global
+/// polynomial, what an export or a picture leaves out by design).
+/// Warnings about the output itself are printed with `eprintln!`, always.
+pub fn notice(args: std::fmt::Arguments) {
+    if !quiet() {
+        eprintln!("inbetween: {args}");
+    }
+}
+
 /// Whether progress is drawn: standard error is a terminal and `--quiet`
 /// was not given.
 pub fn shown() -> bool {
