@@ -90,9 +90,7 @@ const MAX_TRAIL: usize = 4096;
 /// Whether `p` names a USD layer (.usda; .usd is written as USDA text,
 /// which USD reads under either name).
 fn is_usd(p: &Path) -> bool {
-    p.extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("usda") || e.eq_ignore_ascii_case("usd"))
+    matches!(extension(p).as_deref(), Some("usda" | "usd"))
 }
 
 /// `--fps`, checked.
@@ -187,7 +185,7 @@ impl<'a> Sink<'a> {
                     (Some(f), Some(n)) if f != n => {
                         return Err(Error::Usage(format!(
                             "--format {}: -o {} names another format",
-                            format!("{f:?}").to_lowercase(),
+                            f.name(),
                             out.map(|p| p.display().to_string()).unwrap_or_default()
                         )));
                     }
@@ -203,7 +201,7 @@ impl<'a> Sink<'a> {
             };
             return Err(Error::Usage(format!(
                 "--format {} is for tables: {what} writes what its name says",
-                format!("{f:?}").to_lowercase()
+                f.name()
             )));
         }
         Ok(sink)

@@ -121,7 +121,7 @@ pub fn run(a: &CrowdArgs, fps: f64) -> Result<()> {
     if let Some(f) = a.format {
         return Err(Error::Usage(format!(
             "--format {}: the demo writes no table (tables come from crowd files)",
-            format!("{f:?}").to_lowercase()
+            f.name()
         )));
     }
     // (flag, asked, limit, bytes each when memory is what limits it)

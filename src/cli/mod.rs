@@ -113,6 +113,17 @@ pub enum Format {
     Npy,
 }
 
+impl Format {
+    /// The name `--format` takes for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Csv => "csv",
+            Format::Json => "json",
+            Format::Npy => "npy",
+        }
+    }
+}
+
 /// `--format` and `-o`, the same in every subcommand that writes a table.
 #[derive(clap::Args, Debug, Clone)]
 pub struct OutputArgs {
