@@ -129,24 +129,59 @@ fn sigma(p: Profile, tau: f32) -> vec2<f32> {
     }
 }
 
-// Where the Newton steps start in a piece [0, width] of arc ds: the
-// fraction frac of the arc inverted through the cubic Hermite with the
-// piece's end speeds v0, v1 (dt/ds = 1/|p'|), its slopes capped at three
-// times the secant's so that it stays monotone (Fritsch-Carlson). Off by
-// O(width^4) where |p'| is smooth, where the straight line is off by
-// O(width^2). Mirror: src/cpu/sample.rs hermite_guess.
+// The u in [0, 1] where the cubic S(u) with S(0) = 0, S(1) = ds and end
+// slopes d0, d1 (per unit of u, capped at 3 ds so that it is monotone)
+// reaches frac * ds: four Newton steps on the cubic inside a shrinking
+// bracket, bisection where a step would leave it. Mirror:
+// src/cpu/sample.rs arc_inverse.
+fn arc_inverse(d0: f32, d1: f32, ds: f32, frac: f32) -> f32 {
+    if !(ds > 0.0) {
+        return frac;
+    }
+    let cap = 3.0 * ds;
+    var a0 = 0.0;
+    if d0 >= 0.0 {
+        a0 = min(d0, cap) / ds;
+    }
+    var a1 = 0.0;
+    if d1 >= 0.0 {
+        a1 = min(d1, cap) / ds;
+    }
+    let c1 = a0;
+    let c2 = 3.0 - 2.0 * a0 - a1;
+    let c3 = a0 + a1 - 2.0;
+    var lo = 0.0;
+    var hi = 1.0;
+    var u = frac;
+    for (var i = 0u; i < 4u; i++) {
+        let f = ((c3 * u + c2) * u + c1) * u - frac;
+        if f == 0.0 {
+            break;
+        }
+        if f < 0.0 {
+            lo = u;
+        } else {
+            hi = u;
+        }
+        let d = (3.0 * c3 * u + 2.0 * c2) * u + c1;
+        let next = u - f / d;
+        if d > 0.0 && next >= lo && next <= hi {
+            u = next;
+        } else {
+            u = 0.5 * (lo + hi);
+        }
+    }
+    return u;
+}
+
+// Where the Newton steps start in a piece [0, width] of arc ds whose
+// speeds are v0, v1 at its ends: the fraction frac of the arc through the
+// inverse of the piece's cubic Hermite S(t) (slopes the speeds). Exact
+// where |p'| is a quadratic in t, off by O(width^4) where it is smooth
+// (the straight line: O(width^2)). Mirror: src/cpu/sample.rs
+// hermite_guess.
 fn hermite_guess(v0: f32, v1: f32, width: f32, ds: f32, frac: f32) -> f32 {
-    var m0 = 3.0 * width;
-    if v0 > 0.0 {
-        m0 = min(ds / v0, m0);
-    }
-    var m1 = 3.0 * width;
-    if v1 > 0.0 {
-        m1 = min(ds / v1, m1);
-    }
-    let f = frac;
-    let g = 1.0 - f;
-    return clamp(f * g * g * m0 + f * f * (3.0 - 2.0 * f) * width - f * f * g * m1, 0.0, width);
+    return min(max(arc_inverse(v0 * width, v1 * width, ds, frac) * width, 0.0), width);
 }
 
 // The motion's point for track ti (of this chunk) at τ under profile p:
@@ -203,10 +238,28 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
         var b = width;
         var before = 0.0;
         var piece = 0.0;
+        // the pieces end at key segments' ends and at their slow points;
+        // k is the next slow point of seg to look at
+        var k = 0u;
         loop {
-            let end = time_diff(s.t_hi, s.t_lo, t0.x, t0.y) + s.dt;
+            let start = time_diff(s.t_hi, s.t_lo, t0.x, t0.y);
+            let seg_end = start + s.dt;
+            var end = seg_end;
+            var at_slow = false;
+            loop {
+                if k >= 2u {
+                    break;
+                }
+                let x = start + s.slow[k] * s.dt;
+                if x > a && x < seg_end {
+                    end = x;
+                    at_slow = true;
+                    break;
+                }
+                k += 1u;
+            }
             b = min(end, width);
-            if end >= width || seg >= last {
+            if end >= width || (!at_slow && seg >= last) {
                 piece = max((s1 - s0) - before, 0.0);
                 break;
             }
@@ -220,8 +273,13 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
             }
             before += arc;
             a = b;
-            seg += 1u;
-            s = segments[seg];
+            if at_slow {
+                k += 1u;
+            } else {
+                seg += 1u;
+                s = segments[seg];
+                k = 0u;
+            }
         }
         let goal = goal_arc - before;
         var pf = 0.0;

@@ -52,6 +52,11 @@ pub struct Eval {
     pub d2: DVec4,
 }
 
+/// How slow a speed minimum inside a segment must be, as a fraction of the
+/// faster of the segment's end speeds, to split the segment there
+/// ([`CubicSegment::slow_points`]).
+pub const SLOW_FRACTION: f64 = 0.25;
+
 /// One cubic segment of a track, in Hermite form (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CubicSegment {
@@ -165,6 +170,72 @@ impl CubicSegment {
     pub fn eval_power(&self, u: f64) -> DVec4 {
         let [a, b, c, d] = self.power();
         ((a * u + b) * u + c) * u + d
+    }
+
+    /// The local parameters `u` in (0.001, 0.999) where the speed `|p'(u)|`
+    /// has a deep minimum: a local minimum at most [`SLOW_FRACTION`] of the
+    /// larger of the speeds at the segment's ends (a near-cusp, or a path
+    /// that slows nearly to a stop inside the segment), increasing, at most
+    /// two. There `|p'|` has the shape of a V rounded off at the bottom,
+    /// which neither a quadrature panel nor an interpolation of the arc
+    /// from the ends' speeds follows; packed segments and the arc-length
+    /// pieces split there (see [`crate::Track::packed_segments`]). None for a
+    /// segment with a non-finite coefficient.
+    pub fn slow_points(&self) -> ([f64; 2], usize) {
+        let [a, b, c, _] = self.power();
+        // p'(u) = A u² + B u + C
+        let (sa, sb, sc) = (3.0 * a, 2.0 * b, c);
+        // d/du |p'|² / 2 = 2(A·A) u³ + 3(A·B) u² + (B·B + 2 A·C) u + B·C
+        let coef = [
+            sb.dot(sc),
+            sb.dot(sb) + 2.0 * sa.dot(sc),
+            3.0 * sa.dot(sb),
+            2.0 * sa.dot(sa),
+        ];
+        let speed = |u: f64| ((sa * u + sb) * u + sc).length();
+        let ends = speed(0.0).max(speed(1.0));
+        let (roots, n) = crate::arclen::roots_in_unit(coef);
+        let mut out = [0.0; 2];
+        let mut m = 0;
+        for &u in &roots[..n] {
+            // a minimum: |p'|² turns from falling to rising
+            let curv = (6.0 * coef[3] * u + 2.0 * coef[2]) * u + coef[1];
+            if u > 1e-3 && u < 1.0 - 1e-3 && curv > 0.0 && speed(u) <= SLOW_FRACTION * ends && m < 2
+            {
+                out[m] = u;
+                m += 1;
+            }
+        }
+        (out, m)
+    }
+
+    /// The same cubic over local parameters `[u0, u1]` (0 ≤ u0 < u1 ≤ 1),
+    /// as a segment of its own: from `t0 + u0 dt` to `t0 + u1 dt`.
+    pub fn sub(&self, u0: f64, u1: f64) -> CubicSegment {
+        let at = |u: f64| {
+            if u == 0.0 {
+                (self.t0, self.p0, self.d0)
+            } else if u == 1.0 {
+                (self.t0 + self.dt, self.p1, self.d1)
+            } else {
+                let [p, dp, _] = self.eval_u(u);
+                (self.t0 + u * self.dt, p, dp)
+            }
+        };
+        let ((ta, pa, da), (tb, pb, db)) = (at(u0), at(u1));
+        let w = u1 - u0;
+        CubicSegment {
+            t0: ta,
+            dt: if u0 == 0.0 && u1 == 1.0 {
+                self.dt
+            } else {
+                tb - ta
+            },
+            p0: pa,
+            p1: pb,
+            d0: da * w,
+            d1: db * w,
+        }
     }
 
     /// The largest absolute coordinate among the control points: what f32

@@ -286,6 +286,16 @@ impl Track {
             _ => &[],
         }
     }
+    /// The segments that split at their slow points
+    /// ([`CubicSegment::slow_points`]) in the packed form and the
+    /// arc-length pieces: every segment but a step track's.
+    pub(crate) fn slow_segments(&self) -> &[CubicSegment] {
+        if self.interpolation == Interpolation::Step {
+            &[]
+        } else {
+            self.segments()
+        }
+    }
     /// `(t_0, t_n)`.
     pub fn range(&self) -> (f64, f64) {
         (self.keys[0].t, self.keys[self.keys.len() - 1].t)

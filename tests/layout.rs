@@ -59,7 +59,7 @@ fn rust_structs_match_their_wgsl_twins() {
         &eval,
         "Segment",
         PackedSegment,
-        [x0, x1, x2, x3, t_hi, t_lo, inv_dt, dt]
+        [x0, x1, x2, x3, t_hi, t_lo, inv_dt, dt, slow]
     );
     same_layout!(
         &eval,

@@ -206,8 +206,25 @@ fn gl5(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32) -> f32 {
     return sum * (b - a) * 0.5;
 }
 
-// ∫ |p'| over [t0, t0 + d] (d >= 0), one Gauss-Legendre panel per key
-// segment it crosses (|p'| may kink at keys), from the walk's segment (the
+// gl5 over [t0 + a, t0 + b] on segment s, a panel per piece between its
+// slow points (Segment.slow). Mirror: src/cpu/sample.rs gl5_pieces.
+fn gl5_pieces(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32) -> f32 {
+    let start = time_diff(s.t_hi, s.t_lo, t0.x, t0.y);
+    var lo = a;
+    var acc = 0.0;
+    for (var k = 0u; k < 2u; k++) {
+        let x = start + s.slow[k] * s.dt;
+        if x > lo && x < b {
+            acc += gl5(tr, s, t0, lo, x);
+            lo = x;
+        }
+    }
+    return acc + gl5(tr, s, t0, lo, b);
+}
+
+// ∫ |p'| over [t0, t0 + d] (d >= 0), one Gauss-Legendre panel per piece
+// between the key segments it crosses (|p'| may kink at keys) and their
+// slow points (where |p'| dips to a rounded V), from the walk's segment (the
 // one that holds t0): one segment load per panel. The arc-length tables
 // sum these over their intervals, and the sampler's Newton steps use the
 // same panels (gl5) inside one, so both measure the same arcs.
@@ -225,7 +242,7 @@ fn arc_length(w: Walk, t0: vec2<f32>, d: f32) -> f32 {
         let end = time_diff(s.t_hi, s.t_lo, t0.x, t0.y) + s.dt;
         let b = min(end, d);
         if b > a {
-            acc += gl5(tr, s, t0, a, b);
+            acc += gl5_pieces(tr, s, t0, a, b);
         }
         if end >= d || seg >= last {
             break;

@@ -14,6 +14,9 @@ struct Segment {
     t_lo: f32,
     inv_dt: f32,
     dt: f32,
+    // the slow points' u, increasing; 2.0 where unused (the arc-length
+    // pieces split there: src/segment.rs slow_points)
+    slow: vec4<f32>,
 }
 
 // One track: where its segments are, and what happens outside its keys.

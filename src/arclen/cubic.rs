@@ -130,7 +130,7 @@ impl Speed {
 /// Real roots of `c3 x³ + c2 x² + c1 x + c0` in the open interval (0, 1),
 /// increasing, at most three: the cubic's monotone stretches (split at the
 /// roots of its derivative) each searched by safeguarded Newton steps.
-fn roots_in_unit(c: [f64; 4]) -> ([f64; 3], usize) {
+pub(crate) fn roots_in_unit(c: [f64; 4]) -> ([f64; 3], usize) {
     let mut out = [0.0; 3];
     let mut n = 0;
     let scale = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));

@@ -22,6 +22,7 @@ mod cubic;
 mod planar;
 mod table;
 pub use batch::lengths;
+pub(crate) use cubic::roots_in_unit;
 pub use cubic::{MAX_PIECES, segment_length};
 pub use table::{Adaptive, AdaptiveReport, ArcTable, MAX_TABLE};
 
@@ -104,20 +105,42 @@ impl Path for Track {
         }
         self.velocity(t)
     }
-    /// The key times, and inside each cubic segment the times where a
-    /// component's derivative vanishes (a 1-D track turning back, or a
-    /// cusp), where `|p'|` has a kink that one quadrature panel would miss.
+    /// The key times and the segments' slow points
+    /// ([`CubicSegment::slow_points`]): the ends of the packed segments,
+    /// and of the pieces that arc lengths and their inverse work on.
     fn knots(&self) -> Vec<f64> {
-        self.keys().iter().map(|k| k.t).collect()
+        let mut out: Vec<f64> = self.keys().iter().map(|k| k.t).collect();
+        for s in self.slow_segments() {
+            let (u, n) = s.slow_points();
+            out.extend(u[..n].iter().map(|&u| s.t0 + u * s.dt));
+        }
+        out.sort_by(f64::total_cmp);
+        out
     }
     fn knots_within(&self, a: f64, b: f64) -> Vec<f64> {
         let keys = self.keys();
         let first = keys.partition_point(|k| k.t <= a);
-        keys[first..]
+        let mut out: Vec<f64> = keys[first..]
             .iter()
             .take_while(|k| k.t < b)
             .map(|k| k.t)
-            .collect()
+            .collect();
+        let segs = self.slow_segments();
+        let first = segs.partition_point(|s| s.t1() <= a);
+        let before = out.len();
+        for s in segs[first..].iter().take_while(|s| s.t0 < b) {
+            let (u, n) = s.slow_points();
+            out.extend(
+                u[..n]
+                    .iter()
+                    .map(|&u| s.t0 + u * s.dt)
+                    .filter(|&t| t > a && t < b),
+            );
+        }
+        if out.len() > before {
+            out.sort_by(f64::total_cmp);
+        }
+        out
     }
     fn breaks_within(&self, a: f64, b: f64) -> Vec<f64> {
         let mut out = self.knots_within(a, b);

@@ -535,20 +535,53 @@ impl ArcTable {
     }
 }
 
-/// The inverse of an interval's cubic Hermite `S(t)`: the parameter a
-/// fraction `frac` of the way along the interval `[a, b]` of arc `ds`,
-/// where the speed is `v0` at `a` and `v1` just before `b`; the slopes
-/// `dt/ds = 1/v` capped at three times the secant's (Fritsch–Carlson), so
-/// the cubic stays monotone and the answer inside `[a, b]` (the f64 twin of
-/// [`crate::cpu::sample::hermite_guess`]).
+/// Where `S` reaches `goal` in a piece `[a, b]` of arc `ds` whose speeds
+/// are `v0` at `a` and `v1` just before `b`: the inverse of the piece's
+/// cubic Hermite `S(t)` (the arc from `a`, `ds` at `b`, slopes the speeds,
+/// each capped at three times the mean speed `ds / (b − a)` so that the
+/// cubic is monotone), by four safeguarded Newton steps on the cubic from
+/// the straight line. Exact where `|p'|` is a quadratic in `t`; off by
+/// O(h⁴) where it is smooth (the straight line by O(h²), the inverse
+/// function's own Hermite, with slopes `1/|p'|`, by much more where the
+/// speed falls across the piece). The f64 twin of
+/// [`crate::cpu::sample::hermite_guess`].
 fn hermite_start(v0: f64, v1: f64, (a, b): (f64, f64), ds: f64, frac: f64) -> f64 {
     let w = b - a;
-    let cap = 3.0 * w;
-    let m0 = if v0 > 0.0 { (ds / v0).min(cap) } else { cap };
-    let m1 = if v1 > 0.0 { (ds / v1).min(cap) } else { cap };
-    let (f, g) = (frac, 1.0 - frac);
     // (max and min, not clamp: `w` is NaN for a track whose times overflow)
-    a + (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * w - f * f * g * m1)
-        .max(0.0)
-        .min(w)
+    a + (arc_inverse(v0 * w, v1 * w, ds, frac) * w).max(0.0).min(w)
+}
+
+/// The parameter `u` in [0, 1] where the cubic `S(u)` with `S(0) = 0`,
+/// `S(1) = ds`, `S'(0) = d0`, `S'(1) = d1` (per unit of `u`, each capped at
+/// `3 ds`) reaches `frac · ds`: four Newton steps kept inside a shrinking
+/// bracket (bisection where a step would leave it), from `u = frac`.
+pub(crate) fn arc_inverse(d0: f64, d1: f64, ds: f64, frac: f64) -> f64 {
+    if ds.is_nan() || ds <= 0.0 {
+        return frac;
+    }
+    let cap = 3.0 * ds;
+    let a0 = if d0 >= 0.0 { d0.min(cap) / ds } else { 0.0 };
+    let a1 = if d1 >= 0.0 { d1.min(cap) / ds } else { 0.0 };
+    // S(u) / ds = c3 u³ + c2 u² + c1 u
+    let (c1, c2, c3) = (a0, 3.0 - 2.0 * a0 - a1, a0 + a1 - 2.0);
+    let (mut lo, mut hi, mut u) = (0.0f64, 1.0f64, frac);
+    for _ in 0..4 {
+        let f = ((c3 * u + c2) * u + c1) * u - frac;
+        if f == 0.0 {
+            break;
+        }
+        if f < 0.0 {
+            lo = u;
+        } else {
+            hi = u;
+        }
+        let d = (3.0 * c3 * u + 2.0 * c2) * u + c1;
+        let next = u - f / d;
+        u = if d > 0.0 && next >= lo && next <= hi {
+            next
+        } else {
+            0.5 * (lo + hi)
+        };
+    }
+    u
 }

@@ -91,6 +91,8 @@ struct SegLanes {
     t_lo: [f32; LANES],
     inv_dt: [f32; LANES],
     dt: [f32; LANES],
+    /// The slow points' `u` (`PackedSegment::slow`).
+    slow: [[f32; LANES]; 2],
 }
 
 impl SegLanes {
@@ -102,6 +104,7 @@ impl SegLanes {
             t_lo: [0.0; LANES],
             inv_dt: [0.0; LANES],
             dt: [0.0; LANES],
+            slow: [[0.0; LANES]; 2],
         };
         for l in 0..LANES {
             let s = &segments[seg[l]];
@@ -111,6 +114,7 @@ impl SegLanes {
                 }
             }
             (g.t_hi[l], g.t_lo[l], g.inv_dt[l], g.dt[l]) = (s.t_hi, s.t_lo, s.inv_dt, s.dt);
+            (g.slow[0][l], g.slow[1][l]) = (s.slow[0], s.slow[1]);
         }
         g
     }
@@ -223,7 +227,8 @@ fn agent_taus(a: &[PackedAgent; LANES], frame: &PackedFrame) -> ([f32; LANES], [
 /// `min(end, d)` for each lane's segment `s` (the one holding `t0`, the
 /// track's last when `last`; `end` its end as an offset from `t0`), and
 /// whether the lane's interval `[t0, t0 + d]` reaches past that segment
-/// (`newton_in_interval` then looks at the next one).
+/// (`newton_in_interval` then looks at the next one) or holds one of its
+/// slow points (where the pieces split too).
 #[inline(always)]
 fn beyond_segment(
     s: &SegLanes,
@@ -234,9 +239,15 @@ fn beyond_segment(
     let mut b = [0.0f32; LANES];
     let mut beyond = [false; LANES];
     for l in 0..LANES {
-        let end = time_diff(s.t_hi[l], s.t_lo[l], t0[l].0, t0[l].1) + s.dt[l];
+        let start = time_diff(s.t_hi[l], s.t_lo[l], t0[l].0, t0[l].1);
+        let end = start + s.dt[l];
         b[l] = end.min(d[l]);
-        beyond[l] = !(end >= d[l] || last[l]);
+        // (a slow point inside splits the interval into pieces too)
+        let inside = |u: f32| {
+            let x = start + u * s.dt[l];
+            x > 0.0 && x < b[l]
+        };
+        beyond[l] = !(end >= d[l] || last[l]) || inside(s.slow[0][l]) || inside(s.slow[1][l]);
     }
     (b, beyond)
 }

@@ -72,10 +72,26 @@ pub fn gl5(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), a: f32, b: f32) 
     acc * (b - a) * 0.5
 }
 
-/// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]` (`d ≥ 0`), a panel per key
-/// segment, from segment `seg` (the one holding `t0`). The tables sum these
-/// over their intervals; the Newton steps use the same panels ([`gl5`])
-/// on one segment's piece.
+/// WGSL `gl5_pieces`: [`gl5`] over `[t0 + a, t0 + b]` on segment `s`, a
+/// panel per piece between its slow points ([`PackedSegment::slow`]).
+#[inline(always)]
+pub fn gl5_pieces(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), a: f32, b: f32) -> f32 {
+    let start = time_diff(s.t_hi, s.t_lo, t0.0, t0.1);
+    let (mut lo, mut acc) = (a, 0.0f32);
+    for &u in &s.slow[..2] {
+        let x = start + u * s.dt;
+        if x > lo && x < b {
+            acc += gl5(tr, s, t0, lo, x);
+            lo = x;
+        }
+    }
+    acc + gl5(tr, s, t0, lo, b)
+}
+
+/// WGSL `arc_length`: ∫|p'| over `[t0, t0 + d]` (`d ≥ 0`), a panel per
+/// piece between key segments' ends and their slow points, from segment
+/// `seg` (the one holding `t0`). The tables sum these over their
+/// intervals; the Newton steps use the same panels ([`gl5`]) on one piece.
 pub fn arc_length(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
@@ -96,7 +112,7 @@ pub fn arc_length(
         let end = time_diff(s.t_hi, s.t_lo, t0.0, t0.1) + s.dt;
         let b = end.min(d);
         if b > a {
-            acc += gl5(tr, s, t0, a, b);
+            acc += gl5_pieces(tr, s, t0, a, b);
         }
         if end >= d || seg >= last {
             break;
@@ -115,21 +131,51 @@ pub fn speed_on(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), x: f32) -> 
 }
 
 /// WGSL `hermite_guess`: where the Newton steps start in a piece
-/// `[0, width]` of arc `ds`, given the speeds `v0`, `v1` at its ends:
-/// the fraction `frac` of the arc inverted through the cubic Hermite with
-/// slopes `dt/ds = 1/|p'|`, capped at three times the secant's (so it stays
-/// monotone). Off by O(width⁴) where `|p'|` is smooth (the straight line
-/// through the table's entries: O(width²)).
+/// `[0, width]` of arc `ds` whose speeds are `v0`, `v1` at its ends: the
+/// fraction `frac` of the arc through the inverse of the piece's cubic
+/// Hermite `S(t)` (slopes the speeds, each capped at three times the mean
+/// so that it is monotone), by four safeguarded Newton steps on the cubic.
+/// Exact where `|p'|` is a quadratic in `t`, off by O(width⁴) where it is
+/// smooth (the straight line: O(width²)). The f32 twin of the f64 rule.
 #[inline(always)]
 pub fn hermite_guess(v0: f32, v1: f32, width: f32, ds: f32, frac: f32) -> f32 {
-    let cap = 3.0 * width;
-    let m0 = if v0 > 0.0 { (ds / v0).min(cap) } else { cap };
-    let m1 = if v1 > 0.0 { (ds / v1).min(cap) } else { cap };
-    let (f, g) = (frac, 1.0 - frac);
-    // (max and min, not clamp, which panics on a NaN width)
-    (f * g * g * m0 + f * f * (3.0 - 2.0 * f) * width - f * f * g * m1)
+    (arc_inverse(v0 * width, v1 * width, ds, frac) * width)
         .max(0.0)
         .min(width)
+}
+
+/// WGSL `arc_inverse`: the `u` in [0, 1] where the cubic `S(u)` with
+/// `S(0) = 0`, `S(1) = ds`, end slopes `d0`, `d1` (capped at `3 ds`)
+/// reaches `frac · ds`; four Newton steps inside a shrinking bracket.
+#[inline(always)]
+pub fn arc_inverse(d0: f32, d1: f32, ds: f32, frac: f32) -> f32 {
+    if ds.is_nan() || ds <= 0.0 {
+        return frac;
+    }
+    let cap = 3.0 * ds;
+    let a0 = if d0 >= 0.0 { d0.min(cap) / ds } else { 0.0 };
+    let a1 = if d1 >= 0.0 { d1.min(cap) / ds } else { 0.0 };
+    let (c1, c2, c3) = (a0, 3.0 - 2.0 * a0 - a1, a0 + a1 - 2.0);
+    let (mut lo, mut hi, mut u) = (0.0f32, 1.0f32, frac);
+    for _ in 0..4 {
+        let f = ((c3 * u + c2) * u + c1) * u - frac;
+        if f == 0.0 {
+            break;
+        }
+        if f < 0.0 {
+            lo = u;
+        } else {
+            hi = u;
+        }
+        let d = (3.0 * c3 * u + 2.0 * c2) * u + c1;
+        let next = u - f / d;
+        u = if d > 0.0 && next >= lo && next <= hi {
+            next
+        } else {
+            0.5 * (lo + hi)
+        };
+    }
+    u
 }
 
 /// Everything the sample stage reads.
@@ -232,12 +278,25 @@ fn newton_in_interval(
     let goal_arc = frac * (s1 - s0);
     let last = (tr.first_segment + tr.segment_count - 1) as usize;
     let mut seg = find_segment(tr, segments, t0.0, t0.1);
-    let (mut a, mut before) = (0.0f32, 0.0f32);
+    // the pieces end at key segments' ends and at their slow points; `k`
+    // is the next slow point of `seg` to look at
+    let (mut a, mut before, mut k) = (0.0f32, 0.0f32, 0usize);
     let (b, piece) = loop {
         let s = &segments[seg];
-        let end = time_diff(s.t_hi, s.t_lo, t0.0, t0.1) + s.dt;
+        let start = time_diff(s.t_hi, s.t_lo, t0.0, t0.1);
+        let seg_end = start + s.dt;
+        let mut end = seg_end;
+        let mut at_slow = false;
+        while k < 2 {
+            let x = start + s.slow[k] * s.dt;
+            if x > a && x < seg_end {
+                (end, at_slow) = (x, true);
+                break;
+            }
+            k += 1;
+        }
         let b = end.min(width);
-        if end >= width || seg >= last {
+        if end >= width || (!at_slow && seg >= last) {
             break (b, ((s1 - s0) - before).max(0.0));
         }
         let arc = if b > a { gl5(tr, s, t0, a, b) } else { 0.0 };
@@ -246,7 +305,12 @@ fn newton_in_interval(
         }
         before += arc;
         a = b;
-        seg += 1;
+        if at_slow {
+            k += 1;
+        } else {
+            seg += 1;
+            k = 0;
+        }
     };
     let s = &segments[seg];
     let goal = goal_arc - before;

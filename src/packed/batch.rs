@@ -5,8 +5,9 @@
 use crate::error::{At, Error, Result};
 use crate::interp::Interpolation;
 use crate::packed::layout::{
-    EXTRAP_CLAMP, EXTRAP_LINEAR, MAX_TIME, PackedQuery, PackedSegment, PackedTrack, QUERY_REVERSED,
-    ROT_CUBIC, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP, split, split_step,
+    EXTRAP_CLAMP, EXTRAP_LINEAR, MAX_TIME, NO_SLOW_POINT, PackedQuery, PackedSegment, PackedTrack,
+    QUERY_REVERSED, ROT_CUBIC, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP, split,
+    split_step,
 };
 use crate::rotation::{RotationInterpolation, RotationTrack};
 use crate::track::{Extrapolation, Track, wrap_time};
@@ -100,6 +101,7 @@ fn pack_segment(
         t_lo,
         inv_dt: (1.0 / dt) as f32,
         dt: dt as f32,
+        slow: [NO_SLOW_POINT; 4],
     })
 }
 
@@ -139,11 +141,20 @@ impl Batch {
         for (i, k) in track.keys().iter().enumerate() {
             f32x4(|| At::key(name, i), "value in f32", k.v)?;
         }
-        let first = self.push_segments(
-            name,
-            t0,
-            track.segments().iter().map(|s| (s.t0, s.dt, s.bezier())),
-        )?;
+        // split at their slow points, where |p'| dips (see
+        // CubicSegment::slow_points): the arc-length pieces end there
+        // with their slow points, where the arc-length pieces split (none
+        // for a step track)
+        let step = track.interpolation() == Interpolation::Step;
+        let pieces = track.segments().iter().enumerate().map(|(i, s)| {
+            let (u, n) = if step { ([0.0; 2], 0) } else { s.slow_points() };
+            let mut slow = [NO_SLOW_POINT; 4];
+            for (k, &x) in u[..n].iter().enumerate() {
+                slow[k] = x as f32;
+            }
+            (i, s.t0, s.dt, s.bezier(), slow)
+        });
+        let first = self.push_segments(name, t0, pieces)?;
         let at = || At::channel(name);
         let start = track.eval_full(t0);
         let end = track.end_eval();
@@ -157,7 +168,6 @@ impl Batch {
             Extrapolation::Linear => EXTRAP_LINEAR,
             _ => EXTRAP_CLAMP,
         };
-        let step = track.interpolation() == Interpolation::Step;
         let info = TrackInfo {
             t0,
             tn,
@@ -175,19 +185,21 @@ impl Batch {
         ))
     }
 
-    /// Appends the segments `(start, duration, controls)` of track `name`,
-    /// whose first key is at `t0`; segment `i` spans keys `i` and `i + 1`
-    /// (what an f32 overflow error names). Returns the first's index.
+    /// Appends the segments `(i, start, duration, controls)` of track
+    /// `name`, whose first key is at `t0`; a segment with index `i` lies
+    /// between keys `i` and `i + 1` (what an f32 overflow error names).
+    /// Returns the first's index.
     fn push_segments(
         &mut self,
         name: &str,
         t0: f64,
-        segments: impl Iterator<Item = (f64, f64, [DVec4; 4])>,
+        segments: impl Iterator<Item = (usize, f64, f64, [DVec4; 4], [f32; 4])>,
     ) -> Result<usize> {
         let first = self.segments.len();
-        for (i, (start, dt, x)) in segments.enumerate() {
-            self.segments
-                .push(pack_segment(|k| At::key(name, i + k), start - t0, dt, x)?);
+        for (i, start, dt, x, slow) in segments {
+            let mut s = pack_segment(|k| At::key(name, i + k), start - t0, dt, x)?;
+            s.slow = slow;
+            self.segments.push(s);
         }
         Ok(first)
     }
@@ -230,8 +242,15 @@ impl Batch {
     pub fn push_rotation(&mut self, track: &RotationTrack) -> Result<u32> {
         let name = track.name();
         let (t0, tn) = track.range();
-        let first =
-            self.push_segments(name, t0, track.segments().iter().map(|s| (s.t0, s.dt, s.x)))?;
+        let first = self.push_segments(
+            name,
+            t0,
+            track
+                .segments()
+                .iter()
+                .enumerate()
+                .map(|(i, s)| (i, s.t0, s.dt, s.x, [NO_SLOW_POINT; 4])),
+        )?;
         let keys = track.keys();
         let q = |k: usize| DVec4::from(keys[k].q).as_vec4().to_array();
         let kind = match track.interpolation() {

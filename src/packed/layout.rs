@@ -4,7 +4,7 @@
 //!
 //! | struct | WGSL | size | align |
 //! |---|---|---|---|
-//! | [`PackedSegment`] | `Segment` | 80 | 16 |
+//! | [`PackedSegment`] | `Segment` | 96 | 16 |
 //! | [`PackedTrack`] | `Track` | 96 | 16 |
 //! | [`PackedQuery`] | `Query` | 16 | 4 |
 //! | [`PackedParams`] | `Params` | 32 | 4 |
@@ -86,7 +86,14 @@ pub struct PackedSegment {
     pub inv_dt: f32,
     /// Duration.
     pub dt: f32,
+    /// Where the arc-length pieces split the segment: the local parameters
+    /// `u` of its slow points ([`crate::segment::CubicSegment::slow_points`]),
+    /// increasing, the unused ones [`NO_SLOW_POINT`] (the last two always).
+    pub slow: [f32; 4],
 }
+
+/// [`PackedSegment::slow`]'s mark for no slow point: beyond the segment.
+pub const NO_SLOW_POINT: f32 = 2.0;
 
 /// One track's header.
 #[repr(C)]
