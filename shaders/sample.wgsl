@@ -131,7 +131,7 @@ fn sigma(p: Profile, tau: f32) -> vec2<f32> {
 
 // The u in [0, 1] where the cubic S(u) with S(0) = 0, S(1) = ds and end
 // slopes d0, d1 (per unit of u, capped at 3 ds so that it is monotone)
-// reaches frac * ds: four Newton steps on the cubic inside a shrinking
+// reaches frac * ds: three Newton steps on the cubic inside a shrinking
 // bracket, bisection where a step would leave it. Mirror:
 // src/cpu/sample.rs arc_inverse.
 fn arc_inverse(d0: f32, d1: f32, ds: f32, frac: f32) -> f32 {
@@ -153,11 +153,8 @@ fn arc_inverse(d0: f32, d1: f32, ds: f32, frac: f32) -> f32 {
     var lo = 0.0;
     var hi = 1.0;
     var u = frac;
-    for (var i = 0u; i < 4u; i++) {
+    for (var i = 0u; i < 3u; i++) {
         let f = ((c3 * u + c2) * u + c1) * u - frac;
-        if f == 0.0 {
-            break;
-        }
         if f < 0.0 {
             lo = u;
         } else {

@@ -154,7 +154,7 @@ fn f64_sampling_is_the_exact_constant_speed_walk() {
     let w1 = worst(&paths, &truths, library(&paths, 1024, 1));
     let w2 = worst(&paths, &truths, library(&paths, 1024, 2));
     println!("f64, K = 1024: 1 Newton step {w1:.2e} of L, 2 steps {w2:.2e}");
-    assert!(w1 <= 1e-9, "{w1:e}");
+    assert!(w1 <= 1e-11, "{w1:e}");
     assert!(w2 <= 1e-13, "{w2:e}");
     // negative control: the lecture's chord table, the same Newton steps
     let chords: Vec<ArcTable> = paths.iter().map(|t| ArcTable::uniform(t, 1024)).collect();
@@ -208,7 +208,7 @@ fn f32_mirror_sampling_is_the_exact_constant_speed_walk() {
         Crowd::DEFAULT_TABLE
     );
     assert!(w <= 1e-6, "{w:e}");
-    assert!(crowd <= 1e-5, "{crowd:e}");
+    assert!(crowd <= 2e-6, "{crowd:e}");
     assert!(crowd3 <= 2e-6, "{crowd3:e}");
     // negative control: a moved key
     let moved = perturbed(&paths);
@@ -254,7 +254,7 @@ fn gpu_sampling_is_the_exact_constant_speed_walk() {
     let crowd = run(&paths, Crowd::DEFAULT_TABLE, 1);
     println!("GPU: K = 1024, 1 step {w:.2e}; crowd defaults {crowd:.2e}");
     assert!(w <= 1e-6, "{w:e}");
-    assert!(crowd <= 1e-5, "{crowd:e}");
+    assert!(crowd <= 2e-6, "{crowd:e}");
     let bad = run(&perturbed(&paths), 1024, 1);
     assert!(bad > 1e-6, "negative control {bad:e}");
 }
@@ -308,28 +308,27 @@ fn crowd_agents_walk_at_the_exact_constant_speed() {
         let cpu = c.eval_cpu(time).unwrap();
         let wc = crowd_error(&c, &truths, &cpu.values, time);
         println!("crowd at {time}: cpu mirror {wc:.2e} of L from the truth");
-        assert!(wc <= 1e-5, "cpu {wc:e}");
+        assert!(wc <= 2e-6, "cpu {wc:e}");
         if let (Some(g), Some(up)) = (&gpu, &up) {
             let out = g.read_instances(&g.crowd(up, time).unwrap()).unwrap();
             let wg = crowd_error(&c, &truths, &out.values, time);
             println!("crowd at {time}: gpu {wg:.2e} of L from the truth");
-            assert!(wg <= 1e-5, "gpu {wg:e}");
+            assert!(wg <= 2e-6, "gpu {wg:e}");
         }
     }
     // negative control: the same agents a frame later
     let cpu = c.eval_cpu(1.7 + 1.0 / 60.0).unwrap();
     let bad = crowd_error(&c, &truths, &cpu.values, 1.7);
-    assert!(bad > 1e-5, "negative control {bad:e}");
+    assert!(bad > 2e-6, "negative control {bad:e}");
 }
 
 /// The f32 tables' stated accuracy (a fraction of L) with `k` intervals on
 /// these paths: Gauss-Legendre's where an interval spans a tight turn, f32
-/// rounding of the running sum once the intervals are fine.
+/// rounding of the running sum once the intervals are fine (from 256 on).
 fn table_tol(k: usize) -> f64 {
     match k {
-        ..=16 => 2e-3,
-        17..=64 => 1e-4,
-        65..=256 => 4e-6,
+        ..=16 => 1e-3,
+        17..=64 => 1e-5,
         _ => 1e-6,
     }
 }

@@ -539,7 +539,7 @@ impl ArcTable {
 /// are `v0` at `a` and `v1` just before `b`: the inverse of the piece's
 /// cubic Hermite `S(t)` (the arc from `a`, `ds` at `b`, slopes the speeds,
 /// each capped at three times the mean speed `ds / (b − a)` so that the
-/// cubic is monotone), by four safeguarded Newton steps on the cubic from
+/// cubic is monotone), by three safeguarded Newton steps on the cubic from
 /// the straight line. Exact where `|p'|` is a quadratic in `t`; off by
 /// O(h⁴) where it is smooth (the straight line by O(h²), the inverse
 /// function's own Hermite, with slopes `1/|p'|`, by much more where the
@@ -553,7 +553,7 @@ fn hermite_start(v0: f64, v1: f64, (a, b): (f64, f64), ds: f64, frac: f64) -> f6
 
 /// The parameter `u` in [0, 1] where the cubic `S(u)` with `S(0) = 0`,
 /// `S(1) = ds`, `S'(0) = d0`, `S'(1) = d1` (per unit of `u`, each capped at
-/// `3 ds`) reaches `frac · ds`: four Newton steps kept inside a shrinking
+/// `3 ds`) reaches `frac · ds`: three Newton steps kept inside a shrinking
 /// bracket (bisection where a step would leave it), from `u = frac`.
 pub(crate) fn arc_inverse(d0: f64, d1: f64, ds: f64, frac: f64) -> f64 {
     if ds.is_nan() || ds <= 0.0 {
@@ -565,11 +565,8 @@ pub(crate) fn arc_inverse(d0: f64, d1: f64, ds: f64, frac: f64) -> f64 {
     // S(u) / ds = c3 u³ + c2 u² + c1 u
     let (c1, c2, c3) = (a0, 3.0 - 2.0 * a0 - a1, a0 + a1 - 2.0);
     let (mut lo, mut hi, mut u) = (0.0f64, 1.0f64, frac);
-    for _ in 0..4 {
+    for _ in 0..3 {
         let f = ((c3 * u + c2) * u + c1) * u - frac;
-        if f == 0.0 {
-            break;
-        }
         if f < 0.0 {
             lo = u;
         } else {

@@ -13,7 +13,7 @@
 //! again by [`crowd_agent`].
 
 use super::eval::{Sample, grid_time, norm, segment_eval, time_diff};
-use super::sample::{GL_W, GL_X, SampleInputs, crowd_agent, hermite_guess, sideways, sigma};
+use super::sample::{GL_W, GL_X, SampleInputs, crowd_agent, sideways, sigma};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PackedAgent, PackedFrame, PackedSegment, PackedTrack, ROT_MASK,
     ROT_SHIFT, TRACK_STEP,
@@ -293,6 +293,58 @@ fn arc_on_segment(
     (arc, speed_on_segment(s, t0, d))
 }
 
+/// `hermite_guess` (with `arc_inverse`) for each lane, `a = 0`: the same
+/// operations in the same order, written lane by lane so that they
+/// compile to vector selects (a call per lane did not inline).
+#[inline(always)]
+fn hermite_guess_lanes(
+    v0: &[f32; LANES],
+    v1: &[f32; LANES],
+    width: &[f32; LANES],
+    ds: &[f32; LANES],
+    goal: &[f32; LANES],
+) -> [f32; LANES] {
+    let mut frac = [0.0f32; LANES];
+    let (mut c1, mut c2, mut c3) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+    let mut flat = [false; LANES];
+    for l in 0..LANES {
+        frac[l] = if ds[l] > 0.0 {
+            (goal[l] / ds[l]).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (d0, d1) = (v0[l] * width[l], v1[l] * width[l]);
+        flat[l] = ds[l].is_nan() || ds[l] <= 0.0;
+        let cap = 3.0 * ds[l];
+        let a0 = if d0 >= 0.0 { d0.min(cap) / ds[l] } else { 0.0 };
+        let a1 = if d1 >= 0.0 { d1.min(cap) / ds[l] } else { 0.0 };
+        (c1[l], c2[l], c3[l]) = (a0, 3.0 - 2.0 * a0 - a1, a0 + a1 - 2.0);
+    }
+    let (mut lo, mut hi, mut u) = ([0.0f32; LANES], [1.0f32; LANES], frac);
+    for _ in 0..3 {
+        for l in 0..LANES {
+            let f = ((c3[l] * u[l] + c2[l]) * u[l] + c1[l]) * u[l] - frac[l];
+            if f < 0.0 {
+                lo[l] = u[l];
+            } else {
+                hi[l] = u[l];
+            }
+            let d = (3.0 * c3[l] * u[l] + 2.0 * c2[l]) * u[l] + c1[l];
+            let next = u[l] - f / d;
+            u[l] = if d > 0.0 && next >= lo[l] && next <= hi[l] {
+                next
+            } else {
+                0.5 * (lo[l] + hi[l])
+            };
+        }
+    }
+    // (`a + …` with a = 0: +0 for a −0 guess, as `newton_in_interval`)
+    each(|l| {
+        let x = if flat[l] { frac[l] } else { u[l] };
+        0.0 + (x * width[l]).max(0.0).min(width[l])
+    })
+}
+
 /// `crowd_agent` for eight agents of a crowd with Newton steps; a lane
 /// marked in the second array is not computed here (see the module's text).
 #[inline(always)]
@@ -381,15 +433,7 @@ fn lanes(
         goal[l] = frac[l] * (s1 - s0);
     }
     // (`hermite_guess` across the lanes, its branches as selects)
-    let start: [f32; LANES] = each(|l| {
-        let pf = if piece[l] > 0.0 {
-            (goal[l] / piece[l]).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        // (`a + …` with a = 0: +0 for a −0 guess, as `newton_in_interval`)
-        0.0 + hermite_guess(v0[l], v1[l], b[l], piece[l], pf)
-    });
+    let start = hermite_guess_lanes(&v0, &v1, &b, &piece, &goal);
     for l in 0..LANES {
         d[l] = if done[l] { d[l] } else { start[l] };
     }

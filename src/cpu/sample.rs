@@ -134,7 +134,7 @@ pub fn speed_on(tr: &PackedTrack, s: &PackedSegment, t0: (f32, f32), x: f32) -> 
 /// `[0, width]` of arc `ds` whose speeds are `v0`, `v1` at its ends: the
 /// fraction `frac` of the arc through the inverse of the piece's cubic
 /// Hermite `S(t)` (slopes the speeds, each capped at three times the mean
-/// so that it is monotone), by four safeguarded Newton steps on the cubic.
+/// so that it is monotone), by three safeguarded Newton steps on the cubic.
 /// Exact where `|p'|` is a quadratic in `t`, off by O(width⁴) where it is
 /// smooth (the straight line: O(width²)). The f32 twin of the f64 rule.
 #[inline(always)]
@@ -146,7 +146,7 @@ pub fn hermite_guess(v0: f32, v1: f32, width: f32, ds: f32, frac: f32) -> f32 {
 
 /// WGSL `arc_inverse`: the `u` in [0, 1] where the cubic `S(u)` with
 /// `S(0) = 0`, `S(1) = ds`, end slopes `d0`, `d1` (capped at `3 ds`)
-/// reaches `frac · ds`; four Newton steps inside a shrinking bracket.
+/// reaches `frac · ds`; three Newton steps inside a shrinking bracket.
 #[inline(always)]
 pub fn arc_inverse(d0: f32, d1: f32, ds: f32, frac: f32) -> f32 {
     if ds.is_nan() || ds <= 0.0 {
@@ -157,11 +157,8 @@ pub fn arc_inverse(d0: f32, d1: f32, ds: f32, frac: f32) -> f32 {
     let a1 = if d1 >= 0.0 { d1.min(cap) / ds } else { 0.0 };
     let (c1, c2, c3) = (a0, 3.0 - 2.0 * a0 - a1, a0 + a1 - 2.0);
     let (mut lo, mut hi, mut u) = (0.0f32, 1.0f32, frac);
-    for _ in 0..4 {
+    for _ in 0..3 {
         let f = ((c3 * u + c2) * u + c1) * u - frac;
-        if f == 0.0 {
-            break;
-        }
         if f < 0.0 {
             lo = u;
         } else {

@@ -120,10 +120,10 @@ pub struct Crowd {
 
 impl Crowd {
     /// Arc-length table intervals per path by default: with one Newton
-    /// step agents are within about 5e-6 of the path's length of the exact
-    /// constant-speed position on random paths with tight turns (64
-    /// intervals: about 1e-3 where a turn fits inside one interval; see
-    /// docs/velocity.md). 1 KiB of table per path.
+    /// step agents are within 1e-6 of the path's length of the exact
+    /// constant-speed position in f32 (tested: 4.6e-7) even on paths that
+    /// slow to 1% of their mean speed inside an interval (64 intervals:
+    /// 1.8e-4 there; see docs/velocity.md). 1 KiB of table per path.
     pub const DEFAULT_TABLE: usize = 256;
     /// Newton steps per sample by default.
     pub const DEFAULT_NEWTON: u32 = 1;

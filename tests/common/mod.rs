@@ -294,7 +294,7 @@ pub fn gauss_motion(
 /// Crowd agents against the exact constant-speed (or eased) position at
 /// the crowd's defaults (256 table intervals, one Newton step), a fraction
 /// of max(L, extent): the random tracks' tight turns inside one interval.
-pub const CROWD_TOL: f64 = 2e-5;
+pub const CROWD_TOL: f64 = 4e-6;
 
 /// A channel of the keyframe format holding `v` (a number or an array's
 /// JSON) from t = 0 to 1 with linear keys.
