@@ -2,7 +2,9 @@
 //! `lengths`) against kurbo's `arclen` at equal accuracy: the same
 //! random 2-D cubics (control points uniform in [-10, 10]²), one thread,
 //! best of five, at 1e-3, 1e-6 and 1e-9.
-//! `cargo run --release --example arclen_vs_kurbo`
+//! `cargo run --release --example arclen_vs_kurbo`; with `profile ACC`
+//! it runs only the batch `lengths` at that accuracy for about five
+//! seconds (for a profiler's account of its stages).
 use inbetween::{arclen, segment::CubicSegment, workloads};
 use kurbo::ParamCurveArclen;
 use std::hint::black_box;
@@ -25,6 +27,26 @@ fn main() {
         .iter()
         .map(|c| CubicSegment::from_bezier(0.0, 1.0, c.map(|p| p.extend(0.0).extend(0.0))))
         .collect();
+    let args: Vec<String> = std::env::args().collect();
+    if let [_, mode, acc] = &args[..]
+        && mode == "profile"
+    {
+        let acc: f64 = acc.parse().expect("an accuracy");
+        let mut out = vec![0.0; n];
+        let t = Instant::now();
+        let mut runs = 0u64;
+        while t.elapsed().as_secs_f64() < 5.0 {
+            arclen::lengths(&segs, acc, &mut out);
+            black_box(&out);
+            runs += 1;
+        }
+        let per = t.elapsed().as_secs_f64() / (runs as f64 * n as f64);
+        println!(
+            "lengths at {acc:e}: {:.1} ns a curve over {runs} runs",
+            per * 1e9
+        );
+        return;
+    }
     let kb = workloads::kurbo_cubics(&cubics);
     for acc in [1e-3, 1e-6, 1e-9] {
         let ours = best(|| {
