@@ -508,7 +508,7 @@ fn small_crowd_demo_runs() {
         .unwrap()
         .parse()
         .unwrap();
-    assert!(pos < 2e-5, "{line}");
+    assert!(pos < 2e-6, "{line}");
 }
 
 #[test]

@@ -338,3 +338,75 @@ fn accuracy_by_table_size_and_newton_steps() {
         }
     }
 }
+
+/// A keyframe file holding `track` as the channel `path`.
+fn keyframe_json(track: &Track) -> String {
+    let dim = track.dim();
+    let vec = |v: DVec4| {
+        let parts: Vec<String> = (0..dim).map(|c| format!("{:?}", v[c])).collect();
+        format!("[{}]", parts.join(", "))
+    };
+    let hermite = track.interpolation() == Interpolation::Hermite;
+    let keys: Vec<String> = track
+        .keys()
+        .iter()
+        .map(|k| {
+            let mut s = format!("{{\"t\": {:?}, \"v\": {}", k.t, vec(k.v));
+            if hermite {
+                let (tin, tout) = (k.tin.unwrap().0, k.tout.unwrap().0);
+                s += &format!(", \"in\": {}, \"out\": {}", vec(tin), vec(tout));
+            }
+            s + "}"
+        })
+        .collect();
+    let name = if hermite { "hermite" } else { "catmull-rom" };
+    format!(
+        "{{\"channels\": {{\"path\": {{\"interpolation\": \"{name}\", \"keys\": [{}]}}}}}}",
+        keys.join(", ")
+    )
+}
+
+#[test]
+fn sample_with_256_intervals_lands_within_1e6_on_either_device() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = 161;
+    let devices: &[&str] = if gpu().is_some() {
+        &["cpu", "gpu"]
+    } else {
+        &["cpu"]
+    };
+    for (j, p) in hard_paths().iter().enumerate().take(6) {
+        let file = dir.path().join(format!("hard{j}.json"));
+        std::fs::write(&file, keyframe_json(p)).unwrap();
+        // the file's own track (the one the command reads) and its truth
+        let doc = inbetween::json::load(&file).unwrap();
+        let track = doc.clip.channel("path").unwrap();
+        let truth = Truth::new(track);
+        for dev in devices {
+            let text = run_ok(&[
+                "sample",
+                file.to_str().unwrap(),
+                "--channel",
+                "path",
+                "--frames",
+                &frames.to_string(),
+                "--table",
+                "256",
+                "--device",
+                dev,
+            ]);
+            let mut w = 0.0f64;
+            for (f, line) in text.lines().skip(1).enumerate() {
+                let x: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+                let mut got = DVec4::ZERO;
+                for c in 0..track.dim() {
+                    got[c] = x[2 + c];
+                }
+                let want = truth.point(f as f64 / (frames - 1) as f64);
+                w = w.max(maxdiff(got, want) / truth.length());
+            }
+            println!("path {j}, sample --table 256 --device {dev}: {w:.2e} of L");
+            assert!(w <= 1e-6, "path {j} on {dev}: {w:e}");
+        }
+    }
+}
