@@ -247,7 +247,7 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
                 if k >= 2u {
                     break;
                 }
-                let x = start + s.slow[k] * s.dt;
+                let x = start + select(s.slow.y, s.slow.x, k == 0u) * s.dt;
                 if x > a && x < seg_end {
                     end = x;
                     at_slow = true;

@@ -212,12 +212,16 @@ fn gl5_pieces(tr: Track, s: Segment, t0: vec2<f32>, a: f32, b: f32) -> f32 {
     let start = time_diff(s.t_hi, s.t_lo, t0.x, t0.y);
     var lo = a;
     var acc = 0.0;
-    for (var k = 0u; k < 2u; k++) {
-        let x = start + s.slow[k] * s.dt;
-        if x > lo && x < b {
-            acc += gl5(tr, s, t0, lo, x);
-            lo = x;
-        }
+    // (the two slow points one after the other, no indexing of the vector)
+    let x0 = start + s.slow.x * s.dt;
+    if x0 > lo && x0 < b {
+        acc += gl5(tr, s, t0, lo, x0);
+        lo = x0;
+    }
+    let x1 = start + s.slow.y * s.dt;
+    if x1 > lo && x1 < b {
+        acc += gl5(tr, s, t0, lo, x1);
+        lo = x1;
     }
     return acc + gl5(tr, s, t0, lo, b);
 }
