@@ -178,9 +178,10 @@ impl CubicSegment {
     /// that slows nearly to a stop inside the segment), increasing, at most
     /// two. There `|p'|` has the shape of a V rounded off at the bottom,
     /// which neither a quadrature panel nor an interpolation of the arc
-    /// from the ends' speeds follows; packed segments and the arc-length
-    /// pieces split there (see [`crate::Track::packed_segments`]). None for a
-    /// segment with a non-finite coefficient.
+    /// from the ends' speeds follows: the arc-length pieces (f64 tables and
+    /// inversions, and the f32 and GPU ones through
+    /// [`crate::packed::layout::PackedSegment::slow`]) split there. None
+    /// for a segment with a non-finite coefficient.
     pub fn slow_points(&self) -> ([f64; 2], usize) {
         let [a, b, c, _] = self.power();
         // p'(u) = A u² + B u + C
@@ -199,7 +200,7 @@ impl CubicSegment {
         let mut m = 0;
         for &u in &roots[..n] {
             // a minimum: |p'|² turns from falling to rising
-            let curv = (6.0 * coef[3] * u + 2.0 * coef[2]) * u + coef[1];
+            let curv = (3.0 * coef[3] * u + 2.0 * coef[2]) * u + coef[1];
             if u > 1e-3 && u < 1.0 - 1e-3 && curv > 0.0 && speed(u) <= SLOW_FRACTION * ends && m < 2
             {
                 out[m] = u;
@@ -207,35 +208,6 @@ impl CubicSegment {
             }
         }
         (out, m)
-    }
-
-    /// The same cubic over local parameters `[u0, u1]` (0 ≤ u0 < u1 ≤ 1),
-    /// as a segment of its own: from `t0 + u0 dt` to `t0 + u1 dt`.
-    pub fn sub(&self, u0: f64, u1: f64) -> CubicSegment {
-        let at = |u: f64| {
-            if u == 0.0 {
-                (self.t0, self.p0, self.d0)
-            } else if u == 1.0 {
-                (self.t0 + self.dt, self.p1, self.d1)
-            } else {
-                let [p, dp, _] = self.eval_u(u);
-                (self.t0 + u * self.dt, p, dp)
-            }
-        };
-        let ((ta, pa, da), (tb, pb, db)) = (at(u0), at(u1));
-        let w = u1 - u0;
-        CubicSegment {
-            t0: ta,
-            dt: if u0 == 0.0 && u1 == 1.0 {
-                self.dt
-            } else {
-                tb - ta
-            },
-            p0: pa,
-            p1: pb,
-            d0: da * w,
-            d1: db * w,
-        }
     }
 
     /// The largest absolute coordinate among the control points: what f32

@@ -410,3 +410,48 @@ fn sample_with_256_intervals_lands_within_1e6_on_either_device() {
         }
     }
 }
+
+#[test]
+fn slow_points_are_the_deep_minima_of_the_speed() {
+    use inbetween::segment::{CubicSegment, SLOW_FRACTION};
+    let mut r = rng(3602);
+    let (mut found, mut none) = (0, 0);
+    for _ in 0..2000 {
+        let b: [glam::DVec4; 4] = [(); 4].map(|_| rvalue(&mut r, 2, 3.0));
+        let s = CubicSegment::from_bezier(0.0, 1.0, b);
+        let (u, n) = s.slow_points();
+        // the truth by dense sampling: local minima of |p'| inside, and
+        // which of them are at most SLOW_FRACTION of the faster end
+        let speed = |x: f64| s.velocity(x).length();
+        let m = 20_000;
+        let ends = speed(0.0).max(speed(1.0));
+        let mut want = vec![];
+        for i in 21..m - 20 {
+            let x = i as f64 / m as f64;
+            let (a, v, c) = (
+                speed(x - 1.0 / m as f64),
+                speed(x),
+                speed(x + 1.0 / m as f64),
+            );
+            if v < a && v <= c && v <= SLOW_FRACTION * ends * (1.0 - 1e-6) {
+                want.push(x);
+            }
+        }
+        // (minima within a grid step of the bound or the margins may go
+        // either way; these draws have none)
+        assert_eq!(n, want.len(), "{b:?}: {:?} against {want:?}", &u[..n]);
+        for (got, w) in u[..n].iter().zip(&want) {
+            assert!(
+                (got - w).abs() <= 2.0 / m as f64,
+                "{b:?}: {got} against {w}"
+            );
+        }
+        if n > 0 {
+            found += 1;
+        } else {
+            none += 1;
+        }
+    }
+    // both cases occur, so the test can fail either way
+    assert!(found > 20 && none > 20, "{found} with, {none} without");
+}
