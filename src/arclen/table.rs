@@ -74,7 +74,7 @@ pub struct Adaptive {
     /// `(p(a)+p(b))/2` would make the test identically zero).
     pub epsilon: f64,
     /// Halvings of every key segment made before any test (default 2: four
-    /// candidates per key segment), so one lucky midpoint cannot end it.
+    /// candidates per piece between knots), so one lucky midpoint cannot end it.
     pub min_depth: u32,
     /// Most halvings of a key segment (default 24).
     pub max_depth: u32,
@@ -168,8 +168,9 @@ impl ArcTable {
         Self { t, s_len }
     }
 
-    /// A table at the path's knots (key times; the domain's ends for a
-    /// curve without keys) with `S` by adaptive quadrature to `10⁻¹³ L`:
+    /// A table at the path's knots (key times and slow points; the
+    /// domain's ends for a curve without keys) with `S` by adaptive
+    /// quadrature to `10⁻¹³ L`:
     /// with [`ArcTable::t_of_s_exact`] the exact inverse, independent of
     /// any uniform table (the reference for the f32 and GPU paths).
     pub fn exact(path: &impl Path) -> Self {
@@ -200,7 +201,8 @@ impl ArcTable {
     }
 
     /// The lecture's adaptive finite differencing (see [`Adaptive`]),
-    /// starting from one candidate per key segment; the table's breakpoints
+    /// starting from one candidate per piece between the path's knots (a
+    /// track's keys and slow points); the table's breakpoints
     /// are the parameters it settled on. See [`ArcTable::adaptive_report`]
     /// for what happens when the entry cap is reached.
     pub fn adaptive(path: &impl Path, opts: Adaptive) -> Self {
