@@ -14,23 +14,6 @@ fn parse_in(dir: &Path, text: &str) -> inbetween::Result<CrowdFile> {
     crowd::file::parse("crowd.json", text, dir, false)
 }
 
-fn parse(text: &str) -> inbetween::Result<CrowdFile> {
-    parse_in(Path::new("examples"), text)
-}
-
-/// The error's line, column and message.
-fn error_at(text: &str) -> (usize, usize, String) {
-    match parse(text) {
-        Err(Error::File {
-            line,
-            column,
-            message,
-            ..
-        }) => (line, column, message),
-        other => panic!("expected a file error, got {:?}", other.map(|c| c.paths)),
-    }
-}
-
 const LANE: &str = r#""lane": {"interpolation": "linear", "keys": [{"t": 0, "v": [0, 0]}, {"t": 1, "v": [10, 0]}]}"#;
 
 #[test]
@@ -103,8 +86,8 @@ fn emitters_give_the_same_agents_on_every_run_and_another_seed_others() {
                "profile": {{"constant": 1, "ease-sine": 1}}}}]}}"#
         )
     };
-    let a = parse(&text(1)).unwrap();
-    let b = parse(&text(1)).unwrap();
+    let a = parse_crowd(&text(1)).unwrap();
+    let b = parse_crowd(&text(1)).unwrap();
     let bits = |c: &CrowdFile| -> Vec<[u64; 3]> {
         c.crowd
             .agents()
@@ -133,7 +116,7 @@ fn emitters_give_the_same_agents_on_every_run_and_another_seed_others() {
         [first.start, first.duration, first.offset].map(f64::to_bits),
         [start, duration, offset].map(f64::to_bits)
     );
-    let c = parse(&text(2)).unwrap();
+    let c = parse_crowd(&text(2)).unwrap();
     assert_ne!(bits(&a), bits(&c), "negative control: another seed");
     // normal draws clamped to 3 sd, around their mean
     let starts: Vec<f64> = a.crowd.agents().iter().map(|a| a.start).collect();
@@ -210,7 +193,7 @@ fn errors_say_where() {
         ("{\"version\": 1, \"paths\": {\"p\": {\"interpolation\": \"linear\", \"keys\": [{\"t\": 0, \"v\": 1}, {\"t\": 1, \"v\": 2}]}},\n \"agents\": [{\"path\": \"p\", \"duration\": 1, \"offset\": 1}]}".into(), "offsets need a 2-D or 3-D path"),
     ];
     for (text, needle) in &cases {
-        let (line, column, message) = error_at(text);
+        let (line, column, message) = crowd_refusal(text);
         assert!(
             message.contains(needle),
             "{text}\n-> {line}:{column}: {message}"
@@ -224,7 +207,7 @@ fn errors_say_where() {
     }
     // references that hold: a keyframe file's channel and a glTF node's
     // translation, each file read once however often it is named
-    let cf = parse(
+    let cf = parse_crowd(
         r#"{"version": 1, "paths": {"a": {"file": "walk.json", "channel": "position"},
             "b": {"file": "walk.json", "channel": "position"},
             "hip": {"gltf": "rig.glb", "animation": "walk", "node": "hip"}},
@@ -258,7 +241,7 @@ fn a_hundred_thousand_emitted_agents_parse_in_well_under_a_second() {
            "start": {{"uniform": [0, 10]}}, "speed": {{"normal": [1.4, 0.2]}}, "offset": {{"uniform": [-1, 1]}}}}]}}"#
     );
     let t = std::time::Instant::now();
-    let cf = parse(&text).unwrap();
+    let cf = parse_crowd(&text).unwrap();
     let took = t.elapsed().as_secs_f64();
     assert_eq!(cf.crowd.agents().len(), 100_000);
     println!("10^5 agents parsed in {took:.3} s");
@@ -461,7 +444,7 @@ fn the_guides_crowd_file_loads() {
     let part = &guide[guide.find("## Crowd files").unwrap()..];
     let start = part.find("```json\n").unwrap() + 8;
     let end = start + part[start..].find("```").unwrap();
-    let cf = parse(&part[start..end]).unwrap();
+    let cf = parse_crowd(&part[start..end]).unwrap();
     assert_eq!(cf.paths, ["avenue", "walk", "hip"]);
     assert_eq!(cf.crowd.agents().len(), 421);
     assert_eq!(cf.attributes.len(), 1);
@@ -481,7 +464,7 @@ fn particles_live_their_duration_and_carry_their_attributes() {
                             "color": {{"interpolation": "linear", "keys": [{{"t": 0, "v": [1, 0, 0]}}, {{"t": 1, "v": [0, 0, 1]}}]}}}}}},
            {{"path": "lane", "seed": 6, "count": 5, "duration": 3}}]}}"#
     );
-    let cf = parse(&text).unwrap();
+    let cf = parse_crowd(&text).unwrap();
     let agents = cf.crowd.agents();
     let (mut checked, mut control) = (0, 0.0f64);
     for a in &agents[..300] {
@@ -528,7 +511,7 @@ fn particles_live_their_duration_and_carry_their_attributes() {
         let t = format!(
             r#"{{"version": 1, "paths": {{{LANE}}}, "emitters": [{{"path": "lane", "seed": 1, "count": 2, "duration": 1, {bad}}}]}}"#
         );
-        let (_, _, m) = error_at(&t);
+        let (_, _, m) = crowd_refusal(&t);
         assert!(m.contains(needle), "{m}");
     }
 }
@@ -649,7 +632,7 @@ fn particles_live_and_carry_their_attributes_on_the_gpu() {
              "attributes": {{"color": {{"interpolation": "linear", "keys": [{{"t": 0.25, "v": [1, 0, 0]}}, {{"t": 1, "v": [0, 0, 1]}}]}}}}}},
            {{"path": "lane", "seed": 6, "count": 5, "duration": 3}}]}}"#
     );
-    let cf = parse(&text).unwrap();
+    let cf = parse_crowd(&text).unwrap();
     assert_eq!(cf.attributes.len(), 2);
     let agents = cf.crowd.agents().to_vec();
     let mut up = gpu.upload_crowd_file(&cf).unwrap();

@@ -6,7 +6,7 @@
 //! its documented output; nothing aborts, hangs or is left behind.
 
 mod common;
-use common::bin;
+use common::{bin, crowd_refusal, parse_crowd};
 use inbetween::Error;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -40,23 +40,6 @@ fn refused_in(dir: &Path, args: &[&str], needles: &[&str]) {
         !err.contains("panicked") && out.is_empty(),
         "{args:?}: {err} {out}"
     );
-}
-
-fn parse(text: &str) -> inbetween::Result<inbetween::crowd::CrowdFile> {
-    inbetween::crowd::file::parse("c.json", text, Path::new("examples"), false)
-}
-
-/// The message of a refused crowd file, with its line and column.
-fn refusal(text: &str) -> (usize, usize, String) {
-    match parse(text) {
-        Err(Error::File {
-            line,
-            column,
-            message,
-            ..
-        }) => (line, column, message),
-        other => panic!("expected a file error, got {:?}", other.map(|c| c.paths)),
-    }
 }
 
 fn partials(dir: &Path) -> Vec<String> {
@@ -163,7 +146,7 @@ fn the_agent_total_is_checked_before_building() {
            {{"path":"a","seed":1,"count":67108864,"duration":1}}]}}"#
     );
     let t = Instant::now();
-    let (line, _, m) = refusal(&text);
+    let (line, _, m) = crowd_refusal(&text);
     assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
     assert_eq!(line, 3, "{m}");
     assert!(m.contains("emitter 1") && m.contains("134217729"), "{m}");
@@ -171,7 +154,7 @@ fn the_agent_total_is_checked_before_building() {
     let under = format!(
         r#"{{"version":1,"paths":{{"a":{P}}},"agents":[{{"path":"a","duration":1}}],"emitters":[{{"path":"a","seed":1,"count":2,"duration":1}}]}}"#
     );
-    assert_eq!(parse(&under).unwrap().crowd.agents().len(), 3);
+    assert_eq!(parse_crowd(&under).unwrap().crowd.agents().len(), 3);
 }
 
 /// A speed whose duration would be below the shortest (1e-6 s) is refused,
@@ -183,7 +166,7 @@ fn durations_from_speeds_are_refused_not_clamped() {
     let agent = format!(
         r#"{{"version":1,"paths":{{"a":{P}}},"agents":[{{"path":"a","speed":2e7,"loop":"loop"}}]}}"#
     );
-    let (_, _, m) = refusal(&agent);
+    let (_, _, m) = crowd_refusal(&agent);
     assert!(
         m.contains("agent 0") && m.contains("shortest duration"),
         "{m}"
@@ -191,7 +174,7 @@ fn durations_from_speeds_are_refused_not_clamped() {
     let drawn = format!(
         r#"{{"version":1,"paths":{{"a":{P}}},"emitters":[{{"path":"a","seed":3,"count":50,"speed":{{"uniform":[1e6,2e7]}}}}]}}"#
     );
-    let (_, _, m) = refusal(&drawn);
+    let (_, _, m) = crowd_refusal(&drawn);
     assert!(
         m.contains("emitter 0") && m.contains("shortest duration"),
         "{m}"
@@ -199,11 +182,11 @@ fn durations_from_speeds_are_refused_not_clamped() {
     // a speed that gives 1e-6 s and more runs at that speed
     let ok =
         format!(r#"{{"version":1,"paths":{{"a":{P}}},"agents":[{{"path":"a","speed":1e7}}]}}"#);
-    let cf = parse(&ok).unwrap();
+    let cf = parse_crowd(&ok).unwrap();
     assert_eq!(cf.crowd.agents()[0].duration, 1e-6);
     // a zero-length path stays at its point whatever the speed
     let still = r#"{"version":1,"paths":{"a":{"interpolation":"linear","keys":[{"t":0,"v":[1,2]}]}},"agents":[{"path":"a","speed":3}]}"#;
-    assert!(parse(still).is_ok());
+    assert!(parse_crowd(still).is_ok());
     // the library's own rule says the same
     let lane = cf.crowd.paths().to_vec();
     assert!(inbetween::crowd::Crowd::duration_for_speed(&lane, 0, 2e7).is_err());
@@ -223,23 +206,23 @@ fn mixes_refuse_overflowing_sums_and_duplicates() {
             r#"{{"version":1,"paths":{{"a":{P},"b":{P}}},"emitters":[{{"path":{m},"seed":1,"count":1000,"duration":1}}]}}"#
         )
     };
-    let (_, _, m) = refusal(&mix(r#"{"a":1e308,"b":1e308}"#));
+    let (_, _, m) = crowd_refusal(&mix(r#"{"a":1e308,"b":1e308}"#));
     assert!(m.contains("emitter 0") && m.contains("sum"), "{m}");
-    let (_, _, m) = refusal(&mix(r#"{"a":1,"b":1,"a":0}"#));
+    let (_, _, m) = crowd_refusal(&mix(r#"{"a":1,"b":1,"a":0}"#));
     assert!(m.contains("'a' appears twice"), "{m}");
     let dist = format!(
         r#"{{"version":1,"paths":{{"a":{P}}},"emitters":[{{"path":"a","seed":1,"count":3,"duration":{{"uniform":[1,2],"uniform":[3,4]}}}}]}}"#
     );
-    let (_, _, m) = refusal(&dist);
+    let (_, _, m) = crowd_refusal(&dist);
     assert!(m.contains("'uniform' appears twice"), "{m}");
     // large weights that sum within f64 draw in proportion (negative
     // control of the overflow: both names drawn)
-    let cf = parse(&mix(r#"{"a":1e307,"b":1e307}"#)).unwrap();
+    let cf = parse_crowd(&mix(r#"{"a":1e307,"b":1e307}"#)).unwrap();
     let on_a = cf.crowd.agents().iter().filter(|a| a.path == 0).count();
     assert!((400..600).contains(&on_a), "{on_a}");
     // the order a mix is written in does not change its draws
-    let ab = parse(&mix(r#"{"a":1,"b":3}"#)).unwrap();
-    let ba = parse(&mix(r#"{"b":3,"a":1}"#)).unwrap();
+    let ab = parse_crowd(&mix(r#"{"a":1,"b":3}"#)).unwrap();
+    let ba = parse_crowd(&mix(r#"{"b":3,"a":1}"#)).unwrap();
     assert_eq!(ab.crowd.agents(), ba.crowd.agents());
 }
 
@@ -345,10 +328,10 @@ fn the_schemas_bounds_are_the_parsers() {
             found.iter().any(|(p, k, _)| p == path && k == key),
             "the schema has no {key} at {path}"
         );
-        if let Err(e) = parse(at) {
+        if let Err(e) = parse_crowd(at) {
             panic!("{path} {key}: the bound itself is refused: {e}\n{at}");
         }
-        match parse(past) {
+        match parse_crowd(past) {
             Err(Error::File { line, column, .. }) => assert!(line >= 1 && column >= 1, "{path}"),
             other => panic!(
                 "{path} {key}: past the bound: {:?}\n{past}",
@@ -376,13 +359,13 @@ fn attributes_cannot_take_the_tables_own_columns() {
         )
     };
     for name in ["alive", "frame", "t", "agent", "position", "heading.x"] {
-        let (line, _, m) = refusal(&with(name));
+        let (line, _, m) = crowd_refusal(&with(name));
         assert!(
             line == 2 && m.contains(&format!("attribute '{name}'")),
             "{name}: {m}"
         );
     }
-    assert!(parse(&with("alive_time")).is_ok() && parse(&with("size")).is_ok());
+    assert!(parse_crowd(&with("alive_time")).is_ok() && parse_crowd(&with("size")).is_ok());
 }
 
 /// An attribute past f32 is refused when the file is read, naming the
@@ -394,7 +377,7 @@ fn an_attribute_past_f32_names_itself() {
            "attributes":{{"size":{{"interpolation":"linear","keys":[{{"t":0,"v":1}},
            {{"t":1,"v":1e39}}]}}}}}}]}}"#
     );
-    let (line, _, m) = refusal(&text);
+    let (line, _, m) = crowd_refusal(&text);
     assert_eq!(line, 3, "{m}");
     assert!(m.contains("attribute 'size'") && m.contains("key 1"), "{m}");
 }
@@ -404,7 +387,7 @@ fn an_attribute_past_f32_names_itself() {
 #[test]
 fn a_crowd_file_is_an_object() {
     for text in ["[1,2]", " [1, [0,1,0]]", "3", "\"x\""] {
-        let (line, column, m) = refusal(text);
+        let (line, column, m) = crowd_refusal(text);
         assert!(m.contains("a crowd file is a JSON object"), "{text}: {m}");
         assert_eq!(line, 1, "{text}");
         assert!(column <= 2, "{text}");

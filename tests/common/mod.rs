@@ -303,3 +303,23 @@ pub fn still_channel(v: &str) -> String {
         r#"{{"interpolation": "linear", "keys": [{{"t": 0, "v": {v}}}, {{"t": 1, "v": {v}}}]}}"#
     )
 }
+
+/// A crowd file's text parsed as `crowd.json` in `examples/` (its
+/// references resolve there).
+pub fn parse_crowd(text: &str) -> inbetween::Result<inbetween::crowd::CrowdFile> {
+    inbetween::crowd::file::parse("crowd.json", text, std::path::Path::new("examples"), false)
+}
+
+/// The line, column and message of a crowd file that [`parse_crowd`]
+/// refuses (panics where it does not refuse it as a file error).
+pub fn crowd_refusal(text: &str) -> (usize, usize, String) {
+    match parse_crowd(text) {
+        Err(inbetween::Error::File {
+            line,
+            column,
+            message,
+            ..
+        }) => (line, column, message),
+        other => panic!("expected a file error, got {:?}", other.map(|c| c.paths)),
+    }
+}
