@@ -294,8 +294,9 @@ fn arc_on_segment(
 }
 
 /// `hermite_guess` (with `arc_inverse`) for each lane, `a = 0`: the same
-/// operations in the same order, written lane by lane so that they
-/// compile to vector selects (a call per lane did not inline).
+/// operations in the same order, each step across the lanes so that they
+/// compile to vector selects (calling `hermite_guess` per lane, in `each`
+/// or in a loop, ran the CPU crowd at 0.80–0.87× of this).
 #[inline(always)]
 fn hermite_guess_lanes(
     v0: &[f32; LANES],
