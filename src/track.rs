@@ -286,14 +286,14 @@ impl Track {
             _ => &[],
         }
     }
-    /// The segments that split at their slow points
-    /// ([`CubicSegment::slow_points`]) in the packed form and the
-    /// arc-length pieces: every segment but a step track's.
-    pub(crate) fn slow_segments(&self) -> &[CubicSegment] {
+    /// Segment `i`'s slow points ([`CubicSegment::slow_points`]), where
+    /// the arc-length pieces split, f64 and packed alike; none on a step
+    /// track (its segments hold still).
+    pub(crate) fn segment_slow_points(&self, i: usize) -> ([f64; 2], usize) {
         if self.interpolation == Interpolation::Step {
-            &[]
+            ([0.0; 2], 0)
         } else {
-            self.segments()
+            self.segments()[i].slow_points()
         }
     }
     /// `(t_0, t_n)`.

@@ -110,8 +110,8 @@ impl Path for Track {
     /// and of the pieces that arc lengths and their inverse work on.
     fn knots(&self) -> Vec<f64> {
         let mut out: Vec<f64> = self.keys().iter().map(|k| k.t).collect();
-        for s in self.slow_segments() {
-            let (u, n) = s.slow_points();
+        for (i, s) in self.segments().iter().enumerate() {
+            let (u, n) = self.segment_slow_points(i);
             out.extend(u[..n].iter().map(|&u| s.t0 + u * s.dt));
         }
         out.sort_by(f64::total_cmp);
@@ -125,11 +125,16 @@ impl Path for Track {
             .take_while(|k| k.t < b)
             .map(|k| k.t)
             .collect();
-        let segs = self.slow_segments();
+        let segs = self.segments();
         let first = segs.partition_point(|s| s.t1() <= a);
         let before = out.len();
-        for s in segs[first..].iter().take_while(|s| s.t0 < b) {
-            let (u, n) = s.slow_points();
+        for (i, s) in segs
+            .iter()
+            .enumerate()
+            .skip(first)
+            .take_while(|(_, s)| s.t0 < b)
+        {
+            let (u, n) = self.segment_slow_points(i);
             out.extend(
                 u[..n]
                     .iter()

@@ -141,13 +141,10 @@ impl Batch {
         for (i, k) in track.keys().iter().enumerate() {
             f32x4(|| At::key(name, i), "value in f32", k.v)?;
         }
-        // split at their slow points, where |p'| dips (see
-        // CubicSegment::slow_points): the arc-length pieces end there
-        // with their slow points, where the arc-length pieces split (none
-        // for a step track)
-        let step = track.interpolation() == Interpolation::Step;
+        // with their slow points, where |p'| dips and the arc-length
+        // pieces split
         let pieces = track.segments().iter().enumerate().map(|(i, s)| {
-            let (u, n) = if step { ([0.0; 2], 0) } else { s.slow_points() };
+            let (u, n) = track.segment_slow_points(i);
             let mut slow = [NO_SLOW_POINT; 4];
             for (k, &x) in u[..n].iter().enumerate() {
                 slow[k] = x as f32;
@@ -168,6 +165,7 @@ impl Batch {
             Extrapolation::Linear => EXTRAP_LINEAR,
             _ => EXTRAP_CLAMP,
         };
+        let step = track.interpolation() == Interpolation::Step;
         let info = TrackInfo {
             t0,
             tn,
