@@ -4,8 +4,9 @@
 // of its run of intervals, then a workgroup prefix sum turns the runs into
 // cumulative lengths. (The lecture's chord tables are the CPU's
 // ArcTable::uniform.)
-// Table j holds S at the K + 1 grid times of track j (Batch::grid_time with
-// K + 1 samples): table[j * (K + 1) + i], S(t_0) = 0.
+// Track j's table holds S at its own grid's K_j + 1 times (grids[j]:
+// Batch::grid): table[base_j + i], S(t_0) = 0, base_j its table_base less
+// that of the dispatch's first track.
 // Mirror: src/cpu/arclen.rs. Prepended at load time: shared/types.wgsl,
 // shared/track.wgsl.
 
@@ -26,22 +27,24 @@ fn build_tables(
     let track = wid.x + wid.y * groups.x;
     let valid = track < params.count;
     let ti = params.first + track;
-    let entries = params.samples;
+    // (clamped so that the threads past the last track stay in bounds:
+    // every thread reaches the barriers below)
+    let g = grids[min(ti, arrayLength(&grids) - 1u)];
+    let entries = g.samples;
     let intervals = entries - 1u;
     let per = (intervals + TABLE_WORKGROUP - 1u) / TABLE_WORKGROUP;
     let begin = min(lid * per, intervals);
     let end = min(begin + per, intervals);
-    let base = track * entries;
+    let base = g.table_base - grids[params.first].table_base;
     // this invocation's run: local cumulative sums
     // (walking the track: one segment load per key crossed, not per point)
     var acc = 0.0;
     if valid && begin < end {
         let tr = tracks[ti];
-        let step = grid_steps[ti];
-        var prev = grid_time_of(tr, step, begin);
+        var prev = grid_time_of(tr, g, begin);
         var w = walk_start(tr, prev.x, prev.y);
         for (var i = begin; i < end; i++) {
-            let q = grid_time_of(tr, step, i + 1u);
+            let q = grid_time_of(tr, g, i + 1u);
             if tr.segment_count > 0u {
                 walk_to(&w, prev.x, prev.y);
             }
@@ -87,11 +90,11 @@ fn build_tables_serial(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
         return;
     }
     let ti = params.first + track;
-    let entries = params.samples;
-    let base = track * entries;
+    let g = grids[ti];
+    let entries = g.samples;
+    let base = g.table_base - grids[params.first].table_base;
     let tr = tracks[ti];
-    let step = grid_steps[ti];
-    var prev = grid_time_of(tr, step, 0u);
+    var prev = grid_time_of(tr, g, 0u);
     var w = walk_start(tr, prev.x, prev.y);
     // the running sum in blocks of TABLE_BLOCK arcs, so that its
     // rounding grows with TABLE_BLOCK + K / TABLE_BLOCK, not with K
@@ -99,7 +102,7 @@ fn build_tables_serial(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(n
     var block = 0.0;
     table[base] = 0.0;
     for (var i = 1u; i < entries; i++) {
-        let q = grid_time_of(tr, step, i);
+        let q = grid_time_of(tr, g, i);
         if tr.segment_count > 0u {
             walk_to(&w, prev.x, prev.y);
         }

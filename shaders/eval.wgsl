@@ -49,7 +49,8 @@ fn grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let r = grid_run(i, GRID_RUN);
     let tr = tracks[r.track];
-    let step = grid_steps[r.track];
+    let g = grids[r.track];
+    let step = g.step;
     let want_deriv = (params.flags & PARAM_DERIVATIVE) != 0u;
     // the samples before the track's last (which sits exactly on its last
     // key, and is evaluated with every check below); times k × step inside
@@ -63,7 +64,7 @@ fn grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     var k = r.k0;
     if k < inner {
-        let q0 = grid_time_of(tr, step, k);
+        let q0 = grid_time_of(tr, g, k);
         var w = walk_start(tr, q0.x, q0.y);
         loop {
             // the samples in the current segment, then the next segment
@@ -89,7 +90,7 @@ fn grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     // the last sample, and every sample of a one-key track
     for (; k < r.k1; k++) {
-        let q = grid_time_of(tr, step, k);
+        let q = grid_time_of(tr, g, k);
         store(r.out0 + k - r.k0, eval_track(r.track, q.x, q.y));
     }
 }
@@ -111,11 +112,11 @@ fn grid_staged(
     if i < params.count {
         let r = grid_run(i, STAGED_RUN);
         let tr = tracks[r.track];
-        let step = grid_steps[r.track];
-        let q0 = grid_time_of(tr, step, r.k0);
+        let g = grids[r.track];
+        let q0 = grid_time_of(tr, g, r.k0);
         var w = walk_start(tr, q0.x, q0.y);
         for (var k = r.k0; k < r.k1; k++) {
-            let q = grid_time_of(tr, step, k);
+            let q = grid_time_of(tr, g, k);
             let s = walk_eval(&w, q.x, q.y);
             staged_value[lid * STAGED_RUN + k - r.k0] = s.value;
             staged_deriv[lid * STAGED_RUN + k - r.k0] = s.deriv;

@@ -9,7 +9,7 @@
 // speeds).
 // Mirror: src/cpu/sample.rs. Prepended at load time: shared/types.wgsl,
 // shared/rotation.wgsl, shared/track.wgsl, shared/output.wgsl. params.first: the first track of the table chunk;
-// params.samples: table entries per track (K + 1); params.flags: bit 0
+// each track's table entries and start in grids (Grid); params.flags: bit 0
 // derivative, bits 8..15 Newton steps.
 
 
@@ -190,8 +190,9 @@ struct Motion {
 }
 
 fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
-    let entries = params.samples;
-    let base = (ti - params.first) * entries;
+    let g = grids[ti];
+    let entries = g.samples;
+    let base = g.table_base - grids[params.first].table_base;
     let total = tables[base + entries - 1u];
     let sd = sigma(profiles[profile], tau);
     let goal = sd.x * total;
@@ -213,9 +214,8 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
         frac = clamp((goal - s0) / (s1 - s0), 0.0, 1.0);
     }
     let tr = tracks[ti];
-    let step = grid_steps[ti];
-    let t0 = grid_time_of(tr, step, lo);
-    let t1 = grid_time_of(tr, step, lo + 1u);
+    let t0 = grid_time_of(tr, g, lo);
+    let t1 = grid_time_of(tr, g, lo + 1u);
     let width = time_diff(t1.x, t1.y, t0.x, t0.y);
     var d = frac * width;
     // every evaluation below is at or after t0: one walk from there

@@ -188,10 +188,10 @@ fn fast_grid_in_eight_lanes_matches_the_reference() {
 fn tables_point_by_point(batch: &Batch, k: usize) -> Vec<f32> {
     use inbetween::cpu::eval::{find_segment, grid_time};
     let entries = k + 1;
-    let steps = batch.grid_steps(entries).unwrap();
+    let steps = batch.grids(entries).unwrap();
     let mut out = vec![];
     for ti in 0..batch.len() {
-        let at = |i: usize| grid_time(&batch.tracks, &steps, entries as u32, ti, i as u32);
+        let at = |i: usize| grid_time(&batch.tracks, &steps, ti, i as u32);
         let tr = &batch.tracks[ti];
         let (mut total, mut block) = (0.0f32, 0.0f32);
         out.push(0.0);

@@ -50,11 +50,11 @@ fn crowd(seed: u64, agents: usize, paths: usize) -> Crowd {
 fn errors(c: &Crowd, tracks: &[Track], out: &inbetween::Samples, time: f64) -> (f64, f64) {
     let tables: Vec<ArcTable> = tracks.iter().map(ArcTable::exact).collect();
     let (mut wp, mut wh) = (0.0f64, 0.0f64);
-    let probe = Crowd::with_options(
+    let probe = Crowd::with_table(
         tracks.to_vec(),
         c.profiles().to_vec(),
         c.agents().to_vec(),
-        c.table_size(),
+        c.table(),
         c.newton(),
     )
     .unwrap();

@@ -36,7 +36,7 @@ fn gpu_tables_match_the_reference() {
     let batch = Batch::from_tracks(&tracks).unwrap();
     let up = gpu.upload(&batch).unwrap();
     let tables = gpu.build_tables(&up, K).unwrap();
-    assert_eq!(tables.entries(), K + 1);
+    assert_eq!(tables.entries(), vec![K + 1; tracks.len()]);
     let read = gpu.read_tables(&tables).unwrap();
     assert_eq!(read.len(), tracks.len() * (K + 1));
     let w = table_error(&read, &tracks, K);

@@ -8,6 +8,7 @@
 //! guess with one exact Newton step, computed here from the truth alone.
 
 mod common;
+use common::hard::{gentle_paths, hard_paths, keyframe_json, slowest};
 use common::truth::Truth;
 use common::*;
 use glam::DVec4;
@@ -15,54 +16,7 @@ use inbetween::arclen::{ArcTable, Path};
 use inbetween::crowd::{Agent, Crowd, LoopMode};
 use inbetween::packed::layout::PackedSampleQuery;
 use inbetween::velocity::motion;
-use inbetween::{Batch, Interpolation, Key, Profile, Track};
-use rand::Rng;
-
-/// Twelve random paths (Catmull-Rom and Hermite, 2-D and 3-D, 4 to 10 keys
-/// 0.2 to 2 s apart, values in ±3, Hermite tangents in ±6 per second),
-/// kept only where the speed somewhere strictly inside falls to 1% of its
-/// mean or less.
-fn hard_paths() -> Vec<Track> {
-    let mut r = rng(3601);
-    let mut out = vec![];
-    while out.len() < 12 {
-        let interp = if out.len() % 2 == 0 {
-            Interpolation::CatmullRom
-        } else {
-            Interpolation::Hermite
-        };
-        let dim = 2 + (out.len() / 2) % 2;
-        let n = r.random_range(4..=10);
-        let mut t = 0.0;
-        let keys: Vec<Key> = (0..n)
-            .map(|_| {
-                let v = rvalue(&mut r, dim, 3.0);
-                let m = rvalue(&mut r, dim, 6.0);
-                let mut k = Key::from_dvec4(t, v, dim);
-                k.tin = Some((m, dim));
-                k.tout = Some((m, dim));
-                t += r.random_range(0.2..2.0);
-                k
-            })
-            .collect();
-        let track = Track::new("hard", keys, interp).unwrap();
-        if slowest(&track) <= 0.01 {
-            out.push(track);
-        }
-    }
-    out
-}
-
-/// The smallest speed strictly inside the path over its mean speed (on a
-/// grid of 20,000).
-fn slowest(track: &Track) -> f64 {
-    let (a, b) = (track.keys()[0].t, track.keys().last().unwrap().t);
-    let speeds: Vec<f64> = (1..20_000)
-        .map(|i| track.velocity(a + (b - a) * i as f64 / 20_000.0).length())
-        .collect();
-    let mean = speeds.iter().sum::<f64>() / speeds.len() as f64;
-    speeds.iter().copied().fold(f64::INFINITY, f64::min) / mean
-}
+use inbetween::{Batch, Profile, Track};
 
 fn profiles() -> Vec<Profile> {
     vec![
@@ -237,7 +191,9 @@ fn crowd(c: &Case) -> Crowd {
 fn crowds_at_their_defaults_land_within_2e6() {
     let c = case();
     let cr = crowd(&c);
-    assert_eq!((cr.table_size(), cr.newton()), (K, NEWTON));
+    assert_eq!(cr.table(), inbetween::arclen::TableSize::Fixed(K));
+    assert_eq!(cr.table_intervals(), vec![K; c.paths.len()]);
+    assert_eq!(cr.newton(), NEWTON);
     // the lanes (all threads) and the GPU's crowd entry
     let cpu = cr
         .eval_cpu_threads(0.0, inbetween::cpu::fast::Threads::All)
@@ -339,62 +295,50 @@ fn accuracy_by_table_size_and_newton_steps() {
     }
 }
 
-/// A keyframe file holding `track` as the channel `path`.
-fn keyframe_json(track: &Track) -> String {
-    let dim = track.dim();
-    let vec = |v: DVec4| {
-        let parts: Vec<String> = (0..dim).map(|c| format!("{:?}", v[c])).collect();
-        format!("[{}]", parts.join(", "))
-    };
-    let hermite = track.interpolation() == Interpolation::Hermite;
-    let keys: Vec<String> = track
-        .keys()
-        .iter()
-        .map(|k| {
-            let mut s = format!("{{\"t\": {:?}, \"v\": {}", k.t, vec(k.v));
-            if hermite {
-                let (tin, tout) = (k.tin.unwrap().0, k.tout.unwrap().0);
-                s += &format!(", \"in\": {}, \"out\": {}", vec(tin), vec(tout));
-            }
-            s + "}"
-        })
-        .collect();
-    let name = if hermite { "hermite" } else { "catmull-rom" };
-    format!(
-        "{{\"channels\": {{\"path\": {{\"interpolation\": \"{name}\", \"keys\": [{}]}}}}}}",
-        keys.join(", ")
-    )
+/// The devices `sample` runs on here: the CPU, and the GPU where there is one.
+fn devices() -> &'static [&'static str] {
+    if gpu().is_some() {
+        &["cpu", "gpu"]
+    } else {
+        &["cpu"]
+    }
+}
+
+/// `track` written to `file` as the channel `path`, and the track the
+/// command reads back from it (its keys as the file holds them).
+fn written(file: &std::path::Path, track: &Track) -> Track {
+    std::fs::write(file, keyframe_json(track)).unwrap();
+    let doc = inbetween::json::load(file).unwrap();
+    doc.clip.channel("path").unwrap().clone()
+}
+
+/// `sample FILE --channel path --frames N --table T --device D`, then
+/// `extra`; its standard output.
+fn sample_cmd(
+    file: &std::path::Path,
+    frames: usize,
+    table: &str,
+    dev: &str,
+    extra: &[&str],
+) -> String {
+    let frames = frames.to_string();
+    let mut args = vec!["sample", file.to_str().unwrap(), "--channel", "path"];
+    args.extend(["--frames", &frames, "--table", table, "--device", dev]);
+    args.extend(extra);
+    run_ok(&args)
 }
 
 #[test]
 fn sample_with_256_intervals_lands_within_1e6_on_either_device() {
     let dir = tempfile::tempdir().unwrap();
     let frames = 161;
-    let devices: &[&str] = if gpu().is_some() {
-        &["cpu", "gpu"]
-    } else {
-        &["cpu"]
-    };
+    let devices = devices();
     for (j, p) in hard_paths().iter().enumerate().take(6) {
         let file = dir.path().join(format!("hard{j}.json"));
-        std::fs::write(&file, keyframe_json(p)).unwrap();
-        // the file's own track (the one the command reads) and its truth
-        let doc = inbetween::json::load(&file).unwrap();
-        let track = doc.clip.channel("path").unwrap();
+        let track = &written(&file, p);
         let truth = Truth::new(track);
         for dev in devices {
-            let text = run_ok(&[
-                "sample",
-                file.to_str().unwrap(),
-                "--channel",
-                "path",
-                "--frames",
-                &frames.to_string(),
-                "--table",
-                "256",
-                "--device",
-                dev,
-            ]);
+            let text = sample_cmd(&file, frames, "256", dev, &[]);
             let mut w = 0.0f64;
             for (f, line) in text.lines().skip(1).enumerate() {
                 let x: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
@@ -454,4 +398,275 @@ fn slow_points_are_the_deep_minima_of_the_speed() {
     }
     // both cases occur, so the test can fail either way
     assert!(found > 20 && none > 20, "{found} with, {none} without");
+}
+
+/// The worst error on `paths` of the f64 library with tables of
+/// `intervals[j]` on path j, against the truth.
+fn f64_worst(paths: &[Track], intervals: &[usize]) -> f64 {
+    let mut w = 0.0f64;
+    for (p, &k) in paths.iter().zip(intervals) {
+        let truth = Truth::new(p);
+        let table = ArcTable::arcs(p, k);
+        for prof in profiles() {
+            for tau in taus() {
+                let got = motion(p, &table, &prof, tau, NEWTON as usize).0;
+                w = w.max(maxdiff(got, truth.point(prof.sigma(tau))) / truth.length());
+            }
+        }
+    }
+    w
+}
+
+#[test]
+fn auto_tables_reach_their_tolerance_on_every_engine() {
+    use inbetween::arclen::{AutoTable, TableSize};
+    let c = case();
+    let agents = crowd(&c).agents().to_vec();
+    let clock = std::time::Instant::now();
+    let cr = Crowd::with_table(
+        c.paths.clone(),
+        profiles(),
+        agents,
+        TableSize::Auto(AutoTable::default()),
+        NEWTON,
+    )
+    .unwrap();
+    let k = cr.table_intervals().to_vec();
+    let choices = cr.auto_choices();
+    println!(
+        "auto intervals on the hard paths: {k:?} (crowd set up in {:.0} ms)",
+        clock.elapsed().as_secs_f64() * 1e3
+    );
+    assert_eq!(choices.len(), c.paths.len());
+    for (ch, &kj) in choices.iter().zip(&k) {
+        assert!(
+            !ch.capped && ch.intervals == kj && ch.error <= 0.5e-6,
+            "{ch:?}"
+        );
+        assert!(kj.is_power_of_two() && (8..=4096).contains(&kj));
+    }
+    // the choice is the path's own: the hard paths do not all get one count
+    assert!(k.iter().any(|&x| x != k[0]), "{k:?}");
+    // f64
+    let w = c.worst(
+        c.paths
+            .iter()
+            .zip(&k)
+            .flat_map(|(p, &kj)| {
+                let table = ArcTable::arcs(p, kj);
+                profiles()
+                    .into_iter()
+                    .flat_map(|prof| {
+                        taus()
+                            .map(|tau| motion(p, &table, &prof, tau, NEWTON as usize).0)
+                            .collect::<Vec<_>>()
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect::<Vec<_>>(),
+    );
+    println!("f64 on auto tables: {w:.2e} of L");
+    assert!(w <= 1e-6, "f64 {w:e}");
+    // the f32 mirror on the same per-path tables
+    let batch = Batch::from_tracks(&c.paths).unwrap();
+    let entries: Vec<usize> = k.iter().map(|x| x + 1).collect();
+    let grids = batch.grids_sized(&entries).unwrap();
+    let tables =
+        inbetween::cpu::arclen::tables_on(&batch, &grids, inbetween::cpu::fast::Threads::One)
+            .unwrap();
+    assert_eq!(tables, cr.tables(), "the crowd's tables are these");
+    let s = inbetween::cpu::sample::samples_on(
+        &batch,
+        &grids,
+        &tables,
+        &profiles(),
+        &c.queries(),
+        (NEWTON, false),
+    )
+    .unwrap();
+    let as64 = |v: &[[f32; 4]]| -> Vec<DVec4> {
+        v.iter()
+            .map(|v| glam::Vec4::from_array(*v).as_dvec4())
+            .collect()
+    };
+    let w = c.worst(as64(&s.values));
+    println!("f32 mirror on auto tables: {w:.2e} of L");
+    assert!(w <= 2e-6, "f32 mirror {w:e}");
+    // the crowd's lanes
+    let cpu = cr
+        .eval_cpu_threads(0.0, inbetween::cpu::fast::Threads::All)
+        .unwrap();
+    let w = c.worst(as64(&cpu.values));
+    println!("crowd lanes on auto tables: {w:.2e} of L");
+    assert!(w <= 2e-6, "lanes {w:e}");
+    if let Some(g) = gpu() {
+        // the GPU's tables of these sizes, its sampler and its crowd
+        let up = g.upload(&batch).unwrap();
+        let gt = g.build_tables_sized(&up, &k).unwrap();
+        assert_eq!(gt.entries(), entries);
+        let read = g.read_tables(&gt).unwrap();
+        assert_eq!(read.len(), tables.len());
+        let gp = g.upload_profiles(&profiles()).unwrap();
+        let out = g
+            .read(
+                &g.sample(&up, &gt, &gp, &c.queries(), NEWTON, false)
+                    .unwrap(),
+            )
+            .unwrap();
+        let w = c.worst(as64(&out.values));
+        println!("GPU sampler on auto tables: {w:.2e} of L");
+        assert!(w <= 2e-6, "GPU sampler {w:e}");
+        let gc = g.upload_crowd(&cr).unwrap();
+        let out = g.read_instances(&g.crowd(&gc, 0.0).unwrap()).unwrap();
+        let w = c.worst(as64(&out.values));
+        println!("GPU crowd on auto tables: {w:.2e} of L");
+        assert!(w <= 2e-6, "GPU crowd {w:e}");
+    }
+}
+
+#[test]
+fn auto_tables_are_small_on_gentle_paths_and_hold_there() {
+    use inbetween::arclen::{AutoTable, auto_intervals};
+    let paths = gentle_paths();
+    let k: Vec<usize> = paths
+        .iter()
+        .map(|p| {
+            auto_intervals(p, NEWTON as usize, AutoTable::default())
+                .unwrap()
+                .intervals
+        })
+        .collect();
+    println!("auto intervals on the gentle paths: {k:?}");
+    assert!(k.iter().all(|&x| x < 256), "{k:?}");
+    let w = f64_worst(&paths, &k);
+    println!("f64 on them: {w:.2e} of L");
+    assert!(w <= 1e-6, "{w:e}");
+    // negative control: the same check fails with 8 intervals on the
+    // hard paths
+    let hard = hard_paths();
+    let eights = f64_worst(&hard, &vec![8; hard.len()]);
+    assert!(eights > 1e-6, "8 intervals on the hard paths: {eights:e}");
+}
+
+#[test]
+fn a_tighter_tolerance_takes_more_intervals_and_reaches_it() {
+    use inbetween::arclen::{AutoTable, auto_intervals};
+    let paths: Vec<Track> = hard_paths().into_iter().take(4).collect();
+    let rule = |tolerance| AutoTable {
+        tolerance,
+        ..Default::default()
+    };
+    for p in &paths {
+        let loose = auto_intervals(p, 1, rule(1e-4)).unwrap();
+        let tight = auto_intervals(p, 1, rule(1e-8)).unwrap();
+        assert!(loose.intervals < tight.intervals, "{loose:?} {tight:?}");
+        let w = f64_worst(std::slice::from_ref(p), &[tight.intervals]);
+        assert!(w <= 1e-8 || tight.capped, "{w:e} with {tight:?}");
+        // more Newton steps need no more intervals
+        let three = auto_intervals(p, 3, rule(1e-8)).unwrap();
+        assert!(three.intervals <= tight.intervals, "{three:?} {tight:?}");
+    }
+    // a cap below the need is reported, not hidden (path 1 takes 256)
+    let capped = auto_intervals(
+        &paths[1],
+        1,
+        AutoTable {
+            cap: 16,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        capped.capped && capped.intervals == 16 && capped.error > 0.5e-6,
+        "{capped:?}"
+    );
+    // bad rules are errors
+    for bad in [
+        AutoTable {
+            tolerance: 0.0,
+            ..Default::default()
+        },
+        AutoTable {
+            tolerance: f64::NAN,
+            ..Default::default()
+        },
+        AutoTable {
+            min: 0,
+            ..Default::default()
+        },
+        AutoTable {
+            min: 64,
+            cap: 32,
+            ..Default::default()
+        },
+    ] {
+        assert!(auto_intervals(&paths[0], 1, bad).is_err(), "{bad:?}");
+    }
+}
+
+#[test]
+fn sample_table_auto_reports_its_count_and_lands_within_1e6() {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = 161;
+    let devices = devices();
+    let paths: Vec<Track> = hard_paths()
+        .into_iter()
+        .take(3)
+        .chain(gentle_paths().into_iter().take(2))
+        .collect();
+    let mut counts = vec![];
+    for (j, p) in paths.iter().enumerate() {
+        let file = dir.path().join(format!("auto{j}.json"));
+        let track = &written(&file, p);
+        let truth = Truth::new(track);
+        let want =
+            inbetween::arclen::auto_intervals(track, 1, inbetween::arclen::AutoTable::default())
+                .unwrap();
+        for dev in devices {
+            let text = sample_cmd(&file, frames, "auto", dev, &["--format", "json"]);
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            assert_eq!(v["table_intervals"], want.intervals as f64, "{dev}");
+            assert!(v["table_error"].as_f64().unwrap() <= 0.5e-6);
+            let rows = v["rows"].as_array().unwrap();
+            assert_eq!(rows.len(), frames);
+            let mut w = 0.0f64;
+            for (f, row) in rows.iter().enumerate() {
+                let mut got = DVec4::ZERO;
+                for c in 0..track.dim() {
+                    got[c] = row[2 + c].as_f64().unwrap();
+                }
+                let want = truth.point(f as f64 / (frames - 1) as f64);
+                w = w.max(maxdiff(got, want) / truth.length());
+            }
+            println!(
+                "path {j}, sample --table auto ({}) --device {dev}: {w:.2e} of L",
+                want.intervals
+            );
+            assert!(w <= 1e-6, "path {j} on {dev}: {w:e}");
+        }
+        counts.push(want.intervals);
+    }
+    // the hard paths take more than the gentle ones
+    assert!(
+        counts[..3].iter().min() > counts[3..].iter().max(),
+        "{counts:?}"
+    );
+    // a fixed table writes no table metadata; a bad --table is refused
+    let file = dir.path().join("auto0.json");
+    let text = sample_cmd(&file, 3, "64", "cpu", &[]);
+    assert!(!text.contains("table_intervals"), "{text}");
+    for bad in [["--table", "some"], ["--table-tolerance", "0"]] {
+        let out = bin()
+            .args(["sample", file.to_str().unwrap(), "--channel", "path"])
+            .args(["--frames", "3", "--table", "auto", "--device", "cpu"])
+            .args(bad)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{bad:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(bad[0]) || err.contains("table"),
+            "{bad:?}: {err}"
+        );
+    }
 }

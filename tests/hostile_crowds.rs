@@ -269,10 +269,34 @@ fn the_schemas_bounds_are_the_parsers() {
     // (schema path, keyword, a file at the bound, a file past it)
     let cases: Vec<(&str, &str, String, String)> = vec![
         (
-            "/properties/table",
+            "/properties/table/oneOf/0",
             "minimum",
             top(r#""table""#, "1"),
             top(r#""table""#, "0"),
+        ),
+        (
+            "/properties/table/oneOf/2/properties/tolerance",
+            "exclusiveMinimum",
+            top(r#""table""#, r#"{"tolerance":1e-300}"#),
+            top(r#""table""#, r#"{"tolerance":0}"#),
+        ),
+        (
+            "/properties/table/oneOf/2/properties/min",
+            "minimum",
+            top(r#""table""#, r#"{"min":1}"#),
+            top(r#""table""#, r#"{"min":0}"#),
+        ),
+        (
+            "/properties/table/oneOf/2/properties/cap",
+            "minimum",
+            top(r#""table""#, r#"{"min":1,"cap":1}"#),
+            top(r#""table""#, r#"{"min":1,"cap":0}"#),
+        ),
+        (
+            "/properties/table/oneOf/2/properties/cap",
+            "maximum",
+            top(r#""table""#, r#"{"cap":1048575}"#),
+            top(r#""table""#, r#"{"cap":1048576}"#),
         ),
         (
             "/properties/newton",
@@ -610,5 +634,82 @@ fn a_polynomial_attribute_on_the_gpu_is_refused_at_its_place() {
             &["crowd", "p.json", "--at", "0.25", "--device", "gpu"],
             &["p.json:2:", "emitter 0", "attribute 'size'", "--device cpu"],
         );
+    }
+}
+
+/// `"table": "auto"` (or an object of its rule) chooses each path's count;
+/// anything else that is not a count is refused at the table's place.
+#[test]
+fn auto_tables_in_files_and_what_is_refused() {
+    use inbetween::arclen::{AutoTable, TableSize};
+    // a straight path and a path that nearly stops between its keys
+    let bend = r#"{"interpolation":"hermite","keys":[{"t":0,"v":[0,0],"out":[6,0]},{"t":1,"v":[1,0],"in":[-5,0.2],"out":[-5,0.2]},{"t":2,"v":[2,1],"in":[6,6]}]}"#;
+    let file = |table: &str| {
+        format!(
+            "{{\"version\":1,\n \"table\": {table},\n \"paths\":{{\"a\":{P},\"b\":{bend}}},\"agents\":[{{\"path\":\"a\",\"duration\":1}},{{\"path\":\"b\",\"duration\":1}}]}}"
+        )
+    };
+    let cf = parse_crowd(&file(r#""auto""#)).unwrap();
+    let c = &cf.crowd;
+    assert_eq!(c.table(), TableSize::Auto(AutoTable::default()));
+    let k = c.table_intervals();
+    assert_eq!(k[0], 8, "a straight line takes the fewest");
+    assert!(k[1] > k[0], "{k:?}");
+    assert_eq!(c.auto_choices().len(), 2);
+    let tight = parse_crowd(&file(r#"{"tolerance":1e-9,"cap":1024}"#)).unwrap();
+    assert!(tight.crowd.table_intervals()[1] > k[1]);
+    // fixed tables are unchanged: one count for every path
+    let fixed = parse_crowd(&file("64")).unwrap();
+    assert_eq!(fixed.crowd.table_intervals(), [64, 64]);
+    assert!(fixed.crowd.auto_choices().is_empty());
+    for bad in [
+        r#""automatic""#,
+        "true",
+        "-3",
+        "2.5",
+        r#"{"tolerance":-1}"#,
+        r#"{"tolerance":"small"}"#,
+        r#"{"min":64,"cap":32}"#,
+        r#"{"cap":2000000}"#,
+        r#"{"step":2}"#,
+    ] {
+        let (line, column, m) = crowd_refusal(&file(bad));
+        // at the value (serde's own errors inside an object, at their key)
+        assert!(line == 2 && column >= 11, "{bad}: {line}:{column} {m}");
+        assert!(m.contains("table"), "{bad}: {m}");
+    }
+}
+
+/// `crowd FILE --verbose` names each path's table: chosen per path with
+/// `"table": "auto"`, and the measured error with it.
+#[test]
+fn crowd_verbose_reports_each_paths_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let bend = r#"{"interpolation":"catmull-rom","keys":[{"t":0,"v":[0,0]},{"t":1,"v":[1,0]},{"t":1.2,"v":[1.1,0.05]},{"t":3,"v":[0,2]}]}"#;
+    let file = dir.path().join("c.json");
+    for (table, auto) in [(r#""auto""#, true), ("32", false)] {
+        std::fs::write(
+            &file,
+            format!(
+                r#"{{"version":1,"table":{table},"paths":{{"line":{P},"bend":{bend}}},"agents":[{{"path":"line","duration":1}},{{"path":"bend","duration":2}}]}}"#
+            ),
+        )
+        .unwrap();
+        let out = bin()
+            .args(["crowd", file.to_str().unwrap(), "--at", "0.5", "--verbose"])
+            .args(["--device", "cpu"])
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("path 0 'line': "), "{err}");
+        assert!(err.contains("path 1 'bend': "), "{err}");
+        assert_eq!(err.contains("measured error"), auto, "{err}");
+        assert_eq!(err.contains("chosen per path"), auto, "{err}");
+        if !auto {
+            assert!(err.contains("'line': 32 intervals"), "{err}");
+        }
+        // and the table still goes to standard output
+        assert!(String::from_utf8_lossy(&out.stdout).starts_with("frame,"));
     }
 }

@@ -135,6 +135,7 @@ fn rust_structs_match_their_wgsl_twins() {
         PackedFrame,
         [time_hi, time_lo, stride, attributes, up]
     );
+    same_layout!(&sample, "Grid", PackedGrid, [step, samples, table_base]);
     let bez = module(&shaders::bezier(), "bezier.wgsl");
     same_layout!(
         &bez,

@@ -40,8 +40,15 @@ impl Crowd {
     /// a list of groups, each a dict of attribute name to `Track` over the
     /// particle's age in `[0, 1]` (what `frames` returns with `alive`).
     /// The GPU (`device`) gets the crowd uploaded once; frames reuse it.
+    /// `table`: arc-length table intervals per path (256 by default), or
+    /// `"auto"` for each path's own count, the fewest (a power of two
+    /// from 8, at most 4096) that put agents within `table_tolerance` of
+    /// the path's length (1e-6 by default) of the exact constant-speed
+    /// point with `newton` Newton steps (1 by default, 0 to 255); the
+    /// counts are in `table_intervals`.
     #[new]
-    #[pyo3(signature = (paths, profiles, agents, device = None, up = None, particles = None))]
+    #[pyo3(signature = (paths, profiles, agents, device = None, up = None, particles = None, table = None, newton = None, table_tolerance = None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         paths: Vec<PyRef<'_, Track>>,
@@ -50,7 +57,12 @@ impl Crowd {
         device: Option<&Bound<'_, PyAny>>,
         up: Option<[f64; 3]>,
         particles: Option<Vec<std::collections::HashMap<String, PyRef<'_, Track>>>>,
+        table: Option<&Bound<'_, PyAny>>,
+        newton: Option<u32>,
+        table_tolerance: Option<f64>,
     ) -> PyResult<Self> {
+        let table = table_size_of(table, table_tolerance)?;
+        let newton = newton.unwrap_or(inbetween::crowd::Crowd::DEFAULT_NEWTON);
         let paths: Vec<inbetween::Track> = paths.iter().map(|t| t.inner.clone()).collect();
         let dim = paths.iter().map(|t| t.dim()).max().unwrap_or(1);
         let profs: Vec<Profile> = profiles
@@ -61,7 +73,7 @@ impl Crowd {
         let loops: Vec<LoopMode> = agents.iter().map(|a| a.loop_mode).collect();
         let crowd = py
             .detach(|| {
-                let c = inbetween::crowd::Crowd::new(paths, profs, agents)?;
+                let c = inbetween::crowd::Crowd::with_table(paths, profs, agents, table, newton)?;
                 match up {
                     Some(u) => c.with_up(glam::DVec3::from_array(u)),
                     None => Ok(c),
@@ -105,6 +117,26 @@ impl Crowd {
             .map_err(py_err)?;
         let dim = cf.crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
         Self::with_device(py, cf, device, dim)
+    }
+
+    /// Each path's arc-length table intervals (all the same unless the
+    /// crowd was made with `table="auto"` or from a file with
+    /// `"table": "auto"`).
+    #[getter]
+    fn table_intervals(&self) -> Vec<usize> {
+        self.cf.crowd.table_intervals().to_vec()
+    }
+
+    /// With `table="auto"`, the largest position error (of the path's
+    /// length) measured with each path's chosen table; empty otherwise.
+    #[getter]
+    fn table_errors(&self) -> Vec<f64> {
+        self.cf
+            .crowd
+            .auto_choices()
+            .iter()
+            .map(|c| c.error)
+            .collect()
     }
 
     /// Number of agents.
@@ -169,7 +201,7 @@ impl Crowd {
             .collect();
         let names = (cf.paths.clone(), cf.profiles.clone());
         let f = py.import("inbetween")?.getattr("_crowd_from_state")?;
-        let options = (c.up().to_array(), c.table_size(), c.newton());
+        let options = (c.up().to_array(), table_state(c.table()), c.newton());
         let args = (paths, profiles, agents, options, attributes, groups, names);
         (f, args).into_pyobject(py).map(|o| o.into_any())
     }
@@ -192,16 +224,7 @@ impl Crowd {
         }
         let c = &cf.crowd;
         let crowd = py
-            .detach(|| {
-                inbetween::crowd::Crowd::with_options(
-                    c.paths().to_vec(),
-                    c.profiles().to_vec(),
-                    c.agents()[start..stop].to_vec(),
-                    c.table_size(),
-                    c.newton(),
-                )?
-                .with_up(c.up())
-            })
+            .detach(|| c.with_agents(c.agents()[start..stop].to_vec()))
             .map_err(py_err)?;
         let sub = inbetween::crowd::CrowdFile {
             crowd,
@@ -397,5 +420,77 @@ impl Crowd {
             None => None,
         };
         Ok(Self { cf, gpu, dim })
+    }
+}
+
+/// `table=` and `table_tolerance=` of `Crowd(...)`: an int of intervals or
+/// `"auto"` (a tolerance only with `"auto"`).
+fn table_size_of(
+    table: Option<&Bound<'_, PyAny>>,
+    tolerance: Option<f64>,
+) -> PyResult<inbetween::arclen::TableSize> {
+    use inbetween::arclen::{AutoTable, TableSize};
+    let auto = match table {
+        None => false,
+        Some(t) => match t.extract::<String>() {
+            Ok(s) if s == "auto" => true,
+            Ok(s) => {
+                return Err(value_error(format!(
+                    "table {s:?}: expected a number of intervals or \"auto\""
+                )));
+            }
+            Err(_) => false,
+        },
+    };
+    if !auto {
+        if tolerance.is_some() {
+            return Err(value_error(
+                "table_tolerance needs table=\"auto\"".to_owned(),
+            ));
+        }
+        let k = match table {
+            Some(t) => t.extract::<usize>().map_err(|_| {
+                value_error(format!(
+                    "table {t}: expected a number of intervals (1 or more) or \"auto\""
+                ))
+            })?,
+            None => inbetween::crowd::Crowd::DEFAULT_TABLE,
+        };
+        return Ok(TableSize::Fixed(k));
+    }
+    let mut rule = AutoTable::default();
+    if let Some(t) = tolerance {
+        if !(t.is_finite() && t > 0.0) {
+            return Err(value_error(format!(
+                "table_tolerance {t}: expected a finite number > 0"
+            )));
+        }
+        rule.tolerance = t;
+    }
+    Ok(TableSize::Auto(rule))
+}
+
+/// A table size as pickled: (0, intervals, 0, 0, 0) or (1, 0, tolerance,
+/// min, cap).
+pub(crate) type TableState = (u8, usize, f64, usize, usize);
+
+pub(crate) fn table_state(t: inbetween::arclen::TableSize) -> TableState {
+    match t {
+        inbetween::arclen::TableSize::Fixed(k) => (0, k, 0.0, 0, 0),
+        inbetween::arclen::TableSize::Auto(r) => (1, 0, r.tolerance, r.min, r.cap),
+    }
+}
+
+pub(crate) fn table_of_state(s: TableState) -> PyResult<inbetween::arclen::TableSize> {
+    match s {
+        (0, k, ..) => Ok(inbetween::arclen::TableSize::Fixed(k)),
+        (1, _, tolerance, min, cap) => Ok(inbetween::arclen::TableSize::Auto(
+            inbetween::arclen::AutoTable {
+                tolerance,
+                min,
+                cap,
+            },
+        )),
+        (kind, ..) => Err(value_error(format!("a pickled table size of kind {kind}"))),
     }
 }

@@ -83,8 +83,8 @@ pub(crate) fn _track_from_state(
 
 /// Rebuilds a crowd pickled by `Crowd.__reduce__` (not API), on the CPU:
 /// paths, profiles as (kind, numbers), agents `(n, 7)` (path, profile,
-/// start, duration, loop, offset, particle group or -1), (up, table size,
-/// Newton steps), attributes (name, dim), each particle group's tracks,
+/// start, duration, loop, offset, particle group or -1), (up, table size
+/// as `crowd::table_state`, Newton steps), attributes (name, dim), each particle group's tracks,
 /// (path names, profile names).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
@@ -93,7 +93,7 @@ pub(crate) fn _crowd_from_state(
     paths: Vec<PyRef<'_, Track>>,
     profiles: Vec<(u8, Vec<f64>)>,
     agents: PyArrayLike2<'_, f64, AllowTypeChange>,
-    options: ([f64; 3], usize, u32),
+    options: ([f64; 3], crate::crowd::TableState, u32),
     attributes: Vec<(String, usize)>,
     groups: Vec<Vec<Option<PyRef<'_, Track>>>>,
     names: (Vec<String>, Vec<String>),
@@ -138,9 +138,10 @@ pub(crate) fn _crowd_from_state(
         group.push(if r[6] < 0.0 { None } else { Some(idx(r[6])?) });
     }
     let (up, table, newton) = options;
+    let table = crate::crowd::table_of_state(table)?;
     let crowd = py
         .detach(|| {
-            inbetween::crowd::Crowd::with_options(paths, profiles, list, table, newton)?
+            inbetween::crowd::Crowd::with_table(paths, profiles, list, table, newton)?
                 .with_up(glam::DVec3::from_array(up))
         })
         .map_err(py_err)?;

@@ -144,6 +144,8 @@ def crowd_state():
     "change",
     [
         "table",
+        "table-kind",
+        "table-rule",
         "loop",
         "group-out-of-range",
         "no-groups",
@@ -157,7 +159,11 @@ def test_crafted_crowd_state_raises_value_error(change):
     agents = np.array(agents)
     particle = int(np.flatnonzero(agents[:, 6] >= 0)[0])
     if change == "table":
-        options = (options[0], 2**64 - 1, options[2])
+        options = (options[0], (0, 2**64 - 1, 0.0, 0, 0), options[2])
+    elif change == "table-kind":
+        options = (options[0], (7, 64, 0.0, 0, 0), options[2])
+    elif change == "table-rule":
+        options = (options[0], (1, 0, 1e-6, 0, 4096), options[2])
     elif change == "loop":
         agents[0, 4] = 7
     elif change == "group-out-of-range":

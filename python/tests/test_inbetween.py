@@ -274,6 +274,36 @@ def test_crowds_on_cpu_and_gpu():
         assert np.abs(gp - cp).max() < 1e-3
 
 
+def test_crowd_tables_chosen_per_path_and_kept_by_pickle():
+    import pickle
+
+    line = inbetween.Track([0.0, 1.0], [[0.0, 0.0], [10.0, 0.0]], "linear")
+    # a path that nearly stops between keys 1 and 2
+    bend = inbetween.Track([0.0, 1.0, 1.2, 3.0], [[0, 0], [1, 0], [1.1, 0.05], [0, 2]], "catmull-rom")
+    n = 200
+    agents = {"path": np.arange(n) % 2, "profile": np.zeros(n, dtype=int),
+              "start": np.linspace(-1, 0, n), "duration": np.full(n, 2.0)}
+    auto = inbetween.Crowd([line, bend], ["constant"], agents, device="cpu", table="auto")
+    k = auto.table_intervals
+    assert k[0] == 8 and k[1] >= k[0] and all(e <= 0.5e-6 for e in auto.table_errors)
+    tight = inbetween.Crowd([line, bend], ["constant"], agents, device="cpu", table="auto", table_tolerance=1e-9)
+    assert tight.table_intervals[1] > k[1]
+    fixed = inbetween.Crowd([line, bend], ["constant"], agents, device="cpu", table=64, newton=2)
+    assert fixed.table_intervals == [64, 64] and fixed.table_errors == []
+    # every table lands on the exact point: auto and a fine fixed table agree
+    fine = inbetween.Crowd([line, bend], ["constant"], agents, device="cpu", table=4096, newton=3)
+    for t in (0.3, 0.9):
+        assert np.abs(auto.frame(t)[0] - fine.frame(t)[0]).max() < 2e-6 * 10
+    # pickling keeps the rule, so the counts come back the same
+    back = pickle.loads(pickle.dumps(tight))
+    assert back.table_intervals == tight.table_intervals
+    assert np.array_equal(back.frame(0.5)[0], tight.frame(0.5)[0])
+    for bad, kw in (("automatic", {}), (-1, {}), (64, {"table_tolerance": 1e-6}), ("auto", {"table_tolerance": 0.0})):
+        with pytest.raises((ValueError, OverflowError, TypeError)):
+            inbetween.Crowd([line], ["constant"], {"path": [0], "profile": [0], "start": [0.0], "duration": [1.0]},
+                            table=bad, **kw)
+
+
 def test_crowd_offsets_move_agents_to_the_left_of_their_heading():
     paths = [inbetween.Track(*keys(n=5, dim=d), "catmull-rom") for d in (2, 3)]
     n = 500
@@ -337,6 +367,9 @@ def test_the_crowd_schema_takes_the_example_and_what_the_reader_refuses_it_refus
         lambda d: d["emitters"][1].pop("duration"),
         lambda d: d["emitters"][0].update(rate=3),
         lambda d: d.update(version=2),
+        lambda d: d.update(table="automatic"),
+        lambda d: d.update(table={"tolerance": 0}),
+        lambda d: d.update(table={"cap": 2**20}),
     ):
         bad = json.loads(json.dumps(example))
         change(bad)
@@ -346,6 +379,18 @@ def test_the_crowd_schema_takes_the_example_and_what_the_reader_refuses_it_refus
         f.write_text(json.dumps(bad))
         with pytest.raises(ValueError):
             inbetween.Crowd.from_file(str(f), allow_outside_folder=True)
+    # and what both take: tables chosen per path
+    import shutil
+
+    shutil.copytree("examples", tmp_path / "examples")
+    for table in ("auto", {"tolerance": 1e-7, "min": 4, "cap": 512}):
+        good = json.loads(json.dumps(example))
+        good["table"] = table
+        jsonschema.validate(good, schema)
+        f = tmp_path / "examples" / "good.json"
+        f.write_text(json.dumps(good))
+        c = inbetween.Crowd.from_file(str(f), allow_outside_folder=True)
+        assert len(set(c.table_intervals)) > 1 and max(c.table_intervals) <= 4096
 
 
 def test_errors_are_python_exceptions_with_their_places():

@@ -9,9 +9,10 @@ override ROTATIONS: bool = true;
 @group(0) @binding(0) var<uniform> params: Params;
 @group(0) @binding(1) var<storage, read> tracks: array<Track>;
 @group(0) @binding(2) var<storage, read> segments: array<Segment>;
-// per track, the grid spacing as a two-float whose hi part has few enough
-// bits that k * hi is exact (Batch::grid_steps); unused by the query entry
-@group(0) @binding(3) var<storage, read> grid_steps: array<vec2<f32>>;
+// per track, its grid: the spacing as a two-float whose hi part has few
+// enough bits that k * hi is exact, the samples, the table's start
+// (Batch::grid); unused by the query entry
+@group(0) @binding(3) var<storage, read> grids: array<Grid>;
 
 // The last segment of track tr whose start is <= the time (binary search).
 fn find_segment(tr: Track, q_hi: f32, q_lo: f32) -> u32 {
@@ -175,14 +176,14 @@ fn walk_until(w: ptr<function, Walk>, step: vec2<f32>, k: u32, end: u32) -> u32 
     return e;
 }
 
-// Grid sample k of params.samples on track tr (whose spacing is step), as
-// a two-float time after the first key; the last sample sits exactly on
-// the last key. Mirror: src/cpu/eval.rs grid_time.
-fn grid_time_of(tr: Track, step: vec2<f32>, k: u32) -> vec2<f32> {
-    if k + 1u == params.samples && k > 0u {
+// Grid sample k of g.samples on track tr, as a two-float time after the
+// first key; the last sample sits exactly on the last key. Mirror:
+// src/cpu/eval.rs grid_time.
+fn grid_time_of(tr: Track, g: Grid, k: u32) -> vec2<f32> {
+    if k + 1u == g.samples && k > 0u {
         return vec2<f32>(tr.duration_hi, tr.duration_lo);
     }
-    return vec2<f32>(f32(k) * step.x, f32(k) * step.y);
+    return vec2<f32>(f32(k) * g.step.x, f32(k) * g.step.y);
 }
 
 // One Gauss-Legendre node on segment s of track tr: weight × |p'| at

@@ -42,6 +42,16 @@ struct Track {
     t0_lo: f32,
 }
 
+// One track's sample grid: the spacing of its grid times as a two-float
+// (k * step.x exact), how many samples, and where its arc-length table
+// starts (offsets from the dispatch's first track wrap, as u32, to the
+// table buffer's). Mirror: PackedGrid.
+struct Grid {
+    step: vec2<f32>,
+    samples: u32,
+    table_base: u32,
+}
+
 // One (track, time) query; the time is relative to the track's first key,
 // already wrapped for cycle / ping-pong, as a two-float.
 struct Query {

@@ -9,7 +9,8 @@
 //! `length`), `cubic.rs` (cubic segments: split at the speed's extrema,
 //! Gauss-Kronrod), `planar.rs` (planar cubics: Gauss-Legendre orders from
 //! the speed's singularities), `batch.rs` (many cubics at once, four to a
-//! register), `table.rs` (`ArcTable` and its inverse).
+//! register), `table.rs` (`ArcTable` and its inverse), `auto.rs` (table sizes chosen
+//! per path).
 
 use crate::curve::Curve;
 use crate::interp::bezier_curve::BezierCurve;
@@ -17,10 +18,12 @@ use crate::segment::CubicSegment;
 use crate::track::Track;
 use glam::DVec4;
 
+mod auto;
 mod batch;
 mod cubic;
 mod planar;
 mod table;
+pub use auto::{AutoChoice, AutoTable, TableSize, auto_intervals};
 pub use batch::lengths;
 pub(crate) use cubic::roots_in_unit;
 pub use cubic::{MAX_PIECES, segment_length};

@@ -60,6 +60,11 @@ pub struct CrowdArgs {
     /// Image size of --render, WIDTHxHEIGHT.
     #[arg(long, default_value = "640x360")]
     pub size: String,
+    /// Crowd file: say on standard error what was set up: each path's
+    /// table intervals (with "table": "auto", chosen per path, and the
+    /// error measured with them).
+    #[arg(short, long)]
+    pub verbose: bool,
 }
 
 impl Default for CrowdArgs {
@@ -78,6 +83,7 @@ impl Default for CrowdArgs {
             output: None,
             render: None,
             size: "640x360".into(),
+            verbose: false,
         }
     }
 }
@@ -102,6 +108,59 @@ fn checked_fps(a: &CrowdArgs) -> Result<f64> {
         )));
     }
     Ok(a.fps)
+}
+
+/// The crowd's table sizes in words: "256 intervals", or for tables
+/// chosen per path "8 to 512 intervals (chosen per path, 73 on average)".
+pub(super) fn table_words(crowd: &Crowd) -> String {
+    let k = crowd.table_intervals();
+    let (lo, hi) = (
+        k.iter().copied().min().unwrap_or(0),
+        k.iter().copied().max().unwrap_or(0),
+    );
+    match crowd.table() {
+        inbetween::arclen::TableSize::Fixed(n) => format!("{n} intervals"),
+        inbetween::arclen::TableSize::Auto(rule) => {
+            let range = if lo == hi {
+                format!("{lo}")
+            } else {
+                format!("{lo} to {hi}")
+            };
+            format!(
+                "{range} intervals (chosen per path for {:e} of the length, {:.0} on average)",
+                rule.tolerance,
+                k.iter().sum::<usize>() as f64 / k.len().max(1) as f64
+            )
+        }
+    }
+}
+
+/// `--verbose`: the agents, paths and tables, then one line per path.
+fn report_tables(cf: &CrowdFile) {
+    let c = &cf.crowd;
+    eprintln!(
+        "inbetween: {} agents on {} paths; tables of {}, {} Newton step(s)",
+        c.agents().len(),
+        c.paths().len(),
+        table_words(c),
+        c.newton()
+    );
+    let choices = c.auto_choices();
+    for (j, k) in c.table_intervals().iter().enumerate() {
+        let name = cf.paths.get(j).map(String::as_str).unwrap_or("?");
+        match choices.get(j) {
+            Some(ch) => eprintln!(
+                "inbetween: path {j} '{name}': {k} intervals, measured error {:.2e} of its length{}",
+                ch.error,
+                if ch.capped {
+                    " (the cap: the tolerance was not reached)"
+                } else {
+                    ""
+                }
+            ),
+            None => eprintln!("inbetween: path {j} '{name}': {k} intervals"),
+        }
+    }
 }
 
 /// The frame times of `--frames`/`--fps`, `--times` or `--at`.
@@ -216,6 +275,13 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let sink = Sink::of(a)?;
     let times = frame_times(a)?;
     let cf = inbetween::crowd::file::load(file, a.allow_outside_folder)?;
+    if a.verbose {
+        report_tables(&cf);
+    } else if let Some(j) = cf.crowd.auto_choices().iter().position(|c| c.capped) {
+        eprintln!(
+            "inbetween: path {j}'s table reached the auto cap before its tolerance (--verbose lists every path)"
+        );
+    }
     match sink {
         Sink::Render(p) => {
             let gpu = super::render::gpu(a.device, p, &a.size)?;

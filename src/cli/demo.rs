@@ -153,11 +153,11 @@ pub fn run(a: &CrowdArgs, fps: f64) -> Result<()> {
         return super::render::render(stream, p, size, frames, fps);
     }
     outln!(
-        "crowd: {} agents on {} paths, {} frames; tables of {} intervals, {} Newton step(s); set up in {:.2} s",
+        "crowd: {} agents on {} paths, {} frames; tables of {}, {} Newton step(s); set up in {:.2} s",
         a.agents,
         crowd.paths().len(),
         frames,
-        crowd.table_size(),
+        super::crowd::table_words(&crowd),
         crowd.newton(),
         t.elapsed().as_secs_f64()
     );

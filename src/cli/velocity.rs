@@ -56,9 +56,17 @@ pub(super) struct SampleArgs {
     /// constant, ease-sine, or ease:A,B (accelerate until A, decelerate from B).
     #[arg(long, default_value = "constant")]
     pub(super) profile: String,
-    /// Intervals of the arc-length table that T(s) is looked up in, 1 to 10^7.
-    #[arg(long, default_value_t = 1024)]
-    pub(super) table: usize,
+    /// Intervals of the arc-length table that T(s) is looked up in, 1 to
+    /// 10^7, or auto: the fewest (8, 16, ... 4096) that put the frames
+    /// within --table-tolerance of the exact constant-speed point with
+    /// --newton steps, measured on the channel (written as the output's
+    /// table_intervals and table_error).
+    #[arg(long, default_value = "1024", value_parser = table_arg)]
+    pub(super) table: TableArg,
+    /// With --table auto: the position error to reach, as a fraction of
+    /// the channel's length.
+    #[arg(long, default_value_t = 1e-6)]
+    pub(super) table_tolerance: f64,
     /// Newton steps that refine T(s) on the true curve, 0 to 255.
     #[arg(long, default_value_t = 1)]
     pub(super) newton: u32,
@@ -69,6 +77,22 @@ pub(super) struct SampleArgs {
     pub(super) out: OutputArgs,
     #[command(flatten)]
     pub(super) dev: DeviceArgs,
+}
+
+/// `--table`: a number of intervals or `auto`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum TableArg {
+    Fixed(usize),
+    Auto,
+}
+
+fn table_arg(s: &str) -> std::result::Result<TableArg, String> {
+    if s == "auto" {
+        return Ok(TableArg::Auto);
+    }
+    s.parse()
+        .map(TableArg::Fixed)
+        .map_err(|_| format!("'{s}': expected a number of intervals or auto"))
 }
 
 pub(super) fn channel<'d>(doc: &'d Document, file: &Path, name: &str) -> Result<&'d Track> {
@@ -230,7 +254,14 @@ pub(super) const SAMPLE_CHUNK: usize = 1 << 18;
 
 pub(super) fn sample(a: &SampleArgs) -> Result<()> {
     let frames = table::check_rows("--frames", a.frames as f64)?;
-    let k = table_intervals("--table", a.table)?;
+    let rule = arclen::AutoTable {
+        tolerance: positive("--table-tolerance", a.table_tolerance)?,
+        ..Default::default()
+    };
+    let most = match a.table {
+        TableArg::Fixed(k) => table_intervals("--table", k)?,
+        TableArg::Auto => rule.cap,
+    };
     if a.newton > 255 {
         return Err(Error::Usage(format!(
             "--newton {}: at most 255 steps",
@@ -241,14 +272,31 @@ pub(super) fn sample(a: &SampleArgs) -> Result<()> {
     doc.check_f32()?;
     let t = channel(&doc, &a.file, &a.channel)?;
     let profile = Profile::parse(&a.profile)?;
-    let gpu = pick_gpu_for(a.dev.device, gpu_table_fits("--table", a.table))?;
+    let gpu = pick_gpu_for(a.dev.device, gpu_table_fits("--table", most))?;
+    let (k, meta) = match a.table {
+        TableArg::Fixed(k) => (k, vec![]),
+        TableArg::Auto => {
+            let c = arclen::auto_intervals(t, a.newton as usize, rule)?;
+            if c.capped {
+                eprintln!(
+                    "inbetween: --table auto: {} intervals (the cap) leave {:e} of the length, not --table-tolerance {:e}",
+                    c.intervals, c.error, rule.tolerance
+                );
+            }
+            let meta = vec![
+                ("table_intervals", c.intervals as f64),
+                ("table_error", c.error),
+            ];
+            (c.intervals, meta)
+        }
+    };
     let mut cols = vec!["frame".to_owned(), "tau".to_owned()];
     channel_columns(&mut cols, t.name(), t.dim(), a.derivative);
     let shape = table::Shape {
         rows: frames,
         f64_columns: 2,
     };
-    let mut out = a.out.table(&[], &cols, shape)?;
+    let mut out = a.out.table(&meta, &cols, shape)?;
     let tau_of = |f: usize| {
         if frames > 1 {
             f as f64 / (frames - 1) as f64

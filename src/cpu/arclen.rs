@@ -18,27 +18,26 @@ use super::sample::arc_length;
 use crate::cpu::fast::Threads;
 use crate::error::Result;
 use crate::packed::batch::Batch;
-use crate::packed::layout::{PackedSegment, PackedTrack};
+use crate::packed::layout::{PackedGrid, PackedSegment, PackedTrack};
 use rayon::prelude::*;
 use std::mem::MaybeUninit;
 
 /// Arcs per block of the running sum (WGSL `TABLE_BLOCK`).
 pub const TABLE_BLOCK: usize = 16;
 
-/// WGSL `build_tables_serial` for one track: `entries` cumulative lengths,
-/// the first 0, entry `i` the sum of the true arcs of intervals `0 .. i`
-/// between the grid times ([`grid_time`] with `entries` samples). The
-/// running sum goes in blocks of [`TABLE_BLOCK`] arcs, so its rounding
-/// grows with `TABLE_BLOCK + K / TABLE_BLOCK`, not `K`.
+/// WGSL `build_tables_serial` for one track: `grids[ti].samples` cumulative
+/// lengths, the first 0, entry `i` the sum of the true arcs of intervals
+/// `0 .. i` between the grid times ([`grid_time`]). The running sum goes
+/// in blocks of [`TABLE_BLOCK`] arcs, so its rounding grows with
+/// `TABLE_BLOCK + K / TABLE_BLOCK`, not `K`.
 pub fn build_table(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
-    steps: &[[f32; 2]],
-    entries: u32,
+    grids: &[PackedGrid],
     ti: usize,
 ) -> Vec<f32> {
-    let mut table = vec![0.0f32; entries as usize];
-    table_row(tracks, segments, steps, ti, &mut table);
+    let mut table = vec![0.0f32; grids[ti].samples as usize];
+    table_row(tracks, segments, grids, ti, &mut table);
     table
 }
 
@@ -46,7 +45,7 @@ pub fn build_table(
 fn table_row(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
-    steps: &[[f32; 2]],
+    grids: &[PackedGrid],
     ti: usize,
     table: &mut [f32],
 ) {
@@ -59,11 +58,11 @@ fn table_row(
     let end = first + tr.segment_count as usize;
     // WGSL `walk_to`: the last segment whose start is <= the time
     let mut seg = first;
-    let mut prev = grid_time(tracks, steps, n as u32, ti, 0);
+    let mut prev = grid_time(tracks, grids, ti, 0);
     let (mut total, mut block) = (0.0f32, 0.0f32);
     table[0] = 0.0;
     for (i, slot) in table.iter_mut().enumerate().skip(1) {
-        let q = grid_time(tracks, steps, n as u32, ti, i as u32);
+        let q = grid_time(tracks, grids, ti, i as u32);
         while seg + 1 < end {
             let s = &segments[seg + 1];
             if time_diff(prev.0, prev.1, s.t_hi, s.t_lo) < 0.0 {
@@ -101,23 +100,51 @@ pub fn tables(batch: &Batch, k: usize) -> Result<Vec<f32>> {
 ///
 /// Errors: [`crate::Error::TooManySamples`], [`crate::Error::HostMemory`].
 pub fn tables_threads(batch: &Batch, k: usize, threads: Threads) -> Result<Vec<f32>> {
-    let entries = k.max(1) + 1;
-    let steps = batch.grid_steps(entries)?;
-    let n = batch.len() * entries;
+    tables_on(batch, &batch.grids(k.max(1) + 1)?, threads)
+}
+
+/// The tables of `batch` on its `grids` ([`Batch::grids_sized`]): track
+/// `j`'s `grids[j].samples` entries at `grids[j].table_base`, one after
+/// another.
+///
+/// Errors: [`crate::Error::Usage`] for grids that are not one per track
+/// laid out in order, [`crate::Error::HostMemory`].
+pub fn tables_on(batch: &Batch, grids: &[PackedGrid], threads: Threads) -> Result<Vec<f32>> {
+    let laid_out = grids.len() == batch.len()
+        && grids
+            .iter()
+            .try_fold(0u32, |base, g| {
+                (g.table_base == base && g.samples > 0).then(|| base.wrapping_add(g.samples))
+            })
+            .is_some();
+    if !laid_out {
+        return Err(crate::Error::Usage(format!(
+            "{} table grids for {} tracks, not laid out one after another",
+            grids.len(),
+            batch.len()
+        )));
+    }
+    let n = grids.iter().map(|g| g.samples as usize).sum();
     let mut out: Vec<f32> = crate::error::try_vec(n, "arc-length tables")?;
     // each table is zeroed and built by the thread that builds it (so the
     // pages are first touched there, not by one thread up front)
     let work = |(ti, row): (usize, &mut [MaybeUninit<f32>])| {
         let row = crate::error::zeroed(row);
-        table_row(&batch.tracks, &batch.segments, &steps, ti, row)
+        table_row(&batch.tracks, &batch.segments, grids, ti, row)
     };
-    let spare = &mut out.spare_capacity_mut()[..n];
+    let mut rows = Vec::with_capacity(grids.len());
+    let mut rest = &mut out.spare_capacity_mut()[..n];
+    for g in grids {
+        let (row, tail) = rest.split_at_mut(g.samples as usize);
+        rows.push(row);
+        rest = tail;
+    }
     match threads {
-        Threads::One => spare.chunks_mut(entries).enumerate().for_each(work),
-        Threads::All => spare.par_chunks_mut(entries).enumerate().for_each(work),
+        Threads::One => rows.into_iter().enumerate().for_each(work),
+        Threads::All => rows.into_par_iter().enumerate().for_each(work),
     }
     // SAFETY: the capacity is at least `n` and the first `n` elements were
-    // all initialised above (every chunk of `entries`, `n` a multiple of it)
+    // all initialised above (the rows cover `0 .. n`, one per track)
     unsafe { out.set_len(n) };
     Ok(out)
 }

@@ -3,8 +3,8 @@
 use crate::error::Result;
 use crate::packed::batch::{Batch, Query, Samples};
 use crate::packed::layout::{
-    EXTRAP_LINEAR, PackedQuery, PackedSegment, PackedTrack, QUERY_REVERSED, ROT_MASK, ROT_NLERP,
-    ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP,
+    EXTRAP_LINEAR, PackedGrid, PackedQuery, PackedSegment, PackedTrack, QUERY_REVERSED, ROT_MASK,
+    ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP,
 };
 use glam::Vec4;
 
@@ -244,34 +244,31 @@ pub fn segment_eval(tr: &PackedTrack, s: &PackedSegment, u: f32) -> Sample {
     }
 }
 
-/// WGSL `grid_time_of`: grid sample `k` of `samples` on track `ti` as a
-/// two-float time after its first key (the last exactly on the last key).
+/// WGSL `grid_time_of`: grid sample `k` of `grids[ti].samples` on track
+/// `ti` as a two-float time after its first key (the last exactly on the
+/// last key).
 #[inline]
-pub fn grid_time(
-    tracks: &[PackedTrack],
-    steps: &[[f32; 2]],
-    samples: u32,
-    ti: usize,
-    k: u32,
-) -> (f32, f32) {
-    if k + 1 == samples && k > 0 {
+pub fn grid_time(tracks: &[PackedTrack], grids: &[PackedGrid], ti: usize, k: u32) -> (f32, f32) {
+    let g = &grids[ti];
+    if k + 1 == g.samples && k > 0 {
         (tracks[ti].duration_hi, tracks[ti].duration_lo)
     } else {
-        (k as f32 * steps[ti][0], k as f32 * steps[ti][1])
+        (k as f32 * g.step[0], k as f32 * g.step[1])
     }
 }
 
 /// Grid sample `flat` (track-major): track `flat / samples`, sample
-/// `flat % samples`, by [`eval_track`] (what the walking `grid` kernels give).
+/// `flat % samples`, by [`eval_track`] (what the walking `grid` kernels
+/// give; `grids` of `samples` each, [`Batch::grids`]).
 pub fn grid_sample(
     tracks: &[PackedTrack],
     segments: &[PackedSegment],
-    steps: &[[f32; 2]],
+    grids: &[PackedGrid],
     samples: u32,
     flat: u32,
 ) -> Sample {
     let ti = (flat / samples) as usize;
-    let (q_hi, q_lo) = grid_time(tracks, steps, samples, ti, flat % samples);
+    let (q_hi, q_lo) = grid_time(tracks, grids, ti, flat % samples);
     eval_track(tracks, segments, ti, q_hi, q_lo)
 }
 
@@ -304,7 +301,7 @@ fn collect(n: usize, derivative: bool, f: impl Fn(usize) -> Sample) -> Result<Sa
 ///
 /// Errors: [`crate::Error::TooManySamples`], [`crate::Error::HostMemory`].
 pub fn grid(batch: &Batch, samples: usize, derivative: bool) -> Result<Samples> {
-    let steps = batch.grid_steps(samples)?;
+    let steps = batch.grids(samples)?;
     let n = batch.len() * samples;
     collect(n, derivative, |i| {
         grid_sample(

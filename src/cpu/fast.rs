@@ -9,7 +9,7 @@
 use super::eval::{GridWalk, time_diff};
 use crate::error::Result;
 use crate::packed::batch::{Batch, Query};
-use crate::packed::layout::{EXTRAP_LINEAR, PackedQuery, QUERY_REVERSED, TRACK_STEP};
+use crate::packed::layout::{EXTRAP_LINEAR, PackedGrid, PackedQuery, QUERY_REVERSED, TRACK_STEP};
 use crate::track::Track;
 use glam::Vec4;
 use rayon::prelude::*;
@@ -86,7 +86,7 @@ impl FastBatch {
         // SAFETY: `MaybeUninit<Vec4>` has the layout of `Vec4`, and `fill`
         // leaves every item initialised (it only ever writes whole values)
         let out = unsafe { &mut *(&mut out[..used] as *mut [Vec4] as *mut [MaybeUninit<Vec4>]) };
-        let steps = self.batch.grid_steps(samples)?;
+        let steps = self.batch.grids(samples)?;
         self.fill(samples, &steps, out, threads);
         Ok(())
     }
@@ -97,7 +97,7 @@ impl FastBatch {
     fn fill(
         &self,
         samples: usize,
-        steps: &[[f32; 2]],
+        steps: &[PackedGrid],
         out: &mut [MaybeUninit<Vec4>],
         threads: Threads,
     ) {
@@ -105,7 +105,7 @@ impl FastBatch {
             return;
         }
         let work = |(j, row): (usize, &mut [MaybeUninit<Vec4>])| {
-            self.grid_track(j, &steps[j], crate::error::zeroed(row))
+            self.grid_track(j, &steps[j].step, crate::error::zeroed(row))
         };
         // several tracks per task so that small tracks do not drown in overhead
         let per_task = (16384 / samples).max(1) * samples;
@@ -134,7 +134,7 @@ impl FastBatch {
     /// Errors: as [`FastBatch::grid_into`], and [`crate::Error::HostMemory`]
     /// where the vector does not fit.
     pub fn grid(&self, samples: usize, threads: Threads) -> Result<Vec<Vec4>> {
-        let steps = self.batch.grid_steps(samples)?;
+        let steps = self.batch.grids(samples)?;
         // (a product past usize is a room that no allocation has)
         let n = self.len().saturating_mul(samples);
         let mut out: Vec<Vec4> = crate::error::try_vec(n, "grid values")?;

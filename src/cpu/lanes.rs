@@ -362,7 +362,7 @@ fn lanes(
         };
         return ([none; LANES], [true; LANES]);
     }
-    let entries = inp.entries as usize;
+    let mut entries = [0usize; LANES];
     let mut alone = [false; LANES];
     let mut ti = [0usize; LANES];
     let mut base = [0usize; LANES];
@@ -375,16 +375,20 @@ fn lanes(
         ti[l] = a.track as usize;
         let tr = &tracks[ti[l]];
         alone[l] = tr.segment_count == 0 || (tr.flags >> ROT_SHIFT) & ROT_MASK != 0;
-        base[l] = (ti[l] - inp.first as usize) * entries;
-        let tab = &tables[base[l]..base[l] + entries];
-        total[l] = tab[entries - 1];
+        let g = &inp.steps[ti[l]];
+        entries[l] = g.samples as usize;
+        base[l] = g
+            .table_base
+            .wrapping_sub(inp.steps[inp.first as usize].table_base) as usize;
+        let tab = &tables[base[l]..base[l] + entries[l]];
+        total[l] = tab[entries[l] - 1];
         let (s, _) = sigma(&inp.profiles[a.profile as usize], inp.points, tau);
         goal[l] = s * total[l];
     }
     // the table searches in lockstep: `reparam`'s halvings, as many
     // passes as the longest needs (a lane already done is left as it is)
-    let (mut lo, mut hi) = ([0usize; LANES], [entries - 1; LANES]);
-    for _ in 0..passes(entries - 1) {
+    let (mut lo, mut hi) = ([0usize; LANES], entries.map(|e| e - 1));
+    for _ in 0..passes(hi.into_iter().max().unwrap_or(0)) {
         for l in 0..LANES {
             let go = hi[l] - lo[l] > 1;
             let mid = (lo[l] + hi[l]) / 2;
@@ -405,8 +409,8 @@ fn lanes(
         } else {
             0.0
         };
-        t0[l] = grid_time(tracks, inp.steps, inp.entries, ti[l], lo[l] as u32);
-        t1[l] = grid_time(tracks, inp.steps, inp.entries, ti[l], lo[l] as u32 + 1);
+        t0[l] = grid_time(tracks, inp.steps, ti[l], lo[l] as u32);
+        t1[l] = grid_time(tracks, inp.steps, ti[l], lo[l] as u32 + 1);
         width[l] = time_diff(t1[l].0, t1[l].1, t0[l].0, t0[l].1);
         d[l] = frac[l] * width[l];
     }
@@ -591,8 +595,7 @@ mod tests {
             .unwrap()
             .with_up(glam::DVec3::new(0.3, 0.2, 1.0))
             .unwrap();
-            let steps = c.batch().grid_steps(table + 1).unwrap();
-            let inp = c.sample_inputs(&steps);
+            let inp = c.sample_inputs();
             for time in [-4.0, 0.0, 0.37, 2.5, 7.9, 1e3 + 0.1] {
                 let frame = c.frame(time);
                 let n = agents.len();

@@ -5,7 +5,8 @@
 use super::eval::{Sample, eval_track, find_segment, grid_time, norm, segment_eval, time_diff};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE, PackedAgent,
-    PackedFrame, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack, SIDE_PLANE, SIDE_UP,
+    PackedFrame, PackedGrid, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack,
+    SIDE_PLANE, SIDE_UP,
 };
 use glam::{Vec3, Vec4};
 use std::f32::consts::PI;
@@ -181,14 +182,14 @@ pub struct SampleInputs<'a> {
     pub tracks: &'a [PackedTrack],
     /// Segments (of the chunk).
     pub segments: &'a [PackedSegment],
-    /// Grid spacing for `entries` samples per track.
-    pub steps: &'a [[f32; 2]],
-    /// Tables, `entries` per track, from track `first` on.
+    /// Each track's grid: spacing, table entries (K + 1) and the table's
+    /// start ([`crate::Batch::grids_sized`]).
+    pub steps: &'a [PackedGrid],
+    /// Tables, from track `first` on: track `j`'s at
+    /// `steps[j].table_base − steps[first].table_base`.
     pub tables: &'a [f32],
     /// First track of `tables`.
     pub first: u32,
-    /// Entries per table (K + 1).
-    pub entries: u32,
     /// Profiles.
     pub profiles: &'a [PackedProfile],
     /// Profile table points.
@@ -211,8 +212,11 @@ pub struct Motion {
 
 /// WGSL `reparam`: track `ti` at τ under profile `profile`.
 pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motion {
-    let entries = inp.entries as usize;
-    let base = (ti - inp.first as usize) * entries;
+    let g = &inp.steps[ti];
+    let entries = g.samples as usize;
+    let base = g
+        .table_base
+        .wrapping_sub(inp.steps[inp.first as usize].table_base) as usize;
     let tab = &inp.tables[base..base + entries];
     let total = tab[entries - 1];
     let (s, s_dot) = sigma(&inp.profiles[profile], inp.points, tau);
@@ -232,8 +236,8 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motio
     } else {
         0.0
     };
-    let t0 = grid_time(inp.tracks, inp.steps, inp.entries, ti, lo as u32);
-    let t1 = grid_time(inp.tracks, inp.steps, inp.entries, ti, lo as u32 + 1);
+    let t0 = grid_time(inp.tracks, inp.steps, ti, lo as u32);
+    let t1 = grid_time(inp.tracks, inp.steps, ti, lo as u32 + 1);
     let width = time_diff(t1.0, t1.1, t0.0, t0.1);
     let mut d = frac * width;
     if inp.newton > 0 && total > 0.0 {
@@ -413,7 +417,8 @@ pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame) -> Vec4 
 /// `derivs` when `velocity`).
 ///
 /// Errors: [`crate::Error::BadQuery`], [`crate::Error::NonFiniteQuery`],
-/// [`crate::Error::BadProfile`], [`crate::Error::TooManySamples`].
+/// [`crate::Error::BadProfile`], [`crate::Error::TooManySamples`],
+/// [`crate::Error::Usage`] for tables of another length.
 pub fn samples(
     batch: &crate::Batch,
     tables: &[f32],
@@ -423,17 +428,40 @@ pub fn samples(
     newton: u32,
     velocity: bool,
 ) -> crate::Result<crate::Samples> {
-    let entries = k.max(1) + 1;
-    let steps = batch.grid_steps(entries)?;
+    let grids = batch.grids(k.max(1) + 1)?;
+    samples_on(batch, &grids, tables, profiles, queries, (newton, velocity))
+}
+
+/// [`samples`] on tables of any size per track: `grids` from
+/// [`crate::Batch::grids_sized`], `tables` from
+/// [`crate::cpu::arclen::tables_on`] on them.
+///
+/// Errors: those of [`samples`].
+pub fn samples_on(
+    batch: &crate::Batch,
+    grids: &[PackedGrid],
+    tables: &[f32],
+    profiles: &[crate::Profile],
+    queries: &[PackedSampleQuery],
+    (newton, velocity): (u32, bool),
+) -> crate::Result<crate::Samples> {
+    let entries: usize = grids.iter().map(|g| g.samples as usize).sum();
+    if grids.len() != batch.len() || tables.len() != entries {
+        return Err(crate::Error::Usage(format!(
+            "{} table entries on {} grids for {} tracks: expected {entries}, one grid a track",
+            tables.len(),
+            grids.len(),
+            batch.len()
+        )));
+    }
     let (p, points) = crate::packed::pack_profiles(profiles)?;
     crate::packed::check_sample_queries(queries, batch.len(), p.len())?;
     let inp = SampleInputs {
         tracks: &batch.tracks,
         segments: &batch.segments,
-        steps: &steps,
+        steps: grids,
         tables,
         first: 0,
-        entries: entries as u32,
         profiles: &p,
         points: &points,
         newton: newton.min(255),

@@ -27,6 +27,7 @@ use super::defs::{
 };
 use super::emit::{emitter_count, emitter_draws};
 use super::{Agent, Attribute, Crowd};
+use crate::arclen::{AutoTable, TableSize};
 use crate::error::{Error, Result};
 use crate::json::{self, Ctx, Entries, offset_of};
 use crate::track::Track;
@@ -175,7 +176,17 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         }
         Ok(Some(n))
     };
-    let table = bounded(doc.table, "table", 1, u32::MAX as u64 - 1)?.map(|n| n as usize);
+    let table = match doc.table {
+        Some(raw)
+            if !raw
+                .get()
+                .trim_start()
+                .starts_with(|c: char| c.is_ascii_digit()) =>
+        {
+            Some(auto_table(&cx, src, raw)?)
+        }
+        raw => bounded(raw, "table", 1, u32::MAX as u64 - 1)?.map(|n| TableSize::Fixed(n as usize)),
+    };
     let newton = bounded(doc.newton, "newton", 0, 255)?.map(|n| n as u32);
     emitted_total(&cx, src, doc.agents.len(), &doc.emitters)?;
     let mut p = Parser {
@@ -209,6 +220,53 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         p.emitter(i, raw)?;
     }
     p.finish(doc.up, table, newton)
+}
+
+/// `"table": "auto"` (each path's count chosen by
+/// [`crate::arclen::auto_intervals`] with [`AutoTable::default`]) or
+/// `"table": {"tolerance": 1e-7, "min": 8, "cap": 4096}` (the same with
+/// any of those set), at its place in the file when it is neither.
+fn auto_table(cx: &Ctx, src: &str, raw: &RawValue) -> Result<TableSize> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Rule {
+        tolerance: Option<f64>,
+        min: Option<usize>,
+        cap: Option<usize>,
+    }
+    let at = offset_of(src, raw);
+    let why = "table: expected a number of intervals (1 to 4294967294), \"auto\", or {\"tolerance\": .., \"min\": .., \"cap\": ..}";
+    let mut rule = AutoTable::default();
+    if raw.get().trim_start().starts_with('{') {
+        let r: Rule = serde_json::from_str(raw.get()).map_err(|e| cx.serde(at, e, "table"))?;
+        rule.tolerance = r.tolerance.unwrap_or(rule.tolerance);
+        rule.min = r.min.unwrap_or(rule.min);
+        rule.cap = r.cap.unwrap_or(rule.cap);
+    } else if serde_json::from_str::<String>(raw.get()).ok().as_deref() != Some("auto") {
+        return Err(cx.at(at, why.into(), None));
+    }
+    if !(rule.tolerance.is_finite() && rule.tolerance > 0.0) {
+        return Err(cx.at(
+            at,
+            format!(
+                "table tolerance {}: expected a finite number > 0",
+                rule.tolerance
+            ),
+            None,
+        ));
+    }
+    let most = crate::packed::batch::MAX_GRID_SAMPLES - 1;
+    if !(1..=rule.cap).contains(&rule.min) || rule.cap > most {
+        return Err(cx.at(
+            at,
+            format!(
+                "table min {} and cap {}: expected 1 <= min <= cap <= {most}",
+                rule.min, rule.cap
+            ),
+            None,
+        ));
+    }
+    Ok(TableSize::Auto(rule))
 }
 
 /// The agents a file makes, counted before any is made: the explicit ones
@@ -632,7 +690,7 @@ impl Parser<'_> {
     fn finish(
         self,
         up: Option<[f64; 3]>,
-        table: Option<usize>,
+        table: Option<TableSize>,
         newton: Option<u32>,
     ) -> Result<CrowdFile> {
         let cx = self.cx;
@@ -645,11 +703,11 @@ impl Parser<'_> {
             ));
         }
         let (made_at, path_at, index) = (&self.made_at, &self.path_at, &self.paths.index);
-        let crowd = Crowd::with_options(
+        let crowd = Crowd::with_table(
             self.paths.items,
             self.profiles.items,
             self.agents,
-            table.unwrap_or(Crowd::DEFAULT_TABLE),
+            table.unwrap_or(TableSize::Fixed(Crowd::DEFAULT_TABLE)),
             newton.unwrap_or(Crowd::DEFAULT_NEWTON),
         )
         .and_then(|c| c.with_up(up))

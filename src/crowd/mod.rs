@@ -12,15 +12,15 @@ pub use file::{CrowdFile, Source};
 pub use frames::{Frame, Frames};
 pub use particles::{Attribute, Particles};
 
-use crate::arclen::{self, ArcTable, Path};
+use crate::arclen::{self, ArcTable, AutoChoice, Path, TableSize};
 use crate::cpu::fast::Threads;
 use crate::cpu::lanes::crowd_agents;
 use crate::cpu::sample::SampleInputs;
 use crate::error::{Error, Result, try_vec, zeroed};
 use crate::packed::batch::{Batch, Samples};
 use crate::packed::layout::{
-    LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, PackedAgent, PackedFrame, PackedProfile,
-    SIDE_NONE, SIDE_PLANE, SIDE_UP, split, split_short,
+    LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, PackedAgent, PackedFrame, PackedGrid,
+    PackedProfile, SIDE_NONE, SIDE_PLANE, SIDE_UP, split, split_short,
 };
 use crate::packed::pack_profiles;
 use crate::track::Track;
@@ -110,9 +110,12 @@ pub struct Crowd {
     paths: Vec<Track>,
     profiles: Vec<Profile>,
     agents: Vec<Agent>,
-    table_size: usize,
+    table: TableSize,
+    intervals: Vec<usize>,
+    choices: Vec<AutoChoice>,
     newton: u32,
     batch: Batch,
+    grids: Vec<PackedGrid>,
     tables: Vec<f32>,
     packed_profiles: (Vec<PackedProfile>, Vec<[f32; 2]>),
     up: DVec3,
@@ -123,7 +126,10 @@ impl Crowd {
     /// step agents are within 1e-6 of the path's length of the exact
     /// constant-speed position in f32 (tested: 4.6e-7) even on paths that
     /// slow to 1% of their mean speed inside an interval (64 intervals:
-    /// 1.8e-4 there; see docs/velocity.md). 1 KiB of table per path.
+    /// 1.8e-4 there; see docs/velocity.md). 1 KiB of table per path. A
+    /// path with a sharp turn inside one interval can need more (about 5%
+    /// of random Catmull-Rom paths with keys in ±3 measured above 1e-6):
+    /// [`TableSize::Auto`] sizes each path's table to the error.
     pub const DEFAULT_TABLE: usize = 256;
     /// Newton steps per sample by default.
     pub const DEFAULT_NEWTON: u32 = 1;
@@ -150,12 +156,13 @@ impl Crowd {
     }
 
     /// As [`Crowd::new`] with `table_size` intervals per arc-length table
-    /// (1 to `u32::MAX − 1`) and `newton` Newton steps per sample (0 to
-    /// 255).
+    /// (1 to `u32::MAX − 1`; a grid holds at most
+    /// [`crate::packed::batch::MAX_GRID_SAMPLES`] entries) and `newton`
+    /// Newton steps per sample (0 to 255).
     ///
     /// Errors: those of [`Crowd::new`], and [`Error::Usage`] for a table
     /// size or a number of Newton steps outside those ranges (never
-    /// clamped into them).
+    /// clamped into them), [`Error::TooManySamples`] past the grid's.
     pub fn with_options(
         paths: Vec<Track>,
         profiles: Vec<Profile>,
@@ -163,9 +170,37 @@ impl Crowd {
         table_size: usize,
         newton: u32,
     ) -> Result<Self> {
-        if !(1..u32::MAX as usize).contains(&table_size) {
+        Self::with_table(
+            paths,
+            profiles,
+            agents,
+            TableSize::Fixed(table_size),
+            newton,
+        )
+    }
+
+    /// As [`Crowd::with_options`] with the table's size fixed or, with
+    /// [`TableSize::Auto`], chosen per path ([`arclen::auto_intervals`]
+    /// with this `newton`, on all of rayon's threads): the choices are in
+    /// [`Crowd::auto_choices`].
+    ///
+    /// Errors: those of [`Crowd::with_options`], and those of
+    /// [`arclen::auto_intervals`] for its rule (a cap past the grid's
+    /// entries is [`Error::Usage`]).
+    pub fn with_table(
+        paths: Vec<Track>,
+        profiles: Vec<Profile>,
+        agents: Vec<Agent>,
+        table: TableSize,
+        newton: u32,
+    ) -> Result<Self> {
+        let biggest = match table {
+            TableSize::Fixed(k) => k,
+            TableSize::Auto(rule) => rule.cap,
+        };
+        if !(1..u32::MAX as usize).contains(&biggest) {
             return Err(Error::Usage(format!(
-                "table size {table_size}: expected 1 to {} intervals",
+                "table size {biggest}: expected 1 to {} intervals",
                 u32::MAX - 1
             )));
         }
@@ -174,53 +209,48 @@ impl Crowd {
                 "{newton} Newton steps: expected 0 to 255"
             )));
         }
-        for (i, a) in agents.iter().enumerate() {
-            let bad = |why: String| Err(Error::BadAgent { agent: i, why });
-            if a.path as usize >= paths.len() {
-                return bad(format!("path {} of {}", a.path, paths.len()));
-            }
-            if a.profile as usize >= profiles.len() {
-                return bad(format!("profile {} of {}", a.profile, profiles.len()));
-            }
-            if !(a.start.is_finite() && a.start.abs() <= MAX_TIME) {
-                return bad(format!(
-                    "start {} is not a number of magnitude at most {MAX_TIME:e}",
-                    a.start
-                ));
-            }
-            if !(a.duration.is_finite() && (Self::MIN_DURATION..=MAX_TIME).contains(&a.duration)) {
-                return bad(format!(
-                    "duration {} is not a number from {:e} to {MAX_TIME:e}",
-                    a.duration,
-                    Self::MIN_DURATION
-                ));
-            }
-            if !(a.offset.is_finite() && (a.offset as f32).is_finite()) {
-                return bad(format!("offset {} is not a number f32 holds", a.offset));
-            }
-            let dim = paths[a.path as usize].dim();
-            if a.offset != 0.0 && !(dim == 2 || dim == 3) {
-                return bad(format!(
-                    "offset {} on path {}, which has {dim} component{}: offsets need a 2-D or 3-D path",
-                    a.offset,
-                    a.path,
-                    if dim == 1 { "" } else { "s" }
-                ));
-            }
-        }
+        check_agents(&paths, &profiles, &agents)?;
         let packed_profiles = pack_profiles(&profiles)?;
         let batch = Batch::from_tracks(&paths)?;
-        let tables = crate::cpu::arclen::tables_threads(&batch, table_size, Threads::All)?;
+        let (intervals, choices) = match table {
+            TableSize::Fixed(k) => (vec![k; paths.len()], vec![]),
+            TableSize::Auto(rule) => {
+                let choices = paths
+                    .par_iter()
+                    .map(|p| arclen::auto_intervals(p, newton as usize, rule))
+                    .collect::<Result<Vec<_>>>()?;
+                (choices.iter().map(|c| c.intervals).collect(), choices)
+            }
+        };
+        let entries: Vec<usize> = intervals.iter().map(|k| k + 1).collect();
+        let grids = batch.grids_sized(&entries)?;
+        let tables = crate::cpu::arclen::tables_on(&batch, &grids, Threads::All)?;
         Ok(Self {
             paths,
             profiles,
             agents,
-            table_size,
+            table,
+            intervals,
+            choices,
             newton,
             batch,
+            grids,
             tables,
             packed_profiles,
             up: DVec3::Y,
+        })
+    }
+
+    /// The same crowd (paths, profiles, tables, up vector) with other
+    /// agents: a part of a crowd to evaluate on its own, without building
+    /// or choosing its tables again.
+    ///
+    /// Errors: those of [`Crowd::new`] for the agents.
+    pub fn with_agents(&self, agents: Vec<Agent>) -> Result<Self> {
+        check_agents(&self.paths, &self.profiles, &agents)?;
+        Ok(Self {
+            agents,
+            ..self.clone()
         })
     }
 
@@ -300,9 +330,28 @@ impl Crowd {
     pub fn agents(&self) -> &[Agent] {
         &self.agents
     }
-    /// Table intervals per path.
-    pub fn table_size(&self) -> usize {
-        self.table_size
+    /// How the table sizes were set.
+    pub fn table(&self) -> TableSize {
+        self.table
+    }
+    /// Table intervals of each path (with [`TableSize::Fixed`], all the
+    /// same).
+    pub fn table_intervals(&self) -> &[usize] {
+        &self.intervals
+    }
+    /// With [`TableSize::Auto`], what was chosen for each path and the
+    /// error measured with it; empty with [`TableSize::Fixed`].
+    pub fn auto_choices(&self) -> &[AutoChoice] {
+        &self.choices
+    }
+    /// Each path's grid and the start of its table in [`Crowd::tables`].
+    pub fn grids(&self) -> &[PackedGrid] {
+        &self.grids
+    }
+    /// The f32 arc-length tables, path after path
+    /// ([`crate::cpu::arclen::tables_on`] on [`Crowd::grids`]).
+    pub fn tables(&self) -> &[f32] {
+        &self.tables
     }
     /// Newton steps per sample.
     pub fn newton(&self) -> u32 {
@@ -427,16 +476,14 @@ impl Crowd {
         self.eval_cpu_threads(time, Threads::One)
     }
 
-    /// What the CPU mirror of the `crowd` stage reads; `steps` from
-    /// `self.batch().grid_steps(self.table_size() + 1)`.
-    pub(crate) fn sample_inputs<'a>(&'a self, steps: &'a [[f32; 2]]) -> SampleInputs<'a> {
+    /// What the CPU mirror of the `crowd` stage reads.
+    pub(crate) fn sample_inputs(&self) -> SampleInputs<'_> {
         SampleInputs {
             tracks: &self.batch.tracks,
             segments: &self.batch.segments,
-            steps,
+            steps: &self.grids,
             tables: &self.tables,
             first: 0,
-            entries: (self.table_size + 1) as u32,
             profiles: &self.packed_profiles.0,
             points: &self.packed_profiles.1,
             newton: self.newton,
@@ -450,8 +497,7 @@ impl Crowd {
     /// [`crate::gpu::Gpu::crowd`] answers the same), [`Error::HostMemory`].
     pub fn eval_cpu_threads(&self, time: f64, threads: Threads) -> Result<Samples> {
         check_frame_time(time)?;
-        let steps = self.batch.grid_steps(self.table_size + 1)?;
-        let inp = self.sample_inputs(&steps);
+        let inp = self.sample_inputs();
         let frame = self.frame(time);
         let agents = self.gpu_agents()?;
         let n = agents.len();
@@ -488,6 +534,45 @@ impl Crowd {
         }
         Ok(Samples { values, derivs })
     }
+}
+
+/// [`Crowd::new`]'s checks of the agents against the paths and profiles.
+fn check_agents(paths: &[Track], profiles: &[Profile], agents: &[Agent]) -> Result<()> {
+    for (i, a) in agents.iter().enumerate() {
+        let bad = |why: String| Err(Error::BadAgent { agent: i, why });
+        if a.path as usize >= paths.len() {
+            return bad(format!("path {} of {}", a.path, paths.len()));
+        }
+        if a.profile as usize >= profiles.len() {
+            return bad(format!("profile {} of {}", a.profile, profiles.len()));
+        }
+        if !(a.start.is_finite() && a.start.abs() <= MAX_TIME) {
+            return bad(format!(
+                "start {} is not a number of magnitude at most {MAX_TIME:e}",
+                a.start
+            ));
+        }
+        if !(a.duration.is_finite() && (Crowd::MIN_DURATION..=MAX_TIME).contains(&a.duration)) {
+            return bad(format!(
+                "duration {} is not a number from {:e} to {MAX_TIME:e}",
+                a.duration,
+                Crowd::MIN_DURATION
+            ));
+        }
+        if !(a.offset.is_finite() && (a.offset as f32).is_finite()) {
+            return bad(format!("offset {} is not a number f32 holds", a.offset));
+        }
+        let dim = paths[a.path as usize].dim();
+        if a.offset != 0.0 && !(dim == 2 || dim == 3) {
+            return bad(format!(
+                "offset {} on path {}, which has {dim} component{}: offsets need a 2-D or 3-D path",
+                a.offset,
+                a.path,
+                if dim == 1 { "" } else { "s" }
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A crowd frame time must be finite and at most [`MAX_TIME`] in

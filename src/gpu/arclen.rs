@@ -22,29 +22,47 @@ impl Gpu {
     ///
     /// Errors: [`Error::TooManySamples`], [`Error::OutOfMemory`], [`Error::Gpu`].
     pub fn build_tables(&self, batch: &GpuBatch, k: usize) -> Result<GpuTables> {
-        let entries = k.max(1) + 1;
-        let steps = batch.host.grid_steps(entries)?;
-        let per_chunk = (self.limits.max_queries / entries).max(1);
+        self.build_tables_sized(batch, &vec![k.max(1); batch.host.len()])
+    }
+
+    /// As [`Gpu::build_tables`] with `intervals[j]` intervals (at least 1)
+    /// on track `j`: each track's table on its own grid
+    /// ([`crate::Batch::grids_sized`]; with [`Mapping::Runs`] a dispatch
+    /// takes the serial kernel while every table of it has at most
+    /// [`SERIAL_ENTRIES`] entries).
+    ///
+    /// Errors: those of [`Gpu::build_tables`], and [`Error::Usage`] for a
+    /// count of 0 or not one count per track.
+    pub fn build_tables_sized(&self, batch: &GpuBatch, intervals: &[usize]) -> Result<GpuTables> {
+        let entries: Vec<usize> = intervals.iter().map(|&k| k.saturating_add(1)).collect();
+        if intervals.contains(&0) {
+            return Err(Error::Usage("a table of 0 intervals".into()));
+        }
+        let grids = batch.host.grids_sized(&entries)?;
         let mut tables = GpuTables {
             chunks: vec![],
-            entries,
+            entries: entries.clone(),
             tracks: batch.host.len(),
         };
         let mut enc = self.device.create_command_encoder(&Default::default());
         for (ci, chunk) in batch.chunks.iter().enumerate() {
             let step_buf = self.buffer_init(
-                "table steps",
-                bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
+                "table grids",
+                bytemuck::cast_slice(&grids[chunk.tracks.clone()]),
                 wgpu::BufferUsages::STORAGE,
             )?;
-            for (first, count) in pieces(chunk.tracks.len(), per_chunk) {
+            for (first, count) in
+                table_pieces(&entries[chunk.tracks.clone()], self.limits.max_queries)
+            {
+                let global = chunk.tracks.start + first..chunk.tracks.start + first + count;
+                let len: usize = entries[global.clone()].iter().sum();
+                let longest = entries[global.clone()].iter().copied().max().unwrap_or(1);
                 let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
-                let table =
-                    self.buffer("arc-length tables", (count * entries * 4) as u64, usage)?;
+                let table = self.buffer("arc-length tables", (len * 4) as u64, usage)?;
                 let params = PackedParams {
                     count: count as u32,
                     first: first as u32,
-                    samples: entries as u32,
+                    samples: longest as u32,
                     flags: 0,
                     ..Default::default()
                 };
@@ -57,7 +75,7 @@ impl Gpu {
                 ];
                 // one workgroup per table, or one invocation per table
                 // while the tables are short (see SERIAL_ENTRIES)
-                let serial = self.mapping == Mapping::Runs && entries <= SERIAL_ENTRIES;
+                let serial = self.mapping == Mapping::Runs && longest <= SERIAL_ENTRIES;
                 let stage = if serial {
                     Stage::TablesSerial
                 } else {
@@ -74,11 +92,11 @@ impl Gpu {
                     count,
                     per_workgroup,
                 )?;
-                let start = chunk.tracks.start + first;
                 tables.chunks.push(TableChunk {
                     batch_chunk: ci,
                     local_first: first,
-                    tracks: start..start + count,
+                    tracks: global,
+                    len,
                     table,
                     steps: step_buf.clone(),
                 });
@@ -88,12 +106,13 @@ impl Gpu {
         Ok(tables)
     }
 
-    /// Reads tables back: `k + 1` cumulative lengths per track, track after track.
+    /// Reads tables back: each track's entries ([`GpuTables::entries`]),
+    /// track after track.
     pub fn read_tables(&self, tables: &GpuTables) -> Result<Vec<f32>> {
         let bufs: Vec<(&wgpu::Buffer, u64)> = tables
             .chunks
             .iter()
-            .map(|c| (&c.table, (c.tracks.len() * tables.entries * 4) as u64))
+            .map(|c| (&c.table, (c.len * 4) as u64))
             .collect();
         let bytes = self.read_buffers(&bufs)?;
         Ok(bytes
@@ -101,4 +120,24 @@ impl Gpu {
             .flat_map(|b| bytemuck::cast_slice::<u8, f32>(b).iter().copied())
             .collect())
     }
+}
+
+/// Consecutive runs `(first, count)` of the tracks whose tables (of
+/// `entries` each) hold at most `most` entries together (a track whose
+/// table alone is longer gets a run of its own).
+fn table_pieces(entries: &[usize], most: usize) -> Vec<(usize, usize)> {
+    let mut out = vec![];
+    let (mut first, mut sum) = (0, 0usize);
+    for (j, &e) in entries.iter().enumerate() {
+        if j > first && sum + e > most {
+            out.push((first, j - first));
+            first = j;
+            sum = 0;
+        }
+        sum += e;
+    }
+    if first < entries.len() {
+        out.push((first, entries.len() - first));
+    }
+    out
 }

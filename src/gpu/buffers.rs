@@ -6,11 +6,11 @@ impl Gpu {
     /// The grid steps of `chunk`'s tracks, uploaded.
     pub(super) fn chunk_steps(
         &self,
-        steps: &[[f32; 2]],
+        steps: &[layout::PackedGrid],
         chunk: &TrackChunk,
     ) -> Result<wgpu::Buffer> {
         self.buffer_init(
-            "grid steps",
+            "grids",
             bytemuck::cast_slice(&steps[chunk.tracks.clone()]),
             wgpu::BufferUsages::STORAGE,
         )

@@ -280,7 +280,11 @@ impl Gpu {
         attributes: Option<Vec<usize>>,
     ) -> Result<GpuCrowd> {
         let batch = self.upload(batch)?;
-        let tables = self.build_tables(&batch, crowd.table_size())?;
+        // the paths' tables as the crowd chose them; the particle attribute
+        // tracks after them are evaluated, never inverted: one interval
+        let mut intervals = crowd.table_intervals().to_vec();
+        intervals.resize(batch.host.len(), 1);
+        let tables = self.build_tables_sized(&batch, &intervals)?;
         let profiles = self.upload_profiles(crowd.profiles())?;
         let ranges: Vec<std::ops::Range<usize>> =
             tables.chunks.iter().map(|c| c.tracks.clone()).collect();
@@ -642,7 +646,6 @@ impl Gpu {
             let pbuf = self.params_buffer(PackedParams {
                 count: n as u32,
                 first: tc.local_first as u32,
-                samples: crowd.tables.entries as u32,
                 flags: param_flags(false, crowd.newton) | slots,
                 base,
                 ..Default::default()

@@ -10,7 +10,7 @@ impl Gpu {
     ///
     /// Errors: [`Error::TooManySamples`], [`Error::OutOfMemory`], [`Error::Gpu`].
     pub fn grid(&self, batch: &GpuBatch, samples: usize, derivative: bool) -> Result<GpuOutput> {
-        let steps = batch.host.grid_steps(samples)?;
+        let steps = batch.host.grids(samples)?;
         self.check_output(batch.host.len() * samples, derivative)?;
         let mut out = GpuOutput {
             chunks: vec![],
@@ -42,7 +42,7 @@ impl Gpu {
     pub(super) fn grid_jobs<'a>(
         &self,
         batch: &'a GpuBatch,
-        steps: &[[f32; 2]],
+        steps: &[layout::PackedGrid],
         samples: usize,
         derivative: bool,
     ) -> Result<Vec<GridJob<'a>>> {

@@ -266,14 +266,14 @@ pub struct GpuTiming {
 /// Arc-length tables kept on the GPU ([`Gpu::build_tables`]).
 pub struct GpuTables {
     chunks: Vec<TableChunk>,
-    entries: usize,
+    entries: Vec<usize>,
     tracks: usize,
 }
 
 impl GpuTables {
-    /// Entries per track (K + 1).
-    pub fn entries(&self) -> usize {
-        self.entries
+    /// Entries of each track's table (K + 1), track after track.
+    pub fn entries(&self) -> &[usize] {
+        &self.entries
     }
 }
 
@@ -284,6 +284,8 @@ struct TableChunk {
     local_first: usize,
     /// Tracks, as batch indices.
     tracks: std::ops::Range<usize>,
+    /// Entries of its tables together.
+    len: usize,
     table: wgpu::Buffer,
     steps: wgpu::Buffer,
 }

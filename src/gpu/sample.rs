@@ -54,7 +54,7 @@ impl Gpu {
                 out.chunks.push(self.sample_stage(
                     &mut enc,
                     Stage::Sample,
-                    (chunk, tc, tables.entries, profiles),
+                    (chunk, tc, profiles),
                     (&qbuf, None),
                     (velocity, newton),
                     order.slice(first..first + count),
@@ -68,13 +68,13 @@ impl Gpu {
     /// One dispatch of a sample-layout stage (`sample` or `crowd`) over
     /// the inputs in `input.0` (sample queries or agents; `input.1` the
     /// crowd's frame) of table chunk `tc` on segment chunk `chunk`, with
-    /// `entries` per table and the uploaded `profiles`: new output buffers
+    /// the uploaded `profiles`: new output buffers
     /// (derivatives when asked), recorded as the output chunk at `indices`.
     pub(super) fn sample_stage(
         &self,
         enc: &mut wgpu::CommandEncoder,
         stage: Stage,
-        (chunk, tc, entries, profiles): (&TrackChunk, &TableChunk, usize, &GpuProfiles),
+        (chunk, tc, profiles): (&TrackChunk, &TableChunk, &GpuProfiles),
         input: (&wgpu::Buffer, Option<&wgpu::Buffer>),
         (derivative, newton): (bool, u32),
         indices: ChunkIndices,
@@ -84,7 +84,6 @@ impl Gpu {
         let params = PackedParams {
             count: n as u32,
             first: tc.local_first as u32,
-            samples: entries as u32,
             flags: param_flags(derivative, newton),
             ..Default::default()
         };

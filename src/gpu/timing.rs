@@ -75,7 +75,7 @@ impl Gpu {
     /// [`Gpu::grid`] (in the current [`Mapping`], values only) into
     /// buffers allocated once.
     pub fn time_grid(&self, batch: &GpuBatch, samples: usize, repeats: usize) -> Result<GpuTiming> {
-        let steps = batch.host.grid_steps(samples)?;
+        let steps = batch.host.grids(samples)?;
         let mut jobs = vec![];
         for job in self.grid_jobs(batch, &steps, samples, false)? {
             let (values, _) = self.out_buffers(job.outputs.len(), false)?;

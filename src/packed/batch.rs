@@ -5,9 +5,9 @@
 use crate::error::{At, Error, Result};
 use crate::interp::Interpolation;
 use crate::packed::layout::{
-    EXTRAP_CLAMP, EXTRAP_LINEAR, MAX_TIME, NO_SLOW_POINT, PackedQuery, PackedSegment, PackedTrack,
-    QUERY_REVERSED, ROT_CUBIC, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP, split,
-    split_step,
+    EXTRAP_CLAMP, EXTRAP_LINEAR, MAX_TIME, NO_SLOW_POINT, PackedGrid, PackedQuery, PackedSegment,
+    PackedTrack, QUERY_REVERSED, ROT_CUBIC, ROT_NLERP, ROT_SHIFT, ROT_SLERP, ROT_SQUAD, TRACK_STEP,
+    split, split_step,
 };
 use crate::rotation::{RotationInterpolation, RotationTrack};
 use crate::track::{Extrapolation, Track, wrap_time};
@@ -304,29 +304,66 @@ impl Batch {
         }
     }
 
-    /// Per-track grid spacing as split two-floats ([`split_step`]).
+    /// Every track's grid of `samples` times ([`PackedGrid`]): the spacing
+    /// as a split two-float ([`split_step`]), and the tables of `samples`
+    /// entries laid out track after track.
     ///
     /// Errors: [`Error::TooManySamples`] past [`MAX_GRID_SAMPLES`].
-    pub fn grid_steps(&self, samples: usize) -> Result<Vec<[f32; 2]>> {
-        if samples > MAX_GRID_SAMPLES {
-            return Err(Error::TooManySamples {
-                samples,
-                max: MAX_GRID_SAMPLES,
-            });
+    pub fn grids(&self, samples: usize) -> Result<Vec<PackedGrid>> {
+        self.grids_of(|_| samples)
+    }
+
+    /// As [`Batch::grids`] with `samples[j]` grid times on track `j` (table
+    /// entries: `K + 1` for `K` intervals), each table starting where the
+    /// one before ends.
+    ///
+    /// Errors: [`Error::Usage`] when `samples` does not have one count per
+    /// track or a count is 0; [`Error::TooManySamples`] past
+    /// [`MAX_GRID_SAMPLES`].
+    pub fn grids_sized(&self, samples: &[usize]) -> Result<Vec<PackedGrid>> {
+        if samples.len() != self.len() {
+            return Err(Error::Usage(format!(
+                "{} grid sizes for {} tracks",
+                samples.len(),
+                self.len()
+            )));
         }
-        Ok(self
-            .info
+        if let Some(j) = samples.iter().position(|&n| n == 0) {
+            return Err(Error::Usage(format!("track {j}: a grid of 0 samples")));
+        }
+        self.grids_of(|j| samples[j])
+    }
+
+    fn grids_of(&self, samples: impl Fn(usize) -> usize) -> Result<Vec<PackedGrid>> {
+        let mut base = 0u32;
+        self.info
             .iter()
-            .map(|i| {
-                let step = if samples > 1 {
-                    (i.tn - i.t0) / (samples - 1) as f64
+            .enumerate()
+            .map(|(j, i)| {
+                let n = samples(j);
+                if n > MAX_GRID_SAMPLES {
+                    return Err(Error::TooManySamples {
+                        samples: n,
+                        max: MAX_GRID_SAMPLES,
+                    });
+                }
+                let step = if n > 1 {
+                    (i.tn - i.t0) / (n - 1) as f64
                 } else {
                     0.0
                 };
-                let (hi, lo) = split_step(step, samples as u32);
-                [hi, lo]
+                let (step_hi, step_lo) = split_step(step, n as u32);
+                let g = PackedGrid {
+                    step: [step_hi, step_lo],
+                    samples: n as u32,
+                    table_base: base,
+                };
+                // (wrapping: a stage's offsets are differences within one
+                // table buffer, which fits in u32)
+                base = base.wrapping_add(n as u32);
+                Ok(g)
             })
-            .collect())
+            .collect()
     }
 
     /// Packs queries: the time becomes relative to the track's first key,

@@ -14,6 +14,7 @@
 //! | [`PackedSampleQuery`] | `SampleQuery` | 16 | 4 |
 //! | [`PackedAgent`] | `Agent` | 52 | 4 |
 //! | [`PackedFrame`] | `Frame` (uniform) | 32 | 16 |
+//! | [`PackedGrid`] | `Grid` | 16 | 4 |
 //! | [`CrowdInstance`] | two `vec4<f32>` (the crowd frame's output) | 32 | 4 |
 //!
 //! Values travel as `[f32; 4]` (WGSL `vec4<f32>`, 16-byte aligned); no
@@ -319,6 +320,26 @@ pub const SIDE_PLANE: u32 = 1;
 /// WGSL `Agent.side`: a 3-D path, offset along `up × h / |up × h|` (none
 /// where the heading is along `up`).
 pub const SIDE_UP: u32 = 2;
+
+/// One track's sample grid (WGSL `Grid`): the spacing of its grid times,
+/// how many there are, and where its arc-length table starts
+/// ([`crate::packed::Batch::grids_sized`]). The eval stage reads the spacing and
+/// the count; the table stages also the start.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Pod, Zeroable)]
+pub struct PackedGrid {
+    /// The spacing `(t_n − t_0)/(samples − 1)` as a two-float `[hi, lo]`
+    /// whose high part has few enough bits that `k · hi` is exact for
+    /// every sample `k` ([`split_step`]); 0 for one sample.
+    pub step: [f32; 2],
+    /// Grid samples (table entries, `K + 1` for `K` intervals), at least 1.
+    pub samples: u32,
+    /// The first entry of the track's table: the sum of the earlier
+    /// tracks' samples, modulo 2³² (stages subtract the first track's
+    /// start of their dispatch, which wraps back to the offset in their
+    /// table buffer).
+    pub table_base: u32,
+}
 
 /// A crowd dispatch's frame time (WGSL `Frame`, a uniform).
 #[repr(C)]

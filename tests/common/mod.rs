@@ -6,6 +6,7 @@ use inbetween::{Interpolation, Key, Track};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub mod hard;
 pub mod truth;
 
 /// The `inbetween` command, built by cargo for the tests.
