@@ -119,11 +119,13 @@ def sample(
     track: Track,
     frames: int,
     profile: ProfileSpec | None = None,
-    table: int = 1024,
+    table: int | Literal["auto"] = 1024,
     newton: int = 1,
     derivative: bool = False,
     device: Device | None = None,
+    table_tolerance: float = 1e-6,
 ) -> npt.NDArray[np.floating] | tuple[npt.NDArray[np.floating], npt.NDArray[np.floating]]: ...
+def table_intervals(track: Track, newton: int = 1, tolerance: float = 1e-6, cap: int = 4096) -> tuple[int, float, bool]: ...
 def load_json(path: str) -> dict[str, Track | Rotation]: ...
 def load_gltf(path: str, animation: str | None = None, normalize: bool = False, strict: bool = False) -> dict[str, Track | Rotation | list[Track]]: ...
 def bake_gltf(

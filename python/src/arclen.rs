@@ -121,21 +121,45 @@ pub(crate) fn profile_of(p: &Bound<'_, PyAny>) -> PyResult<Profile> {
 /// frames, τ = 0 … 1: float64 `(frames, dim)` from the CPU (T(s) from a
 /// uniform table of `table` intervals refined by `newton` Newton steps),
 /// float32 from the GPU (`device="gpu"` or a `Gpu`); with
-/// `derivative=True`, also the velocity per unit of τ.
+/// `derivative=True`, also the velocity per unit of τ. `table="auto"`:
+/// the count of `table_intervals(track, newton, table_tolerance)`.
 #[pyfunction]
-#[pyo3(signature = (track, frames, profile = None, table = Count(1024), newton = 1, derivative = false, device = None))]
+#[pyo3(signature = (track, frames, profile = None, table = None, newton = 1, derivative = false, device = None, table_tolerance = 1e-6))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn sample<'py>(
     py: Python<'py>,
     track: PyRef<'py, Track>,
     frames: Count,
     profile: Option<&Bound<'py, PyAny>>,
-    table: Count,
+    table: Option<&Bound<'py, PyAny>>,
     newton: u32,
     derivative: bool,
     device: Option<&Bound<'py, PyAny>>,
+    table_tolerance: f64,
 ) -> PyResult<Py<PyAny>> {
-    let (frames, table) = (frames.0, table.0);
+    let frames = frames.0;
+    let auto = match table {
+        Some(t) => t.extract::<String>().ok().filter(|s| s == "auto").is_some(),
+        None => false,
+    };
+    let table = match table {
+        None => 1024,
+        Some(_) if auto => {
+            if newton > 255 {
+                return Err(value_error(format!("newton {newton} (0 to 255)")));
+            }
+            auto_choice(&track.inner, newton, table_tolerance, 4096)?.0
+        }
+        Some(t) => t
+            .extract::<Count>()
+            .map_err(|_| {
+                pyo3::exceptions::PyTypeError::new_err(format!(
+                    "argument 'table': expected a whole number of intervals or \"auto\", got {}",
+                    t.repr().map(|r| r.to_string()).unwrap_or_default()
+                ))
+            })?
+            .0,
+    };
     let prof = match profile {
         Some(p) => profile_of(p)?,
         None => Profile::Constant,
@@ -211,4 +235,44 @@ pub(crate) fn sample<'py>(
         })
         .map_err(py_err)?;
     shaped(py, v, d, frames, dim, dim, false, derivative)
+}
+
+fn auto_choice(
+    track: &inbetween::Track,
+    newton: u32,
+    tolerance: f64,
+    cap: usize,
+) -> PyResult<(usize, f64, bool)> {
+    let rule = inbetween::arclen::AutoTable {
+        tolerance,
+        cap,
+        ..Default::default()
+    };
+    let most = inbetween::packed::batch::MAX_GRID_SAMPLES - 1;
+    if cap > most {
+        return Err(value_error(format!("cap {cap}: at most {most}")));
+    }
+    let c = inbetween::arclen::auto_intervals(track, newton as usize, rule).map_err(py_err)?;
+    Ok((c.intervals, c.error, c.capped))
+}
+
+/// The fewest arc-length table intervals (8, 16, … `cap`) with which
+/// `sample` (and a crowd's agents) land within `tolerance` of the track's
+/// length of the exact constant-speed point with `newton` Newton steps,
+/// measured on the track: `(intervals, error, capped)`, the error the
+/// largest measured with that table, `capped` whether the cap came first.
+#[pyfunction]
+#[pyo3(signature = (track, newton = 1, tolerance = 1e-6, cap = 4096))]
+pub(crate) fn table_intervals(
+    py: Python<'_>,
+    track: PyRef<'_, Track>,
+    newton: u32,
+    tolerance: f64,
+    cap: usize,
+) -> PyResult<(usize, f64, bool)> {
+    if newton > 255 {
+        return Err(value_error(format!("newton {newton} (0 to 255)")));
+    }
+    let t = track.inner.clone();
+    py.detach(|| auto_choice(&t, newton, tolerance, cap))
 }

@@ -33,6 +33,7 @@ fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(arclen::arc_length, m)?)?;
     m.add_function(wrap_pyfunction!(arclen::cubic_lengths, m)?)?;
     m.add_function(wrap_pyfunction!(arclen::sample, m)?)?;
+    m.add_function(wrap_pyfunction!(arclen::table_intervals, m)?)?;
     m.add_function(wrap_pyfunction!(gltf::load_json, m)?)?;
     m.add_function(wrap_pyfunction!(gltf::load_gltf, m)?)?;
     m.add_function(wrap_pyfunction!(gltf::bake_gltf, m)?)?;

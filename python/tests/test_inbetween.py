@@ -304,6 +304,44 @@ def test_crowd_tables_chosen_per_path_and_kept_by_pickle():
                             table=bad, **kw)
 
 
+def test_sample_table_auto_is_the_count_table_intervals_picks():
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+
+    bend = inbetween.Track([0.0, 1.0, 1.2, 3.0], [[0, 0], [1, 0], [1.1, 0.05], [0, 2]], "catmull-rom")
+    k, err, capped = inbetween.table_intervals(bend)
+    assert k in (8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096) and err <= 0.5e-6 and not capped
+    assert inbetween.table_intervals(bend, tolerance=1e-9)[0] > k
+    assert inbetween.table_intervals(bend, cap=8)[2] is (k > 8)
+    auto = inbetween.sample(bend, 41, table="auto")
+    assert np.array_equal(auto, inbetween.sample(bend, 41, table=k))
+    # against scipy: the exact constant-speed points
+    def speed(t):
+        # (a central difference inside the track: its keys bound each quad)
+        a, b = max(t - 1e-6, 0.0), min(t + 1e-6, 3.0)
+        return np.linalg.norm((np.asarray(bend(b)) - np.asarray(bend(a))) / (b - a))
+    knots = [0.0, 1.0, 1.2, 3.0]
+    pieces = [quad(speed, a, b, epsabs=1e-12, limit=200)[0] for a, b in zip(knots, knots[1:])]
+    total = sum(pieces)
+    def s_of(t):
+        acc = 0.0
+        for (a, b), p in zip(zip(knots, knots[1:]), pieces):
+            if t >= b:
+                acc += p
+            else:
+                return acc + quad(speed, a, t, epsabs=1e-12, limit=200)[0]
+        return acc
+    exact = [np.asarray(bend(brentq(lambda x: s_of(x) - f / 40 * total, 0.0, 3.0, xtol=1e-13))) for f in range(41)]
+    def worst(got):
+        return max(np.abs(got[f] - exact[f]).max() / total for f in range(41))
+    assert worst(auto) < 1e-6, worst(auto)
+    # negative control: a small table without Newton steps is far off
+    assert worst(inbetween.sample(bend, 41, table=8, newton=0)) > 1e-4
+    for bad in (True, "automatic", 2.5):
+        with pytest.raises(TypeError, match="'table'"):
+            inbetween.sample(bend, 3, table=bad)
+
+
 def test_crowd_offsets_move_agents_to_the_left_of_their_heading():
     paths = [inbetween.Track(*keys(n=5, dim=d), "catmull-rom") for d in (2, 3)]
     n = 500
