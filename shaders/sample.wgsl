@@ -86,6 +86,9 @@ const PI: f32 = 3.14159265358979;
 // the crowd entry's agents (in the slot of the sample queries) and frame
 @group(0) @binding(7) var<storage, read> agents: array<Agent>;
 @group(0) @binding(10) var<uniform> frame: Frame;
+// the crowd's lanes: each path's turning Θ and curvature κ (per unit
+// length) at its grid times, laid out as the tables (Crowd::turns)
+@group(0) @binding(11) var<storage, read> turns: array<vec2<f32>>;
 
 // (σ(τ), σ'(τ)), τ clamped to [0, 1].
 fn sigma(p: Profile, tau: f32) -> vec2<f32> {
@@ -189,11 +192,58 @@ struct Motion {
     speed: f32,
 }
 
-fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
+// Table entry i of the lane `lane` to the left of the track whose table
+// starts at base: S_i − lane Θ_i (the track's own S_i on lane 0).
+fn lane_entry(base: u32, i: u32, lane: f32) -> f32 {
+    if lane == 0.0 {
+        return tables[base + i];
+    }
+    return tables[base + i] - lane * turns[base + i].x;
+}
+
+// The path's arc x in [0, ds] from the start of table interval i (base +
+// i) where the lane `lane` has gone `r` of its own length: x − lane (Θ(x)
+// − Θ_i) = r, with Θ the cubic Hermite in arc length of the interval's end
+// turnings and curvatures; four Newton steps kept inside the bracket
+// (bisection where one would leave it), from x = ds · frac.
+// Mirror: src/cpu/sample.rs lane_arc.
+fn lane_arc(base: u32, i: u32, lane: f32, ds: f32, r: f32, frac: f32) -> f32 {
+    if !(ds > 0.0) {
+        return 0.0;
+    }
+    let e0 = turns[base + i];
+    let e1 = turns[base + i + 1u];
+    let dth = e1.x - e0.x;
+    var lo = 0.0;
+    var hi = ds;
+    var x = frac * ds;
+    for (var n = 0u; n < 4u; n++) {
+        let u = x / ds;
+        let u2 = u * u;
+        let th = dth * (3.0 * u2 - 2.0 * u2 * u) + ds * (e0.y * (u2 * u - 2.0 * u2 + u) + e1.y * (u2 * u - u2));
+        let dthdx = (dth * (6.0 * u - 6.0 * u2)) / ds + e0.y * (3.0 * u2 - 4.0 * u + 1.0) + e1.y * (3.0 * u2 - 2.0 * u);
+        let f = x - lane * th - r;
+        if f < 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let dfdx = 1.0 - lane * dthdx;
+        let next = x - f / dfdx;
+        if dfdx > 0.0 && next >= lo && next <= hi {
+            x = next;
+        } else {
+            x = 0.5 * (lo + hi);
+        }
+    }
+    return x;
+}
+
+fn reparam(ti: u32, profile: u32, tau: f32, lane: f32) -> Motion {
     let g = grids[ti];
     let entries = g.samples;
     let base = g.table_base - grids[params.first].table_base;
-    let total = tables[base + entries - 1u];
+    let total = lane_entry(base, entries - 1u, lane);
     let sd = sigma(profiles[profile], tau);
     let goal = sd.x * total;
     // the table interval holding the goal: last entry <= goal
@@ -201,7 +251,7 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
     var hi = entries - 1u;
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if tables[base + mid] <= goal {
+        if lane_entry(base, mid, lane) <= goal {
             lo = mid;
         } else {
             hi = mid;
@@ -210,8 +260,21 @@ fn reparam(ti: u32, profile: u32, tau: f32) -> Motion {
     let s0 = tables[base + lo];
     let s1 = tables[base + lo + 1u];
     var frac = 0.0;
-    if s1 > s0 {
-        frac = clamp((goal - s0) / (s1 - s0), 0.0, 1.0);
+    if lane == 0.0 {
+        if s1 > s0 {
+            frac = clamp((goal - s0) / (s1 - s0), 0.0, 1.0);
+        }
+    } else {
+        // the lane's fraction of its own interval, then the path's arc there
+        let l0 = lane_entry(base, lo, lane);
+        let l1 = lane_entry(base, lo + 1u, lane);
+        if l1 > l0 {
+            let lf = clamp((goal - l0) / (l1 - l0), 0.0, 1.0);
+            let ds = s1 - s0;
+            if ds > 0.0 {
+                frac = clamp(lane_arc(base, lo, lane, ds, lf * (l1 - l0), lf) / ds, 0.0, 1.0);
+            }
+        }
     }
     let tr = tracks[ti];
     let t0 = grid_time_of(tr, g, lo);
@@ -338,7 +401,7 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
         return;
     }
     let q = sample_queries[i];
-    let m = reparam(q.track, q.profile, q.tau);
+    let m = reparam(q.track, q.profile, q.tau, 0.0);
     store(i, Sample(m.value, m.dir * m.speed));
 }
 
@@ -385,9 +448,15 @@ struct AgentMotion {
 
 fn agent_motion(a: Agent) -> AgentMotion {
     let tau = agent_tau(a);
-    let m = reparam(a.track, a.profile, tau.x);
+    var lane = 0.0;
+    if a.side != SIDE_NONE {
+        lane = a.offset;
+    }
+    let m = reparam(a.track, a.profile, tau.x, lane);
     let h = m.dir * tau.y;
-    return AgentMotion(tau, sideways(m.value, h, a), h);
+    // (the lane is the path's: to its left both ways, also on a
+    // ping-pong agent's way back)
+    return AgentMotion(tau, sideways(m.value, m.dir, a), h);
 }
 
 // Every agent of the crowd at the frame time into the instance buffer (bound
@@ -463,9 +532,9 @@ fn particle(o: u32, p: vec4<f32>, h: vec4<f32>, a: Agent, tau: f32) {
     }
 }
 
-// `p` moved `a.offset` to the left of the heading `h` (a unit vector or
-// zero): in 2-D along (-h.y, h.x), in 3-D along up x h over its length
-// (not at all where h is along up or zero).
+// `p` moved `a.offset` to the left of the path's tangent `h` (a unit
+// vector or zero): in 2-D along (-h.y, h.x), in 3-D along up x h over its
+// length (not at all where h is along up or zero).
 fn sideways(p: vec4<f32>, h: vec4<f32>, a: Agent) -> vec4<f32> {
     if a.side == SIDE_PLANE {
         return p + a.offset * vec4<f32>(-h.y, h.x, 0.0, 0.0);

@@ -225,24 +225,34 @@ fn frames_on_devices(c: &Crowd, time: f64) -> Vec<(&'static str, inbetween::Samp
     out
 }
 
-/// Offsets: each agent is |offset| from where the same agent without one
-/// is (1e-6 relative, on the same device), to the left of its heading
-/// for a positive offset (the heading's left normal in 2-D, `up × h` in
-/// 3-D with up +Y or +Z), across its heading and `up`, and with the same
-/// heading; against the f64 reference it is where the truth is moved
-/// sideways (within the crowd tolerance). Negative control: the agents
-/// without offsets fail the distance check.
+/// Offsets on rough random paths (2-D, and 3-D about up +Y or +Z): each
+/// agent walks its lane, against the f64 reference's lane (its own length
+/// by quadrature), on both devices, within 1e-2 of the path's length:
+/// these paths nearly stop at sharp turns inside one table interval, where
+/// a lane outside the turn swings around it and its turning is
+/// interpolated across the interval (measured 1.4e-3 in 2-D, 8e-4 and
+/// 7.4e-3 in 3-D; tests/lanes.rs holds smooth paths to 2e-6). Negative
+/// control: the rule before lanes (the path's pace, moved sideways) is
+/// four times further off.
 #[test]
-fn offsets_move_agents_sideways_by_their_length_on_both_devices() {
+fn offsets_put_agents_on_their_lanes_on_both_devices() {
+    const LANE_ROUGH: f64 = 1e-2;
     let mut r = rng(2026);
     for (dim, up) in [
         (2, glam::DVec3::Y),
         (3, glam::DVec3::Y),
         (3, glam::DVec3::Z),
     ] {
+        // (3-D paths that climb gently along up: where a path runs along
+        // up, its left about up is undefined)
         let paths: Vec<Track> = (0..6)
             .map(|i| {
-                let keys = rkeys(&mut r, 5 + i, dim, 10.0, -1.0);
+                let mut keys = rkeys(&mut r, 5 + i, dim, 10.0, -1.0);
+                for k in keys.iter_mut().filter(|_| dim == 3) {
+                    let v = k.v;
+                    let along = up.dot(v.truncate());
+                    k.v = v - (up * (0.8 * along)).extend(0.0);
+                }
                 Track::new("path", keys, Interpolation::CatmullRom).unwrap()
             })
             .collect();
@@ -263,61 +273,51 @@ fn offsets_move_agents_sideways_by_their_length_on_both_devices() {
             .unwrap();
         let plain: Vec<Agent> = agents.iter().map(|a| Agent { offset: 0.0, ..*a }).collect();
         let without = Crowd::new(paths.clone(), profiles, plain).unwrap();
-        let tables: Vec<ArcTable> = paths.iter().map(ArcTable::exact).collect();
+        let lengths: Vec<f64> = paths.iter().map(|p| ArcTable::exact(p).length()).collect();
         for time in [0.3, 1.7] {
             let moved = frames_on_devices(&with, time);
             let still = frames_on_devices(&without, time);
             for ((dev, m), (_, s)) in moved.iter().zip(&still) {
-                let (mut worst_len, mut worst_truth, mut checked) = (0.0f64, 0.0f64, 0);
-                let mut control = 0.0f64;
+                let (mut worst, mut control, mut checked) = (0.0f64, 0.0f64, 0);
+                let mut turned = 0;
                 for (i, a) in agents.iter().enumerate() {
                     let p = glam::Vec4::from_array(m.values[i]).as_dvec4();
+                    let h = glam::Vec4::from_array(m.derivs[i]).as_dvec4();
+                    assert!(
+                        (h.length() - 1.0).abs() < 1e-5,
+                        "{dev}: agent {i}'s heading {h}"
+                    );
+                    // the truth: the lane's own length by quadrature and
+                    // root finding (no table of the crowd's)
+                    let (truth, th) = with.reference(i, time, None);
+                    let scale = lengths[a.path as usize];
+                    let e = maxdiff(p, truth) / scale;
+                    worst = worst.max(e);
+                    turned += (h.dot(th) <= 0.99) as usize;
+                    // negative control: the rule before lanes, the path's
+                    // point at the path's pace moved sideways
                     let q = glam::Vec4::from_array(s.values[i]).as_dvec4();
-                    let h = glam::Vec4::from_array(s.derivs[i]).as_dvec4();
-                    assert_eq!(
-                        m.derivs[i], s.derivs[i],
-                        "{dev}: the heading stays the path's"
-                    );
-                    // the side in f64 from the f32 heading
+                    let hq = glam::Vec4::from_array(s.derivs[i]).as_dvec4();
                     let left = match dim {
-                        2 => glam::DVec4::new(-h.y, h.x, 0.0, 0.0),
-                        _ => up.cross(h.truncate()).normalize_or_zero().extend(0.0),
+                        2 => glam::DVec4::new(-hq.y, hq.x, 0.0, 0.0),
+                        _ => up.cross(hq.truncate()).normalize_or_zero().extend(0.0),
                     };
-                    if left.length() < 0.5 {
-                        continue; // heading along up or zero: no side
-                    }
+                    control = control.max(maxdiff(q + left * a.offset, truth) / scale);
                     checked += 1;
-                    let d = p - q;
-                    // (relative to the offset or the position, whichever is
-                    // larger: f32 positions round to 6e-8 of themselves)
-                    let scale = a.offset.abs().max(q.length());
-                    worst_len = worst_len.max((d.length() - a.offset.abs()).abs() / scale);
-                    control = control.max(a.offset.abs() / scale);
-                    assert!(
-                        d.dot(left) * a.offset > 0.0,
-                        "{dev}: agent {i} on the wrong side"
-                    );
-                    assert!(
-                        d.dot(h).abs() <= 1e-6 * scale,
-                        "{dev}: not across the heading"
-                    );
-                    if dim == 3 {
-                        assert!(
-                            d.truncate().dot(up).abs() <= 1e-6 * scale,
-                            "{dev}: not across up"
-                        );
-                    }
-                    let (truth, _) = with.reference(i, time, Some(&tables[a.path as usize]));
-                    worst_truth =
-                        worst_truth.max(maxdiff(p, truth) / tables[a.path as usize].length());
                 }
                 println!(
-                    "{dim}-D up {up}, {dev}, t {time}: |d| off by {worst_len:.1e}, truth {worst_truth:.1e}"
+                    "{dim}-D up {up}, {dev}, t {time}: lanes off the truth by {worst:.1e} ({turned} headings), the old rule by {control:.1e}"
                 );
-                assert!(checked > 300, "{checked}");
-                assert!(worst_len <= 1e-6, "{dev}: {worst_len:e}");
-                assert!(worst_truth <= CROWD_TOL, "{dev}: {worst_truth:e}");
-                assert!(control > 1e-6, "negative control");
+                assert!(checked == agents.len());
+                // (headings differ only where the point does, at those turns)
+                assert!(turned * 50 <= agents.len(), "{dev}: {turned} headings off");
+                // (these random paths nearly stop at sharp turns, inside
+                // one table interval: a lane outside such a turn swings
+                // around it while the path barely moves, and its turning
+                // there is interpolated across the interval; tests/lanes.rs
+                // holds smooth paths to 2e-6)
+                assert!(worst <= LANE_ROUGH, "{dev}: {worst:e}");
+                assert!(control > 4.0 * LANE_ROUGH, "negative control {control:e}");
             }
         }
     }

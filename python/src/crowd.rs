@@ -139,6 +139,14 @@ impl Crowd {
             .collect()
     }
 
+    /// Each agent's offset as its lane keeps it: the given one, or less
+    /// where its path turns tighter than the lane allows (0.9 of the
+    /// tightest radius on its side), so that no lane folds back.
+    #[getter]
+    fn lane_offsets(&self) -> Vec<f64> {
+        self.cf.crowd.lane_offsets().to_vec()
+    }
+
     /// Number of agents.
     fn __len__(&self) -> usize {
         self.cf.crowd.agents().len()

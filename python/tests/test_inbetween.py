@@ -342,8 +342,9 @@ def test_sample_table_auto_is_the_count_table_intervals_picks():
             inbetween.sample(bend, 3, table=bad)
 
 
-def test_crowd_offsets_move_agents_to_the_left_of_their_heading():
-    paths = [inbetween.Track(*keys(n=5, dim=d), "catmull-rom") for d in (2, 3)]
+def test_crowd_offsets_put_agents_on_their_lanes_left_of_the_path():
+    ks = [keys(n=5, dim=d) for d in (2, 3)]
+    paths = [inbetween.Track(t, v, "catmull-rom") for t, v in ks]
     n = 500
     agents = {
         "path": np.arange(n) % 2,
@@ -353,22 +354,32 @@ def test_crowd_offsets_move_agents_to_the_left_of_their_heading():
         "offset": RNG.uniform(0.5, 2.0, n),
     }
     plain = dict(agents, offset=np.zeros(n))
+    dense = [np.asarray(p(np.linspace(t[0], t[-1], 200_001))) for p, (t, _) in zip(paths, ks)]
     for up, u in (((0.0, 1.0, 0.0), np.array([0, 1, 0])), ((0.0, 0.0, 3.0), np.array([0, 0, 1]))):
-        moved, head = inbetween.Crowd(paths, ["constant"], agents, device="cpu", up=up).frame(1.0)
+        c = inbetween.Crowd(paths, ["constant"], agents, device="cpu", up=up)
+        moved, head = c.frame(1.0)
         still, _ = inbetween.Crowd(paths, ["constant"], plain, device="cpu").frame(1.0)
-        d = (moved - still).astype(float)
-        # the left of the heading: (-h.y, h.x) in 2-D, up x h in 3-D
+        # the left of the path's tangent (the heading, on the way out): (-h.y, h.x) in 2-D, up x h in 3-D
         left = np.where(
             (agents["path"] == 0)[:, None],
             np.stack([-head[:, 1], head[:, 0], np.zeros(n)], axis=1),
             np.cross(u, head),
         )
         left /= np.linalg.norm(left, axis=1)[:, None]
-        assert np.allclose(np.linalg.norm(d, axis=1), agents["offset"], rtol=0, atol=1e-5)
-        assert np.allclose(d, left * agents["offset"][:, None], atol=1e-5)
-        # negative control: the other up puts the 3-D agents elsewhere
-        wrong = np.cross(np.array([1, 0, 0]), head)
-        assert not np.allclose(d[1::2], wrong[1::2] * agents["offset"][1::2, None], atol=1e-3)
+        # each agent's lane point, moved back by its offset, is on its path
+        kept = np.asarray(c.lane_offsets)
+        assert np.all(np.abs(kept) <= agents["offset"])
+        base = moved.astype(float) - left * kept[:, None]
+        checked = 0
+        for i in range(0, n, 25):
+            pts = dense[agents["path"][i]]
+            near = np.min(np.linalg.norm(pts - base[i, : pts.shape[1]], axis=1))
+            assert near < 2e-3, (i, near)
+            checked += 1
+        assert checked > 10
+        # negative control: the lanes are not the path's pace moved sideways
+        d = (moved - still).astype(float)
+        assert np.abs(np.linalg.norm(d, axis=1) - agents["offset"]).max() > 1e-2
     with pytest.raises(ValueError, match="offset"):
         inbetween.Crowd([inbetween.Track([0.0, 1.0], [0.0, 1.0], "linear")], ["constant"],
                         {"path": [0], "profile": [0], "start": [0.0], "duration": [1.0], "offset": [1.0]})

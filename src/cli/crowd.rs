@@ -145,6 +145,27 @@ fn report_tables(cf: &CrowdFile) {
         table_words(c),
         c.newton()
     );
+    let limited: Vec<(usize, f64, f64)> = c
+        .agents()
+        .iter()
+        .zip(c.lane_offsets())
+        .enumerate()
+        .filter(|(_, (a, d))| a.offset != **d)
+        .map(|(i, (a, d))| (i, a.offset, *d))
+        .collect();
+    if !limited.is_empty() {
+        eprintln!(
+            "inbetween: {} agents' offsets limited to {} of the tightest turn on their side, so that their lanes do not fold back:",
+            limited.len(),
+            inbetween::crowd::lane::LANE_MARGIN
+        );
+        for (i, given, kept) in limited.iter().take(20) {
+            eprintln!("inbetween:   agent {i}: offset {given} limited to {kept:.4}");
+        }
+        if limited.len() > 20 {
+            eprintln!("inbetween:   ... and {} more", limited.len() - 20);
+        }
+    }
     let choices = c.auto_choices();
     for (j, k) in c.table_intervals().iter().enumerate() {
         let name = cf.paths.get(j).map(String::as_str).unwrap_or("?");

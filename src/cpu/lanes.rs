@@ -16,7 +16,7 @@ use super::eval::{Sample, grid_time, norm, segment_eval, time_diff};
 use super::sample::{GL_W, GL_X, SampleInputs, crowd_agent, sideways, sigma};
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PackedAgent, PackedFrame, PackedSegment, PackedTrack, ROT_MASK,
-    ROT_SHIFT, TRACK_STEP,
+    ROT_SHIFT, SIDE_NONE, TRACK_STEP,
 };
 use glam::Vec4;
 
@@ -374,7 +374,9 @@ fn lanes(
         let tau = tau[l];
         ti[l] = a.track as usize;
         let tr = &tracks[ti[l]];
-        alone[l] = tr.segment_count == 0 || (tr.flags >> ROT_SHIFT) & ROT_MASK != 0;
+        alone[l] = tr.segment_count == 0
+            || (tr.flags >> ROT_SHIFT) & ROT_MASK != 0
+            || (a.side != SIDE_NONE && a.offset != 0.0);
         let g = &inp.steps[ti[l]];
         entries[l] = g.samples as usize;
         base[l] = g
@@ -572,8 +574,9 @@ mod tests {
                     profile: r.random_range(0..profiles.len() as u32),
                     start: r.random_range(-3.0..3.0),
                     duration: r.random_range(0.5..8.0),
-                    // sideways on 2-D and 3-D paths
-                    offset: if dim == 2 || dim == 3 {
+                    // sideways on a third of the 2-D and 3-D paths' agents
+                    // (who walk their lanes one by one)
+                    offset: if (dim == 2 || dim == 3) && r.random_range(0..3) == 0 {
                         r.random_range(-2.0..2.0)
                     } else {
                         0.0

@@ -6,7 +6,7 @@ use super::eval::{Sample, eval_track, find_segment, grid_time, norm, segment_eva
 use crate::packed::layout::{
     LOOP_PING_PONG, LOOP_REPEAT, PROFILE_EASE, PROFILE_SINE, PROFILE_TABLE, PackedAgent,
     PackedFrame, PackedGrid, PackedProfile, PackedSampleQuery, PackedSegment, PackedTrack,
-    SIDE_PLANE, SIDE_UP,
+    SIDE_NONE, SIDE_PLANE, SIDE_UP,
 };
 use glam::{Vec3, Vec4};
 use std::f32::consts::PI;
@@ -190,6 +190,9 @@ pub struct SampleInputs<'a> {
     pub tables: &'a [f32],
     /// First track of `tables`.
     pub first: u32,
+    /// The lanes' turning `[Θ, κ]` per table entry (laid out as `tables`;
+    /// empty where no agent has an offset: [`crate::crowd::Crowd::turns`]).
+    pub turns: &'a [[f32; 2]],
     /// Profiles.
     pub profiles: &'a [PackedProfile],
     /// Profile table points.
@@ -210,32 +213,95 @@ pub struct Motion {
     pub speed: f32,
 }
 
-/// WGSL `reparam`: track `ti` at τ under profile `profile`.
-pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32) -> Motion {
+/// WGSL `lane_entry`: table entry `i` of lane `lane` (`S_i − lane Θ_i`;
+/// the path's own on lane 0).
+#[inline]
+fn lane_entry(inp: &SampleInputs, base: usize, i: usize, lane: f32) -> f32 {
+    if lane == 0.0 {
+        return inp.tables[base + i];
+    }
+    inp.tables[base + i] - lane * inp.turns[base + i][0]
+}
+
+/// WGSL `lane_arc`: the path's arc `x` in `[0, ds]` from the start of
+/// table interval `i` (entry `at`) where lane `lane` has gone `r` of
+/// its own length: `x − lane (Θ(x) − Θ_i) = r`, `Θ` the cubic Hermite in
+/// arc length of the interval's end turnings and curvatures, by four
+/// Newton steps kept inside the bracket from `x = ds · frac`.
+pub fn lane_arc(turns: &[[f32; 2]], at: usize, (lane, ds, r, frac): (f32, f32, f32, f32)) -> f32 {
+    if ds.is_nan() || ds <= 0.0 {
+        return 0.0;
+    }
+    let (e0, e1) = (turns[at], turns[at + 1]);
+    let dth = e1[0] - e0[0];
+    let (mut lo, mut hi, mut x) = (0.0f32, ds, frac * ds);
+    for _ in 0..4 {
+        let u = x / ds;
+        let u2 = u * u;
+        let th = dth * (3.0 * u2 - 2.0 * u2 * u)
+            + ds * (e0[1] * (u2 * u - 2.0 * u2 + u) + e1[1] * (u2 * u - u2));
+        let dthdx = (dth * (6.0 * u - 6.0 * u2)) / ds
+            + e0[1] * (3.0 * u2 - 4.0 * u + 1.0)
+            + e1[1] * (3.0 * u2 - 2.0 * u);
+        let f = x - lane * th - r;
+        if f < 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let dfdx = 1.0 - lane * dthdx;
+        let next = x - f / dfdx;
+        x = if dfdx > 0.0 && next >= lo && next <= hi {
+            next
+        } else {
+            0.5 * (lo + hi)
+        };
+    }
+    x
+}
+
+/// WGSL `reparam`: track `ti` at τ under profile `profile`, on the lane
+/// `lane` to its left (0: the track itself).
+pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32, lane: f32) -> Motion {
     let g = &inp.steps[ti];
     let entries = g.samples as usize;
     let base = g
         .table_base
         .wrapping_sub(inp.steps[inp.first as usize].table_base) as usize;
     let tab = &inp.tables[base..base + entries];
-    let total = tab[entries - 1];
+    let total = lane_entry(inp, base, entries - 1, lane);
     let (s, s_dot) = sigma(&inp.profiles[profile], inp.points, tau);
     let goal = s * total;
     let (mut lo, mut hi) = (0usize, entries - 1);
     while hi - lo > 1 {
         let mid = (lo + hi) / 2;
-        if tab[mid] <= goal {
+        if lane_entry(inp, base, mid, lane) <= goal {
             lo = mid;
         } else {
             hi = mid;
         }
     }
     let (s0, s1) = (tab[lo], tab[lo + 1]);
-    let frac = if s1 > s0 {
-        ((goal - s0) / (s1 - s0)).clamp(0.0, 1.0)
+    let mut frac = 0.0;
+    if lane == 0.0 {
+        if s1 > s0 {
+            frac = ((goal - s0) / (s1 - s0)).clamp(0.0, 1.0);
+        }
     } else {
-        0.0
-    };
+        // the lane's fraction of its own interval, then the path's arc there
+        let (l0, l1) = (
+            lane_entry(inp, base, lo, lane),
+            lane_entry(inp, base, lo + 1, lane),
+        );
+        if l1 > l0 {
+            let lf = ((goal - l0) / (l1 - l0)).clamp(0.0, 1.0);
+            let ds = s1 - s0;
+            if ds > 0.0 {
+                let x = lane_arc(inp.turns, base + lo, (lane, ds, lf * (l1 - l0), lf));
+                frac = (x / ds).clamp(0.0, 1.0);
+            }
+        }
+    }
     let t0 = grid_time(inp.tracks, inp.steps, ti, lo as u32);
     let t1 = grid_time(inp.tracks, inp.steps, ti, lo as u32 + 1);
     let width = time_diff(t1.0, t1.1, t0.0, t0.1);
@@ -351,7 +417,7 @@ fn newton_in_interval(
 
 /// WGSL `sample` for one query: position, and velocity per unit of τ.
 pub fn sample(inp: &SampleInputs, q: &PackedSampleQuery) -> Sample {
-    let m = reparam(inp, q.track as usize, q.profile as usize, q.tau);
+    let m = reparam(inp, q.track as usize, q.profile as usize, q.tau, 0.0);
     Sample {
         value: m.value,
         deriv: m.dir * m.speed,
@@ -381,16 +447,17 @@ pub fn agent_tau(a: &PackedAgent, frame: &PackedFrame) -> (f32, f32) {
 /// WGSL `crowd` for one agent: position and heading.
 pub fn crowd_agent(inp: &SampleInputs, a: &PackedAgent, frame: &PackedFrame) -> Sample {
     let (tau, sign) = agent_tau(a, frame);
-    let m = reparam(inp, a.track as usize, a.profile as usize, tau);
-    let h = m.dir * sign;
+    let lane = if a.side != SIDE_NONE { a.offset } else { 0.0 };
+    let m = reparam(inp, a.track as usize, a.profile as usize, tau, lane);
+    // (the lane is the path's: to its left both ways)
     Sample {
-        value: sideways(m.value, h, a, frame),
-        deriv: h,
+        value: sideways(m.value, m.dir, a, frame),
+        deriv: m.dir * sign,
     }
 }
 
-/// WGSL `sideways`: `p` moved `a.offset` to the left of the heading `h`
-/// (a unit vector or zero): for [`SIDE_PLANE`] along `(−h.y, h.x)`, for
+/// WGSL `sideways`: `p` moved `a.offset` to the left of the path's
+/// tangent `h` (a unit vector or zero): for [`SIDE_PLANE`] along `(−h.y, h.x)`, for
 /// [`SIDE_UP`] along `up × h` over its length (not at all where `h` is
 /// along `up` or zero).
 pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame) -> Vec4 {
@@ -462,6 +529,7 @@ pub fn samples_on(
         steps: grids,
         tables,
         first: 0,
+        turns: &[],
         profiles: &p,
         points: &points,
         newton: newton.min(255),

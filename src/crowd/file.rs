@@ -201,6 +201,12 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         profiles: Names::default(),
         declared: HashMap::new(),
         lengths: HashMap::new(),
+        up: doc
+            .up
+            .map(DVec3::from_array)
+            .map(DVec3::normalize_or_zero)
+            .filter(|u| u.is_finite() && *u != DVec3::ZERO)
+            .unwrap_or(DVec3::Y),
         agents: vec![],
         made_at: vec![],
         attributes: vec![],
@@ -364,8 +370,11 @@ struct Parser<'a> {
     /// The file's profiles, then built-in names as they are used.
     profiles: Names<Profile>,
     declared: HashMap<String, (Profile, usize)>,
-    /// Each path's length, measured once for the speeds that use it.
-    lengths: HashMap<u32, f64>,
+    /// Each path's length and lane geometry, measured once for the
+    /// speeds that use it.
+    lengths: HashMap<u32, super::lane::LaneGeometry>,
+    /// The file's up vector (unit; +Y without one), for 3-D lanes.
+    up: DVec3,
     agents: Vec<Agent>,
     /// The byte offset each agent comes from (its entry or its emitter).
     made_at: Vec<usize>,
@@ -510,16 +519,22 @@ impl Parser<'_> {
     }
 
     /// [`Crowd::duration_for_speed`]'s rule, each path measured once: the
-    /// path's length over `speed`, refused (the message) where that is
-    /// shorter than [`Crowd::MIN_DURATION`] (a zero-length path, which stays
-    /// at its point at any duration, gets that).
-    fn for_speed(&mut self, path: u32, speed: f64) -> std::result::Result<f64, String> {
-        let paths = &self.paths.items;
-        let len = *self
-            .lengths
-            .entry(path)
-            .or_insert_with(|| crate::arclen::length(&paths[path as usize], 1e-9));
-        Crowd::duration_of(len, speed)
+    /// length of the agent's lane (the path's with no offset) over `speed`,
+    /// refused (the message) where that is shorter than
+    /// [`Crowd::MIN_DURATION`] (a zero-length path, which stays at its
+    /// point at any duration, gets that).
+    fn for_speed(
+        &mut self,
+        path: u32,
+        speed: f64,
+        offset: f64,
+    ) -> std::result::Result<f64, String> {
+        let (paths, up) = (&self.paths.items, self.up);
+        let geometry = self.lengths.entry(path).or_insert_with(|| {
+            let p = &paths[path as usize];
+            super::lane::LaneGeometry::of(p, super::lane::turn_axis(p.dim(), up))
+        });
+        Crowd::duration_of(geometry.lane_length(offset), speed)
             .map_err(|e| format!("path '{}': {e}", self.paths.names[path as usize]))
     }
 
@@ -532,7 +547,9 @@ impl Parser<'_> {
         let path = self.path_index(&a.path).map_err(here)?;
         let duration = match (a.duration, a.speed) {
             (Some(d), None) => d,
-            (None, Some(s)) if s.is_finite() && s > 0.0 => self.for_speed(path, s).map_err(here)?,
+            (None, Some(s)) if s.is_finite() && s > 0.0 => {
+                self.for_speed(path, s, a.offset).map_err(here)?
+            }
             (None, Some(s)) => return Err(here(format!("speed {s} is not a number > 0"))),
             _ => return Err(here("give one of duration and speed".into())),
         };
@@ -593,7 +610,7 @@ impl Parser<'_> {
             let d = draws.draw(k, &mut r);
             let path = self.path_index(d.path).map_err(here)?;
             let duration = if draws.by_speed {
-                self.for_speed(path, d.timing).map_err(here)?
+                self.for_speed(path, d.timing, d.offset).map_err(here)?
             } else {
                 d.timing
             };

@@ -6,6 +6,7 @@ mod defs;
 mod emit;
 pub mod file;
 mod frames;
+pub mod lane;
 mod particles;
 
 pub use file::{CrowdFile, Source};
@@ -117,6 +118,8 @@ pub struct Crowd {
     batch: Batch,
     grids: Vec<PackedGrid>,
     tables: Vec<f32>,
+    turns: Vec<[f32; 2]>,
+    offsets: Vec<f64>,
     packed_profiles: (Vec<PackedProfile>, Vec<[f32; 2]>),
     up: DVec3,
 }
@@ -225,7 +228,7 @@ impl Crowd {
         let entries: Vec<usize> = intervals.iter().map(|k| k + 1).collect();
         let grids = batch.grids_sized(&entries)?;
         let tables = crate::cpu::arclen::tables_on(&batch, &grids, Threads::All)?;
-        Ok(Self {
+        Self {
             paths,
             profiles,
             agents,
@@ -236,9 +239,64 @@ impl Crowd {
             batch,
             grids,
             tables,
+            turns: vec![],
+            offsets: vec![],
             packed_profiles,
             up: DVec3::Y,
-        })
+        }
+        .with_lanes()
+    }
+
+    /// The lanes of the agents with offsets ([`lane`]): each path's turning
+    /// and curvature at its table's grid times (for the lane lengths
+    /// `S − d Θ` the f32 engines invert), and each agent's offset limited
+    /// to [`lane::LANE_MARGIN`] of its path's tightest radius on its side.
+    ///
+    /// Errors: [`Error::HostMemory`].
+    fn with_lanes(mut self) -> Result<Self> {
+        let mut offset_on = vec![false; self.paths.len()];
+        for a in &self.agents {
+            offset_on[a.path as usize] |= a.offset != 0.0;
+        }
+        let entries: usize = self.grids.iter().map(|g| g.samples as usize).sum();
+        let mut turns = try_vec(entries, "lane turning tables")?;
+        let mut radii = vec![(f64::INFINITY, f64::INFINITY); self.paths.len()];
+        for (j, path) in self.paths.iter().enumerate() {
+            let n = self.grids[j].samples as usize;
+            let axis = lane::turn_axis(path.dim(), self.up).filter(|_| offset_on[j]);
+            let Some(axis) = axis else {
+                turns.extend(std::iter::repeat_n([0.0f32; 2], n));
+                continue;
+            };
+            let t: Vec<f64> = (0..n).map(|i| self.batch.grid_time(j, i, n)).collect();
+            let theta = lane::turning(path, &t, axis);
+            turns.extend(t.iter().zip(&theta).enumerate().map(|(i, (&x, &th))| {
+                let k = lane::curvature(path, x, axis, i + 1 == n);
+                [th as f32, k as f32]
+            }));
+            radii[j] = lane::tightest(path, axis);
+        }
+        self.offsets = self
+            .agents
+            .iter()
+            .map(|a| lane::limited(a.offset, radii[a.path as usize]))
+            .collect();
+        self.turns = turns;
+        Ok(self)
+    }
+
+    /// Each agent's offset as its lane keeps it: the given one, limited
+    /// where the path turns tighter than the lane allows
+    /// ([`lane::LANE_MARGIN`] of the tightest radius on the agent's side).
+    pub fn lane_offsets(&self) -> &[f64] {
+        &self.offsets
+    }
+
+    /// The turning `Θ` and curvature `κ` (per unit length, about the
+    /// crowd's turning axis) at each path's grid times, laid out as
+    /// [`Crowd::tables`] (zeros on paths without offset agents).
+    pub fn turns(&self) -> &[[f32; 2]] {
+        &self.turns
     }
 
     /// The same crowd (paths, profiles, tables, up vector) with other
@@ -248,10 +306,11 @@ impl Crowd {
     /// Errors: those of [`Crowd::new`] for the agents.
     pub fn with_agents(&self, agents: Vec<Agent>) -> Result<Self> {
         check_agents(&self.paths, &self.profiles, &agents)?;
-        Ok(Self {
+        Self {
             agents,
             ..self.clone()
-        })
+        }
+        .with_lanes()
     }
 
     /// The crowd with `up` (normalised) as the up vector of 3-D offsets
@@ -267,7 +326,7 @@ impl Crowd {
             });
         }
         self.up = n;
-        Ok(self)
+        self.with_lanes()
     }
 
     /// The up vector of 3-D offsets (unit).
@@ -387,7 +446,7 @@ impl Crowd {
                 inv_duration: (1.0 / a.duration) as f32,
                 duration_hi,
                 duration_lo,
-                offset: a.offset as f32,
+                offset: self.offsets[slot] as f32,
                 slot: slot as u32,
                 attr_first: 0,
                 attr_mask: 0,
@@ -436,37 +495,46 @@ impl Crowd {
     /// eased) point, `T(s)` by adaptive quadrature and safeguarded root
     /// finding to `10⁻¹²` of the path's length ([`ArcTable::exact`] and
     /// [`ArcTable::t_of_s_exact`]): no table of the crowd's size and none
-    /// of its Newton steps, so the f32 paths are checked against the truth;
-    /// the position moved sideways by the agent's offset.
+    /// of its Newton steps, so the f32 paths are checked against the truth.
+    /// An agent with an offset walks its lane, the offset curve `p + d n`
+    /// ([`lane::LaneCurve`], `d` its [`Crowd::lane_offsets`]): `T(s)` on the
+    /// lane's own length, by quadrature of `|p' + d n'|` (no turning table).
     /// `table` may pass the path's [`ArcTable::exact`] to save building it
-    /// (any other table of true lengths gives the same answer to within
-    /// its accuracy).
+    /// for agents without an offset (any other table of true lengths gives
+    /// the same answer to within its accuracy).
     pub fn reference(&self, i: usize, time: f64, table: Option<&ArcTable>) -> (DVec4, DVec4) {
         let a = &self.agents[i];
         let path = &self.paths[a.path as usize];
-        let own;
-        let table = match table {
-            Some(t) => t,
-            None => {
-                own = ArcTable::exact(path);
-                &own
-            }
-        };
         let (tau, sign) = Self::tau(a, time);
         let s = self.profiles[a.profile as usize].sigma(tau);
-        let t = table.t_of_s_exact(path, s, 1e-12 * table.length());
+        let d = self.offsets[i];
+        let axis = lane::turn_axis(path.dim(), self.up).filter(|_| d != 0.0);
+        let (t, p) = if let Some(axis) = axis {
+            // the lane itself: its own length by quadrature of |p' + d n'|
+            let lane = lane::LaneCurve {
+                track: path,
+                d,
+                axis,
+            };
+            let table = ArcTable::exact(&lane);
+            let t = table.t_of_s_exact(&lane, s, 1e-12 * table.length());
+            (t, lane.point(t))
+        } else {
+            let own;
+            let table = match table {
+                Some(t) => t,
+                None => {
+                    own = ArcTable::exact(path);
+                    &own
+                }
+            };
+            let t = table.t_of_s_exact(path, s, 1e-12 * table.length());
+            (t, path.point(t))
+        };
         let v = path.velocity(t);
         let len = v.length();
         let h = if len > 0.0 { v / len } else { DVec4::ZERO } * sign;
-        let p = path.point(t);
-        // sideways by the offset (f64, its own arithmetic: see Agent::offset)
-        let side = match path.dim() {
-            _ if a.offset == 0.0 => DVec4::ZERO,
-            2 => DVec4::new(-h.y, h.x, 0.0, 0.0),
-            3 => self.up.cross(h.truncate()).normalize_or_zero().extend(0.0),
-            _ => DVec4::ZERO,
-        };
-        (p + a.offset * side, h)
+        (p, h)
     }
 
     /// Every agent at `time` on the CPU (f32, the mirror of the GPU's
@@ -484,6 +552,7 @@ impl Crowd {
             steps: &self.grids,
             tables: &self.tables,
             first: 0,
+            turns: &self.turns,
             profiles: &self.packed_profiles.0,
             points: &self.packed_profiles.1,
             newton: self.newton,

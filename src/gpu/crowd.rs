@@ -24,6 +24,9 @@ pub struct GpuCrowd {
     pub batch: GpuBatch,
     /// Their arc-length tables.
     pub tables: GpuTables,
+    /// The lanes' turning tables, one per table chunk (laid out as its
+    /// tables).
+    turns: Vec<wgpu::Buffer>,
     profiles: GpuProfiles,
     /// One per dispatch: the table chunk, the agents' buffer (each pass has
     /// its own), and which agents they are.
@@ -285,6 +288,27 @@ impl Gpu {
         let mut intervals = crowd.table_intervals().to_vec();
         intervals.resize(batch.host.len(), 1);
         let tables = self.build_tables_sized(&batch, &intervals)?;
+        // the lanes' turning, laid out as the tables (zeros past the paths)
+        let mut all_turns = crowd.turns().to_vec();
+        let entries: usize = tables.entries.iter().sum();
+        all_turns.resize(entries, [0.0; 2]);
+        let mut starts = Vec::with_capacity(tables.entries.len() + 1);
+        starts.push(0usize);
+        for e in &tables.entries {
+            starts.push(starts[starts.len() - 1] + e);
+        }
+        let turns = tables
+            .chunks
+            .iter()
+            .map(|c| {
+                let at = starts[c.tracks.start];
+                self.buffer_init(
+                    "lane turning",
+                    bytemuck::cast_slice(&all_turns[at..at + c.len]),
+                    wgpu::BufferUsages::STORAGE,
+                )
+            })
+            .collect::<Result<Vec<_>>>()?;
         let profiles = self.upload_profiles(crowd.profiles())?;
         let ranges: Vec<std::ops::Range<usize>> =
             tables.chunks.iter().map(|c| c.tracks.clone()).collect();
@@ -328,6 +352,7 @@ impl Gpu {
         Ok(GpuCrowd {
             batch,
             tables,
+            turns,
             profiles,
             passes,
             frame,
@@ -652,7 +677,11 @@ impl Gpu {
             })?;
             let bufs = self.sample_bindings(
                 (chunk, tc, &crowd.profiles),
-                (&p.agents, Some(&crowd.frame)),
+                (
+                    &p.agents,
+                    Some(&crowd.frame),
+                    Some(&crowd.turns[p.table_chunk]),
+                ),
                 (instances, None),
             );
             passes.push(FramePass {

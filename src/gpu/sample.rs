@@ -87,7 +87,11 @@ impl Gpu {
             flags: param_flags(derivative, newton),
             ..Default::default()
         };
-        let bufs = self.sample_bindings((chunk, tc, profiles), input, (&values, derivs.as_ref()));
+        let bufs = self.sample_bindings(
+            (chunk, tc, profiles),
+            (input.0, input.1, None),
+            (&values, derivs.as_ref()),
+        );
         self.dispatch(
             enc,
             Kernel::new(stage, chunk.rotations),
@@ -104,15 +108,20 @@ impl Gpu {
         })
     }
 
-    /// Bindings 1..=10 of the sample layout: the chunk's tracks, segments
-    /// and grid steps, the outputs, the table, the queries or agents, the
-    /// profiles, and the crowd's frame (a placeholder for `sample`).
+    /// Bindings 1..=11 of the sample layout: the chunk's tracks, segments
+    /// and grids, the outputs, the table, the queries or agents, the
+    /// profiles, the crowd's frame and its lanes' turning (placeholders
+    /// for `sample`).
     pub(super) fn sample_bindings<'a>(
         &self,
         (chunk, tc, profiles): (&'a TrackChunk, &'a TableChunk, &'a GpuProfiles),
-        input: (&'a wgpu::Buffer, Option<&'a wgpu::Buffer>),
+        input: (
+            &'a wgpu::Buffer,
+            Option<&'a wgpu::Buffer>,
+            Option<&'a wgpu::Buffer>,
+        ),
         (values, derivs): (&'a wgpu::Buffer, Option<&'a wgpu::Buffer>),
-    ) -> [Option<&'a wgpu::Buffer>; 10] {
+    ) -> [Option<&'a wgpu::Buffer>; 11] {
         [
             Some(&chunk.track_buf),
             Some(&chunk.segment_buf),
@@ -124,6 +133,7 @@ impl Gpu {
             Some(&profiles.profiles),
             Some(&profiles.points),
             input.1,
+            input.2,
         ]
     }
 }

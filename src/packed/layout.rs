@@ -441,8 +441,9 @@ pub const STAGE_BINDINGS: [(u32, Slot); 6] = [
 
 /// The bind group of the sample and crowd stages: [`STAGE_BINDINGS`], then
 /// 6 the arc-length tables, 7 sample queries or agents, 8 profiles, 9
-/// profile points, 10 the [`PackedFrame`] uniform.
-pub const SAMPLE_BINDINGS: [(u32, Slot); 11] = [
+/// profile points, 10 the [`PackedFrame`] uniform, 11 the lanes' turning
+/// (`[Θ, κ]` per table entry, [`crate::crowd::Crowd::turns`]).
+pub const SAMPLE_BINDINGS: [(u32, Slot); 12] = [
     (0, Slot::Uniform),
     (1, Slot::Read),
     (2, Slot::Read),
@@ -454,4 +455,5 @@ pub const SAMPLE_BINDINGS: [(u32, Slot); 11] = [
     (8, Slot::Read),
     (9, Slot::Read),
     (10, Slot::Uniform),
+    (11, Slot::Read),
 ];

@@ -2,7 +2,8 @@
 //! `S(t)` by adaptive Gauss-Kronrod (7/15 points) on `|p'(t)|` split at the
 //! key times, its inverse by safeguarded Newton with bisection. It shares no
 //! table, quadrature rule or inversion with the crate (only the track's own
-//! derivative, which the interpolant tests check on their own).
+//! derivative, which the interpolant tests check on their own). Lanes beside
+//! a track the same, on `|q'|` of the offset curve by a central difference.
 
 use glam::DVec4;
 use inbetween::Track;
@@ -35,9 +36,11 @@ const WG: [f64; 4] = [
     0.417_959_183_673_469_4,
 ];
 
-/// A track's arc length and its exact inverse.
+/// A track's arc length and its exact inverse (or those of a lane beside
+/// it: [`Truth::lane`]).
 pub struct Truth<'a> {
-    track: &'a Track,
+    point: Box<dyn Fn(f64) -> DVec4 + 'a>,
+    speed: Box<dyn Fn(f64) -> f64 + 'a>,
     knots: Vec<f64>,
     cum: Vec<f64>,
     tol: f64,
@@ -46,10 +49,52 @@ pub struct Truth<'a> {
 impl<'a> Truth<'a> {
     /// Lengths between the key times to about 1e-14 of the whole.
     pub fn new(track: &'a Track) -> Self {
+        Self::of(
+            track,
+            Box::new(|t| track.value(t)),
+            Box::new(|t| track.derivative(t).length()),
+        )
+    }
+
+    /// The lane `d` to the left of `track`: `q = p + d n`, `n` the unit
+    /// left normal about `axis` (`axis × p'` across it, normalised; +Z for a
+    /// path in the x, y plane), its speed `|q'| = |p' + d n'|` with `n'`
+    /// from `p'` and `p''` of the track's own segments (nothing of the
+    /// crate's lane code).
+    pub fn lane(track: &'a Track, d: f64, axis: glam::DVec3) -> Self {
+        let across = move |v: DVec4| {
+            let v = v.truncate();
+            v - axis * v.dot(axis)
+        };
+        let q = move |t: f64| {
+            let n = axis.cross(across(track.derivative(t))).normalize_or_zero();
+            track.value(t) + (n * d).extend(0.0)
+        };
+        let speed = move |t: f64| {
+            let segs = track.segments();
+            let i = segs.partition_point(|s| s.t0 <= t).clamp(1, segs.len()) - 1;
+            let e = segs[i].eval(t);
+            let (h, dh) = (across(e.d1), across(e.d2));
+            let l = h.length();
+            if l == 0.0 {
+                return e.d1.length();
+            }
+            // d/dt of axis × h/|h|
+            let dn = axis.cross(dh / l - h * (h.dot(dh) / (l * l * l)));
+            (e.d1.truncate() + dn * d).length()
+        };
+        Self::of(track, Box::new(q), Box::new(speed))
+    }
+
+    fn of(
+        track: &Track,
+        point: Box<dyn Fn(f64) -> DVec4 + 'a>,
+        speed: Box<dyn Fn(f64) -> f64 + 'a>,
+    ) -> Self {
         let knots: Vec<f64> = track.keys().iter().map(|k| k.t).collect();
         let rough: f64 = knots
             .windows(2)
-            .map(|w| gk15(track, w[0], w[1]).0)
+            .map(|w| gk15(&*speed, w[0], w[1]).0)
             .sum::<f64>();
         let span = knots[knots.len() - 1] - knots[0];
         // per unit of parameter: 1e-15 of the length over the whole track
@@ -57,10 +102,11 @@ impl<'a> Truth<'a> {
         let mut cum = vec![0.0];
         for w in knots.windows(2) {
             let last = *cum.last().unwrap();
-            cum.push(last + adaptive(track, w[0], w[1], tol, 0));
+            cum.push(last + adaptive(&*speed, w[0], w[1], tol, 0));
         }
         Self {
-            track,
+            point,
+            speed,
             knots,
             cum,
             tol,
@@ -81,7 +127,7 @@ impl<'a> Truth<'a> {
             - 1;
         self.cum[i]
             + adaptive(
-                self.track,
+                &*self.speed,
                 self.knots[i],
                 t.min(self.knots[i + 1]),
                 self.tol,
@@ -106,7 +152,7 @@ impl<'a> Truth<'a> {
         let (mut lo, mut hi) = (a, b);
         let mut t = a + (b - a) * local / span;
         for _ in 0..200 {
-            let f = adaptive(self.track, a, t, self.tol, 0) - local;
+            let f = adaptive(&*self.speed, a, t, self.tol, 0) - local;
             if f.abs() <= 1e-15 * self.length() {
                 break;
             }
@@ -115,7 +161,7 @@ impl<'a> Truth<'a> {
             } else {
                 hi = t;
             }
-            let v = self.track.derivative(t).length();
+            let v = (self.speed)(t);
             let next = t - f / v;
             t = if v > 0.0 && next > lo && next < hi {
                 next
@@ -131,14 +177,14 @@ impl<'a> Truth<'a> {
 
     /// The point of the constant-speed walk at normalised distance `s`.
     pub fn point(&self, s: f64) -> DVec4 {
-        self.track.value(self.t_of_s(s))
+        (self.point)(self.t_of_s(s))
     }
 }
 
 /// (Kronrod 15-point estimate, |Kronrod − Gauss 7-point|) on [a, b].
-fn gk15(track: &Track, a: f64, b: f64) -> (f64, f64) {
+fn gk15(speed: &dyn Fn(f64) -> f64, a: f64, b: f64) -> (f64, f64) {
     let (h, m) = (0.5 * (b - a), 0.5 * (a + b));
-    let f = |x: f64| track.derivative(m + h * x).length();
+    let f = |x: f64| speed(m + h * x);
     let c = f(0.0);
     let (mut k, mut g) = (WK[7] * c, WG[3] * c);
     for j in 0..7 {
@@ -151,16 +197,16 @@ fn gk15(track: &Track, a: f64, b: f64) -> (f64, f64) {
     (k * h, ((k - g) * h).abs())
 }
 
-/// `∫_a^b |p'|`: panels halved until Kronrod and Gauss agree to `density`
+/// `∫_a^b speed`: panels halved until Kronrod and Gauss agree to `density`
 /// per unit of parameter (or to f64 rounding of the panel).
-fn adaptive(track: &Track, a: f64, b: f64, density: f64, depth: u32) -> f64 {
+fn adaptive(speed: &dyn Fn(f64) -> f64, a: f64, b: f64, density: f64, depth: u32) -> f64 {
     if b <= a {
         return 0.0;
     }
-    let (k, err) = gk15(track, a, b);
+    let (k, err) = gk15(speed, a, b);
     let m = 0.5 * (a + b);
     if err <= density * (b - a) || err <= 1e-15 * k.abs() || depth >= 40 || m <= a || m >= b {
         return k;
     }
-    adaptive(track, a, m, density, depth + 1) + adaptive(track, m, b, density, depth + 1)
+    adaptive(speed, a, m, density, depth + 1) + adaptive(speed, m, b, density, depth + 1)
 }

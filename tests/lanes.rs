@@ -1,0 +1,369 @@
+//! Lanes at their own speed: an agent offset from its path walks the
+//! offset curve at the speed it was given, on both devices, against a truth
+//! of this file's own (`Truth::lane`: the offset curve's length by adaptive
+//! Gauss-Kronrod on a central difference of it, and root finding), and a
+//! lane that would fold back is limited instead.
+
+mod common;
+use common::truth::Truth;
+use common::*;
+use glam::DVec3;
+use inbetween::arclen::Path as _;
+use inbetween::crowd::{Crowd, CrowdFile};
+
+/// A Hermite channel along a circle of radius `r` about the origin, a key
+/// every quarter turn (counter-clockwise, `turns` quarters, 1 s each), or
+/// clockwise from its end when `cw`; its tangents those of the cubic
+/// closest to each quarter arc.
+fn arc(r: f64, quarters: usize, center: [f64; 2], start: f64, cw: bool) -> String {
+    let h = 1.6568542494923806 * r; // 4 (√2 − 1) r · 4 / 3 · 3/2 per second
+    let sign = if cw { -1.0 } else { 1.0 };
+    let keys: Vec<String> = (0..=quarters)
+        .map(|k| {
+            let a = start + sign * k as f64 * std::f64::consts::FRAC_PI_2;
+            let (x, y) = (center[0] + r * a.cos(), center[1] + r * a.sin());
+            let (tx, ty) = (-a.sin() * h * sign, a.cos() * h * sign);
+            format!(r#"{{"t": {k}, "v": [{x:?}, {y:?}], "in": [{tx:?}, {ty:?}], "out": [{tx:?}, {ty:?}]}}"#)
+        })
+        .collect();
+    format!(
+        r#"{{"interpolation": "hermite", "keys": [{}]}}"#,
+        keys.join(", ")
+    )
+}
+
+/// An S-bend: a half turn of radius 5 counter-clockwise, then a half turn
+/// of radius 8 clockwise, joined where their tangents agree.
+fn s_bend() -> String {
+    let h = |r: f64| 1.6568542494923806 * r;
+    let key = |t: f64, x: f64, y: f64, tx: f64, ty: f64| {
+        format!(
+            r#"{{"t": {t}, "v": [{x:?}, {y:?}], "in": [{tx:?}, {ty:?}], "out": [{tx:?}, {ty:?}]}}"#
+        )
+    };
+    let keys = [
+        key(0.0, 0.0, -5.0, h(5.0), 0.0),
+        key(1.0, 5.0, 0.0, 0.0, h(5.0)),
+        // the join: from radius 5 to radius 8 (tangent −x at the top)
+        key(2.0, 0.0, 5.0, -0.5 * (h(5.0) + h(8.0)), 0.0),
+        key(3.0, -8.0, 13.0, 0.0, h(8.0)),
+        key(4.0, 0.0, 21.0, h(8.0), 0.0),
+    ];
+    format!(
+        r#"{{"interpolation": "hermite", "keys": [{}]}}"#,
+        keys.join(", ")
+    )
+}
+
+/// The crowd file: each path with three agents at `speed` 1, offsets −2, 0
+/// and +2, from time 0, once; the examples' avenue and loop among them.
+fn crowd_file(paths: &[(&str, String)]) -> String {
+    let named: Vec<String> = paths.iter().map(|(n, c)| format!("{n:?}: {c}")).collect();
+    let agents: Vec<String> = paths
+        .iter()
+        .flat_map(|(n, _)| {
+            [-2.0, 0.0, 2.0].map(|d| format!(r#"{{"path": {n:?}, "speed": 1.0, "offset": {d:?}}}"#))
+        })
+        .collect();
+    format!(
+        r#"{{"version": 1, "paths": {{{}}}, "agents": [{}]}}"#,
+        named.join(", "),
+        agents.join(", ")
+    )
+}
+
+fn shapes() -> Vec<(&'static str, String)> {
+    vec![
+        ("r3", arc(3.0, 3, [0.0, 0.0], 0.0, false)),
+        ("r5", arc(5.0, 1, [0.0, 0.0], 0.0, false)),
+        ("r10", arc(10.0, 2, [1.0, 2.0], 1.0, true)),
+        ("r50", arc(50.0, 2, [0.0, 0.0], 0.3, false)),
+        ("s", s_bend()),
+        (
+            "avenue",
+            r#"{"interpolation": "catmull-rom", "keys": [{"t": 0, "v": [0, 0]}, {"t": 1, "v": [12, 2]}, {"t": 2, "v": [20, 10]}, {"t": 3, "v": [22, 24]}]}"#.into(),
+        ),
+        (
+            "loop",
+            r#"{"interpolation": "kochanek-bartels", "keys": [{"t": 0, "v": [30, 0]}, {"t": 1, "v": [40, 6], "tension": 0.2}, {"t": 2, "v": [34, 16]}, {"t": 3, "v": [26, 8], "bias": 0.3}, {"t": 4, "v": [30, 0]}]}"#.into(),
+        ),
+    ]
+}
+
+/// The positions of a crowd's agents at a time.
+type Frame<'a> = Box<dyn Fn(f64) -> Vec<[f32; 4]> + 'a>;
+
+/// Each device's positions of `c` at a time: the CPU mirror, and the GPU
+/// (uploaded once) where there is one.
+fn devices(c: &Crowd) -> Vec<(&'static str, Frame<'_>)> {
+    let mut out: Vec<(&'static str, Frame<'_>)> =
+        vec![("cpu", Box::new(|t| c.eval_cpu(t).unwrap().values))];
+    if let Some(g) = gpu() {
+        let up = g.upload_crowd(c).unwrap();
+        out.push((
+            "gpu",
+            Box::new(move |t| g.read_instances(&g.crowd(&up, t).unwrap()).unwrap().values),
+        ));
+    }
+    out
+}
+
+fn load() -> CrowdFile {
+    parse_crowd(&crowd_file(&shapes())).unwrap()
+}
+
+#[test]
+fn lane_agents_walk_at_their_own_speed_on_both_devices() {
+    let cf = load();
+    let c = &cf.crowd;
+    let (mut worst_speed, mut control, mut worst_f64) = (0.0f64, f64::INFINITY, 0.0f64);
+    let mut s_control = 0.0f64;
+    let mut worst_dev = [0.0f64; 2];
+    for (i, a) in c.agents().iter().enumerate() {
+        let path = &c.paths()[a.path as usize];
+        let d = c.lane_offsets()[i];
+        // (only the examples' loop, at its tight turn, is too tight for ±2)
+        if cf.paths[a.path as usize] != "loop" {
+            assert_eq!(d, a.offset, "agent {i}: this lane does not fold");
+        } else {
+            assert!(d.abs() <= a.offset.abs(), "agent {i}: {d} for {}", a.offset);
+        }
+        let truth = Truth::lane(path, d, DVec3::Z);
+        // the agent's spatial speed: its lane's length over its duration
+        let speed = truth.length() / a.duration;
+        worst_speed = worst_speed.max((speed - 1.0).abs());
+        let name = cf.paths[a.path as usize].as_str();
+        if d != 0.0 && name.starts_with('r') {
+            // negative control: the path's length over the same speed, as
+            // before lanes, is off by the (1 − κ d) factor on the arcs
+            let path_len = Truth::new(path).length();
+            control = control.min((truth.length() / path_len - 1.0).abs());
+        }
+        if d != 0.0 && name == "s" {
+            // and on the S-bend, whose lanes are as long as the path, the
+            // old rule's positions (the path's pace, moved sideways) are off
+            let on_path = Truth::new(path);
+            let off = (1..8)
+                .map(|k| {
+                    let s = k as f64 / 8.0;
+                    let t = on_path.t_of_s(s);
+                    let v = inbetween::arclen::Path::velocity(path, t).truncate();
+                    let n = DVec3::Z.cross(v).normalize();
+                    let old = path.point(t) + (n * d).extend(0.0);
+                    maxdiff(old, truth.point(s)) / truth.length()
+                })
+                .fold(0.0f64, f64::max);
+            s_control = s_control.max(off);
+        }
+        // the f64 reference (the crate's lane by its own quadrature) and the
+        // devices, against the truth along the whole walk
+        for k in 0..=8 {
+            let time = a.duration * k as f64 / 8.0;
+            let want = truth.point(k as f64 / 8.0);
+            let (p, _) = c.reference(i, time, None);
+            worst_f64 = worst_f64.max(maxdiff(p, want) / truth.length());
+        }
+    }
+    for (di, (dev, at)) in devices(c).into_iter().enumerate() {
+        for (j, b) in c.agents().iter().enumerate() {
+            let path = &c.paths()[b.path as usize];
+            let truth = Truth::lane(path, c.lane_offsets()[j], DVec3::Z);
+            for k in 0..=8 {
+                let got = at(b.duration * k as f64 / 8.0);
+                let want = truth.point(k as f64 / 8.0);
+                let p = glam::Vec4::from_array(got[j]).as_dvec4();
+                let e = maxdiff(p, want) / truth.length();
+                worst_dev[di] = worst_dev[di].max(e);
+                assert!(e <= 2e-6, "{dev}: agent {j} at {k}/8: {e:e}");
+            }
+        }
+    }
+    println!(
+        "speed off by {worst_speed:.1e}; positions: f64 {worst_f64:.1e}, cpu {:.1e}, gpu {:.1e}; the old rule's speed off by at least {control:.1e} on the arcs, its positions by {s_control:.1e} of L on the S-bend",
+        worst_dev[0], worst_dev[1]
+    );
+    assert!(worst_speed <= 1e-5, "{worst_speed:e}");
+    assert!(worst_f64 <= 1e-6, "{worst_f64:e}");
+    assert!(control > 1e-2, "negative control {control:e}");
+    assert!(
+        s_control > 1e-2,
+        "negative control on the S-bend {s_control:e}"
+    );
+}
+
+/// A U-turn of radius 1 with agents 2 to its left (inside: the lane
+/// would fold back) and 2 to its right: the inner offset is limited, and
+/// on both devices no agent moves backwards along the path or heads away
+/// from it; the limit is reported.
+#[test]
+fn a_lane_that_would_fold_is_limited_and_never_moves_backwards() {
+    let u = arc(1.0, 2, [0.0, 0.0], 0.0, false);
+    let cf = parse_crowd(&crowd_file(&[("u", u)])).unwrap();
+    let c = &cf.crowd;
+    let path = &c.paths()[0];
+    let d = c.lane_offsets();
+    assert!(d[2] > 0.8 && d[2] < 0.95, "inside: {}", d[2]);
+    assert_eq!(
+        (d[0], d[1]),
+        (-2.0, 0.0),
+        "outside and on the path: as given"
+    );
+    // negative control: the unlimited inner lane p + 2 n runs backwards
+    // through the turn (its speed factor 1 − 2 κ < 0)
+    let q = |t: f64| {
+        let v = path.velocity(t).truncate();
+        path.point(t) + (DVec3::Z.cross(v).normalize() * 2.0).extend(0.0)
+    };
+    let back = (0..200).any(|k| {
+        let t = 2.0 * k as f64 / 200.0;
+        (q(t + 0.01) - q(t))
+            .truncate()
+            .dot(path.velocity(t).truncate())
+            < 0.0
+    });
+    assert!(back, "the unlimited lane folds");
+    // where along the path a point is: its nearest path point's time
+    let n = 20_000;
+    let dense: Vec<(f64, glam::DVec4)> = (0..=n)
+        .map(|k| {
+            let t = 2.0 * k as f64 / n as f64;
+            (t, path.point(t))
+        })
+        .collect();
+    let along = |p: glam::DVec4| {
+        dense
+            .iter()
+            .min_by(|a, b| (a.1 - p).length().total_cmp(&(b.1 - p).length()))
+            .unwrap()
+            .0
+    };
+    for (dev, at) in devices(c) {
+        for (i, b) in c.agents().iter().enumerate() {
+            let mut last = -1.0;
+            for k in 0..=40 {
+                let got = at(b.duration * k as f64 / 40.0);
+                let p = glam::Vec4::from_array(got[i]).as_dvec4();
+                let t = along(p);
+                assert!(
+                    t >= last - 2.0 / n as f64,
+                    "{dev}: agent {i} went back: {t} after {last}"
+                );
+                last = t;
+            }
+        }
+        // headings stay within 90° of the path's tangent where they are
+        let mid = at(c.agents()[2].duration * 0.5);
+        let p = glam::Vec4::from_array(mid[2]).as_dvec4();
+        let t = along(p);
+        let inst = c.eval_cpu(c.agents()[2].duration * 0.5).unwrap();
+        let h = glam::Vec4::from_array(inst.derivs[2]).as_dvec4();
+        assert!(
+            h.dot(path.velocity(t).normalize()) > 0.0,
+            "{dev}: heading {h}"
+        );
+    }
+    // the report names the limited agent
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("u.json");
+    std::fs::write(
+        &file,
+        crowd_file(&[("u", arc(1.0, 2, [0.0, 0.0], 0.0, false))]),
+    )
+    .unwrap();
+    let out = bin()
+        .args([
+            "crowd",
+            file.to_str().unwrap(),
+            "--at",
+            "0",
+            "--verbose",
+            "--device",
+            "cpu",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("agent 2: offset 2 limited to 0."), "{err}");
+    assert!(!err.contains("agent 0: offset"), "{err}");
+}
+
+/// An emitter's speeds are its agents' lane speeds: their mean and
+/// spread are the drawn ones (with path speeds they would spread by the
+/// lanes' (1 − d/R) on top).
+#[test]
+fn emitted_speeds_hold_on_their_lanes() {
+    let text = format!(
+        r#"{{"version": 1, "paths": {{"r5": {}}}, "emitters": [{{"path": "r5", "seed": 11, "count": 400, "speed": {{"normal": [1.4, 0.1]}}, "offset": {{"uniform": [-2, 2]}}}}]}}"#,
+        arc(5.0, 2, [0.0, 0.0], 0.0, false)
+    );
+    let cf = parse_crowd(&text).unwrap();
+    let c = &cf.crowd;
+    let path = &c.paths()[0];
+    let path_len = Truth::new(path).length();
+    let (mut lane, mut old) = (vec![], vec![]);
+    for (i, a) in c.agents().iter().enumerate() {
+        let truth = Truth::lane(path, c.lane_offsets()[i], DVec3::Z);
+        lane.push(truth.length() / a.duration);
+        // (negative control: the same durations from the path's length)
+        old.push(lane[i] * truth.length() / path_len);
+    }
+    let stats = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        let sd = (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64).sqrt();
+        (m, sd)
+    };
+    let (m, sd) = stats(&lane);
+    let (_, old_sd) = stats(&old);
+    println!("lane speeds: mean {m:.4}, sd {sd:.4}; with path lengths sd {old_sd:.3}");
+    assert!((m - 1.4).abs() < 0.02, "{m}");
+    assert!((sd - 0.1).abs() < 0.015, "{sd}");
+    assert!(old_sd > 0.2, "negative control {old_sd}");
+}
+
+/// 3-D lanes about `up`: on a path in a plane across up the lane's length
+/// is exact (its turning is the heading's angle about up); on one that
+/// climbs while it turns it is right to first order in the offset
+/// (measured here on a helix of slope 0.3: 2.2e-5 of L).
+#[test]
+fn three_d_lanes_turn_about_up() {
+    let helix = |climb: f64| {
+        let (r, h) = (6.0, 1.6568542494923806 * 6.0);
+        let keys: Vec<String> = (0..=3)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_2;
+                let (x, z) = (r * a.cos(), -r * a.sin());
+                let (tx, tz) = (-a.sin() * h, -a.cos() * h);
+                let y = climb * h * k as f64;
+                let ty = climb * h;
+                format!(r#"{{"t": {k}, "v": [{x:?}, {y:?}, {z:?}], "in": [{tx:?}, {ty:?}, {tz:?}], "out": [{tx:?}, {ty:?}, {tz:?}]}}"#)
+            })
+            .collect();
+        format!(
+            r#"{{"interpolation": "hermite", "keys": [{}]}}"#,
+            keys.join(", ")
+        )
+    };
+    for (climb, bound) in [(0.0, 2e-6), (0.3, 5e-5)] {
+        let cf = parse_crowd(&crowd_file(&[("h", helix(climb))])).unwrap();
+        let c = &cf.crowd;
+        let path = &c.paths()[0];
+        let mut worst = 0.0f64;
+        for (dev, at) in devices(c) {
+            for (j, b) in c.agents().iter().enumerate() {
+                let truth = Truth::lane(path, c.lane_offsets()[j], DVec3::Y);
+                for k in 0..=8 {
+                    let got = at(b.duration * k as f64 / 8.0);
+                    let p = glam::Vec4::from_array(got[j]).as_dvec4();
+                    let e = maxdiff(p, truth.point(k as f64 / 8.0)) / truth.length();
+                    worst = worst.max(e);
+                    assert!(
+                        e <= bound,
+                        "climb {climb}, {dev}: agent {j} at {k}/8: {e:e}"
+                    );
+                }
+            }
+        }
+        println!("3-D lanes, climb {climb}: {worst:.1e} of L");
+    }
+}
