@@ -86,9 +86,16 @@ const PI: f32 = 3.14159265358979;
 // the crowd entry's agents (in the slot of the sample queries) and frame
 @group(0) @binding(7) var<storage, read> agents: array<Agent>;
 @group(0) @binding(10) var<uniform> frame: Frame;
-// the crowd's lanes: each path's turning Θ and curvature κ (per unit
-// length) at its grid times, laid out as the tables (Crowd::turns)
-@group(0) @binding(11) var<storage, read> turns: array<vec2<f32>>;
+// the crowd's lanes: at each table entry (Θ, λ κ, λ, Θ₂) for the lanes to
+// the left of the path, then those to its right (Crowd::turns): the
+// turning per unit of offset, its rate per unit length, the narrowing, and
+// the sideways drift where it narrows (a lane's length S − d Θ + d² Θ₂/2)
+@group(0) @binding(11) var<storage, read> turns: array<vec4<f32>>;
+
+// The lanes of lane `lane` at table entry e: its side's (Θ, λ κ, λ, Θ₂).
+fn lane_at(e: u32, lane: f32) -> vec4<f32> {
+    return turns[2u * e + select(1u, 0u, lane > 0.0)];
+}
 
 // (σ(τ), σ'(τ)), τ clamped to [0, 1].
 fn sigma(p: Profile, tau: f32) -> vec2<f32> {
@@ -190,30 +197,36 @@ struct Motion {
     value: vec4<f32>,
     dir: vec4<f32>,
     speed: f32,
+    // the lane's narrowing here (1 on the path and on unnarrowed lanes)
+    scale: f32,
 }
 
 // Table entry i of the lane `lane` to the left of the track whose table
-// starts at base: S_i − lane Θ_i (the track's own S_i on lane 0).
+// starts at base: S_i − lane Θ_i + lane² Θ₂_i / 2 (the track's own S_i on
+// lane 0).
 fn lane_entry(base: u32, i: u32, lane: f32) -> f32 {
     if lane == 0.0 {
         return tables[base + i];
     }
-    return tables[base + i] - lane * turns[base + i].x;
+    let e = lane_at(base + i, lane);
+    return tables[base + i] - lane * e.x + 0.5 * lane * lane * e.w;
 }
 
 // The path's arc x in [0, ds] from the start of table interval i (base +
 // i) where the lane `lane` has gone `r` of its own length: x − lane (Θ(x)
 // − Θ_i) = r, with Θ the cubic Hermite in arc length of the interval's end
-// turnings and curvatures; four Newton steps kept inside the bracket
+// turnings and their rates; four Newton steps kept inside the bracket
 // (bisection where one would leave it), from x = ds · frac.
 // Mirror: src/cpu/sample.rs lane_arc.
 fn lane_arc(base: u32, i: u32, lane: f32, ds: f32, r: f32, frac: f32) -> f32 {
     if !(ds > 0.0) {
         return 0.0;
     }
-    let e0 = turns[base + i];
-    let e1 = turns[base + i + 1u];
+    let e0 = lane_at(base + i, lane);
+    let e1 = lane_at(base + i + 1u, lane);
     let dth = e1.x - e0.x;
+    // (the drift, linear across the interval)
+    let drift = 0.5 * lane * lane * (e1.w - e0.w) / ds;
     var lo = 0.0;
     var hi = ds;
     var x = frac * ds;
@@ -222,13 +235,13 @@ fn lane_arc(base: u32, i: u32, lane: f32, ds: f32, r: f32, frac: f32) -> f32 {
         let u2 = u * u;
         let th = dth * (3.0 * u2 - 2.0 * u2 * u) + ds * (e0.y * (u2 * u - 2.0 * u2 + u) + e1.y * (u2 * u - u2));
         let dthdx = (dth * (6.0 * u - 6.0 * u2)) / ds + e0.y * (3.0 * u2 - 4.0 * u + 1.0) + e1.y * (3.0 * u2 - 2.0 * u);
-        let f = x - lane * th - r;
+        let f = x - lane * th + drift * x - r;
         if f < 0.0 {
             lo = x;
         } else {
             hi = x;
         }
-        let dfdx = 1.0 - lane * dthdx;
+        let dfdx = 1.0 - lane * dthdx + drift;
         let next = x - f / dfdx;
         if dfdx > 0.0 && next >= lo && next <= hi {
             x = next;
@@ -391,7 +404,18 @@ fn reparam(ti: u32, profile: u32, tau: f32, lane: f32) -> Motion {
     if speed > 0.0 {
         dir = r.deriv / speed;
     }
-    return Motion(r.value, dir, total * sd.y);
+    // the lane's narrowing at the point: linear in time across the interval
+    var scale = 1.0;
+    if lane != 0.0 {
+        let n0 = lane_at(base + lo, lane).z;
+        let n1 = lane_at(base + lo + 1u, lane).z;
+        var f = 0.0;
+        if width > 0.0 {
+            f = clamp(d / width, 0.0, 1.0);
+        }
+        scale = n0 + (n1 - n0) * f;
+    }
+    return Motion(r.value, dir, total * sd.y, scale);
 }
 
 @compute @workgroup_size(64)
@@ -456,7 +480,7 @@ fn agent_motion(a: Agent) -> AgentMotion {
     let h = m.dir * tau.y;
     // (the lane is the path's: to its left both ways, also on a
     // ping-pong agent's way back)
-    return AgentMotion(tau, sideways(m.value, m.dir, a), h);
+    return AgentMotion(tau, sideways(m.value, m.dir, a, m.scale), h);
 }
 
 // Every agent of the crowd at the frame time into the instance buffer (bound
@@ -532,19 +556,20 @@ fn particle(o: u32, p: vec4<f32>, h: vec4<f32>, a: Agent, tau: f32) {
     }
 }
 
-// `p` moved `a.offset` to the left of the path's tangent `h` (a unit
-// vector or zero): in 2-D along (-h.y, h.x), in 3-D along up x h over its
+// `p` moved `a.offset · scale` (the lane narrowed by `scale`) to the left
+// of the path's tangent `h` (a unit vector or zero): in 2-D along (-h.y, h.x), in 3-D along up x h over its
 // length (not at all where h is along up or zero).
-fn sideways(p: vec4<f32>, h: vec4<f32>, a: Agent) -> vec4<f32> {
+fn sideways(p: vec4<f32>, h: vec4<f32>, a: Agent, scale: f32) -> vec4<f32> {
+    let offset = a.offset * scale;
     if a.side == SIDE_PLANE {
-        return p + a.offset * vec4<f32>(-h.y, h.x, 0.0, 0.0);
+        return p + offset * vec4<f32>(-h.y, h.x, 0.0, 0.0);
     }
     if a.side == SIDE_UP {
         let u = frame.up;
         let c = vec3<f32>(u.y * h.z - u.z * h.y, u.z * h.x - u.x * h.z, u.x * h.y - u.y * h.x);
         let l = sqrt(c.x * c.x + c.y * c.y + c.z * c.z);
         if l > 0.0 {
-            return p + vec4<f32>(c * (a.offset / l), 0.0);
+            return p + vec4<f32>(c * (offset / l), 0.0);
         }
     }
     return p;

@@ -139,12 +139,14 @@ impl Crowd {
             .collect()
     }
 
-    /// Each agent's offset as its lane keeps it: the given one, or less
-    /// where its path turns tighter than the lane allows (0.9 of the
-    /// tightest radius on its side), so that no lane folds back.
+    /// Each agent's offset where its lane is narrowest: the given one, or
+    /// less where its path turns too tightly for all of its side's lanes
+    /// (the widest narrowed to 0.9 of the turn's radius, the others with
+    /// it), so that no lane folds back.
     #[getter]
-    fn lane_offsets(&self) -> Vec<f64> {
-        self.cf.crowd.lane_offsets().to_vec()
+    fn lane_narrowest(&self) -> Vec<f64> {
+        let c = &self.cf.crowd;
+        (0..c.agents().len()).map(|i| c.lane_narrowest(i)).collect()
     }
 
     /// Number of agents.

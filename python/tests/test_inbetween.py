@@ -359,22 +359,19 @@ def test_crowd_offsets_put_agents_on_their_lanes_left_of_the_path():
         c = inbetween.Crowd(paths, ["constant"], agents, device="cpu", up=up)
         moved, head = c.frame(1.0)
         still, _ = inbetween.Crowd(paths, ["constant"], plain, device="cpu").frame(1.0)
-        # the left of the path's tangent (the heading, on the way out): (-h.y, h.x) in 2-D, up x h in 3-D
-        left = np.where(
-            (agents["path"] == 0)[:, None],
-            np.stack([-head[:, 1], head[:, 0], np.zeros(n)], axis=1),
-            np.cross(u, head),
-        )
-        left /= np.linalg.norm(left, axis=1)[:, None]
         # each agent's lane point, moved back by its offset, is on its path
-        kept = np.asarray(c.lane_offsets)
-        assert np.all(np.abs(kept) <= agents["offset"])
-        base = moved.astype(float) - left * kept[:, None]
+        narrowest = np.abs(np.asarray(c.lane_narrowest))
+        assert np.all(narrowest <= agents["offset"] + 1e-12)
+        # each agent is on its lane: as far from its path as its offset, or
+        # (where its lane narrows at a tight turn) no further and no nearer
+        # than its narrowest
         checked = 0
         for i in range(0, n, 25):
             pts = dense[agents["path"][i]]
-            near = np.min(np.linalg.norm(pts - base[i, : pts.shape[1]], axis=1))
-            assert near < 2e-3, (i, near)
+            near = np.min(np.linalg.norm(pts - moved[i, : pts.shape[1]].astype(float), axis=1))
+            assert narrowest[i] - 2e-3 <= near <= agents["offset"][i] + 2e-3, (i, near)
+            if narrowest[i] == agents["offset"][i]:
+                assert abs(near - agents["offset"][i]) < 2e-3, (i, near)
             checked += 1
         assert checked > 10
         # negative control: the lanes are not the path's pace moved sideways

@@ -145,22 +145,22 @@ fn report_tables(cf: &CrowdFile) {
         table_words(c),
         c.newton()
     );
-    let limited: Vec<(usize, f64, f64)> = c
-        .agents()
-        .iter()
-        .zip(c.lane_offsets())
-        .enumerate()
-        .filter(|(_, (a, d))| a.offset != **d)
-        .map(|(i, (a, d))| (i, a.offset, *d))
+    // (narrowed by more than rounding: lane_scale stays within 4e-3 of 1
+    // on turns of radius twice the lane's width)
+    let limited: Vec<(usize, f64, f64)> = (0..c.agents().len())
+        .map(|i| (i, c.agents()[i].offset, c.lane_narrowest(i)))
+        .filter(|&(_, given, kept)| (kept - given).abs() > 1e-3 * given.abs())
         .collect();
     if !limited.is_empty() {
         eprintln!(
-            "inbetween: {} agents' offsets limited to {} of the tightest turn on their side, so that their lanes do not fold back:",
+            "inbetween: {} agents' lanes narrowed at tight turns (the widest on each side of a path to {} of the turn's radius), so that no lane folds back:",
             limited.len(),
             inbetween::crowd::lane::LANE_MARGIN
         );
         for (i, given, kept) in limited.iter().take(20) {
-            eprintln!("inbetween:   agent {i}: offset {given} limited to {kept:.4}");
+            eprintln!(
+                "inbetween:   agent {i}: offset {given} narrowed to {kept:.4} at the tightest"
+            );
         }
         if limited.len() > 20 {
             eprintln!("inbetween:   ... and {} more", limited.len() - 20);

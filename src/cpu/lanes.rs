@@ -58,7 +58,7 @@ pub fn crowd_agents(
             } else {
                 let s = out[l];
                 Sample {
-                    value: sideways(s.value, s.deriv, &group[l], frame),
+                    value: sideways(s.value, s.deriv, &group[l], frame, 1.0),
                     deriv: s.deriv,
                 }
             };

@@ -190,9 +190,10 @@ pub struct SampleInputs<'a> {
     pub tables: &'a [f32],
     /// First track of `tables`.
     pub first: u32,
-    /// The lanes' turning `[Θ, κ]` per table entry (laid out as `tables`;
-    /// empty where no agent has an offset: [`crate::crowd::Crowd::turns`]).
-    pub turns: &'a [[f32; 2]],
+    /// The lanes per table entry, `[Θ, λ κ, λ, Θ₂]` left then right (laid
+    /// out as `tables`; empty where no agent has an offset:
+    /// [`crate::crowd::Crowd::turns`]).
+    pub turns: &'a [[[f32; 4]; 2]],
     /// Profiles.
     pub profiles: &'a [PackedProfile],
     /// Profile table points.
@@ -211,6 +212,16 @@ pub struct Motion {
     pub dir: Vec4,
     /// L σ'(τ).
     pub speed: f32,
+    /// The lane's narrowing here (1 on the path itself and on lanes that
+    /// are not narrowed).
+    pub scale: f32,
+}
+
+/// The side of lane `lane` in [`SampleInputs::turns`]: 0 left (`lane >
+/// 0`), 1 right.
+#[inline]
+fn side(lane: f32) -> usize {
+    if lane > 0.0 { 0 } else { 1 }
 }
 
 /// WGSL `lane_entry`: table entry `i` of lane `lane` (`S_i − lane Θ_i`;
@@ -220,20 +231,27 @@ fn lane_entry(inp: &SampleInputs, base: usize, i: usize, lane: f32) -> f32 {
     if lane == 0.0 {
         return inp.tables[base + i];
     }
-    inp.tables[base + i] - lane * inp.turns[base + i][0]
+    let e = inp.turns[base + i][side(lane)];
+    inp.tables[base + i] - lane * e[0] + 0.5 * lane * lane * e[3]
 }
 
 /// WGSL `lane_arc`: the path's arc `x` in `[0, ds]` from the start of
 /// table interval `i` (entry `at`) where lane `lane` has gone `r` of
 /// its own length: `x − lane (Θ(x) − Θ_i) = r`, `Θ` the cubic Hermite in
-/// arc length of the interval's end turnings and curvatures, by four
+/// arc length of the interval's end turnings and their rates, by four
 /// Newton steps kept inside the bracket from `x = ds · frac`.
-pub fn lane_arc(turns: &[[f32; 2]], at: usize, (lane, ds, r, frac): (f32, f32, f32, f32)) -> f32 {
+pub fn lane_arc(
+    turns: &[[[f32; 4]; 2]],
+    at: usize,
+    (lane, ds, r, frac): (f32, f32, f32, f32),
+) -> f32 {
     if ds.is_nan() || ds <= 0.0 {
         return 0.0;
     }
-    let (e0, e1) = (turns[at], turns[at + 1]);
+    let (e0, e1) = (turns[at][side(lane)], turns[at + 1][side(lane)]);
     let dth = e1[0] - e0[0];
+    // (the drift, linear across the interval)
+    let drift = 0.5 * lane * lane * (e1[3] - e0[3]) / ds;
     let (mut lo, mut hi, mut x) = (0.0f32, ds, frac * ds);
     for _ in 0..4 {
         let u = x / ds;
@@ -243,13 +261,13 @@ pub fn lane_arc(turns: &[[f32; 2]], at: usize, (lane, ds, r, frac): (f32, f32, f
         let dthdx = (dth * (6.0 * u - 6.0 * u2)) / ds
             + e0[1] * (3.0 * u2 - 4.0 * u + 1.0)
             + e1[1] * (3.0 * u2 - 2.0 * u);
-        let f = x - lane * th - r;
+        let f = x - lane * th + drift * x - r;
         if f < 0.0 {
             lo = x;
         } else {
             hi = x;
         }
-        let dfdx = 1.0 - lane * dthdx;
+        let dfdx = 1.0 - lane * dthdx + drift;
         let next = x - f / dfdx;
         x = if dfdx > 0.0 && next >= lo && next <= hi {
             next
@@ -321,10 +339,26 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32, lane: f3
     } else {
         Vec4::ZERO
     };
+    // the lane's narrowing at the point: linear in time across the interval
+    let scale = if lane == 0.0 {
+        1.0
+    } else {
+        let (e0, e1) = (
+            inp.turns[base + lo][side(lane)],
+            inp.turns[base + lo + 1][side(lane)],
+        );
+        let f = if width > 0.0 {
+            (d / width).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        e0[2] + (e1[2] - e0[2]) * f
+    };
     Motion {
         value: r.value,
         dir,
         speed: total * s_dot,
+        scale,
     }
 }
 
@@ -451,18 +485,19 @@ pub fn crowd_agent(inp: &SampleInputs, a: &PackedAgent, frame: &PackedFrame) -> 
     let m = reparam(inp, a.track as usize, a.profile as usize, tau, lane);
     // (the lane is the path's: to its left both ways)
     Sample {
-        value: sideways(m.value, m.dir, a, frame),
+        value: sideways(m.value, m.dir, a, frame, m.scale),
         deriv: m.dir * sign,
     }
 }
 
-/// WGSL `sideways`: `p` moved `a.offset` to the left of the path's
-/// tangent `h` (a unit vector or zero): for [`SIDE_PLANE`] along `(−h.y, h.x)`, for
-/// [`SIDE_UP`] along `up × h` over its length (not at all where `h` is
-/// along `up` or zero).
-pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame) -> Vec4 {
+/// WGSL `sideways`: `p` moved `a.offset · scale` (the lane narrowed by
+/// `scale`) to the left of the path's tangent `h` (a unit vector or
+/// zero): for [`SIDE_PLANE`] along `(−h.y, h.x)`, for [`SIDE_UP`] along
+/// `up × h` over its length (not at all where `h` is along `up` or zero).
+pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame, scale: f32) -> Vec4 {
+    let offset = a.offset * scale;
     if a.side == SIDE_PLANE {
-        return p + a.offset * Vec4::new(-h.y, h.x, 0.0, 0.0);
+        return p + offset * Vec4::new(-h.y, h.x, 0.0, 0.0);
     }
     if a.side == SIDE_UP {
         let u = frame.up;
@@ -473,7 +508,7 @@ pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame) -> Vec4 
         );
         let l = (c.x * c.x + c.y * c.y + c.z * c.z).sqrt();
         if l > 0.0 {
-            return p + (c * (a.offset / l)).extend(0.0);
+            return p + (c * (offset / l)).extend(0.0);
         }
     }
     p

@@ -201,12 +201,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
         profiles: Names::default(),
         declared: HashMap::new(),
         lengths: HashMap::new(),
-        up: doc
-            .up
-            .map(DVec3::from_array)
-            .map(DVec3::normalize_or_zero)
-            .filter(|u| u.is_finite() && *u != DVec3::ZERO)
-            .unwrap_or(DVec3::Y),
+        speeds: vec![],
         agents: vec![],
         made_at: vec![],
         attributes: vec![],
@@ -370,11 +365,11 @@ struct Parser<'a> {
     /// The file's profiles, then built-in names as they are used.
     profiles: Names<Profile>,
     declared: HashMap<String, (Profile, usize)>,
-    /// Each path's length and lane geometry, measured once for the
-    /// speeds that use it.
-    lengths: HashMap<u32, super::lane::LaneGeometry>,
-    /// The file's up vector (unit; +Y without one), for 3-D lanes.
-    up: DVec3,
+    /// Each path's length, measured once for the speeds that use it.
+    lengths: HashMap<u32, f64>,
+    /// The agents given a speed, and the speed: their durations are their
+    /// lanes' lengths over it, once the crowd's lanes are known.
+    speeds: Vec<(usize, f64)>,
     agents: Vec<Agent>,
     /// The byte offset each agent comes from (its entry or its emitter).
     made_at: Vec<usize>,
@@ -519,22 +514,19 @@ impl Parser<'_> {
     }
 
     /// [`Crowd::duration_for_speed`]'s rule, each path measured once: the
-    /// length of the agent's lane (the path's with no offset) over `speed`,
-    /// refused (the message) where that is shorter than
-    /// [`Crowd::MIN_DURATION`] (a zero-length path, which stays at its
-    /// point at any duration, gets that).
-    fn for_speed(
-        &mut self,
-        path: u32,
-        speed: f64,
-        offset: f64,
-    ) -> std::result::Result<f64, String> {
-        let (paths, up) = (&self.paths.items, self.up);
-        let geometry = self.lengths.entry(path).or_insert_with(|| {
-            let p = &paths[path as usize];
-            super::lane::LaneGeometry::of(p, super::lane::turn_axis(p.dim(), up))
-        });
-        Crowd::duration_of(geometry.lane_length(offset), speed)
+    /// path's length over `speed`, refused (the message) where that is
+    /// shorter than [`Crowd::MIN_DURATION`] (a zero-length path, which stays
+    /// at its point at any duration, gets that). An agent with an offset
+    /// walks its lane: [`Parser::finish`] sets its duration from its lane's
+    /// length once the lanes are known (this one stands in till then).
+    fn for_speed(&mut self, path: u32, speed: f64) -> std::result::Result<f64, String> {
+        let paths = &self.paths.items;
+        let len = *self
+            .lengths
+            .entry(path)
+            .or_insert_with(|| crate::arclen::length(&paths[path as usize], 1e-9));
+        self.speeds.push((self.agents.len(), speed));
+        Crowd::duration_of(len, speed)
             .map_err(|e| format!("path '{}': {e}", self.paths.names[path as usize]))
     }
 
@@ -547,9 +539,7 @@ impl Parser<'_> {
         let path = self.path_index(&a.path).map_err(here)?;
         let duration = match (a.duration, a.speed) {
             (Some(d), None) => d,
-            (None, Some(s)) if s.is_finite() && s > 0.0 => {
-                self.for_speed(path, s, a.offset).map_err(here)?
-            }
+            (None, Some(s)) if s.is_finite() && s > 0.0 => self.for_speed(path, s).map_err(here)?,
             (None, Some(s)) => return Err(here(format!("speed {s} is not a number > 0"))),
             _ => return Err(here("give one of duration and speed".into())),
         };
@@ -610,7 +600,7 @@ impl Parser<'_> {
             let d = draws.draw(k, &mut r);
             let path = self.path_index(d.path).map_err(here)?;
             let duration = if draws.by_speed {
-                self.for_speed(path, d.timing, d.offset).map_err(here)?
+                self.for_speed(path, d.timing).map_err(here)?
             } else {
                 d.timing
             };
@@ -720,6 +710,8 @@ impl Parser<'_> {
             ));
         }
         let (made_at, path_at, index) = (&self.made_at, &self.path_at, &self.paths.index);
+        let names = &self.paths.names;
+        let speeds = &self.speeds;
         let crowd = Crowd::with_table(
             self.paths.items,
             self.profiles.items,
@@ -728,6 +720,26 @@ impl Parser<'_> {
             newton.unwrap_or(Crowd::DEFAULT_NEWTON),
         )
         .and_then(|c| c.with_up(up))
+        .and_then(|c| {
+            // agents with an offset and a speed: their own lanes' lengths
+            // over it (the lanes are the crowd's, fixed by its offsets)
+            if !speeds.iter().any(|&(i, _)| c.agents()[i].offset != 0.0) {
+                return Ok(c);
+            }
+            let mut agents = c.agents().to_vec();
+            for &(i, speed) in speeds {
+                if agents[i].offset != 0.0 {
+                    agents[i].duration =
+                        Crowd::duration_of(c.lane_length(i), speed).map_err(|why| {
+                            Error::BadAgent {
+                                agent: i,
+                                why: format!("path '{}': {why}", names[agents[i].path as usize]),
+                            }
+                        })?;
+                }
+            }
+            c.with_agents(agents)
+        })
         .map_err(|e| {
             let at = match &e {
                 Error::BadAgent { agent, .. } => made_at.get(*agent).copied(),

@@ -7,25 +7,247 @@
 //! paths in a plane across `up`; on a 3-D path that climbs while it turns
 //! it is right to first order in `d` (the lane's speed also has a part of
 //! order `d² φ'² (1 − c²) / |p'|` that this leaves out; measured in the
-//! tests). Where `1 − d κ` (κ = dΘ/ds) would reach 0 the
-//! lane would fold back; an agent's offset is limited to
-//! [`LANE_MARGIN`] of the path's tightest radius on its side.
+//! tests). Where `1 − d κ` (κ = dΘ/ds) would reach 0 the lane would fold
+//! back; there each side's lanes are narrowed together ([`lane_scale`],
+//! [`lane_nodes`]), the widest to [`LANE_MARGIN`] of the local radius.
 
 use crate::arclen::Path;
 use crate::curve::Curve;
 use crate::track::Track;
 use glam::{DVec3, DVec4};
 
-/// The largest share of the tightest radius of curvature on its side
-/// that an agent's offset keeps: a lane of offset `d` has `1 − d κ ≥ 1 −`
-/// this everywhere (at the sampled points), so it never folds back.
+/// The largest share of the local radius of curvature that a lane's
+/// offset reaches on the inside of a turn: the widest lane on each side of
+/// a path is narrowed where `d κ` would pass this ([`lane_scale`]), the
+/// others with it in proportion, so `1 − d κ ≥ 1 −` this (at the sampled
+/// points) and no lane folds back.
 pub const LANE_MARGIN: f64 = 0.9;
 
+/// How much a side's lanes are narrowed where the widest of them, `w`,
+/// meets a turn of curvature `κ` on that side. With `x = κ w / m` (`m`
+/// [`LANE_MARGIN`]): `λ = 1` while `x ≤ 3/4` (the lanes keep their
+/// offsets: `κ w ≤ 0.675`), and beyond `x λ = 3/4 + tanh(4 (x − 3/4)) / 4`,
+/// which rises from 3/4 with slope 1 (no kink) and stays below 1, so
+/// `κ w λ < m` however tight the turn.
+pub fn lane_scale(kw: f64) -> f64 {
+    const A: f64 = 0.75;
+    let x = kw / LANE_MARGIN;
+    if x.is_nan() || x <= A {
+        return 1.0;
+    }
+    (A + (1.0 - A) * ((x - A) / (1.0 - A)).tanh()) / x
+}
+
+/// One side's lanes at the grid times: the turning each offset unit takes
+/// off the lane's length (`Θ = ∫ λ c dφ`), its rate per unit of the path's
+/// length (`λ κ`), and the narrowing `λ` (linear in time between the grid
+/// times).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SideNodes {
+    /// `Θ` at each grid time (0 at the first).
+    pub theta: Vec<f64>,
+    /// `dΘ/ds` at each grid time (from the left at the last).
+    pub kappa: Vec<f64>,
+    /// `λ` at each grid time.
+    pub scale: Vec<f64>,
+    /// `Θ₂ = ∫ (dλ/ds)² ds` at each grid time (λ taken linear in the
+    /// path's length across each interval): a lane that narrows also
+    /// drifts sideways, which adds about `d² Θ₂ / 2` to its length.
+    pub drift: Vec<f64>,
+}
+
+/// A path's lanes at its grid times: the left side (offsets > 0) and the
+/// right.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LaneNodes {
+    /// The grid times.
+    pub t: Vec<f64>,
+    /// Lanes to the left (offsets > 0).
+    pub left: SideNodes,
+    /// Lanes to the right (offsets < 0).
+    pub right: SideNodes,
+}
+
+impl LaneNodes {
+    /// The side of offset `d`.
+    pub fn side(&self, d: f64) -> &SideNodes {
+        if d > 0.0 { &self.left } else { &self.right }
+    }
+    /// The narrowing of offset `d`'s lane at time `t` (linear between the
+    /// grid times; 1 outside them).
+    pub fn scale_at(&self, d: f64, t: f64) -> f64 {
+        let n = self.t.len();
+        if n < 2 || t <= self.t[0] || t >= self.t[n - 1] {
+            let s = &self.side(d).scale;
+            return if t <= self.t.first().copied().unwrap_or(0.0) {
+                s.first().copied().unwrap_or(1.0)
+            } else {
+                s.last().copied().unwrap_or(1.0)
+            };
+        }
+        let i = (self.t.partition_point(|&x| x <= t).max(1) - 1).min(n - 2);
+        let f = (t - self.t[i]) / (self.t[i + 1] - self.t[i]);
+        let s = &self.side(d).scale;
+        s[i] + (s[i + 1] - s[i]) * f
+    }
+    /// `dλ/dt` of offset `d`'s lane at `t` (0 outside the grid).
+    pub fn scale_rate(&self, d: f64, t: f64) -> f64 {
+        let n = self.t.len();
+        if n < 2 || t < self.t[0] || t > self.t[n - 1] {
+            return 0.0;
+        }
+        let i = (self.t.partition_point(|&x| x <= t).max(1) - 1).min(n - 2);
+        let s = &self.side(d).scale;
+        (s[i + 1] - s[i]) / (self.t[i + 1] - self.t[i])
+    }
+    /// The length of offset `d`'s lane: `L − d Θ + d² Θ₂ / 2` at the end
+    /// (`L` the path's length).
+    pub fn lane_length(&self, length: f64, d: f64) -> f64 {
+        let s = self.side(d);
+        let th = s.theta.last().copied().unwrap_or(0.0);
+        let dr = s.drift.last().copied().unwrap_or(0.0);
+        (length - d * th + 0.5 * d * d * dr).max(0.0)
+    }
+}
+
+/// The lanes of a path at its grid times `t` about `axis`, for lanes up to
+/// `widest = (left, right)` wide (0: none on that side): each side's
+/// narrowing `λ` at a grid time from the tightest turn on that side in
+/// the two intervals beside it ([`lane_scale`] of `κ w`, `κ` sampled at
+/// the sub-steps below and the knots), so that between grid times too
+/// `d κ λ < ` [`LANE_MARGIN`] for every `|d| ≤ w`, then ramped in and out
+/// over [`RAMP`] widths per unit of `λ`; then `Θ = ∫ λ c dφ`
+/// over 16 sub-steps per piece between the path's knots (each weighted by
+/// the mean share `c` of the motion across the axis at its ends: the
+/// lane's length `S − d Θ` is then right to first order in `d` on a path
+/// that climbs, exact on one in a plane across the axis), and `λ κ`.
+pub fn lane_nodes(track: &Track, t: &[f64], axis: DVec3, widest: (f64, f64)) -> LaneNodes {
+    let n = t.len();
+    // per interval: the turning of each sub-step (its mid time) and the
+    // tightest curvature on each side
+    let mut steps: Vec<Vec<(f64, f64)>> = Vec::with_capacity(n.saturating_sub(1));
+    let (mut kl, mut kr) = (vec![0.0f64; n.max(1) - 1], vec![0.0f64; n.max(1) - 1]);
+    for (i, w) in t.windows(2).enumerate() {
+        let mut cuts = vec![w[0]];
+        cuts.extend(track.knots_within(w[0], w[1]));
+        cuts.push(w[1]);
+        let mut these = vec![];
+        let mut note = |x: f64, before: bool| {
+            let k = curvature(track, x, axis, before);
+            kl[i] = kl[i].max(k);
+            kr[i] = kr[i].max(-k);
+        };
+        for c in cuts.windows(2) {
+            if c[1] <= c[0] {
+                continue;
+            }
+            note(c[0], false);
+            note(c[1], true);
+            let v0 = track.velocity(c[0]);
+            let mut prev = across(v0, axis);
+            let mut prev_c = share(v0, prev);
+            for k in 1..=TURN_STEPS {
+                let x = c[0] + (c[1] - c[0]) * k as f64 / TURN_STEPS as f64;
+                let v = if k == TURN_STEPS {
+                    track.velocity_before(c[1])
+                } else {
+                    track.velocity(x)
+                };
+                if k < TURN_STEPS {
+                    note(x, false);
+                }
+                let h = across(v, axis);
+                let ch = share(v, h);
+                let mid = x - 0.5 * (c[1] - c[0]) / TURN_STEPS as f64;
+                these.push((mid, angle(prev, h, axis) * 0.5 * (prev_c + ch)));
+                if h != DVec3::ZERO {
+                    prev = h;
+                    prev_c = ch;
+                }
+            }
+        }
+        steps.push(these);
+    }
+    // the path's length at the grid times, for the narrowing's ramps
+    let mut s_at = vec![0.0f64; n];
+    for i in 1..n {
+        s_at[i] = s_at[i - 1] + crate::arclen::length_between(track, t[i - 1], t[i], 1e-10);
+    }
+    let side = |kmax: &[f64], w: f64| {
+        let mut scale: Vec<f64> = (0..n)
+            .map(|i| {
+                let k = match (i.checked_sub(1).and_then(|j| kmax.get(j)), kmax.get(i)) {
+                    (Some(a), Some(b)) => a.max(*b),
+                    (Some(a), None) | (None, Some(a)) => *a,
+                    (None, None) => 0.0,
+                };
+                if w > 0.0 { lane_scale(k * w) } else { 1.0 }
+            })
+            .collect();
+        // narrowing ramps in and out over `RAMP` lane widths of the path's
+        // length per unit of λ (the lowest envelope that rises no faster),
+        // so a lane drifts sideways at most 1/RAMP as fast as it goes on
+        if w > 0.0 {
+            let rate = 1.0 / (RAMP * w);
+            for i in 1..n {
+                scale[i] = scale[i].min(scale[i - 1] + rate * (s_at[i] - s_at[i - 1]));
+            }
+            for i in (0..n.saturating_sub(1)).rev() {
+                scale[i] = scale[i].min(scale[i + 1] + rate * (s_at[i + 1] - s_at[i]));
+            }
+        }
+        let mut theta = Vec::with_capacity(n);
+        let mut total = 0.0;
+        theta.push(0.0);
+        for (i, these) in steps.iter().enumerate() {
+            for &(mid, dth) in these {
+                let f = ((mid - t[i]) / (t[i + 1] - t[i])).clamp(0.0, 1.0);
+                total += (scale[i] + (scale[i + 1] - scale[i]) * f) * dth;
+            }
+            theta.push(total);
+        }
+        let kappa = (0..n)
+            .map(|i| scale[i] * curvature(track, t[i], axis, i + 1 == n))
+            .collect();
+        let mut drift = Vec::with_capacity(n);
+        drift.push(0.0);
+        for i in 1..n {
+            let ds = s_at[i] - s_at[i - 1];
+            let dl = scale[i] - scale[i - 1];
+            let add = if ds > 0.0 { dl * dl / ds } else { 0.0 };
+            drift.push(drift[i - 1] + add);
+        }
+        SideNodes {
+            theta,
+            kappa,
+            scale,
+            drift,
+        }
+    };
+    LaneNodes {
+        t: t.to_vec(),
+        left: side(&kl, widest.0),
+        right: side(&kr, widest.1),
+    }
+}
+
+/// The share of the motion across the axis, `|v_across| / |v|` (1 where
+/// the path stops).
+fn share(v: DVec4, h: DVec3) -> f64 {
+    let l = v.length();
+    if l > 0.0 { h.length() / l } else { 1.0 }
+}
+
+/// How gradually a side's lanes narrow: λ changes by at most 1 over this
+/// many widths of the widest lane along the path (the lanes drift sideways
+/// at most a quarter as fast as they go on).
+pub const RAMP: f64 = 4.0;
+
 /// Sub-steps per piece of the turning tables (the turning between two is
-/// the angle between their tangents, well under half a turn).
+/// the angle between their tangents, well under half a turn; a tangent
+/// that jumps at a corner, or flips through a cusp at a knot, adds
+/// nothing: the lane's two sides do not join there).
 const TURN_STEPS: usize = 16;
-/// Samples per key segment for the tightest radius.
-const RADIUS_SAMPLES: usize = 64;
 
 /// The turning axis of a path of `dim` components: +Z for 2-D paths (their
 /// x, y plane), `up` for 3-D; `None` for paths that take no offset.
@@ -84,149 +306,30 @@ pub fn curvature(track: &Track, t: f64, axis: DVec3, before: bool) -> f64 {
     c * axis.dot(h.cross(across(a, axis))) / h2 / speed
 }
 
-/// The turning `Θ` at each of the increasing parameters `t` (the first 0):
-/// the heading's angle about `axis`, each sub-step's weighted by the mean
-/// share `c` of the motion across the axis at its ends (`Θ = ∫ c dφ`: the
-/// lane's length `S − d Θ` is then right to first order in `d` on a path
-/// that climbs, and exact on one in a plane across the axis), summed over
-/// sub-steps between the path's knots (a tangent that jumps at a corner,
-/// or flips through a cusp at a knot, adds nothing: the lane's two sides
-/// do not join there).
-pub fn turning(track: &Track, t: &[f64], axis: DVec3) -> Vec<f64> {
-    let mut out = Vec::with_capacity(t.len());
-    let mut total = 0.0;
-    out.push(0.0);
-    for w in t.windows(2) {
-        let mut cuts = vec![w[0]];
-        cuts.extend(track.knots_within(w[0], w[1]));
-        cuts.push(w[1]);
-        let mut within = 0.0f64;
-        for c in cuts.windows(2) {
-            if c[1] <= c[0] {
-                continue;
-            }
-            let share = |v: DVec4, h: DVec3| {
-                let l = v.length();
-                if l > 0.0 { h.length() / l } else { 1.0 }
-            };
-            let v0 = track.velocity(c[0]);
-            let mut prev = across(v0, axis);
-            let mut prev_c = share(v0, prev);
-            for k in 1..=TURN_STEPS {
-                let x = c[0] + (c[1] - c[0]) * k as f64 / TURN_STEPS as f64;
-                let v = if k == TURN_STEPS {
-                    track.velocity_before(c[1])
-                } else {
-                    track.velocity(x)
-                };
-                let h = across(v, axis);
-                let ch = share(v, h);
-                within += angle(prev, h, axis) * 0.5 * (prev_c + ch);
-                if h != DVec3::ZERO {
-                    prev = h;
-                    prev_c = ch;
-                }
-            }
-        }
-        total += within;
-        out.push(total);
-    }
-    out
-}
-
-/// The tightest radius of curvature of the path where it turns left
-/// (κ > 0) and where it turns right (κ < 0), from samples of each key
-/// segment, its ends and its slow points (infinite where it never turns
-/// that way).
-pub fn tightest(track: &Track, axis: DVec3) -> (f64, f64) {
-    let (mut left, mut right) = (f64::INFINITY, f64::INFINITY);
-    let mut at = |t: f64, before: bool| {
-        let k = curvature(track, t, axis, before);
-        if k > 0.0 {
-            left = left.min(1.0 / k);
-        } else if k < 0.0 {
-            right = right.min(-1.0 / k);
-        }
-    };
-    for s in track.segments() {
-        for j in 0..=RADIUS_SAMPLES {
-            let t = s.t0 + s.dt * j as f64 / RADIUS_SAMPLES as f64;
-            at(t, j == RADIUS_SAMPLES);
-        }
-    }
-    for t in track.knots() {
-        at(t, false);
-        at(t, true);
-    }
-    (left, right)
-}
-
-/// The offset an agent keeps: `d` limited to [`LANE_MARGIN`] of the
-/// tightest radius on its side (left for `d > 0`).
-pub fn limited(d: f64, (left, right): (f64, f64)) -> f64 {
-    d.clamp(-LANE_MARGIN * right, LANE_MARGIN * left)
-}
-
-/// A path's lane data for durations from speeds: its length, its total
-/// turning, and its tightest radii (left, right).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LaneGeometry {
-    /// The path's length.
-    pub length: f64,
-    /// Its total turning about the axis (radians, left positive).
-    pub turning: f64,
-    /// The tightest radius where it turns left, and right.
-    pub radii: (f64, f64),
-}
-
-impl LaneGeometry {
-    /// The geometry of `track` about `axis` (`None`: a path without
-    /// offsets, only its length).
-    pub fn of(track: &Track, axis: Option<DVec3>) -> Self {
-        let length = crate::arclen::length(track, 1e-9);
-        let Some(axis) = axis else {
-            return Self {
-                length,
-                turning: 0.0,
-                radii: (f64::INFINITY, f64::INFINITY),
-            };
-        };
-        let (a, b) = track.domain();
-        // (the whole path: each piece between its knots in eight, as
-        // fine as the tables' sub-steps or finer)
-        let mut knots = vec![a];
-        knots.extend(track.knots().into_iter().filter(|&x| x > a && x < b));
-        knots.push(b);
-        let mut t = vec![a];
-        for w in knots.windows(2) {
-            t.extend((1..=8).map(|k| w[0] + (w[1] - w[0]) * k as f64 / 8.0));
-        }
-        let turning = turning(track, &t, axis)[t.len() - 1];
-        Self {
-            length,
-            turning,
-            radii: tightest(track, axis),
-        }
-    }
-
-    /// The lane of offset `d` (limited first): its length `L − d Θ`.
-    pub fn lane_length(&self, d: f64) -> f64 {
-        (self.length - limited(d, self.radii) * self.turning).max(0.0)
-    }
-}
-
-/// The offset curve `p + d n` of a track as a [`Path`], for the exact
-/// lane reference (its length by quadrature of `|p' + d n'|`).
+/// The lane `p + d λ n` of a track as a [`Path`], for the exact lane
+/// reference (its length by quadrature of `|q'|`, `q' = p' + d λ n' + d λ'
+/// n`): `λ` the narrowing of [`LaneNodes`] (1 without).
 pub struct LaneCurve<'a> {
     /// The path.
     pub track: &'a Track,
-    /// The offset (already limited).
+    /// The offset.
     pub d: f64,
     /// The turning axis.
     pub axis: DVec3,
+    /// The path's lanes (their narrowing), if any.
+    pub nodes: Option<&'a LaneNodes>,
 }
 
 impl LaneCurve<'_> {
+    /// `t` with the grid times where the narrowing bends, sorted.
+    fn with_grid(&self, mut t: Vec<f64>) -> Vec<f64> {
+        if let Some(nodes) = self.nodes {
+            t.extend(&nodes.t);
+            t.sort_by(f64::total_cmp);
+            t.dedup();
+        }
+        t
+    }
     fn normal(&self, v: DVec4) -> DVec3 {
         self.axis.cross(across(v, self.axis)).normalize_or_zero()
     }
@@ -242,7 +345,23 @@ impl LaneCurve<'_> {
         } else {
             DVec3::ZERO
         };
-        (p + (n * self.d).extend(0.0), v + (dn * self.d).extend(0.0))
+        let (lam, dlam) = match self.nodes {
+            Some(nodes) => {
+                // (at a grid time from the left: the interval before it)
+                let x = if before {
+                    t - 1e-12 * t.abs().max(1.0)
+                } else {
+                    t
+                };
+                (nodes.scale_at(self.d, t), nodes.scale_rate(self.d, x))
+            }
+            None => (1.0, 0.0),
+        };
+        let w = self.d * lam;
+        (
+            p + (n * w).extend(0.0),
+            v + (dn * w + n * (self.d * dlam)).extend(0.0),
+        )
     }
 }
 
@@ -265,9 +384,9 @@ impl Path for LaneCurve<'_> {
         self.at(t, true).1
     }
     fn breaks(&self) -> Vec<f64> {
-        self.track.breaks()
+        self.with_grid(self.track.breaks())
     }
     fn knots(&self) -> Vec<f64> {
-        self.track.knots()
+        self.with_grid(self.track.knots())
     }
 }

@@ -118,8 +118,9 @@ pub struct Crowd {
     batch: Batch,
     grids: Vec<PackedGrid>,
     tables: Vec<f32>,
-    turns: Vec<[f32; 2]>,
-    offsets: Vec<f64>,
+    turns: Vec<[[f32; 4]; 2]>,
+    lanes: Vec<Option<lane::LaneNodes>>,
+    lengths: Vec<f64>,
     packed_profiles: (Vec<PackedProfile>, Vec<[f32; 2]>),
     up: DVec3,
 }
@@ -240,62 +241,102 @@ impl Crowd {
             grids,
             tables,
             turns: vec![],
-            offsets: vec![],
+            lanes: vec![],
+            lengths: vec![],
             packed_profiles,
             up: DVec3::Y,
         }
         .with_lanes()
     }
 
-    /// The lanes of the agents with offsets ([`lane`]): each path's turning
-    /// and curvature at its table's grid times (for the lane lengths
-    /// `S − d Θ` the f32 engines invert), and each agent's offset limited
-    /// to [`lane::LANE_MARGIN`] of its path's tightest radius on its side.
+    /// The lanes of the agents with offsets ([`lane`]): on each path with
+    /// offset agents, each side's turning, its rate and narrowing at the
+    /// table's grid times ([`lane::lane_nodes`] for the widest offset on
+    /// that side), for the lane lengths `S − d Θ` the f32 engines invert;
+    /// and each path's length.
     ///
     /// Errors: [`Error::HostMemory`].
     fn with_lanes(mut self) -> Result<Self> {
-        let mut offset_on = vec![false; self.paths.len()];
+        let mut widest = vec![(0.0f64, 0.0f64); self.paths.len()];
         for a in &self.agents {
-            offset_on[a.path as usize] |= a.offset != 0.0;
+            let w = &mut widest[a.path as usize];
+            if a.offset > 0.0 {
+                w.0 = w.0.max(a.offset);
+            } else if a.offset < 0.0 {
+                w.1 = w.1.max(-a.offset);
+            }
         }
         let entries: usize = self.grids.iter().map(|g| g.samples as usize).sum();
         let mut turns = try_vec(entries, "lane turning tables")?;
-        let mut radii = vec![(f64::INFINITY, f64::INFINITY); self.paths.len()];
+        let mut lanes = Vec::with_capacity(self.paths.len());
         for (j, path) in self.paths.iter().enumerate() {
             let n = self.grids[j].samples as usize;
-            let axis = lane::turn_axis(path.dim(), self.up).filter(|_| offset_on[j]);
+            let axis = lane::turn_axis(path.dim(), self.up).filter(|_| widest[j] != (0.0, 0.0));
             let Some(axis) = axis else {
-                turns.extend(std::iter::repeat_n([0.0f32; 2], n));
+                turns.extend(std::iter::repeat_n([[0.0, 0.0, 1.0, 0.0]; 2], n));
+                lanes.push(None);
                 continue;
             };
             let t: Vec<f64> = (0..n).map(|i| self.batch.grid_time(j, i, n)).collect();
-            let theta = lane::turning(path, &t, axis);
-            turns.extend(t.iter().zip(&theta).enumerate().map(|(i, (&x, &th))| {
-                let k = lane::curvature(path, x, axis, i + 1 == n);
-                [th as f32, k as f32]
-            }));
-            radii[j] = lane::tightest(path, axis);
+            let nodes = lane::lane_nodes(path, &t, axis, widest[j]);
+            let at = |s: &lane::SideNodes, i: usize| {
+                [
+                    s.theta[i] as f32,
+                    s.kappa[i] as f32,
+                    s.scale[i] as f32,
+                    s.drift[i] as f32,
+                ]
+            };
+            turns.extend((0..n).map(|i| [at(&nodes.left, i), at(&nodes.right, i)]));
+            lanes.push(Some(nodes));
         }
-        self.offsets = self
-            .agents
-            .iter()
-            .map(|a| lane::limited(a.offset, radii[a.path as usize]))
-            .collect();
+        self.lengths = self.paths.iter().map(|p| arclen::length(p, 1e-9)).collect();
         self.turns = turns;
+        self.lanes = lanes;
         Ok(self)
     }
 
-    /// Each agent's offset as its lane keeps it: the given one, limited
-    /// where the path turns tighter than the lane allows
-    /// ([`lane::LANE_MARGIN`] of the tightest radius on the agent's side).
-    pub fn lane_offsets(&self) -> &[f64] {
-        &self.offsets
+    /// The length of agent `i`'s lane, which its duration walks: the
+    /// path's `L`, less `d Θ` and plus `d² Θ₂ / 2` at its end on a lane of
+    /// offset `d` ([`lane::SideNodes`]).
+    pub fn lane_length(&self, i: usize) -> f64 {
+        let a = &self.agents[i];
+        let j = a.path as usize;
+        match &self.lanes[j] {
+            Some(nodes) if a.offset != 0.0 => nodes.lane_length(self.lengths[j], a.offset),
+            _ => self.lengths[j],
+        }
     }
 
-    /// The turning `Θ` and curvature `κ` (per unit length, about the
-    /// crowd's turning axis) at each path's grid times, laid out as
-    /// [`Crowd::tables`] (zeros on paths without offset agents).
-    pub fn turns(&self) -> &[[f32; 2]] {
+    /// The narrowest agent `i`'s lane gets (its offset times the least
+    /// narrowing on its side of the path: the offset itself on a lane that
+    /// is never narrowed).
+    pub fn lane_narrowest(&self, i: usize) -> f64 {
+        let a = &self.agents[i];
+        match &self.lanes[a.path as usize] {
+            Some(nodes) if a.offset != 0.0 => {
+                let least = nodes
+                    .side(a.offset)
+                    .scale
+                    .iter()
+                    .copied()
+                    .fold(1.0f64, f64::min);
+                a.offset * least
+            }
+            _ => a.offset,
+        }
+    }
+
+    /// Each path's lanes at its grid times (`None` on a path without
+    /// offset agents).
+    pub fn lanes(&self) -> &[Option<lane::LaneNodes>] {
+        &self.lanes
+    }
+
+    /// Each table entry's lanes: `[Θ, λ κ, λ, Θ₂]` for the left side, then
+    /// the right, laid out as [`Crowd::tables`] (no turning and no
+    /// narrowing on paths without offset agents).
+    pub fn turns(&self) -> &[[[f32; 4]; 2]] {
         &self.turns
     }
 
@@ -306,11 +347,24 @@ impl Crowd {
     /// Errors: those of [`Crowd::new`] for the agents.
     pub fn with_agents(&self, agents: Vec<Agent>) -> Result<Self> {
         check_agents(&self.paths, &self.profiles, &agents)?;
-        Self {
+        // the lanes stay the crowd's while no new offset is wider than its
+        // widest on that side (a part of the crowd walks where the whole
+        // does); else they are made for these agents
+        let widest = |path: u32, side: f64| {
+            self.agents
+                .iter()
+                .filter(|b| b.path == path && b.offset * side > 0.0)
+                .map(|b| b.offset.abs())
+                .fold(0.0f64, f64::max)
+        };
+        let fits = agents
+            .iter()
+            .all(|a| a.offset == 0.0 || a.offset.abs() <= widest(a.path, a.offset));
+        let c = Self {
             agents,
             ..self.clone()
-        }
-        .with_lanes()
+        };
+        if fits { Ok(c) } else { c.with_lanes() }
     }
 
     /// The crowd with `up` (normalised) as the up vector of 3-D offsets
@@ -339,8 +393,10 @@ impl Crowd {
         PackedFrame::new(time, self.up.as_vec3().extend(0.0).to_array())
     }
 
-    /// The duration that makes an agent on `path` move at `speed` (length
-    /// units per unit time) under the constant profile: length / speed.
+    /// The duration that makes an agent on `path` itself (no offset) move
+    /// at `speed` (length units per unit time) under the constant profile:
+    /// length / speed. An agent with an offset walks its lane: its
+    /// duration is [`Crowd::lane_length`] over the speed.
     /// A zero-length path gets [`Crowd::MIN_DURATION`] (crowd files apply
     /// the same rule, measuring each path once).
     /// Errors: [`Error::BadAgent`] for a path out of range, a speed not > 0,
@@ -446,7 +502,7 @@ impl Crowd {
                 inv_duration: (1.0 / a.duration) as f32,
                 duration_hi,
                 duration_lo,
-                offset: self.offsets[slot] as f32,
+                offset: a.offset as f32,
                 slot: slot as u32,
                 attr_first: 0,
                 attr_mask: 0,
@@ -496,9 +552,11 @@ impl Crowd {
     /// finding to `10⁻¹²` of the path's length ([`ArcTable::exact`] and
     /// [`ArcTable::t_of_s_exact`]): no table of the crowd's size and none
     /// of its Newton steps, so the f32 paths are checked against the truth.
-    /// An agent with an offset walks its lane, the offset curve `p + d n`
-    /// ([`lane::LaneCurve`], `d` its [`Crowd::lane_offsets`]): `T(s)` on the
-    /// lane's own length, by quadrature of `|p' + d n'|` (no turning table).
+    /// An agent with an offset `d` walks its lane, `p + d λ n`
+    /// ([`lane::LaneCurve`], `λ` its side's narrowing, [`Crowd::lanes`]):
+    /// `T(s)` on the lane's own length, by quadrature of `|q'|` (no
+    /// turning table: the engines' `S − d Θ + d² Θ₂ / 2` is checked
+    /// against it).
     /// `table` may pass the path's [`ArcTable::exact`] to save building it
     /// for agents without an offset (any other table of true lengths gives
     /// the same answer to within its accuracy).
@@ -507,7 +565,7 @@ impl Crowd {
         let path = &self.paths[a.path as usize];
         let (tau, sign) = Self::tau(a, time);
         let s = self.profiles[a.profile as usize].sigma(tau);
-        let d = self.offsets[i];
+        let d = a.offset;
         let axis = lane::turn_axis(path.dim(), self.up).filter(|_| d != 0.0);
         let (t, p) = if let Some(axis) = axis {
             // the lane itself: its own length by quadrature of |p' + d n'|
@@ -515,6 +573,7 @@ impl Crowd {
                 track: path,
                 d,
                 axis,
+                nodes: self.lanes[a.path as usize].as_ref(),
             };
             let table = ArcTable::exact(&lane);
             let t = table.t_of_s_exact(&lane, s, 1e-12 * table.length());

@@ -291,7 +291,7 @@ impl Gpu {
         // the lanes' turning, laid out as the tables (zeros past the paths)
         let mut all_turns = crowd.turns().to_vec();
         let entries: usize = tables.entries.iter().sum();
-        all_turns.resize(entries, [0.0; 2]);
+        all_turns.resize(entries, [[0.0, 0.0, 1.0, 0.0]; 2]);
         let mut starts = Vec::with_capacity(tables.entries.len() + 1);
         starts.push(0usize);
         for e in &tables.entries {

@@ -62,13 +62,29 @@ impl<'a> Truth<'a> {
     /// from `p'` and `p''` of the track's own segments (nothing of the
     /// crate's lane code).
     pub fn lane(track: &'a Track, d: f64, axis: glam::DVec3) -> Self {
+        Self::narrowed(track, d, axis, None)
+    }
+
+    /// [`Truth::lane`] narrowed by the crowd's `λ(t)` (the lane `p + d λ
+    /// n`, `q' = p' + d λ n' + d λ' n`; `λ` linear between the grid times of
+    /// `nodes`, as the crowd defines its lanes).
+    pub fn narrowed(
+        track: &'a Track,
+        d: f64,
+        axis: glam::DVec3,
+        nodes: Option<&'a inbetween::crowd::lane::LaneNodes>,
+    ) -> Self {
+        let lam = move |t: f64| match nodes {
+            Some(n) if d != 0.0 => (n.scale_at(d, t), n.scale_rate(d, t)),
+            _ => (1.0, 0.0),
+        };
         let across = move |v: DVec4| {
             let v = v.truncate();
             v - axis * v.dot(axis)
         };
         let q = move |t: f64| {
             let n = axis.cross(across(track.derivative(t))).normalize_or_zero();
-            track.value(t) + (n * d).extend(0.0)
+            track.value(t) + (n * (d * lam(t).0)).extend(0.0)
         };
         let speed = move |t: f64| {
             let segs = track.segments();
@@ -80,10 +96,17 @@ impl<'a> Truth<'a> {
                 return e.d1.length();
             }
             // d/dt of axis × h/|h|
+            let n = axis.cross(h / l);
             let dn = axis.cross(dh / l - h * (h.dot(dh) / (l * l * l)));
-            (e.d1.truncate() + dn * d).length()
+            let (lm, dlm) = lam(t);
+            (e.d1.truncate() + dn * (d * lm) + n * (d * dlm)).length()
         };
-        Self::of(track, Box::new(q), Box::new(speed))
+        let mut t = Self::of(track, Box::new(q), Box::new(speed));
+        if let Some(n) = nodes {
+            // (λ bends at the grid times: the quadrature splits there too)
+            t.split_at(&n.t);
+        }
+        t
     }
 
     fn of(
@@ -111,6 +134,22 @@ impl<'a> Truth<'a> {
             cum,
             tol,
         }
+    }
+
+    /// Splits the quadrature at the parameters `at` as well.
+    fn split_at(&mut self, at: &[f64]) {
+        let (a, b) = (self.knots[0], self.knots[self.knots.len() - 1]);
+        let mut knots = self.knots.clone();
+        knots.extend(at.iter().copied().filter(|&x| x > a && x < b));
+        knots.sort_by(f64::total_cmp);
+        knots.dedup();
+        let mut cum = vec![0.0];
+        for w in knots.windows(2) {
+            let last = *cum.last().unwrap();
+            cum.push(last + adaptive(&*self.speed, w[0], w[1], self.tol, 0));
+        }
+        self.knots = knots;
+        self.cum = cum;
     }
 
     /// The length `L`.
