@@ -48,15 +48,22 @@ fn every_field_of_the_example_is_read() {
         assert_eq!((a.offset, a.duration, a.path), (-3.0, 20.0, 0));
     }
     // the counted one: draws inside their ranges, every profile and both
-    // paths of the mixes used, speeds around 1.4 (duration = length / speed)
+    // paths of the mixes used, speeds around 1.4 (duration = the length of
+    // the agent's own lane / speed: the truth's lane, beside the path)
     let counted = &c.agents()[1..201];
-    let lengths: Vec<f64> = c.paths().iter().map(|t| Truth::new(t).length()).collect();
     let mut used = std::collections::HashSet::new();
     let mut mean_speed = 0.0;
     for a in counted {
         assert!((-10.0..0.0).contains(&a.start) && (-2.0..2.0).contains(&a.offset));
         assert!(a.path < 2 && a.loop_mode == LoopMode::Loop);
-        let speed = lengths[a.path as usize] / a.duration;
+        let path = &c.paths()[a.path as usize];
+        let lane = Truth::narrowed(
+            path,
+            a.offset,
+            glam::DVec3::Z,
+            c.lanes()[a.path as usize].as_ref(),
+        );
+        let speed = lane.length() / a.duration;
         assert!(
             (1.4 - 0.45 - 1e-9..=1.4 + 0.45 + 1e-9).contains(&speed),
             "{speed}"

@@ -270,6 +270,34 @@ fn a_lane_that_would_fold_is_limited_and_never_moves_backwards() {
                 last = t;
             }
         }
+        // every agent goes the way it heads: the heading is its lane's
+        // tangent, which is the path's, and where a lane narrows the agent
+        // also drifts sideways (by at most a quarter of its pace)
+        let g = gpu().filter(|_| dev == "gpu");
+        let up = g.as_ref().map(|g| g.upload_crowd(c).unwrap());
+        let frames = |time: f64| match (&g, &up) {
+            (Some(g), Some(up)) => g.read_instances(&g.crowd(up, time).unwrap()).unwrap(),
+            _ => c.eval_cpu(time).unwrap(),
+        };
+        let mut worst = 1.0f64;
+        for (i, b) in c.agents().iter().enumerate() {
+            for k in 1..40 {
+                let (time, dt) = (b.duration * k as f64 / 40.0, b.duration / 2000.0);
+                let h = glam::Vec4::from_array(frames(time).derivs[i]).as_dvec4();
+                let (p0, p1) = (frames(time - dt).values[i], frames(time + dt).values[i]);
+                let way = (glam::Vec4::from_array(p1) - glam::Vec4::from_array(p0)).as_dvec4();
+                let cos = h.dot(way.normalize());
+                worst = worst.min(cos);
+                assert!(
+                    cos > 0.0,
+                    "{dev}: agent {i} at {k}/40 heads {h}, goes {way}"
+                );
+            }
+        }
+        println!(
+            "{dev}: headings within {:.1} degrees of the way the agents go",
+            worst.acos().to_degrees()
+        );
         // headings stay within 90° of the path's tangent where they are
         let mid = at(c.agents()[2].duration * 0.5);
         let p = glam::Vec4::from_array(mid[2]).as_dvec4();

@@ -350,16 +350,21 @@ impl Crowd {
         // the lanes stay the crowd's while no new offset is wider than its
         // widest on that side (a part of the crowd walks where the whole
         // does); else they are made for these agents
-        let widest = |path: u32, side: f64| {
-            self.agents
-                .iter()
-                .filter(|b| b.path == path && b.offset * side > 0.0)
-                .map(|b| b.offset.abs())
-                .fold(0.0f64, f64::max)
-        };
-        let fits = agents
-            .iter()
-            .all(|a| a.offset == 0.0 || a.offset.abs() <= widest(a.path, a.offset));
+        let mut widest = vec![(0.0f64, 0.0f64); self.paths.len()];
+        for b in &self.agents {
+            let w = &mut widest[b.path as usize];
+            if b.offset > 0.0 {
+                w.0 = w.0.max(b.offset);
+            } else {
+                w.1 = w.1.max(-b.offset);
+            }
+        }
+        let fits = agents.iter().all(|a| {
+            let (left, right) = widest[a.path as usize];
+            a.offset == 0.0
+                || (a.offset > 0.0 && a.offset <= left)
+                || (a.offset < 0.0 && -a.offset <= right)
+        });
         let c = Self {
             agents,
             ..self.clone()
@@ -573,7 +578,10 @@ impl Crowd {
                 track: path,
                 d,
                 axis,
-                nodes: self.lanes[a.path as usize].as_ref(),
+                // (a lane that never narrows is the plain offset curve)
+                nodes: self.lanes[a.path as usize]
+                    .as_ref()
+                    .filter(|n| n.side(d).scale.iter().any(|&x| x != 1.0)),
             };
             let table = ArcTable::exact(&lane);
             let t = table.t_of_s_exact(&lane, s, 1e-12 * table.length());
