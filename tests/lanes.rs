@@ -270,9 +270,10 @@ fn a_lane_that_would_fold_is_limited_and_never_moves_backwards() {
                 last = t;
             }
         }
-        // every agent goes the way it heads: the heading is its lane's
-        // tangent, which is the path's, and where a lane narrows the agent
-        // also drifts sideways (by at most a quarter of its pace)
+        // every agent goes the way it heads: the heading is the path's
+        // tangent (its lane's wherever the lane keeps its width), and where
+        // a lane narrows the agent also drifts sideways (by at most a
+        // quarter of the path's pace)
         let g = gpu().filter(|_| dev == "gpu");
         let up = g.as_ref().map(|g| g.upload_crowd(c).unwrap());
         let frames = |time: f64| match (&g, &up) {

@@ -186,7 +186,7 @@ pub fn lane_nodes(track: &Track, t: &[f64], axis: DVec3, widest: (f64, f64)) -> 
             .collect();
         // narrowing ramps in and out over `RAMP` lane widths of the path's
         // length per unit of λ (the lowest envelope that rises no faster),
-        // so a lane drifts sideways at most 1/RAMP as fast as it goes on
+        // so a lane drifts sideways at most 1/RAMP as fast as the path goes on
         if w > 0.0 {
             let rate = 1.0 / (RAMP * w);
             for i in 1..n {
@@ -240,7 +240,8 @@ fn share(v: DVec4, h: DVec3) -> f64 {
 
 /// How gradually a side's lanes narrow: λ changes by at most 1 over this
 /// many widths of the widest lane along the path (the lanes drift sideways
-/// at most a quarter as fast as they go on).
+/// at most a quarter as fast as the path goes on, which on the inside
+/// of a tight turn can be faster than they go on).
 pub const RAMP: f64 = 4.0;
 
 /// Sub-steps per piece of the turning tables (the turning between two is
