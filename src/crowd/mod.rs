@@ -257,15 +257,7 @@ impl Crowd {
     ///
     /// Errors: [`Error::HostMemory`].
     fn with_lanes(mut self) -> Result<Self> {
-        let mut widest = vec![(0.0f64, 0.0f64); self.paths.len()];
-        for a in &self.agents {
-            let w = &mut widest[a.path as usize];
-            if a.offset > 0.0 {
-                w.0 = w.0.max(a.offset);
-            } else if a.offset < 0.0 {
-                w.1 = w.1.max(-a.offset);
-            }
-        }
+        let widest = self.widest_offsets();
         let entries: usize = self.grids.iter().map(|g| g.samples as usize).sum();
         let mut turns = try_vec(entries, "lane turning tables")?;
         let mut lanes = Vec::with_capacity(self.paths.len());
@@ -350,15 +342,7 @@ impl Crowd {
         // the lanes stay the crowd's while no new offset is wider than its
         // widest on that side (a part of the crowd walks where the whole
         // does); else they are made for these agents
-        let mut widest = vec![(0.0f64, 0.0f64); self.paths.len()];
-        for b in &self.agents {
-            let w = &mut widest[b.path as usize];
-            if b.offset > 0.0 {
-                w.0 = w.0.max(b.offset);
-            } else {
-                w.1 = w.1.max(-b.offset);
-            }
-        }
+        let widest = self.widest_offsets();
         let fits = agents.iter().all(|a| {
             let (left, right) = widest[a.path as usize];
             a.offset == 0.0
@@ -384,8 +368,26 @@ impl Crowd {
                 why: format!("up vector {up} is not a finite, non-zero vector"),
             });
         }
+        if n == self.up {
+            return Ok(self); // (the lanes are made about this up already)
+        }
         self.up = n;
         self.with_lanes()
+    }
+
+    /// Each path's widest offset to its left and to its right among the
+    /// agents (0 where none).
+    fn widest_offsets(&self) -> Vec<(f64, f64)> {
+        let mut widest = vec![(0.0f64, 0.0f64); self.paths.len()];
+        for a in &self.agents {
+            let w = &mut widest[a.path as usize];
+            if a.offset > 0.0 {
+                w.0 = w.0.max(a.offset);
+            } else if a.offset < 0.0 {
+                w.1 = w.1.max(-a.offset);
+            }
+        }
+        widest
     }
 
     /// The up vector of 3-D offsets (unit).
