@@ -199,6 +199,10 @@ struct Motion {
     speed: f32,
     // the lane's narrowing here (1 on the path and on unnarrowed lanes)
     scale: f32,
+    // the parts of the lane's own velocity per unit of time: (|p'|,
+    // lane λ κ |p'|, lane dλ/dt) — along the path's tangent, against its
+    // turning (`turned`) and along its left normal
+    lean: vec3<f32>,
 }
 
 // Table entry i of the lane `lane` to the left of the track whose table
@@ -404,18 +408,25 @@ fn reparam(ti: u32, profile: u32, tau: f32, lane: f32) -> Motion {
     if speed > 0.0 {
         dir = r.deriv / speed;
     }
-    // the lane's narrowing at the point: linear in time across the interval
+    // the lane's narrowing at the point and its turning rate λ κ: linear
+    // in time across the interval; the lane's velocity from them
+    // (q = p + lane λ n: q' = p' + lane λ n' + lane λ' n)
     var scale = 1.0;
+    var lean = vec3<f32>(speed, 0.0, 0.0);
     if lane != 0.0 {
-        let n0 = lane_at(base + lo, lane).z;
-        let n1 = lane_at(base + lo + 1u, lane).z;
+        let e0 = lane_at(base + lo, lane);
+        let e1 = lane_at(base + lo + 1u, lane);
         var f = 0.0;
+        var rate = 0.0;
         if width > 0.0 {
             f = clamp(d / width, 0.0, 1.0);
+            rate = (e1.z - e0.z) / width;
         }
-        scale = n0 + (n1 - n0) * f;
+        scale = e0.z + (e1.z - e0.z) * f;
+        let bend = e0.y + (e1.y - e0.y) * f;
+        lean = vec3<f32>(speed, lane * bend * speed, lane * rate);
     }
-    return Motion(r.value, dir, total * sd.y, scale);
+    return Motion(r.value, dir, total * sd.y, scale, lean);
 }
 
 @compute @workgroup_size(64)
@@ -477,10 +488,19 @@ fn agent_motion(a: Agent) -> AgentMotion {
         lane = a.offset;
     }
     let m = reparam(a.track, a.profile, tau.x, lane);
-    let h = m.dir * tau.y;
     // (the lane is the path's: to its left both ways, also on a
     // ping-pong agent's way back)
-    return AgentMotion(tau, sideways(m.value, m.dir, a, m.scale), h);
+    let n = left_of(m.dir, a);
+    var h = m.dir;
+    if lane != 0.0 {
+        // the lane's own tangent (the path's where it is zero)
+        let g = m.dir * m.lean.x - turned(m.dir, a) * m.lean.y + n * m.lean.z;
+        let l = length(g);
+        if l > 0.0 {
+            h = g / l;
+        }
+    }
+    return AgentMotion(tau, m.value + n * (lane * m.scale), h * tau.y);
 }
 
 // Every agent of the crowd at the frame time into the instance buffer (bound
@@ -556,21 +576,37 @@ fn particle(o: u32, p: vec4<f32>, h: vec4<f32>, a: Agent, tau: f32) {
     }
 }
 
-// `p` moved `a.offset · scale` (the lane narrowed by `scale`) to the left
-// of the path's tangent `h` (a unit vector or zero): in 2-D along (-h.y, h.x), in 3-D along up x h over its
-// length (not at all where h is along up or zero).
-fn sideways(p: vec4<f32>, h: vec4<f32>, a: Agent, scale: f32) -> vec4<f32> {
-    let offset = a.offset * scale;
+// n' = −κ |p'| turned(h) for the path's tangent h and its turning rate κ
+// (Crowd::turns): h itself in 2-D; in 3-D h across up over its squared
+// length (κ weighs the turning about up by that length); zero where h is
+// along up or zero.
+fn turned(h: vec4<f32>, a: Agent) -> vec4<f32> {
+    if a.side == SIDE_UP {
+        let u = frame.up;
+        let c = h - u * dot(h, u);
+        let l2 = dot(c, c);
+        if l2 > 0.0 {
+            return c / l2;
+        }
+        return vec4<f32>(0.0);
+    }
+    return h;
+}
+
+// The unit normal to the left of the path's tangent `h` (a unit vector or
+// zero) for agent a's side: in 2-D (-h.y, h.x), in 3-D up x h over its
+// length (zero where h is along up or zero, and for agents without a side).
+fn left_of(h: vec4<f32>, a: Agent) -> vec4<f32> {
     if a.side == SIDE_PLANE {
-        return p + offset * vec4<f32>(-h.y, h.x, 0.0, 0.0);
+        return vec4<f32>(-h.y, h.x, 0.0, 0.0);
     }
     if a.side == SIDE_UP {
         let u = frame.up;
         let c = vec3<f32>(u.y * h.z - u.z * h.y, u.z * h.x - u.x * h.z, u.x * h.y - u.y * h.x);
         let l = sqrt(c.x * c.x + c.y * c.y + c.z * c.z);
         if l > 0.0 {
-            return p + vec4<f32>(c * (offset / l), 0.0);
+            return vec4<f32>(c / l, 0.0);
         }
     }
-    return p;
+    return vec4<f32>(0.0);
 }

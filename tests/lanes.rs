@@ -270,45 +270,41 @@ fn a_lane_that_would_fold_is_limited_and_never_moves_backwards() {
                 last = t;
             }
         }
-        // every agent goes the way it heads: the heading is the path's
-        // tangent (its lane's wherever the lane keeps its width), and where
-        // a lane narrows the agent also drifts sideways (by at most a
-        // quarter of the path's pace)
+        // every agent goes the way it heads: the heading is its lane's own
+        // tangent, also where the lane narrows and drifts sideways (a
+        // forward difference: the lane's narrowing bends at the grid times)
         let g = gpu().filter(|_| dev == "gpu");
         let up = g.as_ref().map(|g| g.upload_crowd(c).unwrap());
         let frames = |time: f64| match (&g, &up) {
             (Some(g), Some(up)) => g.read_instances(&g.crowd(up, time).unwrap()).unwrap(),
             _ => c.eval_cpu(time).unwrap(),
         };
-        let mut worst = 1.0f64;
+        let (mut worst, mut control) = (1.0f64, 1.0f64);
         for (i, b) in c.agents().iter().enumerate() {
             for k in 1..40 {
-                let (time, dt) = (b.duration * k as f64 / 40.0, b.duration / 2000.0);
-                let h = glam::Vec4::from_array(frames(time).derivs[i]).as_dvec4();
-                let (p0, p1) = (frames(time - dt).values[i], frames(time + dt).values[i]);
+                // (off the U's middle, where the lane has a corner)
+                let (time, dt) = (b.duration * (k as f64 + 0.37) / 40.0, b.duration / 20000.0);
+                let now = frames(time);
+                let h = glam::Vec4::from_array(now.derivs[i]).as_dvec4();
+                let (p0, p1) = (now.values[i], frames(time + dt).values[i]);
                 let way = (glam::Vec4::from_array(p1) - glam::Vec4::from_array(p0)).as_dvec4();
                 let cos = h.dot(way.normalize());
                 worst = worst.min(cos);
-                assert!(
-                    cos > 0.0,
-                    "{dev}: agent {i} at {k}/40 heads {h}, goes {way}"
-                );
+                // headings stay within 90° of the path's tangent where they
+                // are; the path's tangent itself is the negative control
+                let tangent = path
+                    .velocity(along(glam::Vec4::from_array(now.values[i]).as_dvec4()))
+                    .normalize();
+                assert!(h.dot(tangent) > 0.0, "{dev}: agent {i} heads {h}");
+                control = control.min(tangent.dot(way.normalize()));
             }
         }
+        let (worst, control) = (worst.acos().to_degrees(), control.acos().to_degrees());
         println!(
-            "{dev}: headings within {:.1} degrees of the way the agents go",
-            worst.acos().to_degrees()
+            "{dev}: headings within {worst:.1} degrees of the way the agents go (the path's tangent: {control:.1})"
         );
-        // headings stay within 90° of the path's tangent where they are
-        let mid = at(c.agents()[2].duration * 0.5);
-        let p = glam::Vec4::from_array(mid[2]).as_dvec4();
-        let t = along(p);
-        let inst = c.eval_cpu(c.agents()[2].duration * 0.5).unwrap();
-        let h = glam::Vec4::from_array(inst.derivs[2]).as_dvec4();
-        assert!(
-            h.dot(path.velocity(t).normalize()) > 0.0,
-            "{dev}: heading {h}"
-        );
+        assert!(worst < 2.0, "{dev}: {worst} degrees");
+        assert!(control > 10.0, "{dev}: negative control {control} degrees");
     }
     // the report names the limited agent
     let dir = tempfile::tempdir().unwrap();
@@ -372,7 +368,8 @@ fn emitted_speeds_hold_on_their_lanes() {
 /// 3-D lanes about `up`: on a path in a plane across up the lane's length
 /// is exact (its turning is the heading's angle about up); on one that
 /// climbs while it turns it is right to first order in the offset
-/// (measured here on a helix of slope 0.3: 2.2e-5 of L).
+/// (measured here on a helix of slope 0.3: 2.2e-5 of L). Headings are
+/// the lane's own tangent, which on the climbing helix is not the path's.
 #[test]
 fn three_d_lanes_turn_about_up() {
     let helix = |climb: f64| {
@@ -392,7 +389,9 @@ fn three_d_lanes_turn_about_up() {
             keys.join(", ")
         )
     };
-    for (climb, bound) in [(0.0, 2e-6), (0.3, 5e-5)] {
+    // (position bound of L, heading bound in degrees: the climbing lane's
+    // points are right to first order in d, and so are its headings)
+    for (climb, bound, turn) in [(0.0, 2e-6, 1e-3), (0.3, 5e-5, 2e-2)] {
         let cf = parse_crowd(&crowd_file(&[("h", helix(climb))])).unwrap();
         let c = &cf.crowd;
         let path = &c.paths()[0];
@@ -412,6 +411,54 @@ fn three_d_lanes_turn_about_up() {
                 }
             }
         }
-        println!("3-D lanes, climb {climb}: {worst:.1e} of L");
+        // headings: the lane's own tangent (a central difference of the
+        // truth's walk), not the path's, which climbs at another slope
+        let (mut angle, mut control) = (0.0f64, 0.0f64);
+        let g = gpu();
+        let up = g.as_ref().map(|g| g.upload_crowd(c).unwrap());
+        let dense: Vec<glam::DVec4> = (0..=20_000)
+            .map(|k| path.point(3.0 * k as f64 / 20_000.0))
+            .collect();
+        for (j, b) in c.agents().iter().enumerate() {
+            let truth = Truth::narrowed(path, b.offset, DVec3::Y, c.lanes()[0].as_ref());
+            for k in 1..8 {
+                let u = k as f64 / 8.0;
+                let way = (truth.point(u + 1e-6) - truth.point(u - 1e-6)).normalize();
+                let time = b.duration * u;
+                let mut got = vec![c.eval_cpu(time).unwrap().derivs[j]];
+                if let (Some(g), Some(up)) = (&g, &up) {
+                    got.push(
+                        g.read_instances(&g.crowd(up, time).unwrap())
+                            .unwrap()
+                            .derivs[j],
+                    );
+                }
+                for h in got {
+                    let h = glam::Vec4::from_array(h).as_dvec4();
+                    angle = angle.max(between(h, way));
+                }
+                // the path's tangent where the agent is
+                let p = truth.point(u);
+                let near = (0..dense.len())
+                    .min_by(|&a, &b| (dense[a] - p).length().total_cmp(&(dense[b] - p).length()))
+                    .unwrap();
+                let t = 3.0 * near as f64 / 20_000.0;
+                control = control.max(between(path.velocity(t), way));
+            }
+        }
+        let (angle, control) = (angle.to_degrees(), control.to_degrees());
+        println!(
+            "3-D lanes, climb {climb}: {worst:.1e} of L; headings within {angle:.1e} degrees of the lane's tangent (the path's: {control:.1e})"
+        );
+        assert!(angle <= turn, "climb {climb}: headings {angle} degrees off");
+        if climb > 0.0 {
+            assert!(control > 1.0, "negative control {control} degrees");
+        }
     }
+}
+
+/// The angle in radians between two directions (by their chord: `acos` of
+/// a dot product loses half its digits near 0).
+fn between(a: glam::DVec4, b: glam::DVec4) -> f64 {
+    2.0 * (0.5 * (a.normalize() - b.normalize()).length()).asin()
 }

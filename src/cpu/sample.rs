@@ -215,6 +215,11 @@ pub struct Motion {
     /// The lane's narrowing here (1 on the path itself and on lanes that
     /// are not narrowed).
     pub scale: f32,
+    /// The parts of the lane's own velocity per unit of time: `(|p'|, lane
+    /// λ κ |p'|, lane dλ/dt)` — along the path's unit tangent, against its
+    /// turning ([`turned`]) and along its left normal (`(|p'|, 0, 0)` on
+    /// the path itself).
+    pub lean: [f32; 3],
 }
 
 /// The side of lane `lane` in [`SampleInputs::turns`]: 0 left (`lane >
@@ -339,26 +344,33 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32, lane: f3
     } else {
         Vec4::ZERO
     };
-    // the lane's narrowing at the point: linear in time across the interval
-    let scale = if lane == 0.0 {
-        1.0
+    // the lane's narrowing at the point and its turning rate λ κ: linear
+    // in time across the interval; the lane's velocity from them
+    // (q = p + lane λ n: q' = p' + lane λ n' + lane λ' n)
+    let (scale, lean) = if lane == 0.0 {
+        (1.0, [speed, 0.0, 0.0])
     } else {
         let (e0, e1) = (
             inp.turns[base + lo][side(lane)],
             inp.turns[base + lo + 1][side(lane)],
         );
-        let f = if width > 0.0 {
-            (d / width).clamp(0.0, 1.0)
+        let (f, rate) = if width > 0.0 {
+            ((d / width).clamp(0.0, 1.0), (e1[2] - e0[2]) / width)
         } else {
-            0.0
+            (0.0, 0.0)
         };
-        e0[2] + (e1[2] - e0[2]) * f
+        let bend = e0[1] + (e1[1] - e0[1]) * f;
+        (
+            e0[2] + (e1[2] - e0[2]) * f,
+            [speed, lane * bend * speed, lane * rate],
+        )
     };
     Motion {
         value: r.value,
         dir,
         speed: total * s_dot,
         scale,
+        lean,
     }
 }
 
@@ -484,20 +496,44 @@ pub fn crowd_agent(inp: &SampleInputs, a: &PackedAgent, frame: &PackedFrame) -> 
     let lane = if a.side != SIDE_NONE { a.offset } else { 0.0 };
     let m = reparam(inp, a.track as usize, a.profile as usize, tau, lane);
     // (the lane is the path's: to its left both ways)
+    let n = left_of(m.dir, a, frame);
+    let mut h = m.dir;
+    if lane != 0.0 {
+        // the lane's own tangent (the path's where it is zero)
+        let g = m.dir * m.lean[0] - turned(m.dir, a, frame) * m.lean[1] + n * m.lean[2];
+        let l = norm(g);
+        if l > 0.0 {
+            h = g / l;
+        }
+    }
     Sample {
-        value: sideways(m.value, m.dir, a, frame, m.scale),
-        deriv: m.dir * sign,
+        value: m.value + n * (lane * m.scale),
+        deriv: h * sign,
     }
 }
 
-/// WGSL `sideways`: `p` moved `a.offset · scale` (the lane narrowed by
-/// `scale`) to the left of the path's tangent `h` (a unit vector or
-/// zero): for [`SIDE_PLANE`] along `(−h.y, h.x)`, for [`SIDE_UP`] along
-/// `up × h` over its length (not at all where `h` is along `up` or zero).
-pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame, scale: f32) -> Vec4 {
-    let offset = a.offset * scale;
+/// WGSL `turned`: `n' = −κ |p'| turned(h)` for the path's unit tangent
+/// `h` and its turning rate `κ` ([`SampleInputs::turns`]): `h` itself in
+/// 2-D; for [`SIDE_UP`] `h` across `up` over its squared length (`κ`
+/// weighs the turning about `up` by that length); zero where `h` is along
+/// `up` or zero.
+pub fn turned(h: Vec4, a: &PackedAgent, frame: &PackedFrame) -> Vec4 {
+    if a.side == SIDE_UP {
+        let u = Vec4::from_array(frame.up);
+        let c = h - u * h.dot(u);
+        let l2 = c.dot(c);
+        return if l2 > 0.0 { c / l2 } else { Vec4::ZERO };
+    }
+    h
+}
+
+/// WGSL `left_of`: the unit normal to the left of the path's tangent `h`
+/// (a unit vector or zero) for agent `a`'s side: for [`SIDE_PLANE`]
+/// `(−h.y, h.x)`, for [`SIDE_UP`] `up × h` over its length; zero where `h`
+/// is along `up` or zero, and for agents without a side.
+pub fn left_of(h: Vec4, a: &PackedAgent, frame: &PackedFrame) -> Vec4 {
     if a.side == SIDE_PLANE {
-        return p + offset * Vec4::new(-h.y, h.x, 0.0, 0.0);
+        return Vec4::new(-h.y, h.x, 0.0, 0.0);
     }
     if a.side == SIDE_UP {
         let u = frame.up;
@@ -508,10 +544,16 @@ pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame, scale: f
         );
         let l = (c.x * c.x + c.y * c.y + c.z * c.z).sqrt();
         if l > 0.0 {
-            return p + (c * (offset / l)).extend(0.0);
+            return (c / l).extend(0.0);
         }
     }
-    p
+    Vec4::ZERO
+}
+
+/// `p` moved `a.offset · scale` (the lane narrowed by `scale`) along
+/// [`left_of`] the path's tangent `h`.
+pub fn sideways(p: Vec4, h: Vec4, a: &PackedAgent, frame: &PackedFrame, scale: f32) -> Vec4 {
+    p + left_of(h, a, frame) * (a.offset * scale)
 }
 
 /// The sample stage on the CPU for a whole batch: `tables` as built by

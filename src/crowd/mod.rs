@@ -66,12 +66,14 @@ pub struct Agent {
     /// What it does after that.
     pub loop_mode: LoopMode,
     /// How far it walks to the left of its path (length units; negative:
-    /// to the right): along the heading's left normal `(−h.y, h.x)` on a
-    /// 2-D path, along `up × h` (normalised, the crowd's [`Crowd::up`]) on
-    /// a 3-D path, not at all where the heading is zero or along `up`. The
-    /// heading stays the path's. On a ping-pong return leg the heading
-    /// turns round and so does its left: the agent keeps to its side of
-    /// travel. 0 on 1-D and 4-D paths.
+    /// to the right): along the path tangent's left normal `(−h.y, h.x)` on
+    /// a 2-D path, along `up × h` (normalised, the crowd's [`Crowd::up`])
+    /// on a 3-D path, not at all where the tangent is zero or along `up`;
+    /// narrowed where the lane would fold ([`Crowd::lane_narrowest`]). The
+    /// heading is the lane's own tangent (the path's where the lane has
+    /// none). The lane belongs to the path: on a ping-pong return leg the
+    /// heading turns round and the agent walks back along the same lane.
+    /// 0 on 1-D and 4-D paths.
     pub offset: f64,
 }
 
@@ -563,7 +565,7 @@ impl Crowd {
     /// ([`lane::LaneCurve`], `λ` its side's narrowing, [`Crowd::lanes`]):
     /// `T(s)` on the lane's own length, by quadrature of `|q'|` (no
     /// turning table: the engines' `S − d Θ + d² Θ₂ / 2` is checked
-    /// against it).
+    /// against it); its heading is the lane's own tangent.
     /// `table` may pass the path's [`ArcTable::exact`] to save building it
     /// for agents without an offset (any other table of true lengths gives
     /// the same answer to within its accuracy).
@@ -574,7 +576,7 @@ impl Crowd {
         let s = self.profiles[a.profile as usize].sigma(tau);
         let d = a.offset;
         let axis = lane::turn_axis(path.dim(), self.up).filter(|_| d != 0.0);
-        let (t, p) = if let Some(axis) = axis {
+        let (p, v) = if let Some(axis) = axis {
             // the lane itself: its own length by quadrature of |p' + d n'|
             let lane = lane::LaneCurve {
                 track: path,
@@ -587,7 +589,16 @@ impl Crowd {
             };
             let table = ArcTable::exact(&lane);
             let t = table.t_of_s_exact(&lane, s, 1e-12 * table.length());
-            (t, lane.point(t))
+            // (the lane's own tangent, the path's where it has none)
+            let v = lane.velocity(t);
+            (
+                lane.point(t),
+                if v == DVec4::ZERO {
+                    path.velocity(t)
+                } else {
+                    v
+                },
+            )
         } else {
             let own;
             let table = match table {
@@ -598,9 +609,8 @@ impl Crowd {
                 }
             };
             let t = table.t_of_s_exact(path, s, 1e-12 * table.length());
-            (t, path.point(t))
+            (path.point(t), path.velocity(t))
         };
-        let v = path.velocity(t);
         let len = v.length();
         let h = if len > 0.0 { v / len } else { DVec4::ZERO } * sign;
         (p, h)
