@@ -95,10 +95,11 @@ fn grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
 }
 
+// 16,384 bytes: WebGPU's default maxComputeWorkgroupStorageSize, so the
+// kernel needs no raised limit (each lane's run is recomputed for the
+// stores rather than kept here)
 var<workgroup> staged_value: array<vec4<f32>, STAGED_SLOTS>;
 var<workgroup> staged_deriv: array<vec4<f32>, STAGED_SLOTS>;
-var<workgroup> staged_out0: array<u32, WORKGROUP>;
-var<workgroup> staged_len: array<u32, WORKGROUP>;
 
 @compute @workgroup_size(64)
 fn grid_staged(
@@ -107,8 +108,6 @@ fn grid_staged(
     @builtin(local_invocation_index) lid: u32,
 ) {
     let i = flat_index(gid, groups);
-    var len = 0u;
-    var out0 = 0u;
     if i < params.count {
         let r = grid_run(i, STAGED_RUN);
         let tr = tracks[r.track];
@@ -121,19 +120,19 @@ fn grid_staged(
             staged_value[lid * STAGED_RUN + k - r.k0] = s.value;
             staged_deriv[lid * STAGED_RUN + k - r.k0] = s.deriv;
         }
-        len = r.k1 - r.k0;
-        out0 = r.out0;
     }
-    staged_out0[lid] = out0;
-    staged_len[lid] = len;
     workgroupBarrier();
-    // slot j * WORKGROUP + lid: consecutive lanes, consecutive results
+    // slot j * WORKGROUP + lid: consecutive lanes, consecutive results (the
+    // workgroup's invocations have consecutive indices, i - lid the first)
     for (var j = 0u; j < STAGED_RUN; j++) {
         let slot = j * WORKGROUP + lid;
-        let lane = slot / STAGED_RUN;
+        let lane = i - lid + slot / STAGED_RUN;
         let o = slot % STAGED_RUN;
-        if o < staged_len[lane] {
-            store(staged_out0[lane] + o, Sample(staged_value[slot], staged_deriv[slot]));
+        if lane < params.count {
+            let r = grid_run(lane, STAGED_RUN);
+            if o < r.k1 - r.k0 {
+                store(r.out0 + o, Sample(staged_value[slot], staged_deriv[slot]));
+            }
         }
     }
 }

@@ -62,6 +62,9 @@ struct Frame {
     stride: u32,
     attributes: u32,
     up: vec4<f32>,
+    // the bits of a missing attribute (a quiet NaN: WGSL rejects a NaN
+    // constant expression, so it comes from the host at run time)
+    missing: u32,
 }
 
 const PARAM_NEWTON_SHIFT: u32 = 8u;
@@ -81,20 +84,34 @@ const PI: f32 = 3.14159265358979;
 
 @group(0) @binding(6) var<storage, read> tables: array<f32>;
 @group(0) @binding(7) var<storage, read> sample_queries: array<SampleQuery>;
-@group(0) @binding(8) var<storage, read> profiles: array<Profile>;
-@group(0) @binding(9) var<storage, read> profile_points: array<vec2<f32>>;
+// the profiles, two words each (Profile's fields), then the table
+// profiles' points (τ, σ bits, 0, 0) at Profile.first_point: one binding,
+// so that the stage keeps to WebGPU's default 8 storage buffers
+@group(0) @binding(8) var<storage, read> profile_words: array<vec4<u32>>;
 // the crowd entry's agents (in the slot of the sample queries) and frame
 @group(0) @binding(7) var<storage, read> agents: array<Agent>;
 @group(0) @binding(10) var<uniform> frame: Frame;
-// the crowd's lanes: at each table entry (Θ, λ κ, λ, Θ₂) for the lanes to
-// the left of the path, then those to its right (Crowd::turns): the
-// turning per unit of offset, its rate per unit length, the narrowing, and
-// the sideways drift where it narrows (a lane's length S − d Θ + d² Θ₂/2)
-@group(0) @binding(11) var<storage, read> turns: array<vec4<f32>>;
-
-// The lanes of lane `lane` at table entry e: its side's (Θ, λ κ, λ, Θ₂).
+// The lanes of lane `lane` at table entry e: its side's (Θ, λ κ, λ, Θ₂) —
+// the turning per unit of offset, its rate per unit length, the narrowing,
+// and the sideways drift where it narrows (a lane's length S − d Θ + d² Θ₂/2).
+// A crowd's `tables` binding holds them after the tables, from params.lanes:
+// eight f32 per table entry, the lanes to the left of the path, then those
+// to its right (Crowd::turns).
 fn lane_at(e: u32, lane: f32) -> vec4<f32> {
-    return turns[2u * e + select(1u, 0u, lane > 0.0)];
+    let o = params.lanes + 8u * e + select(4u, 0u, lane > 0.0);
+    return vec4<f32>(tables[o], tables[o + 1u], tables[o + 2u], tables[o + 3u]);
+}
+
+// Profile i of the profile words.
+fn profile_at(i: u32) -> Profile {
+    let a = profile_words[2u * i];
+    let b = bitcast<vec4<f32>>(profile_words[2u * i + 1u]);
+    return Profile(a.x, a.y, a.z, 0u, b.x, b.y, 0.0, 0.0);
+}
+
+// Point k of the table profiles: (τ, σ).
+fn profile_point(k: u32) -> vec2<f32> {
+    return bitcast<vec2<f32>>(profile_words[k].xy);
 }
 
 // (σ(τ), σ'(τ)), τ clamped to [0, 1].
@@ -122,14 +139,14 @@ fn sigma(p: Profile, tau: f32) -> vec2<f32> {
             var hi = p.first_point + p.point_count - 1u;
             while hi - lo > 1u {
                 let mid = (lo + hi) / 2u;
-                if profile_points[mid].x <= x {
+                if profile_point(mid).x <= x {
                     lo = mid;
                 } else {
                     hi = mid;
                 }
             }
-            let a = profile_points[lo];
-            let b = profile_points[lo + 1u];
+            let a = profile_point(lo);
+            let b = profile_point(lo + 1u);
             let slope = (b.y - a.y) / (b.x - a.x);
             return vec2<f32>(a.y + (x - a.x) * slope, slope);
         }
@@ -261,7 +278,7 @@ fn reparam(ti: u32, profile: u32, tau: f32, lane: f32) -> Motion {
     let entries = g.samples;
     let base = g.table_base - grids[params.first].table_base;
     let total = lane_entry(base, entries - 1u, lane);
-    let sd = sigma(profiles[profile], tau);
+    let sd = sigma(profile_at(profile), tau);
     let goal = sd.x * total;
     // the table interval holding the goal: last entry <= goal
     var lo = 0u;
@@ -560,7 +577,8 @@ fn particle(o: u32, p: vec4<f32>, h: vec4<f32>, a: Agent, tau: f32) {
         alive = d >= 0.0 && d < a.duration_hi + a.duration_lo;
     }
     out_value[o + 2u] = vec4<f32>(age, select(0.0, 1.0, alive), 0.0, 0.0);
-    let nan = vec4<f32>(bitcast<f32>(0x7fc00000u));
+    // (NaN from the uniform: a constant one is a shader-creation error)
+    let nan = vec4<f32>(bitcast<f32>(frame.missing));
     var k = 0u;
     for (var j = 0u; j < frame.attributes; j++) {
         var v = nan;

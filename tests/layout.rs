@@ -85,7 +85,7 @@ fn rust_structs_match_their_wgsl_twins() {
         &eval,
         "Params",
         PackedParams,
-        [count, first, samples, flags, base, _pad0, _pad1, _pad2]
+        [count, first, samples, flags, base, lanes, _pad1, _pad2]
     );
     let sample = module(&shaders::sample(), "sample.wgsl");
     same_layout!(
@@ -133,7 +133,7 @@ fn rust_structs_match_their_wgsl_twins() {
         &sample,
         "Frame",
         PackedFrame,
-        [time_hi, time_lo, stride, attributes, up]
+        [time_hi, time_lo, stride, attributes, up, missing]
     );
     same_layout!(&sample, "Grid", PackedGrid, [step, samples, table_base]);
     let bez = module(&shaders::bezier(), "bezier.wgsl");

@@ -74,7 +74,8 @@ struct Params {
     flags: u32,
     // crowd: the instance of this dispatch's first agent (without PARAM_SLOTS)
     base: u32,
-    _pad0: u32,
+    // crowd: where the lanes' turning starts in `tables` (sample.wgsl)
+    lanes: u32,
     _pad1: u32,
     _pad2: u32,
 }

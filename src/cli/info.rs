@@ -19,6 +19,60 @@ pub(super) struct InfoArgs {
     /// Refuse what the glTF specification forbids but players accept.
     #[arg(long)]
     pub(super) strict: bool,
+    /// Write every WGSL module the crate composes into this folder (one
+    /// `.wgsl` file each, `render.wgsl` among them) with `pipelines.json`,
+    /// the compute pipelines made from them (module, entry point, bind group
+    /// layout, whether a `ROTATIONS = 0` variant is made), for checking them
+    /// under another WebGPU's compiler. Needs no GPU.
+    #[arg(long, value_name = "DIR", conflicts_with = "file")]
+    pub(super) wgsl: Option<PathBuf>,
+}
+
+/// `info --wgsl DIR`: the composed modules and the pipelines made of them.
+fn write_wgsl(dir: &std::path::Path) -> Result<()> {
+    use inbetween::gpu::shaders;
+    use inbetween::packed::layout::Slot;
+    let io = |e: std::io::Error| Error::Output(format!("{}: {e}", dir.display()));
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let mut modules = shaders::all();
+    modules.push(("render.wgsl", inbetween::render::SHADER.to_string()));
+    for (name, src) in &modules {
+        std::fs::write(dir.join(name), src).map_err(io)?;
+    }
+    let pipelines: Vec<serde_json::Value> = shaders::pipelines()
+        .iter()
+        .map(|p| {
+            let bindings: Vec<serde_json::Value> = p
+                .bindings
+                .iter()
+                .map(|&(b, slot)| {
+                    let kind = match slot {
+                        Slot::Uniform => "uniform",
+                        Slot::Read => "read-only-storage",
+                        Slot::ReadWrite => "storage",
+                    };
+                    serde_json::json!({"binding": b, "type": kind})
+                })
+                .collect();
+            serde_json::json!({
+                "module": p.module,
+                "entry": p.entry,
+                "bindings": bindings,
+                "rotation_free": p.rotation_free,
+            })
+        })
+        .collect();
+    let names: Vec<&str> = modules.iter().map(|m| m.0).collect();
+    let manifest = serde_json::json!({"modules": names, "pipelines": pipelines});
+    let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Output(e.to_string()))?;
+    std::fs::write(dir.join("pipelines.json"), text).map_err(io)?;
+    outln!(
+        "{}: {} modules, {} compute pipelines",
+        dir.display(),
+        modules.len(),
+        pipelines.len()
+    );
+    Ok(())
 }
 
 pub(super) fn info() -> Result<()> {
@@ -57,6 +111,9 @@ pub(super) fn info() -> Result<()> {
 
 /// Runs `info`: the GPU, or the glTF file given.
 pub(super) fn run(a: &InfoArgs) -> Result<()> {
+    if let Some(dir) = &a.wgsl {
+        return write_wgsl(dir);
+    }
     match &a.file {
         Some(f) if super::gltf::is_gltf(f) => super::gltf::info(
             f,

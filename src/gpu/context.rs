@@ -187,13 +187,16 @@ impl Gpu {
             return Ok(p);
         }
         let m = &self.modules;
-        let (module, layout) = match kernel.stage {
-            Stage::Grid | Stage::GridLanes | Stage::StoreOnly | Stage::Query => {
-                (&m.eval, &m.stage_layout)
-            }
-            Stage::Curves => (&m.bezier, &m.stage_layout),
-            Stage::Tables | Stage::TablesSerial => (&m.arclen, &m.stage_layout),
-            Stage::Sample | Stage::Crowd | Stage::CrowdParticles => (&m.sample, &m.sample_layout),
+        let module = match kernel.stage.module() {
+            "eval.wgsl" => &m.eval,
+            "bezier.wgsl" => &m.bezier,
+            "arclen.wgsl" => &m.arclen,
+            _ => &m.sample,
+        };
+        let layout = if kernel.stage.bindings() == layout::SAMPLE_BINDINGS {
+            &m.sample_layout
+        } else {
+            &m.stage_layout
         };
         let constants: &[(&str, f64)] = if kernel.rotations || !kernel.stage.has_tracks() {
             &[]

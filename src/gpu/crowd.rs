@@ -22,11 +22,9 @@ use std::sync::{Arc, Mutex};
 pub struct GpuCrowd {
     /// The paths.
     pub batch: GpuBatch,
-    /// Their arc-length tables.
+    /// Their arc-length tables, each chunk's followed by its lanes' turning
+    /// (laid out as its tables, eight `f32` an entry: WGSL `lane_at`).
     pub tables: GpuTables,
-    /// The lanes' turning tables, one per table chunk (laid out as its
-    /// tables).
-    turns: Vec<wgpu::Buffer>,
     profiles: GpuProfiles,
     /// One per dispatch: the table chunk, the agents' buffer (each pass has
     /// its own), and which agents they are.
@@ -287,7 +285,7 @@ impl Gpu {
         // tracks after them are evaluated, never inverted: one interval
         let mut intervals = crowd.table_intervals().to_vec();
         intervals.resize(batch.host.len(), 1);
-        let tables = self.build_tables_sized(&batch, &intervals)?;
+        let mut tables = self.build_tables_sized(&batch, &intervals)?;
         // the lanes' turning, laid out as the tables (zeros past the paths)
         let mut all_turns = crowd.turns().to_vec();
         let entries: usize = tables.entries.iter().sum();
@@ -297,18 +295,25 @@ impl Gpu {
         for e in &tables.entries {
             starts.push(starts[starts.len() - 1] + e);
         }
-        let turns = tables
-            .chunks
-            .iter()
-            .map(|c| {
-                let at = starts[c.tracks.start];
-                self.buffer_init(
-                    "lane turning",
-                    bytemuck::cast_slice(&all_turns[at..at + c.len]),
-                    wgpu::BufferUsages::STORAGE,
-                )
-            })
-            .collect::<Result<Vec<_>>>()?;
+        // each chunk's tables and its lanes in one binding (the stage keeps
+        // to WebGPU's default 8 storage buffers)
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        for c in tables.chunks.iter_mut() {
+            let at = starts[c.tracks.start];
+            let lanes: &[u8] = bytemuck::cast_slice(&all_turns[at..at + c.len]);
+            let table_bytes = (c.len * 4) as u64;
+            let both = self.buffer(
+                "arc-length tables and lanes",
+                table_bytes + lanes.len() as u64,
+                wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_DST
+                    | wgpu::BufferUsages::COPY_SRC,
+            )?;
+            enc.copy_buffer_to_buffer(&c.table, 0, &both, 0, table_bytes);
+            self.queue.write_buffer(&both, table_bytes, lanes);
+            c.table = both;
+        }
+        self.queue.submit([enc.finish()]);
         let profiles = self.upload_profiles(crowd.profiles())?;
         let ranges: Vec<std::ops::Range<usize>> =
             tables.chunks.iter().map(|c| c.tracks.clone()).collect();
@@ -352,7 +357,6 @@ impl Gpu {
         Ok(GpuCrowd {
             batch,
             tables,
-            turns,
             profiles,
             passes,
             frame,
@@ -673,15 +677,12 @@ impl Gpu {
                 first: tc.local_first as u32,
                 flags: param_flags(false, crowd.newton) | slots,
                 base,
+                lanes: tc.len as u32,
                 ..Default::default()
             })?;
             let bufs = self.sample_bindings(
                 (chunk, tc, &crowd.profiles),
-                (
-                    &p.agents,
-                    Some(&crowd.frame),
-                    Some(&crowd.turns[p.table_chunk]),
-                ),
+                (&p.agents, Some(&crowd.frame)),
                 (instances, None),
             );
             passes.push(FramePass {

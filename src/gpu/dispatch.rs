@@ -69,15 +69,18 @@ impl Gpu {
             binding: 0,
             resource: params.as_entire_binding(),
         }];
+        // (the sample layout's bindings have gaps; the stage layout's are
+        // the first of them)
         for (k, b) in buffers.iter().enumerate() {
+            let Some(&(binding, slot)) = layout::SAMPLE_BINDINGS.get(k + 1) else {
+                break;
+            };
             // a read-write slot gets its own placeholder: one buffer may
             // not be bound read-only and read-write in one dispatch
-            let rw = layout::SAMPLE_BINDINGS
-                .get(k + 1)
-                .is_some_and(|&(_, slot)| slot == layout::Slot::ReadWrite);
+            let rw = slot == layout::Slot::ReadWrite;
             let unused = &self.placeholders[rw as usize];
             entries.push(wgpu::BindGroupEntry {
-                binding: k as u32 + 1,
+                binding,
                 resource: b.unwrap_or(unused).as_entire_binding(),
             });
         }

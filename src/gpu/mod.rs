@@ -108,6 +108,26 @@ impl Stage {
         }
     }
 
+    /// The module of [`shaders::all`] that holds the entry point.
+    fn module(self) -> &'static str {
+        match self {
+            Stage::Grid | Stage::GridLanes | Stage::StoreOnly | Stage::Query => "eval.wgsl",
+            Stage::Curves => "bezier.wgsl",
+            Stage::Tables | Stage::TablesSerial => "arclen.wgsl",
+            Stage::Sample | Stage::Crowd | Stage::CrowdParticles => "sample.wgsl",
+        }
+    }
+
+    /// The bind group layout its pipeline is made with.
+    fn bindings(self) -> &'static [(u32, crate::packed::layout::Slot)] {
+        match self {
+            Stage::Sample | Stage::Crowd | Stage::CrowdParticles => {
+                &crate::packed::layout::SAMPLE_BINDINGS
+            }
+            _ => &crate::packed::layout::STAGE_BINDINGS,
+        }
+    }
+
     /// Whether the stage evaluates tracks (and so has a rotation-free variant).
     fn has_tracks(self) -> bool {
         !matches!(self, Stage::Curves | Stage::StoreOnly)
@@ -292,8 +312,8 @@ struct TableChunk {
 
 /// Velocity profiles on the GPU ([`Gpu::upload_profiles`]).
 pub struct GpuProfiles {
+    /// The profile words (profiles, then their points).
     profiles: wgpu::Buffer,
-    points: wgpu::Buffer,
     count: usize,
 }
 

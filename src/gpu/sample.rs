@@ -5,12 +5,11 @@ use super::*;
 impl Gpu {
     /// Uploads velocity profiles. Errors: [`Error::BadProfile`].
     pub fn upload_profiles(&self, profiles: &[crate::velocity::Profile]) -> Result<GpuProfiles> {
-        let (p, pts) = crate::packed::pack_profiles(profiles)?;
+        let (words, count) = crate::packed::profile_words(profiles)?;
         let storage = wgpu::BufferUsages::STORAGE;
         Ok(GpuProfiles {
-            profiles: self.buffer_init("profiles", bytemuck::cast_slice(&p), storage)?,
-            points: self.buffer_init("profile points", bytemuck::cast_slice(&pts), storage)?,
-            count: p.len(),
+            profiles: self.buffer_init("profiles", bytemuck::cast_slice(&words), storage)?,
+            count,
         })
     }
 
@@ -87,11 +86,7 @@ impl Gpu {
             flags: param_flags(derivative, newton),
             ..Default::default()
         };
-        let bufs = self.sample_bindings(
-            (chunk, tc, profiles),
-            (input.0, input.1, None),
-            (&values, derivs.as_ref()),
-        );
+        let bufs = self.sample_bindings((chunk, tc, profiles), input, (&values, derivs.as_ref()));
         self.dispatch(
             enc,
             Kernel::new(stage, chunk.rotations),
@@ -108,20 +103,16 @@ impl Gpu {
         })
     }
 
-    /// Bindings 1..=11 of the sample layout: the chunk's tracks, segments
-    /// and grids, the outputs, the table, the queries or agents, the
-    /// profiles, the crowd's frame and its lanes' turning (placeholders
-    /// for `sample`).
+    /// Bindings 1 to 10 of the sample layout: the chunk's tracks, segments
+    /// and grids, the outputs, the table (a crowd's with its lanes' turning
+    /// after it), the queries or agents, the profiles and the crowd's frame
+    /// (a placeholder for `sample`).
     pub(super) fn sample_bindings<'a>(
         &self,
         (chunk, tc, profiles): (&'a TrackChunk, &'a TableChunk, &'a GpuProfiles),
-        input: (
-            &'a wgpu::Buffer,
-            Option<&'a wgpu::Buffer>,
-            Option<&'a wgpu::Buffer>,
-        ),
+        input: (&'a wgpu::Buffer, Option<&'a wgpu::Buffer>),
         (values, derivs): (&'a wgpu::Buffer, Option<&'a wgpu::Buffer>),
-    ) -> [Option<&'a wgpu::Buffer>; 11] {
+    ) -> [Option<&'a wgpu::Buffer>; 9] {
         [
             Some(&chunk.track_buf),
             Some(&chunk.segment_buf),
@@ -131,9 +122,7 @@ impl Gpu {
             Some(&tc.table),
             Some(input.0),
             Some(&profiles.profiles),
-            Some(&profiles.points),
             input.1,
-            input.2,
         ]
     }
 }

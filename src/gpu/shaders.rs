@@ -55,3 +55,32 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("bezier.wgsl", bezier()),
     ]
 }
+
+/// A compute pipeline the crate creates ([`pipelines`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Pipeline {
+    /// Its module, a name of [`all`].
+    pub module: &'static str,
+    /// Its entry point.
+    pub entry: &'static str,
+    /// Its bind group's layout (group 0): binding and kind.
+    pub bindings: &'static [(u32, crate::packed::layout::Slot)],
+    /// Whether it is also made with the override `ROTATIONS` set to 0 (the
+    /// variant for batches without rotation tracks).
+    pub rotation_free: bool,
+}
+
+/// Every compute pipeline the crate creates, from the table its GPU
+/// context builds them by, so that a check of these (another WebGPU
+/// implementation's compiler, say) checks what runs.
+pub fn pipelines() -> Vec<Pipeline> {
+    super::Stage::ALL
+        .iter()
+        .map(|&s| Pipeline {
+            module: s.module(),
+            entry: s.entry(),
+            bindings: s.bindings(),
+            rotation_free: s.has_tracks(),
+        })
+        .collect()
+}

@@ -13,7 +13,7 @@
 //! | [`PackedProfile`] | `Profile` | 32 | 4 |
 //! | [`PackedSampleQuery`] | `SampleQuery` | 16 | 4 |
 //! | [`PackedAgent`] | `Agent` | 52 | 4 |
-//! | [`PackedFrame`] | `Frame` (uniform) | 32 | 16 |
+//! | [`PackedFrame`] | `Frame` (uniform) | 48 | 16 |
 //! | [`PackedGrid`] | `Grid` | 16 | 4 |
 //! | [`CrowdInstance`] | two `vec4<f32>` (the crowd frame's output) | 32 | 4 |
 //!
@@ -158,8 +158,9 @@ pub struct PackedParams {
     /// `i` of the dispatch writes instance `base + i`), unless
     /// [`PARAM_SLOTS`].
     pub base: u32,
-    /// Padding.
-    pub _pad0: u32,
+    /// Crowd frames: where the lanes' turning starts in the tables binding
+    /// (its `f32` index, after the chunk's tables: [`SAMPLE_BINDINGS`]).
+    pub lanes: u32,
     /// Padding.
     pub _pad1: u32,
     /// Padding.
@@ -356,7 +357,18 @@ pub struct PackedFrame {
     pub attributes: u32,
     /// The crowd's up vector (unit; `w` 0) for [`SIDE_UP`] offsets.
     pub up: [f32; 4],
+    /// The bits written where a particle attribute is missing:
+    /// [`MISSING_BITS`], a quiet NaN. WGSL rejects a constant expression
+    /// that evaluates to NaN (Tint refuses the module; naga lets it
+    /// through), so the kernel takes it from this uniform at run time.
+    pub missing: u32,
+    /// Padding to the uniform's 16-byte size.
+    pub _pad: [u32; 3],
 }
+
+/// The quiet NaN a crowd kernel writes for a missing particle attribute
+/// ([`PackedFrame::missing`]).
+pub const MISSING_BITS: u32 = 0x7fc0_0000;
 
 impl PackedFrame {
     /// The frame at `time`, split into a two-float, with up +Y.
@@ -377,6 +389,8 @@ impl PackedFrame {
             stride: attributes.map_or(2, |k| 3 + k),
             attributes: attributes.unwrap_or(0),
             up,
+            missing: MISSING_BITS,
+            _pad: [0; 3],
         }
     }
 }
@@ -440,10 +454,14 @@ pub const STAGE_BINDINGS: [(u32, Slot); 6] = [
 ];
 
 /// The bind group of the sample and crowd stages: [`STAGE_BINDINGS`], then
-/// 6 the arc-length tables, 7 sample queries or agents, 8 profiles, 9
-/// profile points, 10 the [`PackedFrame`] uniform, 11 the lanes' turning
-/// (`[Θ, κ]` per table entry, [`crate::crowd::Crowd::turns`]).
-pub const SAMPLE_BINDINGS: [(u32, Slot); 12] = [
+/// 6 the arc-length tables (for crowds followed by the lanes' turning,
+/// `[Θ, λκ, λ, Θ₂]` left and right per table entry from
+/// [`PackedParams::lanes`], [`crate::crowd::Crowd::turns`]), 7 sample
+/// queries or agents, 8 the profiles ([`PackedProfile`]s, then their points
+/// as `[τ, σ, 0, 0]`, [`crate::packed::profile_words`]), 10 the
+/// [`PackedFrame`] uniform. Eight storage buffers: WebGPU's default
+/// `maxStorageBuffersPerShaderStage`.
+pub const SAMPLE_BINDINGS: [(u32, Slot); 10] = [
     (0, Slot::Uniform),
     (1, Slot::Read),
     (2, Slot::Read),
@@ -453,7 +471,5 @@ pub const SAMPLE_BINDINGS: [(u32, Slot); 12] = [
     (6, Slot::Read),
     (7, Slot::Read),
     (8, Slot::Read),
-    (9, Slot::Read),
     (10, Slot::Uniform),
-    (11, Slot::Read),
 ];

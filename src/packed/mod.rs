@@ -13,5 +13,5 @@ pub mod sample;
 
 pub use batch::{Batch, Query, Samples, TrackInfo};
 pub use curves::{CurveBatch, MAX_POINTS};
-pub use profiles::pack_profiles;
+pub use profiles::{pack_profiles, profile_words};
 pub use sample::check_sample_queries;

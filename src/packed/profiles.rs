@@ -42,3 +42,24 @@ pub fn pack_profiles(profiles: &[Profile]) -> Result<(Vec<PackedProfile>, Vec<[f
     }
     Ok((out, points))
 }
+
+/// The profiles as the GPU's sample stage reads them (binding 8 of
+/// [`crate::packed::layout::SAMPLE_BINDINGS`], WGSL `profile_words`): each
+/// [`crate::packed::layout::PackedProfile`] as two `[u32; 4]`, then every
+/// table profile's points as `[τ, σ, 0, 0]` (the `f32` bits), each profile's
+/// `first_point` counting from the start of these words; and the number
+/// of profiles. Errors: as [`pack_profiles`].
+pub fn profile_words(profiles: &[Profile]) -> Result<(Vec<[u32; 4]>, usize)> {
+    let (mut packed, points) = pack_profiles(profiles)?;
+    let at = 2 * packed.len() as u32;
+    for p in &mut packed {
+        p.first_point += at;
+    }
+    let mut words: Vec<[u32; 4]> = bytemuck::cast_slice(&packed).to_vec();
+    words.extend(
+        points
+            .iter()
+            .map(|&[a, b]| [a.to_bits(), b.to_bits(), 0, 0]),
+    );
+    Ok((words, packed.len()))
+}
