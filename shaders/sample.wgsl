@@ -119,7 +119,10 @@ fn sigma(p: Profile, tau: f32) -> vec2<f32> {
     let x = clamp(tau, 0.0, 1.0);
     switch p.kind {
         case PROFILE_SINE: {
-            return vec2<f32>((sin(x * PI - PI / 2.0) + 1.0) / 2.0, PI / 2.0 * cos(x * PI - PI / 2.0));
+            // (rot_sin_cos, to about an ulp: WGSL's sin and cos may be off
+            // by 2^-11, which SwiftShader's are, 7e-4 of a path here)
+            let sc = rot_sin_cos(x * PI - PI / 2.0);
+            return vec2<f32>((sc.x + 1.0) / 2.0, PI / 2.0 * sc.y);
         }
         case PROFILE_EASE: {
             let a = p.ease_in;

@@ -72,6 +72,8 @@ pub mod guide {
     pub mod crowds {}
     #[doc = include_str!("../docs/gpu.md")]
     pub mod gpu {}
+    #[doc = include_str!("../docs/web.md")]
+    pub mod web {}
     #[doc = include_str!("../docs/velocity.md")]
     pub mod velocity {}
     #[doc = include_str!("../docs/gltf.md")]

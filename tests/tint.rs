@@ -13,28 +13,12 @@
 
 mod common;
 use common::*;
-use std::path::Path;
 
 #[test]
 fn every_module_and_pipeline_passes_tint_at_webgpu_default_limits() {
-    let modules = std::env::var("INBETWEEN_BROWSER_MODULES")
-        .unwrap_or_else(|_| "target/browser/node_modules".into());
-    let chromium =
-        std::env::var("INBETWEEN_CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
-    let node = std::process::Command::new("node").arg("--version").output();
-    let have = node.is_ok_and(|o| o.status.success())
-        && Path::new(&modules).join("puppeteer-core").is_dir()
-        && Path::new(&chromium).is_file();
-    if !have {
-        assert!(
-            std::env::var("INBETWEEN_REQUIRE_TINT").as_deref() != Ok("1"),
-            "INBETWEEN_REQUIRE_TINT=1 but node, {chromium} or {modules}/puppeteer-core is missing"
-        );
-        eprintln!(
-            "no headless Chromium here (node, {chromium}, {modules}/puppeteer-core): the Tint check is skipped; `apt-get install chromium` and `npm install --prefix target/browser puppeteer-core` make it run"
-        );
+    let Some((modules, chromium)) = headless_chromium("INBETWEEN_REQUIRE_TINT", &[]) else {
         return;
-    }
+    };
     let dir = tempfile::tempdir().unwrap();
     let out = run_ok(&["info", "--wgsl", dir.path().to_str().unwrap()]);
     assert!(out.contains("compute pipelines"), "{out}");

@@ -11,6 +11,10 @@
 //! AVX2 (x86-64); elsewhere, or without AVX2, each curve goes to
 //! [`super::segment_length`].
 
+// (off x86-64 the lanes' plan and scratch go unused: every curve takes
+// `segment_length`)
+#![cfg_attr(not(target_arch = "x86_64"), allow(dead_code, unused_imports))]
+
 use super::planar::{MAX_ORDER, MAX_SPLITS, NEAR_REAL, RULES, Rule, SPLIT_ABOVE};
 use crate::segment::CubicSegment;
 use glam::DVec4;

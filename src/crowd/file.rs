@@ -146,6 +146,32 @@ pub fn load(path: &Path, anywhere: bool) -> Result<CrowdFile> {
 /// of `dir`, an unknown name, a duration and a speed both or neither,
 /// more than [`MAX_AGENTS`], and every error of [`Crowd::new`]).
 pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdFile> {
+    parse_from(file, src, Refs::Dir(dir, anywhere))
+}
+
+/// [`parse`] without a file system (a browser page, data held in memory):
+/// each `file` and `gltf` reference is the entry of `files` under the name
+/// as the crowd file writes it (a glTF file's own buffers must be inside
+/// it: `.glb` or data URIs). Errors: those of [`parse`], a reference not
+/// among `files` at its place in the file.
+pub fn parse_with_files(
+    file: &str,
+    src: &str,
+    files: &HashMap<String, Vec<u8>>,
+) -> Result<CrowdFile> {
+    parse_from(file, src, Refs::Files(files))
+}
+
+/// Where a crowd file's references are read from.
+#[derive(Clone, Copy)]
+enum Refs<'a> {
+    /// A folder (and whether outside it too).
+    Dir(&'a Path, bool),
+    /// Named byte strings.
+    Files(&'a HashMap<String, Vec<u8>>),
+}
+
+fn parse_from(file: &str, src: &str, refs: Refs<'_>) -> Result<CrowdFile> {
     let src = json::without_bom(src);
     let cx = Ctx::new(file, &src);
     let src: &str = &src;
@@ -192,8 +218,7 @@ pub fn parse(file: &str, src: &str, dir: &Path, anywhere: bool) -> Result<CrowdF
     let mut p = Parser {
         cx: &cx,
         src,
-        dir,
-        anywhere,
+        refs,
         paths: Names::default(),
         path_at: vec![],
         docs: HashMap::new(),
@@ -354,8 +379,7 @@ fn read_reference(p: &Path) -> std::result::Result<Vec<u8>, String> {
 struct Parser<'a> {
     cx: &'a Ctx<'a>,
     src: &'a str,
-    dir: &'a Path,
-    anywhere: bool,
+    refs: Refs<'a>,
     paths: Names<Track>,
     /// Per path, the byte offset of its entry.
     path_at: Vec<usize>,
@@ -410,22 +434,43 @@ impl Parser<'_> {
     }
 
     /// A reference inside the crowd file's folder (or anywhere, when
-    /// allowed), or the message why not.
+    /// allowed; the name itself for in-memory files), or the message why
+    /// not.
     fn resolve(&self, rel: &str) -> std::result::Result<PathBuf, String> {
-        crate::error::resolve_inside(
-            self.dir,
-            rel,
-            self.anywhere,
-            "reference",
-            "the crowd file's",
-        )
+        match self.refs {
+            Refs::Dir(dir, anywhere) => {
+                crate::error::resolve_inside(dir, rel, anywhere, "reference", "the crowd file's")
+            }
+            Refs::Files(files) if files.contains_key(rel) => Ok(PathBuf::from(rel)),
+            Refs::Files(files) => {
+                let mut names: Vec<&str> = files.keys().map(|k| k.as_str()).collect();
+                names.sort_unstable();
+                let names = if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                };
+                Err(format!("'{rel}' is not among the files given ({names})"))
+            }
+        }
+    }
+
+    /// The bytes of the reference `rel`, resolved to `p`.
+    fn read(&self, p: &Path, rel: &str) -> std::result::Result<Vec<u8>, String> {
+        match self.refs {
+            Refs::Dir(..) => read_reference(p),
+            Refs::Files(files) => files
+                .get(rel)
+                .cloned()
+                .ok_or_else(|| format!("'{rel}' is not among the files given")),
+        }
     }
 
     /// A path from a keyframe file's channel.
     fn file_path(&mut self, r: &FileRef) -> std::result::Result<Track, String> {
         let p = self.resolve(&r.file)?;
         if !self.docs.contains_key(&p) {
-            let bytes = read_reference(&p)?;
+            let bytes = self.read(&p, &r.file)?;
             let d =
                 json::parse_bytes(&p.display().to_string(), &bytes).map_err(|e| e.to_string())?;
             self.docs.insert(p.clone(), d);
@@ -441,13 +486,18 @@ impl Parser<'_> {
     fn gltf_path(&mut self, r: &GltfRef) -> std::result::Result<Track, String> {
         let p = self.resolve(&r.gltf)?;
         if !self.models.contains_key(&p) {
+            let (base, anywhere) = match self.refs {
+                Refs::Dir(_, anywhere) => (p.parent(), anywhere),
+                // (in memory: no folder for the model's own buffer files)
+                Refs::Files(_) => (None, false),
+            };
             let options = crate::gltf::GltfOptions {
-                allow_outside_folder: self.anywhere,
+                allow_outside_folder: anywhere,
                 ..Default::default()
             };
-            let bytes = read_reference(&p)?;
+            let bytes = self.read(&p, &r.gltf)?;
             let label = p.display().to_string();
-            let m = crate::gltf::from_slice(&bytes, p.parent(), &label, options)
+            let m = crate::gltf::from_slice(&bytes, base, &label, options)
                 .map_err(|e| e.to_string())?;
             self.models.insert(p.clone(), m);
         }

@@ -42,7 +42,7 @@ impl Gpu {
             contents.len() as u64
         };
         self.check_size(label, size)?;
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let scope = crate::gpu::wait::Scope::push(&self.device, wgpu::ErrorFilter::OutOfMemory);
         // not create_buffer_init: mapping at creation panics inside wgpu
         // when the device is lost; a queued write reports through the
         // error sink instead
@@ -52,7 +52,7 @@ impl Gpu {
             usage: usage | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        if let Some(e) = scope.error() {
             return Err(Error::OutOfMemory(format!("{label} ({size} bytes): {e}")));
         }
         if !contents.is_empty() {
@@ -79,14 +79,14 @@ impl Gpu {
     ) -> Result<wgpu::Buffer> {
         let size = size.max(16);
         self.check_size(label, size)?;
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let scope = crate::gpu::wait::Scope::push(&self.device, wgpu::ErrorFilter::OutOfMemory);
         let buf = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
             size,
             usage,
             mapped_at_creation: false,
         });
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        if let Some(e) = scope.error() {
             return Err(Error::OutOfMemory(format!("{label} ({size} bytes): {e}")));
         }
         Ok(buf)

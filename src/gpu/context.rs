@@ -35,8 +35,8 @@ fn layout_entry(binding: u32, slot: layout::Slot) -> wgpu::BindGroupLayoutEntry 
     }
 }
 
-fn pick_adapter(instance: &wgpu::Instance) -> Result<wgpu::Adapter> {
-    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+async fn pick_adapter(instance: &wgpu::Instance) -> Result<wgpu::Adapter> {
+    let adapters = instance.enumerate_adapters(wgpu::Backends::all()).await;
     if let Ok(want) = std::env::var("WGPU_ADAPTER_NAME") {
         let want = want.to_lowercase();
         let names: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
@@ -54,7 +54,7 @@ fn pick_adapter(instance: &wgpu::Instance) -> Result<wgpu::Adapter> {
             .unwrap_or(wgpu::PowerPreference::HighPerformance),
         ..Default::default()
     };
-    match pollster::block_on(instance.request_adapter(&opts)) {
+    match instance.request_adapter(&opts).await {
         Ok(a) => Ok(a),
         Err(e) => adapters
             .into_iter()
@@ -70,10 +70,22 @@ impl Gpu {
     ///
     /// Errors: [`Error::NoAdapter`] (with how to get lavapipe),
     /// [`Error::Gpu`] when the device cannot be created.
+    #[cfg(not(target_arch = "wasm32"))]
     pub fn new() -> Result<Self> {
+        pollster::block_on(Self::new_async())
+    }
+
+    /// [`Gpu::new`] without blocking, for both targets: natively any
+    /// adapter wgpu finds, in a browser its WebGPU adapter (the page's
+    /// `navigator.gpu`), with the adapter's own limits.
+    ///
+    /// Errors: [`Error::NoAdapter`] (natively with how to get lavapipe; in
+    /// a browser without WebGPU), [`Error::Gpu`] when the device cannot be
+    /// created.
+    pub async fn new_async() -> Result<Self> {
         let desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
         let instance = wgpu::Instance::new(desc);
-        let adapter = pick_adapter(&instance)?;
+        let adapter = pick_adapter(&instance).await?;
         let info = adapter.get_info();
         let desc = wgpu::DeviceDescriptor {
             label: Some("inbetween"),
@@ -82,7 +94,9 @@ impl Gpu {
             required_limits: adapter.limits(),
             ..Default::default()
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
+        let (device, queue) = adapter
+            .request_device(&desc)
+            .await
             .map_err(|e| Error::Gpu(format!("cannot create a device on {}: {e}", info.name)))?;
         Self::build(device, queue, Some(info))
     }
@@ -110,7 +124,7 @@ impl Gpu {
                 v.push(format!("device lost ({reason:?}): {msg}"));
             }
         });
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let scope = crate::gpu::wait::Scope::push(&device, wgpu::ErrorFilter::Validation);
         let bind_layout = |label: &str, table: &[(u32, layout::Slot)]| {
             let entries: Vec<wgpu::BindGroupLayoutEntry> = table
                 .iter()
@@ -145,7 +159,7 @@ impl Gpu {
             stage_layout: pl,
             sample_layout: spl,
         };
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        if let Some(e) = scope.error() {
             return Err(Error::Gpu(format!("shader creation failed: {e}")));
         }
         let limits = device_limits(&device);
@@ -203,7 +217,7 @@ impl Gpu {
         } else {
             &[("ROTATIONS", 0.0)]
         };
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let scope = crate::gpu::wait::Scope::push(&self.device, wgpu::ErrorFilter::Validation);
         let p = self
             .device
             .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
@@ -217,7 +231,7 @@ impl Gpu {
                 },
                 cache: None,
             });
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        if let Some(e) = scope.error() {
             return Err(Error::Gpu(format!(
                 "pipeline {} creation failed: {e}",
                 kernel.stage.entry()

@@ -596,12 +596,29 @@ impl Gpu {
         } else {
             self.read_buffers_with(&[(&res.instances.buffer, lens[0])], &mut res.staging[0])?
         };
-        let out = split_instances(&bytes[0], n, stride)?;
-        let particles = crowd
-            .attributes
-            .as_ref()
-            .map(|d| particles_of(&bytes[0], n, d));
-        Ok((out, particles))
+        frame_of(crowd, &bytes[0], n, stride)
+    }
+
+    /// [`Gpu::read_frame_particles`] without blocking (what a browser
+    /// needs): the last frame recorded ([`Gpu::encode_frame`] and its
+    /// submit, or [`Gpu::crowd_frame`]), through a staging buffer of its
+    /// own; the future resolves once the copy is mapped.
+    ///
+    /// Errors: as [`Gpu::read_frame_particles`].
+    pub async fn read_frame_particles_async(
+        &self,
+        crowd: &GpuCrowd,
+    ) -> Result<(Samples, Option<Particles>)> {
+        let Some(res) = crowd.resident.as_ref() else {
+            return Err(crate::Error::Gpu(
+                "read_frame before any crowd_frame".into(),
+            ));
+        };
+        let (n, stride) = (res.instances.len, res.instances.stride);
+        let bytes = self
+            .read_buffers_async(&[(&res.instances.buffer, res.instances.bytes())])
+            .await?;
+        frame_of(crowd, &bytes[0], n, stride)
     }
 
     /// [`Gpu::read_frame_particles`] without the particles.
@@ -617,6 +634,16 @@ impl Gpu {
     /// Errors: [`crate::Error::Gpu`], [`crate::Error::HostMemory`].
     pub fn read_instances(&self, instances: &GpuInstances) -> Result<Samples> {
         let bytes = self.read_buffers(&[(&instances.buffer, instances.bytes())])?;
+        split_instances(&bytes[0], instances.len, instances.stride)
+    }
+
+    /// [`Gpu::read_instances`] without blocking (what a browser needs): the
+    /// future resolves once the copy is mapped. Errors: as
+    /// [`Gpu::read_instances`].
+    pub async fn read_instances_async(&self, instances: &GpuInstances) -> Result<Samples> {
+        let bytes = self
+            .read_buffers_async(&[(&instances.buffer, instances.bytes())])
+            .await?;
         split_instances(&bytes[0], instances.len, instances.stride)
     }
 
@@ -723,6 +750,19 @@ fn crowd_stage(particles: bool) -> Stage {
 
 /// Positions and headings out of the bytes of `n` instances of `stride`
 /// vec4s (each starting with a [`CrowdInstance`]).
+/// A crowd frame's `n` instances of `stride` vec4s read back: positions
+/// and headings, and the particles where `crowd` has them.
+fn frame_of(
+    crowd: &GpuCrowd,
+    bytes: &[u8],
+    n: usize,
+    stride: usize,
+) -> Result<(Samples, Option<Particles>)> {
+    let out = split_instances(bytes, n, stride)?;
+    let particles = crowd.attributes.as_ref().map(|d| particles_of(bytes, n, d));
+    Ok((out, particles))
+}
+
 fn split_instances(bytes: &[u8], n: usize, stride: usize) -> Result<Samples> {
     let size = 16 * stride;
     let mut values = crate::error::try_vec(n, "crowd positions")?;

@@ -29,6 +29,7 @@ pub use arclen::SERIAL_ENTRIES;
 pub use sample::TrackSampler;
 pub mod shaders;
 mod timing;
+pub(crate) mod wait;
 
 pub use crowd::{GpuCrowd, GpuInstances, INSTANCE_ATTRIBUTES, INSTANCE_LAYOUT};
 use dispatch::{partition, pieces, run_start, runs_per_track, workgroups};

@@ -234,8 +234,8 @@ impl Renderer {
             glyph,
             line_color: [0.55, 0.6, 0.7, 0.35],
         };
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let scope = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::Validation);
+        let oom = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::OutOfMemory);
         let uniform = buffer_with(
             gpu,
             "render view",
@@ -342,10 +342,10 @@ impl Renderer {
             &[Some(line_layout)],
             wgpu::PrimitiveTopology::LineList,
         );
-        if let Some(e) = pollster::block_on(oom.pop()) {
+        if let Some(e) = oom.error() {
             return Err(Error::OutOfMemory(format!("renderer: {e}")));
         }
-        if let Some(e) = pollster::block_on(scope.pop()) {
+        if let Some(e) = scope.error() {
             return Err(Error::Gpu(format!("renderer: {e}")));
         }
         Ok(Renderer {
@@ -418,8 +418,27 @@ impl Renderer {
         self.draw_strided(
             encoder,
             instances.slice(),
-            instances.len(),
-            instances.stride() as u64,
+            (instances.len(), instances.stride() as u64),
+            &self.target,
+        );
+    }
+
+    /// [`Renderer::draw`] into `target` instead of the renderer's own
+    /// texture: a view of a [`FORMAT`] texture of the renderer's size (a
+    /// WebGPU canvas configured with [`FORMAT`], say); [`Renderer::read_pixels`]
+    /// does not see these frames. A view of another format or size is the
+    /// device's validation error.
+    pub fn draw_into(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        instances: &GpuInstances,
+        target: &wgpu::TextureView,
+    ) {
+        self.draw_strided(
+            encoder,
+            instances.slice(),
+            (instances.len(), instances.stride() as u64),
+            target,
         );
     }
 
@@ -432,7 +451,7 @@ impl Renderer {
         instances: wgpu::BufferSlice<'_>,
         count: usize,
     ) {
-        self.draw_strided(encoder, instances, count, 32);
+        self.draw_strided(encoder, instances, (count, 32), &self.target);
     }
 
     /// The agents' pipeline for instances of `stride` bytes: 32, or a
@@ -487,15 +506,15 @@ impl Renderer {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         instances: wgpu::BufferSlice<'_>,
-        count: usize,
-        stride: u64,
+        (count, stride): (usize, u64),
+        target: &wgpu::TextureView,
     ) {
         let agents = self.agents_pipeline(stride);
         let [r, g, b, a] = BACKGROUND.map(|c| c as f64 / 255.0);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("crowd"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &self.target,
+                view: target,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
@@ -532,14 +551,14 @@ impl Renderer {
         let (w, h) = (self.camera.width, self.camera.height);
         let row = (w * 4).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
         let device = gpu.device();
-        let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let oom = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::OutOfMemory);
         let staging = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame pixels"),
             size: row as u64 * h as u64,
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        if let Some(e) = pollster::block_on(oom.pop()) {
+        if let Some(e) = oom.error() {
             return Err(Error::OutOfMemory(format!("frame pixels: {e}")));
         }
         let mut enc = device.create_command_encoder(&Default::default());

@@ -14,7 +14,7 @@ const http = require("node:http");
 const path = require("node:path");
 
 const [dir, modulesDir, chromium = "/usr/bin/chromium"] = process.argv.slice(2);
-const puppeteer = require(path.join(path.resolve(modulesDir), "puppeteer-core"));
+const { launch } = require("./chromium.cjs");
 const manifest = JSON.parse(fs.readFileSync(path.join(dir, "pipelines.json"), "utf8"));
 const modules = manifest.modules.map((name) => ({
   name,
@@ -104,24 +104,7 @@ async function check(modules, pipelines, control) {
   });
   await new Promise((ok) => server.listen(0, "127.0.0.1", ok));
   const url = `http://127.0.0.1:${server.address().port}/`;
-  const browser = await puppeteer.launch({
-    executablePath: chromium,
-    headless: true,
-    userDataDir: fs.mkdtempSync(path.join(require("node:os").tmpdir(), "tint-")),
-    args: [
-      "--no-sandbox",
-      "--disable-background-networking",
-      "--disable-component-update",
-      "--disable-sync",
-      "--no-first-run",
-      "--disable-quic",
-      "--enable-unsafe-webgpu",
-      "--enable-features=Vulkan",
-      "--use-vulkan=swiftshader",
-      "--use-webgpu-adapter=swiftshader",
-      "--use-angle=swiftshader",
-    ],
-  });
+  const browser = await launch(modulesDir, chromium);
   let report;
   try {
     const page = await browser.newPage();

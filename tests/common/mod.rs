@@ -324,3 +324,32 @@ pub fn crowd_refusal(text: &str) -> (usize, usize, String) {
         other => panic!("expected a file error, got {:?}", other.map(|c| c.paths)),
     }
 }
+
+/// Headless Chromium for the browser tests: the npm modules folder with
+/// `puppeteer-core` (`target/browser/node_modules`, or
+/// `INBETWEEN_BROWSER_MODULES`) and the browser (`/usr/bin/chromium`, or
+/// `INBETWEEN_CHROMIUM`), where node and both are here and `also` holds;
+/// `None` with a notice otherwise, a failure instead when the variable
+/// `require` is `1` (CI).
+pub fn headless_chromium(require: &str, also: &[&str]) -> Option<(String, String)> {
+    let modules = std::env::var("INBETWEEN_BROWSER_MODULES")
+        .unwrap_or_else(|_| "target/browser/node_modules".into());
+    let chromium =
+        std::env::var("INBETWEEN_CHROMIUM").unwrap_or_else(|_| "/usr/bin/chromium".into());
+    let node = std::process::Command::new("node").arg("--version").output();
+    let mut need = vec![format!("{modules}/puppeteer-core"), chromium.clone()];
+    need.extend(also.iter().map(|s| s.to_string()));
+    let have = node.is_ok_and(|o| o.status.success())
+        && need.iter().all(|p| std::path::Path::new(p).exists());
+    if !have {
+        assert!(
+            std::env::var(require).as_deref() != Ok("1"),
+            "{require}=1 but node or one of {need:?} is missing"
+        );
+        eprintln!(
+            "no headless Chromium here (node, {need:?}): skipped; `apt-get install chromium` and `npm install --prefix target/browser puppeteer-core` bring it, web/build.sh the package"
+        );
+        return None;
+    }
+    Some((modules, chromium))
+}
