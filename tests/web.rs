@@ -88,21 +88,32 @@ fn the_package_and_the_page_agree_with_the_native_crate_in_headless_chromium() {
             .fold(0.0, f64::max)
             / extent
     };
-    let (mut gpu, mut cpu, mut flags) = (0.0f64, 0.0f64, 0usize);
+    let (mut gpu, mut cpu, mut flags, mut attr) = (0.0f64, 0.0f64, 0usize, 0.0f64);
     for (j, &t) in TIMES.iter().enumerate() {
         let f = &r["frames"][j];
         assert_eq!(f["time"].as_f64().unwrap(), t);
         gpu = gpu.max(off(&floats(&f["positions"]), &native[j]));
         cpu = cpu.max(off(&floats(&r["cpu"][j]["positions"]), &native[j]));
-        // who is alive, exactly, away from the births and deaths
-        let alive = cf.particles_at(t).unwrap().alive;
+        // who is alive, exactly, away from the births and deaths, and the
+        // attributes of the living
+        let want = cf.particles_at(t).unwrap();
         let got = floats(&f["alive"]);
-        assert_eq!(got.len(), n);
+        let attrs = floats(&f["attributes"]);
+        let w = f["width"].as_u64().unwrap() as usize;
+        assert_eq!((got.len(), w, attrs.len()), (n, want.width, n * want.width));
         for (i, a) in c.agents().iter().enumerate() {
             let near = (t - a.start).abs() < 1e-4 || (t - a.start - a.duration).abs() < 1e-4;
             if !near {
-                assert_eq!(got[i] != 0.0, alive[i], "agent {i} at {t}");
+                assert_eq!(got[i] != 0.0, want.alive[i], "agent {i} at {t}");
                 flags += 1;
+                for k in 0..w {
+                    let (g, v) = (attrs[i * w + k], want.values[i * w + k] as f64);
+                    if v.is_nan() {
+                        assert!(g.is_nan(), "agent {i} attribute {k}: {g}, not NaN");
+                    } else {
+                        attr = attr.max((g - v).abs());
+                    }
+                }
             }
         }
     }
@@ -115,8 +126,9 @@ fn the_package_and_the_page_agree_with_the_native_crate_in_headless_chromium() {
         .map(|j| off(&floats(&r["frames"][j]["positions"]), &later[j]))
         .fold(0.0, f64::max);
     println!(
-        "crowd.frame (WebGPU, SwiftShader) {gpu:.1e}, frameCpu (wasm) {cpu:.1e} of the extent {extent:.1} from the native CPU frame; {flags} alive flags equal; a frame 0.01 s later {control:.1e}"
+        "crowd.frame (WebGPU, SwiftShader) {gpu:.1e}, frameCpu (wasm) {cpu:.1e} of the extent {extent:.1} from the native CPU frame; {flags} alive flags equal, attributes within {attr:.1e}; a frame 0.01 s later {control:.1e}"
     );
+    assert!(attr <= 1e-5, "particle attributes {attr:e} off");
     assert!(gpu <= 1e-5, "WebGPU frames {gpu:e} of the extent off");
     assert!(cpu <= 1e-5, "wasm CPU frames {cpu:e} of the extent off");
     assert!(control > 1e-4, "negative control {control:e}");

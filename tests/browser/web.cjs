@@ -53,7 +53,14 @@ async function api(times) {
   const out = { agents: crowd.agents, frames: [], cpu: [] };
   for (const t of times) {
     const f = await crowd.frame(t);
-    out.frames.push({ time: t, positions: Array.from(f.positions), alive: f.alive ? Array.from(f.alive) : null });
+    out.frames.push({
+      time: t,
+      positions: Array.from(f.positions),
+      alive: f.alive ? Array.from(f.alive) : null,
+      // (NaN is not JSON: null)
+      attributes: f.attributes ? Array.from(f.attributes, (x) => (Number.isNaN(x) ? null : x)) : null,
+      width: f.attributeWidth,
+    });
     const c = crowd.frameCpu(t);
     out.cpu.push({ time: t, positions: Array.from(c.positions) });
   }

@@ -51,12 +51,13 @@ struct Canvas {
 
 /// One frame: every agent's position and heading, 4 floats each (`x, y,
 /// z, w`; components past the path's are 0), in agent order; for a crowd
-/// with particles who is alive (1 or 0 an agent; walkers always are).
+/// with particles who is alive (1 or 0 an agent; walkers always are) and
+/// the particles' attributes.
 #[wasm_bindgen]
 pub struct Frame {
     positions: Vec<f32>,
     headings: Vec<f32>,
-    alive: Option<Vec<u8>>,
+    particles: Option<inbetween::crowd::Particles>,
 }
 
 #[wasm_bindgen]
@@ -76,15 +77,30 @@ impl Frame {
     /// `undefined` otherwise.
     #[wasm_bindgen(getter)]
     pub fn alive(&self) -> Option<js_sys::Uint8Array> {
-        self.alive.as_deref().map(js_sys::Uint8Array::from)
+        let p = self.particles.as_ref()?;
+        let a: Vec<u8> = p.alive.iter().map(|&a| a as u8).collect();
+        Some(js_sys::Uint8Array::from(&a[..]))
+    }
+    /// The particles' attributes at the frame: `attributeWidth` numbers an
+    /// agent, the crowd file's attributes in order (NaN where dead or
+    /// without it); `undefined` without particles.
+    #[wasm_bindgen(getter)]
+    pub fn attributes(&self) -> Option<js_sys::Float32Array> {
+        let p = self.particles.as_ref()?;
+        Some(js_sys::Float32Array::from(&p.values[..]))
+    }
+    /// Numbers an agent in `attributes` (0 without particles).
+    #[wasm_bindgen(getter, js_name = attributeWidth)]
+    pub fn attribute_width(&self) -> usize {
+        self.particles.as_ref().map_or(0, |p| p.width)
     }
 }
 
-fn frame_of(s: inbetween::Samples, p: Option<inbetween::crowd::Particles>) -> Frame {
+fn frame_of(s: inbetween::Samples, particles: Option<inbetween::crowd::Particles>) -> Frame {
     Frame {
         positions: s.values.iter().flatten().copied().collect(),
         headings: s.derivs.iter().flatten().copied().collect(),
-        alive: p.map(|p| p.alive.iter().map(|&a| a as u8).collect()),
+        particles,
     }
 }
 
