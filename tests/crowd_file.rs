@@ -704,3 +704,40 @@ fn particles_live_and_carry_their_attributes_on_the_gpu() {
     assert!(worst <= 6.0 * 4e-7, "{worst:e}");
     assert!(control > 1e-3, "negative control: the age in seconds");
 }
+
+/// A crowd file read without a file system (what the browser package
+/// does): its references come from a map of names to bytes, and give the
+/// crowd that the folder gives; a reference not in the map is an error at
+/// its place that names the files given.
+#[test]
+fn references_can_come_from_memory() {
+    let text = std::fs::read_to_string("examples/crowd.json").unwrap();
+    let from_dir = parse_in(Path::new("examples"), &text).unwrap();
+    let mut files = std::collections::HashMap::new();
+    files.insert(
+        "walk.json".to_string(),
+        std::fs::read("examples/walk.json").unwrap(),
+    );
+    let from_memory =
+        inbetween::crowd::file::parse_with_files("crowd.json", &text, &files).unwrap();
+    assert_eq!(from_memory.paths, from_dir.paths);
+    assert_eq!(from_memory.crowd.agents(), from_dir.crowd.agents());
+    for t in [0.0, 1.3, 4.9] {
+        assert_eq!(
+            from_memory.crowd.eval_cpu(t).unwrap(),
+            from_dir.crowd.eval_cpu(t).unwrap()
+        );
+    }
+    // without the file: an error at the reference, naming what was given
+    files.clear();
+    files.insert("other.json".to_string(), b"{}".to_vec());
+    let e = inbetween::crowd::file::parse_with_files("crowd.json", &text, &files)
+        .unwrap_err()
+        .to_string();
+    let line = text.lines().position(|l| l.contains("walk.json")).unwrap() + 1;
+    assert!(e.starts_with(&format!("crowd.json:{line}:")), "{e}");
+    assert!(
+        e.contains("'walk.json' is not among the files given (other.json)"),
+        "{e}"
+    );
+}
