@@ -34,6 +34,20 @@ impl Gpu {
     /// Errors: those of [`Gpu::build_tables`], and [`Error::Usage`] for a
     /// count of 0 or not one count per track.
     pub fn build_tables_sized(&self, batch: &GpuBatch, intervals: &[usize]) -> Result<GpuTables> {
+        self.build_tables_with(batch, intervals, None)
+    }
+
+    /// [`Gpu::build_tables_sized`], each table chunk's buffer followed by
+    /// `lanes` (per table entry, laid out as the tables: a crowd's lanes'
+    /// turning, read by the crowd stage from [`PackedParams::lanes`]), so
+    /// that tables and lanes take one binding. `lanes` must have one entry
+    /// per table entry.
+    pub(super) fn build_tables_with(
+        &self,
+        batch: &GpuBatch,
+        intervals: &[usize],
+        lanes: Option<&[[[f32; 4]; 2]]>,
+    ) -> Result<GpuTables> {
         let entries: Vec<usize> = intervals.iter().map(|&k| k.saturating_add(1)).collect();
         if intervals.contains(&0) {
             return Err(Error::Usage("a table of 0 intervals".into()));
@@ -57,8 +71,18 @@ impl Gpu {
                 let global = chunk.tracks.start + first..chunk.tracks.start + first + count;
                 let len: usize = entries[global.clone()].iter().sum();
                 let longest = entries[global.clone()].iter().copied().max().unwrap_or(1);
-                let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC;
-                let table = self.buffer("arc-length tables", (len * 4) as u64, usage)?;
+                let usage = wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST;
+                let at: usize = entries[..global.start].iter().sum();
+                let lanes = lanes.map(|l| bytemuck::cast_slice::<_, u8>(&l[at..at + len]));
+                let size = (len * 4 + lanes.map_or(0, |l| l.len())) as u64;
+                let table = self.buffer("arc-length tables", size, usage)?;
+                if let Some(l) = lanes {
+                    // (after the tables the dispatch writes; queued writes
+                    // land before the submission's commands)
+                    self.queue.write_buffer(&table, (len * 4) as u64, l);
+                }
                 let params = PackedParams {
                     count: count as u32,
                     first: first as u32,

@@ -285,35 +285,13 @@ impl Gpu {
         // tracks after them are evaluated, never inverted: one interval
         let mut intervals = crowd.table_intervals().to_vec();
         intervals.resize(batch.host.len(), 1);
-        let mut tables = self.build_tables_sized(&batch, &intervals)?;
-        // the lanes' turning, laid out as the tables (zeros past the paths)
+        // the lanes' turning, laid out as the tables (no turning and no
+        // narrowing past the paths), after each chunk's tables in its
+        // binding (the stage keeps to WebGPU's default 8 storage buffers)
         let mut all_turns = crowd.turns().to_vec();
-        let entries: usize = tables.entries.iter().sum();
+        let entries: usize = intervals.iter().map(|k| k + 1).sum();
         all_turns.resize(entries, [[0.0, 0.0, 1.0, 0.0]; 2]);
-        let mut starts = Vec::with_capacity(tables.entries.len() + 1);
-        starts.push(0usize);
-        for e in &tables.entries {
-            starts.push(starts[starts.len() - 1] + e);
-        }
-        // each chunk's tables and its lanes in one binding (the stage keeps
-        // to WebGPU's default 8 storage buffers)
-        let mut enc = self.device.create_command_encoder(&Default::default());
-        for c in tables.chunks.iter_mut() {
-            let at = starts[c.tracks.start];
-            let lanes: &[u8] = bytemuck::cast_slice(&all_turns[at..at + c.len]);
-            let table_bytes = (c.len * 4) as u64;
-            let both = self.buffer(
-                "arc-length tables and lanes",
-                table_bytes + lanes.len() as u64,
-                wgpu::BufferUsages::STORAGE
-                    | wgpu::BufferUsages::COPY_DST
-                    | wgpu::BufferUsages::COPY_SRC,
-            )?;
-            enc.copy_buffer_to_buffer(&c.table, 0, &both, 0, table_bytes);
-            self.queue.write_buffer(&both, table_bytes, lanes);
-            c.table = both;
-        }
-        self.queue.submit([enc.finish()]);
+        let tables = self.build_tables_with(&batch, &intervals, Some(&all_turns))?;
         let profiles = self.upload_profiles(crowd.profiles())?;
         let ranges: Vec<std::ops::Range<usize>> =
             tables.chunks.iter().map(|c| c.tracks.clone()).collect();
@@ -748,8 +726,6 @@ fn crowd_stage(particles: bool) -> Stage {
     }
 }
 
-/// Positions and headings out of the bytes of `n` instances of `stride`
-/// vec4s (each starting with a [`CrowdInstance`]).
 /// A crowd frame's `n` instances of `stride` vec4s read back: positions
 /// and headings, and the particles where `crowd` has them.
 fn frame_of(
@@ -763,6 +739,8 @@ fn frame_of(
     Ok((out, particles))
 }
 
+/// Positions and headings out of the bytes of `n` instances of `stride`
+/// vec4s (each starting with a [`CrowdInstance`]).
 fn split_instances(bytes: &[u8], n: usize, stride: usize) -> Result<Samples> {
     let size = 16 * stride;
     let mut values = crate::error::try_vec(n, "crowd positions")?;

@@ -49,12 +49,13 @@ impl Gpu {
         &self,
         bufs: &[(&wgpu::Buffer, u64)],
     ) -> Result<Vec<Vec<u8>>> {
+        let lens: Vec<u64> = bufs.iter().map(|b| b.1).collect();
         let mut staging = vec![];
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.stage_copies(&mut enc, bufs, &mut staging)?;
         self.queue.submit([enc.finish()]);
         let mut done = vec![];
-        for (b, &(_, len)) in staging.iter().zip(bufs) {
+        for (b, &len) in staging.iter().zip(&lens) {
             if len == 0 {
                 continue;
             }
@@ -83,18 +84,6 @@ impl Gpu {
             }
         }
         self.take_error()?;
-        let mut out = Vec::with_capacity(bufs.len());
-        for (b, &(_, len)) in staging.iter().zip(bufs) {
-            if len == 0 {
-                out.push(vec![]);
-                continue;
-            }
-            let view = b
-                .slice(..len)
-                .get_mapped_range()
-                .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
-            out.push(view.to_vec());
-        }
-        Ok(out)
+        super::buffers::copy_mapped(&staging, &lens)
     }
 }
