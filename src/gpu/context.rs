@@ -84,8 +84,15 @@ impl Gpu {
     /// created.
     pub async fn new_async() -> Result<Self> {
         let desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
-        let instance = wgpu::Instance::new(desc);
-        let adapter = pick_adapter(&instance).await?;
+        Self::on_instance(&wgpu::Instance::new(desc)).await
+    }
+
+    /// [`Gpu::new_async`] on the caller's wgpu instance (a page's, whose
+    /// canvas surfaces must come from the instance the device does).
+    ///
+    /// Errors: as [`Gpu::new_async`].
+    pub async fn on_instance(instance: &wgpu::Instance) -> Result<Self> {
+        let adapter = pick_adapter(instance).await?;
         let info = adapter.get_info();
         let desc = wgpu::DeviceDescriptor {
             label: Some("inbetween"),

@@ -34,8 +34,6 @@ pub struct Crowd {
 /// The crowd on the page's device, and the canvas it draws into.
 struct State {
     instance: wgpu::Instance,
-    device: wgpu::Device,
-    queue: wgpu::Queue,
     gpu: Gpu,
     up: GpuCrowd,
     canvas: Option<Canvas>,
@@ -109,25 +107,10 @@ fn frame_of(s: inbetween::Samples, particles: Option<inbetween::crowd::Particles
 async fn state(file: &CrowdFile) -> Result<State, JsError> {
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let adapter = instance
-        .request_adapter(&wgpu::RequestAdapterOptions::default())
-        .await
-        .map_err(|e| JsError::new(&format!("no WebGPU adapter: {e}")))?;
-    let desc = wgpu::DeviceDescriptor {
-        label: Some("inbetween"),
-        required_limits: adapter.limits(),
-        ..Default::default()
-    };
-    let (device, queue) = adapter
-        .request_device(&desc)
-        .await
-        .map_err(|e| JsError::new(&format!("cannot create a WebGPU device: {e}")))?;
-    let gpu = Gpu::from_device(&device, &queue).map_err(js)?;
+    let gpu = Gpu::on_instance(&instance).await.map_err(js)?;
     let up = gpu.upload_crowd_file(file).map_err(js)?;
     Ok(State {
         instance,
-        device,
-        queue,
         gpu,
         up,
         canvas: None,
@@ -237,7 +220,7 @@ impl Crowd {
                 .create_surface(wgpu::SurfaceTarget::Canvas(canvas.clone()))
                 .map_err(|e| JsError::new(&format!("canvas: {e}")))?;
             surface.configure(
-                &st.device,
+                st.gpu.device(),
                 &wgpu::SurfaceConfiguration {
                     usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
                     format: inbetween::render::FORMAT,
@@ -274,14 +257,14 @@ impl Crowd {
             other => return Err(JsError::new(&format!("canvas texture: {other:?}"))),
         };
         let target = texture.texture.create_view(&Default::default());
-        let mut enc = st.device.create_command_encoder(&Default::default());
+        let mut enc = st.gpu.device().create_command_encoder(&Default::default());
         st.gpu
             .encode_frame(&mut st.up, &mut enc, time)
             .map_err(js)?;
         let instances = st.up.instances().ok_or_else(|| JsError::new("no frame"))?;
         c.renderer.draw_into(&mut enc, instances, &target);
-        st.queue.submit([enc.finish()]);
-        st.queue.present(texture);
+        st.gpu.queue().submit([enc.finish()]);
+        st.gpu.queue().present(texture);
         Ok(())
     }
 }
