@@ -51,6 +51,9 @@ struct Agent {
     // a particle's first attribute track and which attributes it has
     attr_first: u32,
     attr_mask: u32,
+    // where its own lane length corrections start in the tables binding
+    // (read only where its side narrows: lane slot > 0)
+    lane_base: u32,
 }
 
 // The frame time of a crowd dispatch (a two-float) and the crowd's up
@@ -91,12 +94,14 @@ const PI: f32 = 3.14159265358979;
 // the crowd entry's agents (in the slot of the sample queries) and frame
 @group(0) @binding(7) var<storage, read> agents: array<Agent>;
 @group(0) @binding(10) var<uniform> frame: Frame;
-// The lanes of lane `lane` at table entry e: its side's (Θ, λ κ, λ, Θ₂) —
+// The lanes of lane `lane` at table entry e: its side's (Θ, λ κ, λ, slot) —
 // the turning per unit of offset, its rate per unit length, the narrowing,
-// and the sideways drift where it narrows (a lane's length S − d Θ + d² Θ₂/2).
+// and how many intervals before it the narrowing changes across (a lane's
+// length is S − d Θ plus, past such intervals, its own correction number
+// `slot` from the agent's lane_base: src/crowd/lane.rs lane_lengths).
 // A crowd's `tables` binding holds them after the tables, from params.lanes:
 // eight f32 per table entry, the lanes to the left of the path, then those
-// to its right (Crowd::turns).
+// to its right (Crowd::turns); the corrections follow from 9 params.lanes.
 fn lane_at(e: u32, lane: f32) -> vec4<f32> {
     let o = params.lanes + 8u * e + select(4u, 0u, lane > 0.0);
     return vec4<f32>(tables[o], tables[o + 1u], tables[o + 2u], tables[o + 3u]);
@@ -225,32 +230,43 @@ struct Motion {
     lean: vec3<f32>,
 }
 
+// A lane's own length correction at a table entry of its lanes e: 0 while
+// the slot is 0. Mirror: src/cpu/sample.rs lane_fix.
+fn lane_fix(e: vec4<f32>, lane_base: u32) -> f32 {
+    let k = u32(e.w);
+    if k == 0u {
+        return 0.0;
+    }
+    return tables[lane_base + k - 1u];
+}
+
 // Table entry i of the lane `lane` to the left of the track whose table
-// starts at base: S_i − lane Θ_i + lane² Θ₂_i / 2 (the track's own S_i on
-// lane 0).
-fn lane_entry(base: u32, i: u32, lane: f32) -> f32 {
+// starts at base: S_i − lane Θ_i and the lane's own correction (the track's
+// own S_i on lane 0).
+fn lane_entry(base: u32, i: u32, lane: f32, lane_base: u32) -> f32 {
     if lane == 0.0 {
         return tables[base + i];
     }
     let e = lane_at(base + i, lane);
-    return tables[base + i] - lane * e.x + 0.5 * lane * lane * e.w;
+    return tables[base + i] - lane * e.x + lane_fix(e, lane_base);
 }
 
 // The path's arc x in [0, ds] from the start of table interval i (base +
 // i) where the lane `lane` has gone `r` of its own length: x − lane (Θ(x)
-// − Θ_i) = r, with Θ the cubic Hermite in arc length of the interval's end
-// turnings and their rates; four Newton steps kept inside the bracket
+// − Θ_i) + c x / ds = r, with Θ the cubic Hermite in arc length of the
+// interval's end turnings and their rates and c the lane's own correction
+// across the interval; four Newton steps kept inside the bracket
 // (bisection where one would leave it), from x = ds · frac.
 // Mirror: src/cpu/sample.rs lane_arc.
-fn lane_arc(base: u32, i: u32, lane: f32, ds: f32, r: f32, frac: f32) -> f32 {
+fn lane_arc(base: u32, i: u32, lane: f32, lane_base: u32, ds: f32, r: f32, frac: f32) -> f32 {
     if !(ds > 0.0) {
         return 0.0;
     }
     let e0 = lane_at(base + i, lane);
     let e1 = lane_at(base + i + 1u, lane);
     let dth = e1.x - e0.x;
-    // (the drift, linear across the interval)
-    let drift = 0.5 * lane * lane * (e1.w - e0.w) / ds;
+    // (the lane's own correction, linear across the interval)
+    let drift = (lane_fix(e1, lane_base) - lane_fix(e0, lane_base)) / ds;
     var lo = 0.0;
     var hi = ds;
     var x = frac * ds;
@@ -276,11 +292,11 @@ fn lane_arc(base: u32, i: u32, lane: f32, ds: f32, r: f32, frac: f32) -> f32 {
     return x;
 }
 
-fn reparam(ti: u32, profile: u32, tau: f32, lane: f32) -> Motion {
+fn reparam(ti: u32, profile: u32, tau: f32, lane: f32, lane_base: u32) -> Motion {
     let g = grids[ti];
     let entries = g.samples;
     let base = g.table_base - grids[params.first].table_base;
-    let total = lane_entry(base, entries - 1u, lane);
+    let total = lane_entry(base, entries - 1u, lane, lane_base);
     let sd = sigma(profile_at(profile), tau);
     let goal = sd.x * total;
     // the table interval holding the goal: last entry <= goal
@@ -288,7 +304,7 @@ fn reparam(ti: u32, profile: u32, tau: f32, lane: f32) -> Motion {
     var hi = entries - 1u;
     while hi - lo > 1u {
         let mid = (lo + hi) / 2u;
-        if lane_entry(base, mid, lane) <= goal {
+        if lane_entry(base, mid, lane, lane_base) <= goal {
             lo = mid;
         } else {
             hi = mid;
@@ -303,13 +319,13 @@ fn reparam(ti: u32, profile: u32, tau: f32, lane: f32) -> Motion {
         }
     } else {
         // the lane's fraction of its own interval, then the path's arc there
-        let l0 = lane_entry(base, lo, lane);
-        let l1 = lane_entry(base, lo + 1u, lane);
+        let l0 = lane_entry(base, lo, lane, lane_base);
+        let l1 = lane_entry(base, lo + 1u, lane, lane_base);
         if l1 > l0 {
             let lf = clamp((goal - l0) / (l1 - l0), 0.0, 1.0);
             let ds = s1 - s0;
             if ds > 0.0 {
-                frac = clamp(lane_arc(base, lo, lane, ds, lf * (l1 - l0), lf) / ds, 0.0, 1.0);
+                frac = clamp(lane_arc(base, lo, lane, lane_base, ds, lf * (l1 - l0), lf) / ds, 0.0, 1.0);
             }
         }
     }
@@ -456,7 +472,7 @@ fn sample(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
         return;
     }
     let q = sample_queries[i];
-    let m = reparam(q.track, q.profile, q.tau, 0.0);
+    let m = reparam(q.track, q.profile, q.tau, 0.0, 0u);
     store(i, Sample(m.value, m.dir * m.speed));
 }
 
@@ -507,7 +523,7 @@ fn agent_motion(a: Agent) -> AgentMotion {
     if a.side != SIDE_NONE {
         lane = a.offset;
     }
-    let m = reparam(a.track, a.profile, tau.x, lane);
+    let m = reparam(a.track, a.profile, tau.x, lane, a.lane_base);
     // (the lane is the path's: to its left both ways, also on a
     // ping-pong agent's way back)
     let n = left_of(m.dir, a);

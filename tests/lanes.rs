@@ -118,6 +118,7 @@ fn lane_agents_walk_at_their_own_speed_on_both_devices() {
     let c = &cf.crowd;
     let (mut worst_speed, mut control, mut worst_f64) = (0.0f64, f64::INFINITY, 0.0f64);
     let (mut s_control, mut narrow_speed) = (0.0f64, 0.0f64);
+    let mut narrow_control = f64::INFINITY;
     let mut worst_dev = [0.0f64; 2];
     let mut worst_narrow = 0.0f64;
     for (i, a) in c.agents().iter().enumerate() {
@@ -131,12 +132,14 @@ fn lane_agents_walk_at_their_own_speed_on_both_devices() {
         let truth = Truth::narrowed(path, d, DVec3::Z, c.lanes()[a.path as usize].as_ref());
         // the agent's spatial speed: its lane's length over its duration
         let speed = truth.length() / a.duration;
+        worst_speed = worst_speed.max((speed - 1.0).abs());
         if narrowed {
-            // (where a lane narrows it also drifts sideways: that part of
-            // its length is not in its duration)
             narrow_speed = narrow_speed.max((speed - 1.0).abs());
-        } else {
-            worst_speed = worst_speed.max((speed - 1.0).abs());
+            // negative control: without the lane's own length where it
+            // narrows (`S − d Θ` alone), its sideways drift is left out
+            let nodes = c.lanes()[a.path as usize].as_ref().unwrap();
+            let without = nodes.lane_length(Truth::new(path).length(), d, 0.0);
+            narrow_control = narrow_control.min((truth.length() / without - 1.0).abs());
         }
         if d != 0.0 && name.starts_with('r') {
             // negative control: the path's length over the same speed, as
@@ -178,29 +181,25 @@ fn lane_agents_walk_at_their_own_speed_on_both_devices() {
                 DVec3::Z,
                 c.lanes()[b.path as usize].as_ref(),
             );
-            // (a narrowed lane drifts sideways where it narrows, and its
-            // duration leaves that part of its length out: its pace there
-            // is not the truth's, only measured)
             let narrowed = c.lane_narrowest(j) != b.offset;
-            let tol = if narrowed { f64::INFINITY } else { 2e-6 };
             for k in 0..=8 {
                 let got = at(b.duration * k as f64 / 8.0);
                 let want = truth.point(k as f64 / 8.0);
                 let p = glam::Vec4::from_array(got[j]).as_dvec4();
                 let e = maxdiff(p, want) / truth.length();
+                worst_dev[di] = worst_dev[di].max(e);
                 if narrowed {
                     worst_narrow = worst_narrow.max(e);
-                } else {
-                    worst_dev[di] = worst_dev[di].max(e);
                 }
-                assert!(e <= tol, "{dev}: agent {j} at {k}/8: {e:e}");
+                assert!(e <= 2e-6, "{dev}: agent {j} at {k}/8: {e:e}");
             }
         }
     }
     println!(
-        "speed off by {worst_speed:.1e} ({narrow_speed:.1e} on narrowed lanes); positions: f64 {worst_f64:.1e}, cpu {:.1e}, gpu {:.1e} ({worst_narrow:.1e} on narrowed lanes); the old rule's speed off by at least {control:.1e} on the arcs, its positions by {s_control:.1e} of L on the S-bend",
+        "speed off by {worst_speed:.1e} ({narrow_speed:.1e} on narrowed lanes; without their own length where they narrow {narrow_control:.1e}); positions: f64 {worst_f64:.1e}, cpu {:.1e}, gpu {:.1e} ({worst_narrow:.1e} on narrowed lanes); the old rule's speed off by at least {control:.1e} on the arcs, its positions by {s_control:.1e} of L on the S-bend",
         worst_dev[0], worst_dev[1]
     );
+    assert!(narrow_control > 1e-4, "negative control {narrow_control:e}");
     assert!(worst_speed <= 1e-5, "{worst_speed:e}");
     assert!(worst_f64 <= 1e-6, "{worst_f64:e}");
     assert!(control > 1e-2, "negative control {control:e}");

@@ -126,7 +126,8 @@ fn rust_structs_match_their_wgsl_twins() {
             offset,
             slot,
             attr_first,
-            attr_mask
+            attr_mask,
+            lane_base
         ]
     );
     same_layout!(

@@ -190,10 +190,14 @@ pub struct SampleInputs<'a> {
     pub tables: &'a [f32],
     /// First track of `tables`.
     pub first: u32,
-    /// The lanes per table entry, `[Θ, λ κ, λ, Θ₂]` left then right (laid
+    /// The lanes per table entry, `[Θ, λ κ, λ, slot]` left then right (laid
     /// out as `tables`; empty where no agent has an offset:
     /// [`crate::crowd::Crowd::turns`]).
     pub turns: &'a [[[f32; 4]; 2]],
+    /// The narrowed lanes' own length corrections
+    /// ([`crate::crowd::Crowd::lane_corrections`]): agent `a`'s slot `k >
+    /// 0` at `a.lane_base + k − 1`.
+    pub lane_lengths: &'a [f32],
     /// Profiles.
     pub profiles: &'a [PackedProfile],
     /// Profile table points.
@@ -229,34 +233,49 @@ fn side(lane: f32) -> usize {
     if lane > 0.0 { 0 } else { 1 }
 }
 
-/// WGSL `lane_entry`: table entry `i` of lane `lane` (`S_i − lane Θ_i`;
-/// the path's own on lane 0).
+/// A lane's own length correction at table entry `i` (the path's table
+/// starting at `base`): 0 while its slot is 0, else its `slot`th from
+/// `lane_base`.
 #[inline]
-fn lane_entry(inp: &SampleInputs, base: usize, i: usize, lane: f32) -> f32 {
+fn lane_fix(inp: &SampleInputs, e: &[f32; 4], lane_base: u32) -> f32 {
+    let k = e[3] as u32;
+    if k == 0 {
+        return 0.0;
+    }
+    inp.lane_lengths[(lane_base + k - 1) as usize]
+}
+
+/// WGSL `lane_entry`: table entry `i` of lane `lane` (`S_i − lane Θ_i`
+/// and the lane's own correction where it narrows; the path's own on lane
+/// 0).
+#[inline]
+fn lane_entry(inp: &SampleInputs, base: usize, i: usize, (lane, lane_base): (f32, u32)) -> f32 {
     if lane == 0.0 {
         return inp.tables[base + i];
     }
-    let e = inp.turns[base + i][side(lane)];
-    inp.tables[base + i] - lane * e[0] + 0.5 * lane * lane * e[3]
+    let e = &inp.turns[base + i][side(lane)];
+    inp.tables[base + i] - lane * e[0] + lane_fix(inp, e, lane_base)
 }
 
 /// WGSL `lane_arc`: the path's arc `x` in `[0, ds]` from the start of
 /// table interval `i` (entry `at`) where lane `lane` has gone `r` of
-/// its own length: `x − lane (Θ(x) − Θ_i) = r`, `Θ` the cubic Hermite in
-/// arc length of the interval's end turnings and their rates, by four
-/// Newton steps kept inside the bracket from `x = ds · frac`.
+/// its own length: `x − lane (Θ(x) − Θ_i) + c x / ds = r`, `Θ` the cubic
+/// Hermite in arc length of the interval's end turnings and their rates,
+/// `c` the lane's own correction across the interval (where it narrows),
+/// by four Newton steps kept inside the bracket from `x = ds · frac`.
 pub fn lane_arc(
-    turns: &[[[f32; 4]; 2]],
+    inp: &SampleInputs,
     at: usize,
-    (lane, ds, r, frac): (f32, f32, f32, f32),
+    (lane, lane_base): (f32, u32),
+    (ds, r, frac): (f32, f32, f32),
 ) -> f32 {
     if ds.is_nan() || ds <= 0.0 {
         return 0.0;
     }
-    let (e0, e1) = (turns[at][side(lane)], turns[at + 1][side(lane)]);
+    let (e0, e1) = (&inp.turns[at][side(lane)], &inp.turns[at + 1][side(lane)]);
     let dth = e1[0] - e0[0];
-    // (the drift, linear across the interval)
-    let drift = 0.5 * lane * lane * (e1[3] - e0[3]) / ds;
+    // (the lane's own correction, linear across the interval)
+    let drift = (lane_fix(inp, e1, lane_base) - lane_fix(inp, e0, lane_base)) / ds;
     let (mut lo, mut hi, mut x) = (0.0f32, ds, frac * ds);
     for _ in 0..4 {
         let u = x / ds;
@@ -284,21 +303,29 @@ pub fn lane_arc(
 }
 
 /// WGSL `reparam`: track `ti` at τ under profile `profile`, on the lane
-/// `lane` to its left (0: the track itself).
-pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32, lane: f32) -> Motion {
+/// `lane.0` to its left (0: the track itself) whose own corrections start
+/// at `lane.1` ([`SampleInputs::lane_lengths`]).
+pub fn reparam(
+    inp: &SampleInputs,
+    ti: usize,
+    profile: usize,
+    tau: f32,
+    lane_of: (f32, u32),
+) -> Motion {
+    let lane = lane_of.0;
     let g = &inp.steps[ti];
     let entries = g.samples as usize;
     let base = g
         .table_base
         .wrapping_sub(inp.steps[inp.first as usize].table_base) as usize;
     let tab = &inp.tables[base..base + entries];
-    let total = lane_entry(inp, base, entries - 1, lane);
+    let total = lane_entry(inp, base, entries - 1, lane_of);
     let (s, s_dot) = sigma(&inp.profiles[profile], inp.points, tau);
     let goal = s * total;
     let (mut lo, mut hi) = (0usize, entries - 1);
     while hi - lo > 1 {
         let mid = (lo + hi) / 2;
-        if lane_entry(inp, base, mid, lane) <= goal {
+        if lane_entry(inp, base, mid, lane_of) <= goal {
             lo = mid;
         } else {
             hi = mid;
@@ -313,14 +340,14 @@ pub fn reparam(inp: &SampleInputs, ti: usize, profile: usize, tau: f32, lane: f3
     } else {
         // the lane's fraction of its own interval, then the path's arc there
         let (l0, l1) = (
-            lane_entry(inp, base, lo, lane),
-            lane_entry(inp, base, lo + 1, lane),
+            lane_entry(inp, base, lo, lane_of),
+            lane_entry(inp, base, lo + 1, lane_of),
         );
         if l1 > l0 {
             let lf = ((goal - l0) / (l1 - l0)).clamp(0.0, 1.0);
             let ds = s1 - s0;
             if ds > 0.0 {
-                let x = lane_arc(inp.turns, base + lo, (lane, ds, lf * (l1 - l0), lf));
+                let x = lane_arc(inp, base + lo, lane_of, (ds, lf * (l1 - l0), lf));
                 frac = (x / ds).clamp(0.0, 1.0);
             }
         }
@@ -463,7 +490,7 @@ fn newton_in_interval(
 
 /// WGSL `sample` for one query: position, and velocity per unit of τ.
 pub fn sample(inp: &SampleInputs, q: &PackedSampleQuery) -> Sample {
-    let m = reparam(inp, q.track as usize, q.profile as usize, q.tau, 0.0);
+    let m = reparam(inp, q.track as usize, q.profile as usize, q.tau, (0.0, 0));
     Sample {
         value: m.value,
         deriv: m.dir * m.speed,
@@ -494,7 +521,13 @@ pub fn agent_tau(a: &PackedAgent, frame: &PackedFrame) -> (f32, f32) {
 pub fn crowd_agent(inp: &SampleInputs, a: &PackedAgent, frame: &PackedFrame) -> Sample {
     let (tau, sign) = agent_tau(a, frame);
     let lane = if a.side != SIDE_NONE { a.offset } else { 0.0 };
-    let m = reparam(inp, a.track as usize, a.profile as usize, tau, lane);
+    let m = reparam(
+        inp,
+        a.track as usize,
+        a.profile as usize,
+        tau,
+        (lane, a.lane_base),
+    );
     // (the lane is the path's: to its left both ways)
     let n = left_of(m.dir, a, frame);
     let mut h = m.dir;
@@ -607,6 +640,7 @@ pub fn samples_on(
         tables,
         first: 0,
         turns: &[],
+        lane_lengths: &[],
         profiles: &p,
         points: &points,
         newton: newton.min(255),

@@ -10,6 +10,11 @@
 //! tests). Where `1 − d κ` (κ = dΘ/ds) would reach 0 the lane would fold
 //! back; there each side's lanes are narrowed together ([`lane_scale`],
 //! [`lane_nodes`]), the widest to [`LANE_MARGIN`] of the local radius.
+//! A lane that narrows also drifts sideways, which lengthens it by an
+//! amount that does not separate in `d`: across the table intervals where
+//! the narrowing changes each narrowed lane's own length is measured
+//! ([`lane_lengths`]) and added to `S − d Θ`, so a narrowed lane is walked
+//! at its own speed too.
 
 use crate::arclen::Path;
 use crate::curve::Curve;
@@ -50,10 +55,30 @@ pub struct SideNodes {
     pub kappa: Vec<f64>,
     /// `λ` at each grid time.
     pub scale: Vec<f64>,
-    /// `Θ₂ = ∫ (dλ/ds)² ds` at each grid time (λ taken linear in the
-    /// path's length across each interval): a lane that narrows also
-    /// drifts sideways, which adds about `d² Θ₂ / 2` to its length.
-    pub drift: Vec<f64>,
+    /// How many of the intervals before each grid time the narrowing
+    /// changes across ([`SideNodes::changes`]): where a lane narrows it
+    /// also drifts sideways, and its length there depends on its offset in
+    /// a way no shared table holds, so each narrowed lane's own length
+    /// across those intervals is measured apart ([`lane_lengths`]); entry
+    /// `i`'s lane length is `S_i − d Θ_i` plus that lane's own correction
+    /// number `slot[i]` (none while it is 0).
+    pub slot: Vec<u32>,
+}
+
+impl SideNodes {
+    /// The intervals (from grid time `i` to `i + 1`) across which `λ`
+    /// changes, in order.
+    pub fn changes(&self) -> impl Iterator<Item = usize> + '_ {
+        self.scale
+            .windows(2)
+            .enumerate()
+            .filter(|(_, w)| w[0] != w[1])
+            .map(|(i, _)| i)
+    }
+    /// Whether the side's lanes narrow anywhere.
+    pub fn narrows(&self) -> bool {
+        self.slot.last().is_some_and(|&k| k > 0)
+    }
 }
 
 /// A path's lanes at its grid times: the left side (offsets > 0) and the
@@ -62,6 +87,8 @@ pub struct SideNodes {
 pub struct LaneNodes {
     /// The grid times.
     pub t: Vec<f64>,
+    /// The path's length from its start at each grid time.
+    pub length: Vec<f64>,
     /// Lanes to the left (offsets > 0).
     pub left: SideNodes,
     /// Lanes to the right (offsets < 0).
@@ -100,14 +127,46 @@ impl LaneNodes {
         let s = &self.side(d).scale;
         (s[i + 1] - s[i]) / (self.t[i + 1] - self.t[i])
     }
-    /// The length of offset `d`'s lane: `L − d Θ + d² Θ₂ / 2` at the end
-    /// (`L` the path's length).
-    pub fn lane_length(&self, length: f64, d: f64) -> f64 {
-        let s = self.side(d);
-        let th = s.theta.last().copied().unwrap_or(0.0);
-        let dr = s.drift.last().copied().unwrap_or(0.0);
-        (length - d * th + 0.5 * d * d * dr).max(0.0)
+    /// The length of offset `d`'s lane, `L − d Θ` at the end plus
+    /// `correction`, the last of the lane's own corrections
+    /// ([`lane_lengths`]; 0 on a side that does not narrow). `L` the path's
+    /// length.
+    pub fn lane_length(&self, length: f64, d: f64, correction: f64) -> f64 {
+        let th = self.side(d).theta.last().copied().unwrap_or(0.0);
+        (length - d * th + correction).max(0.0)
     }
+}
+
+/// The lane of offset `d` where its side narrows: for each interval of
+/// [`SideNodes::changes`] in order, the lane's length so far less `S − d
+/// Θ` there (`S` the path's length, `Θ` the side's turning), cumulative —
+/// what [`SideNodes::slot`] numbers. The lane's length across each such
+/// interval is its quadrature (the crate's adaptive Gauss-Legendre to
+/// 1e-12 of the interval's length) of `|q'|`, `q = p + d λ n`
+/// ([`LaneCurve`]), so the engines' lane lengths are the lane's own at
+/// every grid time to f32 rounding. Empty for `d` 0 or on a side that
+/// does not narrow.
+pub fn lane_lengths(track: &Track, nodes: &LaneNodes, axis: DVec3, d: f64) -> Vec<f64> {
+    let side = nodes.side(d);
+    if d == 0.0 || !side.narrows() {
+        return vec![];
+    }
+    let lane = LaneCurve {
+        track,
+        d,
+        axis,
+        nodes: Some(nodes),
+    };
+    let mut total = 0.0;
+    side.changes()
+        .map(|i| {
+            let (t0, t1) = (nodes.t[i], nodes.t[i + 1]);
+            let ds = nodes.length[i + 1] - nodes.length[i];
+            let own = crate::arclen::length_between(&lane, t0, t1, 1e-12);
+            total += own - ds + d * (side.theta[i + 1] - side.theta[i]);
+            total
+        })
+        .collect()
 }
 
 /// The lanes of a path at its grid times `t` about `axis`, for lanes up to
@@ -209,25 +268,24 @@ pub fn lane_nodes(track: &Track, t: &[f64], axis: DVec3, widest: (f64, f64)) -> 
         let kappa = (0..n)
             .map(|i| scale[i] * curvature(track, t[i], axis, i + 1 == n))
             .collect();
-        let mut drift = Vec::with_capacity(n);
-        drift.push(0.0);
+        let mut slot = Vec::with_capacity(n);
+        slot.push(0u32);
         for i in 1..n {
-            let ds = s_at[i] - s_at[i - 1];
-            let dl = scale[i] - scale[i - 1];
-            let add = if ds > 0.0 { dl * dl / ds } else { 0.0 };
-            drift.push(drift[i - 1] + add);
+            slot.push(slot[i - 1] + u32::from(scale[i] != scale[i - 1]));
         }
         SideNodes {
             theta,
             kappa,
             scale,
-            drift,
+            slot,
         }
     };
+    let (left, right) = (side(&kl, widest.0), side(&kr, widest.1));
     LaneNodes {
         t: t.to_vec(),
-        left: side(&kl, widest.0),
-        right: side(&kr, widest.1),
+        length: s_at,
+        left,
+        right,
     }
 }
 

@@ -122,9 +122,23 @@ pub struct Crowd {
     tables: Vec<f32>,
     turns: Vec<[[f32; 4]; 2]>,
     lanes: Vec<Option<lane::LaneNodes>>,
+    lane_fix: LaneFix,
     lengths: Vec<f64>,
     packed_profiles: (Vec<PackedProfile>, Vec<[f32; 2]>),
     up: DVec3,
+}
+
+/// The narrowed lanes' own lengths where their side narrows
+/// ([`Crowd::lane_corrections`]).
+#[derive(Debug, Clone, Default)]
+struct LaneFix {
+    /// Each path's offsets' corrections, path after path.
+    values: Vec<f32>,
+    /// Where each path's start in `values` (and the end).
+    path_start: Vec<usize>,
+    /// Each agent's first correction and its last (f64; 0 for an agent
+    /// whose lane does not narrow; empty where no lane narrows).
+    agent: Vec<(u32, f64)>,
 }
 
 impl Crowd {
@@ -244,6 +258,7 @@ impl Crowd {
             tables,
             turns: vec![],
             lanes: vec![],
+            lane_fix: LaneFix::default(),
             lengths: vec![],
             packed_profiles,
             up: DVec3::Y,
@@ -278,7 +293,7 @@ impl Crowd {
                     s.theta[i] as f32,
                     s.kappa[i] as f32,
                     s.scale[i] as f32,
-                    s.drift[i] as f32,
+                    s.slot[i] as f32,
                 ]
             };
             turns.extend((0..n).map(|i| [at(&nodes.left, i), at(&nodes.right, i)]));
@@ -287,19 +302,98 @@ impl Crowd {
         self.lengths = self.paths.iter().map(|p| arclen::length(p, 1e-9)).collect();
         self.turns = turns;
         self.lanes = lanes;
+        self.with_lane_lengths()
+    }
+
+    /// The narrowed lanes' own lengths ([`lane::lane_lengths`]) for each
+    /// offset of the agents on a side of a path that narrows (one set per
+    /// path and offset, path after path, on all threads), and where each
+    /// agent's are.
+    ///
+    /// Errors: [`Error::HostMemory`].
+    fn with_lane_lengths(mut self) -> Result<Self> {
+        use rayon::prelude::*;
+        let narrows = |a: &Agent| {
+            self.lanes[a.path as usize]
+                .as_ref()
+                .is_some_and(|n| a.offset != 0.0 && n.side(a.offset).narrows())
+        };
+        let count = self.agents.iter().filter(|a| narrows(a)).count();
+        let mut wanted: Vec<(u32, u64)> = try_vec(count, "narrowed lanes")?;
+        wanted.extend(
+            self.agents
+                .iter()
+                .filter(|a| narrows(a))
+                .map(|a| (a.path, a.offset.to_bits())),
+        );
+        wanted.sort_unstable();
+        wanted.dedup();
+        let up = self.up;
+        let sets: Vec<Vec<f64>> = wanted
+            .par_iter()
+            .map(|&(j, d)| {
+                let path = &self.paths[j as usize];
+                let (d, nodes) = (f64::from_bits(d), self.lanes[j as usize].as_ref());
+                match (nodes, lane::turn_axis(path.dim(), up)) {
+                    (Some(nodes), Some(axis)) => lane::lane_lengths(path, nodes, axis, d),
+                    _ => vec![],
+                }
+            })
+            .collect();
+        let mut fix = LaneFix {
+            values: vec![],
+            path_start: vec![0; self.paths.len() + 1],
+            agent: vec![],
+        };
+        if wanted.is_empty() {
+            self.lane_fix = fix;
+            return Ok(self);
+        }
+        fix.agent = try_vec(self.agents.len(), "narrowed lanes (per agent)")?;
+        fix.agent.resize(self.agents.len(), (0, 0.0));
+        let mut at = std::collections::HashMap::new();
+        for (&(j, d), set) in wanted.iter().zip(&sets) {
+            at.insert(
+                (j, d),
+                (fix.values.len() as u32, set.last().copied().unwrap_or(0.0)),
+            );
+            fix.values.extend(set.iter().map(|&x| x as f32));
+            fix.path_start[j as usize + 1] = fix.values.len();
+        }
+        for j in 1..fix.path_start.len() {
+            fix.path_start[j] = fix.path_start[j].max(fix.path_start[j - 1]);
+        }
+        for (a, slot) in self.agents.iter().zip(&mut fix.agent) {
+            if let Some(&v) = at.get(&(a.path, a.offset.to_bits())) {
+                *slot = v;
+            }
+        }
+        self.lane_fix = fix;
         Ok(self)
     }
 
     /// The length of agent `i`'s lane, which its duration walks: the
-    /// path's `L`, less `d Θ` and plus `d² Θ₂ / 2` at its end on a lane of
-    /// offset `d` ([`lane::SideNodes`]).
+    /// path's `L`, less `d Θ` at its end on a lane of offset `d`, plus
+    /// where it narrows the lane's own length there less `S − d Θ`
+    /// ([`lane::lane_lengths`]).
     pub fn lane_length(&self, i: usize) -> f64 {
         let a = &self.agents[i];
         let j = a.path as usize;
         match &self.lanes[j] {
-            Some(nodes) if a.offset != 0.0 => nodes.lane_length(self.lengths[j], a.offset),
+            Some(nodes) if a.offset != 0.0 => {
+                let fix = self.lane_fix.agent.get(i).map_or(0.0, |f| f.1);
+                nodes.lane_length(self.lengths[j], a.offset, fix)
+            }
             _ => self.lengths[j],
         }
+    }
+
+    /// The narrowed lanes' own length corrections, in f32, path after path
+    /// ([`lane::lane_lengths`] of each path's offsets on sides that narrow),
+    /// and where each path's start (one more than the paths: the end).
+    /// Agent `i`'s are from [`PackedAgent::lane_base`].
+    pub fn lane_corrections(&self) -> (&[f32], &[usize]) {
+        (&self.lane_fix.values, &self.lane_fix.path_start)
     }
 
     /// The narrowest agent `i`'s lane gets (its offset times the least
@@ -327,7 +421,8 @@ impl Crowd {
         &self.lanes
     }
 
-    /// Each table entry's lanes: `[Θ, λ κ, λ, Θ₂]` for the left side, then
+    /// Each table entry's lanes: `[Θ, λ κ, λ, slot]` ([`lane::SideNodes`];
+    /// the slot as an f32 count) for the left side, then
     /// the right, laid out as [`Crowd::tables`] (no turning and no
     /// narrowing on paths without offset agents).
     pub fn turns(&self) -> &[[[f32; 4]; 2]] {
@@ -355,7 +450,11 @@ impl Crowd {
             agents,
             ..self.clone()
         };
-        if fits { Ok(c) } else { c.with_lanes() }
+        if fits {
+            c.with_lane_lengths()
+        } else {
+            c.with_lanes()
+        }
     }
 
     /// The crowd with `up` (normalised) as the up vector of 3-D offsets
@@ -488,7 +587,7 @@ impl Crowd {
 
     /// The agents in GPU form (track indices as in the batch).
     ///
-    /// Errors: [`Error::HostMemory`] where they do not fit (52 bytes an
+    /// Errors: [`Error::HostMemory`] where they do not fit (56 bytes an
     /// agent): never an abort.
     pub fn gpu_agents(&self) -> Result<Vec<PackedAgent>> {
         let mut out = try_vec(self.agents.len(), "crowd agents (packed)")?;
@@ -515,6 +614,7 @@ impl Crowd {
                 slot: slot as u32,
                 attr_first: 0,
                 attr_mask: 0,
+                lane_base: self.lane_fix.agent.get(slot).map_or(0, |f| f.0),
             }
         }));
         Ok(out)
@@ -564,8 +664,8 @@ impl Crowd {
     /// An agent with an offset `d` walks its lane, `p + d λ n`
     /// ([`lane::LaneCurve`], `λ` its side's narrowing, [`Crowd::lanes`]):
     /// `T(s)` on the lane's own length, by quadrature of `|q'|` (no
-    /// turning table: the engines' `S − d Θ + d² Θ₂ / 2` is checked
-    /// against it); its heading is the lane's own tangent.
+    /// turning table: the engines' `S − d Θ` and narrowed lanes' lengths
+    /// are checked against it); its heading is the lane's own tangent.
     /// `table` may pass the path's [`ArcTable::exact`] to save building it
     /// for agents without an offset (any other table of true lengths gives
     /// the same answer to within its accuracy).
@@ -632,6 +732,7 @@ impl Crowd {
             tables: &self.tables,
             first: 0,
             turns: &self.turns,
+            lane_lengths: &self.lane_fix.values,
             profiles: &self.packed_profiles.0,
             points: &self.packed_profiles.1,
             newton: self.newton,

@@ -2,6 +2,17 @@
 
 use super::*;
 
+/// A crowd's lanes for the tables' buffers ([`Gpu::build_tables_with`]).
+#[derive(Clone, Copy)]
+pub(super) struct CrowdLanes<'a> {
+    /// The turning per table entry ([`crate::crowd::Crowd::turns`]).
+    pub turns: &'a [[[f32; 4]; 2]],
+    /// The narrowed lanes' corrections, track after track.
+    pub corrections: &'a [f32],
+    /// Where each track's corrections start (and the end).
+    pub starts: &'a [usize],
+}
+
 /// The most entries a table gets from one invocation ([`Mapping::Runs`]'s
 /// serial kernel); longer tables take the workgroup kernel on every
 /// adapter, at most `⌈K / 256⌉` (4,096 for the largest) intervals an
@@ -38,15 +49,17 @@ impl Gpu {
     }
 
     /// [`Gpu::build_tables_sized`], each table chunk's buffer followed by
-    /// `lanes` (per table entry, laid out as the tables: a crowd's lanes'
-    /// turning, read by the crowd stage from [`PackedParams::lanes`]), so
-    /// that tables and lanes take one binding. `lanes` must have one entry
-    /// per table entry.
+    /// the lanes' turning (per table entry, laid out as the tables: a
+    /// crowd's lanes, read by the crowd stage from [`PackedParams::lanes`])
+    /// and then the chunk's tracks' narrowed lanes' corrections (track
+    /// `j`'s from `starts[j]` to `starts[j + 1]`), so that tables and lanes
+    /// take one binding. The turning must have one entry per table entry,
+    /// `starts` one more than the tracks.
     pub(super) fn build_tables_with(
         &self,
         batch: &GpuBatch,
         intervals: &[usize],
-        lanes: Option<&[[[f32; 4]; 2]]>,
+        lanes: Option<CrowdLanes>,
     ) -> Result<GpuTables> {
         let entries: Vec<usize> = intervals.iter().map(|&k| k.saturating_add(1)).collect();
         if intervals.contains(&0) {
@@ -75,13 +88,22 @@ impl Gpu {
                     | wgpu::BufferUsages::COPY_SRC
                     | wgpu::BufferUsages::COPY_DST;
                 let at: usize = entries[..global.start].iter().sum();
-                let lanes = lanes.map(|l| bytemuck::cast_slice::<_, u8>(&l[at..at + len]));
-                let size = (len * 4 + lanes.map_or(0, |l| l.len())) as u64;
+                let lanes = lanes.map(|l| {
+                    let fix = &l.corrections[l.starts[global.start]..l.starts[global.end]];
+                    (
+                        bytemuck::cast_slice::<_, u8>(&l.turns[at..at + len]),
+                        bytemuck::cast_slice::<_, u8>(fix),
+                    )
+                });
+                let size = (len * 4 + lanes.map_or(0, |(l, f)| l.len() + f.len())) as u64;
                 let table = self.buffer("arc-length tables", size, usage)?;
-                if let Some(l) = lanes {
+                if let Some((l, f)) = lanes {
                     // (after the tables the dispatch writes; queued writes
                     // land before the submission's commands)
                     self.queue.write_buffer(&table, (len * 4) as u64, l);
+                    if !f.is_empty() {
+                        self.queue.write_buffer(&table, (len * 36) as u64, f);
+                    }
                 }
                 let params = PackedParams {
                     count: count as u32,

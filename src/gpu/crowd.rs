@@ -291,7 +291,13 @@ impl Gpu {
         let mut all_turns = crowd.turns().to_vec();
         let entries: usize = intervals.iter().map(|k| k + 1).sum();
         all_turns.resize(entries, [[0.0, 0.0, 1.0, 0.0]; 2]);
-        let tables = self.build_tables_with(&batch, &intervals, Some(&all_turns))?;
+        let (corrections, starts) = lane_starts(crowd, batch.host.len());
+        let lanes = super::arclen::CrowdLanes {
+            turns: &all_turns,
+            corrections,
+            starts: &starts,
+        };
+        let tables = self.build_tables_with(&batch, &intervals, Some(lanes))?;
         let profiles = self.upload_profiles(crowd.profiles())?;
         let ranges: Vec<std::ops::Range<usize>> =
             tables.chunks.iter().map(|c| c.tracks.clone()).collect();
@@ -307,6 +313,7 @@ impl Gpu {
             for a in local.iter_mut() {
                 a.track -= base;
                 a.attr_first = a.attr_first.saturating_sub(base);
+                a.lane_base = local_lane_base(a.lane_base, &tables.chunks[g], &starts);
             }
             let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
             for (first, n) in pieces(local.len(), self.limits.max_queries) {
@@ -347,8 +354,9 @@ impl Gpu {
     }
 
     /// Re-uploads the agents of `crowd` (after [`Crowd::rephase`] or other
-    /// changes to starts, durations, profiles or loop modes; the paths must
-    /// be the ones uploaded).
+    /// changes to starts, durations, profiles or loop modes; the paths and
+    /// the offsets must be the ones uploaded: the lanes' tables were made
+    /// for those, and are not uploaded again).
     ///
     /// Errors: [`crate::Error::BadAgent`] when the agent count changed,
     /// [`crate::Error::Usage`] for a crowd with particles.
@@ -365,10 +373,10 @@ impl Gpu {
             });
         }
         let all = crowd.gpu_agents()?;
+        let (_, starts) = lane_starts(crowd, gc.batch.host.len());
         for p in &gc.passes {
-            let base = gc.batch.chunks[gc.tables.chunks[p.table_chunk].batch_chunk]
-                .tracks
-                .start as u32;
+            let tc = &gc.tables.chunks[p.table_chunk];
+            let base = gc.batch.chunks[tc.batch_chunk].tracks.start as u32;
             let local: Vec<PackedAgent> = match &p.indices {
                 ChunkIndices::Range(r) => all[r.clone()].to_vec(),
                 ChunkIndices::List(l) => l.iter().map(|&i| all[i as usize]).collect(),
@@ -376,6 +384,7 @@ impl Gpu {
             .into_iter()
             .map(|a| PackedAgent {
                 track: a.track - base,
+                lane_base: local_lane_base(a.lane_base, tc, &starts),
                 ..a
             })
             .collect();
@@ -770,4 +779,26 @@ fn particles_of(bytes: &[u8], n: usize, dims: &[usize]) -> Particles {
         }
     }
     out
+}
+
+/// A crowd's narrowed lanes' corrections and where each of `tracks`
+/// tracks' start (the paths' from [`Crowd::lane_corrections`], none for
+/// the tracks after them), one more than the tracks.
+fn lane_starts(crowd: &Crowd, tracks: usize) -> (&[f32], Vec<usize>) {
+    let (values, starts) = crowd.lane_corrections();
+    let mut all = starts.to_vec();
+    let end = all.last().copied().unwrap_or(0);
+    all.resize(tracks.max(all.len() - 1) + 1, end);
+    (values, all)
+}
+
+/// An agent's first lane correction in its table chunk's binding: after
+/// the chunk's tables (`len`) and lanes (8 `len`), less the corrections of
+/// the tracks before the chunk's (wrapping where the agent has none: it is
+/// never read then).
+fn local_lane_base(global: u32, chunk: &super::TableChunk, starts: &[usize]) -> u32 {
+    let first = starts[chunk.tracks.start] as u32;
+    global
+        .wrapping_sub(first)
+        .wrapping_add(9 * chunk.len as u32)
 }

@@ -12,7 +12,7 @@
 //! | [`PackedCurveQuery`] | `CurveQuery` | 8 | 4 |
 //! | [`PackedProfile`] | `Profile` | 32 | 4 |
 //! | [`PackedSampleQuery`] | `SampleQuery` | 16 | 4 |
-//! | [`PackedAgent`] | `Agent` | 52 | 4 |
+//! | [`PackedAgent`] | `Agent` | 56 | 4 |
 //! | [`PackedFrame`] | `Frame` (uniform) | 48 | 16 |
 //! | [`PackedGrid`] | `Grid` | 16 | 4 |
 //! | [`CrowdInstance`] | two `vec4<f32>` (the crowd frame's output) | 32 | 4 |
@@ -293,6 +293,11 @@ pub struct PackedAgent {
     /// Which of the crowd's attributes the particle has (bit `j`: attribute
     /// `j`; 0 for a walker).
     pub attr_mask: u32,
+    /// Where the agent's own lane length corrections start
+    /// ([`crate::crowd::Crowd::lane_corrections`]; on the GPU an index into
+    /// the tables binding, after the chunk's lanes), read only where its
+    /// side of the path narrows (table entries' lane slot > 0).
+    pub lane_base: u32,
 }
 
 /// One agent of a crowd frame as the GPU writes it: the instance buffer
@@ -455,8 +460,10 @@ pub const STAGE_BINDINGS: [(u32, Slot); 6] = [
 
 /// The bind group of the sample and crowd stages: [`STAGE_BINDINGS`], then
 /// 6 the arc-length tables (for crowds followed by the lanes' turning,
-/// `[Θ, λκ, λ, Θ₂]` left and right per table entry from
-/// [`PackedParams::lanes`], [`crate::crowd::Crowd::turns`]), 7 sample
+/// `[Θ, λκ, λ, slot]` left and right per table entry from
+/// [`PackedParams::lanes`], [`crate::crowd::Crowd::turns`], then the
+/// chunk's narrowed lanes' length corrections from `9 · lanes`,
+/// [`PackedAgent::lane_base`]), 7 sample
 /// queries or agents, 8 the profiles ([`PackedProfile`]s, then their points
 /// as `[τ, σ, 0, 0]`, [`crate::packed::profile_words`]), 10 the
 /// [`PackedFrame`] uniform. Eight storage buffers: WebGPU's default
