@@ -51,6 +51,7 @@ pub mod packed;
 pub mod render;
 pub mod rotation;
 pub mod segment;
+pub mod skeleton;
 pub mod track;
 pub mod value;
 pub mod velocity;
@@ -78,6 +79,8 @@ pub mod guide {
     pub mod velocity {}
     #[doc = include_str!("../docs/gltf.md")]
     pub mod gltf {}
+    #[doc = include_str!("../docs/skins.md")]
+    pub mod skins {}
     #[doc = include_str!("../docs/python.md")]
     pub mod python {}
     #[doc = include_str!("../docs/precision.md")]

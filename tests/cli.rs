@@ -780,13 +780,23 @@ fn crowd_writes_its_picture_with_dash_o_and_the_old_flag() {
 #[test]
 fn npy_output_reads_back_as_the_csv_numbers() {
     let dir = tempfile::tempdir().unwrap();
-    let runs: [&[&str]; 3] = [
+    let runs: [&[&str]; 4] = [
         &[
             "eval",
             "examples/walk.json",
             "--samples",
             "1000",
             "--derivative",
+        ],
+        &[
+            "eval",
+            "examples/skinned.gltf",
+            "--animation",
+            "wave",
+            "--joints",
+            "skin",
+            "--samples",
+            "50",
         ],
         &[
             "sample",

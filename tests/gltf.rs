@@ -156,26 +156,8 @@ impl Builder {
     }
 
     fn glb(&self, animations: Value) -> Vec<u8> {
-        let mut j = serde_json::to_vec(&self.doc(animations, None)).unwrap();
-        while !j.len().is_multiple_of(4) {
-            j.push(b' ');
-        }
-        let mut b = self.bin.clone();
-        while !b.len().is_multiple_of(4) {
-            b.push(0);
-        }
-        let total = 12 + 8 + j.len() + 8 + b.len();
-        let mut out = vec![];
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(j.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&j);
-        out.extend_from_slice(&(b.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"BIN\0");
-        out.extend_from_slice(&b);
-        out
+        let j = serde_json::to_vec(&self.doc(animations, None)).unwrap();
+        common::rig::glb(&j, &self.bin)
     }
 }
 

@@ -41,10 +41,30 @@ pub(super) struct EvalArgs {
     /// Also print d/dt of every channel.
     #[arg(long)]
     pub(super) derivative: bool,
+    /// glTF: instead of the channels, each joint of a skin as a 3×4 matrix
+    /// per time (columns `<joint>/m00 … m23`, row by row): its world
+    /// transform, or its skinning matrix (world × inverse bind matrix).
+    /// Computed on the CPU in f64 (--device is not used), written as f32.
+    #[arg(long, value_enum, conflicts_with = "derivative")]
+    pub(super) joints: Option<JointsArg>,
+    /// glTF with --joints: the skin, by name or index (needed when the file
+    /// has several).
+    #[arg(long, requires = "joints")]
+    pub(super) skin: Option<String>,
     #[command(flatten)]
     pub(super) out: OutputArgs,
     #[command(flatten)]
     pub(super) dev: DeviceArgs,
+}
+
+/// Which matrix of each joint `--joints` writes.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum JointsArg {
+    /// The joint's global transform.
+    World,
+    /// Its skinning matrix: the global transform times its inverse bind
+    /// matrix.
+    Skin,
 }
 
 impl EvalArgs {
@@ -61,9 +81,9 @@ pub(super) fn run(a: &EvalArgs) -> Result<()> {
     if super::gltf::is_gltf(&a.file) {
         return super::gltf::eval(a);
     }
-    if a.animation.is_some() {
+    if a.animation.is_some() || a.joints.is_some() {
         return Err(Error::Usage(format!(
-            "{}: --animation is for glTF files (.gltf, .glb)",
+            "{}: --animation and --joints are for glTF files (.gltf, .glb)",
             a.file.display()
         )));
     }

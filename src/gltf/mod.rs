@@ -43,9 +43,11 @@
 //! applies, over the matrix's decomposition), and so is a channel whose
 //! target an extension defines (no `node`: `KHR_animation_pointer`), with
 //! the extension's name, the rest of the file loading as it is (channels
-//! keep the file's numbering in messages); other extensions, and
-//! everything that is not animation (meshes, materials, cameras), are not
-//! read. A channel the loader
+//! keep the file's numbering in messages). The node hierarchy, skins and
+//! skinned mesh primitives are read ([`GltfSkin`], [`SkinnedPrimitive`],
+//! `skin.rs`; docs/skins.md); other extensions, and the rest of what is
+//! not animation (other meshes, materials, cameras), are not read. A
+//! channel the loader
 //! cannot read (a target path it does not know, an accessor outside its
 //! buffer, output counts that do not match the inputs, a rotation key that
 //! is not unit length) is an error naming the animation, channel and key.
@@ -64,8 +66,10 @@ mod accessor;
 mod checks;
 mod convert;
 mod export;
+mod skin;
 use checks::{check_types, precheck};
 pub use export::{ChannelReport, ExportOptions, ExportTarget, GltfExport};
+pub use skin::{GltfSkin, InfluenceSet, SkinnedPrimitive, WEIGHT_TOLERANCE};
 
 /// Import options.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -365,13 +369,17 @@ impl GltfAnimation {
     }
 }
 
-/// A node's name and rest pose.
+/// A node's name, rest pose and place in the hierarchy.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GltfNode {
     /// Name (or `node<index>`).
     pub name: String,
     /// Rest transform (a `matrix` node's decomposition).
     pub rest: Transform,
+    /// The node whose `children` list it (`None` for a root).
+    pub parent: Option<usize>,
+    /// Its children, in the file's order.
+    pub children: Vec<usize>,
 }
 
 /// What a glTF file holds of animation.
@@ -381,6 +389,11 @@ pub struct GltfFile {
     pub nodes: Vec<GltfNode>,
     /// Every animation, in file order.
     pub animations: Vec<GltfAnimation>,
+    /// Every skin, in file order ([`GltfSkin`]).
+    pub skins: Vec<GltfSkin>,
+    /// Every skinned mesh primitive, per node that uses it
+    /// ([`SkinnedPrimitive`]).
+    pub skinned: Vec<SkinnedPrimitive>,
     /// What was not imported, by name.
     pub unsupported: Vec<String>,
     /// What the specification forbids and this import tolerated (see
@@ -389,6 +402,22 @@ pub struct GltfFile {
 }
 
 impl GltfFile {
+    /// Every node, parents before their children (roots first, then depth
+    /// by depth; within a depth in index order).
+    pub fn parent_order(&self) -> Vec<usize> {
+        let depth = |mut i: usize| {
+            let mut d = 0usize;
+            while let Some(p) = self.nodes[i].parent {
+                d += 1;
+                i = p;
+            }
+            d
+        };
+        let mut order: Vec<(usize, usize)> = (0..self.nodes.len()).map(|i| (depth(i), i)).collect();
+        order.sort_unstable();
+        order.into_iter().map(|(_, i)| i).collect()
+    }
+
     /// The animation with this name, or with this index when `name` is a
     /// number that no animation is named.
     pub fn animation(&self, name: &str) -> Option<&GltfAnimation> {
@@ -495,6 +524,7 @@ pub fn from_slice(
         }
     }
     let buffers = checks::buffers(doc, g.blob.as_ref(), base, label, options)?;
+    let parents = skin::parents(doc).map_err(|m| gltf_error(label, m, None))?;
     let nodes: Vec<GltfNode> = doc
         .nodes()
         .map(|n| {
@@ -508,9 +538,17 @@ pub fn from_slice(
                     rotation: DQuat::from_array(r.map(f64::from)).normalize(),
                     scale: DVec3::from_array(s.map(f64::from)),
                 },
+                parent: parents[n.index()],
+                children: n.children().map(|c| c.index()).collect(),
             }
         })
         .collect();
+    let skins = skin::skins(doc, &buffers, &parents).map_err(|m| gltf_error(label, m, None))?;
+    let (skinned, skin_notices) =
+        skin::skinned(doc, &buffers, &skins).map_err(|m| gltf_error(label, m, None))?;
+    for n in skin_notices {
+        tolerate(n)?;
+    }
     let mut animations = vec![];
     for a in doc.animations() {
         let aname = a
@@ -679,6 +717,8 @@ pub fn from_slice(
     Ok(GltfFile {
         nodes,
         animations,
+        skins,
+        skinned,
         unsupported,
         notices,
     })

@@ -383,42 +383,47 @@ impl Batch {
         queries
             .iter()
             .enumerate()
-            .map(|(qi, q)| {
-                let info = self.info.get(q.track as usize).ok_or(Error::BadQuery {
-                    query: qi,
-                    track: q.track as usize,
-                    tracks: self.len(),
-                })?;
-                if !q.t.is_finite() {
-                    return Err(Error::NonFiniteQuery {
-                        query: qi,
-                        value: q.t,
-                    });
-                }
-                let (tw, sign) = wrap_time(q.t, info.t0, info.tn, info.extrapolation);
-                let mut rel = tw - info.t0;
-                let d = info.tn - info.t0;
-                if info.extrapolation != Extrapolation::Linear || info.rotation.is_some() {
-                    // outside the keys a clamped track holds its end values
-                    // whatever the distance: keep the time where f32 holds it
-                    rel = rel.clamp(-1.0, d + 1.0);
-                }
-                if rel.abs() > MAX_TIME {
-                    return Err(Error::OutOfRange {
-                        what: format!("query {qi}: time (from its track's first key)"),
-                        value: q.t,
-                        limit: MAX_TIME,
-                    });
-                }
-                let (t_hi, t_lo) = split(rel);
-                Ok(PackedQuery {
-                    track: q.track,
-                    flags: if sign < 0.0 { QUERY_REVERSED } else { 0 },
-                    t_hi,
-                    t_lo,
-                })
-            })
+            .map(|(qi, q)| self.pack_query(qi, *q))
             .collect()
+    }
+
+    /// One query of [`Batch::pack_queries`], `qi` its index in errors.
+    ///
+    /// Errors: those of [`Batch::pack_queries`].
+    pub fn pack_query(&self, qi: usize, q: Query) -> Result<PackedQuery> {
+        let info = self.info.get(q.track as usize).ok_or(Error::BadQuery {
+            query: qi,
+            track: q.track as usize,
+            tracks: self.len(),
+        })?;
+        if !q.t.is_finite() {
+            return Err(Error::NonFiniteQuery {
+                query: qi,
+                value: q.t,
+            });
+        }
+        let (tw, sign) = wrap_time(q.t, info.t0, info.tn, info.extrapolation);
+        let mut rel = tw - info.t0;
+        let d = info.tn - info.t0;
+        if info.extrapolation != Extrapolation::Linear || info.rotation.is_some() {
+            // outside the keys a clamped track holds its end values
+            // whatever the distance: keep the time where f32 holds it
+            rel = rel.clamp(-1.0, d + 1.0);
+        }
+        if rel.abs() > MAX_TIME {
+            return Err(Error::OutOfRange {
+                what: format!("query {qi}: time (from its track's first key)"),
+                value: q.t,
+                limit: MAX_TIME,
+            });
+        }
+        let (t_hi, t_lo) = split(rel);
+        Ok(PackedQuery {
+            track: q.track,
+            flags: if sign < 0.0 { QUERY_REVERSED } else { 0 },
+            t_hi,
+            t_lo,
+        })
     }
 
     /// Splits the tracks into consecutive ranges whose segments number at

@@ -7,6 +7,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 pub mod hard;
+pub mod rig;
 pub mod truth;
 
 /// The `inbetween` command, built by cargo for the tests.
