@@ -127,7 +127,7 @@ pub struct Pose {
 impl Pose {
     /// The pose's time and its blend's, each wrapped into its clip's range
     /// (`range` of a clip index).
-    fn times(&self, range: impl Fn(usize) -> (f64, f64)) -> (f64, Option<(Blend, f64)>) {
+    pub(crate) fn times(&self, range: impl Fn(usize) -> (f64, f64)) -> (f64, Option<(Blend, f64)>) {
         let t = self.wrap.apply(self.time, range(self.clip));
         let second = self
             .blend
@@ -332,7 +332,7 @@ impl Skeleton {
     /// [`Error::HostMemory`].
     pub fn joint_matrices_f64(&self, poses: &[Pose], space: Space) -> Result<Vec<[f64; 12]>> {
         self.consistent()?;
-        check(poses, self.clips.len())?;
+        check_poses(poses, self.clips.len())?;
         let mut out = crate::error::try_vec(poses.len() * self.joints.len(), "joint matrices")?;
         for p in poses {
             let g = self.globals_f64(p);
@@ -405,7 +405,7 @@ impl Skeleton {
         space: Space,
         threads: Threads,
     ) -> Result<Vec<[f32; 12]>> {
-        check(poses, self.clips.len())?;
+        check_poses(poses, self.clips.len())?;
         self.packed()?.joint_matrices(poses, space, threads)
     }
 }
@@ -413,7 +413,7 @@ impl Skeleton {
 /// Checks `poses` against `clips` clips: clips that exist, finite times,
 /// blend weights in `[0, 1]`. Errors: [`Error::Usage`] naming the pose,
 /// [`Error::NonFiniteQuery`].
-fn check(poses: &[Pose], clips: usize) -> Result<()> {
+pub(crate) fn check_poses(poses: &[Pose], clips: usize) -> Result<()> {
     for (i, p) in poses.iter().enumerate() {
         let mut these = std::iter::once(p.clip).chain(p.blend.map(|b| b.clip));
         if let Some(c) = these.find(|&c| c >= clips) {
@@ -530,7 +530,7 @@ impl PackedSkeleton {
         threads: Threads,
     ) -> Result<Vec<[f32; 12]>> {
         use rayon::prelude::*;
-        check(poses, self.ranges.len())?;
+        check_poses(poses, self.ranges.len())?;
         let j = self.joints.len();
         let mut out: Vec<[f32; 12]> = crate::error::try_vec(poses.len() * j, "joint matrices")?;
         out.resize(poses.len() * j, [0.0; 12]);

@@ -167,3 +167,90 @@ pub fn squad_tracks(n: usize, seed: u64) -> Vec<crate::rotation::RotationTrack> 
         })
         .collect()
 }
+
+/// A skeleton of `joints` joints in a random tree (each joint's parent an
+/// earlier one) with two clips of 2 s, every joint's rotation animated
+/// (slerp, 9 keys) and a third of its translations (linear, 5 keys), and
+/// `poses` poses: each clip at a random time, looped, every other pose
+/// blending towards the other clip: the skeleton workload of `inbetween
+/// bench`.
+pub fn skeleton(
+    joints: usize,
+    poses: usize,
+    seed: u64,
+) -> (crate::skeleton::Skeleton, Vec<crate::skeleton::Pose>) {
+    use crate::clip::Transform;
+    use crate::rotation::{RotationInterpolation, RotationKey, RotationTrack};
+    use crate::skeleton::{Blend, NodeChannels, Pose, Skeleton, SkeletonClip, SkeletonNode, Wrap};
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    let axis = |r: &mut ChaCha8Rng, s: f64| {
+        DVec3::new(
+            r.random_range(-s..s),
+            r.random_range(-s..s),
+            r.random_range(-s..s),
+        )
+    };
+    let nodes: Vec<SkeletonNode> = (0..joints)
+        .map(|i| SkeletonNode {
+            node: i,
+            name: format!("j{i}"),
+            parent: (i > 0).then(|| r.random_range(0..i)),
+            rest: Transform {
+                translation: axis(&mut r, 0.3),
+                rotation: glam::DQuat::from_scaled_axis(axis(&mut r, 1.0)),
+                scale: DVec3::ONE,
+            },
+        })
+        .collect();
+    let clips = (0..2)
+        .map(|c| SkeletonClip {
+            name: format!("clip{c}"),
+            range: (0.0, 2.0),
+            channels: (0..joints)
+                .map(|i| {
+                    let keys = (0..9)
+                        .map(|k| {
+                            RotationKey::new(
+                                0.25 * k as f64,
+                                glam::DQuat::from_scaled_axis(axis(&mut r, 1.0)),
+                            )
+                        })
+                        .collect();
+                    let rotation =
+                        RotationTrack::new(&format!("r{i}"), keys, RotationInterpolation::Slerp)
+                            .expect("the workload's keys are valid");
+                    let translation = (i % 3 == 0).then(|| {
+                        let keys: Vec<Key> = (0..5)
+                            .map(|k| Key::new(0.5 * k as f64, axis(&mut r, 0.3)))
+                            .collect();
+                        Track::new(&format!("t{i}"), keys, Interpolation::Linear)
+                            .expect("the workload's keys are valid")
+                    });
+                    NodeChannels {
+                        translation,
+                        rotation: Some(rotation),
+                        scale: None,
+                    }
+                })
+                .collect(),
+        })
+        .collect();
+    let sk = Skeleton {
+        name: "workload".into(),
+        joints: (0..joints).collect(),
+        inverse_bind: vec![glam::DMat4::IDENTITY; joints],
+        nodes,
+        clips,
+    };
+    let poses = (0..poses)
+        .map(|i| Pose {
+            blend: (i % 2 == 1).then(|| Blend {
+                clip: 1,
+                time: r.random_range(0.0..2.0),
+                weight: r.random_range(0.0..1.0),
+            }),
+            ..Pose::new(i % 2, r.random_range(0.0..4.0), Wrap::Loop)
+        })
+        .collect();
+    (sk, poses)
+}

@@ -87,6 +87,13 @@ fn rust_structs_match_their_wgsl_twins() {
         PackedParams,
         [count, first, samples, flags, base, lanes, _pad1, _pad2]
     );
+    let skeleton = module(&shaders::skeleton(), "skeleton.wgsl");
+    same_layout!(
+        &skeleton,
+        "SkeletonPose",
+        PackedPose,
+        [clip, blend_clip, weight, _pad, t_hi, t_lo, b_hi, b_lo]
+    );
     let sample = module(&shaders::sample(), "sample.wgsl");
     same_layout!(
         &sample,
@@ -278,6 +285,7 @@ fn shader_bindings_match_the_rust_binding_tables() {
         ("arclen.wgsl", shaders::arclen(), &STAGE_BINDINGS[..]),
         ("bezier.wgsl", shaders::bezier(), &STAGE_BINDINGS[..]),
         ("sample.wgsl", shaders::sample(), &SAMPLE_BINDINGS[..]),
+        ("skeleton.wgsl", shaders::skeleton(), &SAMPLE_BINDINGS[..]),
     ];
     for (name, src, table) in stages {
         let m = module(&src, name);

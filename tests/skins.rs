@@ -944,3 +944,77 @@ fn the_command_writes_joint_matrices() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("no skin 'nope'; it has 'chain'"), "{err}");
 }
+
+/// The GPU's palette against the f64 reference on random poses (blends,
+/// loops, clamps) of every case: within 1e-5 of the extent; the palette of
+/// other times is far off (negative control).
+#[test]
+fn the_gpu_palette_matches_the_reference() {
+    let Some(g) = common::gpu() else { return };
+    let r = &mut ChaCha8Rng::seed_from_u64(9);
+    let mut checked = 0;
+    for case in [chain(), quantised(), big(), shared()] {
+        let file = import(&case.glb);
+        for s in 0..file.skins.len() {
+            let sk = Skeleton::from_gltf(&file, s).unwrap();
+            let clips = sk.clips.len();
+            let poses: Vec<Pose> = (0..300)
+                .map(|i| {
+                    let wrap = if i % 3 == 0 { Wrap::Clamp } else { Wrap::Loop };
+                    let blend = (i % 2 == 1).then(|| Blend {
+                        clip: r.random_range(0..clips),
+                        time: r.random_range(-3.0..5.0),
+                        weight: if i % 10 == 1 {
+                            1.0
+                        } else {
+                            r.random_range(0.0..1.0)
+                        },
+                    });
+                    Pose {
+                        blend,
+                        ..Pose::new(r.random_range(0..clips), r.random_range(-3.0..5.0), wrap)
+                    }
+                })
+                .collect();
+            let up = g.upload_skeleton(&sk).unwrap();
+            for space in [Space::World, Space::Skin] {
+                let want = sk.joint_matrices_f64(&poses, space).unwrap();
+                let got = g
+                    .read_palette(&g.joint_matrices(&up, &poses, space).unwrap())
+                    .unwrap();
+                assert_eq!(got.len(), want.len());
+                let ext = want
+                    .iter()
+                    .flat_map(|m| [m[3], m[7], m[11]])
+                    .fold(1.0f64, |a, x| a.max(x.abs()));
+                let err = |got: &[[f32; 12]]| {
+                    got.iter()
+                        .zip(&want)
+                        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (f64::from(*x) - y).abs()))
+                        .fold(0.0f64, f64::max)
+                        / ext
+                };
+                let e = err(&got);
+                // negative control: the same poses a tenth of a second later
+                let later: Vec<Pose> = poses
+                    .iter()
+                    .map(|p| Pose {
+                        time: p.time + 0.1,
+                        ..*p
+                    })
+                    .collect();
+                let off = err(&g
+                    .read_palette(&g.joint_matrices(&up, &later, space).unwrap())
+                    .unwrap());
+                println!(
+                    "{} skin {s} {space:?}: gpu {e:.1e} of the extent {ext:.2} (0.1 s later: {off:.1e})",
+                    case.name
+                );
+                assert!(e <= 1e-5, "{}: {e:e}", case.name);
+                assert!(off > 1e-3, "{}: negative control {off:e}", case.name);
+                checked += 1;
+            }
+        }
+    }
+    assert_eq!(checked, 2 * 5);
+}

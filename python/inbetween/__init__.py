@@ -10,6 +10,7 @@ from ._inbetween import (  # noqa: F401  (not API: pickling, benchmarks)
     __version__,
     _crowd_from_state,
     _rotation_from_state,
+    _skeleton_from_bytes,
     _time_grid,
     _track_from_state,
 )

@@ -1,6 +1,7 @@
 """Keyframe interpolation for thousands to millions of curves: NumPy arrays
 in and out, on the CPU (f64 reference, f32 fast path) and the GPU."""
 
+import os
 from typing import Literal, Sequence, Union, overload
 import numpy as np
 import numpy.typing as npt
@@ -95,6 +96,26 @@ class Crowd:
     def lane_narrowest(self) -> list[float]: ...
     def frame(self, time: float) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
     def frames(self, times: ArrayLike) -> npt.NDArray[np.void]: ...
+    def __len__(self) -> int: ...
+
+class Skeleton:
+    """A glTF skin: its joints, the nodes above them, and the file's
+    animations as clips."""
+    @staticmethod
+    def from_gltf(path: str | os.PathLike[str], skin: str | int | None = None) -> Skeleton: ...
+    @property
+    def clips(self) -> list[str]: ...
+    @property
+    def joints(self) -> list[str]: ...
+    def joint_matrices(
+        self,
+        clip: str | int,
+        times: npt.ArrayLike,
+        space: Literal["skin", "world"] = "skin",
+        wrap: Literal["clamp", "loop"] = "clamp",
+        blend: tuple[str | int, npt.ArrayLike, float] | None = None,
+        device: str | Gpu | None = None,
+    ) -> npt.NDArray[np.float32] | npt.NDArray[np.float64]: ...
     def __len__(self) -> int: ...
 
 class Batch:

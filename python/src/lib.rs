@@ -17,6 +17,7 @@ mod crowd;
 mod gltf;
 mod gpu;
 mod pickle;
+mod skeleton;
 mod tracks;
 
 #[pymodule]
@@ -27,6 +28,8 @@ fn inbetween_py(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<gpu::Gpu>()?;
     m.add_class::<crowd::Crowd>()?;
     m.add_class::<batch::Batch>()?;
+    m.add_class::<skeleton::Skeleton>()?;
+    m.add_function(wrap_pyfunction!(skeleton::_skeleton_from_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(batch::bake, m)?)?;
     m.add_function(wrap_pyfunction!(batch::grid, m)?)?;
     m.add_function(wrap_pyfunction!(batch::_time_grid, m)?)?;

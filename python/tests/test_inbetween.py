@@ -2,7 +2,9 @@
 formulas written out here where it does not, GPU against CPU, errors, and
 the cost of a big bake."""
 
+import json
 import os
+import pickle
 import re
 import resource
 
@@ -813,3 +815,98 @@ def test_bake_gltf_for_blender_writes_linear_keys_within_the_bound(tmp_path):
         inbetween.bake_gltf("examples/turn.json", str(out), target="maya")
     with pytest.raises(ValueError, match="glb"):
         inbetween.bake_gltf("examples/turn.json", str(tmp_path / "x.obj"))
+
+
+def _gltf_skin_reference(path, animation, times):
+    """World and skinning matrices of the file's skin 0 at `times`, from the
+    glTF JSON itself: accessors read with NumPy, LINEAR rotations by SciPy's
+    Slerp, translations by np.interp, T·R·S composed root first."""
+    import base64
+
+    doc = json.load(open(path))
+    buf = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
+
+    def acc(i):
+        a = doc["accessors"][i]
+        v = doc["bufferViews"][a["bufferView"]]
+        n = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[a["type"]]
+        off = v.get("byteOffset", 0) + a.get("byteOffset", 0)
+        return np.frombuffer(buf, np.float32, a["count"] * n, off).astype(np.float64).reshape(a["count"], n)
+
+    nodes = doc["nodes"]
+    parent = {c: i for i, n in enumerate(nodes) for c in n.get("children", [])}
+    anim = next(a for a in doc["animations"] if a["name"] == animation)
+    skin = doc["skins"][0]
+    ibm = acc(skin["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1)
+    out_world, out_skin = [], []
+    for t in times:
+        trs = {i: [np.array(n.get("translation", [0, 0, 0]), float), np.array(n.get("rotation", [0, 0, 0, 1]), float),
+                   np.array(n.get("scale", [1, 1, 1]), float)] for i, n in enumerate(nodes)}
+        for ch in anim["channels"]:
+            s = anim["samplers"][ch["sampler"]]
+            assert s.get("interpolation", "LINEAR") == "LINEAR"
+            ts, vs = acc(s["input"])[:, 0], acc(s["output"])
+            node, p = ch["target"]["node"], ch["target"]["path"]
+            tc = min(max(t, ts[0]), ts[-1])
+            if p == "rotation":
+                trs[node][1] = Slerp(ts, SciRot.from_quat(vs))(tc).as_quat()
+            else:
+                trs[node][0 if p == "translation" else 2] = np.array([np.interp(tc, ts, vs[:, k]) for k in range(3)])
+
+        def local(i):
+            m = np.eye(4)
+            m[:3, :3] = SciRot.from_quat(trs[i][1]).as_matrix() * trs[i][2]
+            m[:3, 3] = trs[i][0]
+            return m
+
+        def world(i):
+            return world(parent[i]) @ local(i) if i in parent else local(i)
+
+        w = [world(j) for j in skin["joints"]]
+        out_world.append([m[:3] for m in w])
+        out_skin.append([(m @ ibm[k])[:3] for k, m in enumerate(w)])
+    return np.array(out_world), np.array(out_skin)
+
+
+def test_skeleton_joint_matrices_match_the_gltf_composed_with_scipy():
+    sk = inbetween.Skeleton.from_gltf("examples/skinned.gltf")
+    assert sk.clips == ["wave", "reach"] and sk.joints == ["shoulder", "elbow", "wrist", "hand"]
+    assert len(sk) == 4
+    times = np.linspace(0.0, 2.0, 41)
+    for clip in ["wave", "reach"]:
+        world, skin = _gltf_skin_reference("examples/skinned.gltf", clip, times)
+        ref = sk.joint_matrices(clip, times, device="reference")
+        assert ref.shape == (41, 4, 3, 4) and ref.dtype == np.float64
+        assert np.abs(ref - skin).max() < 1e-12
+        assert np.abs(sk.joint_matrices(clip, times, space="world", device="reference") - world).max() < 1e-12
+        f32 = sk.joint_matrices(clip, times, device="cpu")
+        assert f32.dtype == np.float32 and np.abs(f32 - skin).max() < 1e-6
+        # negative control: another clip's matrices are not these
+        other = "reach" if clip == "wave" else "wave"
+        assert np.abs(sk.joint_matrices(other, times, device="reference") - skin).max() > 1e-2
+    # blends: weight 0 and 1 are the clips
+    a = sk.joint_matrices("wave", times, wrap="loop", blend=("reach", times + 0.5, 0.0))
+    assert np.array_equal(a, sk.joint_matrices("wave", times, wrap="loop"))
+    b = sk.joint_matrices("wave", times, wrap="loop", blend=("reach", times + 0.5, 1.0))
+    assert np.array_equal(b, sk.joint_matrices("reach", times + 0.5, wrap="loop"))
+    # pickling by the file's bytes
+    again = pickle.loads(pickle.dumps(sk))
+    assert np.array_equal(again.joint_matrices("wave", times), sk.joint_matrices("wave", times))
+    with pytest.raises(ValueError, match="no clip 'run'"):
+        sk.joint_matrices("run", times)
+    with pytest.raises(ValueError, match="space 'local'"):
+        sk.joint_matrices("wave", times, space="local")
+
+
+def test_skeleton_on_the_gpu_matches_the_reference():
+    try:
+        gpu = inbetween.Gpu()
+    except Exception as e:  # noqa: BLE001
+        if os.environ.get("INBETWEEN_REQUIRE_GPU"):
+            raise
+        pytest.skip(f"no GPU: {e}")
+    sk = inbetween.Skeleton.from_gltf("examples/skinned.gltf")
+    times = np.linspace(-1.0, 5.0, 200)
+    ref = sk.joint_matrices("wave", times, wrap="loop", device="reference")
+    got = sk.joint_matrices("wave", times, wrap="loop", device=gpu)
+    assert got.dtype == np.float32 and np.abs(got - ref).max() < 1e-5

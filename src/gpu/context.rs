@@ -163,6 +163,7 @@ impl Gpu {
             bezier: module("bezier.wgsl", shaders::bezier()),
             arclen: module("arclen.wgsl", shaders::arclen()),
             sample: module("sample.wgsl", shaders::sample()),
+            skeleton: module("skeleton.wgsl", shaders::skeleton()),
             stage_layout: pl,
             sample_layout: spl,
         };
@@ -212,6 +213,7 @@ impl Gpu {
             "eval.wgsl" => &m.eval,
             "bezier.wgsl" => &m.bezier,
             "arclen.wgsl" => &m.arclen,
+            "skeleton.wgsl" => &m.skeleton,
             _ => &m.sample,
         };
         let layout = if kernel.stage.bindings() == layout::SAMPLE_BINDINGS {

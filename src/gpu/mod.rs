@@ -25,8 +25,10 @@ pub mod crowd;
 mod dispatch;
 mod eval;
 mod sample;
+mod skeleton;
 pub use arclen::SERIAL_ENTRIES;
 pub use sample::TrackSampler;
+pub use skeleton::{GpuPalette, GpuSkeleton};
 pub mod shaders;
 mod timing;
 pub(crate) mod wait;
@@ -78,10 +80,12 @@ pub(crate) enum Stage {
     /// A crowd with particles (life and attributes after each instance's
     /// position and heading).
     CrowdParticles,
+    /// Joint matrices, one invocation per pose.
+    Joints,
 }
 
 impl Stage {
-    const ALL: [Stage; 10] = [
+    const ALL: [Stage; 11] = [
         Stage::Grid,
         Stage::GridLanes,
         Stage::StoreOnly,
@@ -92,6 +96,7 @@ impl Stage {
         Stage::Sample,
         Stage::Crowd,
         Stage::CrowdParticles,
+        Stage::Joints,
     ];
 
     fn entry(self) -> &'static str {
@@ -106,6 +111,7 @@ impl Stage {
             Stage::Sample => "sample",
             Stage::Crowd => "crowd",
             Stage::CrowdParticles => "crowd_particles",
+            Stage::Joints => "joints",
         }
     }
 
@@ -116,13 +122,14 @@ impl Stage {
             Stage::Curves => "bezier.wgsl",
             Stage::Tables | Stage::TablesSerial => "arclen.wgsl",
             Stage::Sample | Stage::Crowd | Stage::CrowdParticles => "sample.wgsl",
+            Stage::Joints => "skeleton.wgsl",
         }
     }
 
     /// The bind group layout its pipeline is made with.
     fn bindings(self) -> &'static [(u32, crate::packed::layout::Slot)] {
         match self {
-            Stage::Sample | Stage::Crowd | Stage::CrowdParticles => {
+            Stage::Sample | Stage::Crowd | Stage::CrowdParticles | Stage::Joints => {
                 &crate::packed::layout::SAMPLE_BINDINGS
             }
             _ => &crate::packed::layout::STAGE_BINDINGS,
@@ -162,6 +169,7 @@ struct Modules {
     bezier: wgpu::ShaderModule,
     arclen: wgpu::ShaderModule,
     sample: wgpu::ShaderModule,
+    skeleton: wgpu::ShaderModule,
     stage_layout: wgpu::PipelineLayout,
     sample_layout: wgpu::PipelineLayout,
 }

@@ -38,6 +38,14 @@ pub fn sample() -> String {
     ))
 }
 
+/// `shaders/skeleton.wgsl`: entry point `joints`.
+pub fn skeleton() -> String {
+    with_track(&format!(
+        "{OUTPUT}\n{}",
+        include_str!("../../shaders/skeleton.wgsl")
+    ))
+}
+
 /// `shaders/bezier.wgsl`: entry point `curve_points`.
 pub fn bezier() -> String {
     format!(
@@ -53,6 +61,7 @@ pub fn all() -> Vec<(&'static str, String)> {
         ("arclen.wgsl", arclen()),
         ("sample.wgsl", sample()),
         ("bezier.wgsl", bezier()),
+        ("skeleton.wgsl", skeleton()),
     ]
 }
 

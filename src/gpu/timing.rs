@@ -54,7 +54,7 @@ impl Gpu {
 
     /// Records `jobs` (with bind groups built once) for timing: the first
     /// pass starts the timestamps, the last one ends them.
-    fn record_jobs(
+    pub(super) fn record_jobs(
         &self,
         enc: &mut wgpu::CommandEncoder,
         jobs: &[(Kernel, wgpu::BindGroup, [u32; 2])],

@@ -250,6 +250,34 @@ pub struct PackedSampleQuery {
     pub _pad: u32,
 }
 
+/// One pose of the skeleton stage (`shaders/skeleton.wgsl`
+/// `SkeletonPose`): its clip and time (wrapped into the clip's range on the
+/// host, as a two-float), and the clip it blends with (or
+/// [`POSE_NO_BLEND`]), its time and the weight.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct PackedPose {
+    /// The clip.
+    pub clip: u32,
+    /// The clip blended with, or [`POSE_NO_BLEND`].
+    pub blend_clip: u32,
+    /// The blend weight (0: `clip`, 1: `blend_clip`).
+    pub weight: f32,
+    /// Padding.
+    pub _pad: u32,
+    /// The time, high part.
+    pub t_hi: f32,
+    /// The time, low part.
+    pub t_lo: f32,
+    /// The blend's time, high part.
+    pub b_hi: f32,
+    /// The blend's time, low part.
+    pub b_lo: f32,
+}
+
+/// [`PackedPose::blend_clip`] of a pose without a blend (WGSL `NONE`).
+pub const POSE_NO_BLEND: u32 = u32::MAX;
+
 /// WGSL `Agent.loop_mode`: play once and hold the end.
 pub const LOOP_ONCE: u32 = 0;
 /// WGSL `Agent.loop_mode`: start over at the end.

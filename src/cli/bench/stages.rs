@@ -389,3 +389,107 @@ pub(super) fn rotations(b: &mut Bench) -> Result<()> {
     }
     Ok(())
 }
+
+/// Workload: joint matrices of 10⁴ poses × 50 joints (10³ with `--quick`),
+/// skinning matrices, looped, half the poses blending two clips: the f64
+/// reference, the f32 mirror on one thread and all, the GPU kernel and a
+/// new palette read back. An evaluation is one joint matrix (48 bytes).
+pub(super) fn skeleton(b: &mut Bench) -> Result<()> {
+    use inbetween::skeleton::Space;
+    let Bench {
+        quick,
+        threads,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
+    let n = if quick { 1_000 } else { 10_000 };
+    let (sk, poses) = workloads::skeleton(50, n, 11);
+    let evals = (n * sk.joints.len()) as f64;
+    let group = "joint matrices";
+    let note = format!("{n} poses x {} joints, half blended", sk.joints.len());
+    let sub = n / 20;
+    let s = best(2, || {
+        black_box(
+            sk.joint_matrices_f64(&poses[..sub], Space::Skin)
+                .expect("poses"),
+        );
+    });
+    rows.push(
+        Row::new(
+            group,
+            "cpu-reference (f64, 1 thread)",
+            evals / 20.0,
+            s,
+            48.0,
+        )
+        .note(format!("{sub} poses x {} joints", sk.joints.len())),
+    );
+    let packed = sk.packed()?;
+    for (t, label) in [
+        (Threads::One, "1 thread".to_owned()),
+        (Threads::All, format!("{threads} threads")),
+    ] {
+        let s = best(3, || {
+            black_box(
+                packed
+                    .joint_matrices(&poses, Space::Skin, t)
+                    .expect("poses"),
+            );
+        });
+        rows.push(
+            Row::new(group, format!("cpu mirror (f32, {label})"), evals, s, 48.0)
+                .note(note.clone()),
+        );
+    }
+    if let Ok(g) = gpu {
+        let up = g.upload_skeleton(&sk)?;
+        let t = g.time_joint_matrices(&up, &poses, Space::Skin, 5)?;
+        // (a timestamp span under a tenth of the wall time is not the
+        // kernel's: lavapipe's, for this kernel, is)
+        let mut wall_note = String::new();
+        match t.kernel_s {
+            Some(k) if k >= 0.1 * t.wall_s => {
+                rows.push(
+                    Row::new(
+                        group,
+                        "gpu kernel, a walk per pose (kernel)",
+                        evals,
+                        k,
+                        48.0,
+                    )
+                    .note(note.clone()),
+                );
+            }
+            Some(k) => {
+                wall_note =
+                    format!("timestamps span {k:.2e} s, under a tenth of this: not reported");
+            }
+            None => {}
+        }
+        rows.push(
+            Row::new(
+                group,
+                "gpu dispatch, a walk per pose (wall, submit to done)",
+                evals,
+                t.wall_s,
+                48.0,
+            )
+            .note(wall_note),
+        );
+        let s = best(3, || {
+            black_box(
+                g.read_palette(&g.joint_matrices(&up, &poses, Space::Skin).expect("poses"))
+                    .expect("read"),
+            );
+        });
+        rows.push(Row::new(
+            group,
+            "gpu end to end (upload poses, dispatch, readback)",
+            evals,
+            s,
+            48.0,
+        ));
+    }
+    Ok(())
+}

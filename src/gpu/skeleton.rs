@@ -1,0 +1,267 @@
+//! Stage `shaders/skeleton.wgsl` (mirror `skeleton.rs`
+//! `PackedSkeleton::joint_matrices`): joint matrices for many poses into a
+//! palette buffer that stays on the GPU.
+
+use super::*;
+use crate::packed::layout::{POSE_NO_BLEND, PackedPose, split};
+use crate::skeleton::{PackedSkeleton, Pose, Skeleton, Space};
+
+/// A skeleton uploaded once: its clips' tracks, its nodes and joints.
+pub struct GpuSkeleton {
+    batch: GpuBatch,
+    f32s: wgpu::Buffer,
+    u32s: wgpu::Buffer,
+    nodes: usize,
+    joints: usize,
+    ranges: Vec<(f64, f64)>,
+}
+
+impl GpuSkeleton {
+    /// Its joints.
+    pub fn joints(&self) -> usize {
+        self.joints
+    }
+}
+
+/// Joint matrices left on the GPU: for pose `p` and joint `j`, three
+/// `vec4<f32>` rows (the top three rows of the joint's 4×4 matrix, the
+/// fourth being `0 0 0 1`) at byte `48 (p · joints + j)`, 48 bytes a joint,
+/// no padding between poses. A vertex shader binds the buffer as its
+/// palette (WGSL `var<storage, read> palette: array<vec4<f32>>`, joint
+/// `j` of pose `p` at `3 (p · joints + j)`; a point `x` goes to
+/// `vec3(dot(r0, x), dot(r1, x), dot(r2, x))` with `x.w = 1`); the usage is
+/// `STORAGE | COPY_SRC | VERTEX`.
+pub struct GpuPalette {
+    buffer: wgpu::Buffer,
+    poses: usize,
+    joints: usize,
+}
+
+impl GpuPalette {
+    /// The buffer (at least one joint long).
+    pub fn buffer(&self) -> &wgpu::Buffer {
+        &self.buffer
+    }
+    /// Poses.
+    pub fn poses(&self) -> usize {
+        self.poses
+    }
+    /// Joints per pose.
+    pub fn joints(&self) -> usize {
+        self.joints
+    }
+    /// Bytes from one joint to the next (48).
+    pub fn stride(&self) -> usize {
+        48
+    }
+}
+
+impl Gpu {
+    /// Uploads `skeleton`'s clips (one segment chunk: a skeleton whose
+    /// tracks need more than [`ChunkLimits::max_segments`] segments is an
+    /// [`Error::OutOfMemory`]), nodes and joints.
+    ///
+    /// Errors: those of [`Skeleton::packed`], [`Error::OutOfMemory`],
+    /// [`Error::Gpu`].
+    pub fn upload_skeleton(&self, skeleton: &Skeleton) -> Result<GpuSkeleton> {
+        let p: PackedSkeleton = skeleton.packed()?;
+        let batch = self.upload(&p.batch)?;
+        if batch.chunks.len() > 1 {
+            return Err(Error::OutOfMemory(format!(
+                "skeleton '{}': its clips' {} segments need more than one segment binding",
+                skeleton.name,
+                p.batch.segments.len()
+            )));
+        }
+        let (nodes, joints) = (p.rest.len(), p.joints.len());
+        let mut f = Vec::with_capacity(3 * (nodes + joints));
+        for (t, q, s) in &p.rest {
+            f.push(t.extend(0.0).to_array());
+            f.push(q.to_array());
+            f.push(s.extend(0.0).to_array());
+        }
+        for m in &p.inverse_bind {
+            let r = m.transpose().to_cols_array();
+            for k in 0..3 {
+                f.push([r[4 * k], r[4 * k + 1], r[4 * k + 2], r[4 * k + 3]]);
+            }
+        }
+        let none = u32::MAX;
+        let mut u: Vec<[u32; 4]> = p
+            .parents
+            .iter()
+            .map(|q| [q.map_or(none, |q| q as u32), 0, 0, 0])
+            .collect();
+        for clip in &p.index {
+            for ix in clip {
+                u.push([
+                    ix[0].unwrap_or(none),
+                    ix[1].unwrap_or(none),
+                    ix[2].unwrap_or(none),
+                    0,
+                ]);
+            }
+        }
+        u.extend(p.joints.iter().map(|&k| [k as u32, 0, 0, 0]));
+        // (a binding is never empty)
+        f.push([0.0; 4]);
+        let storage = wgpu::BufferUsages::STORAGE;
+        Ok(GpuSkeleton {
+            batch,
+            f32s: self.buffer_init("skeleton numbers", bytemuck::cast_slice(&f), storage)?,
+            u32s: self.buffer_init("skeleton indices", bytemuck::cast_slice(&u), storage)?,
+            nodes,
+            joints,
+            ranges: p.ranges,
+        })
+    }
+
+    /// Every pose's joint matrices into a new palette on the GPU (see
+    /// [`GpuPalette`]; [`Gpu::read_palette`] reads it): the kernel
+    /// evaluates each node's tracks with the crate's f32 evaluator, blends
+    /// and composes the hierarchy root first, one invocation per pose.
+    /// Accuracy against the f64 reference: within 1e-5 of the skeleton's
+    /// extent (tested). The call returns once the work is submitted.
+    ///
+    /// Errors: those of the poses ([`Skeleton::joint_matrices`]),
+    /// [`Error::OutOfMemory`] for a palette past the device's largest
+    /// storage binding, [`Error::Gpu`].
+    pub fn joint_matrices(
+        &self,
+        skeleton: &GpuSkeleton,
+        poses: &[Pose],
+        space: Space,
+    ) -> Result<GpuPalette> {
+        let (palette, jobs) = self.joint_jobs(skeleton, poses, space)?;
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        self.record_jobs(&mut enc, &jobs, None)?;
+        self.submit(enc)?;
+        Ok(palette)
+    }
+
+    /// The palette [`Gpu::joint_matrices`] writes and its dispatches, each
+    /// with its bind group and workgroups.
+    #[allow(clippy::type_complexity)]
+    fn joint_jobs(
+        &self,
+        skeleton: &GpuSkeleton,
+        poses: &[Pose],
+        space: Space,
+    ) -> Result<(GpuPalette, Vec<(Kernel, wgpu::BindGroup, [u32; 2])>)> {
+        crate::skeleton::check_poses(poses, skeleton.ranges.len())?;
+        let packed: Vec<PackedPose> = poses
+            .iter()
+            .map(|p| {
+                let (t, second) = p.times(|c| skeleton.ranges[c]);
+                let (t_hi, t_lo) = split(t);
+                let (blend_clip, weight, (b_hi, b_lo)) = match second {
+                    Some((b, tb)) => (b.clip as u32, b.weight as f32, split(tb)),
+                    None => (POSE_NO_BLEND, 0.0, (0.0, 0.0)),
+                };
+                PackedPose {
+                    clip: p.clip as u32,
+                    blend_clip,
+                    weight,
+                    _pad: 0,
+                    t_hi,
+                    t_lo,
+                    b_hi,
+                    b_lo,
+                }
+            })
+            .collect();
+        let l = self.device.limits();
+        let max = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
+        let (n, j, k) = (poses.len(), skeleton.joints, skeleton.nodes);
+        let bytes = (n * j * 48) as u64;
+        if bytes > max || bytes > self.limits.max_output_bytes {
+            return Err(Error::OutOfMemory(format!(
+                "{n} poses of {j} joints need {bytes} bytes of palette; this device binds at most {max} bytes in one storage buffer"
+            )));
+        }
+        let usage =
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::VERTEX;
+        let palette = self.buffer("joint palette", bytes.max(48), usage)?;
+        // the globals of one dispatch's poses, reused by the next
+        let per = (max / (48 * k.max(1) as u64)).max(1) as usize;
+        let per = per.min(self.limits.max_queries).max(1);
+        let scratch = self.buffer(
+            "node globals",
+            (48 * k.max(1) * per.min(n.max(1))) as u64,
+            wgpu::BufferUsages::STORAGE,
+        )?;
+        let pose_buf = self.storage_of("poses", &packed)?;
+        let chunk = &skeleton.batch.chunks[0];
+        let mut jobs = vec![];
+        for (first, count) in pieces(n, per) {
+            let params = PackedParams {
+                count: count as u32,
+                first: first as u32,
+                samples: k as u32,
+                flags: u32::from(space == Space::Skin),
+                base: j as u32,
+                lanes: skeleton.ranges.len() as u32,
+                ..Default::default()
+            };
+            let bufs = [
+                Some(&chunk.track_buf),
+                Some(&chunk.segment_buf),
+                None,
+                Some(&palette),
+                Some(&scratch),
+                Some(&skeleton.f32s),
+                Some(&pose_buf),
+                Some(&skeleton.u32s),
+                None,
+            ];
+            let pbuf = self.params_buffer(params)?;
+            let bind = self.bind(&self.sample_layout, &pbuf, &bufs);
+            jobs.push((
+                Kernel::new(Stage::Joints, chunk.rotations),
+                bind,
+                workgroups(count, false),
+            ));
+        }
+        Ok((
+            GpuPalette {
+                buffer: palette,
+                poses: n,
+                joints: j,
+            },
+            jobs,
+        ))
+    }
+
+    /// Times [`Gpu::joint_matrices`]: `repeats` runs of its dispatches into
+    /// one palette (buffers and bind groups made once), the best kernel
+    /// time from timestamps and the best wall time around submit and wait.
+    ///
+    /// Errors: those of [`Gpu::joint_matrices`].
+    pub fn time_joint_matrices(
+        &self,
+        skeleton: &GpuSkeleton,
+        poses: &[Pose],
+        space: Space,
+        repeats: usize,
+    ) -> Result<GpuTiming> {
+        let (_palette, jobs) = self.joint_jobs(skeleton, poses, space)?;
+        self.time_recorded(repeats, |enc, q| self.record_jobs(enc, &jobs, q))
+    }
+
+    /// Reads a palette back: pose after pose, joint after joint, each the
+    /// top three rows row by row (as [`Skeleton::joint_matrices`]).
+    ///
+    /// Errors: [`Error::Gpu`].
+    pub fn read_palette(&self, palette: &GpuPalette) -> Result<Vec<[f32; 12]>> {
+        let n = palette.poses * palette.joints;
+        let bytes = self.read_buffers(&[(&palette.buffer, (n * 48) as u64)])?;
+        Ok(bytes[0][..n * 48]
+            .chunks_exact(48)
+            .map(|c| {
+                std::array::from_fn(|i| {
+                    f32::from_le_bytes([c[4 * i], c[4 * i + 1], c[4 * i + 2], c[4 * i + 3]])
+                })
+            })
+            .collect())
+    }
+}
