@@ -237,7 +237,8 @@ pub fn exercise_track_bytes(data: &[u8]) {
 /// Imports arbitrary bytes as glTF (strict and normalising); whatever loads
 /// has every channel evaluated at its ends, inside, outside and at NaN,
 /// its tracks packed (positions, rotations and weights) and evaluated on
-/// the CPU mirror with derivatives, and its transform clip posed.
+/// the CPU mirror with derivatives, its transform clip posed, and its
+/// skins' joint matrices computed ([`exercise_skins`]).
 pub fn exercise_gltf(data: &[u8]) {
     for normalize_rotations in [false, true] {
         let opts = crate::gltf::GltfOptions {
@@ -265,6 +266,45 @@ pub fn exercise_gltf(data: &[u8]) {
                     .collect();
                 let _ = std::hint::black_box(crate::cpu::eval::queries(&batch, &qs, true));
             }
+        }
+        exercise_skins(&file);
+    }
+}
+
+/// Every skin of a loaded file as a skeleton, posed under every clip (and
+/// blended with the next) at its ends, inside and outside, looped and
+/// clamped, on the f64 reference and the f32 mirror, in both spaces.
+fn exercise_skins(file: &crate::gltf::GltfFile) {
+    use crate::skeleton::{Blend, Pose, Skeleton, Space, Wrap};
+    for s in 0..file.skins.len() {
+        let Ok(sk) = Skeleton::from_gltf(file, s) else {
+            continue;
+        };
+        let n = sk.clips.len();
+        let mut poses = vec![];
+        for (c, clip) in sk.clips.iter().enumerate() {
+            let (t0, tn) = clip.range;
+            for t in [t0, tn, 0.5 * (t0 + tn), t0 - 1.0, tn + 1.0] {
+                for wrap in [Wrap::Clamp, Wrap::Loop] {
+                    poses.push(Pose::new(c, t, wrap));
+                    poses.push(Pose {
+                        blend: Some(Blend {
+                            clip: (c + 1) % n,
+                            time: t,
+                            weight: 0.5,
+                        }),
+                        ..Pose::new(c, t, wrap)
+                    });
+                }
+            }
+        }
+        for space in [Space::World, Space::Skin] {
+            let _ = std::hint::black_box(sk.joint_matrices_f64(&poses, space));
+            let _ = std::hint::black_box(sk.joint_matrices(
+                &poses,
+                space,
+                crate::cpu::fast::Threads::One,
+            ));
         }
     }
 }

@@ -454,6 +454,10 @@ fn joint_matrices_match_three_js() {
         glb: std::fs::read("examples/skinned.gltf").unwrap(),
     };
     for case in [chain(), quantised(), big(), shared(), example] {
+        // (INBETWEEN_WRITE_SKIN_SEEDS=DIR: the files, as fuzzing seeds)
+        if let Ok(d) = std::env::var("INBETWEEN_WRITE_SKIN_SEEDS") {
+            std::fs::write(Path::new(&d).join(format!("skin-{}", case.name)), &case.glb).unwrap();
+        }
         let ext = if case.glb.starts_with(b"glTF") {
             "glb"
         } else {
@@ -1017,4 +1021,142 @@ fn the_gpu_palette_matches_the_reference() {
         }
     }
     assert_eq!(checked, 2 * 5);
+}
+
+/// `bake-texture`: the EXR read back with the exr crate is the `eval
+/// --joints skin` matrices at the frames' times, texel for texel; the PNG
+/// is within its quantisation step of them; the sidecar says the layout.
+#[test]
+fn bone_textures_hold_the_skinning_matrices() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = chain();
+    let model = dir.path().join("chain.glb");
+    std::fs::write(&model, &case.glb).unwrap();
+    let m = model.to_str().unwrap();
+    let exr_path = dir.path().join("walk.exr");
+    let png_path = dir.path().join("walk.png");
+    common::run_ok(&[
+        "bake-texture",
+        m,
+        "--animation",
+        "walk",
+        "--fps",
+        "24",
+        "-o",
+        exr_path.to_str().unwrap(),
+    ]);
+    let side: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("walk.json")).unwrap()).unwrap();
+    let frames = side["frames"].as_u64().unwrap() as usize;
+    // the walk's keys span [0, 2]: 49 frames at 24 fps, both ends
+    assert_eq!(frames, 49);
+    assert_eq!(side["width"], 18);
+    assert_eq!(side["joints"][0], "j5");
+    let times: Vec<String> = (0..frames)
+        .map(|k| format!("{}", k as f64 / 24.0))
+        .collect();
+    let text = common::run_ok(&[
+        "eval",
+        m,
+        "--animation",
+        "walk",
+        "--joints",
+        "skin",
+        "--at",
+        &times.join(","),
+        "--format",
+        "csv",
+    ]);
+    let want: Vec<Vec<f32>> = text
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .skip(1)
+        .map(|l| l.split(',').skip(1).map(|c| c.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(want.len(), frames);
+    // the EXR, texel for texel
+    use exr::prelude::*;
+    let img = read_first_rgba_layer_from_file(
+        &exr_path,
+        |res, _| vec![[0f32; 4]; res.width() * res.height()],
+        |px: &mut Vec<[f32; 4]>, Vec2(x, y), (r, g, b, a): (f32, f32, f32, f32)| {
+            px[y * 18 + x] = [r, g, b, a]
+        },
+    )
+    .unwrap();
+    let px = &img.layer_data.channel_data.pixels;
+    let mut checked = 0;
+    for (y, row) in want.iter().enumerate() {
+        for x in 0..18 {
+            assert_eq!(
+                px[y * 18 + x][..],
+                row[4 * x..4 * x + 4],
+                "texel ({x}, {y})"
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 18 * 49);
+    // the PNG, within half a step of each entry's range
+    common::run_ok(&[
+        "bake-texture",
+        m,
+        "--animation",
+        "walk",
+        "--fps",
+        "24",
+        "-o",
+        png_path.to_str().unwrap(),
+    ]);
+    let side: Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("walk.json")).unwrap()).unwrap();
+    let ranges: Vec<[f64; 2]> = side["ranges"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| [r[0].as_f64().unwrap(), r[1].as_f64().unwrap()])
+        .collect();
+    assert_eq!(ranges.len(), 12);
+    let dec = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(&png_path).unwrap(),
+    ));
+    let mut reader = dec.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(
+        (info.width, info.height, info.bit_depth),
+        (18, 49, png::BitDepth::Sixteen)
+    );
+    let mut worst = 0.0f64;
+    for (y, row) in want.iter().enumerate() {
+        for (i, &w) in row.iter().enumerate() {
+            let at = 2 * (y * 72 + i);
+            let q = f64::from(u16::from_be_bytes([buf[at], buf[at + 1]]));
+            let [lo, hi] = ranges[i % 12];
+            let step = (hi - lo) / 65535.0;
+            let v = lo + (hi - lo) * q / 65535.0;
+            let e = (v - f64::from(w)).abs();
+            assert!(
+                e <= 0.5 * step + 1e-7,
+                "({i}, {y}): {v} vs {w}, step {step:e}"
+            );
+            worst = worst.max(e / step.max(f64::MIN_POSITIVE));
+        }
+    }
+    println!("png: within {worst:.2} of a step");
+    // a texture of another extension is refused
+    let out = common::bin()
+        .args([
+            "bake-texture",
+            m,
+            "--animation",
+            "walk",
+            "--fps",
+            "24",
+            "-o",
+            "x.tif",
+        ])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("the texture is .exr or .png"));
 }

@@ -14,7 +14,7 @@ pub fn is_gltf(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
 }
 
-fn load(path: &Path, options: GltfOptions) -> Result<GltfFile> {
+pub(super) fn load(path: &Path, options: GltfOptions) -> Result<GltfFile> {
     let f = gltf::load(path, options)?;
     for u in &f.unsupported {
         eprintln!("inbetween: {}: not imported: {u}", path.display());
@@ -28,7 +28,11 @@ fn load(path: &Path, options: GltfOptions) -> Result<GltfFile> {
     Ok(f)
 }
 
-fn pick<'f>(f: &'f GltfFile, path: &Path, name: Option<&str>) -> Result<&'f GltfAnimation> {
+pub(super) fn pick<'f>(
+    f: &'f GltfFile,
+    path: &Path,
+    name: Option<&str>,
+) -> Result<&'f GltfAnimation> {
     let names = || {
         f.animations
             .iter()
@@ -100,7 +104,7 @@ pub fn eval(a: &super::eval::EvalArgs) -> Result<()> {
 }
 
 /// The skin `name` names (by name or index), or the only one.
-fn pick_skin(f: &GltfFile, path: &Path, name: Option<&str>) -> Result<usize> {
+pub(super) fn pick_skin(f: &GltfFile, path: &Path, name: Option<&str>) -> Result<usize> {
     let names = || {
         f.skins
             .iter()

@@ -12,6 +12,7 @@ mod plot;
 mod progress;
 mod render;
 mod table;
+mod texture;
 mod usd;
 mod velocity;
 
@@ -91,6 +92,12 @@ enum Command {
         after_help = "Examples:\n  inbetween bake examples/kochanek-bartels.json -o kb.glb\n  inbetween bake examples/polynomial.json -o poly.gltf --max-error 1e-5\n  inbetween bake examples/walk.json -o walk.glb --profile ease:0.2,0.8"
     )]
     Bake(bake::BakeArgs),
+    /// A skin's skinning matrices for every frame of an animation as a bone
+    /// texture (OpenEXR f32 or 16-bit PNG) and a JSON sidecar.
+    #[command(
+        after_help = "Examples:\n  inbetween bake-texture examples/skinned.gltf --animation wave --fps 30 -o wave.exr\n  inbetween bake-texture model.glb --animation walk --fps 60 -o walk.png --skin hero"
+    )]
+    BakeTexture(texture::TextureArgs),
     /// Print a completion script for a shell (bash, zsh, fish, elvish, powershell).
     #[command(
         after_help = "Example:\n  inbetween completions bash > ~/.local/share/bash-completion/completions/inbetween"
@@ -185,6 +192,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Info(a)) => info::run(&a),
         Some(Command::Bench(a)) => bench::run(&a),
         Some(Command::Bake(a)) => bake::run(&a),
+        Some(Command::BakeTexture(a)) => texture::run(&a),
         Some(Command::Completions { shell }) => {
             let mut cmd = <Cli as clap::CommandFactory>::command();
             let mut buf = vec![];
