@@ -142,19 +142,7 @@ fn joints(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     let nodes = params.samples;
     let g0 = 3u * nodes * i;
     for (var k = 0u; k < nodes; k++) {
-        var x = local(p.clip, k, p.t_hi, p.t_lo, nodes);
-        if p.blend_clip != NONE {
-            x = blend(x, local(p.blend_clip, k, p.b_hi, p.b_lo, nodes), p.weight);
-        }
-        var m = compose(x);
-        let parent = skel_u32[k].x;
-        if parent != NONE {
-            let q = g0 + 3u * parent;
-            m = mul(Rows(out_deriv[q], out_deriv[q + 1u], out_deriv[q + 2u]), m);
-        }
-        out_deriv[g0 + 3u * k] = m.r0;
-        out_deriv[g0 + 3u * k + 1u] = m.r1;
-        out_deriv[g0 + 3u * k + 2u] = m.r2;
+        node_global(p, g0, k, nodes);
     }
     let joints = params.base;
     let first_joint = nodes * (1u + params.lanes);
@@ -171,4 +159,65 @@ fn joints(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
         out_value[o + 1u] = m.r1;
         out_value[o + 2u] = m.r2;
     }
+}
+
+// One node's global in a pose: its local transform (blended), after its
+// parent's global (the globals of this dispatch's pose p at 3 nodes p).
+fn node_global(p: SkeletonPose, g0: u32, k: u32, nodes: u32) {
+    var x = local(p.clip, k, p.t_hi, p.t_lo, nodes);
+    if p.blend_clip != NONE {
+        x = blend(x, local(p.blend_clip, k, p.b_hi, p.b_lo, nodes), p.weight);
+    }
+    var m = compose(x);
+    let parent = skel_u32[k].x;
+    if parent != NONE {
+        let q = g0 + 3u * parent;
+        m = mul(Rows(out_deriv[q], out_deriv[q + 1u], out_deriv[q + 2u]), m);
+    }
+    out_deriv[g0 + 3u * k] = m.r0;
+    out_deriv[g0 + 3u * k + 1u] = m.r1;
+    out_deriv[g0 + 3u * k + 2u] = m.r2;
+}
+
+// The same poses one depth level at a time (src/gpu/skeleton.rs
+// Hierarchy::Levels): one invocation per pose and node of the level, each
+// reading its parent's global, which the level before wrote. params.base:
+// the level's nodes; params.flags: where its list of nodes starts in
+// skel_u32 (after the joints).
+@compute @workgroup_size(64)
+fn joints_level(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = flat_index(gid, groups);
+    if i >= params.count {
+        return;
+    }
+    let local_pose = i / params.base;
+    let k = skel_u32[params.flags + i % params.base].x;
+    let nodes = params.samples;
+    node_global(poses[params.first + local_pose], 3u * nodes * local_pose, k, nodes);
+}
+
+// Each joint of this dispatch's poses from the globals the levels wrote:
+// one invocation per pose and joint. params.base: joints; params.flags:
+// 1 for skinning matrices.
+@compute @workgroup_size(64)
+fn joints_out(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = flat_index(gid, groups);
+    if i >= params.count {
+        return;
+    }
+    let joints = params.base;
+    let local_pose = i / joints;
+    let j = i % joints;
+    let nodes = params.samples;
+    let k = skel_u32[nodes * (1u + params.lanes) + j].x;
+    let q = 3u * nodes * local_pose + 3u * k;
+    var m = Rows(out_deriv[q], out_deriv[q + 1u], out_deriv[q + 2u]);
+    if (params.flags & 1u) != 0u {
+        let b = 3u * nodes + 3u * j;
+        m = mul(m, Rows(skel_f32[b], skel_f32[b + 1u], skel_f32[b + 2u]));
+    }
+    let o = 3u * (joints * (params.first + local_pose) + j);
+    out_value[o] = m.r0;
+    out_value[o + 1u] = m.r1;
+    out_value[o + 2u] = m.r2;
 }

@@ -7,6 +7,7 @@ mod common;
 use common::rig::{Bin, f};
 use inbetween::cpu::fast::Threads;
 use inbetween::gltf::{self, GltfFile, GltfOptions};
+use inbetween::gpu::Hierarchy;
 use inbetween::skeleton::{Blend, Pose, Skeleton, Space, Wrap};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -986,6 +987,14 @@ fn the_gpu_palette_matches_the_reference() {
                 let got = g
                     .read_palette(&g.joint_matrices(&up, &poses, space).unwrap())
                     .unwrap();
+                // both ways of composing the hierarchy: the same bits
+                let levels = g
+                    .read_palette(
+                        &g.joint_matrices_with(&up, &poses, space, Hierarchy::Levels)
+                            .unwrap(),
+                    )
+                    .unwrap();
+                assert_eq!(levels, got, "{}: levels", case.name);
                 assert_eq!(got.len(), want.len());
                 let ext = want
                     .iter()

@@ -28,7 +28,7 @@ mod sample;
 mod skeleton;
 pub use arclen::SERIAL_ENTRIES;
 pub use sample::TrackSampler;
-pub use skeleton::{GpuPalette, GpuSkeleton};
+pub use skeleton::{GpuPalette, GpuSkeleton, Hierarchy};
 pub mod shaders;
 mod timing;
 pub(crate) mod wait;
@@ -82,10 +82,14 @@ pub(crate) enum Stage {
     CrowdParticles,
     /// Joint matrices, one invocation per pose.
     Joints,
+    /// Joint matrices: one depth level of the nodes' globals.
+    JointsLevel,
+    /// Joint matrices: the joints from the nodes' globals.
+    JointsOut,
 }
 
 impl Stage {
-    const ALL: [Stage; 11] = [
+    const ALL: [Stage; 13] = [
         Stage::Grid,
         Stage::GridLanes,
         Stage::StoreOnly,
@@ -97,6 +101,8 @@ impl Stage {
         Stage::Crowd,
         Stage::CrowdParticles,
         Stage::Joints,
+        Stage::JointsLevel,
+        Stage::JointsOut,
     ];
 
     fn entry(self) -> &'static str {
@@ -112,6 +118,8 @@ impl Stage {
             Stage::Crowd => "crowd",
             Stage::CrowdParticles => "crowd_particles",
             Stage::Joints => "joints",
+            Stage::JointsLevel => "joints_level",
+            Stage::JointsOut => "joints_out",
         }
     }
 
@@ -122,16 +130,19 @@ impl Stage {
             Stage::Curves => "bezier.wgsl",
             Stage::Tables | Stage::TablesSerial => "arclen.wgsl",
             Stage::Sample | Stage::Crowd | Stage::CrowdParticles => "sample.wgsl",
-            Stage::Joints => "skeleton.wgsl",
+            Stage::Joints | Stage::JointsLevel | Stage::JointsOut => "skeleton.wgsl",
         }
     }
 
     /// The bind group layout its pipeline is made with.
     fn bindings(self) -> &'static [(u32, crate::packed::layout::Slot)] {
         match self {
-            Stage::Sample | Stage::Crowd | Stage::CrowdParticles | Stage::Joints => {
-                &crate::packed::layout::SAMPLE_BINDINGS
-            }
+            Stage::Sample
+            | Stage::Crowd
+            | Stage::CrowdParticles
+            | Stage::Joints
+            | Stage::JointsLevel
+            | Stage::JointsOut => &crate::packed::layout::SAMPLE_BINDINGS,
             _ => &crate::packed::layout::STAGE_BINDINGS,
         }
     }

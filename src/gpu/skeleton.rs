@@ -14,6 +14,20 @@ pub struct GpuSkeleton {
     nodes: usize,
     joints: usize,
     ranges: Vec<(f64, f64)>,
+    /// Each depth level's nodes: where their list starts in `u32s` and
+    /// how many.
+    levels: Vec<(u32, u32)>,
+}
+
+/// How the GPU composes the hierarchy ([`Gpu::joint_matrices_with`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Hierarchy {
+    /// One invocation per pose walks the nodes parents first (one
+    /// dispatch).
+    Walk,
+    /// One dispatch per depth level, an invocation per pose and node of
+    /// the level, then one per pose and joint for the joints.
+    Levels,
 }
 
 impl GpuSkeleton {
@@ -103,6 +117,24 @@ impl Gpu {
             }
         }
         u.extend(p.joints.iter().map(|&k| [k as u32, 0, 0, 0]));
+        // each depth level's nodes, root level first
+        let mut depth = vec![0usize; nodes];
+        for k in 0..nodes {
+            if let Some(q) = p.parents[k] {
+                depth[k] = depth[q] + 1;
+            }
+        }
+        let deepest = depth.iter().copied().max().unwrap_or(0);
+        let mut levels = vec![];
+        for d in 0..=deepest {
+            let start = u.len() as u32;
+            u.extend(
+                (0..nodes)
+                    .filter(|&k| depth[k] == d)
+                    .map(|k| [k as u32, 0, 0, 0]),
+            );
+            levels.push((start, u.len() as u32 - start));
+        }
         // (a binding is never empty)
         f.push([0.0; 4]);
         let storage = wgpu::BufferUsages::STORAGE;
@@ -113,6 +145,7 @@ impl Gpu {
             nodes,
             joints,
             ranges: p.ranges,
+            levels: if nodes == 0 { vec![] } else { levels },
         })
     }
 
@@ -132,7 +165,21 @@ impl Gpu {
         poses: &[Pose],
         space: Space,
     ) -> Result<GpuPalette> {
-        let (palette, jobs) = self.joint_jobs(skeleton, poses, space)?;
+        self.joint_matrices_with(skeleton, poses, space, Hierarchy::Walk)
+    }
+
+    /// [`Gpu::joint_matrices`] with the hierarchy composed as `hierarchy`
+    /// says (the same matrices, bit for bit: the same operations per node).
+    ///
+    /// Errors: those of [`Gpu::joint_matrices`].
+    pub fn joint_matrices_with(
+        &self,
+        skeleton: &GpuSkeleton,
+        poses: &[Pose],
+        space: Space,
+        hierarchy: Hierarchy,
+    ) -> Result<GpuPalette> {
+        let (palette, jobs) = self.joint_jobs(skeleton, poses, space, hierarchy)?;
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.record_jobs(&mut enc, &jobs, None)?;
         self.submit(enc)?;
@@ -147,6 +194,7 @@ impl Gpu {
         skeleton: &GpuSkeleton,
         poses: &[Pose],
         space: Space,
+        hierarchy: Hierarchy,
     ) -> Result<(GpuPalette, Vec<(Kernel, wgpu::BindGroup, [u32; 2])>)> {
         crate::skeleton::check_poses(poses, skeleton.ranges.len())?;
         let packed: Vec<PackedPose> = poses
@@ -184,7 +232,19 @@ impl Gpu {
         let palette = self.buffer("joint palette", bytes.max(48), usage)?;
         // the globals of one dispatch's poses, reused by the next
         let per = (max / (48 * k.max(1) as u64)).max(1) as usize;
-        let per = per.min(self.limits.max_queries).max(1);
+        // (each dispatch's invocations within the limit: with levels, a
+        // pose's widest level or its joints)
+        let widest = match hierarchy {
+            Hierarchy::Walk => 1,
+            Hierarchy::Levels => skeleton
+                .levels
+                .iter()
+                .map(|l| l.1 as usize)
+                .max()
+                .unwrap_or(1)
+                .max(j),
+        };
+        let per = per.min(self.limits.max_queries / widest.max(1)).max(1);
         let scratch = self.buffer(
             "node globals",
             (48 * k.max(1) * per.min(n.max(1))) as u64,
@@ -193,8 +253,9 @@ impl Gpu {
         let pose_buf = self.storage_of("poses", &packed)?;
         let chunk = &skeleton.batch.chunks[0];
         let mut jobs = vec![];
+        let rot = chunk.rotations;
         for (first, count) in pieces(n, per) {
-            let params = PackedParams {
+            let base = PackedParams {
                 count: count as u32,
                 first: first as u32,
                 samples: k as u32,
@@ -203,24 +264,44 @@ impl Gpu {
                 lanes: skeleton.ranges.len() as u32,
                 ..Default::default()
             };
-            let bufs = [
-                Some(&chunk.track_buf),
-                Some(&chunk.segment_buf),
-                None,
-                Some(&palette),
-                Some(&scratch),
-                Some(&skeleton.f32s),
-                Some(&pose_buf),
-                Some(&skeleton.u32s),
-                None,
-            ];
-            let pbuf = self.params_buffer(params)?;
-            let bind = self.bind(&self.sample_layout, &pbuf, &bufs);
-            jobs.push((
-                Kernel::new(Stage::Joints, chunk.rotations),
-                bind,
-                workgroups(count, false),
-            ));
+            let mut job = |kernel: Kernel, params: PackedParams, threads: usize| -> Result<()> {
+                let bufs = [
+                    Some(&chunk.track_buf),
+                    Some(&chunk.segment_buf),
+                    None,
+                    Some(&palette),
+                    Some(&scratch),
+                    Some(&skeleton.f32s),
+                    Some(&pose_buf),
+                    Some(&skeleton.u32s),
+                    None,
+                ];
+                let pbuf = self.params_buffer(params)?;
+                let bind = self.bind(&self.sample_layout, &pbuf, &bufs);
+                jobs.push((kernel, bind, workgroups(threads, false)));
+                Ok(())
+            };
+            match hierarchy {
+                Hierarchy::Walk => job(Kernel::new(Stage::Joints, rot), base, count)?,
+                Hierarchy::Levels => {
+                    for &(start, len) in &skeleton.levels {
+                        let threads = count * len as usize;
+                        let params = PackedParams {
+                            count: threads as u32,
+                            base: len,
+                            flags: start,
+                            ..base
+                        };
+                        job(Kernel::new(Stage::JointsLevel, rot), params, threads)?;
+                    }
+                    let threads = count * j;
+                    let params = PackedParams {
+                        count: threads as u32,
+                        ..base
+                    };
+                    job(Kernel::new(Stage::JointsOut, rot), params, threads)?;
+                }
+            }
         }
         Ok((
             GpuPalette {
@@ -241,10 +322,10 @@ impl Gpu {
         &self,
         skeleton: &GpuSkeleton,
         poses: &[Pose],
-        space: Space,
+        (space, hierarchy): (Space, Hierarchy),
         repeats: usize,
     ) -> Result<GpuTiming> {
-        let (_palette, jobs) = self.joint_jobs(skeleton, poses, space)?;
+        let (_palette, jobs) = self.joint_jobs(skeleton, poses, space, hierarchy)?;
         self.time_recorded(repeats, |enc, q| self.record_jobs(enc, &jobs, q))
     }
 

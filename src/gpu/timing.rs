@@ -61,11 +61,16 @@ impl Gpu {
         qs: Option<&wgpu::QuerySet>,
     ) -> Result<()> {
         for (i, (kernel, bind, groups)) in jobs.iter().enumerate() {
-            let ts = qs.map(|q| wgpu::ComputePassTimestampWrites {
-                query_set: q,
-                beginning_of_pass_write_index: (i == 0).then_some(0),
-                end_of_pass_write_index: (i + 1 == jobs.len()).then_some(1),
-            });
+            // (a pass between the first and the last writes no timestamp:
+            // wgpu refuses timestamp writes with neither index)
+            let (first, last) = (i == 0, i + 1 == jobs.len());
+            let ts = qs
+                .filter(|_| first || last)
+                .map(|q| wgpu::ComputePassTimestampWrites {
+                    query_set: q,
+                    beginning_of_pass_write_index: first.then_some(0),
+                    end_of_pass_write_index: last.then_some(1),
+                });
             Self::record(enc, self.pipeline(*kernel)?, bind, *groups, ts);
         }
         Ok(())

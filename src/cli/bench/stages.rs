@@ -395,6 +395,7 @@ pub(super) fn rotations(b: &mut Bench) -> Result<()> {
 /// reference, the f32 mirror on one thread and all, the GPU kernel and a
 /// new palette read back. An evaluation is one joint matrix (48 bytes).
 pub(super) fn skeleton(b: &mut Bench) -> Result<()> {
+    use inbetween::gpu::Hierarchy;
     use inbetween::skeleton::Space;
     let Bench {
         quick,
@@ -442,41 +443,71 @@ pub(super) fn skeleton(b: &mut Bench) -> Result<()> {
                 .note(note.clone()),
         );
     }
+    // the hierarchy alone: the same poses on clips without tracks (every
+    // node at its rest pose: the blend, T · R · S and the products remain)
+    let mut bare = sk.clone();
+    for c in &mut bare.clips {
+        for ch in &mut c.channels {
+            *ch = Default::default();
+        }
+    }
+    let bare = bare.packed()?;
+    let s = best(3, || {
+        black_box(
+            bare.joint_matrices(&poses, Space::Skin, Threads::One)
+                .expect("poses"),
+        );
+    });
+    rows.push(
+        Row::new(
+            group,
+            "cpu mirror (f32, 1 thread), no tracks: the hierarchy alone",
+            evals,
+            s,
+            48.0,
+        )
+        .note(note.clone()),
+    );
     if let Ok(g) = gpu {
         let up = g.upload_skeleton(&sk)?;
-        let t = g.time_joint_matrices(&up, &poses, Space::Skin, 5)?;
-        // (a timestamp span under a tenth of the wall time is not the
-        // kernel's: lavapipe's, for this kernel, is)
-        let mut wall_note = String::new();
-        match t.kernel_s {
-            Some(k) if k >= 0.1 * t.wall_s => {
-                rows.push(
-                    Row::new(
-                        group,
-                        "gpu kernel, a walk per pose (kernel)",
-                        evals,
-                        k,
-                        48.0,
-                    )
-                    .note(note.clone()),
-                );
+        for (h, what) in [
+            (Hierarchy::Walk, "a walk per pose"),
+            (Hierarchy::Levels, "a dispatch per depth level"),
+        ] {
+            let t = g.time_joint_matrices(&up, &poses, (Space::Skin, h), 5)?;
+            // (a timestamp span under a tenth of the wall time is not the
+            // kernel's: lavapipe's, for this kernel, is)
+            let mut wall_note = String::new();
+            match t.kernel_s {
+                Some(k) if k >= 0.1 * t.wall_s => {
+                    rows.push(
+                        Row::new(
+                            group,
+                            format!("gpu kernel, {what} (kernel)"),
+                            evals,
+                            k,
+                            48.0,
+                        )
+                        .note(note.clone()),
+                    );
+                }
+                Some(k) => {
+                    wall_note =
+                        format!("timestamps span {k:.2e} s, under a tenth of this: not reported");
+                }
+                None => {}
             }
-            Some(k) => {
-                wall_note =
-                    format!("timestamps span {k:.2e} s, under a tenth of this: not reported");
-            }
-            None => {}
+            rows.push(
+                Row::new(
+                    group,
+                    format!("gpu dispatch, {what} (wall, submit to done)"),
+                    evals,
+                    t.wall_s,
+                    48.0,
+                )
+                .note(wall_note),
+            );
         }
-        rows.push(
-            Row::new(
-                group,
-                "gpu dispatch, a walk per pose (wall, submit to done)",
-                evals,
-                t.wall_s,
-                48.0,
-            )
-            .note(wall_note),
-        );
         let s = best(3, || {
             black_box(
                 g.read_palette(&g.joint_matrices(&up, &poses, Space::Skin).expect("poses"))
