@@ -563,7 +563,14 @@ impl PackedSkeleton {
         let (rt, rr, rs) = self.rest[k];
         let at = |track: u32| -> Result<glam::Vec4> {
             let q = self.batch.pack_query(0, Query { track, t })?;
-            Ok(crate::cpu::eval::query_sample(&self.batch.tracks, &self.batch.segments, &q).value)
+            let b = &self.batch;
+            Ok(crate::cpu::eval::eval_track_value(
+                &b.tracks,
+                &b.segments,
+                q.track as usize,
+                q.t_hi,
+                q.t_lo,
+            ))
         };
         Ok((
             match ti {

@@ -257,3 +257,61 @@ fn tables_walked_along_the_segments_equal_searched_ones_bit_for_bit() {
         assert!(!same(&moved[..]), "K = {k}: a moved key changes a table");
     }
 }
+
+/// The value-only evaluation (skeletons' poses) gives the values the full
+/// one gives, on rotation tracks of every kind and on cubic tracks, inside
+/// the keys and past both ends; a wrong segment (the next one's) does not
+/// (negative control).
+#[test]
+fn value_only_evaluation_is_the_full_evaluations_value() {
+    use inbetween::cpu::eval::{eval_track, eval_track_value};
+    use inbetween::rotation::{RotationInterpolation, RotationTrack};
+    let mut b = Batch::new();
+    for interp in all_interpolations()
+        .into_iter()
+        .filter(|i| i.is_piecewise())
+    {
+        for t in inbetween::workloads::tracks(4, 6, interp, 3) {
+            b.push(&t).unwrap();
+        }
+    }
+    for r in inbetween::workloads::squad_tracks(6, 5) {
+        for kind in [
+            RotationInterpolation::Slerp,
+            RotationInterpolation::Nlerp,
+            RotationInterpolation::Squad,
+            RotationInterpolation::Step,
+        ] {
+            let keys = r.keys().to_vec();
+            b.push_rotation(&RotationTrack::new("r", keys, kind).unwrap())
+                .unwrap();
+        }
+    }
+    let mut r = rng(41);
+    let (mut checked, mut moved) = (0, 0);
+    for ti in 0..b.len() {
+        let info = b.info[ti];
+        for _ in 0..50 {
+            let t = r.random_range(info.t0 - 1.0..info.tn + 1.0);
+            let q = b
+                .pack_query(
+                    0,
+                    Query {
+                        track: ti as u32,
+                        t,
+                    },
+                )
+                .unwrap();
+            let full = eval_track(&b.tracks, &b.segments, ti, q.t_hi, q.t_lo).value;
+            let value = eval_track_value(&b.tracks, &b.segments, ti, q.t_hi, q.t_lo);
+            assert_eq!(value, full, "track {ti} at {t}");
+            let later = eval_track_value(&b.tracks, &b.segments, ti, q.t_hi + 0.37, q.t_lo);
+            moved += usize::from(later != full);
+            checked += 1;
+        }
+    }
+    assert!(
+        checked > 1000 && moved > checked / 2,
+        "{moved} of {checked}"
+    );
+}

@@ -191,6 +191,34 @@ pub fn eval_track(
     q_hi: f32,
     q_lo: f32,
 ) -> Sample {
+    eval_track_by(tracks, segments, ti, (q_hi, q_lo), segment_eval)
+}
+
+/// [`eval_track`]'s value alone, for callers that need no derivative (a
+/// skeleton's poses): inside the keys a rotation segment by the same
+/// formulas in plain f32 (no dual numbers), any other by its Bernstein sum.
+/// The same value as [`eval_track`]'s, bit for bit (a rotation's
+/// operations are those of the dual numbers' value parts; tested on every
+/// piecewise interpolant and rotation kind).
+pub fn eval_track_value(
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
+    ti: usize,
+    q_hi: f32,
+    q_lo: f32,
+) -> Vec4 {
+    eval_track_by(tracks, segments, ti, (q_hi, q_lo), segment_value).value
+}
+
+/// [`eval_track`] with `seg` evaluating the segment that holds the time.
+#[inline(always)]
+fn eval_track_by(
+    tracks: &[PackedTrack],
+    segments: &[PackedSegment],
+    ti: usize,
+    (q_hi, q_lo): (f32, f32),
+    seg: impl Fn(&PackedTrack, &PackedSegment, f32) -> Sample,
+) -> Sample {
     let tr = &tracks[ti];
     let zero = Vec4::ZERO;
     let start = Vec4::from_array(tr.start_value);
@@ -218,7 +246,40 @@ pub fn eval_track(
     let lo = find_segment(tr, segments, q_hi, q_lo);
     let s = &segments[lo];
     let u = (time_diff(q_hi, q_lo, s.t_hi, s.t_lo) * s.inv_dt).clamp(0.0, 1.0);
-    segment_eval(tr, s, u)
+    seg(tr, s, u)
+}
+
+/// The value of segment `s` of track `tr` at `u` (derivative zero): a
+/// step's key, a rotation by [`crate::rotation::eval_generic`] in f32, a
+/// cubic by its Bernstein sum.
+#[inline]
+fn segment_value(tr: &PackedTrack, s: &PackedSegment, u: f32) -> Sample {
+    use crate::rotation::{RotationInterpolation as R, eval_generic};
+    let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
+    let value = if tr.flags & TRACK_STEP != 0 {
+        Vec4::from_array(s.x0)
+    } else if kind != 0 {
+        let interpolation = match kind {
+            ROT_SLERP => R::Slerp,
+            ROT_NLERP => R::Nlerp,
+            ROT_SQUAD => R::Squad,
+            _ => R::CubicSpline,
+        };
+        Vec4::from_array(eval_generic(interpolation, &[s.x0, s.x1, s.x2, s.x3], u))
+    } else {
+        let (x0, x1, x2, x3) = (
+            Vec4::from_array(s.x0),
+            Vec4::from_array(s.x1),
+            Vec4::from_array(s.x2),
+            Vec4::from_array(s.x3),
+        );
+        let v = 1.0 - u;
+        x0 * (v * v * v) + x1 * (3.0 * v * v * u) + x2 * (3.0 * v * u * u) + x3 * (u * u * u)
+    };
+    Sample {
+        value,
+        deriv: Vec4::ZERO,
+    }
 }
 
 /// WGSL `segment_eval`: segment `s` of track `tr` at `u` in [0, 1],
