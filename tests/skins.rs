@@ -1030,6 +1030,16 @@ fn the_gpu_palette_matches_the_reference() {
         }
     }
     assert_eq!(checked, 2 * 5);
+    // no poses: an empty palette; a bad pose: the CPU engines' error
+    let sk = Skeleton::from_gltf(&import(&chain().glb), 0).unwrap();
+    let up = g.upload_skeleton(&sk).unwrap();
+    let empty = g.joint_matrices(&up, &[], Space::Skin).unwrap();
+    assert!(g.read_palette(&empty).unwrap().is_empty());
+    let e = g
+        .joint_matrices(&up, &[Pose::new(5, 0.0, Wrap::Loop)], Space::Skin)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("pose 0: clip 5 of 2"), "{e}");
 }
 
 /// `bake-texture`: the EXR read back with the exr crate is the `eval

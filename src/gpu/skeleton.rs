@@ -335,6 +335,9 @@ impl Gpu {
     /// Errors: [`Error::Gpu`].
     pub fn read_palette(&self, palette: &GpuPalette) -> Result<Vec<[f32; 12]>> {
         let n = palette.poses * palette.joints;
+        if n == 0 {
+            return Ok(vec![]);
+        }
         let bytes = self.read_buffers(&[(&palette.buffer, (n * 48) as u64)])?;
         Ok(bytes[0][..n * 48]
             .chunks_exact(48)
