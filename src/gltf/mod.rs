@@ -544,11 +544,12 @@ pub fn from_slice(
         })
         .collect();
     let skins = skin::skins(doc, &buffers, &parents).map_err(|m| gltf_error(label, m, None))?;
-    let (skinned, skin_notices) =
+    let (skinned, skin_notices, not_read) =
         skin::skinned(doc, &buffers, &skins).map_err(|m| gltf_error(label, m, None))?;
     for n in skin_notices {
         tolerate(n)?;
     }
+    unsupported.extend(not_read);
     let mut animations = vec![];
     for a in doc.animations() {
         let aname = a

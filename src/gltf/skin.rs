@@ -214,16 +214,19 @@ pub(super) fn skins(
 /// non-zero weight.
 pub const WEIGHT_TOLERANCE: f64 = 2e-7;
 
-/// Every skinned primitive of every node that has a skin and a mesh, and
-/// what the specification forbids but players accept (for the caller's
-/// notices, or the error of `strict`). Errors name the node, mesh,
-/// primitive and accessor.
+/// Every skinned primitive of every node that has a skin and a mesh; what
+/// the specification forbids but players accept (for the caller's
+/// notices, or the error of `strict`); and what is not read (a primitive
+/// without positions, which the specification lets a client skip). Errors
+/// name the node, mesh, primitive and accessor.
+#[allow(clippy::type_complexity)]
 pub(super) fn skinned(
     doc: &::gltf::Document,
     buffers: &[Vec<u8>],
     skins: &[GltfSkin],
-) -> Result<(Vec<SkinnedPrimitive>, Vec<String>), String> {
+) -> Result<(Vec<SkinnedPrimitive>, Vec<String>, Vec<String>), String> {
     let mut out = vec![];
+    let mut skipped = vec![];
     let mut notices = vec![];
     let mut tolerate = |what: String| -> Result<(), String> {
         notices.push(what);
@@ -262,7 +265,10 @@ pub(super) fn skinned(
                     .collect())
             };
             let Some(pos) = p.get(&::gltf::Semantic::Positions) else {
-                return Err(format!("{here}: a skinned primitive without POSITION"));
+                // (the specification lets a client skip a primitive without
+                // positions; the gltf crate's validation refuses one first)
+                skipped.push(format!("{here}: a skinned primitive without POSITION"));
+                continue;
             };
             let positions = read_vec3(&pos, "POSITION")?;
             let normals = match p.get(&::gltf::Semantic::Normals) {
@@ -313,7 +319,7 @@ pub(super) fn skinned(
             });
         }
     }
-    Ok((out, notices))
+    Ok((out, notices, skipped))
 }
 
 /// The component type of each `WEIGHTS_n` of `p`, in order.

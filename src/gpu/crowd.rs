@@ -788,7 +788,8 @@ fn lane_starts(crowd: &Crowd, tracks: usize) -> (&[f32], Vec<usize>) {
     let (values, starts) = crowd.lane_corrections();
     let mut all = starts.to_vec();
     let end = all.last().copied().unwrap_or(0);
-    all.resize(tracks.max(all.len() - 1) + 1, end);
+    let len = all.len().max(tracks + 1);
+    all.resize(len, end);
     (values, all)
 }
 
