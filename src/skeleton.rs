@@ -405,7 +405,7 @@ impl Skeleton {
         space: Space,
         threads: Threads,
     ) -> Result<Vec<[f32; 12]>> {
-        check_poses(poses, self.clips.len())?;
+        // (the packed skeleton checks the poses)
         self.packed()?.joint_matrices(poses, space, threads)
     }
 }

@@ -50,19 +50,25 @@ pub fn bezier_eval(s: &PackedSegment, u: f32) -> Sample {
     Sample { value, deriv }
 }
 
-/// WGSL `rotation_eval`: the rotation segment at `u` (the same formulas,
-/// [`crate::rotation::eval_generic`], over f32 dual numbers): the unit
-/// quaternion and the world-frame angular velocity per unit of `u`.
-pub fn rotation_eval(s: &PackedSegment, u: f32, kind: u32) -> Sample {
-    use crate::rotation::{Dual, RotationInterpolation as R, conj, eval_generic, qmul};
-    let interpolation = match kind {
+/// The rotation interpolant of a packed track's `ROT_*` kind.
+#[inline]
+fn rotation_kind(kind: u32) -> crate::rotation::RotationInterpolation {
+    use crate::rotation::RotationInterpolation as R;
+    match kind {
         ROT_SLERP => R::Slerp,
         ROT_NLERP => R::Nlerp,
         ROT_SQUAD => R::Squad,
         _ => R::CubicSpline,
-    };
+    }
+}
+
+/// WGSL `rotation_eval`: the rotation segment at `u` (the same formulas,
+/// [`crate::rotation::eval_generic`], over f32 dual numbers): the unit
+/// quaternion and the world-frame angular velocity per unit of `u`.
+pub fn rotation_eval(s: &PackedSegment, u: f32, kind: u32) -> Sample {
+    use crate::rotation::{Dual, conj, eval_generic, qmul};
     let x = [s.x0, s.x1, s.x2, s.x3].map(|v| v.map(Dual::constant));
-    let q = eval_generic(interpolation, &x, Dual::var(u));
+    let q = eval_generic(rotation_kind(kind), &x, Dual::var(u));
     let (v, d) = (q.map(|c| c.v), q.map(|c| c.d));
     let w = qmul(d, conj(v));
     Sample {
@@ -254,27 +260,14 @@ fn eval_track_by(
 /// cubic by its Bernstein sum.
 #[inline]
 fn segment_value(tr: &PackedTrack, s: &PackedSegment, u: f32) -> Sample {
-    use crate::rotation::{RotationInterpolation as R, eval_generic};
     let kind = (tr.flags >> ROT_SHIFT) & ROT_MASK;
     let value = if tr.flags & TRACK_STEP != 0 {
         Vec4::from_array(s.x0)
     } else if kind != 0 {
-        let interpolation = match kind {
-            ROT_SLERP => R::Slerp,
-            ROT_NLERP => R::Nlerp,
-            ROT_SQUAD => R::Squad,
-            _ => R::CubicSpline,
-        };
-        Vec4::from_array(eval_generic(interpolation, &[s.x0, s.x1, s.x2, s.x3], u))
+        let x = [s.x0, s.x1, s.x2, s.x3];
+        Vec4::from_array(crate::rotation::eval_generic(rotation_kind(kind), &x, u))
     } else {
-        let (x0, x1, x2, x3) = (
-            Vec4::from_array(s.x0),
-            Vec4::from_array(s.x1),
-            Vec4::from_array(s.x2),
-            Vec4::from_array(s.x3),
-        );
-        let v = 1.0 - u;
-        x0 * (v * v * v) + x1 * (3.0 * v * v * u) + x2 * (3.0 * v * u * u) + x3 * (u * u * u)
+        bezier_eval(s, u).value
     };
     Sample {
         value,
