@@ -491,11 +491,17 @@ fn since_start(a: Agent) -> vec2<f32> {
 // periods are taken off in two-float before dividing, so an agent looping
 // for hours keeps its phase to about 1e-6 of a period.
 fn agent_tau(a: Agent) -> vec2<f32> {
+    return agent_leg(a).xy;
+}
+
+// agent_tau and the whole legs walked before this one (passes of a loop,
+// legs of a ping-pong; 0 for once). Mirror: src/cpu/sample.rs agent_leg.
+fn agent_leg(a: Agent) -> vec3<f32> {
     let since = since_start(a);
     let s = since.x;
     let lo = since.y;
     if a.loop_mode == LOOP_ONCE || a.loop_mode == LOOP_LIFE {
-        return vec2<f32>(clamp((s + lo) * a.inv_duration, 0.0, 1.0), 1.0);
+        return vec3<f32>(clamp((s + lo) * a.inv_duration, 0.0, 1.0), 1.0, 0.0);
     }
     let n = floor((s + lo) * a.inv_duration);
     let r = ((s - n * a.duration_hi) + lo) - n * a.duration_lo;
@@ -503,9 +509,9 @@ fn agent_tau(a: Agent) -> vec2<f32> {
     let m = n + floor(v);
     let x = v - floor(v);
     if a.loop_mode == LOOP_PING_PONG && m - 2.0 * floor(m * 0.5) != 0.0 {
-        return vec2<f32>(1.0 - x, -1.0);
+        return vec3<f32>(1.0 - x, -1.0, m);
     }
-    return vec2<f32>(x, 1.0);
+    return vec3<f32>(x, 1.0, m);
 }
 
 // An agent's motion at the frame time: its tau (and direction sign), and
@@ -557,6 +563,46 @@ fn crowd(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     let slot = agent_slot(i, a);
     out_value[2u * slot] = m.position;
     out_value[2u * slot + 1u] = m.heading;
+}
+
+// The same for a crowd of characters (src/crowd/characters.rs): instances
+// of three vec4s, position, heading and gait = (phase, rate, 0, 0): the
+// phase of the character's clip (the distance walked over its stride, in
+// cycles, in [0, 1]) and its rate (cycles per second: the agent's speed
+// over its stride). The agent's attr_first and attr_mask hold its cycles
+// per leg (its lane's length over its stride) as a two-float whose high
+// part has 8 significant bits (split_short: legs · hi is exact below 2^16
+// legs). Mirror: src/crowd/characters.rs CrowdCharacters::gait_f32.
+@compute @workgroup_size(64)
+fn crowd_characters(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = flat_index(gid, groups);
+    if i >= params.count {
+        return;
+    }
+    let a = agents[i];
+    let m = agent_motion(a);
+    let o = 3u * agent_slot(i, a);
+    out_value[o] = m.position;
+    out_value[o + 1u] = m.heading;
+    out_value[o + 2u] = agent_gait(a);
+}
+
+fn agent_gait(a: Agent) -> vec4<f32> {
+    let leg = agent_leg(a);
+    let sd = sigma(profile_at(a.profile), leg.x);
+    var within = sd.x;
+    if leg.y < 0.0 {
+        within = 1.0 - sd.x;
+    }
+    let c_hi = bitcast<f32>(a.attr_first);
+    let c_lo = bitcast<f32>(a.attr_mask);
+    let k = leg.z * c_hi;
+    let w = (k - floor(k)) + (leg.z * c_lo + within * c_lo) + within * c_hi;
+    var rate = sd.y * (c_hi + c_lo) * a.inv_duration;
+    if a.loop_mode == LOOP_ONCE && (leg.x <= 0.0 || leg.x >= 1.0) {
+        rate = 0.0;
+    }
+    return vec4<f32>(w - floor(w), rate, 0.0, 0.0);
 }
 
 // The same for a crowd with particles: instances of frame.stride vec4s

@@ -5,6 +5,11 @@
 // Prepended at load time: shared/types.wgsl, shared/rotation.wgsl,
 // shared/track.wgsl, shared/output.wgsl.
 //
+// Characters (src/crowd/characters.rs, src/gpu/characters.rs): the
+// `characters` entry poses and places each agent of a character from a
+// crowd frame's instances (binding 7: three vec4s an instance, position,
+// heading, gait) into its part of the palette.
+//
 // Bindings (the sample stage's layout): 4 the palette (out_value: three
 // vec4 rows a joint, joint-major within a pose, pose after pose:
 // src/gpu/skeleton.rs GpuPalette), 5 the nodes' globals (out_deriv as
@@ -23,7 +28,9 @@
 // clips) + j).
 
 @group(0) @binding(6) var<storage, read> skel_f32: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read> poses: array<SkeletonPose>;
+// (the poses as words: the characters' entry reads a crowd frame's
+// instances from the same binding)
+@group(0) @binding(7) var<storage, read> pose_words: array<vec4<u32>>;
 @group(0) @binding(8) var<storage, read> skel_u32: array<vec4<u32>>;
 
 const NONE: u32 = 0xffffffffu;
@@ -41,6 +48,12 @@ struct SkeletonPose {
     t_lo: f32,
     b_hi: f32,
     b_lo: f32,
+}
+
+fn pose_at(i: u32) -> SkeletonPose {
+    let a = pose_words[2u * i];
+    let b = bitcast<vec4<f32>>(pose_words[2u * i + 1u]);
+    return SkeletonPose(a.x, a.y, bitcast<f32>(a.z), a.w, b.x, b.y, b.z, b.w);
 }
 
 struct Trs {
@@ -138,7 +151,7 @@ fn joints(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     if i >= params.count {
         return;
     }
-    let p = poses[params.first + i];
+    let p = pose_at(params.first + i);
     let nodes = params.samples;
     let g0 = 3u * nodes * i;
     for (var k = 0u; k < nodes; k++) {
@@ -193,7 +206,7 @@ fn joints_level(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
     let local_pose = i / params.base;
     let k = skel_u32[params.flags + i % params.base].x;
     let nodes = params.samples;
-    node_global(poses[params.first + local_pose], 3u * nodes * local_pose, k, nodes);
+    node_global(pose_at(params.first + local_pose), 3u * nodes * local_pose, k, nodes);
 }
 
 // Each joint of this dispatch's poses from the globals the levels wrote:
@@ -220,4 +233,98 @@ fn joints_out(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     out_value[o] = m.r0;
     out_value[o + 1u] = m.r1;
     out_value[o + 2u] = m.r2;
+}
+
+// A character's agents (one invocation each) from a crowd frame: pose at
+// the instance's gait phase (the blend weight from its speed), the clip's
+// root motion along forward taken out, placed at the instance's position
+// facing its heading; skinning matrices into the palette at the
+// character's base. params.first: this dispatch's first agent in the
+// character's list; params.flags: where the character's words start in
+// skel_u32: [clip, blend clip or NONE, palette base (matrices), 0], then
+// per agent [instance, 2-D path: 1, its stride's f32 bits, 0]. Its numbers follow the inverse
+// bind matrices in skel_f32: [forward, scale], [model up, from speed],
+// [root start, root advance, the blend's root start, advance], [clip start,
+// length, the blend's start, length], [crowd up, to speed].
+// Mirror: src/crowd/characters.rs CrowdCharacters::palettes_f32.
+@compute @workgroup_size(64)
+fn characters(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) groups: vec3<u32>) {
+    let i = flat_index(gid, groups);
+    if i >= params.count {
+        return;
+    }
+    let nodes = params.samples;
+    let joints = params.base;
+    let head = skel_u32[params.flags];
+    let entry = skel_u32[params.flags + 1u + params.first + i];
+    let f0 = 3u * nodes + 3u * joints;
+    let fw = skel_f32[f0];
+    let uc = skel_f32[f0 + 1u];
+    let root = skel_f32[f0 + 2u];
+    let clips = skel_f32[f0 + 3u];
+    let crowd_up = skel_f32[f0 + 4u];
+    let o = 3u * entry.x;
+    let position = bitcast<vec4<f32>>(pose_words[o]).xyz;
+    let heading = bitcast<vec4<f32>>(pose_words[o + 1u]).xyz;
+    let gait = bitcast<vec4<f32>>(pose_words[o + 2u]);
+    let phase = gait.x;
+    var w = 0.0;
+    if head.y != NONE {
+        let speed = gait.y * bitcast<f32>(entry.z);
+        w = clamp((speed - uc.w) / (crowd_up.w - uc.w), 0.0, 1.0);
+    }
+    let p = SkeletonPose(head.x, head.y, w, 0u, clips.x + phase * clips.y, 0.0, clips.z + phase * clips.w, 0.0);
+    let g0 = 3u * nodes * i;
+    for (var k = 0u; k < nodes; k++) {
+        node_global(p, g0, k, nodes);
+    }
+    let back_walk = root.x + root.y * phase;
+    let back = back_walk + ((root.z + root.w * phase) - back_walk) * w;
+    var up = crowd_up.xyz;
+    if entry.y == 1u {
+        up = vec3<f32>(0.0, 0.0, 1.0);
+    }
+    let a = placement(position, heading, up, fw.xyz, uc.xyz, fw.w, back);
+    let first_joint = nodes * (1u + params.lanes);
+    for (var j = 0u; j < joints; j++) {
+        let k = skel_u32[first_joint + j].x;
+        let q = g0 + 3u * k;
+        let b = 3u * nodes + 3u * j;
+        let m = mul(a, mul(Rows(out_deriv[q], out_deriv[q + 1u], out_deriv[q + 2u]), Rows(skel_f32[b], skel_f32[b + 1u], skel_f32[b + 2u])));
+        let out = 3u * (head.z + joints * (params.first + i) + j);
+        out_value[out] = m.r0;
+        out_value[out + 1u] = m.r1;
+        out_value[out + 2u] = m.r2;
+    }
+}
+
+// The model-to-crowd matrix: at p, forward f along the heading projected
+// off up u (where that is zero: the world axis least along u, projected),
+// model up uc along u, scaled, after moving back along f. Mirror:
+// src/crowd/characters.rs placement_rows.
+fn placement(p: vec3<f32>, heading: vec3<f32>, u: vec3<f32>, f: vec3<f32>, uc: vec3<f32>, scale: f32, back: f32) -> Rows {
+    var h = heading - u * dot(heading, u);
+    let l = length(h);
+    if l > 0.0 {
+        h = h / l;
+    } else {
+        let au = abs(u);
+        var ax = vec3<f32>(0.0, 0.0, 1.0);
+        if au.x <= au.y && au.x <= au.z {
+            ax = vec3<f32>(1.0, 0.0, 0.0);
+        } else if au.y <= au.z {
+            ax = vec3<f32>(0.0, 1.0, 0.0);
+        }
+        h = normalize(ax - u * dot(ax, u));
+    }
+    let sw = cross(u, h);
+    let sc = cross(uc, f);
+    let r0 = (f * h.x + uc * u.x + sc * sw.x) * scale;
+    let r1 = (f * h.y + uc * u.y + sc * sw.y) * scale;
+    let r2 = (f * h.z + uc * u.z + sc * sw.z) * scale;
+    return Rows(
+        vec4<f32>(r0, p.x - back * dot(r0, f)),
+        vec4<f32>(r1, p.y - back * dot(r1, f)),
+        vec4<f32>(r2, p.z - back * dot(r2, f)),
+    );
 }

@@ -306,7 +306,7 @@ impl Skeleton {
 
     /// Every node's global transform in pose `p`, in f64 (`nodes` order).
     /// The poses must be checked.
-    fn globals_f64(&self, p: &Pose) -> Vec<DMat4> {
+    pub(crate) fn globals_f64(&self, p: &Pose) -> Vec<DMat4> {
         let (t, second) = p.times(|c| self.clips[c].range);
         let mut g: Vec<DMat4> = Vec::with_capacity(self.nodes.len());
         for (k, n) in self.nodes.iter().enumerate() {

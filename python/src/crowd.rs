@@ -94,6 +94,7 @@ impl Crowd {
             groups,
             crowd,
             source: None,
+            characters: Default::default(),
         };
         cf.check().map_err(py_err)?;
         Self::with_device(py, cf, device, dim)
@@ -244,6 +245,15 @@ impl Crowd {
             group: cf.group[start..stop].to_vec(),
             groups: cf.groups.clone(),
             source: cf.source.clone(),
+            characters: inbetween::crowd::characters::CrowdCharacters {
+                characters: cf.characters.characters.clone(),
+                of_agent: cf
+                    .characters
+                    .of_agent
+                    .get(start..stop)
+                    .map(<[_]>::to_vec)
+                    .unwrap_or_default(),
+            },
         };
         Self::with_device(py, sub, device, self.dim)
     }

@@ -159,6 +159,7 @@ pub(crate) fn _crowd_from_state(
             .map(|g| g.into_iter().map(|t| t.map(|t| t.inner.clone())).collect())
             .collect(),
         source: None,
+        characters: Default::default(),
     };
     cf.check().map_err(py_err)?;
     Ok(Crowd { cf, gpu: None, dim })

@@ -499,12 +499,20 @@ pub fn sample(inp: &SampleInputs, q: &PackedSampleQuery) -> Sample {
 
 /// WGSL `agent_tau`: (τ, direction sign) of an agent at a frame time.
 pub fn agent_tau(a: &PackedAgent, frame: &PackedFrame) -> (f32, f32) {
+    let (tau, sign, _) = agent_leg(a, frame);
+    (tau, sign)
+}
+
+/// WGSL `agent_leg`: (τ, direction sign, whole legs walked before this
+/// one: passes of a loop, legs of a ping-pong; 0 for once) of an agent at
+/// a frame time.
+pub fn agent_leg(a: &PackedAgent, frame: &PackedFrame) -> (f32, f32, f32) {
     let s = frame.time_hi - a.start_hi;
     let bb = s - frame.time_hi;
     let err = (frame.time_hi - (s - bb)) + (-a.start_hi - bb);
     let lo = err + (frame.time_lo - a.start_lo);
     if a.loop_mode != LOOP_REPEAT && a.loop_mode != LOOP_PING_PONG {
-        return (((s + lo) * a.inv_duration).clamp(0.0, 1.0), 1.0);
+        return (((s + lo) * a.inv_duration).clamp(0.0, 1.0), 1.0, 0.0);
     }
     let n = ((s + lo) * a.inv_duration).floor();
     let r = ((s - n * a.duration_hi) + lo) - n * a.duration_lo;
@@ -512,9 +520,9 @@ pub fn agent_tau(a: &PackedAgent, frame: &PackedFrame) -> (f32, f32) {
     let m = n + v.floor();
     let x = v - v.floor();
     if a.loop_mode == LOOP_PING_PONG && m - 2.0 * (m * 0.5).floor() != 0.0 {
-        return (1.0 - x, -1.0);
+        return (1.0 - x, -1.0, m);
     }
-    (x, 1.0)
+    (x, 1.0, m)
 }
 
 /// WGSL `crowd` for one agent: position and heading.

@@ -27,6 +27,32 @@ pub(super) struct FileDef<'a> {
     pub(super) agents: Vec<&'a RawValue>,
     #[serde(borrow, default)]
     pub(super) emitters: Vec<&'a RawValue>,
+    #[serde(borrow, default)]
+    pub(super) characters: Option<Entries<'a>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct CharacterDef {
+    pub(super) gltf: String,
+    #[serde(default)]
+    pub(super) skin: usize,
+    pub(super) clip: Option<String>,
+    pub(super) stride: Option<f64>,
+    pub(super) gait_speed: Option<f64>,
+    pub(super) root: Option<String>,
+    pub(super) forward: Option<[f64; 3]>,
+    pub(super) up: Option<[f64; 3]>,
+    pub(super) scale: Option<f64>,
+    pub(super) blend: Option<BlendDef>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct BlendDef {
+    pub(super) clip: String,
+    pub(super) from_speed: f64,
+    pub(super) to_speed: f64,
 }
 
 /// Which kind of path entry: a reference has `file` or `gltf`.
@@ -71,6 +97,7 @@ pub(super) struct AgentDef {
     pub(super) loop_mode: Option<String>,
     #[serde(default)]
     pub(super) offset: f64,
+    pub(super) character: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -93,6 +120,7 @@ pub(super) struct EmitterDef<'a> {
     pub(super) particles: bool,
     #[serde(borrow, default)]
     pub(super) attributes: Option<Entries<'a>>,
+    pub(super) character: Option<Mix>,
 }
 
 pub(super) fn loop_of(name: Option<&str>) -> std::result::Result<LoopMode, String> {

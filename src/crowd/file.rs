@@ -22,8 +22,10 @@
 //! path, agent or emitter; the key for an inline path's key), like
 //! keyframe files.
 
+use super::characters::{Character, CharacterOptions, CrowdCharacters};
 use super::defs::{
-    AgentDef, EmitterDef, FileDef, FileRef, GltfRef, Names, PathProbe, ProfileDef, loop_of,
+    AgentDef, CharacterDef, EmitterDef, FileDef, FileRef, GltfRef, Names, PathProbe, ProfileDef,
+    loop_of,
 };
 use super::emit::{emitter_count, emitter_draws};
 use super::{Agent, Attribute, Crowd};
@@ -67,6 +69,9 @@ pub struct CrowdFile {
     /// (the GPU refuses a global-polynomial attribute): `None` for a
     /// crowd file built by hand.
     pub source: Option<Source>,
+    /// The file's characters and which agent plays which
+    /// ([`super::characters`]; none in a file without `characters`).
+    pub characters: CrowdCharacters,
 }
 
 /// Where a parsed crowd file's parts are in its text.
@@ -233,11 +238,18 @@ fn parse_from(file: &str, src: &str, refs: Refs<'_>) -> Result<CrowdFile> {
         groups: vec![],
         group: vec![],
         places: vec![],
+        characters: Names::default(),
+        character_of: vec![],
     };
     for (name, raw) in &doc.paths.0 {
         p.path(name, raw)?;
     }
     p.declare_profiles(doc.profiles.as_ref())?;
+    if let Some(entries) = &doc.characters {
+        for (name, raw) in &entries.0 {
+            p.character(name, raw)?;
+        }
+    }
     for (i, raw) in doc.agents.iter().enumerate() {
         p.agent(i, raw)?;
     }
@@ -402,6 +414,9 @@ struct Parser<'a> {
     group: Vec<Option<u32>>,
     /// Per group, its emitter and each attribute track's place.
     places: Vec<(usize, Vec<Option<LineColumn>>)>,
+    characters: Names<Character>,
+    /// Per agent, its character.
+    character_of: Vec<Option<u32>>,
 }
 
 impl Parser<'_> {
@@ -484,23 +499,7 @@ impl Parser<'_> {
 
     /// A path from the translation of a glTF animation's node.
     fn gltf_path(&mut self, r: &GltfRef) -> std::result::Result<Track, String> {
-        let p = self.resolve(&r.gltf)?;
-        if !self.models.contains_key(&p) {
-            let (base, anywhere) = match self.refs {
-                Refs::Dir(_, anywhere) => (p.parent(), anywhere),
-                // (in memory: no folder for the model's own buffer files)
-                Refs::Files(_) => (None, false),
-            };
-            let options = crate::gltf::GltfOptions {
-                allow_outside_folder: anywhere,
-                ..Default::default()
-            };
-            let bytes = self.read(&p, &r.gltf)?;
-            let label = p.display().to_string();
-            let m = crate::gltf::from_slice(&bytes, base, &label, options)
-                .map_err(|e| e.to_string())?;
-            self.models.insert(p.clone(), m);
-        }
+        let p = self.model(&r.gltf)?;
         let a = self.models[&p]
             .animation(&r.animation)
             .ok_or_else(|| format!("'{}' has no animation '{}'", r.gltf, r.animation))?;
@@ -517,6 +516,85 @@ impl Parser<'_> {
                     r.animation, r.gltf, r.node
                 )
             })
+    }
+
+    /// The glTF file `rel` (read and parsed once), by its resolved path.
+    fn model(&mut self, rel: &str) -> std::result::Result<PathBuf, String> {
+        let p = self.resolve(rel)?;
+        if !self.models.contains_key(&p) {
+            let (base, anywhere) = match self.refs {
+                Refs::Dir(_, anywhere) => (p.parent(), anywhere),
+                // (in memory: no folder for the model's own buffer files)
+                Refs::Files(_) => (None, false),
+            };
+            let options = crate::gltf::GltfOptions {
+                allow_outside_folder: anywhere,
+                ..Default::default()
+            };
+            let bytes = self.read(&p, rel)?;
+            let label = p.display().to_string();
+            let m = crate::gltf::from_slice(&bytes, base, &label, options)
+                .map_err(|e| e.to_string())?;
+            self.models.insert(p.clone(), m);
+        }
+        Ok(p)
+    }
+
+    /// `"characters"`: one entry, a skin of a glTF file with its gait.
+    fn character(&mut self, name: &str, raw: &RawValue) -> Result<()> {
+        let (cx, base) = (self.cx, offset_of(self.src, raw));
+        let here = |m: String| cx.at(base, format!("character '{name}': {m}"), None);
+        let d: CharacterDef = serde_json::from_str(raw.get())
+            .map_err(|e| cx.serde(base, e, &format!("character '{name}'")))?;
+        let p = self.model(&d.gltf).map_err(here)?;
+        let defaults = CharacterOptions::default();
+        let options = CharacterOptions {
+            skin: d.skin,
+            clip: d.clip.unwrap_or(defaults.clip),
+            stride: d.stride,
+            gait_speed: d.gait_speed,
+            root: d.root,
+            forward: d.forward.map_or(defaults.forward, DVec3::from_array),
+            up: d.up.map_or(defaults.up, DVec3::from_array),
+            scale: d.scale.unwrap_or(defaults.scale),
+            blend: d.blend.map(|b| (b.clip, b.from_speed, b.to_speed)),
+        };
+        let c = Character::new(name, &self.models[&p], &options).map_err(|e| {
+            // (the character's own name is already in the message)
+            cx.at(base, e.to_string().replace("usage: ", ""), None)
+        })?;
+        self.characters.add(name, c);
+        Ok(())
+    }
+
+    /// A character's index by name, or why not.
+    fn character_index(&self, name: &str) -> std::result::Result<u32, String> {
+        self.characters.index.get(name).copied().ok_or_else(|| {
+            let names = &self.characters.names;
+            format!(
+                "no character '{name}' (the file has: {})",
+                if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                }
+            )
+        })
+    }
+
+    /// A character for an agent on `path`, or why not (a path of 1 or 4
+    /// components has no heading to face along and no up).
+    fn character_on(&self, name: &str, path: u32) -> std::result::Result<u32, String> {
+        let c = self.character_index(name)?;
+        let dim = self.paths.items[path as usize].dim();
+        if !(dim == 2 || dim == 3) {
+            return Err(format!(
+                "character '{name}' on path '{}', which has {dim} component{}: characters walk 2-D and 3-D paths",
+                self.paths.names[path as usize],
+                if dim == 1 { "" } else { "s" }
+            ));
+        }
+        Ok(c)
     }
 
     /// `"profiles"`: named profiles, registered when an agent first uses
@@ -603,8 +681,15 @@ impl Parser<'_> {
             loop_mode: loop_of(a.loop_mode.as_deref()).map_err(here)?,
             offset: a.offset,
         };
+        let character = a
+            .character
+            .as_deref()
+            .map(|c| self.character_on(c, path))
+            .transpose()
+            .map_err(here)?;
         self.agents.push(agent);
         self.made_at.push(base);
+        self.character_of.push(character);
         Ok(())
     }
 
@@ -613,7 +698,7 @@ impl Parser<'_> {
     fn emitter(&mut self, i: usize, raw: &RawValue) -> Result<()> {
         let (cx, base) = (self.cx, offset_of(self.src, raw));
         let here = |m: String| cx.at(base, format!("emitter {i}: {m}"), None);
-        let e: EmitterDef = serde_json::from_str(raw.get())
+        let mut e: EmitterDef = serde_json::from_str(raw.get())
             .map_err(|e| cx.serde(base, e, &format!("emitter {i}")))?;
         let attrs = e
             .attributes
@@ -628,6 +713,11 @@ impl Parser<'_> {
         if e.particles && e.loop_mode.as_deref().is_some_and(|l| l != "once") {
             return Err(here("particles live once: no loop".into()));
         }
+        if e.particles && e.character.is_some() {
+            return Err(here(
+                "particles are not characters: no character on a particle emitter".into(),
+            ));
+        }
         let (tracks, places) = self.particle_attributes(attrs)?;
         let this_group = e.particles.then(|| {
             self.places.push((i, places));
@@ -640,6 +730,7 @@ impl Parser<'_> {
                 "{count} agents, past the limit of {MAX_AGENTS} a crowd file"
             )));
         }
+        let character = e.character.take();
         let draws = emitter_draws(e).map_err(here)?;
         let loop_mode = draws.loop_mode;
         crate::error::try_reserve(&mut self.agents, count, "crowd agents")?;
@@ -655,6 +746,14 @@ impl Parser<'_> {
                 d.timing
             };
             let profile = self.profile(d.profile).map_err(here)?;
+            // (drawn after the rest: an emitter's other draws do not change
+            // with a character)
+            let ch = character
+                .as_ref()
+                .map(|m| self.character_on(m.draw(&mut r), path))
+                .transpose()
+                .map_err(here)?;
+            self.character_of.push(ch);
             self.agents.push(Agent {
                 path,
                 profile,
@@ -800,7 +899,23 @@ impl Parser<'_> {
             };
             cx.at(at.unwrap_or(0), e.to_string(), Some(e))
         })?;
+        let characters = CrowdCharacters {
+            characters: self.characters.items,
+            of_agent: if self.character_of.iter().any(Option::is_some) {
+                self.character_of
+            } else {
+                vec![]
+            },
+        };
+        if characters.any() && !self.groups.is_empty() {
+            return Err(cx.at(
+                0,
+                "characters and particles do not mix in one crowd file".into(),
+                None,
+            ));
+        }
         Ok(CrowdFile {
+            characters,
             crowd,
             paths: self.paths.names,
             profiles: self.profiles.names,

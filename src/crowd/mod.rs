@@ -2,6 +2,7 @@
 //! its own start, duration, velocity profile and loop mode, evaluated
 //! together at a frame time on the GPU or the CPU.
 
+pub mod characters;
 mod defs;
 mod emit;
 pub mod file;

@@ -61,6 +61,14 @@ pub struct SkinnedPrimitive {
     /// per vertex; over all sets each vertex's weights sum to 1 (normalised
     /// where the file's did not, with a notice).
     pub influences: Vec<InfluenceSet>,
+    /// The triangles' vertex indices, three a triangle (`indices`, or
+    /// `0 .. POSITION`'s count where the primitive has none); empty for a
+    /// primitive that is not a triangle list (points, lines, strips and
+    /// fans are not drawn).
+    pub triangles: Vec<u32>,
+    /// The material's `baseColorFactor` (linear RGBA; white without a
+    /// material), the colour the crowd renderer shades a character with.
+    pub base_color: [f32; 4],
 }
 
 /// One set of four influences per vertex.
@@ -308,6 +316,25 @@ pub(super) fn skinned(
                 continue;
             }
             normalise(&here, &mut influences, &w_types(&p), &mut tolerate)?;
+            let triangles = match (p.mode(), p.indices()) {
+                (::gltf::mesh::Mode::Triangles, Some(acc)) => {
+                    let v = accessor::read(&acc, buffers).map_err(|m| format!("{here}: {m}"))?;
+                    let mut t = Vec::with_capacity(v.len());
+                    for x in v {
+                        if !(x >= 0.0 && x < n as f64 && x.fract() == 0.0) {
+                            return Err(format!(
+                                "{here}: index {x} is not one of its {n} vertices"
+                            ));
+                        }
+                        t.push(x as u32);
+                    }
+                    t.truncate(t.len() - t.len() % 3);
+                    t
+                }
+                (::gltf::mesh::Mode::Triangles, None) => (0..(n - n % 3) as u32).collect(),
+                _ => vec![],
+            };
+            let base_color = p.material().pbr_metallic_roughness().base_color_factor();
             out.push(SkinnedPrimitive {
                 node: node.index(),
                 mesh: mesh.index(),
@@ -316,6 +343,8 @@ pub(super) fn skinned(
                 positions,
                 normals,
                 influences,
+                triangles,
+                base_color,
             });
         }
     }

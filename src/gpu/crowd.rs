@@ -38,6 +38,9 @@ pub struct GpuCrowd {
     up: [f32; 4],
     /// With particles: the components of each attribute.
     attributes: Option<Vec<usize>>,
+    /// Whether its frames carry each agent's gait for characters
+    /// ([`Gpu::upload_characters`]).
+    pub(super) characters: bool,
 }
 
 /// One dispatch of a frame: its pipeline, parameters, bind group and
@@ -165,15 +168,32 @@ impl GpuCrowd {
         let k = self.attributes.as_ref().map(|d| d.len() as u32);
         PackedFrame::with_attributes(time, self.up, k)
     }
-    /// `vec4<f32>`s an instance: 2, or 3 + attributes with particles.
+    /// `vec4<f32>`s an instance: 2, 3 with characters (the gait), or 3 +
+    /// attributes with particles.
     fn stride(&self) -> usize {
+        if self.characters {
+            return 3;
+        }
         self.attributes.as_ref().map_or(2, |d| 3 + d.len())
+    }
+    /// The frame's entry point.
+    fn stage(&self) -> Stage {
+        if self.characters {
+            Stage::CrowdCharacters
+        } else {
+            crowd_stage(self.attributes.is_some())
+        }
     }
     /// Dispatches a frame takes: one per table chunk and per
     /// [`super::ChunkLimits::max_queries`] agents of it (each writes its
     /// agents into the one instance buffer).
     pub fn dispatches(&self) -> usize {
         self.passes.len()
+    }
+    /// Builds the frame resources (instance buffer, bind groups) now.
+    pub(super) fn build_resident(&mut self, gpu: &Gpu) -> Result<()> {
+        self.resident = Some(gpu.resident(self)?);
+        Ok(())
     }
     /// The instance buffer the frames write ([`Gpu::crowd_frame`],
     /// [`Gpu::encode_frame`]), on the GPU: bind it as a vertex or storage
@@ -207,6 +227,16 @@ impl Gpu {
     /// fit one segment chunk of the device (more than
     /// [`super::ChunkLimits::max_segments`] segments).
     pub fn upload_crowd_file(&self, cf: &CrowdFile) -> Result<GpuCrowd> {
+        if cf.characters.any() {
+            let agents = cf.characters.gpu_agents(&cf.crowd)?;
+            let mut gc = self.upload_agents(&cf.crowd, cf.crowd.batch(), agents, None)?;
+            gc.characters = true;
+            self.pipeline(Kernel::new(
+                Stage::CrowdCharacters,
+                gc.batch.chunks.iter().any(|c| c.rotations),
+            ))?;
+            return Ok(gc);
+        }
         if !cf.has_particles() {
             return self.upload_crowd(&cf.crowd);
         }
@@ -350,6 +380,7 @@ impl Gpu {
             newton: crowd.newton(),
             up,
             attributes,
+            characters: false,
         })
     }
 
@@ -361,9 +392,10 @@ impl Gpu {
     /// Errors: [`crate::Error::BadAgent`] when the agent count changed,
     /// [`crate::Error::Usage`] for a crowd with particles.
     pub fn update_agents(&self, gc: &GpuCrowd, crowd: &Crowd) -> Result<()> {
-        if gc.attributes.is_some() {
+        if gc.attributes.is_some() || gc.characters {
             return Err(crate::Error::Usage(
-                "a crowd with particles is uploaded again with upload_crowd_file".into(),
+                "a crowd with particles or characters is uploaded again with upload_crowd_file"
+                    .into(),
             ));
         }
         if crowd.agents().len() != gc.agents {
@@ -700,7 +732,7 @@ impl Gpu {
                 (instances, None),
             );
             passes.push(FramePass {
-                kernel: Kernel::new(crowd_stage(crowd.attributes.is_some()), chunk.rotations),
+                kernel: Kernel::new(crowd.stage(), chunk.rotations),
                 bind: self.bind(&self.sample_layout, &pbuf, &bufs),
                 groups: workgroups(n, false),
             });

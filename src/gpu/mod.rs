@@ -20,6 +20,7 @@
 
 mod arclen;
 mod buffers;
+mod characters;
 mod context;
 pub mod crowd;
 mod dispatch;
@@ -27,6 +28,7 @@ mod eval;
 mod sample;
 mod skeleton;
 pub use arclen::SERIAL_ENTRIES;
+pub use characters::GpuCharacters;
 pub use sample::TrackSampler;
 pub use skeleton::{GpuPalette, GpuSkeleton, Hierarchy};
 pub mod shaders;
@@ -86,10 +88,15 @@ pub(crate) enum Stage {
     JointsLevel,
     /// Joint matrices: the joints from the nodes' globals.
     JointsOut,
+    /// A crowd of characters (each instance's gait after its position and
+    /// heading).
+    CrowdCharacters,
+    /// Characters' skinning matrices from a frame's instances.
+    Characters,
 }
 
 impl Stage {
-    const ALL: [Stage; 13] = [
+    const ALL: [Stage; 15] = [
         Stage::Grid,
         Stage::GridLanes,
         Stage::StoreOnly,
@@ -103,6 +110,8 @@ impl Stage {
         Stage::Joints,
         Stage::JointsLevel,
         Stage::JointsOut,
+        Stage::CrowdCharacters,
+        Stage::Characters,
     ];
 
     fn entry(self) -> &'static str {
@@ -120,6 +129,8 @@ impl Stage {
             Stage::Joints => "joints",
             Stage::JointsLevel => "joints_level",
             Stage::JointsOut => "joints_out",
+            Stage::CrowdCharacters => "crowd_characters",
+            Stage::Characters => "characters",
         }
     }
 
@@ -129,8 +140,12 @@ impl Stage {
             Stage::Grid | Stage::GridLanes | Stage::StoreOnly | Stage::Query => "eval.wgsl",
             Stage::Curves => "bezier.wgsl",
             Stage::Tables | Stage::TablesSerial => "arclen.wgsl",
-            Stage::Sample | Stage::Crowd | Stage::CrowdParticles => "sample.wgsl",
-            Stage::Joints | Stage::JointsLevel | Stage::JointsOut => "skeleton.wgsl",
+            Stage::Sample | Stage::Crowd | Stage::CrowdParticles | Stage::CrowdCharacters => {
+                "sample.wgsl"
+            }
+            Stage::Joints | Stage::JointsLevel | Stage::JointsOut | Stage::Characters => {
+                "skeleton.wgsl"
+            }
         }
     }
 
@@ -142,7 +157,9 @@ impl Stage {
             | Stage::CrowdParticles
             | Stage::Joints
             | Stage::JointsLevel
-            | Stage::JointsOut => &crate::packed::layout::SAMPLE_BINDINGS,
+            | Stage::JointsOut
+            | Stage::CrowdCharacters
+            | Stage::Characters => &crate::packed::layout::SAMPLE_BINDINGS,
             _ => &crate::packed::layout::STAGE_BINDINGS,
         }
     }

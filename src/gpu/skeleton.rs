@@ -8,12 +8,12 @@ use crate::skeleton::{PackedSkeleton, Pose, Skeleton, Space};
 
 /// A skeleton uploaded once: its clips' tracks, its nodes and joints.
 pub struct GpuSkeleton {
-    batch: GpuBatch,
-    f32s: wgpu::Buffer,
-    u32s: wgpu::Buffer,
-    nodes: usize,
+    pub(super) batch: GpuBatch,
+    pub(super) f32s: wgpu::Buffer,
+    pub(super) u32s: wgpu::Buffer,
+    pub(super) nodes: usize,
     joints: usize,
-    ranges: Vec<(f64, f64)>,
+    pub(super) ranges: Vec<(f64, f64)>,
     /// Each depth level's nodes: where their list starts in `u32s` and
     /// how many.
     levels: Vec<(u32, u32)>,
@@ -78,6 +78,18 @@ impl Gpu {
     /// Errors: those of [`Skeleton::packed`], [`Error::OutOfMemory`],
     /// [`Error::Gpu`].
     pub fn upload_skeleton(&self, skeleton: &Skeleton) -> Result<GpuSkeleton> {
+        self.upload_skeleton_with(skeleton, &[], &[]).map(|s| s.0)
+    }
+
+    /// [`Gpu::upload_skeleton`] with `numbers` after the inverse bind
+    /// matrices in its numbers and `words` after its indices: the
+    /// skeleton and where `words` start.
+    pub(super) fn upload_skeleton_with(
+        &self,
+        skeleton: &Skeleton,
+        numbers: &[[f32; 4]],
+        words: &[[u32; 4]],
+    ) -> Result<(GpuSkeleton, u32)> {
         let p: PackedSkeleton = skeleton.packed()?;
         let batch = self.upload(&p.batch)?;
         if batch.chunks.len() > 1 {
@@ -135,10 +147,13 @@ impl Gpu {
             );
             levels.push((start, u.len() as u32 - start));
         }
+        f.extend_from_slice(numbers);
+        let words_at = u.len() as u32;
+        u.extend_from_slice(words);
         // (a binding is never empty)
         f.push([0.0; 4]);
         let storage = wgpu::BufferUsages::STORAGE;
-        Ok(GpuSkeleton {
+        let s = GpuSkeleton {
             batch,
             f32s: self.buffer_init("skeleton numbers", bytemuck::cast_slice(&f), storage)?,
             u32s: self.buffer_init("skeleton indices", bytemuck::cast_slice(&u), storage)?,
@@ -146,7 +161,8 @@ impl Gpu {
             joints,
             ranges: p.ranges,
             levels: if nodes == 0 { vec![] } else { levels },
-        })
+        };
+        Ok((s, words_at))
     }
 
     /// Every pose's joint matrices into a new palette on the GPU (see

@@ -1,0 +1,506 @@
+//! Characters in the crowd (src/crowd/characters.rs): gait that keeps the
+//! feet planted, palettes of the three engines against the f64 reference,
+//! the crowd file's errors, the GPU frame and the renderer.
+
+mod common;
+
+use glam::DVec3;
+use inbetween::cpu::fast::Threads;
+use inbetween::crowd::characters::Gait;
+use inbetween::crowd::{CrowdFile, file};
+use std::path::Path;
+
+const EXAMPLES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples");
+
+/// The walker's feet (joints 2 and 3 of its skin) and the phases each is
+/// on the ground, as scripts/walker_example.py makes them (walk clip).
+const FEET: [(usize, (f64, f64)); 2] = [(2, (0.0, 0.6)), (3, (0.5, 1.1))];
+/// The walk's stride as the file holds it (its hips' keys are f32).
+const WALK_STRIDE: f64 = 1.3f32 as f64;
+
+fn parse(json: &str) -> CrowdFile {
+    file::parse("test.json", json, Path::new(EXAMPLES), false).unwrap()
+}
+
+/// A crowd of walkers on one path.
+fn walkers(path: &str, agents: &str) -> CrowdFile {
+    parse(&format!(
+        r#"{{"version": 1, "up": [0, 1, 0],
+        "characters": {{"w": {{"gltf": "walker.gltf", "clip": "walk", "root": "hips"}}}},
+        "paths": {{"p": {path}}},
+        "agents": [{agents}]}}"#
+    ))
+}
+
+/// Where joint `j`'s origin goes under its skinning matrix: the joint's
+/// bind position (the inverse of its inverse bind matrix, from the file)
+/// through the matrix.
+fn joint_at(cf: &CrowdFile, palette: &[[f64; 12]], j: usize) -> DVec3 {
+    let ch = &cf.characters.characters[0];
+    let bind = ch.skeleton.inverse_bind[j].inverse().w_axis.truncate();
+    let m = &palette[j];
+    DVec3::new(
+        m[0] * bind.x + m[1] * bind.y + m[2] * bind.z + m[3],
+        m[4] * bind.x + m[5] * bind.y + m[6] * bind.z + m[7],
+        m[8] * bind.x + m[9] * bind.y + m[10] * bind.z + m[11],
+    )
+}
+
+/// The largest distance a planted foot moves over one contact, as a
+/// fraction of the stride, over `frames` (time, gait, palette of the one
+/// agent): contacts are runs of frames whose phase is inside a foot's
+/// interval less a margin of 0.02 cycles at each end, split where the
+/// character turns round (a ping-pong agent at the end of its path turns
+/// on the spot: its hips' forward axis flips between two frames).
+fn slide(cf: &CrowdFile, frames: &[(f64, Gait, Vec<[f64; 12]>)], stride: f64) -> (f64, usize) {
+    let mut worst = 0.0f64;
+    let mut contacts = 0;
+    for (j, (a, b)) in FEET {
+        let inside = |p: f64| {
+            let q = if p < a { p + 1.0 } else { p };
+            q > a + 0.02 && q < b - 0.02
+        };
+        let mut start: Option<(DVec3, f64)> = None;
+        let mut facing = DVec3::ZERO;
+        for (_, g, pal) in frames {
+            let f = DVec3::new(pal[0][2], pal[0][6], pal[0][10]);
+            if f.dot(facing) < 0.0 {
+                start = None;
+            }
+            facing = f;
+            if inside(g.phase) {
+                let x = joint_at(cf, pal, j);
+                match start {
+                    None => {
+                        start = Some((x, g.phase));
+                        contacts += 1;
+                    }
+                    Some((x0, _)) => worst = worst.max((x - x0).length() / stride),
+                }
+            } else {
+                start = None;
+            }
+        }
+    }
+    (worst, contacts)
+}
+
+fn frames_f64(cf: &CrowdFile, times: &[f64]) -> Vec<(f64, Gait, Vec<[f64; 12]>)> {
+    times
+        .iter()
+        .map(|&t| {
+            let (p, g) = cf.characters.palettes_f64(&cf.crowd, t).unwrap();
+            (t, g[0].unwrap(), p[0].clone())
+        })
+        .collect()
+}
+
+fn frames_f32(cf: &CrowdFile, times: &[f64]) -> Vec<(f64, Gait, Vec<[f64; 12]>)> {
+    times
+        .iter()
+        .map(|&t| {
+            let (p, g) = cf
+                .characters
+                .palettes_f32(&cf.crowd, t, Threads::One)
+                .unwrap();
+            let g = Gait {
+                phase: g[0][0] as f64,
+                speed: g[0][1] as f64,
+                weight: g[0][2] as f64,
+            };
+            (t, g, p[0].iter().map(|m| m.map(f64::from)).collect())
+        })
+        .collect()
+}
+
+const STRAIGHT: &str =
+    r#"{"interpolation": "linear", "keys": [{"t": 0, "v": [0, 0, 0]}, {"t": 1, "v": [16, 0, 6]}]}"#;
+
+#[test]
+fn planted_feet_stay_put_at_constant_speed_and_eased_on_the_cpu() {
+    let times: Vec<f64> = (0..2400).map(|k| 0.2 + k as f64 / 160.0).collect();
+    for (agent, what) in [
+        (
+            r#"{"path": "p", "speed": 1.0, "character": "w"}"#,
+            "constant",
+        ),
+        (
+            r#"{"path": "p", "duration": 14, "profile": "ease-sine", "character": "w"}"#,
+            "eased",
+        ),
+        (
+            r#"{"path": "p", "duration": 6, "profile": "ease:0.3,0.7", "loop": "ping-pong", "character": "w"}"#,
+            "ping-pong",
+        ),
+    ] {
+        let cf = walkers(STRAIGHT, agent);
+        let (s64, n) = slide(&cf, &frames_f64(&cf, &times), WALK_STRIDE);
+        let (s32, _) = slide(&cf, &frames_f32(&cf, &times), WALK_STRIDE);
+        println!(
+            "{what}: {n} contacts, planted feet move {s64:.2e} (f64), {s32:.2e} (f32) of the stride"
+        );
+        assert!(n >= 8, "{what}: {n} contacts");
+        assert!(s64 < 0.01 && s32 < 0.01, "{what}: {s64} {s32}");
+    }
+}
+
+#[test]
+fn a_clip_at_its_own_rate_slides() {
+    // the negative control: the clip's phase from the clock (one cycle a
+    // second, the clip's own rate) instead of the distance
+    let cf = walkers(
+        STRAIGHT,
+        r#"{"path": "p", "duration": 14, "profile": "ease-sine", "character": "w"}"#,
+    );
+    let ch = &cf.characters.characters[0];
+    let times: Vec<f64> = (0..2000).map(|k| 0.5 + k as f64 / 160.0).collect();
+    let frames: Vec<_> = times
+        .iter()
+        .map(|&t| {
+            let g = Gait {
+                phase: t.rem_euclid(1.0),
+                speed: 0.0,
+                weight: 0.0,
+            };
+            let (p, h) = cf.crowd.reference(0, t, None);
+            let pal = ch
+                .palette_f64(&g, p.truncate(), h.truncate(), DVec3::Y)
+                .unwrap();
+            (t, g, pal)
+        })
+        .collect();
+    let (s, n) = slide(&cf, &frames, WALK_STRIDE);
+    println!("clock rate: {n} contacts, feet slide {s:.3} of the stride");
+    assert!(s > 0.1, "{s}");
+}
+
+/// Gaits and palettes of a GPU frame at each of `times` (one agent).
+fn frames_gpu(
+    gpu: &inbetween::gpu::Gpu,
+    cf: &CrowdFile,
+    times: &[f64],
+) -> Vec<(f64, Gait, Vec<[f64; 12]>)> {
+    let mut gc = gpu.upload_crowd_file(cf).unwrap();
+    let chars = gpu.upload_characters(cf, &mut gc).unwrap();
+    times
+        .iter()
+        .map(|&t| {
+            gpu.characters_frame(&mut gc, &chars, t).unwrap();
+            let pal = gpu.read_character_palettes(&chars).unwrap();
+            let g = gpu.read_gaits(&gc, cf).unwrap()[0];
+            let g = Gait {
+                phase: g[0] as f64,
+                speed: g[1] as f64,
+                weight: 0.0,
+            };
+            (t, g, pal[0].iter().map(|m| m.map(f64::from)).collect())
+        })
+        .collect()
+}
+
+#[test]
+fn planted_feet_stay_put_on_the_gpu() {
+    let Some(gpu) = common::gpu() else { return };
+    let times: Vec<f64> = (0..600).map(|k| 0.3 + k as f64 / 48.0).collect();
+    for (agent, what) in [
+        (
+            r#"{"path": "p", "speed": 1.0, "character": "w"}"#,
+            "constant",
+        ),
+        (
+            r#"{"path": "p", "duration": 14, "profile": "ease-sine", "character": "w"}"#,
+            "eased",
+        ),
+    ] {
+        let cf = walkers(STRAIGHT, agent);
+        let frames = frames_gpu(&gpu, &cf, &times);
+        let (s, n) = slide(&cf, &frames, WALK_STRIDE);
+        println!("gpu {what}: {n} contacts, planted feet move {s:.2e} of the stride");
+        assert!(n >= 8, "{what}: {n} contacts");
+        assert!(s < 0.01, "{what}: {s}");
+    }
+}
+
+/// A thousand characters: walk and run blended by speed, on 2-D and 3-D
+/// paths, with offsets, every profile and loop mode. (The 3-D paths lie
+/// flat: a lane beside a path that climbs while it turns is right to first
+/// order in its offset, a limit of the crowd's lanes, not of the
+/// characters: tests/lanes.rs.)
+fn thousand() -> CrowdFile {
+    parse(
+        r#"{"version": 1, "up": [0, 1, 0], "table": 1024,
+        "characters": {
+            "w": {"gltf": "walker.gltf", "clip": "walk", "blend": {"clip": "run", "from_speed": 1.5, "to_speed": 2.5}},
+            "big": {"gltf": "walker.gltf", "clip": "walk", "gait_speed": 1.2, "scale": 1.8, "forward": [0, 0, 1]}},
+        "paths": {
+            "ring": {"interpolation": "catmull-rom", "keys": [{"t": 0, "v": [4, 0, 0]}, {"t": 1, "v": [0, 0, 4]}, {"t": 2, "v": [-4, 0, 0]}, {"t": 3, "v": [0, 0, -4]}, {"t": 4, "v": [4, 0, 0]}]},
+            "flat": {"interpolation": "kochanek-bartels", "keys": [{"t": 0, "v": [0, 0]}, {"t": 1, "v": [4.5, 1.5], "tension": 0.3}, {"t": 2, "v": [2, 6]}, {"t": 3, "v": [-2.5, 3]}]},
+            "line": {"interpolation": "linear", "keys": [{"t": 0, "v": [-5, 0, -5]}, {"t": 1, "v": [5, 0, -2.5]}]}
+        },
+        "emitters": [
+            {"path": {"ring": 2, "flat": 1, "line": 1}, "seed": 11, "count": 1000,
+             "start": {"uniform": [-30, 5]}, "speed": {"uniform": [0.7, 3.3]},
+             "offset": {"uniform": [-0.3, 0.3]}, "profile": {"constant": 2, "ease-sine": 1, "ease:0.2,0.8": 1},
+             "loop": "loop", "character": {"w": 3, "big": 1}},
+            {"path": "ring", "seed": 12, "count": 40, "start": {"uniform": [-8, 8]}, "duration": {"uniform": [12, 30]},
+             "loop": "ping-pong", "profile": "ease-sine", "character": "w"},
+            {"path": "line", "seed": 13, "count": 40, "start": {"uniform": [-8, 8]}, "duration": {"uniform": [6, 12]},
+             "character": "big"}
+        ]}"#,
+    )
+}
+
+/// The largest distance between where two sets of palettes put the
+/// characters' mesh vertices (each by its four influences, from the
+/// file), over each character's height.
+fn palette_error(a: &[Vec<[f64; 12]>], b: &[Vec<[f32; 12]>], cf: &CrowdFile) -> f64 {
+    let mut worst = 0.0f64;
+    for (c, (pa, pb)) in a.iter().zip(b).enumerate() {
+        assert_eq!(pa.len(), pb.len());
+        let ch = &cf.characters.characters[c];
+        let mesh = ch.mesh.as_ref().unwrap();
+        let j = ch.skeleton.joints.len();
+        let skin = |pal: &[[f64; 12]], v: usize| -> DVec3 {
+            let x = DVec3::from_array(mesh.positions[v].map(f64::from));
+            let mut out = DVec3::ZERO;
+            for k in 0..4 {
+                let m = &pal[mesh.joints[v][k] as usize];
+                let w = mesh.weights[v][k] as f64;
+                out += w * DVec3::new(
+                    m[0] * x.x + m[1] * x.y + m[2] * x.z + m[3],
+                    m[4] * x.x + m[5] * x.y + m[6] * x.z + m[7],
+                    m[8] * x.x + m[9] * x.y + m[10] * x.z + m[11],
+                );
+            }
+            out
+        };
+        for (x, y) in pa.chunks(j).zip(pb.chunks(j)) {
+            let y: Vec<[f64; 12]> = y.iter().map(|m| m.map(f64::from)).collect();
+            for v in 0..mesh.positions.len() {
+                worst = worst.max((skin(x, v) - skin(&y, v)).length() / ch.height);
+            }
+        }
+    }
+    worst
+}
+
+/// The f64 palettes of the characters' agents placed at `samples`'
+/// positions and headings (an engine's frame) with their f64 gaits, or at
+/// the engine's phases where `phases` gives them.
+fn placed_f64(
+    cf: &CrowdFile,
+    t: f64,
+    samples: &inbetween::Samples,
+    phases: Option<&[[f32; 3]]>,
+) -> Vec<Vec<[f64; 12]>> {
+    let chars = &cf.characters;
+    chars
+        .agents_of()
+        .iter()
+        .enumerate()
+        .map(|(c, list)| {
+            let ch = &chars.characters[c];
+            list.iter()
+                .flat_map(|&i| {
+                    let i = i as usize;
+                    let mut g = chars.gait_f64(&cf.crowd, i, t);
+                    if let Some(p) = phases {
+                        g.phase = p[i][0] as f64;
+                    }
+                    let p = glam::Vec4::from_array(samples.values[i])
+                        .as_dvec4()
+                        .truncate();
+                    let h = glam::Vec4::from_array(samples.derivs[i])
+                        .as_dvec4()
+                        .truncate();
+                    let up = inbetween::crowd::characters::CrowdCharacters::world_up(&cf.crowd, i);
+                    ch.palette_f64(&g, p, h, up).unwrap()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn palettes_of_a_thousand_agents_match_the_reference_on_cpu_and_gpu() {
+    let cf = thousand();
+    let n = cf.crowd.agents().len();
+    assert!(cf.characters.of_agent.iter().all(Option::is_some));
+    let gpu = common::gpu();
+    let mut up = gpu.as_ref().map(|g| {
+        let mut gc = g.upload_crowd_file(&cf).unwrap();
+        let ch = g.upload_characters(&cf, &mut gc).unwrap();
+        (gc, ch)
+    });
+    for t in [0.0, 3.7, 11.25, 27.9] {
+        let (reference, gaits) = cf.characters.palettes_f64(&cf.crowd, t).unwrap();
+        let (mirror, mirror_gaits) = cf
+            .characters
+            .palettes_f32(&cf.crowd, t, Threads::All)
+            .unwrap();
+        let cpu = cf.crowd.eval_cpu(t).unwrap();
+        // the palette pass: gait, pose and placement at the engine's own
+        // positions and headings
+        let e32 = palette_error(&placed_f64(&cf, t, &cpu, None), &mirror, &cf);
+        // end to end, the path's f32 error included
+        let all32 = palette_error(&reference, &mirror, &cf);
+        let mut phase = 0.0f64;
+        for i in 0..n {
+            let g = gaits[i].unwrap();
+            let d = (g.phase - mirror_gaits[i][0] as f64).abs();
+            phase = phase.max(d.min(1.0 - d));
+        }
+        println!(
+            "t = {t}: f32 mirror within {e32:.2e} of the height at its positions ({all32:.2e} end to end), phases within {phase:.2e} cycles"
+        );
+        assert!(e32 < 1e-5, "{e32}");
+        assert!(all32 < 5e-5, "{all32}");
+        assert!(phase < 1e-5, "{phase}");
+        if let (Some(g), Some((gc, ch))) = (&gpu, up.as_mut()) {
+            g.characters_frame(gc, ch, t).unwrap();
+            let got = g.read_character_palettes(ch).unwrap();
+            let frame = g.read_frame(gc).unwrap();
+            let gg = g.read_gaits(gc, &cf).unwrap();
+            // (at the GPU's phases too: Mesa simplifies the two-float sum
+            // of the frame time and the start, so lavapipe's τ is a few
+            // f32 rounding steps of the time since the start off)
+            let e = palette_error(&placed_f64(&cf, t, &frame, Some(&gg)), &got, &cf);
+            let all = palette_error(&reference, &got, &cf);
+            let mut phase = 0.0f64;
+            for i in 0..n {
+                let d = (gaits[i].unwrap().phase - gg[i][0] as f64).abs();
+                phase = phase.max(d.min(1.0 - d));
+            }
+            println!(
+                "t = {t}: GPU within {e:.2e} of the height at its positions and phases ({all:.2e} end to end), phases within {phase:.2e} cycles"
+            );
+            assert!(phase < 2e-5, "{phase}");
+            assert!(e < 1e-5, "{e}");
+            assert!(all < 5e-5, "{all}");
+            // negative control: the reference 0.1 s later
+            let (later, _) = cf.characters.palettes_f64(&cf.crowd, t + 0.1).unwrap();
+            let off = palette_error(&later, &got, &cf);
+            assert!(off > 1e-2, "{off}");
+        }
+    }
+}
+
+/// The characters' positions against the truth (tests/common/truth.rs:
+/// each lane's own length by quadrature, its inverse by root finding) on
+/// the GPU and the CPU.
+#[test]
+fn character_positions_match_the_truth() {
+    let cf = thousand();
+    let c = &cf.crowd;
+    let t = 9.5;
+    let cpu = c.eval_cpu(t).unwrap();
+    let gpu = common::gpu().map(|g| {
+        let mut gc = g.upload_crowd_file(&cf).unwrap();
+        let ch = g.upload_characters(&cf, &mut gc).unwrap();
+        g.characters_frame(&mut gc, &ch, t).unwrap();
+        g.read_frame(&mut gc).unwrap()
+    });
+    let (mut worst, mut worst_gpu, mut control) = (0.0f64, 0.0f64, f64::INFINITY);
+    for i in (0..c.agents().len()).step_by(7) {
+        let a = c.agents()[i];
+        let path = &c.paths()[a.path as usize];
+        let axis = if path.dim() == 2 { DVec3::Z } else { c.up() };
+        let truth = common::truth::Truth::narrowed(
+            path,
+            a.offset,
+            axis,
+            c.lanes()[a.path as usize].as_ref(),
+        );
+        let (tau, _) = inbetween::crowd::Crowd::tau(&a, t);
+        let s = c.profiles()[a.profile as usize].sigma(tau);
+        let want = truth.point(s);
+        let l = truth.length();
+        let got = glam::Vec4::from_array(cpu.values[i]).as_dvec4();
+        worst = worst.max((got - want).length() / l);
+        if let Some(f) = &gpu {
+            let got = glam::Vec4::from_array(f.values[i]).as_dvec4();
+            worst_gpu = worst_gpu.max((got - want).length() / l);
+        }
+        // negative control: the path's own point at that distance, not the lane's
+        if a.offset.abs() > 0.1 {
+            let p = common::truth::Truth::new(path).point(s);
+            control = control.min((p - want).length() / l);
+        }
+    }
+    println!(
+        "positions within {worst:.2e} (CPU), {worst_gpu:.2e} (GPU) of the lane's length; the path instead of the lane: > {control:.2e}"
+    );
+    assert!(worst < 2e-6 && worst_gpu < 2e-6, "{worst} {worst_gpu}");
+    assert!(control > 1e-3, "{control}");
+}
+
+/// The gait against the truth: the distance walked by the truth's own
+/// length (quadrature, tests/common/truth.rs) and the profile's closed
+/// form, over the stride, is the phase; the speed the truth's length over
+/// the duration times the profile's rate.
+#[test]
+fn gait_follows_the_distance_walked() {
+    let cf = walkers(
+        r#"{"interpolation": "catmull-rom", "keys": [{"t": 0, "v": [0, 0, 0]}, {"t": 1, "v": [5, 0, 2]}, {"t": 2, "v": [7, 0, 8]}, {"t": 3, "v": [2, 0, 11]}]}"#,
+        r#"{"path": "p", "duration": 9, "profile": "ease-sine", "loop": "ping-pong", "character": "w"},
+           {"path": "p", "duration": 7, "loop": "loop", "character": "w"}"#,
+    );
+    let truth = common::truth::Truth::new(&cf.crowd.paths()[0]);
+    let l = truth.length();
+    let gpu = common::gpu();
+    let mut up = gpu.as_ref().map(|g| {
+        let mut gc = g.upload_crowd_file(&cf).unwrap();
+        let ch = g.upload_characters(&cf, &mut gc).unwrap();
+        (gc, ch)
+    });
+    let (mut worst, mut worst_gpu, mut worst_speed) = (0.0f64, 0.0f64, 0.0f64);
+    for k in 0..200 {
+        let t = 0.13 + k as f64 * 0.211;
+        let ease =
+            |x: f64| ((std::f64::consts::PI * x - std::f64::consts::FRAC_PI_2).sin() + 1.0) / 2.0;
+        let ease_rate = |x: f64| {
+            std::f64::consts::FRAC_PI_2
+                * (std::f64::consts::PI * x - std::f64::consts::FRAC_PI_2).cos()
+        };
+        // agent 0: ping-pong eased, 9 s a leg
+        let u = t / 9.0;
+        let (n, f) = (u.floor(), u - u.floor());
+        let walked0 = l * (n + ease(f));
+        let speed0 = l / 9.0 * ease_rate(if n as i64 % 2 == 0 { f } else { 1.0 - f });
+        // agent 1: looping at constant speed, 7 s a pass
+        let walked1 = l * t / 7.0;
+        let wanted = [
+            (walked0 / WALK_STRIDE).rem_euclid(1.0),
+            (walked1 / WALK_STRIDE).rem_euclid(1.0),
+        ];
+        let gpu_gaits = match (&gpu, up.as_mut()) {
+            (Some(g), Some((gc, ch))) => {
+                g.characters_frame(gc, ch, t).unwrap();
+                Some(g.read_gaits(gc, &cf).unwrap())
+            }
+            _ => None,
+        };
+        for (i, want) in wanted.iter().enumerate() {
+            let g = cf.characters.gait_f64(&cf.crowd, i, t);
+            let d = (g.phase - want).abs();
+            worst = worst.max(d.min(1.0 - d));
+            if i == 0 {
+                worst_speed = worst_speed.max((g.speed - speed0).abs());
+            }
+            if let Some(gg) = &gpu_gaits {
+                let d = (gg[i][0] as f64 - want).abs();
+                worst_gpu = worst_gpu.max(d.min(1.0 - d));
+            }
+        }
+    }
+    println!(
+        "phase off the truth's: f64 {worst:.2e}, GPU {worst_gpu:.2e} cycles; speed {worst_speed:.2e}"
+    );
+    // (the crate's lengths are within 1e-9 of the path's; 1e-7 cycles is
+    // 1.3e-7 m of stride)
+    assert!(worst < 1e-7, "{worst}");
+    assert!(worst_speed < 1e-7, "{worst_speed}");
+    if gpu.is_some() {
+        assert!(worst_gpu < 2e-5, "{worst_gpu}");
+    }
+}
