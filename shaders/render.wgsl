@@ -7,6 +7,8 @@
 // ((p - origin) . u, (p - origin) . v) * pixels_per_unit from the centre of
 // the image, x right and y up; glyph: the arrowhead's tip distance from the
 // agent, in pixels; ndc_per_pixel: 2 / (width, height).
+// toward: the unit direction towards the viewer; light: the characters'
+// light (unit, towards it); depth.x: NDC depth per unit towards the viewer.
 struct View {
     origin: vec4<f32>,
     u: vec4<f32>,
@@ -15,6 +17,9 @@ struct View {
     pixels_per_unit: f32,
     glyph: f32,
     line_color: vec4<f32>,
+    toward: vec4<f32>,
+    light: vec4<f32>,
+    depth: vec4<f32>,
 }
 
 @group(0) @binding(0) var<uniform> view: View;
@@ -115,4 +120,56 @@ fn line_vs(@location(0) p: vec4<f32>) -> Out {
 @fragment
 fn fs(in: Out) -> @location(0) vec4<f32> {
     return in.color;
+}
+
+// Characters (src/render/mod.rs Renderer::set_characters): each vertex of
+// a character's mesh skinned by its four joints' matrices from the
+// palette (src/gpu/characters.rs GpuCharacters: three vec4 rows a joint,
+// agent after agent from the character's base), instance ii being the
+// character's ii-th agent; flat shaded by the light in the material's
+// colour.
+struct Mesh {
+    base: u32,
+    joints: u32,
+    color: vec4<f32>,
+}
+
+@group(1) @binding(0) var<storage, read> palette: array<vec4<f32>>;
+@group(1) @binding(1) var<uniform> mesh: Mesh;
+
+struct MeshOut {
+    @builtin(position) position: vec4<f32>,
+    @location(0) world: vec3<f32>,
+}
+
+@vertex
+fn character_vs(
+    @builtin(instance_index) ii: u32,
+    @location(0) p: vec3<f32>,
+    @location(1) joints: vec4<u32>,
+    @location(2) weights: vec4<f32>,
+) -> MeshOut {
+    let v = vec4<f32>(p, 1.0);
+    var x = vec3<f32>(0.0);
+    for (var k = 0u; k < 4u; k++) {
+        let o = 3u * (mesh.base + mesh.joints * ii + joints[k]);
+        x += weights[k] * vec3<f32>(dot(palette[o], v), dot(palette[o + 1u], v), dot(palette[o + 2u], v));
+    }
+    let w = vec4<f32>(x, 0.0);
+    var out: MeshOut;
+    let depth = dot(w - view.origin, view.toward) * view.depth.x;
+    out.position = vec4<f32>(to_pixels(w) * view.ndc_per_pixel, clamp(0.5 - depth, 0.0, 1.0), 1.0);
+    out.world = x;
+    return out;
+}
+
+@fragment
+fn character_fs(in: MeshOut) -> @location(0) vec4<f32> {
+    let n = cross(dpdx(in.world), dpdy(in.world));
+    let l = length(n);
+    var shade = 1.0;
+    if l > 0.0 {
+        shade = 0.35 + 0.65 * abs(dot(n / l, view.light.xyz));
+    }
+    return vec4<f32>(mesh.color.rgb * shade, 1.0);
 }

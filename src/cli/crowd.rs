@@ -308,7 +308,7 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             let gpu = super::render::gpu(a.device, p, &a.size)?;
             let size = super::render::size(&a.size)?;
             let frames = cf.frames(times.iter(), On::Gpu(&gpu))?;
-            super::render::render(frames, p, size, times.len(), checked_fps(a)?)
+            super::render::render(frames, Some(&cf), p, size, times.len(), checked_fps(a)?)
         }
         Sink::Trails(p) => trails(&cf.crowd, &times, p),
         Sink::Usd(p) => {
@@ -351,7 +351,9 @@ fn usd_fps(cf: &CrowdFile, times: &super::table::Times, p: &Path) -> Result<f64>
 
 /// The table of `crowd FILE`: every agent at every frame, frame-major, one
 /// row per (frame, agent): `frame, t, agent, position.*, heading.*` (then
-/// the attributes and `alive` with particles); a frame is computed,
+/// the attributes and `alive` with particles; `character`, `clip` (the
+/// glTF animation it walks with), `phase` and `blend` (the weight towards
+/// its blend clip) with characters); a frame is computed,
 /// written and dropped (memory: one frame of agents).
 fn table<I: Iterator<Item = f64>>(
     cf: &CrowdFile,
@@ -375,6 +377,10 @@ fn table<I: Iterator<Item = f64>>(
     }
     if cf.has_particles() {
         cols.push("alive".into());
+    }
+    let chars = &cf.characters;
+    if chars.any() {
+        cols.extend(["character", "clip", "phase", "blend"].map(String::from));
     }
     let rows = super::table::check_rows("frames × agents", count as f64 * n as f64)?;
     let shape = super::table::Shape {
@@ -408,6 +414,18 @@ fn table<I: Iterator<Item = f64>>(
                     }
                 }
                 table.number(if alive { 1.0 } else { 0.0 });
+            }
+            if let Some(g) = &frame.gaits {
+                match chars.of_agent.get(i).copied().flatten() {
+                    Some(c) => {
+                        let ch = &chars.characters[c as usize];
+                        table.number(c as f64);
+                        table.number(ch.walk.clip as f64);
+                        table.cells(name, "phase", &g[i][..1])?;
+                        table.cells(name, "blend weight", &g[i][2..3])?;
+                    }
+                    None => table.missing(4),
+                }
             }
             table.end_row()?;
         }

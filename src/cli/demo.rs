@@ -150,7 +150,7 @@ pub fn run(a: &CrowdArgs, fps: f64) -> Result<()> {
     if let (Some(gpu), Some(p)) = (&render, &a.render) {
         let size = super::render::size(&a.size)?;
         let stream = crowd.frames(times, inbetween::bake::Device::Gpu(gpu))?;
-        return super::render::render(stream, p, size, frames, fps);
+        return super::render::render(stream, None, p, size, frames, fps);
     }
     outln!(
         "crowd: {} agents on {} paths, {} frames; tables of {}, {} Newton step(s); set up in {:.2} s",

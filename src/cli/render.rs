@@ -187,6 +187,7 @@ fn gif_frame(w: u16, h: u16, rgba: &mut [u8]) -> gif::Frame<'static> {
 /// prints what it took.
 pub fn render<I: Iterator<Item = f64>>(
     mut frames: Frames<'_, I>,
+    file: Option<&inbetween::crowd::CrowdFile>,
     path: &Path,
     (w, h): (u32, u32),
     count: usize,
@@ -201,7 +202,16 @@ pub fn render<I: Iterator<Item = f64>>(
         return Err(Error::Usage("--size: GIF sides are at most 65535".into()));
     }
     let t0 = Instant::now();
-    let r = Renderer::new(gpu, crowd, View::new(w, h))?;
+    let characters = file.filter(|f| f.characters.any());
+    let mut view = View::new(w, h);
+    if characters.is_some() {
+        // (leaning, so that the characters show their shape)
+        view.tilt = 50.0;
+    }
+    let mut r = Renderer::new(gpu, crowd, view)?;
+    if let (Some(cf), Some(chars)) = (characters, frames.characters()) {
+        r.set_characters(gpu, cf, chars)?;
+    }
     let setup = t0.elapsed().as_secs_f64();
     let count = if kind == Kind::Png { 1 } else { count };
     let mut out = Output::open(Some(path))?;

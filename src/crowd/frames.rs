@@ -6,7 +6,7 @@ use super::{Crowd, CrowdFile, Particles};
 use crate::bake::Device;
 use crate::cpu::fast::Threads;
 use crate::error::{Error, Result};
-use crate::gpu::{Gpu, GpuCrowd, GpuInstances};
+use crate::gpu::{Gpu, GpuCharacters, GpuCrowd, GpuInstances};
 use crate::packed::batch::Samples;
 
 /// One frame of a crowd.
@@ -22,6 +22,10 @@ pub struct Frame {
     /// Who is alive and the particles' attributes, for a crowd file with
     /// particles ([`CrowdFile::particles_at`]); `None` otherwise.
     pub particles: Option<Particles>,
+    /// Each agent's gait `(phase, speed, blend weight)`, for a crowd file
+    /// with characters ([`super::characters::CrowdCharacters::palettes_f32`]'s
+    /// gaits; zero for agents without a character); `None` otherwise.
+    pub gaits: Option<Vec<[f32; 3]>>,
 }
 
 /// The frames of a crowd at a sequence of times, computed one at a time
@@ -37,6 +41,9 @@ pub struct Frames<'a, I> {
     crowd: &'a Crowd,
     /// The crowd file, when its particles are to be computed too.
     file: Option<&'a CrowdFile>,
+    /// The crowd file, when its characters' gaits are to be computed too,
+    /// and its agents packed for them (CPU).
+    characters: Option<(&'a CrowdFile, Vec<crate::packed::layout::PackedAgent>)>,
     times: I,
     next: usize,
     engine: Engine<'a>,
@@ -45,8 +52,9 @@ pub struct Frames<'a, I> {
 enum Engine<'a> {
     /// The f32 mirror on all of rayon's threads.
     Cpu,
-    /// The crowd uploaded once, its frames into its instance buffer.
-    Gpu(&'a Gpu, Box<GpuCrowd>),
+    /// The crowd uploaded once, its frames into its instance buffer (and
+    /// its characters' palettes).
+    Gpu(&'a Gpu, Box<GpuCrowd>, Option<Box<GpuCharacters>>),
 }
 
 impl Crowd {
@@ -105,11 +113,24 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
     ) -> Result<Self> {
         let engine = match (device, file) {
             (Device::Cpu, _) => Engine::Cpu,
-            (Device::Gpu(g), Some(f)) => Engine::Gpu(g, Box::new(g.upload_crowd_file(f)?)),
-            (Device::Gpu(g), None) => Engine::Gpu(g, Box::new(g.upload_crowd(crowd)?)),
+            (Device::Gpu(g), Some(f)) => {
+                let mut up = Box::new(g.upload_crowd_file(f)?);
+                let chars = if f.characters.any() {
+                    Some(Box::new(g.upload_characters(f, &mut up)?))
+                } else {
+                    None
+                };
+                Engine::Gpu(g, up, chars)
+            }
+            (Device::Gpu(g), None) => Engine::Gpu(g, Box::new(g.upload_crowd(crowd)?), None),
+        };
+        let characters = match file.filter(|f| f.characters.any()) {
+            Some(f) => Some((f, f.characters.gpu_agents(crowd)?)),
+            None => None,
         };
         Ok(Frames {
             crowd,
+            characters,
             file: file.filter(|f| f.has_particles()),
             times,
             next: 0,
@@ -125,7 +146,17 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
     /// The GPU the frames are computed on, or `None` on the CPU.
     pub fn gpu(&self) -> Option<&'a Gpu> {
         match &self.engine {
-            Engine::Gpu(g, _) => Some(*g),
+            Engine::Gpu(g, ..) => Some(*g),
+            Engine::Cpu => None,
+        }
+    }
+
+    /// The characters' palettes on the GPU (a GPU stream of a crowd file
+    /// with characters; each frame's after [`Frames::encode_next`] or the
+    /// frame's item), or `None`.
+    pub fn characters(&self) -> Option<&GpuCharacters> {
+        match &self.engine {
+            Engine::Gpu(_, _, c) => c.as_deref(),
             Engine::Cpu => None,
         }
     }
@@ -139,13 +170,37 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
 
     /// The frame at `time`, read back.
     fn compute(&mut self, index: usize, time: f64) -> Result<Frame> {
+        let mut gaits = None;
         let (samples, particles) = match &mut self.engine {
-            Engine::Gpu(g, up) => {
+            Engine::Gpu(g, up, Some(chars)) => {
+                g.characters_frame(up, chars, time)?;
+                if let Some((f, _)) = &self.characters {
+                    gaits = Some(g.read_gaits(up, f)?);
+                }
+                (g.read_frame(up)?, None)
+            }
+            Engine::Gpu(g, up, None) => {
                 g.crowd_frame(up, time)?;
                 g.read_frame_particles(up)?
             }
             Engine::Cpu => (self.crowd.eval_cpu_threads(time, Threads::All)?, None),
         };
+        if let (None, Some((f, agents))) = (&gaits, &self.characters) {
+            super::check_frame_time(time)?;
+            let frame = self.crowd.frame(time);
+            let c = &f.characters;
+            gaits = Some(
+                agents
+                    .iter()
+                    .enumerate()
+                    .map(|(i, a)| {
+                        let (phase, rate) =
+                            super::characters::CrowdCharacters::gait_f32(self.crowd, a, &frame);
+                        c.gait_of_rate(self.crowd, i, phase, rate)
+                    })
+                    .collect(),
+            );
+        }
         let particles = match (self.file, particles) {
             (Some(_), Some(p)) => Some(p),
             (Some(f), None) => Some(f.particles_at(time)?),
@@ -156,6 +211,7 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
             time,
             samples,
             particles,
+            gaits,
         })
     }
 
@@ -173,7 +229,10 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
     ) -> Option<Result<(usize, f64)>> {
         let (index, time) = self.next_time()?;
         Some(match &mut self.engine {
-            Engine::Gpu(g, up) => g.encode_frame(up, encoder, time).map(|()| (index, time)),
+            Engine::Gpu(g, up, None) => g.encode_frame(up, encoder, time).map(|()| (index, time)),
+            Engine::Gpu(g, up, Some(c)) => g
+                .encode_characters(up, c, encoder, time)
+                .map(|()| (index, time)),
             Engine::Cpu => Err(Error::Usage(
                 "encode_next records a GPU dispatch: this stream runs on the CPU".into(),
             )),
@@ -185,7 +244,7 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
     /// before the first frame.
     pub fn instances(&self) -> Option<&GpuInstances> {
         match &self.engine {
-            Engine::Gpu(_, up) => up.instances(),
+            Engine::Gpu(_, up, _) => up.instances(),
             Engine::Cpu => None,
         }
     }

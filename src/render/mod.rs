@@ -53,6 +53,11 @@ pub struct View {
     pub glyph: Option<f32>,
     /// Draw the paths as faint lines (default true).
     pub paths: bool,
+    /// How far the camera leans from looking straight down the up vector
+    /// (2-D and 3-D crowds), in degrees from 0 to 80, looking from the
+    /// image's bottom edge: 0 (the default) is top-down; characters
+    /// ([`Renderer::set_characters`]) show their shape from 40 or so.
+    pub tilt: f64,
 }
 
 impl View {
@@ -63,6 +68,7 @@ impl View {
             height,
             glyph: None,
             paths: true,
+            tilt: 0.0,
         }
     }
 }
@@ -70,8 +76,9 @@ impl View {
 /// The camera of a [`Renderer`]: path space onto the image, top-down
 /// along the crowd's up vector for 3-D paths (x right), the plane itself
 /// for 2-D ones (x right, y up), the line for 1-D ones, the first three
-/// components of 4-D ones. Fitted to the paths' samples and the agents'
-/// offsets with a margin, keeping the aspect ratio.
+/// components of 4-D ones; leaning by [`View::tilt`] (image up towards the
+/// up vector). Fitted to the paths' samples and the agents' offsets with a
+/// margin, keeping the aspect ratio.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
     /// Path-space point at the image's centre.
@@ -86,6 +93,9 @@ pub struct Camera {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
+    /// Towards the viewer (unit, orthogonal to `u` and `v`; zero for 1-D
+    /// and 4-D crowds): what the depth test of drawn characters compares.
+    pub toward: DVec4,
 }
 
 impl Camera {
@@ -107,9 +117,22 @@ impl Camera {
     }
 
     /// The camera for `crowd` on a `width × height` image.
-    fn fit(crowd: &Crowd, width: u32, height: u32, samples: &[Vec<DVec4>]) -> Camera {
+    fn fit(crowd: &Crowd, view: &View, samples: &[Vec<DVec4>]) -> Camera {
+        let (width, height) = (view.width, view.height);
         let dim = crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
-        let (u, v) = axes(dim, crowd.up());
+        let (u, top) = axes(dim, crowd.up());
+        // (2-D crowds stand on the plane: up is +Z)
+        let up = match dim {
+            2 => DVec4::Z,
+            3 => crowd.up().extend(0.0),
+            _ => DVec4::ZERO,
+        };
+        let a = view.tilt.clamp(0.0, 80.0).to_radians();
+        let (v, toward) = if up == DVec4::ZERO {
+            (top, DVec4::ZERO)
+        } else {
+            (top * a.cos() + up * a.sin(), up * a.cos() - top * a.sin())
+        };
         let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
         for p in samples.iter().flatten() {
             let q = DVec2::new(p.dot(u), p.dot(v));
@@ -135,6 +158,7 @@ impl Camera {
             pixels_per_unit: ppu,
             width,
             height,
+            toward,
         }
     }
 }
@@ -167,6 +191,10 @@ struct PackedView {
     pixels_per_unit: f32,
     glyph: f32,
     line_color: [f32; 4],
+    toward: [f32; 4],
+    light: [f32; 4],
+    /// depth per unit towards the viewer (NDC), 0, 0, 0
+    depth: [f32; 4],
 }
 
 /// A crowd's renderer: pipelines, camera, path lines and the target
@@ -190,7 +218,51 @@ pub struct Renderer {
     camera: Camera,
     glyph: f32,
     agents: usize,
+    depth: wgpu::TextureView,
+    view_layout: wgpu::BindGroupLayout,
+    characters: Option<CharacterDraw>,
 }
+
+/// What [`Renderer::set_characters`] keeps: the mesh pipeline, each
+/// character's mesh, and the arrowheads' pipeline for the characters'
+/// longer instances.
+struct CharacterDraw {
+    pipeline: wgpu::RenderPipeline,
+    arrows: wgpu::RenderPipeline,
+    meshes: Vec<MeshDraw>,
+}
+
+struct MeshDraw {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    triangles: u32,
+    agents: u32,
+    bind: wgpu::BindGroup,
+    _uniform: wgpu::Buffer,
+}
+
+/// The per-character uniform of `character_vs` (WGSL `Mesh`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct PackedMesh {
+    base: u32,
+    joints: u32,
+    _pad: [u32; 2],
+    color: [f32; 4],
+}
+
+/// One vertex of a character's mesh (WGSL `character_vs`'s inputs).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct MeshVertex {
+    position: [f32; 3],
+    joints: [u32; 4],
+    weights: [f32; 4],
+}
+
+/// The depth buffer's format (characters are depth-tested; lines and
+/// arrowheads are not).
+const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 impl Renderer {
     /// The renderer of `crowd` at `view`: the camera fitted to its paths
@@ -219,7 +291,7 @@ impl Renderer {
                     .collect()
             })
             .collect();
-        let camera = Camera::fit(crowd, view.width, view.height, &samples);
+        let camera = Camera::fit(crowd, &view, &samples);
         let agents = crowd.agents().len();
         let glyph = view.glyph.unwrap_or_else(|| {
             let area = view.width as f64 * view.height as f64;
@@ -233,6 +305,18 @@ impl Renderer {
             pixels_per_unit: camera.pixels_per_unit as f32,
             glyph,
             line_color: [0.55, 0.6, 0.7, 0.35],
+            toward: camera.toward.as_vec4().to_array(),
+            // (from over the viewer's right shoulder)
+            light: (camera.toward + camera.v * 0.6 + camera.u * 0.4)
+                .normalize_or_zero()
+                .as_vec4()
+                .to_array(),
+            depth: [
+                (camera.pixels_per_unit / (4.0 * view.width.max(view.height) as f64)) as f32,
+                0.0,
+                0.0,
+                0.0,
+            ],
         };
         let scope = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::Validation);
         let oom = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::OutOfMemory);
@@ -285,6 +369,22 @@ impl Renderer {
             view_formats: &[],
         });
         let target = texture.create_view(&Default::default());
+        let depth = device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("crowd depth"),
+                size: wgpu::Extent3d {
+                    width: view.width,
+                    height: view.height,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: DEPTH,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+                view_formats: &[],
+            })
+            .create_view(&Default::default());
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("render.wgsl"),
             source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -293,7 +393,7 @@ impl Renderer {
             label: Some("render view"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                 ty: wgpu::BindingType::Buffer {
                     ty: wgpu::BufferBindingType::Uniform,
                     has_dynamic_offset: false,
@@ -364,6 +464,9 @@ impl Renderer {
             camera,
             glyph,
             agents,
+            depth,
+            view_layout: layout,
+            characters: None,
         })
     }
 
@@ -460,6 +563,9 @@ impl Renderer {
         if stride == 32 {
             return self.agents_pipeline.clone();
         }
+        if let Some(c) = self.characters.as_ref().filter(|_| stride == 48) {
+            return c.arrows.clone();
+        }
         let mut cache = self
             .particle_pipelines
             .lock()
@@ -522,7 +628,14 @@ impl Renderer {
                     store: wgpu::StoreOp::Store,
                 },
             })],
-            depth_stencil_attachment: None,
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &self.depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
             timestamp_writes: None,
             occlusion_query_set: None,
             multiview_mask: None,
@@ -540,6 +653,200 @@ impl Renderer {
             pass.set_vertex_buffer(1, self.visible.slice(..));
             pass.draw(0..3, 0..count);
         }
+        if let Some(c) = &self.characters {
+            pass.set_pipeline(&c.pipeline);
+            for m in c.meshes.iter().filter(|m| m.agents > 0) {
+                pass.set_bind_group(1, &m.bind, &[]);
+                pass.set_vertex_buffer(0, m.vertices.slice(..));
+                pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..m.triangles, 0, 0..m.agents);
+            }
+        }
+    }
+
+    /// Draws `cf`'s characters from now on: each character's mesh (its
+    /// first skinned primitive, four influences a vertex) instanced in one
+    /// draw for all its agents, skinned in the vertex shader from `chars`'
+    /// palette (the frame's, [`Gpu::encode_characters`] in the same
+    /// encoder before [`Renderer::draw`]), flat shaded by one directional
+    /// light in the material's base colour, depth-tested; the agents of a
+    /// character are no longer drawn as arrowheads (the others still are;
+    /// [`Renderer::set_visible`] hides arrowheads only). A character
+    /// without a mesh is not drawn. Their instances are the characters'
+    /// crowd's (48 bytes: [`Gpu::upload_crowd_file`]).
+    ///
+    /// Errors: [`Error::Usage`] when `cf` has another count of agents than
+    /// this renderer's crowd; [`Error::OutOfMemory`], [`Error::Gpu`].
+    pub fn set_characters(
+        &mut self,
+        gpu: &Gpu,
+        cf: &crate::crowd::CrowdFile,
+        chars: &crate::gpu::GpuCharacters,
+    ) -> Result<()> {
+        let device = gpu.device();
+        if cf.crowd.agents().len() != self.agents {
+            return Err(Error::Usage(format!(
+                "characters of {} agents for a renderer of {}",
+                cf.crowd.agents().len(),
+                self.agents
+            )));
+        }
+        let scope = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::Validation);
+        let oom = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::OutOfMemory);
+        let storage = |binding, ty, visibility| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility,
+            ty: wgpu::BindingType::Buffer {
+                ty,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let mesh_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("character mesh"),
+            entries: &[
+                storage(
+                    0,
+                    wgpu::BufferBindingType::Storage { read_only: true },
+                    wgpu::ShaderStages::VERTEX,
+                ),
+                storage(
+                    1,
+                    wgpu::BufferBindingType::Uniform,
+                    wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ),
+            ],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("characters"),
+            bind_group_layouts: &[Some(&self.view_layout), Some(&mesh_layout)],
+            immediate_size: 0,
+        });
+        let vertex = wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<MeshVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32x4, 2 => Float32x4],
+        };
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("characters"),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &self.module,
+                entry_point: Some("character_vs"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vertex)],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleList,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &self.module,
+                entry_point: Some("character_fs"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: FORMAT,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let arrow_layout = wgpu::VertexBufferLayout {
+            array_stride: 48,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4],
+        };
+        let arrows = render_pipeline(
+            device,
+            &self.pipeline_layout,
+            &self.module,
+            ("character crowd agents", "agent_vs"),
+            &[Some(arrow_layout), Some(VISIBLE_LAYOUT)],
+            wgpu::PrimitiveTopology::TriangleList,
+        );
+        let mut meshes = vec![];
+        for (c, &(base, agents, joints)) in chars.parts().iter().enumerate() {
+            let Some(mesh) = &cf.characters.characters[c].mesh else {
+                continue;
+            };
+            let verts: Vec<MeshVertex> = (0..mesh.positions.len())
+                .map(|v| MeshVertex {
+                    position: mesh.positions[v],
+                    joints: mesh.joints[v],
+                    weights: mesh.weights[v],
+                })
+                .collect();
+            let uniform = buffer_with(
+                gpu,
+                "character mesh",
+                bytemuck::bytes_of(&PackedMesh {
+                    base: base as u32,
+                    joints: joints as u32,
+                    _pad: [0; 2],
+                    color: mesh.color,
+                }),
+                wgpu::BufferUsages::UNIFORM,
+            );
+            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("character mesh"),
+                layout: &mesh_layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: chars.palette().as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: uniform.as_entire_binding(),
+                    },
+                ],
+            });
+            meshes.push(MeshDraw {
+                vertices: buffer_with(
+                    gpu,
+                    "character vertices",
+                    bytemuck::cast_slice(&verts),
+                    wgpu::BufferUsages::VERTEX,
+                ),
+                indices: buffer_with(
+                    gpu,
+                    "character triangles",
+                    bytemuck::cast_slice(&mesh.triangles),
+                    wgpu::BufferUsages::INDEX,
+                ),
+                triangles: mesh.triangles.len() as u32,
+                agents: agents as u32,
+                bind,
+                _uniform: uniform,
+            });
+        }
+        if let Some(e) = oom.error() {
+            return Err(Error::OutOfMemory(format!("characters: {e}")));
+        }
+        if let Some(e) = scope.error() {
+            return Err(Error::Gpu(format!("characters: {e}")));
+        }
+        let hidden: Vec<bool> = (0..self.agents)
+            .map(|i| cf.characters.of_agent.get(i).copied().flatten().is_none())
+            .collect();
+        self.set_visible(gpu, &hidden)?;
+        self.characters = Some(CharacterDraw {
+            pipeline,
+            arrows,
+            meshes,
+        });
+        Ok(())
     }
 
     /// The last frame drawn (submitted), copied out: RGBA, 4 bytes a
@@ -626,7 +933,15 @@ fn render_pipeline(
             topology,
             ..Default::default()
         },
-        depth_stencil: None,
+        // (drawn over what is there: the pass's depth buffer is for the
+        // characters)
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH,
+            depth_write_enabled: Some(false),
+            depth_compare: Some(wgpu::CompareFunction::Always),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module,
