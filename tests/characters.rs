@@ -504,3 +504,316 @@ fn gait_follows_the_distance_walked() {
         assert!(worst_gpu < 2e-5, "{worst_gpu}");
     }
 }
+
+const W: u32 = 640;
+const H: u32 = 480;
+
+/// Eight walkers on parallel straight lanes (2 m apart, walking +X at
+/// different speeds and starts) and one agent drawn as an arrowhead.
+fn lanes() -> CrowdFile {
+    let mut paths = vec![];
+    let mut agents = vec![];
+    for k in 0..8 {
+        let z = -7.0 + 2.0 * k as f64;
+        paths.push(format!(
+            r#""l{k}": {{"interpolation": "linear", "keys": [{{"t": 0, "v": [-10, 0, {z}]}}, {{"t": 1, "v": [10, 0, {z}]}}]}}"#
+        ));
+        agents.push(format!(
+            r#"{{"path": "l{k}", "speed": {}, "start": {}, "loop": "ping-pong", "character": "w"}}"#,
+            1.0 + 0.2 * k as f64,
+            -(k as f64) * 1.7
+        ));
+    }
+    paths.push(r#""a": {"interpolation": "linear", "keys": [{"t": 0, "v": [-10, 0, 9]}, {"t": 1, "v": [10, 0, 9]}]}"#.into());
+    agents.push(r#"{"path": "a", "speed": 1.5, "loop": "ping-pong"}"#.into());
+    parse(&format!(
+        r#"{{"version": 1, "up": [0, 1, 0],
+        "characters": {{"w": {{"gltf": "walker.gltf"}}}},
+        "paths": {{{}}}, "agents": [{}]}}"#,
+        paths.join(", "),
+        agents.join(", ")
+    ))
+}
+
+fn renderer(
+    g: &inbetween::gpu::Gpu,
+    cf: &CrowdFile,
+) -> (
+    inbetween::gpu::GpuCrowd,
+    inbetween::gpu::GpuCharacters,
+    inbetween::render::Renderer,
+) {
+    let mut gc = g.upload_crowd_file(cf).unwrap();
+    let ch = g.upload_characters(cf, &mut gc).unwrap();
+    let view = inbetween::render::View {
+        tilt: 50.0,
+        paths: false,
+        ..inbetween::render::View::new(W, H)
+    };
+    let mut r = inbetween::render::Renderer::new(g, &cf.crowd, view).unwrap();
+    r.set_characters(g, cf, &ch).unwrap();
+    (gc, ch, r)
+}
+
+/// Compute (path and palette passes) and draw in one encoder and one
+/// submission.
+fn draw_frame(
+    g: &inbetween::gpu::Gpu,
+    (gc, ch, r): &mut (
+        inbetween::gpu::GpuCrowd,
+        inbetween::gpu::GpuCharacters,
+        inbetween::render::Renderer,
+    ),
+    t: f64,
+) -> Vec<u8> {
+    let mut enc = g.device().create_command_encoder(&Default::default());
+    g.encode_characters(gc, ch, &mut enc, t).unwrap();
+    r.draw(&mut enc, gc.instances().unwrap());
+    g.queue().submit([enc.finish()]);
+    r.read_pixels(g).unwrap()
+}
+
+fn pixel(img: &[u8], x: i64, y: i64) -> Option<[u8; 4]> {
+    if x < 0 || y < 0 || x >= W as i64 || y >= H as i64 {
+        return None;
+    }
+    let k = 4 * (y as usize * W as usize + x as usize);
+    Some([img[k], img[k + 1], img[k + 2], img[k + 3]])
+}
+
+/// Pixels of the walker's colour (its material: blue the largest) within
+/// `r` px of `p`.
+fn blue_near(img: &[u8], p: glam::DVec2, r: i64) -> usize {
+    let mut n = 0;
+    for dy in -r..=r {
+        for dx in -r..=r {
+            if let Some(c) = pixel(img, p.x as i64 + dx, p.y as i64 + dy) {
+                if c[2] > 100 && c[2] > c[0] + 40 && c != inbetween::render::BACKGROUND {
+                    n += 1;
+                }
+            }
+        }
+    }
+    n
+}
+
+#[test]
+fn every_character_is_drawn_around_its_true_position() {
+    let Some(g) = common::gpu() else { return };
+    let cf = lanes();
+    let mut st = renderer(&g, &cf);
+    for t in [0.5, 4.0, 9.25] {
+        let img = draw_frame(&g, &mut st, t);
+        let cam = *st.2.camera();
+        // a character 1.6 units tall covers about this many pixels upright
+        let tall = 1.6 * cam.pixels_per_unit * 50f64.to_radians().sin();
+        for i in 0..8 {
+            let a = cf.crowd.agents()[i];
+            let path = &cf.crowd.paths()[a.path as usize];
+            let truth = common::truth::Truth::new(path);
+            let (tau, _) = inbetween::crowd::Crowd::tau(&a, t);
+            let foot = truth.point(tau);
+            let body = foot + DVec3::Y.extend(0.0) * 1.0;
+            let at = cam.project(body);
+            let n = blue_near(&img, at, (0.25 * tall) as i64);
+            assert!(
+                n > 10,
+                "t = {t}: agent {i} at {at}: {n} pixels of its colour"
+            );
+            // negative control: 3 units along its lane, nobody (where no
+            // other walker is within 1.5 units along x)
+            for side in [-3.0, 3.0] {
+                let p = body + DVec3::X.extend(0.0) * side;
+                let crowded = (0..8).any(|j| {
+                    let b = cf.crowd.agents()[j];
+                    let (tb, _) = inbetween::crowd::Crowd::tau(&b, t);
+                    let q = common::truth::Truth::new(&cf.crowd.paths()[j]).point(tb);
+                    j != i && (q.x - p.x).abs() < 1.5
+                });
+                let m = blue_near(&img, cam.project(p), 2);
+                assert!(
+                    crowded || m == 0,
+                    "t = {t}: {m} pixels {side} from agent {i}"
+                );
+            }
+        }
+        // the agent without a character is an arrowhead, not the walker
+        let a = cf.crowd.agents()[8];
+        let (tau, _) = inbetween::crowd::Crowd::tau(&a, t);
+        let p = common::truth::Truth::new(&cf.crowd.paths()[8]).point(tau);
+        let at = cam.project(p);
+        let lit = (-4..=4)
+            .flat_map(|dy| (-4..=4).map(move |dx| (dx, dy)))
+            .filter(|&(dx, dy)| {
+                pixel(&img, at.x as i64 + dx, at.y as i64 + dy)
+                    .is_some_and(|c| c != inbetween::render::BACKGROUND)
+            })
+            .count();
+        // (and nothing a body's height above it, where a walker's head is)
+        let above = (-3..=3)
+            .filter(|&dx| {
+                pixel(&img, at.x as i64 + dx, (at.y - 0.8 * tall) as i64)
+                    .is_some_and(|c| c != inbetween::render::BACKGROUND)
+            })
+            .count();
+        assert!(
+            lit > 3 && above == 0,
+            "arrowhead at {at}: {lit} lit, {above} above"
+        );
+    }
+}
+
+/// A frame of characters creates no buffer (wgpu's counters) and reads
+/// nothing back; compute and draw in one submission equal two; another
+/// time, the negative control, differs.
+#[test]
+fn a_frame_of_characters_makes_no_buffer_and_one_submission_equals_two() {
+    let Some(g) = common::gpu() else { return };
+    let cf = lanes();
+    let mut st = renderer(&g, &cf);
+    let one = draw_frame(&g, &mut st, 3.3);
+    let dev = g.device().clone();
+    dev.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let count = || {
+        let k = dev.get_internal_counters();
+        (k.hal.buffers.read(), k.hal.buffer_memory.read())
+    };
+    let before = count();
+    for f in 0..10 {
+        let (gc, ch, r) = &mut st;
+        let mut enc = dev.create_command_encoder(&Default::default());
+        g.encode_characters(gc, ch, &mut enc, 3.3 + f as f64 / 30.0)
+            .unwrap();
+        r.draw(&mut enc, gc.instances().unwrap());
+        g.queue().submit([enc.finish()]);
+    }
+    dev.poll(wgpu::PollType::wait_indefinitely()).unwrap();
+    let after = count();
+    println!("buffers (live, bytes) before {before:?}, after 10 frames of characters {after:?}");
+    assert!(before.0 > 0, "wgpu's counters count");
+    assert_eq!(before, after, "a frame of characters created buffers");
+    let _ = g.read_frame(&mut st.0).unwrap();
+    assert!(
+        count().0 > after.0,
+        "negative control: a readback's staging buffer is counted"
+    );
+    // two submissions: compute, then draw
+    let (gc, ch, r) = &mut st;
+    g.characters_frame(gc, ch, 3.3).unwrap();
+    let mut enc = dev.create_command_encoder(&Default::default());
+    r.draw(&mut enc, gc.instances().unwrap());
+    g.queue().submit([enc.finish()]);
+    let two = r.read_pixels(&g).unwrap();
+    assert!(
+        one == two,
+        "one submission, two submissions: the same image"
+    );
+    assert!(
+        draw_frame(&g, &mut st, 3.4) != one,
+        "negative control: another time"
+    );
+}
+
+/// The crowd file's errors for characters, each at its place in the file.
+#[test]
+fn crowd_file_errors_for_characters_name_their_place() {
+    let file = |character: &str, agent: &str| {
+        format!(
+            "{{\"version\": 1,\n\"characters\": {{\"w\": {character}}},\n\"paths\": {{\"p\": {{\"interpolation\": \"linear\", \"keys\": [{{\"t\": 0, \"v\": [0, 0, 0]}}, {{\"t\": 1, \"v\": [5, 0, 0]}}]}},\n  \"x\": {{\"interpolation\": \"linear\", \"keys\": [{{\"t\": 0, \"v\": 0}}, {{\"t\": 1, \"v\": 5}}]}}}},\n\"agents\": [{agent}]}}"
+        )
+    };
+    let ok_agent = r#"{"path": "p", "speed": 1, "character": "w"}"#;
+    let cases = [
+        (
+            r#"{"gltf": "walker.gltf", "clip": "skip"}"#,
+            ok_agent,
+            "test.json:2:21: character 'w': no clip 'skip' (the file has: walk, run)",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "skin": 3}"#,
+            ok_agent,
+            "test.json:2:21: character 'w': skin 3: the file has 1 skins",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "stride": 0}"#,
+            ok_agent,
+            "test.json:2:21: character 'w': stride 0 is not a number > 0",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "stride": -1.3}"#,
+            ok_agent,
+            "test.json:2:21: character 'w': stride -1.3 is not a number > 0",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "stride": 1, "gait_speed": 1}"#,
+            ok_agent,
+            "give a stride or a gait_speed, not both",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "root": "tail"}"#,
+            ok_agent,
+            "root 'tail' is not a joint of skin 0 or above one",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "forward": [0, 1, 0]}"#,
+            ok_agent,
+            "forward [0, 1, 0] is zero, not finite or along up [0, 1, 0]",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "blend": {"clip": "run", "from_speed": 3, "to_speed": 2}}"#,
+            ok_agent,
+            "blend from_speed 3 and to_speed 2",
+        ),
+        (
+            r#"{"gltf": "walker.gltf", "clip": "run", "rate": 1}"#,
+            ok_agent,
+            "test.json:2:65: character 'w': unknown field `rate`",
+        ),
+        (
+            r#"{"gltf": "walker.gltf"}"#,
+            r#"{"path": "p", "speed": 1, "character": "v"}"#,
+            "test.json:5:12: agent 0: no character 'v' (the file has: w)",
+        ),
+        (
+            r#"{"gltf": "walker.gltf"}"#,
+            r#"{"path": "x", "speed": 1, "character": "w"}"#,
+            "agent 0: character 'w' on path 'x', which has 1 component: characters walk 2-D and 3-D paths",
+        ),
+    ];
+    for (character, agent, want) in cases {
+        let src = file(character, agent);
+        let e = file::parse("test.json", &src, Path::new(EXAMPLES), false)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        println!("{e}");
+        assert!(e.contains(want), "wanted '{want}', got '{e}'");
+    }
+    // a glTF outside the crowd file's folder is refused (from tests/, the
+    // examples' walker is outside)
+    let src = file(r#"{"gltf": "../examples/walker.gltf"}"#, ok_agent);
+    let e = file::parse(
+        "test.json",
+        &src,
+        &Path::new(EXAMPLES).join("../tests"),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.starts_with("test.json:2:21: character 'w': reference '../examples/walker.gltf' leads out of the crowd file's folder"),
+        "{e}"
+    );
+    // particles are not characters
+    let src = file(r#"{"gltf": "walker.gltf"}"#, ok_agent).replace(
+        "\"agents\"",
+        "\"emitters\": [{\"path\": \"p\", \"seed\": 1, \"count\": 2, \"particles\": true, \"duration\": 1, \"character\": \"w\"}], \"agents\"",
+    );
+    let e = file::parse("test.json", &src, Path::new(EXAMPLES), false)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("particles are not characters"), "{e}");
+    // version 1 files without characters are unchanged: the examples load
+    let cf = file::load(&Path::new(EXAMPLES).join("crowd.json"), false).unwrap();
+    assert!(!cf.characters.any());
+}
