@@ -254,3 +254,37 @@ pub fn skeleton(
         .collect();
     (sk, poses)
 }
+
+/// The walker of `examples/walker.gltf` (scripts/walker_example.py): four
+/// joints, a walk and a run clip.
+pub const WALKER_GLTF: &[u8] = include_bytes!("../examples/walker.gltf");
+
+/// A crowd file of `agents` walkers ([`WALKER_GLTF`], walk blended into
+/// run from 2 to 3 units/s) on eight flat 3-D loops and lines, looping at
+/// speeds from 0.8 to 3.4 with offsets up to 1.5, drawn from `seed`.
+///
+/// Errors: those of [`crate::crowd::file::parse_with_files`] (none for
+/// this text).
+pub fn characters(agents: usize, seed: u64) -> crate::Result<crate::crowd::CrowdFile> {
+    let mut paths = vec![];
+    for k in 0..8 {
+        let (x, z) = ((k % 4) as f64 * 30.0, (k / 4) as f64 * 30.0);
+        paths.push(format!(
+            r#""p{k}": {{"interpolation": "catmull-rom", "keys": [{{"t": 0, "v": [{}, 0, {}]}}, {{"t": 1, "v": [{}, 0, {}]}}, {{"t": 2, "v": [{}, 0, {}]}}, {{"t": 3, "v": [{}, 0, {}]}}, {{"t": 4, "v": [{}, 0, {}]}}]}}"#,
+            x + 10.0, z, x, z + 10.0, x - 10.0, z, x, z - 10.0 + k as f64, x + 10.0, z
+        ));
+    }
+    let mix: Vec<String> = (0..8).map(|k| format!("\"p{k}\": 1")).collect();
+    let src = format!(
+        r#"{{"version": 1, "up": [0, 1, 0],
+        "characters": {{"walker": {{"gltf": "walker.gltf", "blend": {{"clip": "run", "from_speed": 2, "to_speed": 3}}}}}},
+        "paths": {{{}}},
+        "emitters": [{{"path": {{{}}}, "seed": {seed}, "count": {agents}, "start": {{"uniform": [-60, 0]}},
+            "speed": {{"uniform": [0.8, 3.4]}}, "offset": {{"uniform": [-1.5, 1.5]}}, "loop": "loop", "character": "walker"}}]}}"#,
+        paths.join(", "),
+        mix.join(", ")
+    );
+    let files =
+        std::collections::HashMap::from([("walker.gltf".to_string(), WALKER_GLTF.to_vec())]);
+    crate::crowd::file::parse_with_files("characters.json", &src, &files)
+}

@@ -24,6 +24,8 @@ pub(crate) struct Crowd {
     pub(crate) cf: inbetween::crowd::CrowdFile,
     pub(crate) gpu: Option<(Arc<CoreGpu>, Mutex<inbetween::gpu::GpuCrowd>)>,
     pub(crate) dim: usize,
+    /// The characters' palettes on the GPU, uploaded on first use.
+    pub(crate) characters: Mutex<Option<inbetween::gpu::GpuCharacters>>,
 }
 
 #[pymethods]
@@ -161,6 +163,11 @@ impl Crowd {
     /// the CPU, whose frames equal this one's CPU frames bit for bit.
     fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let cf = &self.cf;
+        if cf.characters.any() {
+            return Err(value_error(
+                "a crowd with characters does not pickle (its characters are glTF skins): load it again with Crowd.from_file".to_owned(),
+            ));
+        }
         let c = &cf.crowd;
         let paths: Vec<Track> = c
             .paths()
@@ -258,6 +265,90 @@ impl Crowd {
         Self::with_device(py, sub, device, self.dim)
     }
 
+    /// The crowd file's characters' names (empty without any).
+    #[getter]
+    fn characters(&self) -> Vec<String> {
+        self.cf
+            .characters
+            .characters
+            .iter()
+            .map(|c| c.name.clone())
+            .collect()
+    }
+
+    /// The skinning matrices of every character's agents at `time`: a dict
+    /// from the character's name to `(agents, matrices)`, the agents'
+    /// indices (int64, agent order) and their matrices, `(n, joints, 3,
+    /// 4)` (the top three rows of each joint's skinning matrix in the
+    /// crowd's space: `matrices[a, j] @ [x, y, z, 1]` places a bind-pose
+    /// vertex of joint `j`): float32 from the GPU when the crowd has one,
+    /// else the f32 mirror; `reference=True`: float64 from the f64
+    /// reference (its path by quadrature and root finding: slow).
+    #[pyo3(signature = (time, reference = false))]
+    fn palettes<'py>(
+        &self,
+        py: Python<'py>,
+        time: f64,
+        reference: bool,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let chars = &self.cf.characters;
+        let lists = chars.agents_of();
+        let out = pyo3::types::PyDict::new(py);
+        let shape = |n: usize, j: usize| [n, j, 3, 4];
+        if reference {
+            let (pal, _) = py
+                .detach(|| chars.palettes_f64(&self.cf.crowd, time))
+                .map_err(py_err)?;
+            for (c, (m, list)) in pal.into_iter().zip(&lists).enumerate() {
+                let j = chars.characters[c].skeleton.joints.len();
+                let flat: Vec<f64> = m.into_iter().flatten().collect();
+                let a = numpy::ndarray::Array::from_shape_vec(shape(list.len(), j), flat)
+                    .map_err(|e| value_error(e.to_string()))?;
+                let idx: Vec<i64> = list.iter().map(|&i| i as i64).collect();
+                out.set_item(
+                    &chars.characters[c].name,
+                    (numpy::PyArray1::from_vec(py, idx), a.into_pyarray(py)),
+                )?;
+            }
+            return Ok(out);
+        }
+        let pal = match &self.gpu {
+            Some((g, up)) => py
+                .detach(|| {
+                    let mut up = up.lock().unwrap_or_else(|p| p.into_inner());
+                    let mut ch = self.characters.lock().unwrap_or_else(|p| p.into_inner());
+                    if ch.is_none() {
+                        *ch = Some(g.upload_characters(&self.cf, &mut up)?);
+                    }
+                    let Some(ch) = ch.as_ref() else {
+                        return Err(inbetween::Error::Gpu("no characters".into()));
+                    };
+                    g.characters_frame(&mut up, ch, time)?;
+                    g.read_character_palettes(ch)
+                })
+                .map_err(py_err)?,
+            None => {
+                py.detach(|| {
+                    chars.palettes_f32(&self.cf.crowd, time, inbetween::cpu::fast::Threads::All)
+                })
+                .map_err(py_err)?
+                .0
+            }
+        };
+        for (c, (m, list)) in pal.into_iter().zip(&lists).enumerate() {
+            let j = chars.characters[c].skeleton.joints.len();
+            let flat: Vec<f32> = m.into_iter().flatten().collect();
+            let a = numpy::ndarray::Array::from_shape_vec(shape(list.len(), j), flat)
+                .map_err(|e| value_error(e.to_string()))?;
+            let idx: Vec<i64> = list.iter().map(|&i| i as i64).collect();
+            out.set_item(
+                &chars.characters[c].name,
+                (numpy::PyArray1::from_vec(py, idx), a.into_pyarray(py)),
+            )?;
+        }
+        Ok(out)
+    }
+
     /// Every agent at `time` (seconds): `(positions, headings)`, float32
     /// arrays `(n_agents, dim)`, headings unit tangents (zero where the
     /// path has none), on the GPU when the crowd was made with one.
@@ -275,7 +366,11 @@ impl Crowd {
     /// agent), frame-major, fields `frame`, `t`, `agent` (float64), then
     /// `position.x …`, `heading.x …`, each particle attribute (`size`,
     /// `color.x …`) and, with particles, `alive` (float32; NaN where a
-    /// particle is not alive). All rows in memory: `len(times) × len(self)`.
+    /// particle is not alive); with characters `character` (its index in
+    /// `characters`), `clip` (the glTF animation it walks with), `phase`
+    /// (cycles, in [0, 1]) and `blend` (the weight towards its blend clip),
+    /// NaN for agents without one. All rows in memory: `len(times) ×
+    /// len(self)`.
     fn frames<'py>(&self, py: Python<'py>, times: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
         let times: PyArrayLike1<'_, f64, AllowTypeChange> =
             contiguous(times, "times", Some(1))?.extract()?;
@@ -314,6 +409,10 @@ impl Crowd {
         if particles {
             names.push("alive".into());
         }
+        let chars = &self.cf.characters;
+        if chars.any() {
+            names.extend(["character", "clip", "phase", "blend"].map(String::from));
+        }
         // the output first: where it does not fit, NumPy's MemoryError
         // comes before any work
         let np = py.import("numpy")?;
@@ -334,6 +433,11 @@ impl Crowd {
         }
         for (f, &t) in times.iter().enumerate() {
             let (s, life) = self.sample_particles(py, t)?;
+            let gaits = if chars.any() {
+                Some(self.gaits(py, t)?)
+            } else {
+                None
+            };
             for i in 0..n {
                 wide[0].push(f as f64);
                 wide[1].push(t);
@@ -353,6 +457,21 @@ impl Crowd {
                 }
                 if particles {
                     narrow[k].push(if alive { 1.0 } else { 0.0 });
+                    k += 1;
+                }
+                if let Some(g) = &gaits {
+                    let row = match chars.of_agent.get(i).copied().flatten() {
+                        Some(c) => [
+                            c as f32,
+                            chars.characters[c as usize].walk.clip as f32,
+                            g[i][0],
+                            g[i][2],
+                        ],
+                        None => [f32::NAN; 4],
+                    };
+                    for (j, x) in row.into_iter().enumerate() {
+                        narrow[k + j].push(x);
+                    }
                 }
             }
         }
@@ -411,6 +530,24 @@ impl Crowd {
         .map_err(py_err)
     }
 
+    /// Every agent's gait at `time` (`(phase, speed, weight)`, zero
+    /// without a character): the GPU's frame when the crowd has one, else
+    /// the f32 mirror.
+    fn gaits(&self, py: Python<'_>, time: f64) -> PyResult<Vec<[f32; 3]>> {
+        let cf = &self.cf;
+        if let Some((g, up)) = &self.gpu {
+            return py
+                .detach(|| {
+                    let mut up = up.lock().unwrap_or_else(|p| p.into_inner());
+                    g.crowd_frame(&mut up, time)?;
+                    g.read_gaits(&up, cf)
+                })
+                .map_err(py_err);
+        }
+        py.detach(|| cf.characters.gaits_f32(&cf.crowd, time))
+            .map_err(py_err)
+    }
+
     /// Every agent at `time`, on the GPU when the crowd has one.
     fn sample(&self, py: Python<'_>, time: f64) -> PyResult<inbetween::Samples> {
         if let (Some(s), _) = self.gpu_frame(py, time)? {
@@ -439,7 +576,12 @@ impl Crowd {
             }
             None => None,
         };
-        Ok(Self { cf, gpu, dim })
+        Ok(Self {
+            cf,
+            gpu,
+            dim,
+            characters: Mutex::new(None),
+        })
     }
 }
 

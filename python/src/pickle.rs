@@ -162,7 +162,12 @@ pub(crate) fn _crowd_from_state(
         characters: Default::default(),
     };
     cf.check().map_err(py_err)?;
-    Ok(Crowd { cf, gpu: None, dim })
+    Ok(Crowd {
+        cf,
+        gpu: None,
+        dim,
+        characters: std::sync::Mutex::new(None),
+    })
 }
 
 /// Rebuilds a rotation pickled by `Rotation.__reduce__` (not API).

@@ -910,3 +910,50 @@ def test_skeleton_on_the_gpu_matches_the_reference():
     ref = sk.joint_matrices("wave", times, wrap="loop", device="reference")
     got = sk.joint_matrices("wave", times, wrap="loop", device=gpu)
     assert got.dtype == np.float32 and np.abs(got - ref).max() < 1e-5
+
+
+def test_crowd_characters_frames_and_palettes():
+    c = inbetween.Crowd.from_file("examples/characters.json", device="cpu")
+    assert c.characters == ["walker"]
+    f = c.frames([0.0, 1.5, 4.25])
+    n = len(c)
+    for name in ("character", "clip", "phase", "blend"):
+        assert name in f.dtype.names
+    # the same table as `inbetween crowd FILE --format npy`
+    walkers = ~np.isnan(f["phase"])
+    assert walkers.sum() == 3 * (n - 1)
+    assert ((f["phase"][walkers] >= 0) & (f["phase"][walkers] <= 1)).all()
+    pals = c.palettes(1.5)
+    agents, m = pals["walker"]
+    assert m.shape == (n - 1, 4, 3, 4) and m.dtype == np.float32
+    ref_agents, ref = c.palettes(1.5, reference=True)["walker"]
+    assert np.array_equal(agents, ref_agents) and ref.dtype == np.float64
+    # each joint's bind position (the inverse of its inverse bind matrix,
+    # read from the file with the JSON and struct modules) through the
+    # matrices: f32 and the f64 reference agree within 1e-5 of the height
+    import base64
+    import json
+    import struct
+
+    doc = json.load(open("examples/walker.gltf"))
+    buf = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
+    acc = doc["accessors"][doc["skins"][0]["inverseBindMatrices"]]
+    view = doc["bufferViews"][acc["bufferView"]]
+    ibm = np.array(struct.unpack_from("<64f", buf, view["byteOffset"])).reshape(4, 4, 4).transpose(0, 2, 1)
+    bind = np.array([np.linalg.inv(b)[:3, 3] for b in ibm])
+    pts = lambda mats: np.einsum("ajrc,jc->ajr", mats[..., :3].astype(float), bind) + mats[..., 3]
+    assert np.abs(pts(m) - pts(ref)).max() < 1e-5 * 1.6
+    # negative control: another time's reference
+    later = c.palettes(1.6, reference=True)["walker"][1]
+    assert np.abs(pts(later) - pts(ref)).max() > 1e-3
+    gpu = gpu_or_skip()
+    g = inbetween.Crowd.from_file("examples/characters.json", device=gpu)
+    gm = g.palettes(1.5)["walker"][1]
+    assert np.abs(pts(gm) - pts(ref)).max() < 1e-5 * 1.6
+    gf = g.frames([1.5])
+    d = np.abs(gf["phase"][walkers[n:2 * n]] - f["phase"][n:2 * n][walkers[n:2 * n]])
+    assert np.minimum(d, 1 - d).max() < 2e-5
+    with pytest.raises(ValueError, match="does not pickle"):
+        import pickle
+
+        pickle.dumps(c)

@@ -636,6 +636,26 @@ impl CrowdCharacters {
         [phase, speed, weight]
     }
 
+    /// Every agent's `(phase, speed, weight)` at `time` by the f32 mirror
+    /// ([`CrowdCharacters::gait_f32`], [`CrowdCharacters::gait_of_rate`];
+    /// zero without a character).
+    ///
+    /// Errors: those of [`crate::crowd::check_frame_time`] and of
+    /// [`Crowd::gpu_agents`].
+    pub fn gaits_f32(&self, crowd: &Crowd, time: f64) -> Result<Vec<[f32; 3]>> {
+        super::check_frame_time(time)?;
+        let frame = crowd.frame(time);
+        Ok(self
+            .gpu_agents(crowd)?
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let (phase, rate) = Self::gait_f32(crowd, a, &frame);
+                self.gait_of_rate(crowd, i, phase, rate)
+            })
+            .collect())
+    }
+
     /// The world up of agent `i`'s character: the crowd's on a 3-D path,
     /// +Z on a 2-D path.
     pub fn world_up(crowd: &Crowd, i: usize) -> DVec3 {

@@ -41,9 +41,8 @@ pub struct Frames<'a, I> {
     crowd: &'a Crowd,
     /// The crowd file, when its particles are to be computed too.
     file: Option<&'a CrowdFile>,
-    /// The crowd file, when its characters' gaits are to be computed too,
-    /// and its agents packed for them (CPU).
-    characters: Option<(&'a CrowdFile, Vec<crate::packed::layout::PackedAgent>)>,
+    /// The crowd file, when its characters' gaits are to be computed too.
+    characters: Option<&'a CrowdFile>,
     times: I,
     next: usize,
     engine: Engine<'a>,
@@ -124,10 +123,7 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
             }
             (Device::Gpu(g), None) => Engine::Gpu(g, Box::new(g.upload_crowd(crowd)?), None),
         };
-        let characters = match file.filter(|f| f.characters.any()) {
-            Some(f) => Some((f, f.characters.gpu_agents(crowd)?)),
-            None => None,
-        };
+        let characters = file.filter(|f| f.characters.any());
         Ok(Frames {
             crowd,
             characters,
@@ -174,7 +170,7 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
         let (samples, particles) = match &mut self.engine {
             Engine::Gpu(g, up, Some(chars)) => {
                 g.characters_frame(up, chars, time)?;
-                if let Some((f, _)) = &self.characters {
+                if let Some(f) = self.characters {
                     gaits = Some(g.read_gaits(up, f)?);
                 }
                 (g.read_frame(up)?, None)
@@ -185,21 +181,8 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
             }
             Engine::Cpu => (self.crowd.eval_cpu_threads(time, Threads::All)?, None),
         };
-        if let (None, Some((f, agents))) = (&gaits, &self.characters) {
-            super::check_frame_time(time)?;
-            let frame = self.crowd.frame(time);
-            let c = &f.characters;
-            gaits = Some(
-                agents
-                    .iter()
-                    .enumerate()
-                    .map(|(i, a)| {
-                        let (phase, rate) =
-                            super::characters::CrowdCharacters::gait_f32(self.crowd, a, &frame);
-                        c.gait_of_rate(self.crowd, i, phase, rate)
-                    })
-                    .collect(),
-            );
+        if let (None, Some(f)) = (&gaits, self.characters) {
+            gaits = Some(f.characters.gaits_f32(self.crowd, time)?);
         }
         let particles = match (self.file, particles) {
             (Some(_), Some(p)) => Some(p),

@@ -6,7 +6,7 @@
 mod grid;
 mod stages;
 use grid::{cubics_2d, grid, peers_1d};
-use stages::{queries, rotations, skeleton, velocity};
+use stages::{characters, queries, rotations, skeleton, velocity};
 
 use inbetween::cpu::fast::FastBatch;
 use inbetween::gpu::Gpu;
@@ -149,8 +149,8 @@ struct Bench {
 }
 
 /// The workloads, in the order of the table.
-const WORKLOADS: [fn(&mut Bench) -> Result<()>; 7] = [
-    grid, peers_1d, cubics_2d, queries, velocity, rotations, skeleton,
+const WORKLOADS: [fn(&mut Bench) -> Result<()>; 8] = [
+    grid, peers_1d, cubics_2d, queries, velocity, rotations, skeleton, characters,
 ];
 
 /// Runs the benchmark and prints the table (or JSON).

@@ -524,3 +524,162 @@ pub(super) fn skeleton(b: &mut Bench) -> Result<()> {
     }
     Ok(())
 }
+
+/// Workload: a frame of 10⁴ characters (10³ with `--quick`), the walker
+/// of examples/walker.gltf blended from walk to run by speed: the f64
+/// reference and the f32 mirror of their palettes; on the GPU the path
+/// pass (positions, headings, gaits), the palette pass (skinning
+/// matrices, against the store-only ceiling by its 48 bytes a joint), the
+/// draw of the skinned meshes, the whole frame in one submission, and the
+/// host's cost of recording it.
+pub(super) fn characters(b: &mut Bench) -> Result<()> {
+    use inbetween::render::{Renderer, View};
+    let Bench {
+        quick,
+        threads,
+        ref gpu,
+        ref mut rows,
+        ..
+    } = *b;
+    let n = if quick { 1_000 } else { 10_000 };
+    let cf = workloads::characters(n, 17)?;
+    let ch = &cf.characters;
+    let joints = ch.characters[0].skeleton.joints.len();
+    let group = "characters";
+    let note = format!("{n} walkers x {joints} joints, walk and run blended");
+    let palette_bytes = 48.0 * joints as f64;
+    let t = 7.3;
+    // the reference on a twentieth of the agents
+    let sub = cf.crowd.with_agents(cf.crowd.agents()[..n / 20].to_vec())?;
+    let sub_ch = inbetween::crowd::characters::CrowdCharacters {
+        characters: ch.characters.clone(),
+        of_agent: ch.of_agent[..n / 20].to_vec(),
+    };
+    let s = best(1, || {
+        black_box(sub_ch.palettes_f64(&sub, t).expect("palettes"));
+    });
+    rows.push(
+        Row::new(
+            group,
+            "cpu-reference (f64, 1 thread)",
+            (n / 20) as f64,
+            s,
+            palette_bytes,
+        )
+        .note(format!(
+            "{} walkers; path by quadrature and root finding",
+            n / 20
+        )),
+    );
+    for (th, label) in [
+        (Threads::One, "1 thread".to_owned()),
+        (Threads::All, format!("{threads} threads")),
+    ] {
+        let s = best(3, || {
+            black_box(ch.palettes_f32(&cf.crowd, t, th).expect("palettes"));
+        });
+        rows.push(
+            Row::new(
+                group,
+                format!("cpu mirror (f32, {label}): path, gait, palette"),
+                n as f64,
+                s,
+                palette_bytes,
+            )
+            .note(note.clone()),
+        );
+    }
+    let Ok(g) = gpu else { return Ok(()) };
+    let mut gc = g.upload_crowd_file(&cf)?;
+    let chars = g.upload_characters(&cf, &mut gc)?;
+    let path = g.time_crowd(&mut gc, t, 5)?;
+    rows.push(
+        Row::new(
+            group,
+            "gpu path pass (wall, submit to done)",
+            n as f64,
+            path.wall_s,
+            48.0,
+        )
+        .note("position, heading, gait: 48 bytes a walker"),
+    );
+    g.characters_frame(&mut gc, &chars, t)?;
+    let pal = g.time_character_palettes(&chars, 5)?;
+    rows.push(
+        Row::new(
+            group,
+            "gpu palette pass (wall, submit to done)",
+            n as f64,
+            pal.wall_s,
+            palette_bytes,
+        )
+        .note(note.clone()),
+    );
+    let view = View {
+        tilt: 50.0,
+        ..View::new(1280, 720)
+    };
+    let mut r = Renderer::new(g, &cf.crowd, view)?;
+    r.set_characters(g, &cf, &chars)?;
+    let dev = g.device();
+    let wait = || dev.poll(wgpu::PollType::wait_indefinitely()).map(|_| ());
+    let mut run = |compute: bool, draw: bool| -> Result<(f64, f64)> {
+        let (mut best_wall, mut best_host) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            let mut enc = dev.create_command_encoder(&Default::default());
+            if compute {
+                g.encode_characters(&mut gc, &chars, &mut enc, t)?;
+            }
+            if draw {
+                r.draw(&mut enc, gc.instances().expect("a frame"));
+            }
+            let cmd = enc.finish();
+            let host = t0.elapsed().as_secs_f64();
+            g.queue().submit([cmd]);
+            wait().map_err(|e| inbetween::Error::Gpu(e.to_string()))?;
+            best_wall = best_wall.min(t0.elapsed().as_secs_f64());
+            best_host = best_host.min(host);
+        }
+        Ok((best_wall, best_host))
+    };
+    let (draw, _) = run(false, true)?;
+    rows.push(
+        Row::new(
+            group,
+            "gpu draw, 1280x720 (wall, submit to done)",
+            n as f64,
+            draw,
+            0.0,
+        )
+        .note(format!(
+            "{} triangles a walker, skinned from the palette",
+            ch.characters[0]
+                .mesh
+                .as_ref()
+                .map_or(0, |m| m.triangles.len() / 3)
+        )),
+    );
+    let (frame, host) = run(true, true)?;
+    rows.push(
+        Row::new(
+            group,
+            "gpu frame: path, palette, draw in one submission (wall)",
+            n as f64,
+            frame,
+            0.0,
+        )
+        .note(note.clone()),
+    );
+    rows.push(
+        Row::new(
+            group,
+            "host: recording the frame (encode, no submit)",
+            n as f64,
+            host,
+            0.0,
+        )
+        .note("one buffer write and 3 passes, not per agent".to_owned()),
+    );
+    Ok(())
+}
