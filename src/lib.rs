@@ -81,6 +81,8 @@ pub mod guide {
     pub mod gltf {}
     #[doc = include_str!("../docs/skins.md")]
     pub mod skins {}
+    #[doc = include_str!("../docs/characters.md")]
+    pub mod characters {}
     #[doc = include_str!("../docs/python.md")]
     pub mod python {}
     #[doc = include_str!("../docs/precision.md")]

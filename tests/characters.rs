@@ -817,3 +817,68 @@ fn crowd_file_errors_for_characters_name_their_place() {
     let cf = file::load(&Path::new(EXAMPLES).join("crowd.json"), false).unwrap();
     assert!(!cf.characters.any());
 }
+
+/// `inbetween crowd FILE` with characters: the table's gait columns are
+/// the library's (f32 mirror on the CPU), NaN for the agent without a
+/// character; `--render` draws them.
+#[test]
+fn the_crowd_command_writes_gait_columns_and_renders_characters() {
+    let file = format!("{EXAMPLES}/characters.json");
+    let out = common::run_ok(&["crowd", &file, "--times", "0:2:1", "--device", "cpu", "--format", "csv"]);
+    let mut lines = out.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(&head[head.len() - 4..], ["character", "clip", "phase", "blend"]);
+    let cf = file::load(Path::new(&file), false).unwrap();
+    let n = cf.crowd.agents().len();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 3 * n);
+    for r in &rows {
+        let (t, i) = (r[1], r[2] as usize);
+        let g = cf.characters.gaits_f32(&cf.crowd, t).unwrap()[i];
+        let k = r.len() - 4;
+        match cf.characters.of_agent[i] {
+            Some(c) => {
+                assert_eq!(r[k], c as f64);
+                assert_eq!(r[k + 2] as f32, g[0], "agent {i} at {t}");
+                assert_eq!(r[k + 3] as f32, g[2]);
+            }
+            None => assert!(r[k..].iter().all(|x| x.is_nan()), "agent {i}"),
+        }
+    }
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("inbetween-characters-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let gif = dir.join("crowd.gif");
+    let said = common::run_ok(&[
+        "crowd", &file, "--times", "0:1:0.25", "--render", gif.to_str().unwrap(), "--size", "320x240",
+    ]);
+    assert!(said.contains("5 frame(s), 320x240"), "{said}");
+    let bytes = std::fs::read(&gif).unwrap();
+    assert!(bytes.starts_with(b"GIF89a"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// On a curve the feet stay planted to first order: the character turns
+/// with the path's heading while a planted foot stands off its hips, so a
+/// contact slides by about the curvature times the foot's reach squared
+/// (a radius-10 ring: measured, bounded at 2% of the stride; a straight
+/// path: 1e-14, above).
+#[test]
+fn on_a_curve_planted_feet_slide_by_the_turn_alone() {
+    let keys: Vec<String> = (0..=16)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / 16.0;
+            format!(r#"{{"t": {k}, "v": [{}, 0, {}]}}"#, 10.0 * a.cos(), 10.0 * a.sin())
+        })
+        .collect();
+    let path = format!(r#"{{"interpolation": "catmull-rom", "keys": [{}]}}"#, keys.join(", "));
+    let cf = walkers(&path, r#"{"path": "p", "speed": 1.3, "loop": "loop", "character": "w"}"#);
+    let times: Vec<f64> = (0..1600).map(|k| 0.2 + k as f64 / 100.0).collect();
+    let (s, n) = slide(&cf, &frames_f64(&cf, &times), WALK_STRIDE);
+    println!("radius-10 ring: {n} contacts, planted feet move {s:.2e} of the stride");
+    assert!(n >= 8 && s < 0.02, "{n} {s}");
+}

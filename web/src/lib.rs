@@ -238,6 +238,7 @@ impl Crowd {
                 height: size.1,
                 glyph: None,
                 paths: true,
+                tilt: 0.0,
             };
             let renderer = Renderer::new(&st.gpu, &self.file.crowd, view).map_err(js)?;
             st.canvas = Some(Canvas {
