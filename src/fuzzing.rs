@@ -360,6 +360,27 @@ pub fn exercise_crowd(data: &[u8]) {
     for i in 0..c.agents().len().min(8) {
         std::hint::black_box(c.reference(i, 0.5, None));
     }
+    // characters: the f32 mirror's palettes and gaits at every time, the
+    // f64 reference's gait, finite wherever they are given
+    if cf.characters.any() {
+        for &t in &times {
+            if let Ok((pal, gaits)) = cf.characters.palettes_f32(c, t, Threads::One) {
+                assert!(
+                    pal.iter().flatten().flatten().all(|x| x.is_finite()),
+                    "character palettes are finite"
+                );
+                assert!(gaits.iter().flatten().all(|x| x.is_finite()));
+            }
+            for i in 0..c.agents().len().min(8) {
+                let g = cf.characters.gait_f64(c, i, t);
+                assert!(
+                    !t.is_finite()
+                        || t.abs() > 1e30
+                        || (g.phase.is_finite() && g.speed.is_finite())
+                );
+            }
+        }
+    }
     if let Ok(frames) = cf.frames(times[..5].iter().copied(), crate::bake::Device::Cpu) {
         for f in frames {
             let _ = std::hint::black_box(f);

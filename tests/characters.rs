@@ -824,10 +824,15 @@ fn crowd_file_errors_for_characters_name_their_place() {
 #[test]
 fn the_crowd_command_writes_gait_columns_and_renders_characters() {
     let file = format!("{EXAMPLES}/characters.json");
-    let out = common::run_ok(&["crowd", &file, "--times", "0:2:1", "--device", "cpu", "--format", "csv"]);
+    let out = common::run_ok(&[
+        "crowd", &file, "--times", "0:2:1", "--device", "cpu", "--format", "csv",
+    ]);
     let mut lines = out.lines();
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
-    assert_eq!(&head[head.len() - 4..], ["character", "clip", "phase", "blend"]);
+    assert_eq!(
+        &head[head.len() - 4..],
+        ["character", "clip", "phase", "blend"]
+    );
     let cf = file::load(Path::new(&file), false).unwrap();
     let n = cf.crowd.agents().len();
     let rows: Vec<Vec<f64>> = lines
@@ -854,7 +859,14 @@ fn the_crowd_command_writes_gait_columns_and_renders_characters() {
     std::fs::create_dir_all(&dir).unwrap();
     let gif = dir.join("crowd.gif");
     let said = common::run_ok(&[
-        "crowd", &file, "--times", "0:1:0.25", "--render", gif.to_str().unwrap(), "--size", "320x240",
+        "crowd",
+        &file,
+        "--times",
+        "0:1:0.25",
+        "--render",
+        gif.to_str().unwrap(),
+        "--size",
+        "320x240",
     ]);
     assert!(said.contains("5 frame(s), 320x240"), "{said}");
     let bytes = std::fs::read(&gif).unwrap();
@@ -872,11 +884,21 @@ fn on_a_curve_planted_feet_slide_by_the_turn_alone() {
     let keys: Vec<String> = (0..=16)
         .map(|k| {
             let a = k as f64 * std::f64::consts::TAU / 16.0;
-            format!(r#"{{"t": {k}, "v": [{}, 0, {}]}}"#, 10.0 * a.cos(), 10.0 * a.sin())
+            format!(
+                r#"{{"t": {k}, "v": [{}, 0, {}]}}"#,
+                10.0 * a.cos(),
+                10.0 * a.sin()
+            )
         })
         .collect();
-    let path = format!(r#"{{"interpolation": "catmull-rom", "keys": [{}]}}"#, keys.join(", "));
-    let cf = walkers(&path, r#"{"path": "p", "speed": 1.3, "loop": "loop", "character": "w"}"#);
+    let path = format!(
+        r#"{{"interpolation": "catmull-rom", "keys": [{}]}}"#,
+        keys.join(", ")
+    );
+    let cf = walkers(
+        &path,
+        r#"{"path": "p", "speed": 1.3, "loop": "loop", "character": "w"}"#,
+    );
     let times: Vec<f64> = (0..1600).map(|k| 0.2 + k as f64 / 100.0).collect();
     let (s, n) = slide(&cf, &frames_f64(&cf, &times), WALK_STRIDE);
     println!("radius-10 ring: {n} contacts, planted feet move {s:.2e} of the stride");

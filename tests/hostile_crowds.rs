@@ -266,8 +266,43 @@ fn the_schemas_bounds_are_the_parsers() {
             r#"{{"version":1,"paths":{{"a":{P},"b":{P}}},"emitters":[{{"path":"a","duration":1,{fields}}}]}}"#
         )
     };
+    let character = |fields: &str| {
+        format!(
+            r#"{{"version":1,"paths":{{"a":{P}}},"characters":{{"w":{{"gltf":"walker.gltf",{fields}}}}}}}"#
+        )
+    };
     // (schema path, keyword, a file at the bound, a file past it)
     let cases: Vec<(&str, &str, String, String)> = vec![
+        (
+            "/$defs/character/properties/skin",
+            "minimum",
+            character(r#""skin":0"#),
+            character(r#""skin":-1"#),
+        ),
+        (
+            "/$defs/character/properties/stride",
+            "exclusiveMinimum",
+            character(r#""stride":1e-30"#),
+            character(r#""stride":0"#),
+        ),
+        (
+            "/$defs/character/properties/gait_speed",
+            "exclusiveMinimum",
+            character(r#""gait_speed":1e-30"#),
+            character(r#""gait_speed":0"#),
+        ),
+        (
+            "/$defs/character/properties/scale",
+            "minimum",
+            character(r#""scale":1e-9"#),
+            character(r#""scale":9.99e-10"#),
+        ),
+        (
+            "/$defs/character/properties/scale",
+            "maximum",
+            character(r#""scale":1e9"#),
+            character(r#""scale":1.0001e9"#),
+        ),
         (
             "/properties/table/oneOf/0",
             "minimum",

@@ -122,7 +122,7 @@ def errors(src, glb, channels, rng):
 
 def examples():
     files = sorted(glob.glob("examples/*.json"))
-    return [f for f in files if not f.endswith("crowd.json")]
+    return [f for f in files if not f.endswith(("crowd.json", "characters.json"))]
 
 
 def test_blender_plays_blender_bakes_within_their_max_error(tmp_path):

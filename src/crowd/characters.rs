@@ -185,8 +185,8 @@ impl Character {
     /// skeleton's nodes, a stride or gait speed that is not > 0 (or both
     /// given), a clip of zero length, a stride left to the clip whose root
     /// does not advance along `forward`, `forward` or `up` zero, not finite
-    /// or parallel, a scale not > 0, blend speeds not finite with
-    /// `from < to`.
+    /// or parallel, a scale outside 1e-9 to 1e9, blend speeds not finite
+    /// (in f32) with `from < to`.
     pub fn new(name: &str, file: &GltfFile, options: &CharacterOptions) -> Result<Self> {
         let bad = |m: String| Error::Usage(format!("character '{name}': {m}"));
         let skeleton = Skeleton::from_gltf(file, options.skin).map_err(|e| bad(e.to_string()))?;
@@ -208,8 +208,11 @@ impl Character {
                 options.forward, options.up
             )));
         }
-        if !(options.scale.is_finite() && options.scale > 0.0) {
-            return Err(bad(format!("scale {} is not a number > 0", options.scale)));
+        if !(1e-9..=1e9).contains(&options.scale) {
+            return Err(bad(format!(
+                "scale {}: expected 1e-9 to 1e9",
+                options.scale
+            )));
         }
         let root = match &options.root {
             Some(r) => skeleton
@@ -283,11 +286,15 @@ impl Character {
             (Some(_), Some(_)) => {
                 return Err(bad("give a stride or a gait_speed, not both".into()));
             }
-            (Some(s), None) if !(s.is_finite() && s > 0.0) => {
-                return Err(bad(format!("stride {s} is not a number > 0")));
+            (Some(s), None) if !(s.is_finite() && s > 0.0 && (s as f32).is_normal()) => {
+                return Err(bad(format!(
+                    "stride {s} is not a number > 0 (that f32 holds)"
+                )));
             }
-            (None, Some(g)) if !(g.is_finite() && g > 0.0) => {
-                return Err(bad(format!("gait_speed {g} is not a number > 0")));
+            (None, Some(g)) if !(g.is_finite() && g > 0.0 && (g as f32).is_normal()) => {
+                return Err(bad(format!(
+                    "gait_speed {g} is not a number > 0 (that f32 holds)"
+                )));
             }
             (s, g) => s.or(g.map(|g| g * length)),
         };
@@ -295,7 +302,10 @@ impl Character {
         let blend = match &options.blend {
             None => None,
             Some((c, from, to)) => {
-                if !(from.is_finite() && to.is_finite() && from < to) {
+                if !((*from as f32).is_finite()
+                    && (*to as f32).is_finite()
+                    && (*from as f32) < (*to as f32))
+                {
                     return Err(bad(format!(
                         "blend from_speed {from} and to_speed {to}: expected finite numbers, from < to"
                     )));
@@ -603,8 +613,9 @@ impl CrowdCharacters {
     /// agent from [`CrowdCharacters::gpu_agents`]: `(phase, rate)`, the
     /// rate in cycles per second (the speed over the stride). The phase's
     /// accuracy: about `6e-8` of the cycles walked on the leg (the profile's
-    /// and τ's f32 rounding) and exact whole legs below 2^16 legs
-    /// ([`Crowd::rephase`] keeps them few).
+    /// and τ's f32 rounding; measured within 3.3e-6 cycles of the f64
+    /// gait) and exact whole legs below 2^16 legs. ([`Crowd::rephase`]
+    /// moves a character's phase where its periods' cycles are not whole.)
     pub fn gait_f32(crowd: &Crowd, a: &PackedAgent, frame: &PackedFrame) -> (f32, f32) {
         let inp = crowd.sample_inputs();
         let (tau, sign, legs) = crate::cpu::sample::agent_leg(a, frame);

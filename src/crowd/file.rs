@@ -415,7 +415,7 @@ struct Parser<'a> {
     /// Per group, its emitter and each attribute track's place.
     places: Vec<(usize, Vec<Option<LineColumn>>)>,
     characters: Names<Character>,
-    /// Per agent, its character.
+    /// Per agent, its character (empty in a file without characters).
     character_of: Vec<Option<u32>>,
 }
 
@@ -560,8 +560,12 @@ impl Parser<'_> {
             blend: d.blend.map(|b| (b.clip, b.from_speed, b.to_speed)),
         };
         let c = Character::new(name, &self.models[&p], &options).map_err(|e| {
-            // (the character's own name is already in the message)
-            cx.at(base, e.to_string().replace("usage: ", ""), None)
+            // (the character's name is already in the message)
+            let m = match e {
+                Error::Usage(m) => m,
+                e => e.to_string(),
+            };
+            cx.at(base, m, None)
         })?;
         self.characters.add(name, c);
         Ok(())
@@ -689,7 +693,9 @@ impl Parser<'_> {
             .map_err(here)?;
         self.agents.push(agent);
         self.made_at.push(base);
-        self.character_of.push(character);
+        if !self.characters.items.is_empty() {
+            self.character_of.push(character);
+        }
         Ok(())
     }
 
@@ -736,6 +742,10 @@ impl Parser<'_> {
         crate::error::try_reserve(&mut self.agents, count, "crowd agents")?;
         crate::error::try_reserve(&mut self.made_at, count, "crowd agents")?;
         crate::error::try_reserve(&mut self.group, count, "crowd agents")?;
+        // (per agent only in a file with characters)
+        if !self.characters.items.is_empty() {
+            crate::error::try_reserve(&mut self.character_of, count, "crowd agents")?;
+        }
         let mut r = ChaCha8Rng::seed_from_u64(draws.seed);
         for k in 0..count {
             let d = draws.draw(k, &mut r);
@@ -753,7 +763,9 @@ impl Parser<'_> {
                 .map(|m| self.character_on(m.draw(&mut r), path))
                 .transpose()
                 .map_err(here)?;
-            self.character_of.push(ch);
+            if !self.characters.items.is_empty() {
+                self.character_of.push(ch);
+            }
             self.agents.push(Agent {
                 path,
                 profile,
@@ -907,6 +919,23 @@ impl Parser<'_> {
                 vec![]
             },
         };
+        // a phase of more cycles a leg than f32 counts would lose every digit
+        for (i, c) in characters.of_agent.iter().enumerate() {
+            let Some(_) = c else { continue };
+            let k = characters.constants(&crowd, i);
+            if !(k.cycles_per_leg < (1u64 << 24) as f64 && (k.mean_speed as f32).is_finite()) {
+                return Err(cx.at(
+                    made_at[i],
+                    format!(
+                        "agent {i}: its lane's {} length units over the stride {} are {:e} cycles a leg, past 2^24: the clip's phase would lose every digit",
+                        crowd.lane_length(i),
+                        k.stride,
+                        k.cycles_per_leg
+                    ),
+                    None,
+                ));
+            }
+        }
         if characters.any() && !self.groups.is_empty() {
             return Err(cx.at(
                 0,

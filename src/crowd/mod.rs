@@ -629,6 +629,10 @@ impl Crowd {
     /// [`crate::gpu::Gpu::update_agents`]). Without it, at 10⁴ s the phase
     /// error is about 1e-5 of a period where the device keeps IEEE addition
     /// and up to 1e-3 where its compiler simplifies float expressions (Mesa).
+    /// A character's clip phase ([`characters`]) counts the legs walked
+    /// since the start: moving the start moves the phase by those legs'
+    /// cycles where they are not whole, so crowds of characters are not
+    /// rephased.
     pub fn rephase(&mut self, time: f64) {
         for a in &mut self.agents {
             let period = match a.loop_mode {

@@ -255,7 +255,8 @@ pub fn table_error(tables: &[f32], tracks: &[Track], k: usize) -> f64 {
 }
 
 /// The files under `examples/` whose extension is one of `exts`, sorted:
-/// keyframe and glTF files (the crowd file, `crowd.json`, apart).
+/// keyframe and glTF files (the crowd files, `crowd.json` and
+/// `characters.json`, apart).
 pub fn example_files(exts: &[&str]) -> Vec<std::path::PathBuf> {
     let mut v: Vec<std::path::PathBuf> = std::fs::read_dir("examples")
         .unwrap()
@@ -264,7 +265,8 @@ pub fn example_files(exts: &[&str]) -> Vec<std::path::PathBuf> {
             p.extension()
                 .and_then(|x| x.to_str())
                 .is_some_and(|x| exts.contains(&x))
-                && p.file_name().is_some_and(|n| n != "crowd.json")
+                && p.file_name()
+                    .is_some_and(|n| n != "crowd.json" && n != "characters.json")
         })
         .collect();
     v.sort();
