@@ -292,25 +292,11 @@ impl Crowd {
         reference: bool,
     ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
         let chars = &self.cf.characters;
-        let lists = chars.agents_of();
-        let out = pyo3::types::PyDict::new(py);
-        let shape = |n: usize, j: usize| [n, j, 3, 4];
         if reference {
             let (pal, _) = py
                 .detach(|| chars.palettes_f64(&self.cf.crowd, time))
                 .map_err(py_err)?;
-            for (c, (m, list)) in pal.into_iter().zip(&lists).enumerate() {
-                let j = chars.characters[c].skeleton.joints.len();
-                let flat: Vec<f64> = m.into_iter().flatten().collect();
-                let a = numpy::ndarray::Array::from_shape_vec(shape(list.len(), j), flat)
-                    .map_err(|e| value_error(e.to_string()))?;
-                let idx: Vec<i64> = list.iter().map(|&i| i as i64).collect();
-                out.set_item(
-                    &chars.characters[c].name,
-                    (numpy::PyArray1::from_vec(py, idx), a.into_pyarray(py)),
-                )?;
-            }
-            return Ok(out);
+            return palette_dict(py, chars, pal);
         }
         let pal = match &self.gpu {
             Some((g, up)) => py
@@ -335,18 +321,7 @@ impl Crowd {
                 .0
             }
         };
-        for (c, (m, list)) in pal.into_iter().zip(&lists).enumerate() {
-            let j = chars.characters[c].skeleton.joints.len();
-            let flat: Vec<f32> = m.into_iter().flatten().collect();
-            let a = numpy::ndarray::Array::from_shape_vec(shape(list.len(), j), flat)
-                .map_err(|e| value_error(e.to_string()))?;
-            let idx: Vec<i64> = list.iter().map(|&i| i as i64).collect();
-            out.set_item(
-                &chars.characters[c].name,
-                (numpy::PyArray1::from_vec(py, idx), a.into_pyarray(py)),
-            )?;
-        }
-        Ok(out)
+        palette_dict(py, chars, pal)
     }
 
     /// Every agent at `time` (seconds): `(positions, headings)`, float32
@@ -583,6 +558,28 @@ impl Crowd {
             characters: Mutex::new(None),
         })
     }
+}
+
+/// Per character (by name), its agents' indices and their palettes as a
+/// `(n, joints, 3, 4)` array.
+fn palette_dict<'py, T: numpy::Element + Copy>(
+    py: Python<'py>,
+    chars: &inbetween::crowd::characters::CrowdCharacters,
+    pal: Vec<Vec<[T; 12]>>,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let out = pyo3::types::PyDict::new(py);
+    for (c, (m, list)) in pal.into_iter().zip(chars.agents_of()).enumerate() {
+        let j = chars.characters[c].skeleton.joints.len();
+        let flat: Vec<T> = m.into_iter().flatten().collect();
+        let a = numpy::ndarray::Array::from_shape_vec([list.len(), j, 3, 4], flat)
+            .map_err(|e| value_error(e.to_string()))?;
+        let idx: Vec<i64> = list.iter().map(|&i| i as i64).collect();
+        out.set_item(
+            &chars.characters[c].name,
+            (numpy::PyArray1::from_vec(py, idx), a.into_pyarray(py)),
+        )?;
+    }
+    Ok(out)
 }
 
 /// `table=` and `table_tolerance=` of `Crowd(...)`: an int of intervals or

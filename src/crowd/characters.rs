@@ -365,25 +365,43 @@ impl Character {
     /// The pose at `gait` (clip times at its phase, blend at its weight)
     /// and the distance every joint is moved back along `forward`.
     pub fn pose(&self, gait: &Gait) -> (Pose, f64) {
-        let at = |c: &GaitClip| c.range.0 + gait.phase * (c.range.1 - c.range.0);
-        let back = |c: &GaitClip| c.root_start + c.root_advance * gait.phase;
+        self.pose_with(
+            |c| c.range.0 + gait.phase * (c.range.1 - c.range.0),
+            |c| c.root_start + c.root_advance * gait.phase,
+            gait.weight,
+        )
+    }
+
+    /// The pose with its clips' times `at` and their roots' distances
+    /// back `back` (blended at `weight`).
+    fn pose_with<B>(
+        &self,
+        at: impl Fn(&GaitClip) -> f64,
+        back: impl Fn(&GaitClip) -> B,
+        weight: B,
+    ) -> (Pose, B)
+    where
+        B: Copy
+            + Into<f64>
+            + std::ops::Add<Output = B>
+            + std::ops::Sub<Output = B>
+            + std::ops::Mul<Output = B>,
+    {
+        let w = &self.walk;
         match &self.blend {
-            None => (
-                Pose::new(self.walk.clip, at(&self.walk), Wrap::Clamp),
-                back(&self.walk),
-            ),
+            None => (Pose::new(w.clip, at(w), Wrap::Clamp), back(w)),
             Some(b) => (
                 Pose {
-                    clip: self.walk.clip,
-                    time: at(&self.walk),
+                    clip: w.clip,
+                    time: at(w),
                     wrap: Wrap::Clamp,
                     blend: Some(Blend {
                         clip: b.clip.clip,
                         time: at(&b.clip),
-                        weight: gait.weight,
+                        weight: weight.into(),
                     }),
                 },
-                back(&self.walk) + (back(&b.clip) - back(&self.walk)) * gait.weight,
+                back(w) + (back(&b.clip) - back(w)) * weight,
             ),
         }
     }
@@ -785,27 +803,11 @@ impl Character {
     /// [`Character::pose`] from an f32 phase and weight, as the GPU forms
     /// it (clip times `start + phase · length` in f32).
     fn pose_f32(&self, phase: f32, weight: f32) -> (Pose, f32) {
-        let at = |c: &GaitClip| (c.range.0 as f32 + phase * (c.range.1 - c.range.0) as f32) as f64;
-        let back = |c: &GaitClip| c.root_start as f32 + c.root_advance as f32 * phase;
-        match &self.blend {
-            None => (
-                Pose::new(self.walk.clip, at(&self.walk), Wrap::Clamp),
-                back(&self.walk),
-            ),
-            Some(b) => (
-                Pose {
-                    clip: self.walk.clip,
-                    time: at(&self.walk),
-                    wrap: Wrap::Clamp,
-                    blend: Some(Blend {
-                        clip: b.clip.clip,
-                        time: at(&b.clip),
-                        weight: weight as f64,
-                    }),
-                },
-                back(&self.walk) + (back(&b.clip) - back(&self.walk)) * weight,
-            ),
-        }
+        self.pose_with(
+            |c| (c.range.0 as f32 + phase * (c.range.1 - c.range.0) as f32) as f64,
+            |c| c.root_start as f32 + c.root_advance as f32 * phase,
+            weight,
+        )
     }
 
     /// [`Character::placement`] in f32, as the GPU forms it: three rows.

@@ -82,17 +82,8 @@ impl Gpu {
             base += list.len() * j;
         }
         let matrices = base;
-        let l = self.device.limits();
-        let max = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
-        let bytes = (matrices * 48) as u64;
-        if bytes > max || bytes > self.limits.max_output_bytes {
-            return Err(Error::OutOfMemory(format!(
-                "the characters' palette of {matrices} matrices needs {bytes} bytes; this device binds at most {max} bytes in one storage buffer"
-            )));
-        }
-        let usage =
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::VERTEX;
-        let palette = self.buffer("character palette", bytes.max(48), usage)?;
+        let (palette, max) =
+            self.palette_buffer(matrices, &format!("the characters' {matrices} matrices"))?;
         let mut skeletons = vec![];
         let mut jobs = vec![];
         let mut keep = vec![];

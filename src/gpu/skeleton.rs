@@ -71,6 +71,27 @@ impl GpuPalette {
 }
 
 impl Gpu {
+    /// A palette buffer of `matrices` joint matrices (48 bytes each, at
+    /// least one; `STORAGE | COPY_SRC | VERTEX`) and the device's largest
+    /// storage binding, or the error naming `what` where it does not fit.
+    pub(super) fn palette_buffer(
+        &self,
+        matrices: usize,
+        what: &str,
+    ) -> Result<(wgpu::Buffer, u64)> {
+        let l = self.device.limits();
+        let max = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
+        let bytes = (matrices * 48) as u64;
+        if bytes > max || bytes > self.limits.max_output_bytes {
+            return Err(Error::OutOfMemory(format!(
+                "{what} need {bytes} bytes of palette; this device binds at most {max} bytes in one storage buffer"
+            )));
+        }
+        let usage =
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::VERTEX;
+        Ok((self.buffer("joint palette", bytes.max(48), usage)?, max))
+    }
+
     /// Uploads `skeleton`'s clips (one segment chunk: a skeleton whose
     /// tracks need more than [`ChunkLimits::max_segments`] segments is an
     /// [`Error::OutOfMemory`]), nodes and joints.
@@ -234,18 +255,8 @@ impl Gpu {
                 }
             })
             .collect();
-        let l = self.device.limits();
-        let max = l.max_storage_buffer_binding_size.min(l.max_buffer_size);
         let (n, j, k) = (poses.len(), skeleton.joints, skeleton.nodes);
-        let bytes = (n * j * 48) as u64;
-        if bytes > max || bytes > self.limits.max_output_bytes {
-            return Err(Error::OutOfMemory(format!(
-                "{n} poses of {j} joints need {bytes} bytes of palette; this device binds at most {max} bytes in one storage buffer"
-            )));
-        }
-        let usage =
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::VERTEX;
-        let palette = self.buffer("joint palette", bytes.max(48), usage)?;
+        let (palette, max) = self.palette_buffer(n * j, &format!("{n} poses of {j} joints"))?;
         // the globals of one dispatch's poses, reused by the next
         let per = (max / (48 * k.max(1) as u64)).max(1) as usize;
         // (each dispatch's invocations within the limit: with levels, a

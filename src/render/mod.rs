@@ -354,37 +354,23 @@ impl Renderer {
             bytemuck::cast_slice(&vec![1.0f32; agents.max(1)]),
             wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
         );
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("crowd frame"),
-            size: wgpu::Extent3d {
-                width: view.width,
-                height: view.height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let size = (view.width, view.height);
+        let texture = attachment(
+            device,
+            "crowd frame",
+            size,
+            FORMAT,
+            wgpu::TextureUsages::COPY_SRC,
+        );
         let target = texture.create_view(&Default::default());
-        let depth = device
-            .create_texture(&wgpu::TextureDescriptor {
-                label: Some("crowd depth"),
-                size: wgpu::Extent3d {
-                    width: view.width,
-                    height: view.height,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: DEPTH,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            })
-            .create_view(&Default::default());
+        let depth = attachment(
+            device,
+            "crowd depth",
+            size,
+            DEPTH,
+            wgpu::TextureUsages::empty(),
+        )
+        .create_view(&Default::default());
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("render.wgsl"),
             source: wgpu::ShaderSource::Wgsl(SHADER.into()),
@@ -968,6 +954,30 @@ const VISIBLE_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayo
         shader_location: 2,
     }],
 };
+
+/// A 2-D render attachment of `size`, with `usage` besides.
+fn attachment(
+    device: &wgpu::Device,
+    label: &str,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
+        view_formats: &[],
+    })
+}
 
 /// The render stage's WGSL.
 pub const SHADER: &str = include_str!("../../shaders/render.wgsl");
