@@ -904,3 +904,36 @@ fn on_a_curve_planted_feet_slide_by_the_turn_alone() {
     println!("radius-10 ring: {n} contacts, planted feet move {s:.2e} of the stride");
     assert!(n >= 8 && s < 0.02, "{n} {s}");
 }
+
+/// A crowd of characters drawn without its characters: every agent an
+/// arrowhead, the stopped ones too (their instances' third vec4 is a gait,
+/// not a particle's life).
+#[test]
+fn without_set_characters_every_agent_is_an_arrowhead() {
+    let Some(g) = common::gpu() else { return };
+    let cf = walkers(
+        STRAIGHT,
+        r#"{"path": "p", "duration": 5, "character": "w"}"#,
+    );
+    let mut gc = g.upload_crowd_file(&cf).unwrap();
+    let view = inbetween::render::View {
+        paths: false,
+        ..inbetween::render::View::new(W, H)
+    };
+    let r = inbetween::render::Renderer::new(&g, &cf.crowd, view).unwrap();
+    let mut lit_at = |t: f64| {
+        let mut enc = g.device().create_command_encoder(&Default::default());
+        g.encode_frame(&mut gc, &mut enc, t).unwrap();
+        r.draw(&mut enc, gc.instances().unwrap());
+        g.queue().submit([enc.finish()]);
+        let img = r.read_pixels(&g).unwrap();
+        assert!(gc.instances().unwrap().has_gait());
+        img.chunks(4)
+            .filter(|p| *p != inbetween::render::BACKGROUND)
+            .count()
+    };
+    // walking, then stopped at the end of its path (its rate is 0)
+    let (walking, stopped) = (lit_at(2.0), lit_at(9.0));
+    println!("lit pixels: walking {walking}, stopped {stopped}");
+    assert!(walking > 5 && stopped > 5, "{walking} {stopped}");
+}

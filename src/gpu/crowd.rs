@@ -89,6 +89,9 @@ pub struct GpuInstances {
     len: usize,
     stride: usize,
     attributes: Vec<wgpu::VertexAttribute>,
+    /// Whether each instance's third `vec4` is a character's gait (else,
+    /// past two, a particle's life).
+    gait: bool,
 }
 
 impl GpuInstances {
@@ -100,6 +103,12 @@ impl GpuInstances {
     /// Number of instances (the crowd's agents).
     pub fn len(&self) -> usize {
         self.len
+    }
+    /// Whether each instance carries a character's gait after its position
+    /// and heading (a crowd of characters, [`Gpu::upload_crowd_file`]),
+    /// not a particle's life.
+    pub fn has_gait(&self) -> bool {
+        self.gait
     }
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
@@ -437,7 +446,8 @@ impl Gpu {
     /// device's largest storage binding), [`crate::Error::Gpu`].
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64) -> Result<GpuInstances> {
         crate::crowd::check_frame_time(time)?;
-        let instances = self.instance_buffer(crowd.agents, crowd.stride())?;
+        let mut instances = self.instance_buffer(crowd.agents, crowd.stride())?;
+        instances.gait = crowd.characters;
         let (passes, _params) = self.frame_passes(crowd, &instances.buffer)?;
         self.queue.write_buffer(
             &crowd.frame,
@@ -696,6 +706,7 @@ impl Gpu {
                     shader_location: k,
                 })
                 .collect(),
+            gait: false,
         })
     }
 
@@ -745,7 +756,8 @@ impl Gpu {
     /// The frame resources of `crowd`: its instance buffer and one bind
     /// group per pass.
     fn resident(&self, crowd: &GpuCrowd) -> Result<Resident> {
-        let instances = self.instance_buffer(crowd.agents, crowd.stride())?;
+        let mut instances = self.instance_buffer(crowd.agents, crowd.stride())?;
+        instances.gait = crowd.characters;
         let (passes, params) = self.frame_passes(crowd, &instances.buffer)?;
         Ok(Resident {
             instances,

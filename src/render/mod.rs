@@ -204,7 +204,7 @@ pub struct Renderer {
     agents_pipeline: wgpu::RenderPipeline,
     /// Pipelines for instances with particles, by instance stride (built on
     /// first use).
-    particle_pipelines: std::sync::Mutex<Vec<(u64, wgpu::RenderPipeline)>>,
+    particle_pipelines: std::sync::Mutex<Vec<(u64, bool, wgpu::RenderPipeline)>>,
     module: wgpu::ShaderModule,
     pipeline_layout: wgpu::PipelineLayout,
     device: wgpu::Device,
@@ -223,12 +223,10 @@ pub struct Renderer {
     characters: Option<CharacterDraw>,
 }
 
-/// What [`Renderer::set_characters`] keeps: the mesh pipeline, each
-/// character's mesh, and the arrowheads' pipeline for the characters'
-/// longer instances.
+/// What [`Renderer::set_characters`] keeps: the mesh pipeline and each
+/// character's mesh.
 struct CharacterDraw {
     pipeline: wgpu::RenderPipeline,
-    arrows: wgpu::RenderPipeline,
     meshes: Vec<MeshDraw>,
 }
 
@@ -504,12 +502,7 @@ impl Renderer {
     /// An instance buffer longer than the crowd this renderer was made for
     /// draws only the crowd's count.
     pub fn draw(&self, encoder: &mut wgpu::CommandEncoder, instances: &GpuInstances) {
-        self.draw_strided(
-            encoder,
-            instances.slice(),
-            (instances.len(), instances.stride() as u64),
-            &self.target,
-        );
+        self.draw_strided(encoder, instances, &self.target);
     }
 
     /// [`Renderer::draw`] into `target` instead of the renderer's own
@@ -523,12 +516,7 @@ impl Renderer {
         instances: &GpuInstances,
         target: &wgpu::TextureView,
     ) {
-        self.draw_strided(
-            encoder,
-            instances.slice(),
-            (instances.len(), instances.stride() as u64),
-            target,
-        );
+        self.draw_strided(encoder, instances, target);
     }
 
     /// [`Renderer::draw`] from any vertex buffer slice of `count`
@@ -540,24 +528,41 @@ impl Renderer {
         instances: wgpu::BufferSlice<'_>,
         count: usize,
     ) {
-        self.draw_strided(encoder, instances, (count, 32), &self.target);
+        self.draw_into_pass(encoder, instances, (count, 32, false), &self.target);
     }
 
-    /// The agents' pipeline for instances of `stride` bytes: 32, or a
-    /// crowd with particles (its life.y hides the dead, built on first use).
-    fn agents_pipeline(&self, stride: u64) -> wgpu::RenderPipeline {
+    /// The agents' pipeline for instances of `stride` bytes: 32, a crowd
+    /// of characters (`gait`: every agent drawn), or a crowd with
+    /// particles (its life.y hides the dead); the last two built on first
+    /// use.
+    fn agents_pipeline(&self, stride: u64, gait: bool) -> wgpu::RenderPipeline {
         if stride == 32 {
             return self.agents_pipeline.clone();
-        }
-        if let Some(c) = self.characters.as_ref().filter(|_| stride == 48) {
-            return c.arrows.clone();
         }
         let mut cache = self
             .particle_pipelines
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        if let Some((_, p)) = cache.iter().find(|(s, _)| *s == stride) {
+        if let Some((_, _, p)) = cache.iter().find(|(s, g, _)| *s == stride && *g == gait) {
             return p.clone();
+        }
+        if gait {
+            // a crowd of characters: position and heading, every agent alive
+            let layout = wgpu::VertexBufferLayout {
+                array_stride: stride,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4],
+            };
+            let p = render_pipeline(
+                &self.device,
+                &self.pipeline_layout,
+                &self.module,
+                ("character crowd agents", "agent_vs"),
+                &[Some(layout), Some(VISIBLE_LAYOUT)],
+                wgpu::PrimitiveTopology::TriangleList,
+            );
+            cache.push((stride, gait, p.clone()));
+            return p;
         }
         let attributes = [
             wgpu::VertexAttribute {
@@ -590,18 +595,34 @@ impl Renderer {
             &[Some(layout), Some(VISIBLE_LAYOUT)],
             wgpu::PrimitiveTopology::TriangleList,
         );
-        cache.push((stride, p.clone()));
+        cache.push((stride, gait, p.clone()));
         p
     }
 
     fn draw_strided(
         &self,
         encoder: &mut wgpu::CommandEncoder,
-        instances: wgpu::BufferSlice<'_>,
-        (count, stride): (usize, u64),
+        instances: &GpuInstances,
         target: &wgpu::TextureView,
     ) {
-        let agents = self.agents_pipeline(stride);
+        let shape = (
+            instances.len(),
+            instances.stride() as u64,
+            instances.has_gait(),
+        );
+        self.draw_into_pass(encoder, instances.slice(), shape, target);
+    }
+
+    /// One frame's render pass from `instances` (`count` of `stride` bytes;
+    /// `gait`: a crowd of characters') into `target`.
+    fn draw_into_pass(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        instances: wgpu::BufferSlice<'_>,
+        (count, stride, gait): (usize, u64, bool),
+        target: &wgpu::TextureView,
+    ) {
+        let agents = self.agents_pipeline(stride, gait);
         let [r, g, b, a] = BACKGROUND.map(|c| c as f64 / 255.0);
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("crowd"),
@@ -748,19 +769,6 @@ impl Renderer {
             multiview_mask: None,
             cache: None,
         });
-        let arrow_layout = wgpu::VertexBufferLayout {
-            array_stride: 48,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x4, 1 => Float32x4],
-        };
-        let arrows = render_pipeline(
-            device,
-            &self.pipeline_layout,
-            &self.module,
-            ("character crowd agents", "agent_vs"),
-            &[Some(arrow_layout), Some(VISIBLE_LAYOUT)],
-            wgpu::PrimitiveTopology::TriangleList,
-        );
         let mut meshes = vec![];
         for (c, &(base, agents, joints)) in chars.parts().iter().enumerate() {
             let Some(mesh) = &cf.characters.characters[c].mesh else {
@@ -827,11 +835,7 @@ impl Renderer {
             .map(|i| cf.characters.of_agent.get(i).copied().flatten().is_none())
             .collect();
         self.set_visible(gpu, &hidden)?;
-        self.characters = Some(CharacterDraw {
-            pipeline,
-            arrows,
-            meshes,
-        });
+        self.characters = Some(CharacterDraw { pipeline, meshes });
         Ok(())
     }
 
