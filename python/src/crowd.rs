@@ -407,11 +407,14 @@ impl Crowd {
             narrow.push(try_col(name)?);
         }
         for (f, &t) in times.iter().enumerate() {
-            let (s, life) = self.sample_particles(py, t)?;
-            let gaits = if chars.any() {
-                Some(self.gaits(py, t)?)
+            // (with characters, one frame gives the positions and the gaits)
+            let (s, life, gaits) = if chars.any() {
+                let (s, g) = self.frame_gaits(py, t)?;
+                let life = py.detach(|| self.cf.particles_at(t)).map_err(py_err)?;
+                (s, life, Some(g))
             } else {
-                None
+                let (s, life) = self.sample_particles(py, t)?;
+                (s, life, None)
             };
             for i in 0..n {
                 wide[0].push(f as f64);
@@ -505,22 +508,29 @@ impl Crowd {
         .map_err(py_err)
     }
 
-    /// Every agent's gait at `time` (`(phase, speed, weight)`, zero
-    /// without a character): the GPU's frame when the crowd has one, else
-    /// the f32 mirror.
-    fn gaits(&self, py: Python<'_>, time: f64) -> PyResult<Vec<[f32; 3]>> {
+    /// Every agent at `time` and its gait (`(phase, speed, weight)`, zero
+    /// without a character), from one frame: the GPU's (one readback) when
+    /// the crowd has one, else the f32 mirror.
+    fn frame_gaits(
+        &self,
+        py: Python<'_>,
+        time: f64,
+    ) -> PyResult<(inbetween::Samples, Vec<[f32; 3]>)> {
         let cf = &self.cf;
         if let Some((g, up)) = &self.gpu {
             return py
                 .detach(|| {
                     let mut up = up.lock().unwrap_or_else(|p| p.into_inner());
                     g.crowd_frame(&mut up, time)?;
-                    g.read_gaits(&up, cf)
+                    g.read_frame_gaits(&up, cf)
                 })
                 .map_err(py_err);
         }
-        py.detach(|| cf.characters.gaits_f32(&cf.crowd, time))
-            .map_err(py_err)
+        let s = self.sample(py, time)?;
+        let g = py
+            .detach(|| cf.characters.gaits_f32(&cf.crowd, time))
+            .map_err(py_err)?;
+        Ok((s, g))
     }
 
     /// Every agent at `time`, on the GPU when the crowd has one.

@@ -754,8 +754,8 @@ impl CrowdCharacters {
             for &i in list {
                 let i = i as usize;
                 let (phase, rate) = Self::gait_f32(crowd, &agents[i], &frame);
-                let [_, _, weight] = self.gait_of_rate(crowd, i, phase, rate);
                 gaits[i] = self.gait_of_rate(crowd, i, phase, rate);
+                let weight = gaits[i][2];
                 let (pose, back) = ch.pose_f32(phase, weight);
                 poses.push(pose);
                 let p = samples.values[i];

@@ -170,10 +170,14 @@ impl<'a, I: Iterator<Item = f64>> Frames<'a, I> {
         let (samples, particles) = match &mut self.engine {
             Engine::Gpu(g, up, Some(chars)) => {
                 g.characters_frame(up, chars, time)?;
-                if let Some(f) = self.characters {
-                    gaits = Some(g.read_gaits(up, f)?);
+                match self.characters {
+                    Some(f) => {
+                        let (s, gs) = g.read_frame_gaits(up, f)?;
+                        gaits = Some(gs);
+                        (s, None)
+                    }
+                    None => (g.read_frame(up)?, None),
                 }
-                (g.read_frame(up)?, None)
             }
             Engine::Gpu(g, up, None) => {
                 g.crowd_frame(up, time)?;

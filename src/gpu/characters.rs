@@ -151,17 +151,7 @@ impl Gpu {
                     flags: at,
                     ..Default::default()
                 })?;
-                let bufs = [
-                    Some(&chunk.track_buf),
-                    Some(&chunk.segment_buf),
-                    None,
-                    Some(&palette),
-                    Some(&scratch),
-                    Some(&sk.f32s),
-                    Some(instances.buffer()),
-                    Some(&sk.u32s),
-                    None,
-                ];
+                let bufs = sk.bindings(&palette, &scratch, instances.buffer());
                 let bind = self.bind(&self.sample_layout, &pbuf, &bufs);
                 jobs.push((
                     Kernel::new(Stage::Characters, chunk.rotations),
@@ -242,17 +232,33 @@ impl Gpu {
     /// Errors: [`Error::Usage`] for a crowd without characters or before
     /// its first frame, [`Error::Gpu`].
     pub fn read_gaits(&self, crowd: &GpuCrowd, cf: &CrowdFile) -> Result<Vec<[f32; 3]>> {
+        self.read_frame_gaits(crowd, cf).map(|f| f.1)
+    }
+
+    /// The last frame of `crowd` in one readback: positions and headings
+    /// (as [`Gpu::read_frame`]) and the gaits (as [`Gpu::read_gaits`]).
+    ///
+    /// Errors: those of [`Gpu::read_gaits`].
+    #[allow(clippy::type_complexity)]
+    pub fn read_frame_gaits(
+        &self,
+        crowd: &GpuCrowd,
+        cf: &CrowdFile,
+    ) -> Result<(crate::packed::batch::Samples, Vec<[f32; 3]>)> {
         let Some(inst) = crowd.instances().filter(|_| crowd.characters) else {
             return Err(Error::Usage(
                 "read_gaits: a crowd of characters after its first frame".into(),
             ));
         };
         let bytes = self.read_buffers(&[(inst.buffer(), inst.bytes())])?;
+        let samples = super::crowd::split_instances(&bytes[0], inst.len(), inst.stride() / 16)?;
         let f: &[f32] = bytemuck::cast_slice(&bytes[0][..inst.len() * 48]);
-        Ok(f.chunks_exact(12)
+        let gaits = f
+            .chunks_exact(12)
             .enumerate()
             .map(|(i, c)| cf.characters.gait_of_rate(&cf.crowd, i, c[8], c[9]))
-            .collect())
+            .collect();
+        Ok((samples, gaits))
     }
 
     /// Reads the palette back: per character, its agents' matrices (agent

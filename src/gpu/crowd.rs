@@ -794,7 +794,7 @@ fn frame_of(
 
 /// Positions and headings out of the bytes of `n` instances of `stride`
 /// vec4s (each starting with a [`CrowdInstance`]).
-fn split_instances(bytes: &[u8], n: usize, stride: usize) -> Result<Samples> {
+pub(super) fn split_instances(bytes: &[u8], n: usize, stride: usize) -> Result<Samples> {
     let size = 16 * stride;
     let mut values = crate::error::try_vec(n, "crowd positions")?;
     let mut derivs = crate::error::try_vec(n, "crowd headings")?;

@@ -35,6 +35,30 @@ impl GpuSkeleton {
     pub fn joints(&self) -> usize {
         self.joints
     }
+
+    /// The skeleton stage's buffers (the sample stage's layout after its
+    /// parameters): the clips' tracks and segments, `palette` (4),
+    /// `scratch` for the nodes' globals (5), its numbers (6), `poses` (7:
+    /// the poses, or a crowd frame's instances) and its indices (8).
+    pub(super) fn bindings<'a>(
+        &'a self,
+        palette: &'a wgpu::Buffer,
+        scratch: &'a wgpu::Buffer,
+        poses: &'a wgpu::Buffer,
+    ) -> [Option<&'a wgpu::Buffer>; 9] {
+        let chunk = &self.batch.chunks[0];
+        [
+            Some(&chunk.track_buf),
+            Some(&chunk.segment_buf),
+            None,
+            Some(palette),
+            Some(scratch),
+            Some(&self.f32s),
+            Some(poses),
+            Some(&self.u32s),
+            None,
+        ]
+    }
 }
 
 /// Joint matrices left on the GPU: for pose `p` and joint `j`, three
@@ -292,17 +316,7 @@ impl Gpu {
                 ..Default::default()
             };
             let mut job = |kernel: Kernel, params: PackedParams, threads: usize| -> Result<()> {
-                let bufs = [
-                    Some(&chunk.track_buf),
-                    Some(&chunk.segment_buf),
-                    None,
-                    Some(&palette),
-                    Some(&scratch),
-                    Some(&skeleton.f32s),
-                    Some(&pose_buf),
-                    Some(&skeleton.u32s),
-                    None,
-                ];
+                let bufs = skeleton.bindings(&palette, &scratch, &pose_buf);
                 let pbuf = self.params_buffer(params)?;
                 let bind = self.bind(&self.sample_layout, &pbuf, &bufs);
                 jobs.push((kernel, bind, workgroups(threads, false)));
