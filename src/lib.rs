@@ -49,6 +49,7 @@ pub mod json;
 pub mod keys;
 pub mod packed;
 pub mod render;
+mod roots;
 pub mod rotation;
 pub mod segment;
 pub mod skeleton;

@@ -195,7 +195,7 @@ impl CubicSegment {
         ];
         let speed = |u: f64| ((sa * u + sb) * u + sc).length();
         let ends = speed(0.0).max(speed(1.0));
-        let (roots, n) = crate::arclen::roots_in_unit(coef);
+        let (roots, n) = crate::roots::roots_in_unit(coef);
         let mut out = [0.0; 2];
         let mut m = 0;
         for &u in &roots[..n] {

@@ -11,6 +11,7 @@
 //! No allocation; the speed is a quadratic `A u² + B u + C` in each
 //! component, evaluated directly.
 
+use crate::roots::roots_in_unit;
 use crate::segment::CubicSegment;
 use glam::DVec4;
 
@@ -125,80 +126,6 @@ impl Speed {
         self.adaptive(lo, mid, (l, el), 0.5 * tol, budget)
             + self.adaptive(mid, hi, (r, er), 0.5 * tol, budget)
     }
-}
-
-/// Real roots of `c3 x³ + c2 x² + c1 x + c0` in the open interval (0, 1),
-/// increasing, at most three: the cubic's monotone stretches (split at the
-/// roots of its derivative) each searched by safeguarded Newton steps.
-pub(crate) fn roots_in_unit(c: [f64; 4]) -> ([f64; 3], usize) {
-    let mut out = [0.0; 3];
-    let mut n = 0;
-    let scale = c.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if !(scale > 0.0 && scale.is_finite()) {
-        return (out, 0);
-    }
-    let [c0, c1, c2, c3] = c.map(|x| x / scale);
-    let f = |x: f64| ((c3 * x + c2) * x + c1) * x + c0;
-    let df = |x: f64| (3.0 * c3 * x + 2.0 * c2) * x + c1;
-    // the derivative's roots split [0, 1] into monotone stretches
-    let mut cuts = [0.0, 1.0, 1.0, 1.0];
-    let mut m = 1;
-    let (mut d, nd) = super::quadratic_roots(3.0 * c3, 2.0 * c2, c1);
-    if nd == 2 && d[1] < d[0] {
-        d.swap(0, 1);
-    }
-    for &x in &d[..nd] {
-        if x > 0.0 && x < 1.0 && x != cuts[m - 1] {
-            cuts[m] = x;
-            m += 1;
-        }
-    }
-    cuts[m] = 1.0;
-    for w in 0..m {
-        let (mut lo, mut hi) = (cuts[w], cuts[w + 1]);
-        let (flo, fhi) = (f(lo), f(hi));
-        if flo == 0.0 && lo > 0.0 {
-            if n == 0 || out[n - 1] != lo {
-                out[n] = lo;
-                n += 1;
-            }
-            continue;
-        }
-        if flo.signum() == fhi.signum() || fhi == 0.0 {
-            continue;
-        }
-        let rising = fhi > flo;
-        let mut x = 0.5 * (lo + hi);
-        for _ in 0..100 {
-            let fx = f(x);
-            if fx == 0.0 {
-                break;
-            }
-            if (fx > 0.0) == rising {
-                hi = x;
-            } else {
-                lo = x;
-            }
-            let d = df(x);
-            let next = x - fx / d;
-            let prev = x;
-            x = if d != 0.0 && next > lo && next < hi {
-                next
-            } else {
-                0.5 * (lo + hi)
-            };
-            // converged: the step (or the bracket) is down to rounding
-            let eps = 4.0 * f64::EPSILON * x.abs().max(1e-300);
-            if (x - prev).abs() <= eps || hi - lo <= eps {
-                break;
-            }
-        }
-        if x > 0.0 && x < 1.0 && n < 3 {
-            out[n] = x;
-            n += 1;
-        }
-    }
-    (out, n)
 }
 
 /// The length of segment `s` between `u0` and `u1` (0 ≤ u0 ≤ u1 ≤ 1, in the

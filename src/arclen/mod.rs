@@ -14,6 +14,7 @@
 
 use crate::curve::Curve;
 use crate::interp::bezier_curve::BezierCurve;
+use crate::roots::quadratic_roots;
 use crate::segment::CubicSegment;
 use crate::track::Track;
 use glam::DVec4;
@@ -25,7 +26,6 @@ mod planar;
 mod table;
 pub use auto::{AutoChoice, AutoTable, TableSize, auto_intervals};
 pub use batch::lengths;
-pub(crate) use cubic::roots_in_unit;
 pub use cubic::{MAX_PIECES, segment_length};
 pub use table::{Adaptive, AdaptiveReport, ArcTable, MAX_TABLE};
 
@@ -193,35 +193,6 @@ fn segment_turns(s: &CubicSegment, dim: usize, mut f: impl FnMut(f64)) {
                 f(s.t0 + u * s.dt);
             }
         }
-    }
-}
-
-/// Real roots of `a x² + b x + c` (none when the polynomial vanishes or is
-/// a non-zero constant), with their count; no allocation. The coefficients
-/// are scaled to the largest first; below 1e-12 of it `a` counts as zero.
-pub(crate) fn quadratic_roots(a: f64, b: f64, c: f64) -> ([f64; 2], usize) {
-    let scale = a.abs().max(b.abs()).max(c.abs());
-    if scale.is_nan() || scale <= 0.0 || !scale.is_finite() {
-        return ([0.0; 2], 0);
-    }
-    let (a, b, c) = (a / scale, b / scale, c / scale);
-    if a.abs() < 1e-12 {
-        return if b != 0.0 {
-            ([-c / b, 0.0], 1)
-        } else {
-            ([0.0; 2], 0)
-        };
-    }
-    let d = b * b - 4.0 * a * c;
-    if d < 0.0 {
-        return ([0.0; 2], 0);
-    }
-    // the stable form: no cancellation in either root
-    let q = -0.5 * (b + b.signum() * d.sqrt());
-    if q != 0.0 {
-        ([q / a, c / q], 2)
-    } else {
-        ([q / a, 0.0], 1)
     }
 }
 

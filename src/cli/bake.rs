@@ -1,6 +1,8 @@
 //! `inbetween bake`: a keyframe file as one glTF animation.
 
-use super::{emit_bytes, outln, output};
+use super::output;
+use super::output::emit_bytes;
+use super::output::outln;
 use clap::ValueEnum;
 use inbetween::json;
 use inbetween::velocity::Profile;

@@ -1,9 +1,10 @@
 //! `inbetween crowd`: a crowd file's agents at every frame as a table, a
 //! USD layer, trails or a drawn animation (each a sink of the library's
-//! frame stream, [`inbetween::crowd::Frames`]), or the demo without a file
-//! (`demo.rs`).
+//! frame stream, [`inbetween::crowd::Frames`]); the demo without a file
+//! is `demo.rs`, which builds on this one.
 
-use super::{Device, outln};
+use super::args::Device;
+use super::output::outln;
 use inbetween::bake::Device as On;
 use inbetween::crowd::{Crowd, CrowdFile, Frames};
 use inbetween::{Error, Result};
@@ -43,7 +44,7 @@ pub struct CrowdArgs {
     /// .csv, .json or .npy, else csv); not with USD, pictures or --render,
     /// whose names say what they are.
     #[arg(long, value_enum)]
-    pub format: Option<super::Format>,
+    pub format: Option<super::args::Format>,
     /// Crowd file: read referenced files wherever they are (trusted files
     /// only; by default only inside the crowd file's folder).
     #[arg(long)]
@@ -100,7 +101,7 @@ fn is_usd(p: &Path) -> bool {
 }
 
 /// `--fps`, checked.
-fn checked_fps(a: &CrowdArgs) -> Result<f64> {
+pub(super) fn checked_fps(a: &CrowdArgs) -> Result<f64> {
     if !(a.fps.is_finite() && a.fps > 0.0) {
         return Err(Error::Usage(format!(
             "--fps {}: expected a finite number > 0",
@@ -184,8 +185,9 @@ fn report_tables(cf: &CrowdFile) {
     }
 }
 
-/// The frame times of `--frames`/`--fps`, `--times` or `--at`.
-fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
+/// The frame times of `--frames`/`--fps`, `--times` or `--at`, and the
+/// frame rate, each checked once.
+fn frame_times(a: &CrowdArgs) -> Result<(super::table::Times, f64)> {
     check_frames(a.frames)?;
     if a.frames > MAX_FRAMES {
         return Err(Error::TooLarge {
@@ -195,17 +197,20 @@ fn frame_times(a: &CrowdArgs) -> Result<super::table::Times> {
             bytes: None,
         });
     }
-    checked_fps(a)?;
+    let fps = checked_fps(a)?;
     if a.times.is_some() || a.at.is_some() {
-        return super::table::Times::from_args(None, a.times.as_deref(), a.at.as_deref(), || {
-            (0.0, 0.0)
-        });
+        let times =
+            super::table::Times::from_args(None, a.times.as_deref(), a.at.as_deref(), || {
+                (0.0, 0.0)
+            })?;
+        return Ok((times, fps));
     }
-    Ok(super::table::Times::Step {
+    let times = super::table::Times::Step {
         a: 0.0,
-        step: 1.0 / a.fps,
+        step: 1.0 / fps,
         n: a.frames.max(1),
-    })
+    };
+    Ok((times, fps))
 }
 
 /// `--frames` is at least 1.
@@ -234,7 +239,7 @@ enum Sink<'a> {
     /// `-o x.usda|x.usd`: a USD point instancer.
     Usd(&'a Path),
     /// A table in this format to `-o` or standard output.
-    Table(super::Format),
+    Table(super::args::Format),
 }
 
 impl<'a> Sink<'a> {
@@ -243,7 +248,7 @@ impl<'a> Sink<'a> {
     /// a `--format` that a table's name (.csv, .json, .npy) contradicts;
     /// a USD name this build cannot write (.usdc, .usdz: binary and zip).
     fn of(a: &'a CrowdArgs) -> Result<Self> {
-        use super::Format;
+        use super::args::Format;
         let sink = match (&a.render, a.output.as_deref()) {
             (Some(p), _) => Sink::Render(p),
             (None, Some(p)) if super::plot::is_picture(p) => Sink::Trails(p),
@@ -288,13 +293,12 @@ impl<'a> Sink<'a> {
     }
 }
 
-/// Runs `crowd FILE`, or the demo without a file.
-pub fn run(a: &CrowdArgs) -> Result<()> {
-    let Some(file) = &a.file else {
-        return super::demo::run(a, checked_fps(a)?);
-    };
+/// Runs `crowd FILE`: its arguments resolved once (the sink, the frame
+/// rate, the times), the file loaded, the device picked once for the
+/// sink, and the frame stream handed to the sink.
+pub fn run(a: &CrowdArgs, file: &Path) -> Result<()> {
     let sink = Sink::of(a)?;
-    let times = frame_times(a)?;
+    let (times, fps) = frame_times(a)?;
     let cf = inbetween::crowd::file::load(file, a.allow_outside_folder)?;
     if a.verbose {
         report_tables(&cf);
@@ -303,28 +307,30 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
             "inbetween: path {j}'s table reached the auto cap before its tolerance (--verbose lists every path)"
         );
     }
+    let usd = match sink {
+        Sink::Usd(p) => usd_fps(&cf, &times, p)?,
+        _ => fps,
+    };
+    let gpu = match sink {
+        Sink::Render(p) => Some(super::render::gpu(a.device, p, &a.size)?),
+        Sink::Trails(_) => None,
+        Sink::Usd(_) | Sink::Table(_) => super::args::pick_gpu(a.device)?,
+    };
+    let on = super::args::device(gpu.as_ref());
     match sink {
         Sink::Render(p) => {
-            let gpu = super::render::gpu(a.device, p, &a.size)?;
             let size = super::render::size(&a.size)?;
-            let frames = cf.frames(times.iter(), On::Gpu(&gpu))?;
-            super::render::render(frames, Some(&cf), p, size, times.len(), checked_fps(a)?)
+            let frames = cf.frames(times.iter(), on)?;
+            super::render::render(frames, Some(&cf), p, size, times.len(), fps)
         }
         Sink::Trails(p) => trails(&cf.crowd, &times, p),
-        Sink::Usd(p) => {
-            let fps = usd_fps(&cf, &times, p)?;
-            let gpu = super::pick_gpu(a.device)?;
-            let frames = cf.frames(times.iter(), super::device(gpu.as_ref()))?;
-            super::usd::write(&cf, fps, p, frames)
-        }
+        Sink::Usd(p) => super::usd::write(&cf, usd, p, cf.frames(times.iter(), on)?),
         Sink::Table(format) => {
-            let out = super::OutputArgs {
+            let out = super::args::OutputArgs {
                 format,
                 output: a.output.clone(),
             };
-            let gpu = super::pick_gpu(a.device)?;
-            let frames = cf.frames(times.iter(), super::device(gpu.as_ref()))?;
-            table(&cf, frames, times.len(), &out)
+            table(&cf, cf.frames(times.iter(), on)?, times.len(), &out)
         }
     }
 }
@@ -359,7 +365,7 @@ fn table<I: Iterator<Item = f64>>(
     cf: &CrowdFile,
     frames: Frames<'_, I>,
     count: usize,
-    out: &super::OutputArgs,
+    out: &super::args::OutputArgs,
 ) -> Result<()> {
     let crowd = &cf.crowd;
     let dim = crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
@@ -373,7 +379,7 @@ fn table<I: Iterator<Item = f64>>(
         );
     }
     for at in &cf.attributes {
-        super::channel_columns(&mut cols, &at.name, at.dim, false);
+        super::table::channel_columns(&mut cols, &at.name, at.dim, false);
     }
     if cf.has_particles() {
         cols.push("alive".into());

@@ -1,9 +1,10 @@
 //! The crowd demo: agents on built-in random paths, timed on the GPU and
 //! the CPU side by side and checked against the exact positions.
 
+use super::args::Device;
 use super::crowd::{CrowdArgs, MAX_FRAMES, trails};
+use super::output::outln;
 use super::plot::is_picture;
-use super::{Device, outln};
 use glam::DVec3;
 use inbetween::arclen::ArcTable;
 use inbetween::crowd::{Agent, Crowd, LoopMode};
@@ -104,8 +105,9 @@ fn worst(c: &Crowd, out: &Samples, time: f64, probe: usize) -> (f64, f64) {
 /// peak measured at a million on lavapipe), so 10 million take about 5 GB.
 pub const MAX_AGENTS: usize = 10_000_000;
 
-/// Runs the demo (`crowd` without a file) at `fps`, checked.
-pub fn run(a: &CrowdArgs, fps: f64) -> Result<()> {
+/// Runs the demo (`crowd` without a file, or no subcommand).
+pub fn run(a: &CrowdArgs) -> Result<()> {
+    let fps = super::crowd::checked_fps(a)?;
     if a.times.is_some() || a.at.is_some() {
         return Err(Error::Usage(
             "--times and --at are for crowd files; the demo runs --frames at --fps".into(),
@@ -163,7 +165,7 @@ pub fn run(a: &CrowdArgs, fps: f64) -> Result<()> {
     );
     let evals = (a.agents * frames) as f64;
     // (the demo times both side by side, a software adapter too)
-    let (last_gpu, gpu_rate) = match super::pick_any_gpu(a.device)? {
+    let (last_gpu, gpu_rate) = match super::args::pick_any_gpu(a.device)? {
         Some(gpu) => {
             let (last, rate) = time_gpu(&gpu, &crowd, times.clone(), frames)?;
             (Some(last), Some(rate))

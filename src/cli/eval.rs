@@ -1,9 +1,12 @@
 //! `inbetween eval`: every channel of a keyframe or glTF file at a list
 //! of times, streamed as a table.
 
+use super::args::{DeviceArgs, OutputArgs, device, pick_gpu};
+use super::table::channel_columns;
 use super::table::{Table, Times};
-use super::{DeviceArgs, OutputArgs, channel_columns, device, pick_gpu, progress, table};
+use super::{progress, table};
 use inbetween::bake::{BakeChannel, Baker};
+use inbetween::gltf::{ChannelTracks, GltfAnimation, GltfFile};
 use inbetween::json;
 use inbetween::{Error, Result, Track};
 use std::path::PathBuf;
@@ -79,7 +82,7 @@ impl EvalArgs {
 
 pub(super) fn run(a: &EvalArgs) -> Result<()> {
     if super::gltf::is_gltf(&a.file) {
-        return super::gltf::eval(a);
+        return eval_gltf(a);
     }
     if a.animation.is_some() || a.joints.is_some() {
         return Err(Error::Usage(format!(
@@ -170,5 +173,102 @@ pub fn stream(
         }
     }
     bar.finish_and_clear();
+    table.finish()
+}
+
+/// Every channel of one animation at the times of `a`: columns
+/// `node/path.x ...` (weights `node/weights.0 ...`), derivatives `.dx ...`
+/// (angular velocity `.wx .wy .wz` for rotations), streamed chunk by chunk.
+fn eval_gltf(a: &EvalArgs) -> Result<()> {
+    let f = super::gltf::load(&a.file, a.gltf_options())?;
+    let anim = super::gltf::pick(&f, &a.file, a.animation.as_deref())?;
+    let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
+        anim.range()
+    })?;
+    if let Some(which) = a.joints {
+        return joints(a, &f, anim, &times, which);
+    }
+    let gpu = pick_gpu(a.dev.device)?;
+    let derivative = a.derivative;
+    let mut cols = vec!["t".to_owned()];
+    let names: Vec<String> = anim.channels.iter().map(|c| c.name()).collect();
+    let names = super::table::unique_names(names.iter().map(String::as_str));
+    for (c, n) in anim.channels.iter().zip(&names) {
+        cols.extend(c.component_names().iter().map(|s| format!("{n}.{s}")));
+        if derivative {
+            let d: Vec<String> = match c.tracks {
+                ChannelTracks::Rotation(_) => ["wx", "wy", "wz"].map(String::from).to_vec(),
+                _ => c
+                    .component_names()
+                    .iter()
+                    .map(|s| format!("d{s}"))
+                    .collect(),
+            };
+            cols.extend(d.iter().map(|s| format!("{n}.{s}")));
+        }
+    }
+    let baker = anim.baker(super::args::device(gpu.as_ref()))?;
+    let shape = super::table::Shape {
+        rows: times.len(),
+        f64_columns: 1,
+    };
+    let table = a.out.table(&[], &cols, shape)?;
+    let width: usize = anim.channels.iter().map(|c| c.components()).sum();
+    stream(table, &times, width, derivative, &baker)
+}
+
+/// `eval --joints`: per time, each joint of the skin as the top three rows
+/// of its matrix (`<joint>/m00 … m23`), the animation's pose clamped to
+/// its range, by the f64 reference.
+fn joints(
+    a: &EvalArgs,
+    f: &GltfFile,
+    anim: &GltfAnimation,
+    times: &Times,
+    which: JointsArg,
+) -> Result<()> {
+    use inbetween::skeleton::{Pose, Skeleton, Space, Wrap};
+    let skin = super::gltf::pick_skin(f, &a.file, a.skin.as_deref())?;
+    let sk = Skeleton::from_gltf(f, skin)?;
+    let space = match which {
+        JointsArg::World => Space::World,
+        JointsArg::Skin => Space::Skin,
+    };
+    let names: Vec<&str> = sk.joint_names();
+    let names = super::table::unique_names(names.iter().copied());
+    let mut cols = vec!["t".to_owned()];
+    for n in &names {
+        for r in 0..3 {
+            for c in 0..4 {
+                cols.push(format!("{n}/m{r}{c}"));
+            }
+        }
+    }
+    let shape = super::table::Shape {
+        rows: times.len(),
+        f64_columns: 1,
+    };
+    let mut table = a.out.table(&[], &cols, shape)?;
+    let clip = f
+        .animations
+        .iter()
+        .position(|x| std::ptr::eq(x, anim))
+        .unwrap_or(0);
+    let j = sk.joints.len().max(1);
+    for range in times.chunks((super::table::CHUNK_EVALUATIONS / (12 * j)).max(1)) {
+        let ts = times.chunk(range);
+        let poses: Vec<Pose> = ts
+            .iter()
+            .map(|&t| Pose::new(clip, t, Wrap::Clamp))
+            .collect();
+        let m = sk.joint_matrices_f64(&poses, space)?;
+        for (k, &t) in ts.iter().enumerate() {
+            table.row(t);
+            for (name, row) in names.iter().zip(&m[k * sk.joints.len()..]) {
+                table.cells(name, "value", &row.map(|x| x as f32))?;
+            }
+            table.end_row()?;
+        }
+    }
     table.finish()
 }

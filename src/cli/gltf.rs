@@ -1,8 +1,7 @@
 //! `eval` and `info` on glTF files.
 
-use super::table::Times;
-use super::{emit, pick_gpu};
-use inbetween::gltf::{self, ChannelTracks, GltfAnimation, GltfFile, GltfOptions};
+use super::output::emit;
+use inbetween::gltf::{self, GltfAnimation, GltfFile, GltfOptions};
 use inbetween::{Error, Result};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -62,47 +61,6 @@ pub(super) fn pick<'f>(
     }
 }
 
-/// Every channel of one animation at the times of `a`: columns
-/// `node/path.x ...` (weights `node/weights.0 ...`), derivatives `.dx ...`
-/// (angular velocity `.wx .wy .wz` for rotations), streamed chunk by chunk.
-pub fn eval(a: &super::eval::EvalArgs) -> Result<()> {
-    let f = load(&a.file, a.gltf_options())?;
-    let anim = pick(&f, &a.file, a.animation.as_deref())?;
-    let times = Times::from_args(a.samples, a.times.as_deref(), a.at.as_deref(), || {
-        anim.range()
-    })?;
-    if let Some(which) = a.joints {
-        return joints(a, &f, anim, &times, which);
-    }
-    let gpu = pick_gpu(a.dev.device)?;
-    let derivative = a.derivative;
-    let mut cols = vec!["t".to_owned()];
-    let names: Vec<String> = anim.channels.iter().map(|c| c.name()).collect();
-    let names = super::table::unique_names(names.iter().map(String::as_str));
-    for (c, n) in anim.channels.iter().zip(&names) {
-        cols.extend(c.component_names().iter().map(|s| format!("{n}.{s}")));
-        if derivative {
-            let d: Vec<String> = match c.tracks {
-                ChannelTracks::Rotation(_) => ["wx", "wy", "wz"].map(String::from).to_vec(),
-                _ => c
-                    .component_names()
-                    .iter()
-                    .map(|s| format!("d{s}"))
-                    .collect(),
-            };
-            cols.extend(d.iter().map(|s| format!("{n}.{s}")));
-        }
-    }
-    let baker = anim.baker(super::device(gpu.as_ref()))?;
-    let shape = super::table::Shape {
-        rows: times.len(),
-        f64_columns: 1,
-    };
-    let table = a.out.table(&[], &cols, shape)?;
-    let width: usize = anim.channels.iter().map(|c| c.components()).sum();
-    super::eval::stream(table, &times, width, derivative, &baker)
-}
-
 /// The skin `name` names (by name or index), or the only one.
 pub(super) fn pick_skin(f: &GltfFile, path: &Path, name: Option<&str>) -> Result<usize> {
     let names = || {
@@ -137,62 +95,6 @@ pub(super) fn pick_skin(f: &GltfFile, path: &Path, name: Option<&str>) -> Result
             names()
         ))),
     }
-}
-
-/// `eval --joints`: per time, each joint of the skin as the top three rows
-/// of its matrix (`<joint>/m00 … m23`), the animation's pose clamped to
-/// its range, by the f64 reference.
-fn joints(
-    a: &super::eval::EvalArgs,
-    f: &GltfFile,
-    anim: &GltfAnimation,
-    times: &Times,
-    which: super::eval::JointsArg,
-) -> Result<()> {
-    use inbetween::skeleton::{Pose, Skeleton, Space, Wrap};
-    let skin = pick_skin(f, &a.file, a.skin.as_deref())?;
-    let sk = Skeleton::from_gltf(f, skin)?;
-    let space = match which {
-        super::eval::JointsArg::World => Space::World,
-        super::eval::JointsArg::Skin => Space::Skin,
-    };
-    let names: Vec<&str> = sk.joint_names();
-    let names = super::table::unique_names(names.iter().copied());
-    let mut cols = vec!["t".to_owned()];
-    for n in &names {
-        for r in 0..3 {
-            for c in 0..4 {
-                cols.push(format!("{n}/m{r}{c}"));
-            }
-        }
-    }
-    let shape = super::table::Shape {
-        rows: times.len(),
-        f64_columns: 1,
-    };
-    let mut table = a.out.table(&[], &cols, shape)?;
-    let clip = f
-        .animations
-        .iter()
-        .position(|x| std::ptr::eq(x, anim))
-        .unwrap_or(0);
-    let j = sk.joints.len().max(1);
-    for range in times.chunks((super::table::CHUNK_EVALUATIONS / (12 * j)).max(1)) {
-        let ts = times.chunk(range);
-        let poses: Vec<Pose> = ts
-            .iter()
-            .map(|&t| Pose::new(clip, t, Wrap::Clamp))
-            .collect();
-        let m = sk.joint_matrices_f64(&poses, space)?;
-        for (k, &t) in ts.iter().enumerate() {
-            table.row(t);
-            for (name, row) in names.iter().zip(&m[k * sk.joints.len()..]) {
-                table.cells(name, "value", &row.map(|x| x as f32))?;
-            }
-            table.end_row()?;
-        }
-    }
-    table.finish()
 }
 
 /// Lists animations, channels, key counts, interpolation and time ranges.

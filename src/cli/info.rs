@@ -1,7 +1,7 @@
 //! `inbetween info`: the GPU wgpu finds (or why none), or a glTF file's
 //! animations and channels.
 
-use super::outln;
+use super::output::outln;
 use inbetween::gpu::Gpu;
 use inbetween::{Error, Result};
 use std::path::PathBuf;

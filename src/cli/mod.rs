@@ -1,5 +1,6 @@
 //! Command-line parsing and the subcommands.
 
+mod args;
 mod bake;
 mod bench;
 mod crowd;
@@ -16,24 +17,11 @@ mod texture;
 mod usd;
 mod velocity;
 
-use output::Output;
 pub use output::partials::on_signals;
 pub use output::stdout_closed;
-use table::Table;
 
-/// Prints a line to standard output (`?` on the way: a closed standard
-/// output ends the command quietly).
-macro_rules! outln {
-    ($($t:tt)*) => {
-        $crate::cli::output::say(format_args!($($t)*))?
-    };
-}
-pub(crate) use outln;
-
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Parser, Subcommand};
 use inbetween::Result;
-use inbetween::gpu::Gpu;
-use std::path::{Path, PathBuf};
 
 /// Fills in the in-between frames of keyframed animation, on the GPU or the CPU.
 ///
@@ -108,87 +96,19 @@ enum Command {
     },
 }
 
-/// Output format of the computing subcommands.
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Format {
-    /// Comma-separated values, RFC 4180 (a header row, then one row per time).
-    Csv,
-    /// `{"columns": [...], "rows": [[...], ...]}`.
-    Json,
-    /// NumPy `.npy`: one structured array, a field per column (times
-    /// `<f8`, values `<f4`), streamed.
-    Npy,
-}
-
-impl Format {
-    /// The name `--format` takes for it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Format::Csv => "csv",
-            Format::Json => "json",
-            Format::Npy => "npy",
-        }
-    }
-}
-
-/// `--format` and `-o`, the same in every subcommand that writes a table.
-#[derive(clap::Args, Debug, Clone)]
-pub struct OutputArgs {
-    /// Output format.
-    #[arg(long, value_enum, default_value = "csv")]
-    pub format: Format,
-    /// Write to this file instead of standard output (nothing is written on error).
-    #[arg(short, long)]
-    pub output: Option<PathBuf>,
-}
-
-impl OutputArgs {
-    /// Opens the output and starts a table on it in the chosen format.
-    fn table(&self, meta: &[(&str, f64)], cols: &[String], shape: table::Shape) -> Result<Table> {
-        Table::begin_with(
-            Output::open(self.output.as_deref())?,
-            self.format,
-            meta,
-            cols,
-            shape,
-        )
-    }
-}
-
-/// `--device`, the same in every subcommand that computes.
-#[derive(clap::Args, Debug, Clone, Copy)]
-pub struct DeviceArgs {
-    /// Where to compute: auto takes the GPU when there is a hardware one
-    /// (else the CPU, with a notice: no adapter, or only a software one such
-    /// as lavapipe, slower than the CPU path), cpu the f64 reference, gpu the
-    /// GPU (software adapters too) or an error.
-    #[arg(long, value_enum, default_value = "auto")]
-    pub device: Device,
-}
-
-/// Where to evaluate.
-#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Device {
-    /// The GPU when a hardware adapter exists, else the CPU (with a
-    /// notice; a CPU-type adapter such as lavapipe is slower than the CPU
-    /// path).
-    Auto,
-    /// The CPU (f64 reference).
-    Cpu,
-    /// The GPU; an error when there is none.
-    Gpu,
-}
-
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     progress::set_quiet(cli.quiet > 0);
     match cli.command {
-        None => crowd::run(&crowd::CrowdArgs::default()),
+        None => demo::run(&crowd::CrowdArgs::default()),
         Some(Command::Eval(a)) => eval::run(&a),
         Some(Command::Arclength(a)) => velocity::arclength(&a),
         Some(Command::Sample(a)) => velocity::sample(&a),
         Some(Command::Plot(a)) => plot::run(&a.file, &a.output, &a.channel),
-        Some(Command::Crowd(a)) => crowd::run(&a),
+        Some(Command::Crowd(a)) => match &a.file {
+            Some(file) => crowd::run(&a, file),
+            None => demo::run(&a),
+        },
         Some(Command::Info(a)) => info::run(&a),
         Some(Command::Bench(a)) => bench::run(&a),
         Some(Command::Bake(a)) => bake::run(&a),
@@ -197,83 +117,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let mut cmd = <Cli as clap::CommandFactory>::command();
             let mut buf = vec![];
             clap_complete::generate(shell, &mut cmd, "inbetween", &mut buf);
-            emit_bytes(None, &buf)
+            output::emit_bytes(None, &buf)
         }
     }
-}
-
-/// Writes `text` to `path` (see [`Output`]: nothing is left behind on
-/// error), or to standard output.
-pub fn emit(path: Option<&Path>, text: &str) -> Result<()> {
-    output::emit_bytes(path, text.as_bytes())
-}
-
-/// [`emit`] for bytes.
-pub fn emit_bytes(path: Option<&Path>, bytes: &[u8]) -> Result<()> {
-    output::emit_bytes(path, bytes)
-}
-
-/// The GPU for `device`: `None` for the CPU. With `auto`, `None` and a
-/// one-line notice on stderr where there is no adapter, or where the only
-/// one is a CPU-type adapter (lavapipe, SwiftShader, WARP: its kernels run
-/// on the cores the CPU path uses, 2–4× slower than it, and in f32 where
-/// the CPU path is f64); `gpu` runs on whatever adapter there is.
-pub fn pick_gpu(device: Device) -> Result<Option<Gpu>> {
-    match pick_any_gpu(device)? {
-        Some(g) if device == Device::Auto && g.is_cpu_adapter() => {
-            let name = g.adapter_info().map(|i| i.name.clone()).unwrap_or_default();
-            progress::notice(format_args!(
-                "the GPU adapter '{name}' is a CPU-type adapter (software, on this machine's cores), slower than the CPU path: using the CPU (--device gpu runs on it)"
-            ));
-            Ok(None)
-        }
-        g => Ok(g),
-    }
-}
-
-/// [`pick_gpu`], but `auto` takes a CPU-type adapter too: for what only the
-/// GPU does (the crowd demo's side-by-side timing, drawing).
-pub fn pick_any_gpu(device: Device) -> Result<Option<Gpu>> {
-    match device {
-        Device::Cpu => Ok(None),
-        Device::Gpu => Gpu::new().map(Some),
-        Device::Auto => match Gpu::new() {
-            Ok(g) => Ok(Some(g)),
-            Err(e) => {
-                progress::notice(format_args!("no GPU ({e}); using the CPU"));
-                Ok(None)
-            }
-        },
-    }
-}
-
-/// The value (and derivative) columns of one channel called `n` with
-/// `dim` components: `n` and `n.d` for one component, else `n.x ...` and
-/// `n.dx ...`.
-pub(crate) fn channel_columns(cols: &mut Vec<String>, n: &str, dim: usize, derivative: bool) {
-    if dim == 1 {
-        cols.push(n.to_owned());
-    } else {
-        cols.extend(
-            ["x", "y", "z", "w"][..dim]
-                .iter()
-                .map(|c| format!("{n}.{c}")),
-        );
-    }
-    if derivative {
-        if dim == 1 {
-            cols.push(format!("{n}.d"));
-        } else {
-            cols.extend(
-                ["dx", "dy", "dz", "dw"][..dim]
-                    .iter()
-                    .map(|c| format!("{n}.{c}")),
-            );
-        }
-    }
-}
-
-/// The bake device for an optional GPU.
-pub fn device(gpu: Option<&Gpu>) -> inbetween::bake::Device<'_> {
-    gpu.map_or(inbetween::bake::Device::Cpu, inbetween::bake::Device::Gpu)
 }

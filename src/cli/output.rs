@@ -19,6 +19,15 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// Prints a line to standard output (`?` on the way: a closed standard
+/// output ends the command quietly).
+macro_rules! outln {
+    ($($t:tt)*) => {
+        $crate::cli::output::say(format_args!($($t)*))?
+    };
+}
+pub(crate) use outln;
+
 static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
 
 /// Whether a write to standard output found it closed (then `main` exits
@@ -254,4 +263,10 @@ pub fn emit_bytes(path: Option<&Path>, bytes: &[u8]) -> Result<()> {
     let mut out = Output::open(path)?;
     out.write(bytes)?;
     out.commit()
+}
+
+/// Writes `text` to `path` (see [`Output`]: nothing is left behind on
+/// error), or to standard output.
+pub fn emit(path: Option<&Path>, text: &str) -> Result<()> {
+    emit_bytes(path, text.as_bytes())
 }

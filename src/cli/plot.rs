@@ -523,9 +523,9 @@ pub fn emit_picture(out: &Path, picture: &str) -> Result<()> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"))
     {
-        super::emit_bytes(Some(out), &png(picture)?)
+        super::output::emit_bytes(Some(out), &png(picture)?)
     } else {
-        super::emit(Some(out), picture)
+        super::output::emit(Some(out), picture)
     }
 }
 

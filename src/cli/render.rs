@@ -2,8 +2,9 @@
 //! from its instance buffer (`inbetween::render`), each frame copied out
 //! only to be encoded: an animated GIF or APNG, or the first frame as PNG.
 
+use super::args::Device;
 use super::output::Output;
-use super::{Device, outln};
+use super::output::outln;
 use inbetween::crowd::Frames;
 use inbetween::render::{Renderer, View};
 use inbetween::{Error, Result};

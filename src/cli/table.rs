@@ -2,7 +2,7 @@
 //! CSV or JSON, chunk by chunk, so that a bake of any length runs in
 //! bounded memory.
 
-use super::Format;
+use super::args::{Format, OutputArgs};
 use super::output::Output;
 use inbetween::{At, Error, Result};
 use std::fmt::Write as _;
@@ -548,6 +548,50 @@ impl Table {
         }
         self.out.write(self.buf.as_bytes())?;
         self.out.commit()
+    }
+}
+
+impl OutputArgs {
+    /// Opens the output and starts a table on it in the chosen format.
+    pub(super) fn table(
+        &self,
+        meta: &[(&str, f64)],
+        cols: &[String],
+        shape: Shape,
+    ) -> Result<Table> {
+        Table::begin_with(
+            Output::open(self.output.as_deref())?,
+            self.format,
+            meta,
+            cols,
+            shape,
+        )
+    }
+}
+
+/// The value (and derivative) columns of one channel called `n` with
+/// `dim` components: `n` and `n.d` for one component, else `n.x ...` and
+/// `n.dx ...`.
+pub(crate) fn channel_columns(cols: &mut Vec<String>, n: &str, dim: usize, derivative: bool) {
+    if dim == 1 {
+        cols.push(n.to_owned());
+    } else {
+        cols.extend(
+            ["x", "y", "z", "w"][..dim]
+                .iter()
+                .map(|c| format!("{n}.{c}")),
+        );
+    }
+    if derivative {
+        if dim == 1 {
+            cols.push(format!("{n}.d"));
+        } else {
+            cols.extend(
+                ["dx", "dy", "dz", "dw"][..dim]
+                    .iter()
+                    .map(|c| format!("{n}.{c}")),
+            );
+        }
     }
 }
 

@@ -2,7 +2,7 @@
 //! an animation as a bone texture (OpenEXR f32 or 16-bit PNG) and a JSON
 //! sidecar.
 
-use super::emit_bytes;
+use super::output::emit_bytes;
 use inbetween::skeleton::{Pose, Skeleton, Space, Wrap};
 use inbetween::{Error, Result};
 use std::path::{Path, PathBuf};

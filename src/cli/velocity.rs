@@ -1,7 +1,9 @@
 //! `inbetween arclength` and `inbetween sample`: arc-length tables of one
 //! channel, and positions at constant speed or eased.
 
-use super::{Device, DeviceArgs, OutputArgs, channel_columns, pick_gpu, table};
+use super::args::{Device, DeviceArgs, OutputArgs, pick_gpu};
+use super::table;
+use super::table::channel_columns;
 use clap::ValueEnum;
 use inbetween::arclen::{self, Adaptive, ArcTable};
 use inbetween::gpu::Gpu;

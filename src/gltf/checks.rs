@@ -2,7 +2,7 @@
 //! checked first so that it is an error, not a panic; and the buffers,
 //! read by the rules for external files.
 
-use super::{GltfOptions, TargetPath, gltf_error};
+use super::common::{GltfOptions, TargetPath, gltf_error};
 use crate::error::Result;
 use base64::Engine;
 use std::path::Path;

@@ -1,7 +1,7 @@
 //! A glTF sampler's keys as this crate's tracks: STEP, LINEAR and
 //! CUBICSPLINE for translation and scale, rotations and morph weights.
 
-use super::{ChannelTracks, TargetPath, gltf_error};
+use super::common::{ChannelTracks, TargetPath, gltf_error};
 use crate::error::{Error, Result};
 use crate::interp::Interpolation;
 use crate::keys::Key;
@@ -25,7 +25,7 @@ pub(super) struct Decoding {
     /// Normalise rotation keys of any length (`--normalize`).
     pub normalize: bool,
     /// The output accessor holds integers (decoded already): rotation keys
-    /// within [`super::QUANTISED_UNIT_TOLERANCE`] of unit length are
+    /// within [`super::common::QUANTISED_UNIT_TOLERANCE`] of unit length are
     /// normalised.
     pub quantised: bool,
     /// For weights: the mesh's morph targets.
@@ -36,7 +36,7 @@ pub(super) struct Decoding {
 /// returns the sampler's name, the key count, the tracks and a notice when
 /// float rotation keys off unit length by more than
 /// [`crate::rotation::UNIT_TOLERANCE`] (but within
-/// [`super::QUANTISED_UNIT_TOLERANCE`]) were normalised. `here` names
+/// [`super::common::QUANTISED_UNIT_TOLERANCE`]) were normalised. `here` names
 /// the channel in errors (the output count, a track's validation error).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn channel_tracks(
@@ -126,12 +126,12 @@ pub(super) fn channel_tracks(
         if decoding.quantised && !normalize {
             for k in 0..n {
                 let len = DVec4::from_slice(value(k)).length();
-                if (len - 1.0).abs() > super::QUANTISED_UNIT_TOLERANCE {
+                if (len - 1.0).abs() > super::common::QUANTISED_UNIT_TOLERANCE {
                     return Err(gltf_error(
                         label,
                         format!(
                             "{here}: key {k}: the quantised quaternion has length {len}, more than {} from 1 (--normalize takes it anyway)",
-                            super::QUANTISED_UNIT_TOLERANCE
+                            super::common::QUANTISED_UNIT_TOLERANCE
                         ),
                         None,
                     ));
@@ -145,7 +145,7 @@ pub(super) fn channel_tracks(
             for k in 0..n {
                 let len = DVec4::from_slice(value(k)).length();
                 let off = (len - 1.0).abs();
-                if off > super::QUANTISED_UNIT_TOLERANCE || !len.is_finite() {
+                if off > super::common::QUANTISED_UNIT_TOLERANCE || !len.is_finite() {
                     let e = Error::NotUnit {
                         at: crate::error::At::key(&tname, k),
                         norm: len,
@@ -154,7 +154,7 @@ pub(super) fn channel_tracks(
                         label,
                         format!(
                             "{here}: {e} (more than {} off: --normalize takes any length)",
-                            super::QUANTISED_UNIT_TOLERANCE
+                            super::common::QUANTISED_UNIT_TOLERANCE
                         ),
                         Some(e),
                     ));

@@ -230,7 +230,7 @@ impl Gpu {
         if let Some(e) = status.lock().ok().and_then(|s| s.first().cloned()) {
             return Err(Error::Gpu(format!("reading results back: {e}")));
         }
-        let out = copy_mapped(staging, lens);
+        let out = super::wait::copy_mapped(staging, lens);
         for (b, &len) in staging.iter().zip(lens) {
             if len > 0 {
                 b.unmap();
@@ -272,25 +272,6 @@ pub(super) fn output_buffers(out: &GpuOutput, derivative: bool) -> Vec<(&wgpu::B
         }
     }
     bufs
-}
-
-/// The first `len` bytes of each mapped staging buffer (nothing for a
-/// length of 0), copied out.
-pub(super) fn copy_mapped(staging: &[wgpu::Buffer], lens: &[u64]) -> Result<Vec<Vec<u8>>> {
-    staging
-        .iter()
-        .zip(lens)
-        .map(|(b, &len)| {
-            if len == 0 {
-                return Ok(vec![]);
-            }
-            let view = b
-                .slice(..len)
-                .get_mapped_range()
-                .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
-            Ok(view.to_vec())
-        })
-        .collect()
 }
 
 /// Asks for every staging buffer with a non-zero length to be mapped once

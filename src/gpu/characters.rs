@@ -4,6 +4,7 @@
 //! buffer, one pass per character poses and places its agents into one
 //! palette buffer. Nothing is read back and nothing is created per frame.
 
+use super::dispatch::{pieces, workgroups};
 use super::*;
 use crate::crowd::CrowdFile;
 use crate::packed::layout::POSE_NO_BLEND;

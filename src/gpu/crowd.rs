@@ -2,10 +2,8 @@
 //! dispatch per chunk and frame evaluates every agent (`crowd` in
 //! `shaders/sample.wgsl`).
 
-use super::{
-    ChunkIndices, Gpu, GpuBatch, GpuProfiles, GpuTables, Kernel, Stage, partition, pieces,
-    workgroups,
-};
+use super::dispatch::{partition, pieces, workgroups};
+use super::{ChunkIndices, Gpu, GpuBatch, GpuProfiles, GpuTables, Kernel, Stage};
 use crate::crowd::Crowd;
 use crate::crowd::{CrowdFile, Particles};
 use crate::error::Result;

@@ -1,5 +1,6 @@
 //! Stage `shaders/eval.wgsl` (mirror `cpu/eval.rs`) and `shaders/bezier.wgsl` (mirror `cpu/bezier.rs`): grid, queries, curve points.
 
+use super::dispatch::{partition, pieces, run_start, runs_per_track};
 use super::*;
 
 impl Gpu {

@@ -36,7 +36,6 @@ mod timing;
 pub(crate) mod wait;
 
 pub use crowd::{GpuCrowd, GpuInstances, INSTANCE_ATTRIBUTES, INSTANCE_LAYOUT};
-use dispatch::{partition, pieces, run_start, runs_per_track, workgroups};
 
 use crate::error::{Error, Result};
 use crate::packed::CurveBatch;

@@ -1,5 +1,6 @@
 //! Stage `shaders/sample.wgsl` (mirror `cpu/sample.rs`): constant-speed and eased samples.
 
+use super::dispatch::{partition, pieces};
 use super::*;
 
 impl Gpu {

@@ -2,6 +2,7 @@
 //! `PackedSkeleton::joint_matrices`): joint matrices for many poses into a
 //! palette buffer that stays on the GPU.
 
+use super::dispatch::{pieces, workgroups};
 use super::*;
 use crate::packed::layout::{POSE_NO_BLEND, PackedPose, split};
 use crate::skeleton::{PackedSkeleton, Pose, Skeleton, Space};

@@ -1,6 +1,7 @@
 //! Timing: GPU timestamps of the grid, the store-only ceiling and crowd
 //! frames, and the copy bandwidth.
 
+use super::dispatch::{pieces, run_start, runs_per_track, workgroups};
 use super::*;
 
 impl Gpu {

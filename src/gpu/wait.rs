@@ -84,6 +84,25 @@ impl Gpu {
             }
         }
         self.take_error()?;
-        super::buffers::copy_mapped(&staging, &lens)
+        copy_mapped(&staging, &lens)
     }
+}
+
+/// The first `len` bytes of each mapped staging buffer (nothing for a
+/// length of 0), copied out.
+pub(super) fn copy_mapped(staging: &[wgpu::Buffer], lens: &[u64]) -> Result<Vec<Vec<u8>>> {
+    staging
+        .iter()
+        .zip(lens)
+        .map(|(b, &len)| {
+            if len == 0 {
+                return Ok(vec![]);
+            }
+            let view = b
+                .slice(..len)
+                .get_mapped_range()
+                .map_err(|e| Error::Gpu(format!("reading results back: {e}")))?;
+            Ok(view.to_vec())
+        })
+        .collect()
 }

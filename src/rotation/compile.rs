@@ -2,7 +2,10 @@
 //! intermediate quaternions from Kochanek-Bartels tangents on the chords,
 //! glTF cubic-spline Bezier controls.
 
-use super::*;
+use super::keys::{RotationInterpolation, RotationKey, RotationSegment};
+use super::quat::{conj, exp_pure, log_unit, qmul};
+use crate::keys::Tcb;
+use glam::{DVec3, DVec4};
 
 pub(super) fn compile(
     keys: &mut [RotationKey],
@@ -20,7 +23,7 @@ pub(super) fn compile(
     if n < 2 {
         return vec![];
     }
-    let q: Vec<[f64; 4]> = keys.iter().map(|k| arr(DVec4::from(k.q))).collect();
+    let q: Vec<[f64; 4]> = keys.iter().map(|k| DVec4::from(k.q).to_array()).collect();
     let v4 = DVec4::from_array;
     // squad only: the chord out of key i, log(q_i⁻¹ q_{i+1}), and the
     // KB tangents of every key (empty for the other kinds)

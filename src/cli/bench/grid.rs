@@ -2,7 +2,7 @@
 //! and its store-only ceiling) and the CPU peers on the same inputs
 //! (`splines`, kurbo).
 
-use super::{Bench, Row, best};
+use super::row::{Bench, Row, best};
 use glam::Vec4;
 use inbetween::arclen;
 use inbetween::cpu::fast::{FastBatch, Threads, simd_variant};
