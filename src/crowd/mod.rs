@@ -3,16 +3,14 @@
 //! together at a frame time on the GPU or the CPU.
 
 pub mod characters;
-mod defs;
-mod emit;
 pub mod file;
 mod frames;
 pub mod lane;
 mod particles;
 
-pub use file::{CrowdFile, Source};
+pub use file::{Attribute, CrowdFile, Source};
 pub use frames::{Frame, Frames};
-pub use particles::{Attribute, Particles};
+pub use particles::Particles;
 
 use crate::arclen::{self, ArcTable, AutoChoice, Path, TableSize};
 use crate::cpu::fast::Threads;

@@ -1,16 +1,7 @@
 //! Particles: agents of a crowd file that live for their duration, and the
 //! attributes (size, colour, …) they carry over their age.
 
-use super::CrowdFile;
-
-/// A particle attribute: a name and its components (1 to 4).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Attribute {
-    /// Its name (the output's column, or columns `name.x …`).
-    pub name: String,
-    /// Components.
-    pub dim: usize,
-}
+use super::file::CrowdFile;
 
 /// The particles of a frame: who is alive and their attributes.
 #[derive(Debug, Clone, Default, PartialEq)]

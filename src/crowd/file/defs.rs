@@ -1,12 +1,15 @@
 //! The crowd file's JSON shapes, as serde reads them (`schemas/crowd.schema.json`
 //! describes the same), and the name tables the parser fills.
 
-use super::LoopMode;
-use super::emit::{Dist, Mix};
+use super::dist::{Dist, Mix};
+use crate::crowd::LoopMode;
 use crate::json::Entries;
 use serde::Deserialize;
 use serde_json::value::RawValue;
 use std::collections::HashMap;
+
+/// The most agents one crowd file may make (explicit and emitted).
+pub const MAX_AGENTS: usize = 1 << 27;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
