@@ -4,7 +4,8 @@
 use crate::convert::{index_of, py_err, value_error};
 use crate::crowd::Crowd;
 use crate::tracks::{
-    Rotation, Track, extrapolation_of, interpolation_of, rotation_interpolation_of,
+    ROTATION_STATE, Rotation, TRACK_STATE, Track, extrapolation_of, interpolation_of,
+    rotation_interpolation_of,
 };
 use glam::{DQuat, DVec4};
 use inbetween::crowd::{Agent, LoopMode};
@@ -12,14 +13,6 @@ use inbetween::rotation::{RotationKey, RotationTrack};
 use inbetween::{Key, Profile};
 use numpy::{AllowTypeChange, PyArrayLike2};
 use pyo3::prelude::*;
-
-/// Numbers a key of a pickled track: t, value (4), dim, in-tangent
-/// components and value (1 + 4), out-tangent (1 + 4), tension, continuity,
-/// bias.
-pub(crate) const TRACK_STATE: usize = 19;
-/// Numbers a key of a pickled rotation: t, quaternion (xyzw), whether it
-/// has tangents, in and out tangents (4 + 4), tension, continuity, bias.
-pub(crate) const ROTATION_STATE: usize = 17;
 
 /// A pickled state's rows of `width` numbers each, flattened, or the
 /// ValueError that names what they should be.

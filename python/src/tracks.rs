@@ -2,13 +2,20 @@
 //! many times.
 
 use crate::convert::{contiguous, py_err, rows, shaped, times_of, value_error};
-use crate::pickle::{ROTATION_STATE, TRACK_STATE};
 use glam::{DQuat, DVec4};
 use inbetween::Key;
 use inbetween::rotation::{RotationKey, RotationTrack};
 use numpy::ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayLike1, PyArrayLike2};
 use pyo3::prelude::*;
+
+/// Numbers a key of a pickled track: t, value (4), dim, in-tangent
+/// components and value (1 + 4), out-tangent (1 + 4), tension, continuity,
+/// bias.
+pub(crate) const TRACK_STATE: usize = 19;
+/// Numbers a key of a pickled rotation: t, quaternion (xyzw), whether it
+/// has tangents, in and out tangents (4 + 4), tension, continuity, bias.
+pub(crate) const ROTATION_STATE: usize = 17;
 
 /// `interpolation` by name (with cardinal's `tension`), or the ValueError.
 pub(crate) fn interpolation_of(

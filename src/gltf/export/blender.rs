@@ -1,11 +1,10 @@
 //! The Blender target: LINEAR keys where Blender's importer would drop
 //! CUBICSPLINE tangents, played as it plays them.
 
-use super::exact::Keys;
+use super::keys::Keys;
+use super::options::{ExportOptions, ExportTarget};
 use super::resample::{Source, resampled};
-use super::{ExportOptions, ExportTarget};
 use crate::error::Result;
-use glam::DVec4;
 
 /// Resampled keys of `src` for the export's target: CUBICSPLINE, or
 /// LINEAR for Blender.
@@ -26,26 +25,6 @@ pub(super) fn fit(
         o,
         o.target == ExportTarget::Blender,
     )
-}
-
-/// What a client plays between LINEAR keys `(t0, p0)` and `(t1, p1)` at
-/// `t`: the straight line, for rotations component-wise then normalised
-/// (Blender's quaternion F-curves), `p1` taken in `p0`'s hemisphere.
-pub(super) fn linear_played(
-    rotation: bool,
-    t0: f64,
-    p0: DVec4,
-    t1: f64,
-    p1: DVec4,
-    t: f64,
-) -> DVec4 {
-    let p1 = if rotation && p0.dot(p1) < 0.0 {
-        -p1
-    } else {
-        p1
-    };
-    let v = p0.lerp(p1, (t - t0) / (t1 - t0));
-    if rotation { v.normalize() } else { v }
 }
 
 /// The note for morph weights that Blender would clamp: keys outside

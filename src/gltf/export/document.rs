@@ -1,7 +1,7 @@
 //! The glTF document being written: accessors in one buffer, nodes,
 //! samplers and channels, the one animation and its scene.
 
-use super::exact::Keys;
+use super::keys::Keys;
 use crate::error::{Error, Result};
 use crate::gltf::TargetPath;
 use ::gltf::json;

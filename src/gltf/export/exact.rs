@@ -3,25 +3,15 @@
 //! and the error of keys as written in f32.
 
 use super::blender::fit;
+use super::keys::Keys;
+use super::options::{ExportOptions, ExportTarget};
 use super::resample::{Source, hermite, t32};
-use super::{ExportOptions, ExportTarget};
 use crate::error::Result;
 use crate::interp::Interpolation;
 use crate::rotation::{RotationInterpolation, RotationTrack};
 use crate::track::Track;
 use crate::velocity::Profile;
 use glam::{DQuat, DVec4};
-
-/// A channel's keys for glTF: times, and per key 1 (STEP, LINEAR) or 3
-/// (CUBICSPLINE: in-tangent, value, out-tangent) elements of `width`.
-pub(super) struct Keys {
-    pub(super) sampler: &'static str,
-    pub(super) times: Vec<f64>,
-    pub(super) elements: Vec<Vec<f64>>,
-    pub(super) exact: bool,
-    pub(super) measured: Option<f64>,
-    pub(super) resampled: bool,
-}
 
 /// CUBICSPLINE keys of a piecewise-cubic track: values and tangents per
 /// unit time from its segments.

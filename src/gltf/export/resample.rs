@@ -1,9 +1,8 @@
 //! Resampling: keys placed by halving where what a client plays between
 //! them is off (or at a fixed rate), measured as written in f32.
 
-use super::ExportOptions;
-use super::blender::linear_played;
-use super::exact::Keys;
+use super::keys::Keys;
+use super::options::ExportOptions;
 use crate::error::{Error, Result};
 use glam::DVec4;
 
@@ -212,4 +211,24 @@ pub(super) fn resampled(
         measured: Some(measured),
         resampled: true,
     })
+}
+
+/// What a client plays between LINEAR keys `(t0, p0)` and `(t1, p1)` at
+/// `t`: the straight line, for rotations component-wise then normalised
+/// (Blender's quaternion F-curves), `p1` taken in `p0`'s hemisphere.
+pub(super) fn linear_played(
+    rotation: bool,
+    t0: f64,
+    p0: DVec4,
+    t1: f64,
+    p1: DVec4,
+    t: f64,
+) -> DVec4 {
+    let p1 = if rotation && p0.dot(p1) < 0.0 {
+        -p1
+    } else {
+        p1
+    };
+    let v = p0.lerp(p1, (t - t0) / (t1 - t0));
+    if rotation { v.normalize() } else { v }
 }
