@@ -23,14 +23,18 @@
 //! # Ok(()) }
 //! ```
 
+mod characters;
+mod pipelines;
+mod view;
+pub use pipelines::FORMAT;
+pub use view::{Camera, View};
+
 use crate::crowd::Crowd;
 use crate::error::{Error, Result};
 use crate::gpu::{Gpu, GpuInstances, INSTANCE_LAYOUT};
-use glam::{DVec2, DVec3, DVec4};
-
-/// The texture format frames are drawn in (8-bit RGBA, not sRGB: the
-/// colours are written as they are).
-pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+use glam::DVec4;
+use pipelines::{DEPTH, VISIBLE_LAYOUT, attachment, buffer_with, render_pipeline};
+use view::PackedView;
 
 /// The background colour (RGBA, 0–255).
 pub const BACKGROUND: [u8; 4] = [20, 22, 28, 255];
@@ -38,164 +42,6 @@ pub const BACKGROUND: [u8; 4] = [20, 22, 28, 255];
 /// Line-list vertices of the paths at most (the samples a path gets are
 /// cut to keep under it).
 const MAX_LINE_VERTICES: usize = 1 << 21;
-
-/// What a [`Renderer`] draws: the image's size, the arrowheads' size and
-/// whether the paths are drawn.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct View {
-    /// Width in pixels (1 to the device's largest 2-D texture).
-    pub width: u32,
-    /// Height in pixels.
-    pub height: u32,
-    /// The arrowhead's tip distance from its agent in pixels (it is 1.6
-    /// times this long and 1.1 times this wide); `None`: from the image's
-    /// size and the agents' count, between 2 and 7.
-    pub glyph: Option<f32>,
-    /// Draw the paths as faint lines (default true).
-    pub paths: bool,
-    /// How far the camera leans from looking straight down the up vector
-    /// (2-D and 3-D crowds), in degrees from 0 to 80, looking from the
-    /// image's bottom edge: 0 (the default) is top-down; characters
-    /// ([`Renderer::set_characters`]) show their shape from 40 or so.
-    pub tilt: f64,
-}
-
-impl View {
-    /// `width × height`, glyph size from the crowd, paths drawn.
-    pub fn new(width: u32, height: u32) -> Self {
-        Self {
-            width,
-            height,
-            glyph: None,
-            paths: true,
-            tilt: 0.0,
-        }
-    }
-}
-
-/// The camera of a [`Renderer`]: path space onto the image, top-down
-/// along the crowd's up vector for 3-D paths (x right), the plane itself
-/// for 2-D ones (x right, y up), the line for 1-D ones, the first three
-/// components of 4-D ones; leaning by [`View::tilt`] (image up towards the
-/// up vector). Fitted to the paths' samples and the agents' offsets with a
-/// margin, keeping the aspect ratio.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Camera {
-    /// Path-space point at the image's centre.
-    pub origin: DVec4,
-    /// Unit path-space direction of the image's +x (right).
-    pub u: DVec4,
-    /// Unit path-space direction of the image's +y (up).
-    pub v: DVec4,
-    /// Pixels per unit of length.
-    pub pixels_per_unit: f64,
-    /// Image width in pixels.
-    pub width: u32,
-    /// Image height in pixels.
-    pub height: u32,
-    /// Towards the viewer (unit, orthogonal to `u` and `v`; zero for 1-D
-    /// and 4-D crowds): what the depth test of drawn characters compares.
-    pub toward: DVec4,
-}
-
-impl Camera {
-    /// Where `p` (path space) lands, in pixels from the image's top-left
-    /// corner (x right, y down; the centre of pixel (c, r) is (c + 0.5,
-    /// r + 0.5)), in f64: the reference the pixels are tested against.
-    pub fn project(&self, p: DVec4) -> DVec2 {
-        let d = p - self.origin;
-        let x = d.dot(self.u) * self.pixels_per_unit;
-        let y = d.dot(self.v) * self.pixels_per_unit;
-        DVec2::new(self.width as f64 / 2.0 + x, self.height as f64 / 2.0 - y)
-    }
-
-    /// A direction `h` (path space) as the image shows it: unit, x right,
-    /// y down; `None` where it is (nearly) zero on the image.
-    pub fn direction(&self, h: DVec4) -> Option<DVec2> {
-        let d = DVec2::new(h.dot(self.u), -h.dot(self.v));
-        (d.length() > 1e-12).then(|| d.normalize())
-    }
-
-    /// The camera for `crowd` on a `width × height` image.
-    fn fit(crowd: &Crowd, view: &View, samples: &[Vec<DVec4>]) -> Camera {
-        let (width, height) = (view.width, view.height);
-        let dim = crowd.paths().iter().map(|t| t.dim()).max().unwrap_or(1);
-        let (u, top) = axes(dim, crowd.up());
-        // (2-D crowds stand on the plane: up is +Z)
-        let up = match dim {
-            2 => DVec4::Z,
-            3 => crowd.up().extend(0.0),
-            _ => DVec4::ZERO,
-        };
-        let a = view.tilt.clamp(0.0, 80.0).to_radians();
-        let (v, toward) = if up == DVec4::ZERO {
-            (top, DVec4::ZERO)
-        } else {
-            (top * a.cos() + up * a.sin(), up * a.cos() - top * a.sin())
-        };
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for p in samples.iter().flatten() {
-            let q = DVec2::new(p.dot(u), p.dot(v));
-            lo = lo.min(q);
-            hi = hi.max(q);
-        }
-        if !(lo.x <= hi.x && lo.y <= hi.y) {
-            (lo, hi) = (DVec2::splat(-1.0), DVec2::splat(1.0));
-        }
-        let reach = crowd
-            .agents()
-            .iter()
-            .map(|a| a.offset.abs())
-            .fold(0.0f64, f64::max);
-        let centre = (lo + hi) / 2.0;
-        let half = ((hi - lo) / 2.0 + DVec2::splat(reach)).max(DVec2::splat(1e-9));
-        // 6% margin on each side
-        let ppu = (width as f64 / (2.0 * half.x)).min(height as f64 / (2.0 * half.y)) / 1.12;
-        Camera {
-            origin: u * centre.x + v * centre.y,
-            u,
-            v,
-            pixels_per_unit: ppu,
-            width,
-            height,
-            toward,
-        }
-    }
-}
-
-/// The image's right and up directions in path space.
-fn axes(dim: usize, up: DVec3) -> (DVec4, DVec4) {
-    if dim <= 2 {
-        return (DVec4::X, DVec4::Y);
-    }
-    // top-down: right is x off the up vector's line, up on the image is
-    // up × right (with up +Y: right +X, image up −Z; with +Z: +X, +Y)
-    let x = if up.cross(DVec3::X).length() > 1e-6 {
-        DVec3::X
-    } else {
-        DVec3::Y
-    };
-    let right = (x - up * x.dot(up)).normalize();
-    let top = up.cross(right);
-    (right.extend(0.0), top.extend(0.0))
-}
-
-/// The uniform of `shaders/render.wgsl` (`View`).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct PackedView {
-    origin: [f32; 4],
-    u: [f32; 4],
-    v: [f32; 4],
-    ndc_per_pixel: [f32; 2],
-    pixels_per_unit: f32,
-    glyph: f32,
-    line_color: [f32; 4],
-    toward: [f32; 4],
-    light: [f32; 4],
-    /// depth per unit towards the viewer (NDC), 0, 0, 0
-    depth: [f32; 4],
-}
 
 /// A crowd's renderer: pipelines, camera, path lines and the target
 /// texture, built once ([`Renderer::new`]); [`Renderer::draw`] records a
@@ -239,29 +85,6 @@ struct MeshDraw {
     _uniform: wgpu::Buffer,
 }
 
-/// The per-character uniform of `character_vs` (WGSL `Mesh`).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct PackedMesh {
-    base: u32,
-    joints: u32,
-    _pad: [u32; 2],
-    color: [f32; 4],
-}
-
-/// One vertex of a character's mesh (WGSL `character_vs`'s inputs).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct MeshVertex {
-    position: [f32; 3],
-    joints: [u32; 4],
-    weights: [f32; 4],
-}
-
-/// The depth buffer's format (characters are depth-tested; lines and
-/// arrowheads are not).
-const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-
 impl Renderer {
     /// The renderer of `crowd` at `view`: the camera fitted to its paths
     /// (sampled on the host, f64, at up to 512 points each, fewer past
@@ -278,44 +101,14 @@ impl Renderer {
                 view.width, view.height
             )));
         }
-        let per_path = (MAX_LINE_VERTICES / 2 / crowd.paths().len().max(1)).clamp(2, 512);
-        let samples: Vec<Vec<DVec4>> = crowd
-            .paths()
-            .iter()
-            .map(|t| {
-                let (a, b) = t.range();
-                (0..per_path)
-                    .map(|k| t.eval(a + (b - a) * k as f64 / (per_path - 1) as f64))
-                    .collect()
-            })
-            .collect();
+        let samples = path_samples(crowd);
         let camera = Camera::fit(crowd, &view, &samples);
         let agents = crowd.agents().len();
         let glyph = view.glyph.unwrap_or_else(|| {
             let area = view.width as f64 * view.height as f64;
             (0.35 * (area / agents.max(1) as f64).sqrt()).clamp(2.0, 7.0) as f32
         });
-        let packed = PackedView {
-            origin: camera.origin.as_vec4().to_array(),
-            u: camera.u.as_vec4().to_array(),
-            v: camera.v.as_vec4().to_array(),
-            ndc_per_pixel: [2.0 / view.width as f32, 2.0 / view.height as f32],
-            pixels_per_unit: camera.pixels_per_unit as f32,
-            glyph,
-            line_color: [0.55, 0.6, 0.7, 0.35],
-            toward: camera.toward.as_vec4().to_array(),
-            // (from over the viewer's right shoulder)
-            light: (camera.toward + camera.v * 0.6 + camera.u * 0.4)
-                .normalize_or_zero()
-                .as_vec4()
-                .to_array(),
-            depth: [
-                (camera.pixels_per_unit / (4.0 * view.width.max(view.height) as f64)) as f32,
-                0.0,
-                0.0,
-                0.0,
-            ],
-        };
+        let packed = PackedView::of(&camera, &view, glyph);
         let scope = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::Validation);
         let oom = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::OutOfMemory);
         let uniform = buffer_with(
@@ -325,24 +118,7 @@ impl Renderer {
             wgpu::BufferUsages::UNIFORM,
         );
         let lines = if view.paths {
-            let mut v: Vec<[f32; 4]> = vec![];
-            for s in &samples {
-                for w in s.windows(2) {
-                    v.push(w[0].as_vec4().to_array());
-                    v.push(w[1].as_vec4().to_array());
-                }
-            }
-            (!v.is_empty()).then(|| {
-                (
-                    buffer_with(
-                        gpu,
-                        "path lines",
-                        bytemuck::cast_slice(&v),
-                        wgpu::BufferUsages::VERTEX,
-                    ),
-                    v.len() as u32,
-                )
-            })
+            path_lines(gpu, &samples)
         } else {
             None
         };
@@ -373,27 +149,7 @@ impl Renderer {
             label: Some("render.wgsl"),
             source: wgpu::ShaderSource::Wgsl(SHADER.into()),
         });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("render view"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            }],
-        });
-        let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("render view"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniform.as_entire_binding(),
-            }],
-        });
+        let (layout, bind) = view_binding(device, &uniform);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("render"),
             bind_group_layouts: &[Some(&layout)],
@@ -671,174 +427,6 @@ impl Renderer {
         }
     }
 
-    /// Draws `cf`'s characters from now on: each character's mesh (its
-    /// first skinned primitive, four influences a vertex) instanced in one
-    /// draw for all its agents, skinned in the vertex shader from `chars`'
-    /// palette (the frame's, [`Gpu::encode_characters`] in the same
-    /// encoder before [`Renderer::draw`]), flat shaded by one directional
-    /// light in the material's base colour, depth-tested; the agents of a
-    /// character are no longer drawn as arrowheads (the others still are;
-    /// [`Renderer::set_visible`] hides arrowheads only). A character
-    /// without a mesh is not drawn. Their instances are the characters'
-    /// crowd's (48 bytes: [`Gpu::upload_crowd_file`]).
-    ///
-    /// Errors: [`Error::Usage`] when `cf` has another count of agents than
-    /// this renderer's crowd; [`Error::OutOfMemory`], [`Error::Gpu`].
-    pub fn set_characters(
-        &mut self,
-        gpu: &Gpu,
-        cf: &crate::crowd::CrowdFile,
-        chars: &crate::gpu::GpuCharacters,
-    ) -> Result<()> {
-        let device = gpu.device();
-        if cf.crowd.agents().len() != self.agents {
-            return Err(Error::Usage(format!(
-                "characters of {} agents for a renderer of {}",
-                cf.crowd.agents().len(),
-                self.agents
-            )));
-        }
-        let scope = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::Validation);
-        let oom = crate::gpu::wait::Scope::push(device, wgpu::ErrorFilter::OutOfMemory);
-        let storage = |binding, ty, visibility| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility,
-            ty: wgpu::BindingType::Buffer {
-                ty,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
-        let mesh_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("character mesh"),
-            entries: &[
-                storage(
-                    0,
-                    wgpu::BufferBindingType::Storage { read_only: true },
-                    wgpu::ShaderStages::VERTEX,
-                ),
-                storage(
-                    1,
-                    wgpu::BufferBindingType::Uniform,
-                    wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ),
-            ],
-        });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("characters"),
-            bind_group_layouts: &[Some(&self.view_layout), Some(&mesh_layout)],
-            immediate_size: 0,
-        });
-        let vertex = wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<MeshVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Uint32x4, 2 => Float32x4],
-        };
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("characters"),
-            layout: Some(&layout),
-            vertex: wgpu::VertexState {
-                module: &self.module,
-                entry_point: Some("character_vs"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex)],
-            },
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &self.module,
-                entry_point: Some("character_fs"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: FORMAT,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let mut meshes = vec![];
-        for (c, &(base, agents, joints)) in chars.parts().iter().enumerate() {
-            let Some(mesh) = &cf.characters.characters[c].mesh else {
-                continue;
-            };
-            let verts: Vec<MeshVertex> = (0..mesh.positions.len())
-                .map(|v| MeshVertex {
-                    position: mesh.positions[v],
-                    joints: mesh.joints[v],
-                    weights: mesh.weights[v],
-                })
-                .collect();
-            let uniform = buffer_with(
-                gpu,
-                "character mesh",
-                bytemuck::bytes_of(&PackedMesh {
-                    base: base as u32,
-                    joints: joints as u32,
-                    _pad: [0; 2],
-                    color: mesh.color,
-                }),
-                wgpu::BufferUsages::UNIFORM,
-            );
-            let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("character mesh"),
-                layout: &mesh_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: chars.palette().as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: uniform.as_entire_binding(),
-                    },
-                ],
-            });
-            meshes.push(MeshDraw {
-                vertices: buffer_with(
-                    gpu,
-                    "character vertices",
-                    bytemuck::cast_slice(&verts),
-                    wgpu::BufferUsages::VERTEX,
-                ),
-                indices: buffer_with(
-                    gpu,
-                    "character triangles",
-                    bytemuck::cast_slice(&mesh.triangles),
-                    wgpu::BufferUsages::INDEX,
-                ),
-                triangles: mesh.triangles.len() as u32,
-                agents: agents as u32,
-                bind,
-                _uniform: uniform,
-            });
-        }
-        if let Some(e) = oom.error() {
-            return Err(Error::OutOfMemory(format!("characters: {e}")));
-        }
-        if let Some(e) = scope.error() {
-            return Err(Error::Gpu(format!("characters: {e}")));
-        }
-        let hidden: Vec<bool> = (0..self.agents)
-            .map(|i| cf.characters.of_agent.get(i).copied().flatten().is_none())
-            .collect();
-        self.set_visible(gpu, &hidden)?;
-        self.characters = Some(CharacterDraw { pipeline, meshes });
-        Ok(())
-    }
-
     /// The last frame drawn (submitted), copied out: RGBA, 4 bytes a
     /// pixel, rows top to bottom. This waits for the GPU; it is for
     /// encoding images, not for drawing.
@@ -900,104 +488,73 @@ impl Renderer {
     }
 }
 
-/// A render pipeline of `module`'s vertex `entry` and fragment `fs`,
-/// alpha-blended into [`FORMAT`].
-fn render_pipeline(
-    device: &wgpu::Device,
-    layout: &wgpu::PipelineLayout,
-    module: &wgpu::ShaderModule,
-    (label, entry): (&str, &str),
-    buffers: &[Option<wgpu::VertexBufferLayout>],
-    topology: wgpu::PrimitiveTopology,
-) -> wgpu::RenderPipeline {
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(label),
-        layout: Some(layout),
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some(entry),
-            compilation_options: Default::default(),
-            buffers,
-        },
-        primitive: wgpu::PrimitiveState {
-            topology,
-            ..Default::default()
-        },
-        // (drawn over what is there: the pass's depth buffer is for the
-        // characters)
-        depth_stencil: Some(wgpu::DepthStencilState {
-            format: DEPTH,
-            depth_write_enabled: Some(false),
-            depth_compare: Some(wgpu::CompareFunction::Always),
-            stencil: Default::default(),
-            bias: Default::default(),
-        }),
-        multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some("fs"),
-            compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState {
-                format: FORMAT,
-                blend: Some(wgpu::BlendState::ALPHA_BLENDING),
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
-}
-
-/// The per-instance visibility flags' layout (vertex buffer slot 1).
-const VISIBLE_LAYOUT: wgpu::VertexBufferLayout<'static> = wgpu::VertexBufferLayout {
-    array_stride: 4,
-    step_mode: wgpu::VertexStepMode::Instance,
-    attributes: &[wgpu::VertexAttribute {
-        format: wgpu::VertexFormat::Float32,
-        offset: 0,
-        shader_location: 2,
-    }],
-};
-
-/// A 2-D render attachment of `size`, with `usage` besides.
-fn attachment(
-    device: &wgpu::Device,
-    label: &str,
-    (width, height): (u32, u32),
-    format: wgpu::TextureFormat,
-    usage: wgpu::TextureUsages,
-) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | usage,
-        view_formats: &[],
-    })
-}
-
 /// The render stage's WGSL.
 pub const SHADER: &str = include_str!("../../shaders/render.wgsl");
 
-/// A buffer holding `contents` (padded to 4 bytes).
-fn buffer_with(gpu: &Gpu, label: &str, contents: &[u8], usage: wgpu::BufferUsages) -> wgpu::Buffer {
-    let buf = gpu.device().create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: (contents.len().max(16) as u64).next_multiple_of(wgpu::COPY_BUFFER_ALIGNMENT),
-        usage: usage | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut padded = contents.to_vec();
-    padded.resize(contents.len().next_multiple_of(4), 0);
-    if !padded.is_empty() {
-        gpu.queue().write_buffer(&buf, 0, &padded);
+/// Each path of `crowd` sampled on the host in f64 at up to 512 points
+/// (fewer past [`MAX_LINE_VERTICES`] in all), over its key range.
+fn path_samples(crowd: &Crowd) -> Vec<Vec<DVec4>> {
+    let per_path = (MAX_LINE_VERTICES / 2 / crowd.paths().len().max(1)).clamp(2, 512);
+    crowd
+        .paths()
+        .iter()
+        .map(|t| {
+            let (a, b) = t.range();
+            (0..per_path)
+                .map(|k| t.eval(a + (b - a) * k as f64 / (per_path - 1) as f64))
+                .collect()
+        })
+        .collect()
+}
+
+/// The paths' line-list vertex buffer and its vertex count (none for no
+/// segments).
+fn path_lines(gpu: &Gpu, samples: &[Vec<DVec4>]) -> Option<(wgpu::Buffer, u32)> {
+    let mut v: Vec<[f32; 4]> = vec![];
+    for s in samples {
+        for w in s.windows(2) {
+            v.push(w[0].as_vec4().to_array());
+            v.push(w[1].as_vec4().to_array());
+        }
     }
-    buf
+    (!v.is_empty()).then(|| {
+        (
+            buffer_with(
+                gpu,
+                "path lines",
+                bytemuck::cast_slice(&v),
+                wgpu::BufferUsages::VERTEX,
+            ),
+            v.len() as u32,
+        )
+    })
+}
+
+/// The view uniform's bind group layout (group 0) and its bind group.
+fn view_binding(
+    device: &wgpu::Device,
+    uniform: &wgpu::Buffer,
+) -> (wgpu::BindGroupLayout, wgpu::BindGroup) {
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("render view"),
+        entries: &[wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        }],
+    });
+    let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("render view"),
+        layout: &layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: uniform.as_entire_binding(),
+        }],
+    });
+    (layout, bind)
 }
