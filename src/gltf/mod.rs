@@ -206,7 +206,7 @@ impl GltfAnimation {
     /// (then rounded to f32): [`crate::bake::Baker::bake`] of
     /// [`GltfAnimation::baker`]. Outside a channel's keys its end values
     /// hold. With `derivative`, also d/dt (angular velocity for rotations).
-    /// Errors: a non-finite time ([`Error::NonFiniteQuery`]), a value that
+    /// Errors: a non-finite time ([`crate::Error::NonFiniteQuery`]), a value that
     /// overflows f32, and the GPU's.
     pub fn bake(
         &self,
