@@ -3,21 +3,21 @@
 //! together at a frame time on the GPU or the CPU.
 
 pub mod characters;
+mod eval;
 pub mod file;
 mod frames;
 pub mod lane;
+mod lanes;
 mod particles;
 
 pub use file::{Attribute, CrowdFile, Source};
 pub use frames::{Frame, Frames};
 pub use particles::Particles;
 
-use crate::arclen::{self, ArcTable, AutoChoice, Path, TableSize};
+use crate::arclen::{self, AutoChoice, TableSize};
 use crate::cpu::fast::Threads;
-use crate::cpu::lanes::crowd_agents;
-use crate::cpu::sample::SampleInputs;
-use crate::error::{Error, Result, try_vec, zeroed};
-use crate::packed::batch::{Batch, Samples};
+use crate::error::{Error, Result, try_vec};
+use crate::packed::batch::Batch;
 use crate::packed::layout::{
     LOOP_ONCE, LOOP_PING_PONG, LOOP_REPEAT, MAX_TIME, PackedAgent, PackedFrame, PackedGrid,
     PackedProfile, SIDE_NONE, SIDE_PLANE, SIDE_UP, split, split_short,
@@ -25,9 +25,8 @@ use crate::packed::layout::{
 use crate::packed::pack_profiles;
 use crate::track::Track;
 use crate::velocity::Profile;
-use glam::{DVec3, DVec4};
+use glam::DVec3;
 use rayon::prelude::*;
-use std::mem::MaybeUninit;
 
 /// What an agent does after its duration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -265,169 +264,6 @@ impl Crowd {
         .with_lanes()
     }
 
-    /// The lanes of the agents with offsets ([`lane`]): on each path with
-    /// offset agents, each side's turning, its rate and narrowing at the
-    /// table's grid times ([`lane::lane_nodes`] for the widest offset on
-    /// that side), for the lane lengths `S − d Θ` the f32 engines invert;
-    /// and each path's length.
-    ///
-    /// Errors: [`Error::HostMemory`].
-    fn with_lanes(mut self) -> Result<Self> {
-        let widest = self.widest_offsets();
-        let entries: usize = self.grids.iter().map(|g| g.samples as usize).sum();
-        let mut turns = try_vec(entries, "lane turning tables")?;
-        let mut lanes = Vec::with_capacity(self.paths.len());
-        for (j, path) in self.paths.iter().enumerate() {
-            let n = self.grids[j].samples as usize;
-            let axis = lane::turn_axis(path.dim(), self.up).filter(|_| widest[j] != (0.0, 0.0));
-            let Some(axis) = axis else {
-                turns.extend(std::iter::repeat_n([[0.0, 0.0, 1.0, 0.0]; 2], n));
-                lanes.push(None);
-                continue;
-            };
-            let t: Vec<f64> = (0..n).map(|i| self.batch.grid_time(j, i, n)).collect();
-            let nodes = lane::lane_nodes(path, &t, axis, widest[j]);
-            let at = |s: &lane::SideNodes, i: usize| {
-                [
-                    s.theta[i] as f32,
-                    s.kappa[i] as f32,
-                    s.scale[i] as f32,
-                    s.slot[i] as f32,
-                ]
-            };
-            turns.extend((0..n).map(|i| [at(&nodes.left, i), at(&nodes.right, i)]));
-            lanes.push(Some(nodes));
-        }
-        self.lengths = self.paths.iter().map(|p| arclen::length(p, 1e-9)).collect();
-        self.turns = turns;
-        self.lanes = lanes;
-        self.with_lane_lengths()
-    }
-
-    /// The narrowed lanes' own lengths ([`lane::lane_lengths`]) for each
-    /// offset of the agents on a side of a path that narrows (one set per
-    /// path and offset, path after path, on all threads), and where each
-    /// agent's are.
-    ///
-    /// Errors: [`Error::HostMemory`].
-    fn with_lane_lengths(mut self) -> Result<Self> {
-        use rayon::prelude::*;
-        let narrows = |a: &Agent| {
-            self.lanes[a.path as usize]
-                .as_ref()
-                .is_some_and(|n| a.offset != 0.0 && n.side(a.offset).narrows())
-        };
-        let count = self.agents.iter().filter(|a| narrows(a)).count();
-        let mut wanted: Vec<(u32, u64)> = try_vec(count, "narrowed lanes")?;
-        wanted.extend(
-            self.agents
-                .iter()
-                .filter(|a| narrows(a))
-                .map(|a| (a.path, a.offset.to_bits())),
-        );
-        wanted.sort_unstable();
-        wanted.dedup();
-        let up = self.up;
-        let sets: Vec<Vec<f64>> = wanted
-            .par_iter()
-            .map(|&(j, d)| {
-                let path = &self.paths[j as usize];
-                let (d, nodes) = (f64::from_bits(d), self.lanes[j as usize].as_ref());
-                match (nodes, lane::turn_axis(path.dim(), up)) {
-                    (Some(nodes), Some(axis)) => lane::lane_lengths(path, nodes, axis, d),
-                    _ => vec![],
-                }
-            })
-            .collect();
-        let mut fix = LaneFix {
-            values: vec![],
-            path_start: vec![0; self.paths.len() + 1],
-            agent: vec![],
-        };
-        if wanted.is_empty() {
-            self.lane_fix = fix;
-            return Ok(self);
-        }
-        fix.agent = try_vec(self.agents.len(), "narrowed lanes (per agent)")?;
-        fix.agent.resize(self.agents.len(), (0, 0.0));
-        let mut at = std::collections::HashMap::new();
-        for (&(j, d), set) in wanted.iter().zip(&sets) {
-            at.insert(
-                (j, d),
-                (fix.values.len() as u32, set.last().copied().unwrap_or(0.0)),
-            );
-            fix.values.extend(set.iter().map(|&x| x as f32));
-            fix.path_start[j as usize + 1] = fix.values.len();
-        }
-        for j in 1..fix.path_start.len() {
-            fix.path_start[j] = fix.path_start[j].max(fix.path_start[j - 1]);
-        }
-        for (a, slot) in self.agents.iter().zip(&mut fix.agent) {
-            if let Some(&v) = at.get(&(a.path, a.offset.to_bits())) {
-                *slot = v;
-            }
-        }
-        self.lane_fix = fix;
-        Ok(self)
-    }
-
-    /// The length of agent `i`'s lane, which its duration walks: the
-    /// path's `L`, less `d Θ` at its end on a lane of offset `d`, plus
-    /// where it narrows the lane's own length there less `S − d Θ`
-    /// ([`lane::lane_lengths`]).
-    pub fn lane_length(&self, i: usize) -> f64 {
-        let a = &self.agents[i];
-        let j = a.path as usize;
-        match &self.lanes[j] {
-            Some(nodes) if a.offset != 0.0 => {
-                let fix = self.lane_fix.agent.get(i).map_or(0.0, |f| f.1);
-                nodes.lane_length(self.lengths[j], a.offset, fix)
-            }
-            _ => self.lengths[j],
-        }
-    }
-
-    /// The narrowed lanes' own length corrections, in f32, path after path
-    /// ([`lane::lane_lengths`] of each path's offsets on sides that narrow),
-    /// and where each path's start (one more than the paths: the end).
-    /// Agent `i`'s are from [`PackedAgent::lane_base`].
-    pub fn lane_corrections(&self) -> (&[f32], &[usize]) {
-        (&self.lane_fix.values, &self.lane_fix.path_start)
-    }
-
-    /// The narrowest agent `i`'s lane gets (its offset times the least
-    /// narrowing on its side of the path: the offset itself on a lane that
-    /// is never narrowed).
-    pub fn lane_narrowest(&self, i: usize) -> f64 {
-        let a = &self.agents[i];
-        match &self.lanes[a.path as usize] {
-            Some(nodes) if a.offset != 0.0 => {
-                let least = nodes
-                    .side(a.offset)
-                    .scale
-                    .iter()
-                    .copied()
-                    .fold(1.0f64, f64::min);
-                a.offset * least
-            }
-            _ => a.offset,
-        }
-    }
-
-    /// Each path's lanes at its grid times (`None` on a path without
-    /// offset agents).
-    pub fn lanes(&self) -> &[Option<lane::LaneNodes>] {
-        &self.lanes
-    }
-
-    /// Each table entry's lanes: `[Θ, λ κ, λ, slot]` ([`lane::SideNodes`];
-    /// the slot as an f32 count) for the left side, then
-    /// the right, laid out as [`Crowd::tables`] (no turning and no
-    /// narrowing on paths without offset agents).
-    pub fn turns(&self) -> &[[[f32; 4]; 2]] {
-        &self.turns
-    }
-
     /// The same crowd (paths, profiles, tables, up vector) with other
     /// agents: a part of a crowd to evaluate on its own, without building
     /// or choosing its tables again.
@@ -473,21 +309,6 @@ impl Crowd {
         }
         self.up = n;
         self.with_lanes()
-    }
-
-    /// Each path's widest offset to its left and to its right among the
-    /// agents (0 where none).
-    fn widest_offsets(&self) -> Vec<(f64, f64)> {
-        let mut widest = vec![(0.0f64, 0.0f64); self.paths.len()];
-        for a in &self.agents {
-            let w = &mut widest[a.path as usize];
-            if a.offset > 0.0 {
-                w.0 = w.0.max(a.offset);
-            } else if a.offset < 0.0 {
-                w.1 = w.1.max(-a.offset);
-            }
-        }
-        widest
     }
 
     /// The up vector of 3-D offsets (unit).
@@ -617,174 +438,6 @@ impl Crowd {
             }
         }));
         Ok(out)
-    }
-
-    /// Moves every looping agent's start by whole periods (an even number
-    /// for ping-pong) to just before `time`. Nothing an agent does changes,
-    /// but the f32 paths (GPU and CPU), which subtract the start from the
-    /// frame time in single precision, keep their full phase precision near
-    /// `time`: call it now and then in a long-running simulation (then
-    /// [`crate::gpu::Gpu::update_agents`]). Without it, at 10⁴ s the phase
-    /// error is about 1e-5 of a period where the device keeps IEEE addition
-    /// and up to 1e-3 where its compiler simplifies float expressions (Mesa).
-    /// A character's clip phase ([`characters`]) counts the legs walked
-    /// since the start: moving the start moves the phase by those legs'
-    /// cycles where they are not whole, so crowds of characters are not
-    /// rephased.
-    pub fn rephase(&mut self, time: f64) {
-        for a in &mut self.agents {
-            let period = match a.loop_mode {
-                LoopMode::Once => continue,
-                LoopMode::Loop => a.duration,
-                LoopMode::PingPong => 2.0 * a.duration,
-            };
-            let k = ((time - a.start) / period).floor();
-            if k.is_finite() {
-                a.start += k * period;
-            }
-        }
-    }
-
-    /// τ and the direction sign of agent `a` at `time`, in f64.
-    pub fn tau(a: &Agent, time: f64) -> (f64, f64) {
-        let u = (time - a.start) / a.duration;
-        match a.loop_mode {
-            LoopMode::Once => (u.clamp(0.0, 1.0), 1.0),
-            LoopMode::Loop => (u - u.floor(), 1.0),
-            LoopMode::PingPong => {
-                let x = (u / 2.0 - (u / 2.0).floor()) * 2.0;
-                if x <= 1.0 { (x, 1.0) } else { (2.0 - x, -1.0) }
-            }
-        }
-    }
-
-    /// The f64 reference for agent `i` at `time`: position and heading (unit
-    /// tangent in the direction of travel) at the exact constant-speed (or
-    /// eased) point, `T(s)` by adaptive quadrature and safeguarded root
-    /// finding to `10⁻¹²` of the path's length ([`ArcTable::exact`] and
-    /// [`ArcTable::t_of_s_exact`]): no table of the crowd's size and none
-    /// of its Newton steps, so the f32 paths are checked against the truth.
-    /// An agent with an offset `d` walks its lane, `p + d λ n`
-    /// ([`lane::LaneCurve`], `λ` its side's narrowing, [`Crowd::lanes`]):
-    /// `T(s)` on the lane's own length, by quadrature of `|q'|` (no
-    /// turning table: the engines' `S − d Θ` and narrowed lanes' lengths
-    /// are checked against it); its heading is the lane's own tangent.
-    /// `table` may pass the path's [`ArcTable::exact`] to save building it
-    /// for agents without an offset (any other table of true lengths gives
-    /// the same answer to within its accuracy).
-    pub fn reference(&self, i: usize, time: f64, table: Option<&ArcTable>) -> (DVec4, DVec4) {
-        let a = &self.agents[i];
-        let path = &self.paths[a.path as usize];
-        let (tau, sign) = Self::tau(a, time);
-        let s = self.profiles[a.profile as usize].sigma(tau);
-        let d = a.offset;
-        let axis = lane::turn_axis(path.dim(), self.up).filter(|_| d != 0.0);
-        let (p, v) = if let Some(axis) = axis {
-            // the lane itself: its own length by quadrature of |p' + d n'|
-            let lane = lane::LaneCurve {
-                track: path,
-                d,
-                axis,
-                // (a lane that never narrows is the plain offset curve)
-                nodes: self.lanes[a.path as usize]
-                    .as_ref()
-                    .filter(|n| n.side(d).scale.iter().any(|&x| x != 1.0)),
-            };
-            let table = ArcTable::exact(&lane);
-            let t = table.t_of_s_exact(&lane, s, 1e-12 * table.length());
-            // (the lane's own tangent, the path's where it has none)
-            let v = lane.velocity(t);
-            (
-                lane.point(t),
-                if v == DVec4::ZERO {
-                    path.velocity(t)
-                } else {
-                    v
-                },
-            )
-        } else {
-            let own;
-            let table = match table {
-                Some(t) => t,
-                None => {
-                    own = ArcTable::exact(path);
-                    &own
-                }
-            };
-            let t = table.t_of_s_exact(path, s, 1e-12 * table.length());
-            (path.point(t), path.velocity(t))
-        };
-        let len = v.length();
-        let h = if len > 0.0 { v / len } else { DVec4::ZERO } * sign;
-        (p, h)
-    }
-
-    /// Every agent at `time` on the CPU (f32, the mirror of the GPU's
-    /// `crowd` entry), on the calling thread: positions in `values`,
-    /// headings in `derivs`.
-    pub fn eval_cpu(&self, time: f64) -> Result<Samples> {
-        self.eval_cpu_threads(time, Threads::One)
-    }
-
-    /// What the CPU mirror of the `crowd` stage reads.
-    pub(crate) fn sample_inputs(&self) -> SampleInputs<'_> {
-        SampleInputs {
-            tracks: &self.batch.tracks,
-            segments: &self.batch.segments,
-            steps: &self.grids,
-            tables: &self.tables,
-            first: 0,
-            turns: &self.turns,
-            lane_lengths: &self.lane_fix.values,
-            profiles: &self.packed_profiles.0,
-            points: &self.packed_profiles.1,
-            newton: self.newton,
-        }
-    }
-
-    /// [`Crowd::eval_cpu`] on one thread or all of rayon's (same results).
-    ///
-    /// Errors: [`Error::NonFiniteQuery`] for a NaN or infinite `time`,
-    /// [`Error::OutOfRange`] past [`MAX_TIME`] (the GPU's
-    /// [`crate::gpu::Gpu::crowd`] answers the same), [`Error::HostMemory`].
-    pub fn eval_cpu_threads(&self, time: f64, threads: Threads) -> Result<Samples> {
-        check_frame_time(time)?;
-        let inp = self.sample_inputs();
-        let frame = self.frame(time);
-        let agents = self.gpu_agents()?;
-        let n = agents.len();
-        let mut values: Vec<[f32; 4]> = try_vec(n, "crowd positions")?;
-        let mut derivs: Vec<[f32; 4]> = try_vec(n, "crowd headings")?;
-        // whole groups of eight agents per chunk, each chunk's outputs
-        // zeroed and filled where it is computed
-        const CHUNK: usize = 1024;
-        type Out<'a> = &'a mut [MaybeUninit<[f32; 4]>];
-        let work = |((a, v), d): ((&[PackedAgent], Out), Out)| {
-            crowd_agents(&inp, a, &frame, zeroed(v), zeroed(d));
-        };
-        let (v, d) = (
-            &mut values.spare_capacity_mut()[..n],
-            &mut derivs.spare_capacity_mut()[..n],
-        );
-        match threads {
-            Threads::One => agents
-                .chunks(CHUNK)
-                .zip(v.chunks_mut(CHUNK))
-                .zip(d.chunks_mut(CHUNK))
-                .for_each(work),
-            Threads::All => agents
-                .par_chunks(CHUNK)
-                .zip(v.par_chunks_mut(CHUNK))
-                .zip(d.par_chunks_mut(CHUNK))
-                .for_each(work),
-        }
-        // SAFETY: both have capacity for `n` and their first `n` items were
-        // all initialised above (the chunks cover `0 .. n`)
-        unsafe {
-            values.set_len(n);
-            derivs.set_len(n);
-        }
-        Ok(Samples { values, derivs })
     }
 }
 
