@@ -284,31 +284,7 @@ pub(super) fn skinned(
                 None => None,
             };
             let n = positions.len();
-            let mut influences = vec![];
-            for set in 0u32.. {
-                let (j, w) = (
-                    p.get(&::gltf::Semantic::Joints(set)),
-                    p.get(&::gltf::Semantic::Weights(set)),
-                );
-                let (j, w) = match (j, w) {
-                    (None, None) => break,
-                    (Some(j), Some(w)) => (j, w),
-                    _ => {
-                        return Err(format!(
-                            "{here}: JOINTS_{set} and WEIGHTS_{set} come in pairs; it has one of them"
-                        ));
-                    }
-                };
-                influences.push(influence_set(
-                    &here,
-                    set,
-                    &j,
-                    &w,
-                    n,
-                    joints_in_skin,
-                    buffers,
-                )?);
-            }
+            let mut influences = influences_of(&here, &p, n, joints_in_skin, buffers)?;
             if influences.is_empty() {
                 tolerate(format!(
                     "{here}: its node has a skin but it has no JOINTS_0 and WEIGHTS_0 (not skinned)"
@@ -316,24 +292,7 @@ pub(super) fn skinned(
                 continue;
             }
             normalise(&here, &mut influences, &w_types(&p), &mut tolerate)?;
-            let triangles = match (p.mode(), p.indices()) {
-                (::gltf::mesh::Mode::Triangles, Some(acc)) => {
-                    let v = accessor::read(&acc, buffers).map_err(|m| format!("{here}: {m}"))?;
-                    let mut t = Vec::with_capacity(v.len());
-                    for x in v {
-                        if !(x >= 0.0 && x < n as f64 && x.fract() == 0.0) {
-                            return Err(format!(
-                                "{here}: index {x} is not one of its {n} vertices"
-                            ));
-                        }
-                        t.push(x as u32);
-                    }
-                    t.truncate(t.len() - t.len() % 3);
-                    t
-                }
-                (::gltf::mesh::Mode::Triangles, None) => (0..(n - n % 3) as u32).collect(),
-                _ => vec![],
-            };
+            let triangles = triangles_of(&here, &p, n, buffers)?;
             let base_color = p.material().pbr_metallic_roughness().base_color_factor();
             out.push(SkinnedPrimitive {
                 node: node.index(),
@@ -349,6 +308,71 @@ pub(super) fn skinned(
         }
     }
     Ok((out, notices, skipped))
+}
+
+/// The influence sets of `p` (`JOINTS_n` with `WEIGHTS_n`, n = 0, 1, …
+/// while both are there) for its `n` vertices and a skin of
+/// `joints_in_skin` joints.
+fn influences_of(
+    here: &str,
+    p: &::gltf::Primitive,
+    n: usize,
+    joints_in_skin: usize,
+    buffers: &[Vec<u8>],
+) -> Result<Vec<InfluenceSet>, String> {
+    let mut influences = vec![];
+    for set in 0u32.. {
+        let (j, w) = (
+            p.get(&::gltf::Semantic::Joints(set)),
+            p.get(&::gltf::Semantic::Weights(set)),
+        );
+        let (j, w) = match (j, w) {
+            (None, None) => break,
+            (Some(j), Some(w)) => (j, w),
+            _ => {
+                return Err(format!(
+                    "{here}: JOINTS_{set} and WEIGHTS_{set} come in pairs; it has one of them"
+                ));
+            }
+        };
+        influences.push(influence_set(
+            here,
+            set,
+            &j,
+            &w,
+            n,
+            joints_in_skin,
+            buffers,
+        )?);
+    }
+    Ok(influences)
+}
+
+/// The triangles of `p` (mode TRIANGLES: its indices, each one of its `n`
+/// vertices, or the vertices in order; none for other modes), whole
+/// triangles only.
+fn triangles_of(
+    here: &str,
+    p: &::gltf::Primitive,
+    n: usize,
+    buffers: &[Vec<u8>],
+) -> Result<Vec<u32>, String> {
+    Ok(match (p.mode(), p.indices()) {
+        (::gltf::mesh::Mode::Triangles, Some(acc)) => {
+            let v = accessor::read(&acc, buffers).map_err(|m| format!("{here}: {m}"))?;
+            let mut t = Vec::with_capacity(v.len());
+            for x in v {
+                if !(x >= 0.0 && x < n as f64 && x.fract() == 0.0) {
+                    return Err(format!("{here}: index {x} is not one of its {n} vertices"));
+                }
+                t.push(x as u32);
+            }
+            t.truncate(t.len() - t.len() % 3);
+            t
+        }
+        (::gltf::mesh::Mode::Triangles, None) => (0..(n - n % 3) as u32).collect(),
+        _ => vec![],
+    })
 }
 
 /// The component type of each `WEIGHTS_n` of `p`, in order.
