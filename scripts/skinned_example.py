@@ -1,28 +1,11 @@
 # Writes examples/skinned.gltf: a four-joint arm under a non-joint armature,
 # a skinned strip of 18 vertices, and two animations (wave, reach).
 # python3 scripts/skinned_example.py
-import json, struct, base64, math
-buf = bytearray(); views = []; accs = []
-def view(b, target=None):
-    while len(buf) % 4: buf.append(0)
-    o = len(buf); buf.extend(b); views.append({"buffer": 0, "byteOffset": o, "byteLength": len(b)})
-    if target: views[-1]["target"] = target
-    return len(views) - 1
-def floats(data, ty, minmax=False, target=None):
-    n = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[ty]
-    v = view(struct.pack("<%df" % len(data), *data), target)
-    a = {"bufferView": v, "componentType": 5126, "count": len(data) // n, "type": ty}
-    if minmax:
-        f = lambda x: struct.unpack("<f", struct.pack("<f", x))[0]
-        a["min"] = [min(f(x) for x in data[c::n]) for c in range(n)]
-        a["max"] = [max(f(x) for x in data[c::n]) for c in range(n)]
-    accs.append(a); return len(accs) - 1
-def ints(data, ct, ty, norm=False):
-    fmt = {5121: "B", 5123: "H"}[ct]
-    v = view(struct.pack("<%d%s" % (len(data), fmt), *data), 34962)
-    a = {"bufferView": v, "componentType": ct, "count": len(data) // 4, "type": ty}
-    if norm: a["normalized"] = True
-    accs.append(a); return len(accs) - 1
+import json, math, os, sys
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gltf_buffer import Buffer
+gb = Buffer()
+floats, ints = gb.floats, gb.ints
 # an arm of four joints along +Y, one unit apart, under a non-joint armature
 heights = [0.0, 1.0, 2.0, 3.0]
 pos, joints, weights = [], [], []
@@ -37,7 +20,7 @@ for i in range(8):
     a, b, c, d = 2 * i, 2 * i + 1, 2 * i + 2, 2 * i + 3
     tri += [a, b, c, b, d, c]
 P = floats(pos, "VEC3", True, 34962); J = ints(joints, 5121, "VEC4"); W = floats(weights, "VEC4", False, 34962)
-I = len(accs); v = view(struct.pack("<%dH" % len(tri), *tri), 34963); accs.append({"bufferView": v, "componentType": 5123, "count": len(tri), "type": "SCALAR"})
+I = gb.indices(tri)
 ibm = []
 for h in heights:
     ibm += [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, -h, 0, 1]
@@ -74,8 +57,7 @@ doc = {
     {"name": "reach", "samplers": [{"input": T2, "output": reach_shoulder}, {"input": T2, "output": reach_root}],
      "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}}, {"sampler": 1, "target": {"node": 0, "path": "translation"}}]}
   ],
-  "buffers": [{"byteLength": len(buf), "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(buf)).decode()}],
-  "bufferViews": views, "accessors": accs,
+  "buffers": gb.buffers(),
+  "bufferViews": gb.views, "accessors": gb.accessors,
 }
-import os
 json.dump(doc, open(os.path.join(os.path.dirname(__file__), "..", "examples", "skinned.gltf"), "w"), indent=1)

@@ -10,22 +10,11 @@
 # stands exactly still in the clip while the hips move on at an even
 # speed: the feet test (tests/characters.rs) knows these intervals.
 # python3 scripts/walker_example.py
-import json, struct, base64, math, os
-buf = bytearray(); views = []; accs = []
-def view(b, target=None):
-    while len(buf) % 4: buf.append(0)
-    o = len(buf); buf.extend(b); views.append({"buffer": 0, "byteOffset": o, "byteLength": len(b)})
-    if target: views[-1]["target"] = target
-    return len(views) - 1
-def floats(data, ty, minmax=False, target=None):
-    n = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[ty]
-    v = view(struct.pack("<%df" % len(data), *data), target)
-    a = {"bufferView": v, "componentType": 5126, "count": len(data) // n, "type": ty}
-    if minmax:
-        f = lambda x: struct.unpack("<f", struct.pack("<f", x))[0]
-        a["min"] = [min(f(x) for x in data[c::n]) for c in range(n)]
-        a["max"] = [max(f(x) for x in data[c::n]) for c in range(n)]
-    accs.append(a); return len(accs) - 1
+import json, math, os, sys
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gltf_buffer import Buffer
+gb = Buffer()
+floats, ints = gb.floats, gb.ints
 
 HIPS, HEAD, FOOT_L, FOOT_R = 0, 1, 2, 3          # joint indices
 rest = {HIPS: (0.0, 0.9, 0.0), HEAD: (0.0, 0.55, 0.0), FOOT_L: (0.12, 0.05, 0.0), FOOT_R: (-0.12, 0.05, 0.0)}
@@ -49,9 +38,9 @@ for s, foot in ((1, FOOT_L), (-1, FOOT_R)):
     box((x0, 0.08, -0.05), (x1, 0.85, 0.05), HIPS, foot, 0.5)     # leg: hips above, foot below
     box((x0 - 0.01, 0.0, -0.07), (x1 + 0.01, 0.1, 0.2), foot)    # foot
 P = floats(pos, "VEC3", True, 34962)
-J = len(accs); v = view(struct.pack("<%dB" % len(joints), *joints), 34962); accs.append({"bufferView": v, "componentType": 5121, "count": len(joints) // 4, "type": "VEC4"})
+J = ints(joints, 5121, "VEC4")
 W = floats(weights, "VEC4", False, 34962)
-I = len(accs); v = view(struct.pack("<%dH" % len(tri), *tri), 34963); accs.append({"bufferView": v, "componentType": 5123, "count": len(tri), "type": "SCALAR"})
+I = gb.indices(tri)
 ibm = []
 for j in (HIPS, HEAD, FOOT_L, FOOT_R):
     x, y, z = bind[j]; ibm += [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -x, -y, -z, 1]
@@ -102,8 +91,8 @@ doc = {
   "meshes": [{"name": "walker", "primitives": [{"attributes": {"POSITION": P, "JOINTS_0": J, "WEIGHTS_0": W}, "indices": I, "material": 0}]}],
   "materials": [{"name": "cloth", "pbrMetallicRoughness": {"baseColorFactor": [0.25, 0.55, 0.95, 1.0], "metallicFactor": 0.0}}],
   "animations": [walk, run],
-  "accessors": accs,
-  "bufferViews": views,
-  "buffers": [{"byteLength": len(buf), "uri": "data:application/octet-stream;base64," + base64.b64encode(bytes(buf)).decode()}],
+  "accessors": gb.accessors,
+  "bufferViews": gb.views,
+  "buffers": gb.buffers(),
 }
 json.dump(doc, open(os.path.join(os.path.dirname(__file__), "..", "examples", "walker.gltf"), "w"), indent=1)
