@@ -1,9 +1,12 @@
 #!/usr/bin/env python3
-"""The house rules of the Rust sources, checked: no file over 800 lines and no
-import circle between files.
+"""The house rules of the Rust sources, checked: no file over 800 lines, no
+function over 120 lines and no import circle between files.
 
-usage: scripts/check_house.py [--max-lines N] [CRATE_SRC ...]
+usage: scripts/check_house.py [--max-lines N] [--max-fn-lines N] [CRATE_SRC ...]
 (default: src python/src web/src). Exit 1 with a list of what breaks a rule.
+
+A function's length is counted from its `fn` line to its closing brace
+(strings and comments left out), test functions included.
 
 An import is a path that names an item of another file of the same crate
 (`crate::a::b::Item`, `super::Item`, `self::x::Item`, in a `use` or in code).
@@ -200,11 +203,47 @@ def circles(edges):
     return out
 
 
+FN = re.compile(
+    r'^\s*(pub(\([^)]*\))?\s+)?(const\s+)?(async\s+)?(unsafe\s+)?(extern\s+"[^"]*"\s+)?fn\s+(\w+)'
+)
+
+
+def long_functions(path, limit):
+    """(lines, line number, name) of each function of `path` over `limit`."""
+    with open(path, encoding="utf-8") as f:
+        lines = f.read().splitlines()
+    plain = [
+        re.sub(r"'(\\.|[^'\\])'", "''", re.sub(r'"(\\.|[^"\\])*"', '""', line)).split("//")[0]
+        for line in lines
+    ]
+    out = []
+    for i, line in enumerate(lines):
+        m = FN.match(line)
+        if not m:
+            continue
+        depth, started, j = 0, False, i
+        while j < len(lines):
+            s = plain[j]
+            if not started and ";" in s and "{" not in s:
+                break
+            depth += s.count("{") - s.count("}")
+            started = started or "{" in s
+            if started and depth <= 0:
+                break
+            j += 1
+        if started and j - i + 1 > limit:
+            out.append((j - i + 1, i + 1, m.group(7)))
+    return out
+
+
 def main():
     args = sys.argv[1:]
-    limit = 800
-    if args[:1] == ["--max-lines"]:
-        limit = int(args[1])
+    limit, fn_limit = 800, 120
+    while args[:1] in (["--max-lines"], ["--max-fn-lines"]):
+        if args[0] == "--max-lines":
+            limit = int(args[1])
+        else:
+            fn_limit = int(args[1])
         args = args[2:]
     roots = args or ["src", "python/src", "web/src"]
     problems = []
@@ -217,6 +256,8 @@ def main():
                 n = sum(1 for _ in f)
             if n > limit:
                 problems.append(f"{path}: {n} lines (at most {limit})")
+            for n, line, name in long_functions(path, fn_limit):
+                problems.append(f"{path}:{line}: fn {name} is {n} lines (at most {fn_limit})")
         for comp in circles(crate.edges()):
             names = ", ".join(crate.files[m] for m in comp)
             problems.append(f"import circle in {root}: {names}")
@@ -224,7 +265,7 @@ def main():
         print(p)
     if problems:
         sys.exit(1)
-    print("house: no file over", limit, "lines, no import circle in", ", ".join(roots))
+    print(f"house: no file over {limit} lines, no function over {fn_limit}, no import circle in", ", ".join(roots))
 
 
 if __name__ == "__main__":
