@@ -193,7 +193,7 @@ fn mesh_draw(
     );
     let bind = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("character mesh"),
-        layout: &mesh_layout,
+        layout: mesh_layout,
         entries: &[
             wgpu::BindGroupEntry {
                 binding: 0,

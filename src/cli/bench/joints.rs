@@ -105,60 +105,58 @@ fn skeleton_gpu(
     use inbetween::skeleton::Space;
     let group = "joint matrices";
     let evals = (poses.len() * sk.joints.len()) as f64;
-    {
-        let up = g.upload_skeleton(sk)?;
-        for (h, what) in [
-            (Hierarchy::Walk, "a walk per pose"),
-            (Hierarchy::Levels, "a dispatch per depth level"),
-        ] {
-            let t = g.time_joint_matrices(&up, &poses, (Space::Skin, h), 5)?;
-            // (a timestamp span under a tenth of the wall time is not the
-            // kernel's: lavapipe's, for this kernel, is)
-            let mut wall_note = String::new();
-            match t.kernel_s {
-                Some(k) if k >= 0.1 * t.wall_s => {
-                    rows.push(
-                        Row::new(
-                            group,
-                            format!("gpu kernel, {what} (kernel)"),
-                            evals,
-                            k,
-                            48.0,
-                        )
-                        .note(note),
-                    );
-                }
-                Some(k) => {
-                    wall_note =
-                        format!("timestamps span {k:.2e} s, under a tenth of this: not reported");
-                }
-                None => {}
+    let up = g.upload_skeleton(sk)?;
+    for (h, what) in [
+        (Hierarchy::Walk, "a walk per pose"),
+        (Hierarchy::Levels, "a dispatch per depth level"),
+    ] {
+        let t = g.time_joint_matrices(&up, poses, (Space::Skin, h), 5)?;
+        // (a timestamp span under a tenth of the wall time is not the
+        // kernel's: lavapipe's, for this kernel, is)
+        let mut wall_note = String::new();
+        match t.kernel_s {
+            Some(k) if k >= 0.1 * t.wall_s => {
+                rows.push(
+                    Row::new(
+                        group,
+                        format!("gpu kernel, {what} (kernel)"),
+                        evals,
+                        k,
+                        48.0,
+                    )
+                    .note(note),
+                );
             }
-            rows.push(
-                Row::new(
-                    group,
-                    format!("gpu dispatch, {what} (wall, submit to done)"),
-                    evals,
-                    t.wall_s,
-                    48.0,
-                )
-                .note(wall_note),
-            );
+            Some(k) => {
+                wall_note =
+                    format!("timestamps span {k:.2e} s, under a tenth of this: not reported");
+            }
+            None => {}
         }
-        let s = best(3, || {
-            black_box(
-                g.read_palette(&g.joint_matrices(&up, &poses, Space::Skin).expect("poses"))
-                    .expect("read"),
-            );
-        });
-        rows.push(Row::new(
-            group,
-            "gpu end to end (upload poses, dispatch, readback)",
-            evals,
-            s,
-            48.0,
-        ));
+        rows.push(
+            Row::new(
+                group,
+                format!("gpu dispatch, {what} (wall, submit to done)"),
+                evals,
+                t.wall_s,
+                48.0,
+            )
+            .note(wall_note),
+        );
     }
+    let s = best(3, || {
+        black_box(
+            g.read_palette(&g.joint_matrices(&up, poses, Space::Skin).expect("poses"))
+                .expect("read"),
+        );
+    });
+    rows.push(Row::new(
+        group,
+        "gpu end to end (upload poses, dispatch, readback)",
+        evals,
+        s,
+        48.0,
+    ));
     Ok(())
 }
 

@@ -160,46 +160,44 @@ fn table_rows(
 /// host's time in encode_frame and submit (the GPU's work is waited for
 /// outside it), which should not grow with the agents.
 fn host_cost_rows(g: &Gpu, quick: bool, rows: &mut Vec<Row>) -> Result<()> {
-    {
-        let sizes: &[(usize, usize)] = if quick {
-            &[(1000, 50), (100_000, 5)]
-        } else {
-            &[(1000, 200), (100_000, 40), (1_000_000, 8)]
-        };
-        for &(agents, frames) in sizes {
-            let crowd = crate::cli::demo::demo_crowd(agents, 100)?;
-            let mut up = g.upload_crowd(&crowd)?;
-            g.crowd_frame(&mut up, 0.0)?;
+    let sizes: &[(usize, usize)] = if quick {
+        &[(1000, 50), (100_000, 5)]
+    } else {
+        &[(1000, 200), (100_000, 40), (1_000_000, 8)]
+    };
+    for &(agents, frames) in sizes {
+        let crowd = crate::cli::demo::demo_crowd(agents, 100)?;
+        let mut up = g.upload_crowd(&crowd)?;
+        g.crowd_frame(&mut up, 0.0)?;
+        g.wait()?;
+        let (mut encode, mut submit) = (0.0, 0.0);
+        for f in 0..frames {
+            let t = Instant::now();
+            let mut enc = g.device().create_command_encoder(&Default::default());
+            g.encode_frame(&mut up, &mut enc, f as f64 / 60.0)?;
+            let commands = enc.finish();
+            let t2 = Instant::now();
+            g.queue().submit([commands]);
+            submit += t2.elapsed().as_secs_f64();
+            encode += (t2 - t).as_secs_f64();
             g.wait()?;
-            let (mut encode, mut submit) = (0.0, 0.0);
-            for f in 0..frames {
-                let t = Instant::now();
-                let mut enc = g.device().create_command_encoder(&Default::default());
-                g.encode_frame(&mut up, &mut enc, f as f64 / 60.0)?;
-                let commands = enc.finish();
-                let t2 = Instant::now();
-                g.queue().submit([commands]);
-                submit += t2.elapsed().as_secs_f64();
-                encode += (t2 - t).as_secs_f64();
-                g.wait()?;
-            }
-            let ms = |s: f64| s / frames as f64 * 1e3;
-            rows.push(
-                Row::new(
-                    "crowd frame host cost",
-                    format!("gpu encode_frame + submit, {agents} agents, no readback"),
-                    frames as f64,
-                    encode + submit,
-                    0.0,
-                )
-                .note(format!(
-                    "{:.3} ms a frame on the host: encode_frame {:.3}, queue.submit {:.3}",
-                    ms(encode + submit),
-                    ms(encode),
-                    ms(submit)
-                )),
-            );
         }
+        let ms = |s: f64| s / frames as f64 * 1e3;
+        rows.push(
+            Row::new(
+                "crowd frame host cost",
+                format!("gpu encode_frame + submit, {agents} agents, no readback"),
+                frames as f64,
+                encode + submit,
+                0.0,
+            )
+            .note(format!(
+                "{:.3} ms a frame on the host: encode_frame {:.3}, queue.submit {:.3}",
+                ms(encode + submit),
+                ms(encode),
+                ms(submit)
+            )),
+        );
     }
     Ok(())
 }
@@ -207,36 +205,33 @@ fn host_cost_rows(g: &Gpu, quick: bool, rows: &mut Vec<Row>) -> Result<()> {
 /// A frame drawn (inbetween::render, 640 x 360, from the instance buffer)
 /// against the frame alone, each waited for.
 fn drawn_rows(g: &Gpu, rows: &mut Vec<Row>) -> Result<()> {
-    {
-        let crowd = crate::cli::demo::demo_crowd(100_000, 1000)?;
-        let mut up = g.upload_crowd(&crowd)?;
-        let r =
-            inbetween::render::Renderer::new(g, &crowd, inbetween::render::View::new(640, 360))?;
-        let frame = |up: &mut inbetween::gpu::GpuCrowd, draw: bool| {
-            let mut enc = g.device().create_command_encoder(&Default::default());
-            g.encode_frame(up, &mut enc, 1.0).expect("crowd");
-            if draw {
-                r.draw(&mut enc, up.instances().expect("instances"));
-            }
-            g.queue().submit([enc.finish()]);
-            g.wait().expect("wait");
-        };
-        frame(&mut up, true);
-        let note = "100,000 agents, 640 x 360, frames/s (submit to done)";
-        let alone = best(3, || frame(&mut up, false));
-        rows.push(Row::new("crowd drawn", "gpu frame alone", 1.0, alone, 0.0).note(note));
-        let drawn = best(3, || frame(&mut up, true));
-        rows.push(
-            Row::new(
-                "crowd drawn",
-                "gpu frame + draw (one submission)",
-                1.0,
-                drawn,
-                0.0,
-            )
-            .note(format!("{note}; {:.2}x the frame alone", drawn / alone)),
-        );
-    }
+    let crowd = crate::cli::demo::demo_crowd(100_000, 1000)?;
+    let mut up = g.upload_crowd(&crowd)?;
+    let r = inbetween::render::Renderer::new(g, &crowd, inbetween::render::View::new(640, 360))?;
+    let frame = |up: &mut inbetween::gpu::GpuCrowd, draw: bool| {
+        let mut enc = g.device().create_command_encoder(&Default::default());
+        g.encode_frame(up, &mut enc, 1.0).expect("crowd");
+        if draw {
+            r.draw(&mut enc, up.instances().expect("instances"));
+        }
+        g.queue().submit([enc.finish()]);
+        g.wait().expect("wait");
+    };
+    frame(&mut up, true);
+    let note = "100,000 agents, 640 x 360, frames/s (submit to done)";
+    let alone = best(3, || frame(&mut up, false));
+    rows.push(Row::new("crowd drawn", "gpu frame alone", 1.0, alone, 0.0).note(note));
+    let drawn = best(3, || frame(&mut up, true));
+    rows.push(
+        Row::new(
+            "crowd drawn",
+            "gpu frame + draw (one submission)",
+            1.0,
+            drawn,
+            0.0,
+        )
+        .note(format!("{note}; {:.2}x the frame alone", drawn / alone)),
+    );
     Ok(())
 }
 
