@@ -202,7 +202,8 @@ impl Skeleton {
         let mut wanted = vec![false; file.nodes.len()];
         for &j in &s.joints {
             let mut at = Some(j);
-            while let Some(n) = at {
+            // (a walk stops where an earlier one went: linear in the nodes)
+            while let Some(n) = at.filter(|&n| !wanted[n]) {
                 wanted[n] = true;
                 at = file.nodes[n].parent;
             }

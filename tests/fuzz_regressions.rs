@@ -1,19 +1,33 @@
 //! The fuzzers' interesting inputs (minimized corpora and any input that
 //! ever crashed), replayed through the same exercises in `cargo test`.
 
+/// Replays every input of `dir` through `f`; the count. With
+/// `INBETWEEN_REPLAY_SLOWEST=N` set, prints the N slowest inputs.
 fn replay(dir: &str, f: fn(&[u8])) -> usize {
-    let mut n = 0;
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
     files.sort();
-    for p in files {
-        let data = std::fs::read(&p).unwrap();
+    let mut took = vec![];
+    for p in &files {
+        let data = std::fs::read(p).unwrap();
+        let t = std::time::Instant::now();
         f(&data);
-        n += 1;
+        took.push((t.elapsed().as_secs_f64(), p.display().to_string()));
     }
-    n
+    if let Some(k) = std::env::var("INBETWEEN_REPLAY_SLOWEST")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        took.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let total: f64 = took.iter().map(|t| t.0).sum();
+        println!("{dir}: {} inputs, {total:.2} s", took.len());
+        for (s, p) in took.iter().take(k) {
+            println!("{s:8.3} s  {p}");
+        }
+    }
+    files.len()
 }
 
 #[test]

@@ -677,12 +677,22 @@ fn bad_files_are_errors_that_name_the_place() {
         GltfOptions::default(),
     )
     .unwrap();
+    // imported (over the decomposition), so not listed as not imported: a
+    // notice of what the specification forbids, refused by `strict`
     assert!(
-        f.unsupported.iter().any(|u| u.contains("matrix")),
+        f.notices.iter().any(|u| u.contains("matrix")),
         "{:?}",
-        f.unsupported
+        f.notices
     );
+    assert!(!f.unsupported.iter().any(|u| u.contains("matrix")));
+    assert!(!f.animations[0].channels.is_empty());
     assert_eq!(f.nodes[1].rest.translation, DVec3::new(5.0, 0.0, 0.0));
+    let strict = GltfOptions {
+        strict: true,
+        ..Default::default()
+    };
+    let e = gltf::from_slice(&serde_json::to_vec(&doc).unwrap(), None, "m.gltf", strict);
+    assert!(e.is_err_and(|e| e.to_string().contains("matrix")));
 }
 
 #[test]

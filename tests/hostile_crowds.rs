@@ -310,6 +310,13 @@ fn the_schemas_bounds_are_the_parsers() {
             top(r#""table""#, "0"),
         ),
         (
+            // (a table of K intervals is a grid of K + 1 samples: 2^20 at most)
+            "/properties/table/oneOf/0",
+            "maximum",
+            top(r#""table""#, "1048575"),
+            top(r#""table""#, "1048576"),
+        ),
+        (
             "/properties/table/oneOf/2/properties/tolerance",
             "exclusiveMinimum",
             top(r#""table""#, r#"{"tolerance":1e-300}"#),

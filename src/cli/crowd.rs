@@ -267,6 +267,12 @@ impl<'a> Sink<'a> {
                     _ => None,
                 };
                 match (a.format, named) {
+                    (None, None) if out.and_then(extension).is_some() => {
+                        return Err(Error::Usage(format!(
+                            "-o {}: crowd writes tables (.csv, .json, .npy), USD layers (.usda, .usd) and trails (.svg, .png); --format names the table's format for any other name",
+                            out.map(|p| p.display().to_string()).unwrap_or_default()
+                        )));
+                    }
                     (Some(f), Some(n)) if f != n => {
                         return Err(Error::Usage(format!(
                             "--format {}: -o {} names another format",
@@ -308,7 +314,17 @@ pub fn run(a: &CrowdArgs, file: &Path) -> Result<()> {
         );
     }
     let usd = match sink {
-        Sink::Usd(p) => usd_fps(&cf, &times, p)?,
+        Sink::Usd(p) => {
+            let fps = usd_fps(&cf, &times, p)?;
+            if cf.characters.any() {
+                super::progress::notice(format_args!(
+                    "-o {}: the layer holds every agent as a point of its PointInstancer; the characters ({}) are not written to USD: their clip, phase and pose are in the table's columns (--format csv|json|npy), and --render draws them",
+                    p.display(),
+                    cf.characters.characters.len()
+                ));
+            }
+            fps
+        }
         _ => fps,
     };
     let gpu = match sink {

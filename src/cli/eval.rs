@@ -20,17 +20,8 @@ pub(super) struct EvalArgs {
     /// file has several).
     #[arg(long)]
     pub(super) animation: Option<String>,
-    /// glTF: normalise rotation keys that are not unit length instead of failing.
-    #[arg(long)]
-    pub(super) normalize: bool,
-    /// glTF: read buffer files wherever their URIs point (only for files you
-    /// trust; by default only regular files inside the model's folder).
-    #[arg(long)]
-    pub(super) allow_outside_folder: bool,
-    /// glTF: refuse what the specification forbids but players accept
-    /// (without it: a notice on stderr).
-    #[arg(long)]
-    pub(super) strict: bool,
+    #[command(flatten)]
+    pub(super) gltf: super::gltf::GltfArgs,
     /// N evenly spaced times over the file's key range (the last on the last
     /// key); at most 10^9, written as they are computed.
     #[arg(long)]
@@ -72,11 +63,7 @@ pub(super) enum JointsArg {
 
 impl EvalArgs {
     pub(super) fn gltf_options(&self) -> inbetween::gltf::GltfOptions {
-        inbetween::gltf::GltfOptions {
-            normalize_rotations: self.normalize,
-            allow_outside_folder: self.allow_outside_folder,
-            strict: self.strict,
-        }
+        self.gltf.options()
     }
 }
 

@@ -6,6 +6,35 @@ use inbetween::{Error, Result};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The flags of every subcommand that reads a glTF file (`eval`, `info`,
+/// `bake-texture`): how its rotation keys, buffers and tolerated faults
+/// are taken.
+#[derive(clap::Args, Debug, Clone, Copy, Default)]
+pub(super) struct GltfArgs {
+    /// glTF: normalise rotation keys that are not unit length instead of failing.
+    #[arg(long)]
+    pub(super) normalize: bool,
+    /// glTF: read buffer files wherever their URIs point (only for files you
+    /// trust; by default only regular files inside the model's folder).
+    #[arg(long)]
+    pub(super) allow_outside_folder: bool,
+    /// glTF: refuse what the specification forbids but players accept
+    /// (without it: a notice on stderr).
+    #[arg(long)]
+    pub(super) strict: bool,
+}
+
+impl GltfArgs {
+    /// The import options these flags ask for.
+    pub(super) fn options(&self) -> GltfOptions {
+        GltfOptions {
+            normalize_rotations: self.normalize,
+            allow_outside_folder: self.allow_outside_folder,
+            strict: self.strict,
+        }
+    }
+}
+
 /// Whether the file is glTF (by extension).
 pub fn is_gltf(path: &Path) -> bool {
     path.extension()

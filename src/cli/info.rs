@@ -10,15 +10,8 @@ use std::path::PathBuf;
 pub(super) struct InfoArgs {
     /// A .gltf or .glb file to list (without one: the GPU).
     pub(super) file: Option<PathBuf>,
-    /// Normalise rotation keys that are not unit length instead of failing.
-    #[arg(long)]
-    pub(super) normalize: bool,
-    /// Read buffer files wherever their URIs point (trusted files only).
-    #[arg(long)]
-    pub(super) allow_outside_folder: bool,
-    /// Refuse what the glTF specification forbids but players accept.
-    #[arg(long)]
-    pub(super) strict: bool,
+    #[command(flatten)]
+    pub(super) gltf: super::gltf::GltfArgs,
     /// Write every WGSL module the crate composes into this folder (one
     /// `.wgsl` file each, `render.wgsl` among them) with `pipelines.json`,
     /// the compute pipelines made from them (module, entry point, bind group
@@ -32,12 +25,21 @@ pub(super) struct InfoArgs {
 fn write_wgsl(dir: &std::path::Path) -> Result<()> {
     use inbetween::gpu::shaders;
     use inbetween::packed::layout::Slot;
-    let io = |e: std::io::Error| Error::Output(format!("{}: {e}", dir.display()));
+    let io = |e: std::io::Error| {
+        let why = if dir.exists() && !dir.is_dir() {
+            "not a folder".to_owned()
+        } else {
+            e.to_string()
+        };
+        Error::Output(format!("--wgsl {}: {why}", dir.display()))
+    };
     std::fs::create_dir_all(dir).map_err(io)?;
     let mut modules = shaders::all();
     modules.push(("render.wgsl", inbetween::render::SHADER.to_string()));
+    // each file written beside its place and renamed into it ([`Output`]):
+    // a module that cannot be written whole leaves the one there as it was
     for (name, src) in &modules {
-        std::fs::write(dir.join(name), src).map_err(io)?;
+        super::output::emit(Some(&dir.join(name)), src)?;
     }
     let pipelines: Vec<serde_json::Value> = shaders::pipelines()
         .iter()
@@ -65,7 +67,7 @@ fn write_wgsl(dir: &std::path::Path) -> Result<()> {
     let names: Vec<&str> = modules.iter().map(|m| m.0).collect();
     let manifest = serde_json::json!({"modules": names, "pipelines": pipelines});
     let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Output(e.to_string()))?;
-    std::fs::write(dir.join("pipelines.json"), text).map_err(io)?;
+    super::output::emit(Some(&dir.join("pipelines.json")), &text)?;
     outln!(
         "{}: {} modules, {} compute pipelines",
         dir.display(),
@@ -115,14 +117,7 @@ pub(super) fn run(a: &InfoArgs) -> Result<()> {
         return write_wgsl(dir);
     }
     match &a.file {
-        Some(f) if super::gltf::is_gltf(f) => super::gltf::info(
-            f,
-            inbetween::gltf::GltfOptions {
-                normalize_rotations: a.normalize,
-                allow_outside_folder: a.allow_outside_folder,
-                strict: a.strict,
-            },
-        ),
+        Some(f) if super::gltf::is_gltf(f) => super::gltf::info(f, a.gltf.options()),
         Some(f) => Err(Error::Usage(format!(
             "{}: info reads .gltf and .glb files",
             f.display()

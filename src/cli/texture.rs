@@ -2,7 +2,7 @@
 //! an animation as a bone texture (OpenEXR f32 or 16-bit PNG) and a JSON
 //! sidecar.
 
-use super::output::emit_bytes;
+use super::output::Output;
 use inbetween::skeleton::{Pose, Skeleton, Space, Wrap};
 use inbetween::{Error, Result};
 use std::path::{Path, PathBuf};
@@ -25,9 +25,8 @@ pub(super) struct TextureArgs {
     /// matrix entry); its sidecar is the same name with .json.
     #[arg(short, long)]
     pub(super) output: PathBuf,
-    /// Refuse what the glTF specification forbids but players accept.
-    #[arg(long)]
-    pub(super) strict: bool,
+    #[command(flatten)]
+    pub(super) gltf: super::gltf::GltfArgs,
 }
 
 /// The texture's format, from the output's extension.
@@ -61,11 +60,19 @@ pub(super) fn run(a: &TextureArgs) -> Result<()> {
     if !(a.fps.is_finite() && a.fps > 0.0) {
         return Err(Error::Usage(format!("--fps {}: a positive number", a.fps)));
     }
-    let options = inbetween::gltf::GltfOptions {
-        strict: a.strict,
-        ..Default::default()
-    };
-    let f = super::gltf::load(&a.file, options)?;
+    // neither the texture nor its sidecar may replace the input
+    let sidecar = sidecar_path(&a.output);
+    if let Ok(input) = a.file.canonicalize() {
+        for (flag, p) in [("-o", &a.output), ("-o (its sidecar)", &sidecar)] {
+            if p.canonicalize().is_ok_and(|o| o == input) {
+                return Err(Error::Usage(format!(
+                    "{flag} {}: that is the input file",
+                    p.display()
+                )));
+            }
+        }
+    }
+    let f = super::gltf::load(&a.file, a.gltf.options())?;
     let anim = super::gltf::pick(&f, &a.file, a.animation.as_deref())?;
     let skin = super::gltf::pick_skin(&f, &a.file, a.skin.as_deref())?;
     let sk = Skeleton::from_gltf(&f, skin)?;
@@ -89,11 +96,10 @@ pub(super) fn run(a: &TextureArgs) -> Result<()> {
         .iter()
         .map(|&t| Pose::new(clip, t, Wrap::Clamp))
         .collect();
-    let m: Vec<[f32; 12]> = sk
-        .joint_matrices_f64(&poses, Space::Skin)?
-        .iter()
-        .map(|r| r.map(|x| x as f32))
-        .collect();
+    let m64 = sk.joint_matrices_f64(&poses, Space::Skin)?;
+    let mut m: Vec<[f32; 12]> = inbetween::error::try_vec(m64.len(), "skinning matrices (f32)")?;
+    m.extend(m64.iter().map(|r| r.map(|x| x as f32)));
+    drop(m64);
     if m.iter().flatten().any(|x| !x.is_finite()) {
         return Err(Error::Usage(format!(
             "{}: a skinning matrix does not fit in f32",
@@ -115,7 +121,7 @@ pub(super) fn run(a: &TextureArgs) -> Result<()> {
             (b, Some(r))
         }
     };
-    let sidecar = serde_json::json!({
+    let sidecar_doc = serde_json::json!({
         "joints": sk.joint_names(),
         "frames": frames,
         "fps": a.fps,
@@ -128,12 +134,16 @@ pub(super) fn run(a: &TextureArgs) -> Result<()> {
         "ranges_layout": "png: per entry m_rc of the 3×4 (12 pairs, row by row), [min, max]; value = min + (max − min) · q / 65535",
         "shader": "let r = textureLoad(bones, vec2<i32>(3 * joint + row, frame), 0);  // row `row` of the joint's matrix",
     });
-    emit_bytes(Some(&a.output), &bytes)?;
-    let text = serde_json::to_string_pretty(&sidecar).unwrap_or_default();
-    emit_bytes(
-        Some(&sidecar_path(&a.output)),
-        format!("{text}\n").as_bytes(),
-    )
+    let text = serde_json::to_string_pretty(&sidecar_doc).unwrap_or_default();
+    // the texture and its sidecar are one output: both written beside
+    // their places first, then both renamed into place (neither replaced
+    // where either cannot be written)
+    let mut tex = Output::open(Some(&a.output))?;
+    tex.write(&bytes)?;
+    let mut side = Output::open(Some(&sidecar))?;
+    side.write(format!("{text}\n").as_bytes())?;
+    tex.commit()?;
+    side.commit()
 }
 
 /// The sidecar of texture `p`: the same path with `.json`.

@@ -43,7 +43,7 @@ pub fn from_slice(
     let morph_targets = ld.morph_targets(doc)?;
     let buffers = checks::buffers(doc, g.blob.as_ref(), base, label, options)?;
     let parents = skin::parents(doc).map_err(|m| ld.err(m))?;
-    let nodes = nodes_of(doc, &parents);
+    let nodes = nodes_of(doc, &parents).map_err(|m| ld.err(m))?;
     let skins = skin::skins(doc, &buffers, &parents).map_err(|m| ld.err(m))?;
     let (skinned, skin_notices, not_read) =
         skin::skinned(doc, &buffers, &skins).map_err(|m| ld.err(m))?;
@@ -95,23 +95,42 @@ fn parse(bytes: &[u8], label: &str) -> Result<::gltf::Gltf> {
     })
 }
 
-/// Every node's name, rest transform, parent and children.
-fn nodes_of(doc: &::gltf::Document, parents: &[Option<usize>]) -> Vec<GltfNode> {
+/// Every node's name, rest transform, parent and children. A rest
+/// rotation of zero (or not finite) length is no rotation: an error that
+/// names the node and its field (`rotation`, or the rotation of its
+/// `matrix`); others are normalised.
+fn nodes_of(
+    doc: &::gltf::Document,
+    parents: &[Option<usize>],
+) -> std::result::Result<Vec<GltfNode>, String> {
     doc.nodes()
         .map(|n| {
             let (t, r, s) = n.transform().decomposed();
-            GltfNode {
-                name: n
-                    .name()
-                    .map_or_else(|| format!("node{}", n.index()), str::to_owned),
+            let name = n
+                .name()
+                .map_or_else(|| format!("node{}", n.index()), str::to_owned);
+            let q = DQuat::from_array(r.map(f64::from));
+            let len = q.length();
+            if !(len.is_finite() && len > 1e-12) {
+                let field = match n.transform() {
+                    ::gltf::scene::Transform::Matrix { .. } => "the rotation of its \"matrix\"",
+                    ::gltf::scene::Transform::Decomposed { .. } => "\"rotation\"",
+                };
+                return Err(format!(
+                    "node {} ('{name}'): {field} {r:?} has length {len}: not a rotation (a unit quaternion [x, y, z, w])",
+                    n.index()
+                ));
+            }
+            Ok(GltfNode {
+                name,
                 rest: Transform {
                     translation: DVec3::from_array(t.map(f64::from)),
-                    rotation: DQuat::from_array(r.map(f64::from)).normalize(),
+                    rotation: q.normalize(),
                     scale: DVec3::from_array(s.map(f64::from)),
                 },
                 parent: parents[n.index()],
                 children: n.children().map(|c| c.index()).collect(),
-            }
+            })
         })
         .collect()
 }
@@ -274,9 +293,11 @@ impl Load<'_> {
         if matches!(node.transform(), ::gltf::scene::Transform::Matrix { .. })
             && path != TargetPath::Weights
         {
-            self.unsupported.push(format!(
-                "{here}: node '{node_name}' has a matrix; glTF animates only TRS nodes, its decomposition is used as the rest pose"
-            ));
+            // (imported over the matrix's decomposition: the specification
+            // forbids a matrix on an animated node, players take it so)
+            self.tolerate(format!(
+                "{here}: node '{node_name}' has a matrix, which the specification forbids on an animated node; the channel applies over the matrix's decomposition"
+            ))?;
         }
         let sampler = c.sampler();
         let (times, outputs) = self.keys(file, &sampler, path, &here)?;

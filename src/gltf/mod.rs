@@ -34,14 +34,15 @@
 //! `--normalize` ([`GltfOptions::normalize_rotations`]).
 //!
 //! What the specification forbids but players accept is loaded and listed
-//! in [`GltfFile::notices`], or refused with [`GltfOptions::strict`].
+//! in [`GltfFile::notices`], or refused with [`GltfOptions::strict`]: among
+//! it a node targeted by an animation that has a `matrix` instead of TRS
+//! (the channel applies over the matrix's decomposition).
 //!
 //! What is not imported is said, never dropped in silence: a file that
 //! requires an extension is an error naming it (the `gltf` crate's
-//! validation); a node targeted by an animation that has a `matrix`
-//! instead of TRS is listed in [`GltfFile::unsupported`] (the channel still
-//! applies, over the matrix's decomposition), and so is a channel whose
-//! target an extension defines (no `node`: `KHR_animation_pointer`), with
+//! validation); a channel whose
+//! target an extension defines (no `node`: `KHR_animation_pointer`) is
+//! listed in [`GltfFile::unsupported`], with
 //! the extension's name, the rest of the file loading as it is (channels
 //! keep the file's numbering in messages). The node hierarchy, skins and
 //! skinned mesh primitives are read ([`GltfSkin`], [`SkinnedPrimitive`],
@@ -338,15 +339,32 @@ impl GltfFile {
     /// Every node, parents before their children (roots first, then depth
     /// by depth; within a depth in index order).
     pub fn parent_order(&self) -> Vec<usize> {
-        let depth = |mut i: usize| {
-            let mut d = 0usize;
-            while let Some(p) = self.nodes[i].parent {
-                d += 1;
-                i = p;
+        // each node's depth, from the nearest ancestor whose depth is known
+        // (linear in the nodes: every node is walked through once)
+        let mut depth: Vec<Option<usize>> = vec![None; self.nodes.len()];
+        let mut path = vec![];
+        for i in 0..self.nodes.len() {
+            let mut at = i;
+            let base = loop {
+                if let Some(d) = depth[at] {
+                    break d + 1;
+                }
+                path.push(at);
+                match self.nodes[at].parent {
+                    Some(p) => at = p,
+                    None => break 0,
+                }
+            };
+            for (k, &v) in path.iter().rev().enumerate() {
+                depth[v] = Some(base + k);
             }
-            d
-        };
-        let mut order: Vec<(usize, usize)> = (0..self.nodes.len()).map(|i| (depth(i), i)).collect();
+            path.clear();
+        }
+        let mut order: Vec<(usize, usize)> = depth
+            .iter()
+            .enumerate()
+            .map(|(i, d)| (d.unwrap_or(0), i))
+            .collect();
         order.sort_unstable();
         order.into_iter().map(|(_, i)| i).collect()
     }

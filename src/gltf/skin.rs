@@ -99,21 +99,69 @@ pub(super) fn parents(doc: &::gltf::Document) -> Result<Vec<Option<usize>>, Stri
             parent[c] = Some(node.index());
         }
     }
-    // a cycle: walking up from a node meets it again (or runs past n steps)
+    // a cycle: walking up from a node meets a node of the same walk again;
+    // a walk stops at a node an earlier walk finished (linear in the nodes)
+    let mut walk = vec![usize::MAX; n];
     for start in 0..n {
-        let mut at = parent[start];
-        let mut steps = 0;
+        let mut at = Some(start);
         while let Some(p) = at {
-            steps += 1;
-            if p == start || steps > n {
+            if walk[p] == start {
                 return Err(format!(
-                    "node {start} is its own ancestor: the hierarchy has a cycle"
+                    "node {p} is its own ancestor: the hierarchy has a cycle"
                 ));
             }
+            if walk[p] != usize::MAX {
+                break;
+            }
+            walk[p] = start;
             at = parent[p];
         }
     }
     Ok(parent)
+}
+
+/// The closest common root of `joints` (the deepest node that is each
+/// joint or an ancestor of it), in time linear in the nodes walked: the
+/// first joint's chain is marked, and every other joint walks up until it
+/// meets the chain or a node an earlier walk went through. Err: a joint
+/// whose root is not the first joint's, with both roots.
+fn common_root(
+    parent: &[Option<usize>],
+    joints: &[usize],
+) -> Result<usize, (usize, (usize, usize))> {
+    // per node: where its walk up meets the first joint's chain (the
+    // chain's index), or the root it ends at instead
+    let mut meets: Vec<Option<Result<usize, usize>>> = vec![None; parent.len()];
+    let mut chain = vec![joints[0]];
+    chain.extend(ancestors(parent, joints[0]));
+    for (k, &c) in chain.iter().enumerate() {
+        meets[c] = Some(Ok(k));
+    }
+    let top = *chain.last().unwrap_or(&joints[0]);
+    let mut highest = 0;
+    let mut path = vec![];
+    for &j in &joints[1..] {
+        path.clear();
+        let mut at = j;
+        let found = loop {
+            if let Some(m) = meets[at] {
+                break m;
+            }
+            path.push(at);
+            match parent[at] {
+                Some(p) => at = p,
+                None => break Err(at),
+            }
+        };
+        for &v in &path {
+            meets[v] = Some(found);
+        }
+        match found {
+            Ok(k) => highest = highest.max(k),
+            Err(root) => return Err((j, (top, root))),
+        }
+    }
+    Ok(chain[highest])
 }
 
 /// `node`'s ancestors from its parent up to its root.
@@ -143,27 +191,12 @@ pub(super) fn skins(
         if joints.is_empty() {
             return Err(format!("{here} has no joints"));
         }
-        // the closest common root: the first joint's chain (itself, then its
-        // ancestors) cut to the part every other joint's chain holds
-        let chain = |j: usize| {
-            let mut c = vec![j];
-            c.extend(ancestors(parent, j));
-            c
-        };
-        let mut common = chain(joints[0]);
-        for &j in &joints[1..] {
-            let other = chain(j);
-            if other.last() != common.last() {
-                return Err(format!(
-                    "{here}: joints {} and {j} have no common root (their roots are nodes {} and {})",
-                    joints[0],
-                    common.last().copied().unwrap_or(joints[0]),
-                    other.last().copied().unwrap_or(j)
-                ));
-            }
-            common.retain(|x| other.contains(x));
-        }
-        let root = common[0];
+        let root = common_root(parent, &joints).map_err(|(j, roots)| {
+            format!(
+                "{here}: joints {} and {j} have no common root (their roots are nodes {} and {})",
+                joints[0], roots.0, roots.1
+            )
+        })?;
         let skeleton = s.skeleton().map(|n| n.index());
         if let Some(k) = skeleton {
             if k != root && !ancestors(parent, root).contains(&k) {
@@ -344,6 +377,21 @@ fn influences_of(
             joints_in_skin,
             buffers,
         )?);
+    }
+    // sets are numbered from 0 without a gap: one past the gap is an error,
+    // not an influence dropped in silence
+    let read = influences.len() as u32;
+    if let Some(k) = p
+        .attributes()
+        .filter_map(|(s, _)| match s {
+            ::gltf::Semantic::Joints(k) | ::gltf::Semantic::Weights(k) => Some(k),
+            _ => None,
+        })
+        .find(|&k| k > read)
+    {
+        return Err(format!(
+            "{here}: it has JOINTS_{k} or WEIGHTS_{k} but no set {read}: the sets are numbered from 0 without a gap"
+        ));
     }
     Ok(influences)
 }

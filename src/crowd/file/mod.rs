@@ -34,6 +34,7 @@ use crate::crowd::characters::{Character, CrowdCharacters};
 use crate::crowd::{Agent, Crowd};
 use crate::error::{Error, Result};
 use crate::json::{self, Ctx, offset_of};
+use crate::packed::batch::MAX_GRID_SAMPLES;
 use crate::track::Track;
 use crate::velocity::Profile;
 pub use defs::MAX_AGENTS;
@@ -224,7 +225,9 @@ fn parse_from(file: &str, src: &str, refs: Refs<'_>) -> Result<CrowdFile> {
         {
             Some(auto_table(&cx, src, raw)?)
         }
-        raw => bounded(raw, "table", 1, u32::MAX as u64 - 1)?.map(|n| TableSize::Fixed(n as usize)),
+        // (a table of K intervals is a grid of K + 1 samples per path)
+        raw => bounded(raw, "table", 1, MAX_GRID_SAMPLES as u64 - 1)?
+            .map(|n| TableSize::Fixed(n as usize)),
     };
     let newton = bounded(doc.newton, "newton", 0, 255)?.map(|n| n as u32);
     emitted_total(&cx, src, doc.agents.len(), &doc.emitters)?;
