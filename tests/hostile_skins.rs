@@ -394,3 +394,69 @@ fn influence_sets_after_a_gap_are_an_error_not_dropped() {
     let f = gltf::from_slice(text.as_bytes(), None, "ok.gltf", GltfOptions::default()).unwrap();
     assert_eq!(f.skinned[0].influences.len(), 1);
 }
+
+#[cfg(unix)]
+#[test]
+fn a_small_file_of_huge_sparse_accessors_does_not_abort() {
+    // 2^25 vertices declared by sparse accessors without buffer views: a
+    // few bytes of file, gigabytes of vertices; under a 1 GiB address
+    // space the load is an error naming what has no memory, never SIGABRT
+    let n = 1u64 << 25;
+    let mut buf = vec![];
+    buf.extend_from_slice(&0u32.to_le_bytes()); // sparse index
+    for x in [1.0f32, 2.0, 3.0] {
+        buf.extend_from_slice(&x.to_le_bytes()); // a position
+    }
+    buf.extend_from_slice(&[0u8, 0, 0, 0]); // joints
+    for x in [1.0f32, 0.0, 0.0, 0.0] {
+        buf.extend_from_slice(&x.to_le_bytes()); // weights
+    }
+    use base64::Engine as _;
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&buf)
+    );
+    let sparse = |values: usize| serde_json::json!({"count": 1, "indices": {"bufferView": 0, "componentType": 5125}, "values": {"bufferView": values}});
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0, 1]}],
+        "nodes": [{"name": "j"}, {"name": "m", "mesh": 0, "skin": 0}],
+        "skins": [{"joints": [0]}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "JOINTS_0": 1, "WEIGHTS_0": 2}}]}],
+        "buffers": [{"byteLength": buf.len(), "uri": uri}],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 4},
+            {"buffer": 0, "byteOffset": 4, "byteLength": 12},
+            {"buffer": 0, "byteOffset": 16, "byteLength": 4},
+            {"buffer": 0, "byteOffset": 20, "byteLength": 16}
+        ],
+        "accessors": [
+            {"componentType": 5126, "count": n, "type": "VEC3", "min": [0, 0, 0], "max": [1, 2, 3], "sparse": sparse(1)},
+            {"componentType": 5121, "count": n, "type": "VEC4", "sparse": sparse(2)},
+            {"componentType": 5126, "count": n, "type": "VEC4", "sparse": sparse(3)}
+        ],
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("sparse.gltf");
+    std::fs::write(&f, doc.to_string()).unwrap();
+    for limit in ["1048576", "3145728"] {
+        let cmd = format!(
+            "ulimit -v {limit}; exec {} info {}",
+            env!("CARGO_BIN_EXE_inbetween"),
+            f.display()
+        );
+        let o = std::process::Command::new("sh")
+            .args(["-c", &cmd])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        // an exit code (not a signal), and where it failed, why
+        let code = o.status.code();
+        assert!(
+            code.is_some(),
+            "ulimit -v {limit}: killed by a signal: {err}"
+        );
+        if code != Some(0) {
+            assert!(err.contains("memory"), "ulimit -v {limit}: {err}");
+        }
+    }
+}

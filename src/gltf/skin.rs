@@ -301,9 +301,12 @@ pub(super) fn skinned(
                     ));
                 }
                 let v = accessor::read(acc, buffers).map_err(|m| format!("{here}: {m}"))?;
-                Ok(v.chunks_exact(3)
-                    .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
-                    .collect())
+                let mut out = room(v.len() / 3, here.as_str(), what)?;
+                out.extend(
+                    v.chunks_exact(3)
+                        .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32]),
+                );
+                Ok(out)
             };
             let Some(pos) = p.get(&::gltf::Semantic::Positions) else {
                 // (the specification lets a client skip a primitive without
@@ -341,6 +344,13 @@ pub(super) fn skinned(
         }
     }
     Ok((out, notices, skipped))
+}
+
+/// An empty vector with room for `n` items of a primitive's `what`, or
+/// the message that there is no memory for them (a file's accessor counts
+/// are bounded by its buffers, or, sparse, by nothing: never an abort).
+fn room<T>(n: usize, here: &str, what: &str) -> Result<Vec<T>, String> {
+    crate::error::try_vec(n, what).map_err(|e| format!("{here}: {what}: {e}"))
 }
 
 /// The influence sets of `p` (`JOINTS_n` with `WEIGHTS_n`, n = 0, 1, …
@@ -408,7 +418,7 @@ fn triangles_of(
     Ok(match (p.mode(), p.indices()) {
         (::gltf::mesh::Mode::Triangles, Some(acc)) => {
             let v = accessor::read(&acc, buffers).map_err(|m| format!("{here}: {m}"))?;
-            let mut t = Vec::with_capacity(v.len());
+            let mut t = room(v.len(), here, "indices")?;
             for x in v {
                 if !(x >= 0.0 && x < n as f64 && x.fract() == 0.0) {
                     return Err(format!("{here}: index {x} is not one of its {n} vertices"));
@@ -418,7 +428,11 @@ fn triangles_of(
             t.truncate(t.len() - t.len() % 3);
             t
         }
-        (::gltf::mesh::Mode::Triangles, None) => (0..(n - n % 3) as u32).collect(),
+        (::gltf::mesh::Mode::Triangles, None) => {
+            let mut t = room(n - n % 3, here, "indices")?;
+            t.extend(0..(n - n % 3) as u32);
+            t
+        }
         _ => vec![],
     })
 }
@@ -475,8 +489,8 @@ fn influence_set(
     }
     let jv = accessor::read(j, buffers).map_err(|m| format!("{here}: {m}"))?;
     let wv = accessor::read(w, buffers).map_err(|m| format!("{here}: {m}"))?;
-    let mut joints = Vec::with_capacity(vertices);
-    let mut weights = Vec::with_capacity(vertices);
+    let mut joints = room(vertices, here, "JOINTS")?;
+    let mut weights = room(vertices, here, "WEIGHTS")?;
     for (v, (jc, wc)) in jv.chunks_exact(4).zip(wv.chunks_exact(4)).enumerate() {
         let mut js = [0u16; 4];
         let mut ws = [0f32; 4];
