@@ -23,7 +23,7 @@ impl Crowd {
     /// [`crate::gpu::Gpu::update_agents`]). Without it, at 10⁴ s the phase
     /// error is about 1e-5 of a period where the device keeps IEEE addition
     /// and up to 1e-3 where its compiler simplifies float expressions (Mesa).
-    /// A character's clip phase ([`characters`]) counts the legs walked
+    /// A character's clip phase ([`crate::crowd::characters`]) counts the legs walked
     /// since the start: moving the start moves the phase by those legs'
     /// cycles where they are not whole, so crowds of characters are not
     /// rephased.
@@ -140,9 +140,9 @@ impl Crowd {
 
     /// [`Crowd::eval_cpu`] on one thread or all of rayon's (same results).
     ///
-    /// Errors: [`Error::NonFiniteQuery`] for a NaN or infinite `time`,
-    /// [`Error::OutOfRange`] past [`MAX_TIME`] (the GPU's
-    /// [`crate::gpu::Gpu::crowd`] answers the same), [`Error::HostMemory`].
+    /// Errors: [`crate::Error::NonFiniteQuery`] for a NaN or infinite `time`,
+    /// [`crate::Error::OutOfRange`] past [`crate::packed::layout::MAX_TIME`] (the GPU's
+    /// [`crate::gpu::Gpu::crowd`] answers the same), [`crate::Error::HostMemory`].
     pub fn eval_cpu_threads(&self, time: f64, threads: Threads) -> Result<Samples> {
         check_frame_time(time)?;
         let inp = self.sample_inputs();

@@ -147,7 +147,7 @@ impl Crowd {
     /// The narrowed lanes' own length corrections, in f32, path after path
     /// ([`lane::lane_lengths`] of each path's offsets on sides that narrow),
     /// and where each path's start (one more than the paths: the end).
-    /// Agent `i`'s are from [`PackedAgent::lane_base`].
+    /// Agent `i`'s are from [`crate::packed::layout::PackedAgent::lane_base`].
     pub fn lane_corrections(&self) -> (&[f32], &[usize]) {
         (&self.lane_fix.values, &self.lane_fix.path_start)
     }

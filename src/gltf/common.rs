@@ -19,7 +19,7 @@ pub struct GltfOptions {
     /// regular file inside the folder of the model.
     pub allow_outside_folder: bool,
     /// Refuse what the specification forbids but players accept (listed
-    /// in [`GltfFile::notices`] otherwise): a negative first key time, a
+    /// in [`crate::gltf::GltfFile::notices`] otherwise): a negative first key time, a
     /// CUBICSPLINE sampler with one key, a sampler input without `min` and
     /// `max`, an animation without channels, a mesh whose `weights` count
     /// is not its morph-target count.

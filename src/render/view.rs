@@ -4,7 +4,7 @@
 use crate::crowd::Crowd;
 use glam::{DVec2, DVec3, DVec4};
 
-/// What a [`Renderer`] draws: the image's size, the arrowheads' size and
+/// What a [`crate::render::Renderer`] draws: the image's size, the arrowheads' size and
 /// whether the paths are drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct View {
@@ -21,7 +21,7 @@ pub struct View {
     /// How far the camera leans from looking straight down the up vector
     /// (2-D and 3-D crowds), in degrees from 0 to 80, looking from the
     /// image's bottom edge: 0 (the default) is top-down; characters
-    /// ([`Renderer::set_characters`]) show their shape from 40 or so.
+    /// ([`crate::render::Renderer::set_characters`]) show their shape from 40 or so.
     pub tilt: f64,
 }
 
@@ -38,7 +38,7 @@ impl View {
     }
 }
 
-/// The camera of a [`Renderer`]: path space onto the image, top-down
+/// The camera of a [`crate::render::Renderer`]: path space onto the image, top-down
 /// along the crowd's up vector for 3-D paths (x right), the plane itself
 /// for 2-D ones (x right, y up), the line for 1-D ones, the first three
 /// components of 4-D ones; leaning by [`View::tilt`] (image up towards the

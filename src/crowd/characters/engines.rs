@@ -230,7 +230,7 @@ impl CrowdCharacters {
     /// The f32 mirror of the GPU's frame of characters at `time`: the
     /// positions and headings of [`Crowd::eval_cpu`], each agent's gait by
     /// [`CrowdCharacters::gait_f32`], its pose by
-    /// [`PackedSkeleton::joint_matrices`] and its placement in f32. Laid
+    /// [`crate::skeleton::PackedSkeleton::joint_matrices`] and its placement in f32. Laid
     /// out as [`CrowdCharacters::palettes_f64`]; the gaits as `(phase,
     /// speed, weight)` per agent (zero without a character).
     ///

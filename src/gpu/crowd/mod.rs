@@ -216,7 +216,7 @@ impl Gpu {
     /// [`Gpu::crowd_frame`] reuses one buffer and its bind groups instead.
     ///
     /// Errors: a time that is not finite or past
-    /// [`crate::packed::layout::MAX_TIME`] (as [`Crowd::eval_cpu`] answers),
+    /// [`crate::packed::layout::MAX_TIME`] (as [`crate::crowd::Crowd::eval_cpu`] answers),
     /// [`crate::Error::OutOfMemory`] (also for an instance buffer past the
     /// device's largest storage binding), [`crate::Error::Gpu`].
     pub fn crowd(&self, crowd: &GpuCrowd, time: f64) -> Result<GpuInstances> {
@@ -377,7 +377,7 @@ impl Gpu {
     ///
     /// For a crowd uploaded with particles ([`Gpu::upload_crowd_file`]),
     /// also who is alive and their attributes, as
-    /// [`CrowdFile::particles_at`] lays them out (computed on the GPU in
+    /// [`crate::crowd::CrowdFile::particles_at`] lays them out (computed on the GPU in
     /// f32: ages to about 1e-7, alive where `0 ≤ time − start < duration`
     /// in f32, which can differ from the f64 rule within about 1e-7 of a
     /// particle's birth or death).

@@ -25,7 +25,7 @@ impl Gpu {
     /// progress, alive 1 or 0) and every attribute of
     /// [`CrowdFile::attributes`] at the particle's age, evaluated in the
     /// same dispatch from attribute tracks packed with the paths
-    /// ([`GpuInstances`]); [`Gpu::read_frame_particles`] reads them as
+    /// ([`crate::gpu::GpuInstances`]); [`Gpu::read_frame_particles`] reads them as
     /// [`CrowdFile::particles_at`] gives them on the host. Without
     /// particles, [`Gpu::upload_crowd`].
     ///
