@@ -126,3 +126,32 @@ fn wgsl_modules_are_written_whole_or_not_at_all() {
     assert!(std::fs::metadata(out.join("sample.wgsl")).unwrap().len() > 30 * 1024);
     assert!(out.join("pipelines.json").is_file());
 }
+
+#[test]
+fn a_table_tolerance_without_an_auto_table_is_refused() {
+    let base = [
+        "sample",
+        "examples/walk.json",
+        "--channel",
+        "position",
+        "--frames",
+        "3",
+        "--device",
+        "cpu",
+    ];
+    let (code, out, err) =
+        run(&[&base[..], &["--table", "64", "--table-tolerance", "1e-9"]].concat());
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--table-tolerance") && err.contains("auto"),
+        "{err}"
+    );
+    assert!(out.is_empty());
+    // with --table auto it is the rule's tolerance; without it the default
+    let (code, out, err) =
+        run(&[&base[..], &["--table", "auto", "--table-tolerance", "1e-9"]].concat());
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("table_error"), "{out}");
+    let (code, _, err) = run(&[&base[..], &["--table", "64"]].concat());
+    assert_eq!(code, Some(0), "{err}");
+}

@@ -65,10 +65,10 @@ pub(super) struct SampleArgs {
     /// table_intervals and table_error).
     #[arg(long, default_value = "1024", value_parser = table_arg)]
     pub(super) table: TableArg,
-    /// With --table auto: the position error to reach, as a fraction of
-    /// the channel's length.
-    #[arg(long, default_value_t = 1e-6)]
-    pub(super) table_tolerance: f64,
+    /// With --table auto (and only with it): the position error to reach,
+    /// as a fraction of the channel's length (1e-6 when not given).
+    #[arg(long)]
+    pub(super) table_tolerance: Option<f64>,
     /// Newton steps that refine T(s) on the true curve, 0 to 255.
     #[arg(long, default_value_t = 1)]
     pub(super) newton: u32,
@@ -256,8 +256,13 @@ pub(super) const SAMPLE_CHUNK: usize = 1 << 18;
 
 pub(super) fn sample(a: &SampleArgs) -> Result<()> {
     let frames = table::check_rows("--frames", a.frames as f64)?;
+    if let (Some(tol), TableArg::Fixed(k)) = (a.table_tolerance, &a.table) {
+        return Err(Error::Usage(format!(
+            "--table-tolerance {tol}: the tolerance is what --table auto reaches; --table {k} is a fixed count"
+        )));
+    }
     let rule = arclen::AutoTable {
-        tolerance: positive("--table-tolerance", a.table_tolerance)?,
+        tolerance: positive("--table-tolerance", a.table_tolerance.unwrap_or(1e-6))?,
         ..Default::default()
     };
     let most = match a.table {
