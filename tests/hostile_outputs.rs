@@ -98,17 +98,8 @@ fn wgsl_modules_are_written_whole_or_not_at_all() {
     std::fs::write(out.join("sample.wgsl"), b"// kept\n").unwrap();
     #[cfg(unix)]
     {
-        let cmd = format!(
-            "ulimit -f 30; exec {} info --wgsl {}",
-            env!("CARGO_BIN_EXE_inbetween"),
-            out.display()
-        );
-        let o = std::process::Command::new("sh")
-            .args(["-c", &cmd])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(1), "{err}");
+        let (code, err) = common::run_limited("-f 30", &["info", "--wgsl", out.to_str().unwrap()]);
+        assert_eq!(code, Some(1), "{err}");
         assert_eq!(
             std::fs::read(out.join("sample.wgsl")).unwrap(),
             b"// kept\n"

@@ -133,6 +133,22 @@ fn a_cycle_names_a_node_on_it() {
     assert!(msg.contains("its own ancestor"), "{msg}");
 }
 
+/// `bake-texture INPUT --animation wave --fps 10 -o OUT`, then `extra`.
+fn bake_wave(input: &str, out: &str, extra: &[&str]) -> (Option<i32>, String, String) {
+    let mut a = vec![
+        "bake-texture",
+        input,
+        "--animation",
+        "wave",
+        "--fps",
+        "10",
+        "-o",
+        out,
+    ];
+    a.extend(extra);
+    run(&a)
+}
+
 /// examples/skinned.gltf with node `node`'s rotation set to `q`, in `dir`.
 fn skinned_with_rotation(dir: &Path, node: usize, q: [f64; 4]) -> String {
     let text = std::fs::read_to_string("examples/skinned.gltf").unwrap();
@@ -203,16 +219,7 @@ fn a_bone_texture_never_replaces_its_input() {
     let original = std::fs::read("examples/skinned.gltf").unwrap();
     std::fs::write(&input, &original).unwrap();
     let tex = dir.path().join("m.exr");
-    let (code, _, err) = run(&[
-        "bake-texture",
-        input.to_str().unwrap(),
-        "--animation",
-        "wave",
-        "--fps",
-        "10",
-        "-o",
-        tex.to_str().unwrap(),
-    ]);
+    let (code, _, err) = bake_wave(input.to_str().unwrap(), tex.to_str().unwrap(), &[]);
     assert_eq!(code, Some(2), "{err}");
     assert!(
         err.contains("sidecar") && err.contains("input file"),
@@ -223,16 +230,7 @@ fn a_bone_texture_never_replaces_its_input() {
     // and the texture itself as the input
     let input = dir.path().join("m.png");
     std::fs::write(&input, &original).unwrap();
-    let (code, _, err) = run(&[
-        "bake-texture",
-        input.to_str().unwrap(),
-        "--animation",
-        "wave",
-        "--fps",
-        "10",
-        "-o",
-        input.to_str().unwrap(),
-    ]);
+    let (code, _, err) = bake_wave(input.to_str().unwrap(), input.to_str().unwrap(), &[]);
     assert_eq!(code, Some(2), "{err}");
     assert_eq!(std::fs::read(&input).unwrap(), original);
 }
@@ -244,32 +242,14 @@ fn a_bone_texture_and_its_sidecar_are_written_both_or_neither() {
     std::fs::write(&tex, b"old texture").unwrap();
     // the sidecar's place is a folder: nothing can be written there
     std::fs::create_dir(dir.path().join("x.json")).unwrap();
-    let (code, _, err) = run(&[
-        "bake-texture",
-        "examples/skinned.gltf",
-        "--animation",
-        "wave",
-        "--fps",
-        "10",
-        "-o",
-        tex.to_str().unwrap(),
-    ]);
+    let (code, _, err) = bake_wave("examples/skinned.gltf", tex.to_str().unwrap(), &[]);
     assert_eq!(code, Some(1), "{err}");
     assert_eq!(std::fs::read(&tex).unwrap(), b"old texture");
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(left.len(), 2, "nothing else left behind: {left:?}");
     // the control: with the folder gone both are written
     std::fs::remove_dir(dir.path().join("x.json")).unwrap();
-    let (code, _, err) = run(&[
-        "bake-texture",
-        "examples/skinned.gltf",
-        "--animation",
-        "wave",
-        "--fps",
-        "10",
-        "-o",
-        tex.to_str().unwrap(),
-    ]);
+    let (code, _, err) = bake_wave("examples/skinned.gltf", tex.to_str().unwrap(), &[]);
     assert_eq!(code, Some(0), "{err}");
     assert_ne!(std::fs::read(&tex).unwrap(), b"old texture");
     assert!(dir.path().join("x.json").is_file());
@@ -296,20 +276,7 @@ fn every_subcommand_that_reads_gltf_takes_its_flags() {
     let f = f.to_str().unwrap();
     let out = dir.path().join("t.exr");
     let out = out.to_str().unwrap();
-    let tex = |extra: &[&str]| {
-        let mut a = vec![
-            "bake-texture",
-            f,
-            "--animation",
-            "wave",
-            "--fps",
-            "10",
-            "-o",
-            out,
-        ];
-        a.extend(extra);
-        run(&a)
-    };
+    let tex = |extra: &[&str]| bake_wave(f, out, extra);
     let (code, _, err) = tex(&[]);
     assert_eq!(code, Some(2), "outside the folder, refused: {err}");
     let (code, _, err) = tex(&["--allow-outside-folder", "--normalize", "--strict"]);
@@ -357,18 +324,18 @@ fn a_bone_texture_past_the_memory_limit_is_an_error() {
     let f = dir.path().join("flat.gltf");
     std::fs::write(&f, doc.to_string()).unwrap();
     let out = dir.path().join("big.exr");
-    let cmd = format!(
-        "ulimit -v 3145728; exec {} bake-texture {} --fps 65535 -o {}",
-        env!("CARGO_BIN_EXE_inbetween"),
-        f.display(),
-        out.display()
+    let (code, err) = common::run_limited(
+        "-v 3145728",
+        &[
+            "bake-texture",
+            f.to_str().unwrap(),
+            "--fps",
+            "65535",
+            "-o",
+            out.to_str().unwrap(),
+        ],
     );
-    let o = std::process::Command::new("sh")
-        .args(["-c", &cmd])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("memory"), "{err}");
     assert!(!out.exists());
 }
@@ -439,18 +406,9 @@ fn a_small_file_of_huge_sparse_accessors_does_not_abort() {
     let f = dir.path().join("sparse.gltf");
     std::fs::write(&f, doc.to_string()).unwrap();
     for limit in ["1048576", "3145728"] {
-        let cmd = format!(
-            "ulimit -v {limit}; exec {} info {}",
-            env!("CARGO_BIN_EXE_inbetween"),
-            f.display()
-        );
-        let o = std::process::Command::new("sh")
-            .args(["-c", &cmd])
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
+        let (code, err) =
+            common::run_limited(&format!("-v {limit}"), &["info", f.to_str().unwrap()]);
         // an exit code (not a signal), and where it failed, why
-        let code = o.status.code();
         assert!(
             code.is_some(),
             "ulimit -v {limit}: killed by a signal: {err}"

@@ -15,6 +15,31 @@ pub fn bin() -> assert_cmd::Command {
     assert_cmd::Command::cargo_bin("inbetween").unwrap()
 }
 
+/// Runs the command with `args` under the shell limit `ulimit` (such as
+/// `-v 1048576` or `-f 30`); its exit code (`None`: ended by a signal) and
+/// stderr. Arguments are quoted for the shell.
+#[cfg(unix)]
+#[allow(dead_code)]
+pub fn run_limited(ulimit: &str, args: &[&str]) -> (Option<i32>, String) {
+    let quoted: Vec<String> = args
+        .iter()
+        .map(|a| format!("'{}'", a.replace('\'', "'\\''")))
+        .collect();
+    let cmd = format!(
+        "ulimit {ulimit}; exec '{}' {}",
+        env!("CARGO_BIN_EXE_inbetween"),
+        quoted.join(" ")
+    );
+    let o = std::process::Command::new("sh")
+        .args(["-c", &cmd])
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// Runs the command with `args`, asserts that it succeeded (the failure
 /// names the arguments and shows stderr), and returns its stdout.
 pub fn run_ok(args: &[&str]) -> String {
