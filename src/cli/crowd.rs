@@ -327,16 +327,17 @@ pub fn run(a: &CrowdArgs, file: &Path) -> Result<()> {
         }
         _ => fps,
     };
+    // the device, picked once for the sink: --device's for the streams,
+    // --render's own GPU (and its --size) for the drawing
     let gpu = match sink {
-        Sink::Render(p) => Some(super::render::gpu(a.device, p, &a.size)?),
-        Sink::Trails(_) => None,
         Sink::Usd(_) | Sink::Table(_) => super::args::pick_gpu(a.device)?,
+        Sink::Render(_) | Sink::Trails(_) => None,
     };
     let on = super::args::device(gpu.as_ref());
     match sink {
         Sink::Render(p) => {
-            let size = super::render::size(&a.size)?;
-            let frames = cf.frames(times.iter(), on)?;
+            let (gpu, size) = super::render::gpu(a.device, p, &a.size)?;
+            let frames = cf.frames(times.iter(), On::Gpu(&gpu))?;
             super::render::render(frames, Some(&cf), p, size, times.len(), fps)
         }
         Sink::Trails(p) => trails(&cf.crowd, &times, p),

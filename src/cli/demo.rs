@@ -149,8 +149,8 @@ pub fn run(a: &CrowdArgs) -> Result<()> {
     let crowd = demo_crowd(a.agents, a.paths)?;
     let frames = a.frames.max(1);
     let times = (0..frames).map(move |f| f as f64 / fps);
-    if let (Some(gpu), Some(p)) = (&render, &a.render) {
-        let size = super::render::size(&a.size)?;
+    if let (Some((gpu, size)), Some(p)) = (&render, &a.render) {
+        let size = *size;
         let stream = crowd.frames(times, inbetween::bake::Device::Gpu(gpu))?;
         return super::render::render(stream, None, p, size, frames, fps);
     }

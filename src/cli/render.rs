@@ -251,15 +251,20 @@ pub fn render<I: Iterator<Item = f64>>(
     Ok(())
 }
 
-/// The GPU `--render` draws on: `--device cpu` is refused (the picture is
-/// drawn from the GPU's buffer), and so is a machine without one.
-pub(super) fn gpu(device: Device, path: &Path, size: &str) -> Result<inbetween::gpu::Gpu> {
+/// The GPU `--render` draws on and the image size it draws at, `--size`
+/// parsed once: `--device cpu` is refused (the picture is drawn from the
+/// GPU's buffer), and so is a machine without one.
+pub(super) fn gpu(
+    device: Device,
+    path: &Path,
+    size: &str,
+) -> Result<(inbetween::gpu::Gpu, (u32, u32))> {
     if device == Device::Cpu {
         return Err(Error::Usage(
             "--render draws from the GPU's instance buffer: not with --device cpu".into(),
         ));
     }
     kind(path)?;
-    self::size(size)?;
-    inbetween::gpu::Gpu::new()
+    let size = self::size(size)?;
+    Ok((inbetween::gpu::Gpu::new()?, size))
 }
