@@ -2,8 +2,11 @@
 """Today's table of BENCHMARKS.md and its picture, from one run of
 `inbetween bench --format json`.
 
-usage: scripts/bench_table.py BENCH.json [--markdown OUT.md] [--picture OUT.svg|png]
+usage: scripts/bench_table.py BENCH.json [--run] [--markdown OUT.md] [--picture OUT.svg|png]
                               [--date YYYY-MM-DD] [--command "..."]
+
+With --run it first runs the benchmark itself (`cargo run --release --
+bench --format json -o BENCH.json`), so one command measures and writes.
 
 Per workload (a group of rows of the bench), one line: the fastest CPU row
 of the crate, the fastest GPU row, and the peers measured in the same run
@@ -127,6 +130,7 @@ def markdown(doc, lines, picture, date, command):
         + f". Date: {date}. One run of `{command}` ({doc['seconds']:.0f} s), written out by"
         " `scripts/bench_table.py`. Figures are per second; ratios are taken within the run.",
         "",
+        *([f"![The crate against its peers, and the GPU rows against the store-only ceiling]({picture})", ""] if picture else []),
         "| workload | one is | fastest on the CPU, per second | fastest on the GPU | peer in the same run | crate ÷ peer | GPU ÷ CPU | GPU of the store-only ceiling | CPU of the write floor |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
@@ -137,8 +141,6 @@ def markdown(doc, lines, picture, date, command):
             f"| {ln['workload']} | {ln['unit']} | {cell(ln['cpu'])} | {cell(ln['gpu'])} | {cell(ln['peer'])} "
             f"| {vs} | {gc} | {pct(ln['gpu_ceiling'])} | {pct(ln['cpu_floor'])} |"
         )
-    if picture:
-        out += ["", f"![The crate against its peers, and the GPU rows against the store-only ceiling]({picture})"]
     return "\n".join(out) + "\n"
 
 
@@ -146,6 +148,7 @@ def draw(lines, path, title):
     import matplotlib
 
     matplotlib.use("Agg")
+    matplotlib.rcParams["svg.hashsalt"] = "inbetween"  # the same run draws the same file
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
@@ -180,11 +183,17 @@ def draw(lines, path, title):
 def main(argv):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("json")
+    p.add_argument("--run", action="store_true", help="run `inbetween bench` into JSON first")
     p.add_argument("--markdown", help="write the table here (default: standard output)")
     p.add_argument("--picture", help="draw the ratios into this .svg or .png")
     p.add_argument("--date", default="(date of the run)")
     p.add_argument("--command", default="cargo run --release -- bench --format json -o bench.json")
     a = p.parse_args(argv)
+    if a.run:
+        import subprocess
+
+        cmd = ["cargo", "run", "--release", "--", "bench", "--format", "json", "-o", a.json]
+        subprocess.run(cmd, check=True)
     with open(a.json) as f:
         doc = json.load(f)
     if not doc.get("rows"):
