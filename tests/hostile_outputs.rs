@@ -20,34 +20,26 @@ fn run(args: &[&str]) -> (Option<i32>, String, String) {
 fn usd_output_says_that_characters_stay_points() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("x.usda");
-    let out = out.to_str().unwrap();
-    let args = [
-        "crowd",
-        "examples/characters.json",
-        "--frames",
-        "3",
-        "--device",
-        "cpu",
-        "-o",
-        out,
-    ];
-    let (code, _, err) = run(&args);
+    let usd = |file: &str| {
+        run(&[
+            "crowd",
+            file,
+            "--frames",
+            "3",
+            "--device",
+            "cpu",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (code, _, err) = usd("examples/characters.json");
     assert_eq!(code, Some(0), "{err}");
     assert!(
         err.contains("characters") && err.contains("not written to USD"),
         "{err}"
     );
     // the control: a crowd without characters has no such notice
-    let (code, _, err) = run(&[
-        "crowd",
-        "examples/crowd.json",
-        "--frames",
-        "3",
-        "--device",
-        "cpu",
-        "-o",
-        out,
-    ]);
+    let (code, _, err) = usd("examples/crowd.json");
     assert_eq!(code, Some(0), "{err}");
     assert!(!err.contains("not written to USD"), "{err}");
 }

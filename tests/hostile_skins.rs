@@ -162,52 +162,41 @@ fn skinned_with_rotation(dir: &Path, node: usize, q: [f64; 4]) -> String {
 #[test]
 fn a_zero_rest_rotation_is_named_at_its_node() {
     let dir = tempfile::tempdir().unwrap();
+    let joints = |f: &str| {
+        run(&[
+            "eval",
+            f,
+            "--animation",
+            "wave",
+            "--joints",
+            "world",
+            "--at",
+            "0.5",
+        ])
+    };
+    let out = dir.path().join("z.exr");
+    let out = out.to_str().unwrap();
     // node 2 ('elbow') is a joint; node 0 ('armature') is above the joints
     for (node, name) in [(2, "elbow"), (0, "armature")] {
         let f = skinned_with_rotation(dir.path(), node, [0.0; 4]);
         let want = format!("node {node} ('{name}'): \"rotation\"");
-        for args in [
-            vec![
-                "eval",
-                &f,
-                "--animation",
-                "wave",
-                "--joints",
-                "world",
-                "--at",
-                "0.5",
-            ],
-            vec!["bake-texture", &f, "--animation", "wave", "--fps", "10"],
-            vec!["info", &f],
+        for (what, (code, _, err)) in [
+            ("eval --joints", joints(&f)),
+            ("bake-texture", bake_wave(&f, out, &[])),
+            ("info", run(&["info", &f])),
         ] {
-            let mut args = args.clone();
-            let out = dir.path().join("z.exr");
-            let out = out.to_str().unwrap().to_owned();
-            if args[0] == "bake-texture" {
-                args.extend(["-o", &out]);
-            }
-            let (code, _, err) = run(&args);
-            assert_eq!(code, Some(2), "{args:?}: {err}");
-            assert!(err.contains(&want), "{args:?}: {err}");
-            assert!(err.contains("not a rotation"), "{args:?}: {err}");
+            assert_eq!(code, Some(2), "{what}: {err}");
+            assert!(err.contains(&want), "{what}: {err}");
+            assert!(err.contains("not a rotation"), "{what}: {err}");
             assert!(
                 !err.contains("overflows") && !err.contains("does not fit"),
-                "{args:?}: {err}"
+                "{what}: {err}"
             );
         }
     }
     // a rotation that is merely not unit length is normalised, as before
     let f = skinned_with_rotation(dir.path(), 2, [0.0, 0.0, 0.0, 2.0]);
-    let (code, _, err) = run(&[
-        "eval",
-        &f,
-        "--animation",
-        "wave",
-        "--joints",
-        "world",
-        "--at",
-        "0.5",
-    ]);
+    let (code, _, err) = joints(&f);
     assert_eq!(code, Some(0), "{err}");
 }
 
